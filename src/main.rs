@@ -1,1 +1,72 @@
-fn main() {}
+//! `avsim`: the command line over the `sim` and `vision` crates. Argument parsing, files and
+//! exit codes live here; no simulation logic does.
+//!
+//! Exit codes: 0 success, 1 run-time failure (I/O, numerical breakdown), 2 bad input
+//! (scenario, flags, overrides).
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "avsim",
+    version,
+    about = "Active stereo vision simulator: a pan-tilt-zoom \
+stereo head whose image processing is the dead-time of its feedback loop"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one scenario in closed loop and write time series, summary and plots.
+    Run(cmd::run::Args),
+}
+
+/// An error with the exit code it should end the process with.
+#[derive(Debug)]
+pub struct Failure {
+    pub code: u8,
+    pub error: anyhow::Error,
+}
+
+impl<E: Into<anyhow::Error>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        let error = e.into();
+        let input = error
+            .downcast_ref::<sim::SimError>()
+            .is_some_and(sim::SimError::is_input_error)
+            || error
+                .downcast_ref::<sim::scenario::ScenarioError>()
+                .is_some()
+            || error.downcast_ref::<cmd::InputError>().is_some();
+        Failure {
+            code: if input { 2 } else { 1 },
+            error,
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    let result = match cli.command {
+        Command::Run(args) => cmd::run::main(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {:#}", f.error);
+            ExitCode::from(f.code)
+        }
+    }
+}

@@ -1,1 +1,70 @@
+//! avsim's engine: head axes, outer controllers, dead-time, trajectories, the closed loop,
+//! metrics, output files and plots. The CLI is a thin layer over this crate.
 
+pub mod axis;
+pub mod delay;
+pub mod engine;
+pub mod latency;
+pub mod metrics;
+pub mod outer;
+pub mod output;
+pub mod plot;
+pub mod scenario;
+pub mod source;
+pub mod stability;
+pub mod trajectory;
+
+use std::path::PathBuf;
+
+/// Errors of a simulation run (scenario errors have their own type).
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Scenario(#[from] scenario::ScenarioError),
+    #[error("numerical breakdown at t = {t_s} s: {state}")]
+    NumericalBreakdown { t_s: f64, state: String },
+    #[error("latency trace {} has {len} values; frame {frame} needs one more", path.display())]
+    TraceExhausted {
+        path: PathBuf,
+        len: usize,
+        frame: u64,
+    },
+    #[error("{0}")]
+    Config(String),
+    #[error("vision: {0}")]
+    Vision(String),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("plot {}: {message}", path.display())]
+    Plot { path: PathBuf, message: String },
+}
+
+impl SimError {
+    /// Whether the error is the user's input (exit code 2) rather than a run-time failure.
+    pub fn is_input_error(&self) -> bool {
+        matches!(self, SimError::Scenario(_) | SimError::Config(_))
+    }
+}
+
+/// Builds the measurement source a scenario asks for.
+pub fn make_source(
+    scenario: &scenario::Scenario,
+) -> Result<Box<dyn source::MeasurementSource>, SimError> {
+    let mut rig = scenario.camera.rig;
+    rig.head_position = scenario.head_position_m;
+    match scenario.camera.model {
+        scenario::CameraModelKind::Ideal => Ok(Box::new(source::IdealCamera::new(
+            rig,
+            scenario.object.radius_m,
+            scenario.camera.pixel_noise_px,
+            scenario.seed,
+        ))),
+        scenario::CameraModelKind::Rendered => Err(SimError::Config(
+            "camera.model = \"rendered\" is not available in this build yet".into(),
+        )),
+    }
+}

@@ -1,0 +1,72 @@
+//! The dead-time: frames wait in a delay line until capture time + latency, behind a vision
+//! worker that is either single (drops frames while busy) or pipelined.
+
+use crate::scenario::ProcessingKind;
+use vision::camera::HeadPose;
+use vision::measurement::Measurement;
+
+/// A processed frame waiting for its arrival.
+#[derive(Debug, Clone)]
+pub struct InFlight {
+    pub frame: u64,
+    pub capture_step: u64,
+    pub arrival_step: u64,
+    pub latency_s: f64,
+    /// Head pose when the frame was captured (the `look_at` law needs it).
+    pub pose_at_capture: HeadPose,
+    pub measurement: Option<Measurement>,
+}
+
+/// Frames in flight, ordered by arrival (ties by capture), plus the worker's busy state.
+#[derive(Debug, Clone)]
+pub struct DelayLine {
+    processing: ProcessingKind,
+    busy_until_step: u64,
+    queue: Vec<InFlight>,
+}
+
+impl DelayLine {
+    pub fn new(processing: ProcessingKind) -> Self {
+        Self {
+            processing,
+            busy_until_step: 0,
+            queue: Vec::new(),
+        }
+    }
+
+    /// Whether a frame captured at `step` would find the worker busy (and be dropped).
+    pub fn busy(&self, step: u64) -> bool {
+        self.processing == ProcessingKind::SingleWorker && step < self.busy_until_step
+    }
+
+    /// Queues a processed frame; a single worker stays busy until it arrives.
+    pub fn push(&mut self, item: InFlight) {
+        self.busy_until_step = self.busy_until_step.max(item.arrival_step);
+        let key = (item.arrival_step, item.capture_step);
+        let at = self
+            .queue
+            .partition_point(|q| (q.arrival_step, q.capture_step) <= key);
+        self.queue.insert(at, item);
+    }
+
+    /// Removes and returns the next frame whose arrival step has come.
+    pub fn pop_arrived(&mut self, step: u64) -> Option<InFlight> {
+        match self.queue.first() {
+            Some(q) if q.arrival_step <= step => Some(self.queue.remove(0)),
+            _ => None,
+        }
+    }
+}
+
+/// Whole physics steps of a latency: arrival is the first step at or after capture + tau
+/// (the 1e-9 guard keeps a latency that is an exact multiple of dt from rounding up).
+pub fn latency_steps(tau_s: f64, dt_s: f64) -> u64 {
+    let steps = (tau_s / dt_s - 1e-9).ceil();
+    if steps <= 0.0 {
+        0
+    } else if steps >= 1e15 {
+        u64::MAX / 4
+    } else {
+        steps as u64
+    }
+}

@@ -1,0 +1,243 @@
+//! Reading a scenario file, applying `--set dotted.key=value` overrides, and locating keys in
+//! the original text so that errors can name their line.
+
+use super::error::{Origin, ScenarioError};
+use super::raw::ScenarioFile;
+use super::Scenario;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use toml_edit::{DocumentMut, ImDocument, Item, Value};
+
+/// One `dotted.key=value` override. The value is parsed as a TOML value (`3`, `0.5`, `"pi"`,
+/// `[1, 2, 0]`, `true`); anything that is not valid TOML is taken as a bare string, so
+/// `--set outer.law=look_at` works without quotes.
+#[derive(Debug, Clone)]
+pub struct Override {
+    pub key: String,
+    pub value: Value,
+    /// The text as the user wrote it, for error messages.
+    pub text: String,
+}
+
+impl Override {
+    /// An override from a key and an already-typed value (used by sweeps and Monte Carlo).
+    pub fn new(key: &str, value: Value) -> Self {
+        let text = format!("{key}={value}");
+        Self {
+            key: key.to_string(),
+            value,
+            text,
+        }
+    }
+}
+
+impl FromStr for Override {
+    type Err = ScenarioError;
+
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let bad = |message: &str| ScenarioError::BadOverride {
+            text: text.to_string(),
+            message: message.to_string(),
+        };
+        let (key, value) = text
+            .split_once('=')
+            .ok_or_else(|| bad("expected dotted.key=value"))?;
+        let key = key.trim();
+        if key.is_empty() || key.split('.').any(|s| s.trim().is_empty()) {
+            return Err(bad("the key must be a dotted path like axes.pan.kc"));
+        }
+        let value_text = value.trim();
+        let value = value_text
+            .parse::<Value>()
+            .unwrap_or_else(|_| Value::from(value_text));
+        Ok(Self {
+            key: key.to_string(),
+            value,
+            text: text.to_string(),
+        })
+    }
+}
+
+/// A parsed scenario file that can be built many times with different overrides (sweeps and
+/// Monte Carlo batches build one scenario per point from the same source).
+#[derive(Debug, Clone)]
+pub struct ScenarioSource {
+    path: PathBuf,
+    doc: DocumentMut,
+    spans: ImDocument<String>,
+}
+
+/// One step of a dotted key: `stages[2]` is the table `stages`, element 2.
+fn segments(key: &str) -> Vec<(&str, Option<usize>)> {
+    key.split('.')
+        .map(|seg| match seg.split_once('[') {
+            Some((name, rest)) => (name, rest.trim_end_matches(']').parse().ok()),
+            None => (seg, None),
+        })
+        .collect()
+}
+
+impl ScenarioSource {
+    /// Reads and parses a scenario file (syntax only; the schema is checked by [`Self::build`]).
+    pub fn read(path: &Path) -> Result<Self, ScenarioError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::parse(path, text)
+    }
+
+    /// Parses scenario text that claims to come from `path`.
+    pub fn parse(path: &Path, text: String) -> Result<Self, ScenarioError> {
+        let spans = ImDocument::parse(text.clone()).map_err(|e| {
+            let (line, column) = e.span().map(|s| line_col(&text, s.start)).unwrap_or((1, 1));
+            ScenarioError::Syntax {
+                path: path.to_path_buf(),
+                line,
+                column,
+                message: e.message().to_string(),
+            }
+        })?;
+        let doc = spans.clone().into_mut();
+        Ok(Self {
+            path: path.to_path_buf(),
+            doc,
+            spans,
+        })
+    }
+
+    /// The file this source was read from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Applies overrides and validates.
+    pub fn build(&self, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
+        let mut doc = self.doc.clone();
+        for o in overrides {
+            set_path(&mut doc, o)?;
+        }
+        let text = doc.to_string();
+        let de = toml::Deserializer::new(&text);
+        let raw: ScenarioFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let message = e.inner().message().trim().to_string();
+            self.invalid(overrides, &key, message)
+        })?;
+        super::validate::validate(raw, self, overrides)
+    }
+
+    /// An `Invalid` error for `key`, located in the file or attributed to an override.
+    pub(crate) fn invalid(
+        &self,
+        overrides: &[Override],
+        key: &str,
+        message: String,
+    ) -> ScenarioError {
+        let key = if key == "." {
+            String::new()
+        } else {
+            key.to_string()
+        };
+        let from_override = overrides.iter().rev().find(|o| {
+            key == o.key
+                || key.starts_with(&format!("{}.", o.key))
+                || o.key.starts_with(&format!("{key}."))
+        });
+        let origin = match from_override {
+            Some(o) => Origin::Override {
+                text: o.text.clone(),
+            },
+            None => Origin::File {
+                path: self.path.clone(),
+                line: self.line_of(&key),
+            },
+        };
+        ScenarioError::Invalid {
+            origin,
+            key: if key.is_empty() {
+                "(top level)".into()
+            } else {
+                key
+            },
+            message,
+        }
+    }
+
+    /// Line (1-based) of the deepest part of `key` present in the original file.
+    fn line_of(&self, key: &str) -> Option<usize> {
+        let text = self.spans.raw();
+        let mut table = self.spans.as_table() as &dyn toml_edit::TableLike;
+        let mut best = None;
+        if key.is_empty() {
+            return None;
+        }
+        for (name, index) in segments(key) {
+            let Some((k, item)) = table.get_key_value(name) else {
+                break;
+            };
+            best = k.span().or_else(|| item.span()).or(best);
+            let item = match (item, index) {
+                (Item::ArrayOfTables(a), Some(i)) => match a.get(i) {
+                    Some(t) => {
+                        best = t.span().or(best);
+                        table = t;
+                        continue;
+                    }
+                    None => break,
+                },
+                (item, _) => item,
+            };
+            match item.as_table_like() {
+                Some(t) => table = t,
+                None => break,
+            }
+        }
+        best.map(|s| line_col(text, s.start).0)
+    }
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    (line, column)
+}
+
+fn set_path(doc: &mut DocumentMut, o: &Override) -> Result<(), ScenarioError> {
+    let bad = |message: String| ScenarioError::BadOverride {
+        text: o.text.clone(),
+        message,
+    };
+    let segs = segments(&o.key);
+    let (last, parents) = segs.split_last().expect("override keys are non-empty");
+    let mut table: &mut dyn toml_edit::TableLike = doc.as_table_mut();
+    for (i, (name, index)) in parents.iter().enumerate() {
+        let so_far = o.key.split('.').take(i + 1).collect::<Vec<_>>().join(".");
+        let item = table
+            .entry(name)
+            .or_insert_with(|| Item::Table(toml_edit::Table::new()));
+        let item = match index {
+            Some(n) => match item {
+                Item::ArrayOfTables(a) => {
+                    let len = a.len();
+                    a.get_mut(*n).ok_or_else(|| {
+                        bad(format!(
+                            "`{so_far}` has {len} entries; index {n} is out of range"
+                        ))
+                    })? as &mut dyn toml_edit::TableLike
+                }
+                _ => return Err(bad(format!("`{name}` is not an array of tables"))),
+            },
+            None => item
+                .as_table_like_mut()
+                .ok_or_else(|| bad(format!("`{so_far}` is a value, not a table")))?,
+        };
+        table = item;
+    }
+    if last.1.is_some() {
+        return Err(bad("the last part of the key cannot be indexed".into()));
+    }
+    table.insert(last.0, Item::Value(o.value.clone()));
+    Ok(())
+}

@@ -1,0 +1,452 @@
+//! The scenario file as written: serde structs mirroring the TOML, in the file's units.
+//!
+//! Every key is documented in `scenarios/reference.toml`. These structs only describe the
+//! shape of the file; `validate.rs` turns them into a checked [`super::Scenario`] in SI units.
+
+use serde::{Deserialize, Serialize};
+
+/// Top level of a scenario file.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(default)]
+    pub description: Option<String>,
+    pub duration_s: f64,
+    #[serde(default = "defaults::dt_s")]
+    pub dt_s: f64,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default)]
+    pub head: HeadFile,
+    pub axes: AxesFile,
+    pub outer: OuterFile,
+    pub latency: LatencyFile,
+    #[serde(default)]
+    pub camera: CameraFile,
+    pub object: ObjectFile,
+    #[serde(default)]
+    pub log: LogFile,
+    #[serde(default)]
+    pub stability: StabilityFile,
+}
+
+mod defaults {
+    pub fn dt_s() -> f64 {
+        0.001
+    }
+    pub fn infinity() -> f64 {
+        f64::INFINITY
+    }
+    pub fn one() -> f64 {
+        1.0
+    }
+    pub fn frame_rate_hz() -> f64 {
+        25.0
+    }
+    pub fn width_px() -> u32 {
+        640
+    }
+    pub fn height_px() -> u32 {
+        480
+    }
+    pub fn hfov_deg() -> f64 {
+        48.0
+    }
+    pub fn baseline_m() -> f64 {
+        0.12
+    }
+    pub fn object_radius_m() -> f64 {
+        0.1
+    }
+    pub fn true_() -> bool {
+        true
+    }
+    pub fn growth_per_s() -> f64 {
+        0.02
+    }
+    pub fn settle_tol_deg() -> f64 {
+        0.05
+    }
+    pub fn saturation_fraction() -> f64 {
+        0.25
+    }
+    pub fn lost_fraction() -> f64 {
+        0.5
+    }
+    pub fn knot_interval_s() -> f64 {
+        0.5
+    }
+}
+
+/// Where the pan-tilt head stands.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct HeadFile {
+    /// Intersection of the pan and tilt axes, world metres.
+    #[serde(default)]
+    pub position_m: [f64; 3],
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxesFile {
+    pub pan: AxisFile,
+    pub tilt: AxisFile,
+    pub zoom: AxisFile,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DriveKind {
+    /// The paper's PT1 process `Km / (1 + Tm s)`.
+    Pt1,
+    /// A physical DC motor (R, L, Kt, Ke, J, b, gear) closing to position.
+    DcMotor,
+}
+
+/// One axis: inner PI controller, drive, and limits. Positions are degrees for pan and tilt and
+/// the zoom factor for zoom; rates are those units per second.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisFile {
+    pub kc: f64,
+    pub tc_s: f64,
+    #[serde(default = "pt1")]
+    pub drive: DriveKind,
+    #[serde(default)]
+    pub km: Option<f64>,
+    #[serde(default)]
+    pub tm_s: Option<f64>,
+    #[serde(default)]
+    pub dc_motor: Option<DcMotorFile>,
+    /// Controller output limit (+-), in controller units (volts for the DC motor).
+    #[serde(default = "defaults::infinity")]
+    pub u_max: f64,
+    #[serde(default = "defaults::true_")]
+    pub anti_windup: bool,
+    #[serde(default = "neg_infinity")]
+    pub min: f64,
+    #[serde(default = "defaults::infinity")]
+    pub max: f64,
+    #[serde(default = "defaults::infinity")]
+    pub rate_max: f64,
+    #[serde(default)]
+    pub initial: Option<f64>,
+}
+
+fn pt1() -> DriveKind {
+    DriveKind::Pt1
+}
+
+fn neg_infinity() -> f64 {
+    f64::NEG_INFINITY
+}
+
+/// Physical DC motor parameters (SI units).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct DcMotorFile {
+    pub r_ohm: f64,
+    pub l_h: f64,
+    pub kt_nm_a: f64,
+    pub ke_v_s_rad: f64,
+    pub j_kg_m2: f64,
+    pub b_nm_s_rad: f64,
+    #[serde(default = "defaults::one")]
+    pub gear_ratio: f64,
+    #[serde(default = "defaults::infinity")]
+    pub v_max: f64,
+    #[serde(default = "defaults::infinity")]
+    pub i_max_a: f64,
+    /// Velocity feedback gain, volts per (load unit per second).
+    #[serde(default)]
+    pub kv: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OuterLawKind {
+    Paper,
+    LookAt,
+    Pi,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PixelToAngleKind {
+    CurrentFocal,
+    Calibrated,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OuterFile {
+    pub law: OuterLawKind,
+    pub kp: f64,
+    #[serde(default)]
+    pub ki_per_s: f64,
+    #[serde(default = "current_focal")]
+    pub pixel_to_angle: PixelToAngleKind,
+    #[serde(default = "defaults::one")]
+    pub calibration_zoom: f64,
+    #[serde(default)]
+    pub zoom: ZoomLawFile,
+}
+
+fn current_focal() -> PixelToAngleKind {
+    PixelToAngleKind::CurrentFocal
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ZoomModeKind {
+    /// Zoom setpoint stays at the axis' initial value.
+    #[default]
+    Off,
+    /// Desired zoom from the stereo depth: `zoom = target_radius_px * Z / (R * f_wide)`.
+    Depth,
+    /// Desired zoom from the apparent size: `zoom = zoom_at_capture * target_radius_px / r_px`.
+    Size,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ZoomLawFile {
+    #[serde(default)]
+    pub mode: ZoomModeKind,
+    #[serde(default = "half")]
+    pub kp: f64,
+    #[serde(default = "forty")]
+    pub target_radius_px: f64,
+}
+
+impl Default for ZoomLawFile {
+    fn default() -> Self {
+        Self {
+            mode: ZoomModeKind::Off,
+            kp: half(),
+            target_radius_px: forty(),
+        }
+    }
+}
+
+fn half() -> f64 {
+    0.5
+}
+
+fn forty() -> f64 {
+    40.0
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LatencyKind {
+    Fixed,
+    Trace,
+    Lognormal,
+    Uniform,
+    Measured,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProcessingKind {
+    /// One vision worker: a frame that arrives while it is busy is dropped.
+    #[default]
+    SingleWorker,
+    /// Every frame is processed; several may be in flight.
+    Pipelined,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatencyFile {
+    pub kind: LatencyKind,
+    #[serde(default)]
+    pub tau_s: Option<f64>,
+    #[serde(default)]
+    pub sigma: Option<f64>,
+    #[serde(default)]
+    pub min_s: Option<f64>,
+    #[serde(default)]
+    pub max_s: Option<f64>,
+    #[serde(default)]
+    pub path: Option<String>,
+    #[serde(default = "defaults::one")]
+    pub scale: f64,
+    #[serde(default)]
+    pub offset_s: f64,
+    #[serde(default)]
+    pub processing: ProcessingKind,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CameraModelKind {
+    /// Analytic pinhole projection of the target centre.
+    #[default]
+    Ideal,
+    /// Rendered frames.
+    Rendered,
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    #[serde(default)]
+    pub model: CameraModelKind,
+    #[serde(default = "defaults::frame_rate_hz")]
+    pub frame_rate_hz: f64,
+    #[serde(default = "defaults::width_px")]
+    pub width_px: u32,
+    #[serde(default = "defaults::height_px")]
+    pub height_px: u32,
+    #[serde(default = "defaults::hfov_deg")]
+    pub hfov_deg: f64,
+    #[serde(default = "defaults::baseline_m")]
+    pub baseline_m: f64,
+    #[serde(default)]
+    pub pixel_noise_px: f64,
+    #[serde(default)]
+    pub k1: f64,
+    #[serde(default)]
+    pub k2: f64,
+}
+
+impl Default for CameraFile {
+    fn default() -> Self {
+        Self {
+            model: CameraModelKind::Ideal,
+            frame_rate_hz: defaults::frame_rate_hz(),
+            width_px: defaults::width_px(),
+            height_px: defaults::height_px(),
+            hfov_deg: defaults::hfov_deg(),
+            baseline_m: defaults::baseline_m(),
+            pixel_noise_px: 0.0,
+            k1: 0.0,
+            k2: 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectFile {
+    #[serde(default = "defaults::object_radius_m")]
+    pub radius_m: f64,
+    pub trajectory: TrajectoryFile,
+}
+
+/// An object trajectory; `kind` picks which of the other keys apply.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TrajectoryFile {
+    /// Fixed point, given as a position or as a bearing and distance from the head.
+    Static {
+        #[serde(default)]
+        position_m: Option<[f64; 3]>,
+        #[serde(default)]
+        pan_deg: Option<f64>,
+        #[serde(default)]
+        tilt_deg: Option<f64>,
+        #[serde(default)]
+        distance_m: Option<f64>,
+    },
+    /// Constant velocity from a start point.
+    Linear {
+        position_m: [f64; 3],
+        velocity_m_s: [f64; 3],
+    },
+    /// Horizontal circle around a centre.
+    Circle {
+        centre_m: [f64; 3],
+        radius_m: f64,
+        period_s: f64,
+        #[serde(default)]
+        phase_deg: f64,
+    },
+    /// `position + amplitude * sin(2 pi f t + phase)` per coordinate.
+    Sinusoid {
+        position_m: [f64; 3],
+        amplitude_m: [f64; 3],
+        frequency_hz: f64,
+        #[serde(default)]
+        phase_deg: f64,
+    },
+    /// Smooth cubic spline through `[t_s, x, y, z]` points; holds the last point afterwards.
+    Waypoints { points: Vec<[f64; 4]> },
+    /// Seeded random walk of the velocity, smoothed into a C1 path.
+    RandomWalk {
+        position_m: [f64; 3],
+        /// Velocity diffusion, m/s per sqrt(s).
+        sigma_m_s: f64,
+        #[serde(default = "defaults::knot_interval_s")]
+        knot_interval_s: f64,
+        /// Maximum speed, m/s (the walk's velocity is clamped to it).
+        #[serde(default = "defaults::infinity")]
+        max_speed_m_s: f64,
+        /// Axes the walk moves along (`[1, 1, 0]`: horizontal only).
+        #[serde(default = "horizontal")]
+        axes_mask: [f64; 3],
+    },
+}
+
+fn horizontal() -> [f64; 3] {
+    [1.0, 1.0, 0.0]
+}
+
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LogFile {
+    /// Write one time-series row every this many physics steps.
+    #[serde(default = "one_u32")]
+    pub every_n_steps: u32,
+    /// Write PNG plots next to the CSV.
+    #[serde(default = "defaults::true_")]
+    pub plots: bool,
+}
+
+impl Default for LogFile {
+    fn default() -> Self {
+        Self {
+            every_n_steps: 1,
+            plots: true,
+        }
+    }
+}
+
+fn one_u32() -> u32 {
+    1
+}
+
+/// Thresholds of the stability verdict (see `sim::stability`).
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct StabilityFile {
+    /// Envelope growth rate above which the loop is called unstable, 1/s.
+    #[serde(default = "defaults::growth_per_s")]
+    pub growth_per_s: f64,
+    /// Oscillations smaller than this (degrees) are treated as settled.
+    #[serde(default = "defaults::settle_tol_deg")]
+    pub settle_tol_deg: f64,
+    /// Fraction of the judged window with an axis at a limit that, with a sustained
+    /// oscillation, makes a limit cycle.
+    #[serde(default = "defaults::saturation_fraction")]
+    pub saturation_fraction: f64,
+    /// Fraction of lost frames in the judged window that counts as a lost target.
+    #[serde(default = "defaults::lost_fraction")]
+    pub lost_fraction: f64,
+}
+
+impl Default for StabilityFile {
+    fn default() -> Self {
+        Self {
+            growth_per_s: defaults::growth_per_s(),
+            settle_tol_deg: defaults::settle_tol_deg(),
+            saturation_fraction: defaults::saturation_fraction(),
+            lost_fraction: defaults::lost_fraction(),
+        }
+    }
+}

@@ -1,0 +1,516 @@
+//! The one place where a raw scenario file becomes a [`Scenario`]: ranges checked, units
+//! converted to SI, defaults resolved.
+
+use super::load::{Override, ScenarioSource};
+use super::raw::{self, AxisFile, DriveKind, LatencyKind, ScenarioFile, TrajectoryFile};
+use super::*;
+use crate::trajectory::{omega_from_period, Trajectory};
+use nalgebra::{Point3, Vector3};
+use vision::camera::{Intrinsics, StereoRig};
+
+/// Collects the context needed to turn a bad value into a located error.
+struct Checker<'a> {
+    source: &'a ScenarioSource,
+    overrides: &'a [Override],
+}
+
+type Result<T> = std::result::Result<T, ScenarioError>;
+
+impl Checker<'_> {
+    fn fail<T>(&self, key: &str, message: impl Into<String>) -> Result<T> {
+        Err(self.source.invalid(self.overrides, key, message.into()))
+    }
+
+    fn finite(&self, key: &str, v: f64) -> Result<f64> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must be a finite number, got {v}"))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64> {
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must be a finite number > 0, got {v}"))
+        }
+    }
+
+    /// Positive, infinity allowed (limits default to "none").
+    fn positive_or_inf(&self, key: &str, v: f64) -> Result<f64> {
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            self.fail(
+                key,
+                format!("must be > 0 (or left out for no limit), got {v}"),
+            )
+        }
+    }
+
+    fn non_negative(&self, key: &str, v: f64) -> Result<f64> {
+        if v >= 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            self.fail(key, format!("must be a finite number >= 0, got {v}"))
+        }
+    }
+
+    fn required<T: Copy>(&self, key: &str, v: Option<T>, why: &str) -> Result<T> {
+        match v {
+            Some(v) => Ok(v),
+            None => self.fail(key, format!("is required {why}")),
+        }
+    }
+
+    fn absent<T>(&self, key: &str, v: &Option<T>, why: &str) -> Result<()> {
+        match v {
+            Some(_) => self.fail(key, format!("does not apply {why}; remove it")),
+            None => Ok(()),
+        }
+    }
+
+    fn point(&self, key: &str, p: [f64; 3]) -> Result<Point3<f64>> {
+        for (i, v) in p.iter().enumerate() {
+            self.finite(&format!("{key}[{i}]"), *v)?;
+        }
+        Ok(Point3::from(p))
+    }
+}
+
+pub(super) fn validate(
+    raw: ScenarioFile,
+    source: &ScenarioSource,
+    overrides: &[Override],
+) -> Result<Scenario> {
+    let c = Checker { source, overrides };
+    let duration_s = c.positive("duration_s", raw.duration_s)?;
+    let dt_s = c.positive("dt_s", raw.dt_s)?;
+    if dt_s > duration_s {
+        return c.fail(
+            "dt_s",
+            format!("must not exceed duration_s ({duration_s} s), got {dt_s}"),
+        );
+    }
+    let camera = camera(&c, &raw.camera, dt_s)?;
+    let axes = Axes {
+        pan: axis(&c, "axes.pan", &raw.axes.pan, AxisName::Pan)?,
+        tilt: axis(&c, "axes.tilt", &raw.axes.tilt, AxisName::Tilt)?,
+        zoom: axis(&c, "axes.zoom", &raw.axes.zoom, AxisName::Zoom)?,
+    };
+    let outer = outer(&c, &raw.outer)?;
+    let latency = latency(&c, &raw.latency, source.path())?;
+    let head_position_m = c.point("head.position_m", raw.head.position_m)?;
+    let object = Object {
+        radius_m: c.positive("object.radius_m", raw.object.radius_m)?,
+        trajectory: trajectory(
+            &c,
+            &raw.object.trajectory,
+            head_position_m,
+            duration_s,
+            raw.seed,
+        )?,
+    };
+    if raw.log.every_n_steps == 0 {
+        return c.fail("log.every_n_steps", "must be >= 1, got 0");
+    }
+    let s = &raw.stability;
+    c.positive("stability.growth_per_s", s.growth_per_s)?;
+    c.positive("stability.settle_tol_deg", s.settle_tol_deg)?;
+    for (key, v) in [
+        ("stability.saturation_fraction", s.saturation_fraction),
+        ("stability.lost_fraction", s.lost_fraction),
+    ] {
+        if !(0.0..=1.0).contains(&v) {
+            return c.fail(key, format!("must be in [0, 1], got {v}"));
+        }
+    }
+    let name = raw.name.clone().unwrap_or_else(|| {
+        source
+            .path()
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scenario".into())
+    });
+    let hash = format!(
+        "{:016x}",
+        fnv1a(serde_json::to_string(&raw).unwrap_or_default().as_bytes())
+    );
+    Ok(Scenario {
+        name,
+        duration_s,
+        dt_s,
+        seed: raw.seed,
+        head_position_m,
+        axes,
+        outer,
+        latency,
+        camera,
+        object,
+        log: raw.log.clone(),
+        stability: raw.stability.clone(),
+        hash,
+        resolved: raw,
+        source_path: source.path().to_path_buf(),
+    })
+}
+
+/// FNV-1a, 64 bit: a hash that is stable across Rust versions and platforms.
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+fn camera(c: &Checker, f: &raw::CameraFile, dt_s: f64) -> Result<Camera> {
+    let frame_rate_hz = c.positive("camera.frame_rate_hz", f.frame_rate_hz)?;
+    if 1.0 / frame_rate_hz < dt_s * (1.0 - 1e-9) {
+        return c.fail(
+            "dt_s",
+            format!(
+                "the physics step ({dt_s} s) must not exceed the frame period \
+                 (1/{frame_rate_hz} Hz = {} s); lower dt_s or camera.frame_rate_hz",
+                1.0 / frame_rate_hz
+            ),
+        );
+    }
+    for (key, v) in [
+        ("camera.width_px", f.width_px),
+        ("camera.height_px", f.height_px),
+    ] {
+        if !(1..=16384).contains(&v) {
+            return c.fail(key, format!("must be in 1..=16384 pixels, got {v}"));
+        }
+    }
+    let hfov = c.positive("camera.hfov_deg", f.hfov_deg)?;
+    if hfov >= 179.0 {
+        return c.fail(
+            "camera.hfov_deg",
+            format!("must be below 179 degrees for a pinhole camera, got {hfov}"),
+        );
+    }
+    let mut intrinsics = Intrinsics::from_hfov(f.width_px, f.height_px, hfov.to_radians());
+    intrinsics.k1 = c.finite("camera.k1", f.k1)?;
+    intrinsics.k2 = c.finite("camera.k2", f.k2)?;
+    Ok(Camera {
+        model: f.model,
+        frame_rate_hz,
+        rig: StereoRig {
+            intrinsics,
+            baseline_m: c.positive("camera.baseline_m", f.baseline_m)?,
+            head_position: Point3::origin(),
+        },
+        pixel_noise_px: c.non_negative("camera.pixel_noise_px", f.pixel_noise_px)?,
+    })
+}
+
+fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
+    let k = |field: &str| format!("{key}.{field}");
+    let kc = c.positive(&k("kc"), f.kc)?;
+    let tc_s = c.positive(&k("tc_s"), f.tc_s)?;
+    let drive = match f.drive {
+        DriveKind::Pt1 => {
+            let why = "for drive = \"pt1\"";
+            let km = c.required(&k("km"), f.km, why)?;
+            let tm = c.required(&k("tm_s"), f.tm_s, why)?;
+            c.absent(&k("dc_motor"), &f.dc_motor, "to drive = \"pt1\"")?;
+            Drive::Pt1 {
+                km: c.positive(&k("km"), km)?,
+                tm_s: c.positive(&k("tm_s"), tm)?,
+            }
+        }
+        DriveKind::DcMotor => {
+            let why = "to drive = \"dc_motor\" (it uses the [dc_motor] table)";
+            c.absent(&k("km"), &f.km, why)?;
+            c.absent(&k("tm_s"), &f.tm_s, why)?;
+            let Some(m) = &f.dc_motor else {
+                return c.fail(
+                    &k("dc_motor"),
+                    "is required for drive = \"dc_motor\": a table with r_ohm, l_h, kt_nm_a, \
+                     ke_v_s_rad, j_kg_m2, b_nm_s_rad",
+                );
+            };
+            let m_key = |field: &str| format!("{key}.dc_motor.{field}");
+            Drive::DcMotor(DcMotor {
+                r_ohm: c.positive(&m_key("r_ohm"), m.r_ohm)?,
+                l_h: c.positive(&m_key("l_h"), m.l_h)?,
+                kt_nm_a: c.positive(&m_key("kt_nm_a"), m.kt_nm_a)?,
+                ke_v_s_rad: c.positive(&m_key("ke_v_s_rad"), m.ke_v_s_rad)?,
+                j_kg_m2: c.positive(&m_key("j_kg_m2"), m.j_kg_m2)?,
+                b_nm_s_rad: c.non_negative(&m_key("b_nm_s_rad"), m.b_nm_s_rad)?,
+                gear_ratio: c.positive(&m_key("gear_ratio"), m.gear_ratio)?,
+                v_max: c.positive_or_inf(&m_key("v_max"), m.v_max)?,
+                i_max_a: c.positive_or_inf(&m_key("i_max_a"), m.i_max_a)?,
+                kv: c.non_negative(&m_key("kv"), m.kv)?,
+            })
+        }
+    };
+    let u_max = c.positive_or_inf(&k("u_max"), f.u_max)?;
+    // Pan and tilt are written in degrees; zoom is a unitless factor with the optics' range.
+    let (to_si, default_min, default_max, default_initial): (f64, f64, f64, f64) = match name {
+        AxisName::Pan | AxisName::Tilt => (
+            std::f64::consts::PI / 180.0,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            0.0,
+        ),
+        AxisName::Zoom => (1.0, 1.0, 18.0, 1.0),
+    };
+    let pick = |v: f64, default: f64| {
+        if v.is_infinite() && name == AxisName::Zoom {
+            default
+        } else {
+            v
+        }
+    };
+    let min = pick(f.min, default_min);
+    let max = pick(f.max, default_max);
+    if f.min.is_nan() || f.max.is_nan() || min >= max {
+        return c.fail(
+            &k("min"),
+            format!("must be below max ({}), got {}", f.max, f.min),
+        );
+    }
+    if name == AxisName::Zoom && min <= 0.0 {
+        return c.fail(&k("min"), format!("the zoom factor must be > 0, got {min}"));
+    }
+    let rate_max = c.positive_or_inf(&k("rate_max"), f.rate_max)?;
+    let initial = match f.initial {
+        Some(v) => c.finite(&k("initial"), v)?,
+        None => default_initial.clamp(min, max),
+    };
+    if !(min..=max).contains(&initial) {
+        return c.fail(
+            &k("initial"),
+            format!("must lie in [min, max] = [{min}, {max}], got {initial}"),
+        );
+    }
+    Ok(Axis {
+        kc,
+        tc_s,
+        drive,
+        u_max,
+        anti_windup: f.anti_windup,
+        min: min * to_si,
+        max: max * to_si,
+        rate_max: rate_max * to_si,
+        initial: initial * to_si,
+    })
+}
+
+fn outer(c: &Checker, f: &raw::OuterFile) -> Result<Outer> {
+    let kp = c.positive("outer.kp", f.kp)?;
+    let ki_per_s = c.non_negative("outer.ki_per_s", f.ki_per_s)?;
+    if f.law != OuterLawKind::Pi && ki_per_s != 0.0 {
+        return c.fail(
+            "outer.ki_per_s",
+            "applies only to law = \"pi\"; remove it or set law = \"pi\"",
+        );
+    }
+    Ok(Outer {
+        law: f.law,
+        kp,
+        ki_per_s,
+        pixel_to_angle: f.pixel_to_angle,
+        calibration_zoom: c.positive("outer.calibration_zoom", f.calibration_zoom)?,
+        zoom: ZoomLaw {
+            mode: f.zoom.mode,
+            kp: c.positive("outer.zoom.kp", f.zoom.kp)?,
+            target_radius_px: c.positive("outer.zoom.target_radius_px", f.zoom.target_radius_px)?,
+        },
+    })
+}
+
+fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -> Result<Latency> {
+    let kind_name = serde_json::to_string(&f.kind).unwrap_or_default();
+    let why = format!("to kind = {kind_name}");
+    let only = |key: &str, v: &Option<f64>, applies: bool| -> Result<()> {
+        if applies {
+            Ok(())
+        } else {
+            c.absent(key, v, &why)
+        }
+    };
+    let k = f.kind;
+    only(
+        "latency.tau_s",
+        &f.tau_s,
+        matches!(k, LatencyKind::Fixed | LatencyKind::Lognormal),
+    )?;
+    only("latency.sigma", &f.sigma, k == LatencyKind::Lognormal)?;
+    only("latency.min_s", &f.min_s, k == LatencyKind::Uniform)?;
+    only("latency.max_s", &f.max_s, k == LatencyKind::Uniform)?;
+    if k != LatencyKind::Trace && f.path.is_some() {
+        return c.fail("latency.path", format!("does not apply {why}; remove it"));
+    }
+    let source = match k {
+        LatencyKind::Fixed => LatencySource::Fixed {
+            tau_s: c.non_negative(
+                "latency.tau_s",
+                c.required("latency.tau_s", f.tau_s, "for kind = \"fixed\"")?,
+            )?,
+        },
+        LatencyKind::Lognormal => LatencySource::Lognormal {
+            median_s: c.positive(
+                "latency.tau_s",
+                c.required(
+                    "latency.tau_s",
+                    f.tau_s,
+                    "(the median) for kind = \"lognormal\"",
+                )?,
+            )?,
+            sigma: c.positive(
+                "latency.sigma",
+                c.required("latency.sigma", f.sigma, "for kind = \"lognormal\"")?,
+            )?,
+        },
+        LatencyKind::Uniform => {
+            let why = "for kind = \"uniform\"";
+            let min_s =
+                c.non_negative("latency.min_s", c.required("latency.min_s", f.min_s, why)?)?;
+            let max_s =
+                c.non_negative("latency.max_s", c.required("latency.max_s", f.max_s, why)?)?;
+            if max_s < min_s {
+                return c.fail(
+                    "latency.max_s",
+                    format!("must be >= min_s ({min_s}), got {max_s}"),
+                );
+            }
+            LatencySource::Uniform { min_s, max_s }
+        }
+        LatencyKind::Trace => {
+            let Some(p) = &f.path else {
+                return c.fail(
+                    "latency.path",
+                    "is required for kind = \"trace\": a CSV with a latency_s column \
+                     (e.g. a timeseries.csv or latency.csv written by `avsim run`)",
+                );
+            };
+            let path = scenario_path
+                .parent()
+                .unwrap_or(std::path::Path::new("."))
+                .join(p);
+            let values_s = crate::latency::read_trace(&path)
+                .or_else(|message| c.fail("latency.path", message))?;
+            LatencySource::Trace { path, values_s }
+        }
+        LatencyKind::Measured => LatencySource::Measured,
+    };
+    Ok(Latency {
+        source,
+        scale: c.non_negative("latency.scale", f.scale)?,
+        offset_s: c.non_negative("latency.offset_s", f.offset_s)?,
+        processing: f.processing,
+    })
+}
+
+fn trajectory(
+    c: &Checker,
+    f: &TrajectoryFile,
+    head: Point3<f64>,
+    duration_s: f64,
+    seed: u64,
+) -> Result<Trajectory> {
+    let key = |field: &str| format!("object.trajectory.{field}");
+    Ok(match f {
+        TrajectoryFile::Static {
+            position_m,
+            pan_deg,
+            tilt_deg,
+            distance_m,
+        } => match (position_m, pan_deg, distance_m) {
+            (Some(p), None, None) if tilt_deg.is_none() => Trajectory::Static {
+                position: c.point(&key("position_m"), *p)?,
+            },
+            (None, Some(pan), Some(d)) => {
+                let pan = c.finite(&key("pan_deg"), *pan)?.to_radians();
+                let tilt = c
+                    .finite(&key("tilt_deg"), tilt_deg.unwrap_or(0.0))?
+                    .to_radians();
+                let d = c.positive(&key("distance_m"), *d)?;
+                let dir = Vector3::new(pan.sin() * tilt.cos(), pan.cos() * tilt.cos(), tilt.sin());
+                Trajectory::Static {
+                    position: head + dir * d,
+                }
+            }
+            _ => {
+                return c.fail(
+                    "object.trajectory",
+                    "a static trajectory takes either position_m = [x, y, z] or \
+                     pan_deg, distance_m (and optionally tilt_deg), not both or neither",
+                )
+            }
+        },
+        TrajectoryFile::Linear {
+            position_m,
+            velocity_m_s,
+        } => Trajectory::Linear {
+            start: c.point(&key("position_m"), *position_m)?,
+            velocity: c.point(&key("velocity_m_s"), *velocity_m_s)?.coords,
+        },
+        TrajectoryFile::Circle {
+            centre_m,
+            radius_m,
+            period_s,
+            phase_deg,
+        } => Trajectory::Circle {
+            centre: c.point(&key("centre_m"), *centre_m)?,
+            radius: c.positive(&key("radius_m"), *radius_m)?,
+            omega_rad_s: omega_from_period(c.positive(&key("period_s"), *period_s)?),
+            phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
+        },
+        TrajectoryFile::Sinusoid {
+            position_m,
+            amplitude_m,
+            frequency_hz,
+            phase_deg,
+        } => Trajectory::Sinusoid {
+            centre: c.point(&key("position_m"), *position_m)?,
+            amplitude: c.point(&key("amplitude_m"), *amplitude_m)?.coords,
+            omega_rad_s: std::f64::consts::TAU
+                * c.non_negative(&key("frequency_hz"), *frequency_hz)?,
+            phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
+        },
+        TrajectoryFile::Waypoints { points } => {
+            if points.len() < 2 {
+                return c.fail(
+                    &key("points"),
+                    format!(
+                        "needs at least 2 points [t_s, x, y, z], got {}",
+                        points.len()
+                    ),
+                );
+            }
+            let mut pts = Vec::with_capacity(points.len());
+            for (i, p) in points.iter().enumerate() {
+                let k = format!("{}[{i}]", key("points"));
+                for v in p {
+                    c.finite(&k, *v)?;
+                }
+                if let Some((t_prev, _)) = pts.last() {
+                    if p[0] <= *t_prev {
+                        return c.fail(&k, format!("times must increase: {} after {t_prev}", p[0]));
+                    }
+                }
+                pts.push((p[0], Point3::new(p[1], p[2], p[3])));
+            }
+            Trajectory::waypoints(&pts)
+        }
+        TrajectoryFile::RandomWalk {
+            position_m,
+            sigma_m_s,
+            knot_interval_s,
+            max_speed_m_s,
+            axes_mask,
+        } => Trajectory::random_walk(
+            c.point(&key("position_m"), *position_m)?,
+            c.non_negative(&key("sigma_m_s"), *sigma_m_s)?,
+            c.positive(&key("knot_interval_s"), *knot_interval_s)?,
+            c.positive_or_inf(&key("max_speed_m_s"), *max_speed_m_s)?,
+            c.point(&key("axes_mask"), *axes_mask)?.coords,
+            duration_s,
+            seed,
+        ),
+    })
+}

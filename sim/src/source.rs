@@ -1,0 +1,151 @@
+//! Measurement sources: what turns the world at a frame's capture time into a target
+//! measurement. The ideal camera lives here; rendered frames plus a vision pipeline plug into
+//! the same trait, so the loop does not change when the source does.
+
+use crate::SimError;
+use nalgebra::Point3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use vision::camera::{Eye, HeadPose, StereoRig};
+use vision::measurement::Measurement;
+
+/// The world as a camera sees it at one frame's capture.
+pub struct Capture<'a> {
+    pub frame: u64,
+    pub t_s: f64,
+    pub object: Point3<f64>,
+    pub pose: HeadPose,
+    /// Object centre at any time (for exposure sampling).
+    pub object_at: &'a dyn Fn(f64) -> Point3<f64>,
+    /// Head pose at any earlier time of the run (for exposure sampling).
+    pub pose_at: &'a dyn Fn(f64) -> HeadPose,
+}
+
+/// Ground truth of one frame, from the analytic camera model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameTruth {
+    /// Cyclopean pixel error of the object centre from the principal point.
+    pub err_x_px: f64,
+    pub err_y_px: f64,
+    /// Object depth in the left camera, m.
+    pub depth_m: f64,
+    /// Object centre in front of both cameras and inside both images.
+    pub in_view: bool,
+}
+
+impl FrameTruth {
+    /// Truth from the analytic projection of the object centre.
+    pub fn of(rig: &StereoRig, pose: &HeadPose, object: &Point3<f64>) -> Self {
+        let l = rig.project(pose, Eye::Left, object);
+        let r = rig.project(pose, Eye::Right, object);
+        let k = &rig.intrinsics;
+        let depth_m = rig.world_to_camera(pose, Eye::Left, object).z;
+        match (l, r) {
+            (Some(l), Some(r)) => FrameTruth {
+                err_x_px: 0.5 * (l.x + r.x) - k.cx,
+                err_y_px: 0.5 * (l.y + r.y) - k.cy,
+                depth_m,
+                in_view: k.in_image(&l) && k.in_image(&r),
+            },
+            _ => FrameTruth {
+                err_x_px: f64::NAN,
+                err_y_px: f64::NAN,
+                depth_m,
+                in_view: false,
+            },
+        }
+    }
+}
+
+/// What a source reports for one frame.
+#[derive(Debug, Clone)]
+pub struct Observation {
+    /// `None` when the target was not found.
+    pub measurement: Option<Measurement>,
+    /// Wall-clock processing time of the pipeline, s, when the source is timed.
+    pub processing_s: Option<f64>,
+    /// Per-stage wall-clock times, s, in pipeline order.
+    pub stage_times_s: Vec<(String, f64)>,
+    pub truth: FrameTruth,
+}
+
+/// Something that measures the target in a frame.
+pub trait MeasurementSource: Send {
+    /// Short name for logs (`ideal`, `rendered+pipeline`, ...).
+    fn name(&self) -> &str;
+    /// Measures the target in the frame captured now.
+    fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError>;
+}
+
+/// Analytic pinhole projection of the object centre into both cameras, with optional
+/// Gaussian pixel noise; no measurement outside the field of view.
+pub struct IdealCamera {
+    rig: StereoRig,
+    object_radius_m: f64,
+    noise: Option<Normal<f64>>,
+    rng: ChaCha8Rng,
+}
+
+impl IdealCamera {
+    pub fn new(rig: StereoRig, object_radius_m: f64, pixel_noise_px: f64, seed: u64) -> Self {
+        Self {
+            rig,
+            object_radius_m,
+            noise: (pixel_noise_px > 0.0)
+                .then(|| Normal::new(0.0, pixel_noise_px).expect("sigma > 0")),
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6964_6561_6c63_616d),
+        }
+    }
+}
+
+impl MeasurementSource for IdealCamera {
+    fn name(&self) -> &str {
+        "ideal"
+    }
+
+    fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError> {
+        let truth = FrameTruth::of(&self.rig, &capture.pose, &capture.object);
+        let measurement = if truth.in_view {
+            let mut jitter = || match &self.noise {
+                Some(n) => n.sample(&mut self.rng),
+                None => 0.0,
+            };
+            let mut l = self
+                .rig
+                .project(&capture.pose, Eye::Left, &capture.object)
+                .expect("in view");
+            let mut r = self
+                .rig
+                .project(&capture.pose, Eye::Right, &capture.object)
+                .expect("in view");
+            l.x += jitter();
+            l.y += jitter();
+            r.x += jitter();
+            r.y = l.y;
+            let range = (capture.object - self.rig.optical_centre(&capture.pose, Eye::Left)).norm();
+            let f = self.rig.intrinsics.focal_px(capture.pose.zoom);
+            let radius_px = f * self.object_radius_m
+                / (range * range - self.object_radius_m.powi(2))
+                    .max(1e-12)
+                    .sqrt();
+            Some(Measurement::from_stereo(
+                &self.rig.intrinsics,
+                capture.pose.zoom,
+                self.rig.baseline_m,
+                l,
+                Some(r),
+                radius_px,
+                1.0,
+            ))
+        } else {
+            None
+        };
+        Ok(Observation {
+            measurement,
+            processing_s: None,
+            stage_times_s: Vec::new(),
+            truth,
+        })
+    }
+}

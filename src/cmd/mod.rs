@@ -1,0 +1,30 @@
+//! One module per subcommand.
+
+pub mod run;
+
+use std::path::PathBuf;
+
+/// A usage error found by the CLI itself (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct InputError(pub String);
+
+/// Scenario file plus `--set` overrides, shared by every command that reads a scenario.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ScenarioArgs {
+    /// Scenario file (TOML).
+    pub scenario: PathBuf,
+    /// Override a scenario key, typed by the schema: `--set axes.pan.kc=0.8`. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ScenarioArgs {
+    pub fn overrides(&self) -> Result<Vec<sim::scenario::Override>, sim::scenario::ScenarioError> {
+        self.set.iter().map(|s| s.parse()).collect()
+    }
+
+    pub fn load(&self) -> Result<sim::scenario::Scenario, sim::scenario::ScenarioError> {
+        sim::scenario::Scenario::load(&self.scenario, &self.overrides()?)
+    }
+}
