@@ -1,0 +1,56 @@
+//! Typed errors of the loop analysis: every user-reachable failure is one of these, never a panic.
+
+use thiserror::Error;
+
+/// Why an analysis request was refused or could not be completed.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum AnalysisError {
+    /// Dead time below zero: a vision system cannot answer before it captures.
+    #[error("delay must be >= 0 s, got {0} s")]
+    NegativeDelay(f64),
+    /// A NaN or infinite number where a finite one is needed.
+    #[error("{what} must be a finite number, got {value}")]
+    NonFinite {
+        /// Which input was bad.
+        what: &'static str,
+        /// The value received.
+        value: f64,
+    },
+    /// Pade order outside the supported 1..=20 (eq. (5) overflows f64 conditioning beyond).
+    #[error("Pade order must be in 1..=20, got {0}")]
+    PadeOrder(usize),
+    /// Axis name that the head does not have.
+    #[error("unknown axis `{0}` (known axes: pan, tilt, zoom)")]
+    UnknownAxis(String),
+    /// A loop structure the linear analysis cannot represent.
+    #[error("loop not covered by the analysis: {0}")]
+    LoopNotCovered(String),
+    /// Any other out-of-range or inconsistent input.
+    #[error("invalid input: {0}")]
+    InvalidInput(String),
+    /// A numerical algorithm failed to converge (reported instead of returning garbage).
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+}
+
+/// Result alias for the analysis modules.
+pub type Result<T> = std::result::Result<T, AnalysisError>;
+
+/// Rejects NaN and infinities with a named error.
+pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(AnalysisError::NonFinite { what, value })
+    }
+}
+
+/// Validates a dead time: finite and non-negative.
+pub(crate) fn check_delay(tau: f64) -> Result<f64> {
+    finite("delay", tau)?;
+    if tau < 0.0 {
+        Err(AnalysisError::NegativeDelay(tau))
+    } else {
+        Ok(tau)
+    }
+}
