@@ -5,9 +5,15 @@
 pub mod error;
 pub mod freq;
 pub mod margins;
+pub mod model;
 pub mod pade;
 pub mod poly;
 pub mod roots1d;
+pub mod sampled;
+pub mod ss;
+pub mod step;
 pub mod tf;
+pub mod zoom_kp;
 
 pub use error::{AnalysisError, Result};
+pub use model::{Axis, Drive, InnerLoop, LoopModel, OuterLaw};

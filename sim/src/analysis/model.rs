@@ -1,0 +1,471 @@
+//! The linear model of one axis loop: inner PI + drive (PT1 or DC motor) closed into Gcl,
+//! and the outer law acting on the delayed camera measurement.
+
+use super::error::{finite, AnalysisError, Result};
+use super::poly::Poly;
+use super::ss::StateSpace;
+use super::tf::Tf;
+use nalgebra::{DMatrix, RowDVector};
+use std::fmt;
+use std::str::FromStr;
+
+/// Head axis an analysis is asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Axis {
+    /// Yaw.
+    Pan,
+    /// Pitch.
+    Tilt,
+    /// Focal length.
+    Zoom,
+}
+
+impl Axis {
+    /// All axes, in display order.
+    pub const ALL: [Axis; 3] = [Axis::Pan, Axis::Tilt, Axis::Zoom];
+
+    /// Lower-case name as used on the command line and in scenario files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::Pan => "pan",
+            Axis::Tilt => "tilt",
+            Axis::Zoom => "zoom",
+        }
+    }
+}
+
+impl fmt::Display for Axis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Axis {
+    type Err = AnalysisError;
+    fn from_str(s: &str) -> Result<Self> {
+        Axis::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| AnalysisError::UnknownAxis(s.to_string()))
+    }
+}
+
+/// Actuator behind the inner PI controller.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Drive {
+    /// The paper's `P(s) = Km / (1 + Tm s)`.
+    Pt1 {
+        /// Gain (output units per controller unit).
+        km: f64,
+        /// Time constant, s.
+        tm_s: f64,
+    },
+    /// Armature-controlled DC motor with gearbox and load-velocity feedback `kv`:
+    /// `L di/dt = V - R i - Ke w_m`, `J dw_m/dt = Kt i - b w_m`, load angle `theta_m / N`,
+    /// `V = Kc (e + (1/Tc) int e) - kv w_load`.
+    DcMotor {
+        /// Armature resistance, ohm.
+        r_ohm: f64,
+        /// Armature inductance, H.
+        l_h: f64,
+        /// Back-EMF constant, V s/rad.
+        ke: f64,
+        /// Torque constant, N m/A.
+        kt: f64,
+        /// Rotor + reflected inertia, kg m^2.
+        j: f64,
+        /// Viscous friction, N m s/rad.
+        b: f64,
+        /// Gear ratio (motor turns per load turn), > 0.
+        n: f64,
+        /// Load-velocity feedback gain, V s/rad.
+        kv: f64,
+    },
+}
+
+/// Inner position loop: PI `Kc (1 + Tc s)/(Tc s)` around the drive.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InnerLoop {
+    /// Proportional gain.
+    pub kc: f64,
+    /// Integral time, s.
+    pub tc_s: f64,
+    /// Actuator.
+    pub drive: Drive,
+}
+
+/// Outer law turning the delayed measurement into the inner setpoint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OuterLaw {
+    /// `u = kp e(t - tau)`: the paper's Fig. 2.
+    Paper {
+        /// Outer gain.
+        kp: f64,
+    },
+    /// `u = y(t_cap) + kp (r - y(t_cap))`: characteristic `1 + (kp - 1) Gcl e^{-s tau}`.
+    LookAt {
+        /// Outer gain.
+        kp: f64,
+    },
+    /// `u = kp e + ki int e` over arriving measurements: `C(s) = kp + ki/s`.
+    Pi {
+        /// Proportional gain.
+        kp: f64,
+        /// Integral gain, 1/s.
+        ki_per_s: f64,
+    },
+}
+
+/// One axis loop. `error_scale` multiplies the measured error (zoom-dependent pixel-to-angle
+/// calibration: `z / z_cal`, or 1 when the current focal length is used).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopModel {
+    /// Inner loop.
+    pub inner: InnerLoop,
+    /// Outer law.
+    pub outer: OuterLaw,
+    /// Factor on the measured error, > 0.
+    pub error_scale: f64,
+}
+
+fn positive(what: &'static str, v: f64) -> Result<f64> {
+    finite(what, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(AnalysisError::InvalidInput(format!(
+            "{what} must be > 0, got {v}"
+        )))
+    }
+}
+
+fn nonneg(what: &'static str, v: f64) -> Result<f64> {
+    finite(what, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(AnalysisError::InvalidInput(format!(
+            "{what} must be >= 0, got {v}"
+        )))
+    }
+}
+
+impl InnerLoop {
+    /// Checks every parameter (finite, physical sign).
+    pub fn validate(&self) -> Result<()> {
+        finite("inner kc", self.kc)?;
+        positive("inner tc_s", self.tc_s)?;
+        match self.drive {
+            Drive::Pt1 { km, tm_s } => {
+                finite("drive km", km)?;
+                positive("drive tm_s", tm_s)?;
+            }
+            Drive::DcMotor {
+                r_ohm,
+                l_h,
+                ke,
+                kt,
+                j,
+                b,
+                n,
+                kv,
+            } => {
+                positive("motor r_ohm", r_ohm)?;
+                positive("motor l_h", l_h)?;
+                nonneg("motor ke", ke)?;
+                positive("motor kt", kt)?;
+                positive("motor j", j)?;
+                nonneg("motor b", b)?;
+                positive("gear ratio n", n)?;
+                finite("velocity feedback kv", kv)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// PI controller `Kc (Tc s + 1)/(Tc s)`.
+    pub fn controller(&self) -> Tf {
+        Tf {
+            num: Poly::from_trusted(vec![self.kc, self.kc * self.tc_s]),
+            den: Poly::from_trusted(vec![0.0, self.tc_s]),
+        }
+    }
+
+    /// Drive from controller output to axis position, velocity feedback already closed.
+    pub fn plant(&self) -> Result<Tf> {
+        match self.drive {
+            Drive::Pt1 { km, tm_s } => Tf::new(
+                Poly::from_trusted(vec![km]),
+                Poly::from_trusted(vec![1.0, tm_s]),
+            ),
+            Drive::DcMotor {
+                r_ohm,
+                l_h,
+                ke,
+                kt,
+                j,
+                b,
+                n,
+                kv,
+            } => {
+                // theta_load / V = Kt / (N s ((L s + R)(J s + b) + Kt Ke))
+                let elec = Poly::from_trusted(vec![r_ohm, l_h]);
+                let mech = Poly::from_trusted(vec![b, j]);
+                let core = elec.mul(&mech).add(&Poly::constant(kt * ke));
+                let pv = Tf::new(
+                    Poly::constant(kt),
+                    core.mul(&Poly::from_trusted(vec![0.0, n])),
+                )?;
+                // V = R e - kv s theta_load  =>  theta = Pv/(1 + kv s Pv) (R e)
+                let vel = Tf::new(Poly::from_trusted(vec![0.0, kv]), Poly::constant(1.0))?;
+                pv.feedback(&vel)
+            }
+        }
+    }
+
+    /// Inner closed loop `Gcl = R P / (1 + R P)` from setpoint to axis position.
+    pub fn closed_loop(&self) -> Result<Tf> {
+        self.validate()?;
+        self.controller().series(&self.plant()?).feedback_unity()
+    }
+
+    /// State-space of Gcl in physical coordinates (better conditioned than a companion form
+    /// when electrical and mechanical time constants differ by decades). States:
+    /// PT1 `[y, int e]`; DC motor `[i, w_m, theta_m, int e]`.
+    pub fn state_space(&self) -> Result<StateSpace> {
+        self.validate()?;
+        let (kc, tc) = (self.kc, self.tc_s);
+        match self.drive {
+            Drive::Pt1 { km, tm_s } => {
+                // y' = (km kc (u - y + xi/tc) - y)/tm, xi' = u - y
+                let a = DMatrix::from_row_slice(
+                    2,
+                    2,
+                    &[-(km * kc + 1.0) / tm_s, km * kc / (tc * tm_s), -1.0, 0.0],
+                );
+                let b = DMatrix::from_row_slice(2, 1, &[km * kc / tm_s, 1.0]);
+                StateSpace::new(
+                    a,
+                    b,
+                    RowDVector::from_row_slice(&[1.0, 0.0]),
+                    RowDVector::zeros(1),
+                )
+            }
+            Drive::DcMotor {
+                r_ohm,
+                l_h,
+                ke,
+                kt,
+                j,
+                b,
+                n,
+                kv,
+            } => {
+                // V = kc (u - th/n + xi/tc) - kv w/n
+                let a = DMatrix::from_row_slice(
+                    4,
+                    4,
+                    &[
+                        -r_ohm / l_h,
+                        -(ke + kv / n) / l_h,
+                        -kc / (n * l_h),
+                        kc / (tc * l_h),
+                        kt / j,
+                        -b / j,
+                        0.0,
+                        0.0,
+                        0.0,
+                        1.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        0.0,
+                        -1.0 / n,
+                        0.0,
+                    ],
+                );
+                let bm = DMatrix::from_row_slice(4, 1, &[kc / l_h, 0.0, 0.0, 1.0]);
+                StateSpace::new(
+                    a,
+                    bm,
+                    RowDVector::from_row_slice(&[0.0, 0.0, 1.0 / n, 0.0]),
+                    RowDVector::zeros(1),
+                )
+            }
+        }
+    }
+}
+
+impl OuterLaw {
+    /// Checks the gains.
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } => {
+                finite("outer kp", kp)?;
+            }
+            OuterLaw::Pi { kp, ki_per_s } => {
+                finite("outer kp", kp)?;
+                finite("outer ki_per_s", ki_per_s)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Short name as in scenario files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            OuterLaw::Paper { .. } => "paper",
+            OuterLaw::LookAt { .. } => "look_at",
+            OuterLaw::Pi { .. } => "pi",
+        }
+    }
+}
+
+impl LoopModel {
+    /// Validated model.
+    pub fn new(inner: InnerLoop, outer: OuterLaw, error_scale: f64) -> Result<Self> {
+        inner.validate()?;
+        outer.validate()?;
+        positive("error scale", error_scale)?;
+        Ok(Self {
+            inner,
+            outer,
+            error_scale,
+        })
+    }
+
+    /// The paper's reference loop: Kc Km = 0.5 (Kc = 0.5, Km = 1), Tc = 0.2 s, Tm = 1 s, kp = 1.
+    pub fn paper_reference() -> Self {
+        Self {
+            inner: InnerLoop {
+                kc: 0.5,
+                tc_s: 0.2,
+                drive: Drive::Pt1 { km: 1.0, tm_s: 1.0 },
+            },
+            outer: OuterLaw::Paper { kp: 1.0 },
+            error_scale: 1.0,
+        }
+    }
+
+    /// Same model with another outer gain `kp` (other parameters unchanged).
+    pub fn with_kp(&self, kp: f64) -> Self {
+        let mut m = self.clone();
+        m.outer = match m.outer {
+            OuterLaw::Paper { .. } => OuterLaw::Paper { kp },
+            OuterLaw::LookAt { .. } => OuterLaw::LookAt { kp },
+            OuterLaw::Pi { ki_per_s, .. } => OuterLaw::Pi { kp, ki_per_s },
+        };
+        m
+    }
+
+    /// Outer feedback path `Cf(s)` acting on the delayed axis position: the open loop is
+    /// `Cf Gcl e^{-s tau}`. Paper `kp s`, look_at `kp s - 1`, PI `(kp + ki/s) s`.
+    pub fn feedback_controller(&self) -> Tf {
+        let s = self.error_scale;
+        match self.outer {
+            OuterLaw::Paper { kp } => Tf::gain(kp * s),
+            OuterLaw::LookAt { kp } => Tf::gain(kp * s - 1.0),
+            OuterLaw::Pi { kp, ki_per_s } => Tf {
+                num: Poly::from_trusted(vec![ki_per_s * s, kp * s]),
+                den: Poly::from_trusted(vec![0.0, 1.0]),
+            },
+        }
+    }
+
+    /// Reference path `Cr(s)` acting on the delayed reference: `y/r = Cr Gcl e^{-s tau} /
+    /// (1 + Cf Gcl e^{-s tau})`.
+    pub fn reference_controller(&self) -> Tf {
+        let s = self.error_scale;
+        match self.outer {
+            OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } => Tf::gain(kp * s),
+            OuterLaw::Pi { .. } => self.feedback_controller(),
+        }
+    }
+
+    /// Delay-free part `G0 = Cf Gcl` of the open loop `L = G0 e^{-s tau}`.
+    pub fn open_loop(&self) -> Result<Tf> {
+        Ok(self
+            .feedback_controller()
+            .series(&self.inner.closed_loop()?))
+    }
+
+    /// DC gain from reference to output of the closed loop (the step's final value):
+    /// `Cr(0) Gcl(0) / (1 + Cf(0) Gcl(0))`, 1 with an integrating outer law.
+    pub fn closed_loop_dc_gain(&self) -> Result<f64> {
+        let gcl0 = self.inner.closed_loop()?.dc_gain();
+        Ok(match self.outer {
+            OuterLaw::Pi { ki_per_s, .. } if ki_per_s != 0.0 => 1.0,
+            _ => {
+                let cr = self.reference_controller().dc_gain();
+                let cf = self.feedback_controller().dc_gain();
+                cr * gcl0 / (1.0 + cf * gcl0)
+            }
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dc_inner() -> InnerLoop {
+        InnerLoop {
+            kc: 8.0,
+            tc_s: 0.3,
+            drive: Drive::DcMotor {
+                r_ohm: 2.0,
+                l_h: 2e-3,
+                ke: 0.05,
+                kt: 0.05,
+                j: 2e-5,
+                b: 1e-5,
+                n: 50.0,
+                kv: 0.5,
+            },
+        }
+    }
+
+    #[test]
+    fn state_space_matches_transfer_function() {
+        for inner in [LoopModel::paper_reference().inner, dc_inner()] {
+            let tf = inner.closed_loop().unwrap();
+            let ss = inner.state_space().unwrap();
+            for w in [0.01, 0.5, 3.0, 40.0, 900.0] {
+                let a = tf.freq(w);
+                let b = ss.freq(0, w).unwrap();
+                assert!(
+                    (a - b).norm() < 1e-9 * (1.0 + a.norm()),
+                    "w={w}: {a} vs {b}"
+                );
+            }
+            assert!((tf.dc_gain() - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn laws_and_axis_names() {
+        let m = LoopModel::paper_reference();
+        assert!((m.closed_loop_dc_gain().unwrap() - 0.5).abs() < 1e-15);
+        let mut la = m.clone();
+        la.outer = OuterLaw::LookAt { kp: 1.0 };
+        // kp = 1 look_at: no feedback at all, u = r
+        assert!(la.open_loop().unwrap().num.is_zero());
+        assert!((la.closed_loop_dc_gain().unwrap() - 1.0).abs() < 1e-15);
+        let mut pi = m.clone();
+        pi.outer = OuterLaw::Pi {
+            kp: 0.5,
+            ki_per_s: 0.2,
+        };
+        assert!(pi.open_loop().unwrap().dc_gain().is_infinite());
+        assert_eq!("tilt".parse::<Axis>().unwrap(), Axis::Tilt);
+        assert_eq!(
+            "roll".parse::<Axis>(),
+            Err(AnalysisError::UnknownAxis("roll".into()))
+        );
+        assert!(LoopModel::new(m.inner, OuterLaw::Paper { kp: f64::NAN }, 1.0).is_err());
+        assert!(LoopModel::new(m.inner, m.outer, 0.0).is_err());
+        let mut bad = m.inner;
+        bad.tc_s = -1.0;
+        assert!(bad.closed_loop().is_err());
+    }
+}

@@ -1,0 +1,219 @@
+//! Sampled-data view of the loop at the camera frame period `T`, matching the simulator's
+//! timing: the camera samples `y(kT)`, the measurement arrives at `kT + tau`, and the inner
+//! setpoint computed from it is held until the next arrival. With `tau = m T + delta`
+//! (`0 <= delta < T`) the input over one frame is `u_{j-m-1}` on `[jT, jT + delta)` and
+//! `u_{j-m}` on `[jT + delta, (j+1)T)`, so
+//! `x_{j+1} = Phi x_j + G1 u_{j-m-1} + G0 u_{j-m}` with `G0 = int_0^{T-delta} e^{As} ds B`,
+//! `G1 = e^{A (T-delta)} int_0^delta e^{As} ds B` (Astrom & Wittenmark, ch. 2).
+//!
+//! The simulator rounds each arrival up to its physics step `dt`, so its stability limit
+//! agrees with [`sampled_delay_margin`] to within `dt`.
+//!
+//! The PI law's integral accumulates `T e_k` at each arrival (`u_k = kp e_k + ki I_k`,
+//! `I_k = I_{k-1} + T e_k`).
+
+use super::error::{check_delay, finite, AnalysisError, Result};
+use super::margins::critical_delay;
+use super::model::{LoopModel, OuterLaw};
+use super::ss::{spectral_radius, zoh};
+use nalgebra::DMatrix;
+
+/// Largest augmented state (`n + controller + m + 1`) the eigenvalue test accepts: beyond it
+/// the delay spans too many frames for a dense eigen-solve per scan step.
+pub const MAX_SAMPLED_STATES: usize = 600;
+
+/// Spectral radius and verdict of the sampled closed loop at one delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledStability {
+    /// Delay, s.
+    pub tau: f64,
+    /// Whole frames of delay `m`.
+    pub frames: usize,
+    /// Fractional part `delta` in s.
+    pub delta_s: f64,
+    /// Largest eigenvalue modulus of the closed-loop transition matrix.
+    pub spectral_radius: f64,
+    /// `spectral_radius < 1`.
+    pub stable: bool,
+}
+
+fn check_period(t: f64) -> Result<f64> {
+    finite("frame period", t)?;
+    if t <= 0.0 {
+        return Err(AnalysisError::InvalidInput(format!(
+            "frame period must be > 0 s, got {t}"
+        )));
+    }
+    Ok(t)
+}
+
+/// Splits `tau = m T + delta`, snapping `delta` within 1e-12 T of a frame boundary to it.
+pub fn split_delay(tau: f64, t: f64) -> (usize, f64) {
+    let q = tau / t;
+    let mut m = q.floor();
+    let mut frac = q - m;
+    if 1.0 - frac < 1e-12 {
+        m += 1.0;
+        frac = 0.0;
+    }
+    (m as usize, frac * t)
+}
+
+/// Closed-loop transition matrix of the state `[x_j, xi_{j-1}, u_{j-1}, ..., u_{j-m-1}]`
+/// (xi: PI integral, present only for the `pi` law) with the reference at zero.
+pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result<DMatrix<f64>> {
+    check_period(t)?;
+    check_delay(tau)?;
+    let ss = model.inner.state_space()?;
+    let n = ss.order();
+    let (m, delta) = split_delay(tau, t);
+    let s = model.error_scale;
+    // controller: u_k = cc xi_{k-1} - g (C x_k);  xi_k = xi_{k-1} - bc (C x_k)
+    let (g, nc, cc, bc) = match model.outer {
+        OuterLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
+        OuterLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
+        OuterLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
+    };
+    let np = m + 1;
+    let dim = n + nc + np;
+    if dim > MAX_SAMPLED_STATES {
+        return Err(AnalysisError::InvalidInput(format!(
+            "delay {tau} s is {m} frames of {t} s: the sampled analysis handles at most {} frames",
+            MAX_SAMPLED_STATES - n - nc - 1
+        )));
+    }
+    let (phi, _) = zoh(&ss.a, &ss.b, t)?;
+    let (phi_a, g0) = zoh(&ss.a, &ss.b, t - delta)?;
+    let (_, gd) = zoh(&ss.a, &ss.b, delta)?;
+    let g1 = &phi_a * gd;
+    // row vector giving u_j from the current augmented state
+    let mut u_row = DMatrix::<f64>::zeros(1, dim);
+    for i in 0..n {
+        u_row[(0, i)] = -g * ss.c[i];
+    }
+    if nc == 1 {
+        u_row[(0, n)] = cc;
+    }
+    let past = |p: usize| n + nc + p; // column of u_{j-1-p}
+    let mut f = DMatrix::<f64>::zeros(dim, dim);
+    // x_{j+1} = Phi x_j + G0 u_{j-m} + G1 u_{j-m-1}
+    f.view_mut((0, 0), (n, n)).copy_from(&phi);
+    for i in 0..n {
+        if m == 0 {
+            for c in 0..dim {
+                f[(i, c)] += g0[(i, 0)] * u_row[(0, c)];
+            }
+        } else {
+            f[(i, past(m - 1))] += g0[(i, 0)];
+        }
+        f[(i, past(m))] += g1[(i, 0)];
+    }
+    if nc == 1 {
+        // xi_j = xi_{j-1} - bc C x_j
+        f[(n, n)] = 1.0;
+        for i in 0..n {
+            f[(n, i)] = -bc * ss.c[i];
+        }
+    }
+    // shift register: new u_{j} then u_{j-1} ... u_{j-m}
+    for c in 0..dim {
+        f[(past(0), c)] = u_row[(0, c)];
+    }
+    for p in 1..np {
+        f[(past(p), past(p - 1))] = 1.0;
+    }
+    Ok(f)
+}
+
+/// Stability of the sampled loop at frame period `t` and delay `tau`.
+pub fn sampled_stability(model: &LoopModel, t: f64, tau: f64) -> Result<SampledStability> {
+    let f = sampled_closed_loop_matrix(model, t, tau)?;
+    let rho = spectral_radius(&f)?;
+    let (frames, delta_s) = split_delay(tau, t);
+    Ok(SampledStability {
+        tau,
+        frames,
+        delta_s,
+        spectral_radius: rho,
+        stable: rho < 1.0,
+    })
+}
+
+/// Smallest delay at which the sampled loop is unstable: scan in steps of `T/20`, then
+/// bisection to 1e-6 s. `Some(0)` if unstable without delay; `None` if still stable at
+/// twice the continuous critical delay plus two frames (or, without a continuous limit, at
+/// the largest delay the eigen-solve accepts).
+pub fn sampled_delay_margin(model: &LoopModel, t: f64) -> Result<Option<f64>> {
+    check_period(t)?;
+    let n_ctrl = usize::from(matches!(model.outer, OuterLaw::Pi { .. }));
+    let max_frames = MAX_SAMPLED_STATES - model.inner.state_space()?.order() - n_ctrl - 2;
+    let cap_frames = max_frames as f64 * t;
+    let cap = match critical_delay(&model.open_loop()?)? {
+        Some(c) => (2.0 * c + 2.0 * t).min(cap_frames),
+        None => cap_frames,
+    };
+    let unstable = |tau: f64| -> Result<bool> { Ok(!sampled_stability(model, t, tau)?.stable) };
+    if unstable(0.0)? {
+        return Ok(Some(0.0));
+    }
+    let step = t / 20.0;
+    let mut k = 1usize;
+    loop {
+        let tau = (k as f64 * step).min(cap);
+        if unstable(tau)? {
+            let (mut a, mut b) = ((k - 1) as f64 * step, tau);
+            while b - a > 1e-7 {
+                let mid = 0.5 * (a + b);
+                if unstable(mid)? {
+                    b = mid;
+                } else {
+                    a = mid;
+                }
+            }
+            return Ok(Some(0.5 * (a + b)));
+        }
+        if tau >= cap {
+            return Ok(None);
+        }
+        k += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_is_exact_at_frame_boundaries() {
+        assert_eq!(split_delay(0.12, 0.04), (3, 0.0));
+        let (m, d) = split_delay(0.13, 0.04);
+        assert_eq!(m, 3);
+        assert!((d - 0.01).abs() < 1e-12);
+        assert_eq!(split_delay(0.0, 0.04), (0, 0.0));
+    }
+
+    #[test]
+    fn limit_is_continuous_at_frame_boundaries() {
+        // the transition matrices just below and at a frame boundary describe the same loop
+        let m = LoopModel::paper_reference();
+        let a = sampled_stability(&m, 0.04, 0.12 - 1e-9)
+            .unwrap()
+            .spectral_radius;
+        let b = sampled_stability(&m, 0.04, 0.12).unwrap().spectral_radius;
+        assert!((a - b).abs() < 1e-6, "{a} vs {b}");
+    }
+
+    #[test]
+    fn sampled_limit_is_below_continuous_and_converges() {
+        let m = LoopModel::paper_reference();
+        let cont = critical_delay(&m.open_loop().unwrap()).unwrap().unwrap();
+        let s40 = sampled_delay_margin(&m, 0.04).unwrap().unwrap();
+        let s20 = sampled_delay_margin(&m, 0.02).unwrap().unwrap();
+        assert!(s40 < s20 && s20 < cont, "{s40} {s20} {cont}");
+        // a ZOH acts like about half a frame of extra delay
+        assert!((cont - s40 - 0.02).abs() < 0.01, "{}", cont - s40);
+        assert!((cont - s20 - 0.01).abs() < 0.005, "{}", cont - s20);
+        assert!(sampled_delay_margin(&m, -1.0).is_err());
+        assert!(sampled_stability(&m, 0.04, -0.1).is_err());
+    }
+}
