@@ -1,6 +1,7 @@
 //! avsim's engine: head axes, outer controllers, dead-time, trajectories, the closed loop,
 //! metrics, output files and plots. The CLI is a thin layer over this crate.
 
+pub mod analysis;
 pub mod axis;
 pub mod delay;
 pub mod engine;

@@ -1,0 +1,19 @@
+//! Frequency-domain and loop analysis of the head's axis loops (the paper's Section 2):
+//! polynomials and transfer functions, Pade approximants of any order, exact-delay margins,
+//! the sampled-data limit at the camera frame rate, step responses and their metrics.
+
+pub mod error;
+pub mod freq;
+pub mod margins;
+pub mod model;
+pub mod pade;
+pub mod poly;
+pub mod roots1d;
+pub mod sampled;
+pub mod ss;
+pub mod step;
+pub mod tf;
+pub mod zoom_kp;
+
+pub use error::{AnalysisError, Result};
+pub use model::{Axis, Drive, InnerLoop, LoopModel, OuterLaw};
