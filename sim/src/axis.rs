@@ -281,7 +281,7 @@ mod tests {
             initial: 0.0,
         };
         let mut axis = AxisModel::new(&cfg);
-        for _ in 0..5000 {
+        for _ in 0..30000 {
             axis.step(0.5, 1e-4);
             assert!(axis.state().current.abs() <= 1.5 + 1e-12);
         }

@@ -33,7 +33,7 @@ pub enum SimError {
     Config(String),
     #[error("vision: {0}")]
     Vision(String),
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         path: PathBuf,
         #[source]

@@ -3,7 +3,7 @@
 //!
 //! Rule (documented in the README): the judged window is the second half of the time after
 //! the first measurement arrived. For the pan and tilt gaze errors `e = target - head`, the
-//! window's mean is removed and the peak deviation `A1`, `A2` of its two halves is taken;
+//! window's least-squares line is removed and the peak deviation `A1`, `A2` of its two halves is taken;
 //! the envelope growth rate is `sigma = ln(A2 / A1) / (window / 2)`. Then, in this order:
 //! * `diverged`: a state left [`crate::engine::DIVERGENCE_LIMIT`] (the run stopped early);
 //! * `lost_target`: more than `lost_fraction` of the frames processed in the window found no
@@ -45,12 +45,22 @@ pub struct Verdict {
     pub lost_fraction: f64,
 }
 
-/// Peak deviations from the window mean in the two halves of `x[a..b]`.
-fn half_amplitudes(x: &[f64]) -> (f64, f64) {
-    let mean = x.iter().sum::<f64>() / x.len() as f64;
+/// Peak deviations from the window's least-squares line in its two halves: the line takes
+/// out a steady tracking lag and a slow drift (a target crossing the view), so what is left
+/// is the oscillation whose envelope decides.
+fn half_amplitudes(t: &[f64], x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let (tm, xm) = (t.iter().sum::<f64>() / n, x.iter().sum::<f64>() / n);
+    let (mut stt, mut stx) = (0.0, 0.0);
+    for (ti, xi) in t.iter().zip(x) {
+        stt += (ti - tm) * (ti - tm);
+        stx += (ti - tm) * (xi - xm);
+    }
+    let slope = if stt > 0.0 { stx / stt } else { 0.0 };
+    let dev = |i: usize| (x[i] - (xm + slope * (t[i] - tm))).abs();
     let mid = x.len() / 2;
-    let peak = |s: &[f64]| s.iter().fold(0.0f64, |m, v| m.max((v - mean).abs()));
-    (peak(&x[..mid]), peak(&x[mid..]))
+    let peak = |r: std::ops::Range<usize>| r.map(dev).fold(0.0f64, f64::max);
+    (peak(0..mid), peak(mid..x.len()))
 }
 
 pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
@@ -78,7 +88,7 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         if e.len() < 4 {
             continue;
         }
-        let (a1, a2) = half_amplitudes(&e);
+        let (a1, a2) = half_amplitudes(&tr.t_s[a..], &e);
         final_amp = final_amp.max(a2);
         if a1.max(a2) < 1e-12 {
             continue; // an axis that does not move says nothing about growth

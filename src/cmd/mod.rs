@@ -28,3 +28,11 @@ impl ScenarioArgs {
         sim::scenario::Scenario::load(&self.scenario, &self.overrides()?)
     }
 }
+
+/// Ends a command's report: a closed pipe (`avsim run ... | head`) is not an error.
+pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> {
+    match result {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}

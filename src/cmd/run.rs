@@ -2,6 +2,7 @@
 
 use super::ScenarioArgs;
 use crate::Failure;
+use std::io::Write;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -23,33 +24,45 @@ pub fn main(args: Args) -> Result<(), Failure> {
     let outcome = sim::engine::run(&scenario, source.as_mut(), &mut writer)?;
     let summary = sim::metrics::summarize(&scenario, &outcome);
     writer.finish(&scenario, &outcome, &summary)?;
-    if args.json {
-        let v = sim::output::summary_json(&scenario, &summary);
-        println!("{}", serde_json::to_string_pretty(&v)?);
-        return Ok(());
-    }
+    let report = if args.json {
+        serde_json::to_string_pretty(&sim::output::summary_json(&scenario, &summary))? + "\n"
+    } else {
+        report(&scenario, source.name(), &summary, &args.out)
+    };
+    super::finish_output(std::io::stdout().lock().write_all(report.as_bytes()))
+}
+
+/// The short human-readable report of a run.
+fn report(
+    scenario: &sim::scenario::Scenario,
+    source: &str,
+    summary: &sim::metrics::Summary,
+    out: &std::path::Path,
+) -> String {
     let opt = |v: Option<f64>, unit: &str| v.map_or("-".to_string(), |v| format!("{v:.3}{unit}"));
-    println!("scenario        {} ({})", scenario.name, source.name());
-    println!(
-        "stable          {} ({:?}, envelope growth {:+.4}/s)",
-        summary.stable, summary.stability.verdict, summary.stability.growth_rate_per_s
-    );
-    println!("rms error       {:.4} deg", summary.rms_error_deg);
-    println!("max error       {:.4} deg", summary.max_error_deg);
-    println!("final error     {:.4} deg", summary.final_error_deg);
-    println!(
-        "overshoot       {} ({})",
-        opt(summary.overshoot_pct, " %"),
-        summary.step_axis
-    );
-    println!("settling (2 %)  {}", opt(summary.settling_time_s, " s"));
-    println!(
-        "frames          {} ({} dropped, {} lost target)",
-        summary.frames, summary.frames_dropped, summary.frames_lost
-    );
+    let mut lines = vec![
+        format!("scenario        {} ({source})", scenario.name),
+        format!(
+            "stable          {} ({:?}, envelope growth {:+.4}/s)",
+            summary.stable, summary.stability.verdict, summary.stability.growth_rate_per_s
+        ),
+        format!("rms error       {:.4} deg", summary.rms_error_deg),
+        format!("max error       {:.4} deg", summary.max_error_deg),
+        format!("final error     {:.4} deg", summary.final_error_deg),
+        format!(
+            "overshoot       {} ({})",
+            opt(summary.overshoot_pct, " %"),
+            summary.step_axis
+        ),
+        format!("settling (2 %)  {}", opt(summary.settling_time_s, " s")),
+        format!(
+            "frames          {} ({} dropped, {} lost target)",
+            summary.frames, summary.frames_dropped, summary.frames_lost
+        ),
+    ];
     if let Some(l) = &summary.latency {
-        println!("latency         p50 {:.4} s, p99 {:.4} s", l.p50_s, l.p99_s);
+        lines.push(format!("latency         p50 {:.4} s, p99 {:.4} s", l.p50_s, l.p99_s));
     }
-    println!("wrote           {}", args.out.display());
-    Ok(())
+    lines.push(format!("wrote           {}", out.display()));
+    lines.join("\n") + "\n"
 }

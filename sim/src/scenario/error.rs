@@ -28,7 +28,7 @@ impl fmt::Display for Origin {
 /// Everything that can be wrong with a scenario.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
-    #[error("{}: cannot read scenario: {source}", path.display())]
+    #[error("{}: cannot read scenario", path.display())]
     Io {
         path: PathBuf,
         #[source]
