@@ -25,6 +25,9 @@ struct Cli {
 enum Command {
     /// Run one scenario in closed loop and write time series, summary and plots.
     Run(cmd::run::Args),
+    /// Sweep scenario keys over a grid (e.g. latency), with the stability boundary, the
+    /// analysis' delay margins and the latency budget.
+    Sweep(cmd::sweep::Args),
 }
 
 /// An error with the exit code it should end the process with.
@@ -43,7 +46,10 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
             || error
                 .downcast_ref::<sim::scenario::ScenarioError>()
                 .is_some()
-            || error.downcast_ref::<cmd::InputError>().is_some();
+            || error.downcast_ref::<cmd::InputError>().is_some()
+            || error
+                .downcast_ref::<sim::sweep::SweepError>()
+                .is_some_and(sim::sweep::SweepError::is_input_error);
         Failure {
             code: if input { 2 } else { 1 },
             error,
@@ -61,6 +67,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cmd::run::main(args),
+        Command::Sweep(args) => cmd::sweep::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,9 +10,11 @@ pub mod metrics;
 pub mod outer;
 pub mod output;
 pub mod plot;
+pub mod point;
 pub mod scenario;
 pub mod source;
 pub mod stability;
+pub mod sweep;
 pub mod trajectory;
 
 use std::path::PathBuf;

@@ -15,6 +15,16 @@
 //! * otherwise `settled` (`A2 <= settle_tol`) or `tracking` (bounded, e.g. a moving target).
 //!
 //! `stable` is true for `settled` and `tracking`.
+//!
+//! The verdict's `growth_per_s` band is deliberately wide (a loop whose envelope changes by
+//! less than 2 %/s is not called unstable on a finite run). Locating the stability *boundary*
+//! needs the sign of the growth rate itself, which the peak-of-halves estimate above cannot
+//! give to better than a few hundredths per second (a half's peak depends on where the
+//! oscillation's phase falls). [`oscillation_growth_rate`] is the estimate used for that
+//! (`avsim sweep --critical`): the least-squares slope of `ln` of the peak-to-peak swings
+//! between successive turning points of the error in the same judged window. A swing is the
+//! difference of two consecutive extrema, so a steady offset or tracking lag cancels exactly,
+//! and every swing enters the fit, not just two peaks.
 
 use crate::engine::RunOutcome;
 use crate::scenario::raw::StabilityFile;
@@ -144,5 +154,176 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         final_amplitude_deg: final_amp.to_degrees(),
         saturated_fraction,
         lost_fraction,
+    }
+}
+
+/// Smallest reversal (as a fraction of the window's range of the error) that counts as a
+/// turning point: it keeps ripple inside a frame (each held setpoint step) from being taken
+/// for a swing of the oscillation.
+pub const TURNING_HYSTERESIS: f64 = 0.05;
+
+/// Fewest swings a growth-rate fit needs; with fewer the oscillation has decayed or never
+/// formed, and the fit would be a line through two points.
+pub const MIN_SWINGS: usize = 4;
+
+/// Envelope growth rate, 1/s, of the oscillation of the pan and tilt errors in the judged
+/// window (the worse axis): slope of `ln(swing)` against time, where a swing is the
+/// peak-to-peak change between successive turning points (see the module docs). `None` when
+/// no axis has [`MIN_SWINGS`] swings larger than `1e-12` rad (settled, or monotonic).
+pub fn oscillation_growth_rate(outcome: &RunOutcome) -> Option<f64> {
+    let tr = &outcome.trace;
+    let n = tr.t_s.len();
+    let start_t = outcome.frames.first_arrival_s.unwrap_or(0.0);
+    let end_t = tr.t_s.last().copied().unwrap_or(0.0);
+    let window_start_t = start_t + 0.5 * (end_t - start_t);
+    let a = tr.t_s.partition_point(|t| *t < window_start_t).min(n);
+    let t = &tr.t_s[a..];
+    let mut worst: Option<f64> = None;
+    for (head, target) in [
+        (&tr.pan_rad, &tr.target_pan_rad),
+        (&tr.tilt_rad, &tr.target_tilt_rad),
+    ] {
+        let e: Vec<f64> = head[a..]
+            .iter()
+            .zip(&target[a..])
+            .map(|(h, t)| t - h)
+            .collect();
+        if let Some(g) = swing_growth(t, &e) {
+            worst = Some(worst.map_or(g, |w: f64| w.max(g)));
+        }
+    }
+    worst
+}
+
+/// Turning points of `x` with a reversal of at least `h`: indices of confirmed extrema. The
+/// window's first sample and the last, still unconfirmed extremum are not turning points.
+fn turning_points(x: &[f64], h: f64) -> Vec<usize> {
+    let mut out = Vec::new();
+    let Some(&first) = x.first() else {
+        return out;
+    };
+    // direction: +1 looking for a maximum, -1 for a minimum, 0 not known yet
+    let mut dir = 0i8;
+    let (mut cand, mut cand_v) = (0usize, first);
+    let (mut lo, mut hi) = ((0usize, first), (0usize, first));
+    for (i, &v) in x.iter().enumerate().skip(1) {
+        match dir {
+            0 => {
+                if v > hi.1 {
+                    hi = (i, v);
+                }
+                if v < lo.1 {
+                    lo = (i, v);
+                }
+                if hi.1 - lo.1 >= h {
+                    // the earlier of the two is where the first swing started (not a turning
+                    // point: the window may have cut it), the later is the candidate
+                    if hi.0 > lo.0 {
+                        dir = 1;
+                        (cand, cand_v) = hi;
+                    } else {
+                        dir = -1;
+                        (cand, cand_v) = lo;
+                    }
+                }
+            }
+            1 => {
+                if v > cand_v {
+                    (cand, cand_v) = (i, v);
+                } else if cand_v - v >= h {
+                    out.push(cand);
+                    dir = -1;
+                    (cand, cand_v) = (i, v);
+                }
+            }
+            _ => {
+                if v < cand_v {
+                    (cand, cand_v) = (i, v);
+                } else if v - cand_v >= h {
+                    out.push(cand);
+                    dir = 1;
+                    (cand, cand_v) = (i, v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Growth rate of the swings of `x(t)`, or `None` with fewer than [`MIN_SWINGS`].
+fn swing_growth(t: &[f64], x: &[f64]) -> Option<f64> {
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(*v), hi.max(*v))
+        });
+    let range = hi - lo;
+    if range.is_nan() || range <= 1e-12 {
+        return None;
+    }
+    let tp = turning_points(x, (TURNING_HYSTERESIS * range).max(1e-12));
+    let pts: Vec<(f64, f64)> = tp
+        .windows(2)
+        .map(|w| (0.5 * (t[w[0]] + t[w[1]]), (x[w[1]] - x[w[0]]).abs()))
+        .filter(|(_, s)| *s > 1e-12)
+        .map(|(tm, s)| (tm, s.ln()))
+        .collect();
+    if pts.len() < MIN_SWINGS {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let tm = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let ym = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let (mut stt, mut sty) = (0.0, 0.0);
+    for (x, y) in &pts {
+        stt += (x - tm) * (x - tm);
+        sty += (x - tm) * (y - ym);
+    }
+    (stt > 0.0).then(|| sty / stt)
+}
+
+#[cfg(test)]
+mod oscillation_tests {
+    use super::*;
+
+    fn damped(sigma: f64, offset: f64) -> (Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..20_000).map(|i| i as f64 * 1e-3).collect();
+        // a frame-rate staircase ripple on top must not create turning points
+        let x = t
+            .iter()
+            .map(|t| {
+                offset
+                    + 0.1 * (sigma * t).exp() * (2.0 * t + 0.3).sin()
+                    + 1e-4 * ((t * 25.0).fract() - 0.5)
+            })
+            .collect();
+        (t, x)
+    }
+
+    #[test]
+    fn recovers_the_envelope_rate_with_its_sign_despite_an_offset() {
+        for sigma in [-0.05, -0.001, 0.001, 0.05] {
+            let (t, x) = damped(sigma, 3.0);
+            let g = swing_growth(&t, &x).unwrap();
+            assert!((g - sigma).abs() < 2e-4, "sigma {sigma}: got {g}");
+            assert_eq!(g > 0.0, sigma > 0.0);
+        }
+    }
+
+    #[test]
+    fn too_few_swings_is_none() {
+        let t: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3).collect();
+        let ramp: Vec<f64> = t.iter().map(|t| 2.0 * t).collect();
+        assert_eq!(swing_growth(&t, &ramp), None);
+        let flat = vec![1.0; t.len()];
+        assert_eq!(swing_growth(&t, &flat), None);
+        let one_swing: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
+        assert_eq!(swing_growth(&t, &one_swing), None);
+    }
+
+    #[test]
+    fn turning_points_ignore_small_reversals() {
+        let x = [0.0, 1.0, 0.95, 1.2, 0.0, -1.0, -0.97, -1.1, 0.5];
+        assert_eq!(turning_points(&x, 0.2), vec![3, 7]);
     }
 }

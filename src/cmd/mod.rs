@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod run;
+pub mod sweep;
 
 use std::path::PathBuf;
 

@@ -1,0 +1,215 @@
+//! The analysis' delay margins of a scenario's loop, drawn on sweep plots and compared with
+//! the simulated stability boundary.
+//!
+//! The linear model is the scenario's axis loop as `sim::analysis` sees it: the inner PI and
+//! the drive (PT1 or DC motor), the outer law and gain, and the pixel-to-angle factor at the
+//! axis' initial zoom. What the linear model leaves out is said in [`DelayMargins::note`]:
+//! output, rate and position limits, a single vision worker (which drops frames, so the loop
+//! is not sampled at the frame rate), zoom moving during the run.
+
+use crate::analysis::margins::critical_delay;
+use crate::analysis::sampled::sampled_delay_margin;
+use crate::analysis::{Drive, InnerLoop, LoopModel, OuterLaw};
+use crate::scenario::{self, AxisName, OuterLawKind, PixelToAngleKind, ProcessingKind, Scenario};
+use serde::Serialize;
+
+/// The two delay margins of one axis loop.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DelayMargins {
+    pub axis: &'static str,
+    /// Camera frame period the sampled view uses, s.
+    pub frame_period_s: f64,
+    /// Largest stable dead-time of the continuous loop with the exact delay `e^{-s tau}`, s
+    /// (`None`: stable for every delay, or the analysis could not be done; see `note`).
+    pub continuous_delay_margin_s: Option<f64>,
+    /// Smallest dead-time at which the loop sampled at the frame rate (measurement held until
+    /// the next arrives) is unstable, s.
+    pub sampled_delay_margin_s: Option<f64>,
+    /// What the linear model leaves out of this scenario, or why a margin is missing.
+    pub note: Option<String>,
+}
+
+/// The analysis model of one axis of a scenario.
+pub fn loop_model(scenario: &Scenario, axis: AxisName) -> Result<LoopModel, String> {
+    let a = scenario.axes.get(axis);
+    let drive = match &a.drive {
+        scenario::Drive::Pt1 { km, tm_s } => Drive::Pt1 {
+            km: *km,
+            tm_s: *tm_s,
+        },
+        scenario::Drive::DcMotor(m) => Drive::DcMotor {
+            r_ohm: m.r_ohm,
+            l_h: m.l_h,
+            ke: m.ke_v_s_rad,
+            kt: m.kt_nm_a,
+            j: m.j_kg_m2,
+            b: m.b_nm_s_rad,
+            n: m.gear_ratio,
+            kv: m.kv,
+        },
+    };
+    let o = &scenario.outer;
+    let outer = match o.law {
+        OuterLawKind::Paper => OuterLaw::Paper { kp: o.kp },
+        OuterLawKind::LookAt => OuterLaw::LookAt { kp: o.kp },
+        OuterLawKind::Pi => OuterLaw::Pi {
+            kp: o.kp,
+            ki_per_s: o.ki_per_s,
+        },
+    };
+    // A calibrated pixel-to-angle gain reads z / z_cal times the true angle at zoom z.
+    let error_scale = match o.pixel_to_angle {
+        PixelToAngleKind::CurrentFocal => 1.0,
+        PixelToAngleKind::Calibrated => scenario.axes.zoom.initial / o.calibration_zoom,
+    };
+    LoopModel::new(
+        InnerLoop {
+            kc: a.kc,
+            tc_s: a.tc_s,
+            drive,
+        },
+        outer,
+        error_scale,
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// Parts of the scenario the linear model leaves out.
+fn caveats(scenario: &Scenario, axis: AxisName) -> Vec<String> {
+    let a = scenario.axes.get(axis);
+    let mut out = Vec::new();
+    let limited = a.u_max.is_finite()
+        || a.rate_max.is_finite()
+        || matches!(&a.drive, scenario::Drive::DcMotor(m) if m.v_max.is_finite() || m.i_max_a.is_finite());
+    if limited {
+        out.push(format!(
+            "{} axis limits are not in the linear model",
+            axis.as_str()
+        ));
+    }
+    if scenario.latency.processing == ProcessingKind::SingleWorker {
+        out.push(
+            "single_worker drops frames once the latency exceeds a frame period; the sampled \
+             margin assumes every frame is processed (pipelined)"
+                .into(),
+        );
+    }
+    if scenario.outer.zoom.mode != crate::scenario::ZoomModeKind::Off
+        && scenario.outer.pixel_to_angle == PixelToAngleKind::Calibrated
+    {
+        out.push("the loop gain changes as the zoom moves; margins are at the initial zoom".into());
+    }
+    out
+}
+
+/// Delay margins of one axis of a scenario. Never fails: what cannot be computed is `None`
+/// with the reason in `note`.
+pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
+    let t = scenario.camera.frame_period_s();
+    let mut notes = caveats(scenario, axis);
+    let (mut continuous, mut sampled) = (None, None);
+    match loop_model(scenario, axis) {
+        Ok(model) => {
+            match model.open_loop().and_then(|g0| critical_delay(&g0)) {
+                Ok(c) => continuous = c,
+                Err(e) => notes.push(format!("continuous margin: {e}")),
+            }
+            match sampled_delay_margin(&model, t) {
+                Ok(s) => sampled = s,
+                Err(e) => notes.push(format!("sampled margin: {e}")),
+            }
+        }
+        Err(e) => notes.push(format!("no linear model: {e}")),
+    }
+    DelayMargins {
+        axis: axis.as_str(),
+        frame_period_s: t,
+        continuous_delay_margin_s: continuous,
+        sampled_delay_margin_s: sampled,
+        note: (!notes.is_empty()).then(|| notes.join("; ")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ScenarioSource;
+    use std::path::Path;
+
+    const PAPER: &str = r#"
+duration_s = 1.0
+[axes.pan]
+kc = 0.5
+tc_s = 0.2
+km = 1.0
+tm_s = 1.0
+[axes.tilt]
+kc = 0.5
+tc_s = 0.2
+km = 1.0
+tm_s = 1.0
+[axes.zoom]
+kc = 0.5
+tc_s = 0.2
+km = 1.0
+tm_s = 1.0
+[outer]
+law = "paper"
+kp = 1.0
+[latency]
+kind = "fixed"
+tau_s = 0.1
+processing = "pipelined"
+[object]
+trajectory = { kind = "static", pan_deg = 10.0, distance_m = 5.0 }
+"#;
+
+    #[test]
+    fn the_paper_scenario_is_the_paper_reference_model() {
+        let s = ScenarioSource::parse(Path::new("paper.toml"), PAPER.into())
+            .unwrap()
+            .build(&[])
+            .unwrap();
+        assert_eq!(
+            loop_model(&s, AxisName::Pan).unwrap(),
+            LoopModel::paper_reference()
+        );
+        let m = delay_margins(&s, AxisName::Pan);
+        assert_eq!(m.note, None);
+        let c = m.continuous_delay_margin_s.unwrap();
+        let d = m.sampled_delay_margin_s.unwrap();
+        // the zero-order hold costs about half a frame of delay (Astrom & Wittenmark)
+        assert!(d < c && (c - d - 0.02).abs() < 0.01, "{c} {d}");
+    }
+
+    #[test]
+    fn calibrated_pixel_gain_scales_with_zoom_and_limits_are_noted() {
+        let text = PAPER
+            .replace(
+                "law = \"paper\"",
+                "law = \"paper\"\npixel_to_angle = \"calibrated\"",
+            )
+            .replace("min = 1.0", "")
+            .replace(
+                "[axes.zoom]\nkc = 0.5",
+                "[axes.zoom]\ninitial = 2.0\nkc = 0.5",
+            )
+            .replace("[axes.pan]\n", "[axes.pan]\nu_max = 3.0\n");
+        let s = ScenarioSource::parse(Path::new("cal.toml"), text)
+            .unwrap()
+            .build(&[])
+            .unwrap();
+        assert_eq!(loop_model(&s, AxisName::Pan).unwrap().error_scale, 2.0);
+        let m = delay_margins(&s, AxisName::Pan);
+        assert!(m.note.unwrap().contains("limits"));
+        // twice the loop gain: a smaller margin than the reference
+        let reference = delay_margins(
+            &ScenarioSource::parse(Path::new("p.toml"), PAPER.into())
+                .unwrap()
+                .build(&[])
+                .unwrap(),
+            AxisName::Pan,
+        );
+        assert!(m.sampled_delay_margin_s.unwrap() < reference.sampled_delay_margin_s.unwrap());
+    }
+}

@@ -1,0 +1,590 @@
+//! Parameter sweeps: one or more scenario files, a grid of `--vary` values over any scenario
+//! key, every point run in parallel, results in a fixed order; optionally the stability
+//! boundary in latency ([`critical`]), the analysis' delay margins ([`margins`]) and the
+//! latency budget.
+//!
+//! Order: files in the order given, then the grid with the first `--vary` outermost. Points
+//! run on a rayon pool and are collected by index, so the order and the numbers do not depend
+//! on the thread count.
+//!
+//! *Lines*: points of the same file that differ only in the plotted key (`latency.tau_s` when
+//! it is varied, else the first `--vary`) form a line: one curve on the plot, one boundary
+//! search, one set of margins.
+
+pub mod critical;
+pub mod margins;
+pub mod report;
+pub mod vary;
+
+use crate::point::{evaluate, PointOutcome};
+use crate::scenario::{AxisName, LatencySource, Override, Scenario, ScenarioError, ScenarioSource};
+use crate::SimError;
+use critical::{Critical, CriticalSpec};
+use margins::DelayMargins;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use toml_edit::Value;
+pub use vary::Vary;
+
+/// The key the boundary search and the margin markers are about.
+pub const LATENCY_KEY: &str = "latency.tau_s";
+
+/// Errors of a sweep.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    #[error("--vary {text}: {message}")]
+    BadVary { text: String, message: String },
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("sweep point {point} ({values}): {source}")]
+    Point {
+        point: usize,
+        values: String,
+        #[source]
+        source: ScenarioError,
+    },
+    #[error("{0}")]
+    Input(String),
+    #[error("latency budget {}: {message}", path.display())]
+    Budget { path: PathBuf, message: String },
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl SweepError {
+    /// Whether the error is the user's input (exit code 2).
+    pub fn is_input_error(&self) -> bool {
+        match self {
+            SweepError::BadVary { .. }
+            | SweepError::Scenario(_)
+            | SweepError::Point { .. }
+            | SweepError::Input(_)
+            | SweepError::Budget { .. } => true,
+            SweepError::Sim(e) => e.is_input_error(),
+            SweepError::Io { .. } => false,
+        }
+    }
+}
+
+/// What to sweep.
+#[derive(Debug, Clone)]
+pub struct SweepSpec {
+    /// Scenario files, each parsed once.
+    pub sources: Vec<ScenarioSource>,
+    /// `--set` overrides applied to every point before the varied values.
+    pub set: Vec<Override>,
+    pub vary: Vec<Vary>,
+    /// Search the stability boundary in `latency.tau_s`.
+    pub critical: Option<CriticalSpec>,
+    /// Axis whose loop the delay margins are computed for.
+    pub axis: AxisName,
+    /// Worker threads (`None`: rayon's default, one per core).
+    pub threads: Option<usize>,
+    /// Latency quantiles of the real pipeline: a `summary.json` written by `avsim run`.
+    /// Without it, each file's scenario is run once as given and its latencies are used.
+    pub budget_from: Option<PathBuf>,
+}
+
+/// One scenario file of the sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScenarioInfo {
+    pub path: PathBuf,
+    pub name: String,
+    /// Hash of the file with the `--set` overrides (not the varied values).
+    pub hash: String,
+}
+
+/// One point's result.
+#[derive(Debug, Clone)]
+pub struct PointResult {
+    pub point: usize,
+    pub scenario: usize,
+    pub line: usize,
+    /// Values of the varied keys, in `--vary` order.
+    pub values: Vec<Value>,
+    /// The run, or the error it stopped with (a run-time failure such as a numerical
+    /// breakdown; bad input ends the whole sweep before anything runs).
+    pub outcome: Result<PointOutcome, String>,
+}
+
+/// One line (see the module docs).
+#[derive(Debug, Clone, Serialize)]
+pub struct Line {
+    pub line: usize,
+    pub scenario: usize,
+    /// The varied keys other than the plotted one, with this line's values.
+    #[serde(serialize_with = "serialize_fixed")]
+    pub fixed: Vec<(String, Value)>,
+    pub margins: DelayMargins,
+    pub critical: Option<Critical>,
+}
+
+fn serialize_fixed<S: serde::Serializer>(
+    fixed: &[(String, Value)],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(fixed.len()))?;
+    for (k, v) in fixed {
+        m.serialize_entry(k, &vary::to_json(v))?;
+    }
+    m.end()
+}
+
+impl Line {
+    /// A short label: the fixed values, or the scenario name when there are none.
+    pub fn label(&self, scenarios: &[ScenarioInfo]) -> String {
+        let fixed: Vec<String> = self
+            .fixed
+            .iter()
+            .map(|(k, v)| format!("{k}={}", vary::display(v)))
+            .collect();
+        let name = &scenarios[self.scenario].name;
+        match (fixed.is_empty(), scenarios.len() > 1) {
+            (true, _) => name.clone(),
+            (false, false) => fixed.join(", "),
+            (false, true) => format!("{name}: {}", fixed.join(", ")),
+        }
+    }
+}
+
+/// The latency budget of one scenario file: the pipeline's latency against the limit.
+#[derive(Debug, Clone, Serialize)]
+pub struct Budget {
+    pub scenario: usize,
+    /// Where the latencies come from (`scenario` run as given, or the summary file).
+    pub latency_from: String,
+    pub latency_p50_s: Option<f64>,
+    pub latency_p99_s: Option<f64>,
+    /// The limit: the simulated boundary when searched, else the sampled-data margin, else
+    /// the continuous one.
+    pub limit_s: Option<f64>,
+    pub limit_from: Option<&'static str>,
+    /// `limit - p50`, `limit - p99`, s: negative means over budget.
+    pub margin_left_p50_s: Option<f64>,
+    pub margin_left_p99_s: Option<f64>,
+    /// `p99 < limit`.
+    pub within_budget: Option<bool>,
+}
+
+/// Everything a sweep produced.
+#[derive(Debug, Clone)]
+pub struct SweepResult {
+    pub scenarios: Vec<ScenarioInfo>,
+    pub vary: Vec<Vary>,
+    /// Index into `vary` of the plotted key, if any key is varied.
+    pub x: Option<usize>,
+    pub points: Vec<PointResult>,
+    pub lines: Vec<Line>,
+    pub budgets: Vec<Budget>,
+}
+
+impl SweepResult {
+    /// `critical_latency_s` of the sweep when it has exactly one line.
+    pub fn critical_latency_s(&self) -> Option<f64> {
+        match self.lines.as_slice() {
+            [line] => line.critical.as_ref().and_then(|c| c.critical_latency_s),
+            _ => None,
+        }
+    }
+}
+
+/// Every combination of the varied values, first key outermost.
+fn grid(vary: &[Vary]) -> Vec<Vec<Value>> {
+    let mut out = vec![Vec::new()];
+    for v in vary {
+        let mut next = Vec::with_capacity(out.len() * v.values.len());
+        for prefix in &out {
+            for value in &v.values {
+                let mut p = prefix.clone();
+                p.push(value.clone());
+                next.push(p);
+            }
+        }
+        out = next;
+    }
+    out
+}
+
+fn describe(vary: &[Vary], values: &[Value]) -> String {
+    if vary.is_empty() {
+        return "no varied keys".into();
+    }
+    vary.iter()
+        .zip(values)
+        .map(|(v, x)| format!("{}={}", v.key, vary::display(x)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn overrides(set: &[Override], vary: &[Vary], values: &[Value]) -> Vec<Override> {
+    let mut o = set.to_vec();
+    o.extend(
+        vary.iter()
+            .zip(values)
+            .map(|(v, x)| Override::new(&v.key, x.clone())),
+    );
+    o
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
+    if threads == Some(0) {
+        return Err(SweepError::Input("--threads must be at least 1".into()));
+    }
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    b.build()
+        .map_err(|e| SweepError::Input(format!("cannot start {threads:?} threads: {e}")))
+}
+
+/// Runs one scenario; run-time failures become the point's error, bad input ends the sweep.
+fn run_one(scenario: &Scenario) -> Result<Result<PointOutcome, String>, SweepError> {
+    match evaluate(scenario) {
+        Ok(o) => Ok(Ok(o)),
+        Err(e) if e.is_input_error() => Err(e.into()),
+        Err(e) => Ok(Err(e.to_string())),
+    }
+}
+
+/// The boundary test of a point; a run that failed (numerically) counts as unstable.
+fn unstable_point(o: &Result<PointOutcome, String>, spec: &CriticalSpec, s: &Scenario) -> bool {
+    match o {
+        Ok(o) => critical::unstable(o, spec.growth_threshold_per_s, s.stability.settle_tol_deg),
+        Err(_) => true,
+    }
+}
+
+/// Runs a sweep.
+pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
+    if spec.sources.is_empty() {
+        return Err(SweepError::Input("no scenario file given".into()));
+    }
+    for (i, v) in spec.vary.iter().enumerate() {
+        if spec.vary[..i].iter().any(|w| w.key == v.key) {
+            return Err(SweepError::Input(format!(
+                "--vary {} is given twice; give all its values in one --vary",
+                v.key
+            )));
+        }
+    }
+    if let Some(c) = &spec.critical {
+        if let Some(t) = c.tol_s {
+            if !(t > 0.0 && t.is_finite()) {
+                return Err(SweepError::Input(format!(
+                    "--tol must be a positive number of seconds, got {t}"
+                )));
+            }
+        }
+        if !(c.max_s > 0.0 && c.max_s.is_finite()) {
+            return Err(SweepError::Input(format!(
+                "--critical-max must be a positive number of seconds, got {}",
+                c.max_s
+            )));
+        }
+        if !c.growth_threshold_per_s.is_finite() {
+            return Err(SweepError::Input(
+                "--growth-threshold must be finite".into(),
+            ));
+        }
+    }
+    let pool = pool(spec.threads)?;
+    let x = spec
+        .vary
+        .iter()
+        .position(|v| v.key == LATENCY_KEY)
+        .or((!spec.vary.is_empty()).then_some(0));
+
+    // Validate everything before running anything: base scenarios, then every point.
+    let mut scenarios = Vec::new();
+    let mut bases = Vec::new();
+    for source in &spec.sources {
+        let base = source.build(&spec.set)?;
+        scenarios.push(ScenarioInfo {
+            path: source.path().to_path_buf(),
+            name: base.name.clone(),
+            hash: base.hash.clone(),
+        });
+        bases.push(base);
+    }
+    let combos = grid(&spec.vary);
+    let mut lines: Vec<(usize, Vec<Value>)> = Vec::new(); // (scenario, values other than x)
+    let mut planned = Vec::new();
+    for (si, source) in spec.sources.iter().enumerate() {
+        for values in &combos {
+            let others: Vec<Value> = values
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| Some(*i) != x)
+                .map(|(_, v)| v.clone())
+                .collect();
+            let line = match lines
+                .iter()
+                .position(|(s, o)| *s == si && same_values(o, &others))
+            {
+                Some(l) => l,
+                None => {
+                    lines.push((si, others));
+                    lines.len() - 1
+                }
+            };
+            let point = planned.len();
+            let scenario = source
+                .build(&overrides(&spec.set, &spec.vary, values))
+                .map_err(|source| SweepError::Point {
+                    point,
+                    values: describe(&spec.vary, values),
+                    source,
+                })?;
+            planned.push((point, si, line, values.clone(), scenario));
+        }
+    }
+    // The fixed keys of each line and its base scenario (margins, boundary search).
+    let other_keys: Vec<&Vary> = spec
+        .vary
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| Some(*i) != x)
+        .map(|(_, v)| v)
+        .collect();
+    let mut line_bases = Vec::new();
+    for (si, others) in &lines {
+        let mut o = spec.set.clone();
+        o.extend(
+            other_keys
+                .iter()
+                .zip(others)
+                .map(|(v, x)| Override::new(&v.key, x.clone())),
+        );
+        let base = spec.sources[*si].build(&o)?;
+        if spec.critical.is_some() && !matches!(base.latency.source, LatencySource::Fixed { .. }) {
+            return Err(SweepError::Input(format!(
+                "--critical searches the boundary in fixed latency (latency.tau_s), but {} has \
+                 another latency.kind; use a scenario with latency.kind = \"fixed\"",
+                spec.sources[*si].path().display()
+            )));
+        }
+        line_bases.push((o, base));
+    }
+    let budget_file = spec
+        .budget_from
+        .as_deref()
+        .map(read_budget_file)
+        .transpose()?;
+
+    let outcomes: Vec<Result<Result<PointOutcome, String>, SweepError>> = pool.install(|| {
+        planned
+            .par_iter()
+            .map(|(_, _, _, _, scenario)| run_one(scenario))
+            .collect()
+    });
+    let mut points = Vec::with_capacity(planned.len());
+    for ((point, si, line, values, _), outcome) in planned.iter().zip(outcomes) {
+        points.push(PointResult {
+            point: *point,
+            scenario: *si,
+            line: *line,
+            values: values.clone(),
+            outcome: outcome?,
+        });
+    }
+
+    // Per line: margins and, when asked, the boundary search (lines in parallel).
+    let x_is_latency = x.is_some_and(|i| spec.vary[i].key == LATENCY_KEY);
+    let line_results: Vec<Result<Line, SweepError>> = pool.install(|| {
+        lines
+            .par_iter()
+            .enumerate()
+            .map(|(li, (si, others))| {
+                let (base_overrides, base) = &line_bases[li];
+                let margins = margins::delay_margins(base, spec.axis);
+                let critical = match &spec.critical {
+                    None => None,
+                    Some(c) => Some(search_line(
+                        &spec.sources[*si],
+                        base_overrides,
+                        base,
+                        c,
+                        x_is_latency.then(|| {
+                            let xi = x.unwrap_or(0);
+                            points
+                                .iter()
+                                .zip(&planned)
+                                .filter(|(p, _)| p.line == li)
+                                .filter_map(|(p, (.., s))| {
+                                    vary::as_f64(&p.values[xi])
+                                        .map(|tau| (tau, unstable_point(&p.outcome, c, s)))
+                                })
+                                .collect()
+                        }),
+                    )?),
+                };
+                Ok(Line {
+                    line: li,
+                    scenario: *si,
+                    fixed: other_keys
+                        .iter()
+                        .zip(others)
+                        .map(|(v, x)| (v.key.clone(), x.clone()))
+                        .collect(),
+                    margins,
+                    critical,
+                })
+            })
+            .collect()
+    });
+    let lines = line_results.into_iter().collect::<Result<Vec<_>, _>>()?;
+
+    let budgets = pool.install(|| {
+        bases
+            .par_iter()
+            .enumerate()
+            .map(|(si, base)| budget(si, base, &lines, budget_file.as_ref(), spec))
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+    Ok(SweepResult {
+        scenarios,
+        vary: spec.vary.clone(),
+        x,
+        points,
+        lines,
+        budgets,
+    })
+}
+
+fn same_values(a: &[Value], b: &[Value]) -> bool {
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .all(|(x, y)| vary::display(x) == vary::display(y))
+}
+
+/// The boundary search of one line: the scan is the line's own sweep points when the sweep
+/// varies the latency, else `0..=max_s` in 24 steps.
+fn search_line(
+    source: &ScenarioSource,
+    base_overrides: &[Override],
+    base: &Scenario,
+    spec: &CriticalSpec,
+    known: Option<Vec<(f64, bool)>>,
+) -> Result<Critical, SweepError> {
+    let probe = |tau: f64| -> Result<bool, SweepError> {
+        let mut o = base_overrides.to_vec();
+        o.push(Override::new(LATENCY_KEY, Value::from(tau)));
+        let s = source.build(&o)?;
+        Ok(unstable_point(&run_one(&s)?, spec, &s))
+    };
+    let known_was_given = known.is_some();
+    let mut scan = match known {
+        Some(k) => k,
+        None => {
+            let taus: Vec<f64> = (0..=24)
+                .map(|i| (spec.max_s * i as f64 / 24.0 * 1e12).round() / 1e12)
+                .collect();
+            taus.par_iter()
+                .map(|t| probe(*t).map(|u| (*t, u)))
+                .collect::<Result<Vec<_>, _>>()?
+        }
+    };
+    scan.sort_by(|a, b| a.0.total_cmp(&b.0));
+    scan.dedup_by(|a, b| a.0 == b.0);
+    let extra_scan = if known_was_given { 0 } else { scan.len() };
+    let mut c = critical::search(&scan, base.dt_s, spec, probe)?;
+    c.extra_runs += extra_scan;
+    Ok(c)
+}
+
+/// Latency quantiles from an `avsim run` summary.json (`latency.p50_s`, `latency.p99_s`).
+fn read_budget_file(path: &Path) -> Result<(Option<f64>, Option<f64>), SweepError> {
+    let bad = |message: String| SweepError::Budget {
+        path: path.to_path_buf(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let lat = v.get("latency").filter(|l| l.is_object()).ok_or_else(|| {
+        bad("has no `latency` object with p50_s and p99_s (write it with `avsim run`)".into())
+    })?;
+    let q = |k: &str| lat.get(k).and_then(serde_json::Value::as_f64);
+    match (q("p50_s"), q("p99_s")) {
+        (Some(a), Some(b)) => Ok((Some(a), Some(b))),
+        _ => Err(bad("`latency` lacks p50_s or p99_s".into())),
+    }
+}
+
+fn budget(
+    si: usize,
+    base: &Scenario,
+    lines: &[Line],
+    file: Option<&(Option<f64>, Option<f64>)>,
+    spec: &SweepSpec,
+) -> Result<Budget, SweepError> {
+    let (latency_from, p50, p99) = match (file, &spec.budget_from) {
+        (Some((a, b)), Some(path)) => (path.display().to_string(), *a, *b),
+        _ => {
+            let o = run_one(base)?;
+            let (a, b) = o
+                .as_ref()
+                .map(|o| (o.metrics.latency_p50_s, o.metrics.latency_p99_s))
+                .unwrap_or((None, None));
+            ("scenario".to_string(), a, b)
+        }
+    };
+    let line = lines.iter().find(|l| l.scenario == si);
+    let critical = line
+        .and_then(|l| l.critical.as_ref())
+        .and_then(|c| c.critical_latency_s);
+    let (limit_s, limit_from) = match (critical, line) {
+        (Some(c), _) => (Some(c), Some("critical_latency_s")),
+        (None, Some(l)) => match (
+            l.margins.sampled_delay_margin_s,
+            l.margins.continuous_delay_margin_s,
+        ) {
+            (Some(s), _) => (Some(s), Some("sampled_delay_margin_s")),
+            (None, Some(c)) => (Some(c), Some("continuous_delay_margin_s")),
+            _ => (None, None),
+        },
+        _ => (None, None),
+    };
+    let left = |p: Option<f64>| limit_s.zip(p).map(|(l, p)| l - p);
+    Ok(Budget {
+        scenario: si,
+        latency_from,
+        latency_p50_s: p50,
+        latency_p99_s: p99,
+        limit_s,
+        limit_from,
+        margin_left_p50_s: left(p50),
+        margin_left_p99_s: left(p99),
+        within_budget: limit_s.zip(p99).map(|(l, p)| p < l),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_order_is_first_key_outermost() {
+        let a: Vary = "a=1,2".parse().unwrap();
+        let b: Vary = "b=x,y,z".parse().unwrap();
+        let g = grid(&[a, b]);
+        let shown: Vec<String> = g
+            .iter()
+            .map(|p| p.iter().map(vary::display).collect::<Vec<_>>().join(""))
+            .collect();
+        assert_eq!(shown, ["1x", "1y", "1z", "2x", "2y", "2z"]);
+        let empty = grid(&[]);
+        assert_eq!(empty.len(), 1);
+        assert!(empty[0].is_empty());
+    }
+}

@@ -1,0 +1,276 @@
+//! Files of a sweep: `sweep.csv` (one row per point), `sweep.json` (everything, including
+//! the boundary, the margins and the latency budget) and `sweep.png`.
+//!
+//! `sweep.csv` columns (a contract: add at the end, never rename): `point,scenario`, one
+//! column per `--vary` key named by the key, then `stable,verdict`, then the metrics of
+//! [`crate::point::METRIC_NAMES`], then `error`. Missing values are empty cells; numbers are
+//! Rust's shortest round-trip form.
+
+use super::{vary, SweepError, SweepResult, LATENCY_KEY};
+use crate::output::write_json;
+use crate::plot::{self, Marker, Panel, Series, PALETTE};
+use crate::point::METRIC_NAMES;
+use serde_json::{json, Value as Json};
+use std::fmt::Write as _;
+use std::path::Path;
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
+    move |source| SweepError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// A CSV cell: quoted when it holds a comma, a quote or a line break.
+fn cell(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
+/// The CSV text.
+pub fn csv(result: &SweepResult) -> String {
+    let mut out = String::from("point,scenario");
+    for v in &result.vary {
+        out.push(',');
+        out.push_str(&cell(&v.key));
+    }
+    out.push_str(",stable,verdict");
+    for m in METRIC_NAMES {
+        out.push(',');
+        out.push_str(m);
+    }
+    out.push_str(",error\n");
+    for p in &result.points {
+        let _ = write!(
+            out,
+            "{},{}",
+            p.point,
+            cell(&result.scenarios[p.scenario].name)
+        );
+        for v in &p.values {
+            out.push(',');
+            out.push_str(&cell(&vary::display(v)));
+        }
+        match &p.outcome {
+            Ok(o) => {
+                let _ = write!(out, ",{},{}", o.stable, o.verdict_name());
+                for v in o.metrics.values() {
+                    out.push(',');
+                    if let Some(v) = v.filter(|v| !v.is_nan()) {
+                        let _ = write!(out, "{v}");
+                    }
+                }
+                out.push_str(",\n");
+            }
+            Err(e) => {
+                out.push_str(",false,error");
+                for _ in METRIC_NAMES {
+                    out.push(',');
+                }
+                let _ = writeln!(out, ",{}", cell(e));
+            }
+        }
+    }
+    out
+}
+
+/// The JSON document (`sweep.json`, and stdout with `--json`).
+pub fn json(result: &SweepResult) -> Json {
+    let points: Vec<Json> = result
+        .points
+        .iter()
+        .map(|p| {
+            let values: serde_json::Map<String, Json> = result
+                .vary
+                .iter()
+                .zip(&p.values)
+                .map(|(v, x)| (v.key.clone(), vary::to_json(x)))
+                .collect();
+            let mut o = json!({
+                "point": p.point,
+                "scenario": result.scenarios[p.scenario].name,
+                "line": p.line,
+                "values": values,
+            });
+            match &p.outcome {
+                Ok(r) => {
+                    o["stable"] = r.stable.into();
+                    o["verdict"] = r.verdict_name().into();
+                    o["metrics"] = serde_json::to_value(&r.metrics).unwrap_or_default();
+                }
+                Err(e) => {
+                    o["stable"] = false.into();
+                    o["verdict"] = "error".into();
+                    o["error"] = e.clone().into();
+                }
+            }
+            o
+        })
+        .collect();
+    let lines: Vec<Json> = result
+        .lines
+        .iter()
+        .map(|l| {
+            let mut v = serde_json::to_value(l).unwrap_or_default();
+            v["label"] = l.label(&result.scenarios).into();
+            v
+        })
+        .collect();
+    let vary: Vec<Json> = result
+        .vary
+        .iter()
+        .map(|v| json!({"key": v.key, "values": v.values.iter().map(vary::to_json).collect::<Vec<_>>()}))
+        .collect();
+    let mut doc = json!({
+        "scenarios": result.scenarios,
+        "vary": vary,
+        "x": result.x.map(|i| result.vary[i].key.clone()),
+        "points": points,
+        "lines": lines,
+        "latency_budget": result.budgets,
+    });
+    // The single-line case, flat: what scripts (and the acceptance test) read.
+    if let [line] = result.lines.as_slice() {
+        doc["margins"] = serde_json::to_value(&line.margins).unwrap_or_default();
+        doc["continuous_delay_margin_s"] = line.margins.continuous_delay_margin_s.into();
+        doc["sampled_delay_margin_s"] = line.margins.sampled_delay_margin_s.into();
+        if let Some(c) = &line.critical {
+            doc["critical"] = serde_json::to_value(c).unwrap_or_default();
+            doc["critical_latency_s"] = c.critical_latency_s.into();
+        }
+    }
+    doc
+}
+
+/// Writes `sweep.csv`, `sweep.json` and (when the plotted key is numeric) `sweep.png` into
+/// `dir`, each replaced whole (written to a temporary name, then renamed).
+pub fn write(dir: &Path, result: &SweepResult) -> Result<(), SweepError> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let path = dir.join("sweep.csv");
+    let tmp = dir.join("sweep.csv.tmp");
+    std::fs::write(&tmp, csv(result)).map_err(io(&tmp))?;
+    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    write_json(&dir.join("sweep.json"), &json(result))?;
+    plot(&dir.join("sweep.png"), result)
+}
+
+/// Latency (or the first varied key) against RMS error, overshoot and swing growth rate, one
+/// curve per line, with the margins, the boundary and the latency budget as markers when the
+/// plotted key is the latency.
+pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
+    let Some(xi) = result.x else {
+        return Ok(());
+    };
+    let xv = &result.vary[xi];
+    if !xv.numeric() {
+        return Ok(());
+    }
+    let is_latency = xv.key == LATENCY_KEY;
+    let labels: Vec<String> = result
+        .lines
+        .iter()
+        .map(|l| l.label(&result.scenarios))
+        .collect();
+    let series = |metric: fn(&crate::point::RunMetrics) -> Option<f64>| -> Vec<Series> {
+        result
+            .lines
+            .iter()
+            .enumerate()
+            .map(|(li, _)| Series {
+                label: &labels[li],
+                points: result
+                    .points
+                    .iter()
+                    .filter(|p| p.line == li)
+                    .filter_map(|p| {
+                        let x = vary::as_f64(&p.values[xi])?;
+                        let y = p.outcome.as_ref().ok().and_then(|o| metric(&o.metrics))?;
+                        Some((x, y))
+                    })
+                    .collect(),
+                color: PALETTE[li % PALETTE.len()],
+            })
+            .collect()
+    };
+    let mut marker_labels: Vec<(String, f64, usize)> = Vec::new();
+    if is_latency {
+        // Markers for at most three lines, or the figure becomes unreadable.
+        for (li, l) in result.lines.iter().enumerate().take(3) {
+            let who = if result.lines.len() > 1 {
+                format!("{}: ", labels[li])
+            } else {
+                String::new()
+            };
+            if let Some(c) = l.margins.continuous_delay_margin_s {
+                marker_labels.push((format!("{who}continuous margin {c:.3} s"), c, 1));
+            }
+            if let Some(s) = l.margins.sampled_delay_margin_s {
+                marker_labels.push((format!("{who}sampled margin {s:.3} s"), s, 3));
+            }
+            if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
+                marker_labels.push((format!("{who}simulated boundary {c:.3} s"), c, 4));
+            }
+        }
+        if let Some(b) = result.budgets.first() {
+            if let Some(p) = b.latency_p50_s {
+                marker_labels.push((format!("pipeline latency p50 {p:.3} s"), p, 2));
+            }
+            if let Some(p) = b.latency_p99_s {
+                marker_labels.push((format!("pipeline latency p99 {p:.3} s"), p, 5));
+            }
+        }
+    }
+    let markers = || -> Vec<Marker> {
+        marker_labels
+            .iter()
+            .map(|(label, x, c)| Marker {
+                label,
+                x: *x,
+                color: PALETTE[*c],
+            })
+            .collect()
+    };
+    let x_label = if is_latency {
+        "latency tau [s]".to_string()
+    } else {
+        xv.key.clone()
+    };
+    let title_budget = match result.budgets.first() {
+        Some(b) if is_latency && b.margin_left_p99_s.is_some() => format!(
+            "RMS tracking error (latency budget: p99 leaves {:.3} s to the limit)",
+            b.margin_left_p99_s.unwrap_or_default()
+        ),
+        _ => "RMS tracking error".to_string(),
+    };
+    let panels = [
+        Panel {
+            title: &title_budget,
+            x_label: &x_label,
+            y_label: "rms error [deg]",
+            log_x: false,
+            series: series(|m| Some(m.rms_error_deg)),
+            markers: markers(),
+        },
+        Panel {
+            title: "Overshoot of the step",
+            x_label: &x_label,
+            y_label: "overshoot [%]",
+            log_x: false,
+            series: series(|m| m.overshoot_pct),
+            markers: markers(),
+        },
+        Panel {
+            title: "Envelope growth rate of the oscillation (> 0: unstable)",
+            x_label: &x_label,
+            y_label: "growth [1/s]",
+            log_x: false,
+            series: series(|m| m.oscillation_growth_per_s),
+            markers: markers(),
+        },
+    ];
+    plot::draw(path, &panels, 1100, 380)?;
+    Ok(())
+}

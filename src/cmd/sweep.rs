@@ -1,0 +1,152 @@
+//! `avsim sweep SCENARIO... --vary KEY=SPEC... [--critical] --out DIR`
+
+use super::finish_output;
+use crate::Failure;
+use sim::scenario::{AxisName, ScenarioSource};
+use sim::sweep::critical::{CriticalSpec, CriticalStatus};
+use sim::sweep::{self, report, SweepSpec, Vary};
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scenario files (TOML); the grid is run for each.
+    #[arg(required = true)]
+    pub scenarios: Vec<PathBuf>,
+    /// Override a scenario key for every point: `--set axes.pan.kc=0.8`. Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// A varied key: `latency.tau_s=0:1.2:0.05` (inclusive range) or `outer.kp=0.5,1,2`
+    /// (list). Several give a grid, the first outermost.
+    #[arg(long = "vary", value_name = "KEY=SPEC")]
+    pub vary: Vec<String>,
+    /// Search the stability boundary in fixed latency (latency.tau_s) by bisection.
+    #[arg(long)]
+    pub critical: bool,
+    /// Bracket width the bisection stops at, s [default: the scenario's dt_s].
+    #[arg(long, value_name = "SECONDS", requires = "critical")]
+    pub tol: Option<f64>,
+    /// Largest latency scanned when latency.tau_s is not varied, s.
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 2.0,
+        requires = "critical"
+    )]
+    pub critical_max: f64,
+    /// Swing growth rate (1/s) above which a run counts as unstable in the boundary search:
+    /// 0 is the sign test; use e.g. 0.02 for a moving target.
+    #[arg(
+        long,
+        value_name = "PER_S",
+        default_value_t = 0.0,
+        requires = "critical"
+    )]
+    pub growth_threshold: f64,
+    /// Axis whose loop the analysis' delay margins are computed for.
+    #[arg(long, default_value = "pan")]
+    pub axis: String,
+    /// Latency quantiles of the real pipeline: a summary.json from `avsim run` (default: each
+    /// scenario run once as given).
+    #[arg(long, value_name = "SUMMARY_JSON")]
+    pub budget: Option<PathBuf>,
+    /// Worker threads [default: one per core].
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output directory (created; sweep.csv, sweep.json and sweep.png in it are replaced).
+    #[arg(long, default_value = "out/sweep")]
+    pub out: PathBuf,
+    /// Print sweep.json on stdout instead of a short report.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn main(args: Args) -> Result<(), Failure> {
+    let set = args
+        .set
+        .iter()
+        .map(|s| s.parse())
+        .collect::<Result<Vec<_>, _>>()?;
+    let vary = args
+        .vary
+        .iter()
+        .map(|s| s.parse::<Vary>())
+        .collect::<Result<Vec<_>, _>>()?;
+    let axis: AxisName = args
+        .axis
+        .parse()
+        .map_err(|e: String| super::InputError(format!("--axis: {e}")))?;
+    let sources = args
+        .scenarios
+        .iter()
+        .map(|p| ScenarioSource::read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let spec = SweepSpec {
+        sources,
+        set,
+        vary,
+        critical: args.critical.then_some(CriticalSpec {
+            tol_s: args.tol,
+            max_s: args.critical_max,
+            growth_threshold_per_s: args.growth_threshold,
+        }),
+        axis,
+        threads: args.threads,
+        budget_from: args.budget.clone(),
+    };
+    let result = sweep::run(&spec)?;
+    report::write(&args.out, &result)?;
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let text = serde_json::to_string_pretty(&report::json(&result))?;
+        return finish_output(writeln!(out, "{text}"));
+    }
+    let stable = result
+        .points
+        .iter()
+        .filter(|p| p.outcome.as_ref().is_ok_and(|o| o.stable))
+        .count();
+    let mut lines = vec![format!(
+        "points          {} ({stable} stable)",
+        result.points.len()
+    )];
+    for l in &result.lines {
+        let label = l.label(&result.scenarios);
+        let m = &l.margins;
+        let s = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4} s"));
+        lines.push(format!(
+            "{label}: margins continuous {}, sampled {} ({} axis)",
+            s(m.continuous_delay_margin_s),
+            s(m.sampled_delay_margin_s),
+            m.axis
+        ));
+        if let Some(c) = &l.critical {
+            lines.push(match c.status {
+                CriticalStatus::Found => format!(
+                    "{label}: critical latency {} (bracket {:?} s, tolerance {} s)",
+                    s(c.critical_latency_s),
+                    c.bracket_s.unwrap_or_default(),
+                    c.tolerance_s
+                ),
+                CriticalStatus::UnstableAtZero => format!("{label}: unstable without latency"),
+                CriticalStatus::StableThroughout => {
+                    format!("{label}: stable up to {} s", c.scanned_to_s)
+                }
+            });
+        }
+    }
+    for b in &result.budgets {
+        let s = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4} s"));
+        lines.push(format!(
+            "{}: latency p50 {}, p99 {} against limit {} ({}): margin left p99 {}",
+            result.scenarios[b.scenario].name,
+            s(b.latency_p50_s),
+            s(b.latency_p99_s),
+            s(b.limit_s),
+            b.limit_from.unwrap_or("none"),
+            s(b.margin_left_p99_s),
+        ));
+    }
+    lines.push(format!("wrote           {}", args.out.display()));
+    finish_output(writeln!(out, "{}", lines.join("\n")))
+}
