@@ -28,6 +28,12 @@ enum Command {
     /// Sweep scenario keys over a grid (e.g. latency), with the stability boundary, the
     /// analysis' delay margins and the latency budget.
     Sweep(cmd::sweep::Args),
+    /// Run a Monte Carlo batch (resumable, shardable) and summarize it.
+    Batch(cmd::batch::Args),
+    /// Combine the shards of one batch into one batch directory.
+    Merge(cmd::merge::Args),
+    /// Benchmarks.
+    Bench(cmd::bench::Args),
 }
 
 /// An error with the exit code it should end the process with.
@@ -49,7 +55,10 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
             || error.downcast_ref::<cmd::InputError>().is_some()
             || error
                 .downcast_ref::<sim::sweep::SweepError>()
-                .is_some_and(sim::sweep::SweepError::is_input_error);
+                .is_some_and(sim::sweep::SweepError::is_input_error)
+            || error
+                .downcast_ref::<sim::batch::BatchError>()
+                .is_some_and(sim::batch::BatchError::is_input_error);
         Failure {
             code: if input { 2 } else { 1 },
             error,
@@ -68,6 +77,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cmd::run::main(args),
         Command::Sweep(args) => cmd::sweep::main(args),
+        Command::Batch(args) => cmd::batch::main(args),
+        Command::Merge(args) => cmd::merge::main(args),
+        Command::Bench(args) => cmd::bench::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,6 +3,7 @@
 
 pub mod analysis;
 pub mod axis;
+pub mod batch;
 pub mod delay;
 pub mod engine;
 pub mod latency;

@@ -1,5 +1,8 @@
 //! One module per subcommand.
 
+pub mod batch;
+pub mod bench;
+pub mod merge;
 pub mod run;
 pub mod sweep;
 

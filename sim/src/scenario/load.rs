@@ -67,14 +67,33 @@ pub struct ScenarioSource {
     spans: ImDocument<String>,
 }
 
-/// One step of a dotted key: `stages[2]` is the table `stages`, element 2.
+/// One step of a dotted key: `stages[2]` is the table `stages`, element 2. A step in double
+/// quotes is one key even with dots in it, as in TOML: `monte_carlo.vary."axes.pan.km".std`.
 fn segments(key: &str) -> Vec<(&str, Option<usize>)> {
-    key.split('.')
-        .map(|seg| match seg.split_once('[') {
+    fn segment(seg: &str) -> (&str, Option<usize>) {
+        let seg = seg.trim();
+        if let Some(inner) = seg.strip_prefix('"').and_then(|s| s.strip_suffix('"')) {
+            return (inner, None);
+        }
+        match seg.split_once('[') {
             Some((name, rest)) => (name, rest.trim_end_matches(']').parse().ok()),
             None => (seg, None),
-        })
-        .collect()
+        }
+    }
+    let mut out = Vec::new();
+    let (mut start, mut quoted) = (0, false);
+    for (i, ch) in key.char_indices() {
+        match ch {
+            '"' => quoted = !quoted,
+            '.' if !quoted => {
+                out.push(segment(&key[start..i]));
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    out.push(segment(&key[start..]));
+    out
 }
 
 impl ScenarioSource {
@@ -113,6 +132,17 @@ impl ScenarioSource {
 
     /// Applies overrides and validates.
     pub fn build(&self, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
+        self.build_with(overrides, true)
+    }
+
+    /// [`Self::build`], optionally without trying every `[monte_carlo]` key on the scenario:
+    /// that check builds the scenario once per key, so a batch does it once, not per run (and
+    /// the check itself builds without it).
+    pub(crate) fn build_with(
+        &self,
+        overrides: &[Override],
+        check_monte_carlo_keys: bool,
+    ) -> Result<Scenario, ScenarioError> {
         let mut doc = self.doc.clone();
         for o in overrides {
             set_path(&mut doc, o)?;
@@ -124,7 +154,7 @@ impl ScenarioSource {
             let message = e.inner().message().trim().to_string();
             self.invalid(overrides, &key, message)
         })?;
-        super::validate::validate(raw, self, overrides)
+        super::validate::validate(raw, self, overrides, check_monte_carlo_keys)
     }
 
     /// An `Invalid` error for `key`, located in the file or attributed to an override.

@@ -38,6 +38,9 @@ pub struct Scenario {
     pub object: Object,
     pub log: raw::LogFile,
     pub stability: raw::StabilityFile,
+    /// The `[monte_carlo]` table, validated (used by `avsim batch`).
+    #[serde(skip)]
+    pub monte_carlo: Option<crate::batch::monte_carlo::MonteCarlo>,
     /// Stable hash of the resolved scenario (file plus overrides), hex.
     pub hash: String,
     /// The resolved scenario in the file's units, defaults filled in, for the record.

@@ -4,6 +4,7 @@
 //! shape of the file; `validate.rs` turns them into a checked [`super::Scenario`] in SI units.
 
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Top level of a scenario file.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -30,6 +31,9 @@ pub struct ScenarioFile {
     pub log: LogFile,
     #[serde(default)]
     pub stability: StabilityFile,
+    /// Distributions for `avsim batch` (ignored by `avsim run`, but checked like the rest).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub monte_carlo: Option<MonteCarloFile>,
 }
 
 mod defaults {
@@ -449,4 +453,48 @@ impl Default for StabilityFile {
             lost_fraction: defaults::lost_fraction(),
         }
     }
+}
+
+/// `[monte_carlo]`: what `avsim batch` draws for each run (see `sim::batch::monte_carlo`).
+///
+/// ```toml
+/// [monte_carlo]
+/// runs = 200                       # default for --runs
+/// [monte_carlo.vary."axes.pan.km"]
+/// dist = "normal"
+/// mean = 1.0
+/// std = 0.1
+/// ```
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloFile {
+    /// Number of runs when `avsim batch` is not given `--runs`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub runs: Option<u64>,
+    /// Give every run its own `seed`, derived from the scenario's seed and the run index
+    /// (pixel noise, random latencies and random-walk trajectories then differ per run).
+    #[serde(default = "defaults::true_")]
+    pub vary_seed: bool,
+    /// Distributions by scenario key, the dotted paths of `--set` (quote them as TOML keys:
+    /// `[monte_carlo.vary."axes.pan.km"]`).
+    #[serde(default)]
+    pub vary: BTreeMap<String, DistFile>,
+}
+
+/// One distribution; `dist` picks which of the other keys apply.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(tag = "dist", rename_all = "snake_case", deny_unknown_fields)]
+pub enum DistFile {
+    /// Uniform on `[min, max)`.
+    Uniform { min: f64, max: f64 },
+    /// Normal with `mean` and standard deviation `std`.
+    Normal { mean: f64, std: f64 },
+    /// `median * exp(sigma * z)`, `z` standard normal (`sigma` is the std of the log).
+    Lognormal { median: f64, sigma: f64 },
+    /// One of `values` (any TOML values), with optional relative `weights`.
+    Choice {
+        values: Vec<toml::Value>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        weights: Option<Vec<f64>>,
+    },
 }

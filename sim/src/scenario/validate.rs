@@ -83,6 +83,7 @@ pub(super) fn validate(
     raw: ScenarioFile,
     source: &ScenarioSource,
     overrides: &[Override],
+    check_monte_carlo_keys: bool,
 ) -> Result<Scenario> {
     let c = Checker { source, overrides };
     let duration_s = c.positive("duration_s", raw.duration_s)?;
@@ -126,6 +127,10 @@ pub(super) fn validate(
             return c.fail(key, format!("must be in [0, 1], got {v}"));
         }
     }
+    let monte_carlo = match &raw.monte_carlo {
+        Some(f) => Some(monte_carlo(&c, f, check_monte_carlo_keys)?),
+        None => None,
+    };
     let name = raw.name.clone().unwrap_or_else(|| {
         source
             .path()
@@ -150,6 +155,7 @@ pub(super) fn validate(
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
+        monte_carlo,
         hash,
         resolved: raw,
         source_path: source.path().to_path_buf(),
@@ -512,5 +518,144 @@ fn trajectory(
             duration_s,
             seed,
         ),
+    })
+}
+
+/// The `[monte_carlo]` table: distribution parameters checked here; each key, when asked,
+/// tried on the scenario with the values its distribution can reach (the ends of a uniform,
+/// the centre of the others, every choice), so that an unknown key or a value the key does
+/// not take is an error now, naming the key, rather than in run 137 of a batch.
+fn monte_carlo(
+    c: &Checker,
+    f: &raw::MonteCarloFile,
+    check_keys: bool,
+) -> Result<crate::batch::monte_carlo::MonteCarlo> {
+    use crate::batch::monte_carlo::{Distribution, MonteCarlo};
+    use raw::DistFile;
+    if f.runs == Some(0) {
+        return c.fail("monte_carlo.runs", "must be >= 1, got 0");
+    }
+    let mut vary = Vec::with_capacity(f.vary.len());
+    for (key, d) in &f.vary {
+        let k = |field: &str| {
+            if field.is_empty() {
+                format!("monte_carlo.vary.\"{key}\"")
+            } else {
+                format!("monte_carlo.vary.\"{key}\".{field}")
+            }
+        };
+        let trimmed = key.trim();
+        if trimmed.is_empty() || trimmed.split('.').any(|s| s.trim().is_empty()) {
+            return c.fail(
+                &k(""),
+                "the key must be a dotted scenario path like axes.pan.km",
+            );
+        }
+        if trimmed == "monte_carlo" || trimmed.starts_with("monte_carlo.") {
+            return c.fail(&k(""), "the Monte Carlo table cannot draw its own keys");
+        }
+        if trimmed == "seed" && f.vary_seed {
+            return c.fail(
+                &k(""),
+                "seed is already derived per run (monte_carlo.vary_seed = true); set \
+                 vary_seed = false to draw it from a distribution",
+            );
+        }
+        let dist = match d {
+            DistFile::Uniform { min, max } => {
+                let min = c.finite(&k("min"), *min)?;
+                let max = c.finite(&k("max"), *max)?;
+                if max < min {
+                    return c.fail(&k("max"), format!("must be >= min ({min}), got {max}"));
+                }
+                Distribution::Uniform { min, max }
+            }
+            DistFile::Normal { mean, std } => Distribution::Normal {
+                mean: c.finite(&k("mean"), *mean)?,
+                std: c.non_negative(&k("std"), *std)?,
+            },
+            DistFile::Lognormal { median, sigma } => Distribution::Lognormal {
+                median: c.positive(&k("median"), *median)?,
+                sigma: c.non_negative(&k("sigma"), *sigma)?,
+            },
+            DistFile::Choice { values, weights } => {
+                if values.is_empty() {
+                    return c.fail(&k("values"), "needs at least one value");
+                }
+                let weights = match weights {
+                    None => vec![1.0; values.len()],
+                    Some(w) => {
+                        if w.len() != values.len() {
+                            return c.fail(
+                                &k("weights"),
+                                format!(
+                                    "has {} weights for {} values; give one per value",
+                                    w.len(),
+                                    values.len()
+                                ),
+                            );
+                        }
+                        for (i, x) in w.iter().enumerate() {
+                            c.non_negative(&format!("{}[{i}]", k("weights")), *x)?;
+                        }
+                        if w.iter().sum::<f64>() <= 0.0 {
+                            return c.fail(&k("weights"), "must not all be zero");
+                        }
+                        w.clone()
+                    }
+                };
+                let mut converted = Vec::with_capacity(values.len());
+                for (i, v) in values.iter().enumerate() {
+                    // toml::Value displays as TOML text, which toml_edit reads back.
+                    match v.to_string().parse::<toml_edit::Value>().ok() {
+                        Some(v) => converted.push(v),
+                        None => {
+                            return c.fail(
+                                &format!("{}[{i}]", k("values")),
+                                "is not a value a scenario key can take",
+                            )
+                        }
+                    }
+                }
+                let cumulative = weights
+                    .iter()
+                    .scan(0.0, |acc, w| {
+                        *acc += w;
+                        Some(*acc)
+                    })
+                    .collect();
+                Distribution::Choice {
+                    values: converted,
+                    cumulative,
+                }
+            }
+        };
+        if check_keys {
+            for probe in dist.probes() {
+                let mut o = c.overrides.to_vec();
+                o.push(Override::new(trimmed, probe.clone()));
+                if let Err(e) = c.source.build_with(&o, false) {
+                    let why = match &e {
+                        ScenarioError::Invalid { key, message, .. } => {
+                            format!("`{key}` {message}")
+                        }
+                        ScenarioError::BadOverride { message, .. } => message.clone(),
+                        other => other.to_string(),
+                    };
+                    return c.fail(
+                        &k(""),
+                        format!(
+                            "cannot be drawn for this scenario: with {trimmed} = {probe}: {why}"
+                        ),
+                    );
+                }
+            }
+        }
+        vary.push((trimmed.to_string(), dist));
+    }
+    Ok(MonteCarlo {
+        runs: f.runs,
+        vary_seed: f.vary_seed,
+        vary,
     })
 }

@@ -1,0 +1,384 @@
+//! Monte Carlo batches: N runs of one scenario with values drawn from its `[monte_carlo]`
+//! table ([`monte_carlo`]), run in parallel, each finished run appended to `runs.jsonl`
+//! ([`journal`]), resumable after a kill, sliceable into shards for a cluster ([`shard`]) and
+//! merged back ([`merge`]); `summary.json` and histograms at the end ([`report`]).
+//!
+//! A batch directory holds:
+//! * `batch.json`: the manifest (scenario name and hash, `--set` overrides, run count, shard
+//!   and its run range). A batch started again in the same directory must match it, so a
+//!   resume or a merge never mixes runs of different scenarios;
+//! * `runs.jsonl`: one line per finished run (see [`journal::RunRecord`]), in run order once
+//!   the batch is complete;
+//! * `summary.json` and `histograms.png` once the batch is complete.
+//!
+//! Results depend only on the scenario (with `--set`), the run count and the run indices: a
+//! run's draws and seed come from the scenario seed and its index ([`monte_carlo`]), runs
+//! share no state, and files are written in run order. So `--threads 1`, `--threads 8`, four
+//! shards merged, and a batch killed and resumed all give the same `runs.jsonl`, byte for byte.
+//!
+//! Nothing is written until the input is checked: a bad scenario, shard or directory leaves
+//! the directory as it was.
+
+pub mod journal;
+pub mod merge;
+pub mod monte_carlo;
+pub mod report;
+pub mod shard;
+pub mod stats;
+
+use crate::point::evaluate;
+use crate::scenario::{Override, Scenario, ScenarioError, ScenarioSource};
+use crate::SimError;
+use journal::{Journal, RunRecord};
+use monte_carlo::{run_seed, MonteCarlo};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use shard::Shard;
+use std::path::{Path, PathBuf};
+use toml_edit::Value;
+
+/// Errors of a batch or a merge.
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("--shard {text}: {message}")]
+    BadShard { text: String, message: String },
+    #[error("{0}")]
+    Input(String),
+    /// The directory holds a batch that is not this one.
+    #[error("{}: {message}; nothing was changed (use another --out, or remove the directory to start over)", dir.display())]
+    Mismatch { dir: PathBuf, message: String },
+    #[error("{}:{line}: {message}; nothing was changed (move the file away to start over)", path.display())]
+    Corrupt {
+        path: PathBuf,
+        line: usize,
+        message: String,
+    },
+    #[error("merge: {0}")]
+    Merge(String),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl BatchError {
+    /// Whether the error is the user's input (exit code 2).
+    pub fn is_input_error(&self) -> bool {
+        match self {
+            BatchError::Sim(e) => e.is_input_error(),
+            BatchError::Io { .. } => false,
+            _ => true,
+        }
+    }
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> BatchError + '_ {
+    move |source| BatchError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Version of the directory layout in `batch.json`.
+pub const FORMAT: u32 = 1;
+
+/// `batch.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: u32,
+    pub scenario_name: String,
+    /// Hash of the scenario with its `--set` overrides (and its `[monte_carlo]` table).
+    pub scenario_hash: String,
+    pub scenario_path: PathBuf,
+    pub set: Vec<String>,
+    pub seed: u64,
+    /// Runs of the whole batch (all shards).
+    pub runs: u64,
+    pub shard: Shard,
+    /// This directory's runs: `first_run..end_run`.
+    pub first_run: u64,
+    pub end_run: u64,
+    /// Directories a merged batch was made from.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub merged_from: Vec<PathBuf>,
+    pub avsim_version: String,
+}
+
+impl Manifest {
+    /// Reads `dir/batch.json` if it exists.
+    pub fn read(dir: &Path) -> Result<Option<Self>, BatchError> {
+        let path = dir.join("batch.json");
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io(&path)(e)),
+        };
+        serde_json::from_str(&text)
+            .map(Some)
+            .map_err(|e| BatchError::Corrupt {
+                path,
+                line: e.line(),
+                message: format!("is not a batch manifest: {e}"),
+            })
+    }
+
+    /// Writes `dir/batch.json` atomically.
+    pub fn write(&self, dir: &Path) -> Result<(), BatchError> {
+        let v = serde_json::to_value(self).unwrap_or_default();
+        crate::output::write_json(&dir.join("batch.json"), &v)?;
+        Ok(())
+    }
+
+    /// Why `self` (found in `dir`) is not the batch `want`, if it is not.
+    fn mismatch(&self, want: &Manifest) -> Option<String> {
+        if self.format != want.format {
+            return Some(format!(
+                "batch.json has format {}, this avsim writes {}",
+                self.format, want.format
+            ));
+        }
+        if self.scenario_hash != want.scenario_hash {
+            return Some(format!(
+                "it holds a batch of another scenario ({} hash {}, here {} hash {})",
+                self.scenario_name, self.scenario_hash, want.scenario_name, want.scenario_hash
+            ));
+        }
+        if self.runs != want.runs {
+            return Some(format!(
+                "it holds a batch of {} runs, not {}",
+                self.runs, want.runs
+            ));
+        }
+        if self.shard != want.shard {
+            return Some(format!("it holds shard {}, not {}", self.shard, want.shard));
+        }
+        None
+    }
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct BatchSpec {
+    pub source: ScenarioSource,
+    /// `--set` overrides, applied before the drawn values.
+    pub set: Vec<Override>,
+    /// Total runs (`None`: the scenario's `monte_carlo.runs`).
+    pub runs: Option<u64>,
+    pub shard: Shard,
+    /// Worker threads (`None`: one per core).
+    pub threads: Option<usize>,
+    pub out: PathBuf,
+    /// Write `histograms.png`.
+    pub plots: bool,
+}
+
+/// Receives progress; called from worker threads.
+pub trait Progress: Sync {
+    /// `total` runs in this shard, `done` of them already finished before this start.
+    fn start(&self, _total: u64, _done: u64) {}
+    fn advance(&self) {}
+    fn finish(&self) {}
+}
+
+/// No progress reporting.
+impl Progress for () {}
+
+/// What a finished batch reports.
+#[derive(Debug, Clone)]
+pub struct BatchReport {
+    pub manifest: Manifest,
+    /// Runs found finished in `runs.jsonl` when the batch started.
+    pub resumed: u64,
+    /// Runs made by this call.
+    pub ran: u64,
+    /// A torn last line was cut off `runs.jsonl`.
+    pub cut_torn_line: bool,
+    pub summary: serde_json::Value,
+}
+
+/// A batch checked and ready to run: nothing has been written yet.
+pub struct Plan {
+    pub spec: BatchSpec,
+    pub base: Scenario,
+    pub mc: MonteCarlo,
+    pub manifest: Manifest,
+}
+
+impl Plan {
+    /// Checks the scenario, the run count and the output directory, writing nothing.
+    pub fn new(spec: BatchSpec) -> Result<Self, BatchError> {
+        let base = spec.source.build(&spec.set)?;
+        // A source the build cannot make (e.g. a renderer not in this build) fails every run:
+        // say so now.
+        crate::make_source(&base)?;
+        let mc = base.monte_carlo.clone().unwrap_or(MonteCarlo {
+            runs: None,
+            vary_seed: true,
+            vary: Vec::new(),
+        });
+        let runs = spec.runs.or(mc.runs).ok_or_else(|| {
+            BatchError::Input(format!(
+                "give --runs N (or monte_carlo.runs in {})",
+                spec.source.path().display()
+            ))
+        })?;
+        if runs == 0 {
+            return Err(BatchError::Input("--runs must be at least 1".into()));
+        }
+        if spec.threads == Some(0) {
+            return Err(BatchError::Input("--threads must be at least 1".into()));
+        }
+        let range = spec.shard.range(runs);
+        let manifest = Manifest {
+            format: FORMAT,
+            scenario_name: base.name.clone(),
+            scenario_hash: base.hash.clone(),
+            scenario_path: spec.source.path().to_path_buf(),
+            set: spec.set.iter().map(|o| o.text.clone()).collect(),
+            seed: base.seed,
+            runs,
+            shard: spec.shard,
+            first_run: range.start,
+            end_run: range.end,
+            merged_from: Vec::new(),
+            avsim_version: env!("CARGO_PKG_VERSION").to_string(),
+        };
+        check_dir(&spec.out, &manifest)?;
+        Ok(Self {
+            spec,
+            base,
+            mc,
+            manifest,
+        })
+    }
+
+    /// The record of run `run`.
+    pub fn run_one(&self, run: u64) -> RunRecord {
+        let seed = if self.mc.vary_seed {
+            run_seed(self.base.seed, run)
+        } else {
+            self.base.seed
+        };
+        let draws = self.mc.draw(self.base.seed, run);
+        let mut overrides = self.spec.set.clone();
+        overrides.extend(draws.iter().map(|(k, v)| Override::new(k, v.clone())));
+        if self.mc.vary_seed {
+            // run_seed is below 2^63, so it is a valid TOML integer
+            overrides.push(Override::new("seed", Value::from(seed as i64)));
+        }
+        let values = draws
+            .iter()
+            .map(|(k, v)| (k.clone(), crate::sweep::vary::to_json(v)))
+            .collect();
+        let (stable, verdict, metrics, error) = match self.spec.source.build_with(&overrides, false)
+        {
+            // drawn values the scenario does not accept (e.g. a normal's tail below 0)
+            Err(e) => (false, "invalid".to_string(), None, Some(e.to_string())),
+            Ok(s) => match evaluate(&s) {
+                Ok(p) => (
+                    p.stable,
+                    p.verdict_name().to_string(),
+                    Some(p.metrics),
+                    None,
+                ),
+                Err(e) => (false, "error".to_string(), None, Some(e.to_string())),
+            },
+        };
+        RunRecord {
+            run,
+            seed,
+            values,
+            stable,
+            verdict,
+            metrics,
+            error,
+        }
+    }
+}
+
+/// Refuses a directory that holds another batch or files that are not a batch's.
+fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
+    match Manifest::read(dir)? {
+        Some(found) => {
+            if let Some(message) = found.mismatch(want) {
+                return Err(BatchError::Mismatch {
+                    dir: dir.to_path_buf(),
+                    message,
+                });
+            }
+        }
+        None => {
+            if dir.join("runs.jsonl").exists() {
+                return Err(BatchError::Mismatch {
+                    dir: dir.to_path_buf(),
+                    message: "it has a runs.jsonl but no batch.json, so the runs cannot be \
+                              checked against this scenario"
+                        .into(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
+    let mut b = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = threads {
+        b = b.num_threads(n);
+    }
+    b.build()
+        .map_err(|e| BatchError::Input(format!("cannot start {threads:?} threads: {e}")))
+}
+
+/// Runs (or resumes) a batch.
+pub fn run(spec: BatchSpec, progress: &dyn Progress) -> Result<BatchReport, BatchError> {
+    let plan = Plan::new(spec)?;
+    run_plan(&plan, progress)
+}
+
+/// Runs a checked plan.
+pub fn run_plan(plan: &Plan, progress: &dyn Progress) -> Result<BatchReport, BatchError> {
+    let dir = &plan.spec.out;
+    let m = &plan.manifest;
+    let range = m.first_run..m.end_run;
+    let journal_path = dir.join("runs.jsonl");
+    // Read (and check) what is there before writing anything.
+    let found = journal::read(&journal_path, Some(&range))?;
+    let pool = pool(plan.spec.threads)?;
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    if Manifest::read(dir)?.is_none() {
+        m.write(dir)?;
+    }
+    journal::truncate_torn(&journal_path, &found)?;
+    let done: std::collections::HashSet<u64> = found.entries.iter().map(|e| e.record.run).collect();
+    let todo: Vec<u64> = range.clone().filter(|r| !done.contains(r)).collect();
+    progress.start(range.end - range.start, done.len() as u64);
+    let journal = Journal::open(&journal_path)?;
+    pool.install(|| {
+        todo.par_iter().try_for_each(|run| {
+            let record = plan.run_one(*run);
+            journal.append(&record)?;
+            progress.advance();
+            Ok::<(), BatchError>(())
+        })
+    })?;
+    drop(journal);
+    progress.finish();
+    let mut entries = journal::read(&journal_path, Some(&range))?.entries;
+    journal::write_sorted(&journal_path, &mut entries)?;
+    let summary = report::summary(m, &entries);
+    report::write(dir, &summary, &entries, plan.spec.plots)?;
+    Ok(BatchReport {
+        manifest: m.clone(),
+        resumed: done.len() as u64,
+        ran: todo.len() as u64,
+        cut_torn_line: found.torn_bytes > 0,
+        summary,
+    })
+}

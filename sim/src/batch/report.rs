@@ -1,0 +1,207 @@
+//! `summary.json` and `histograms.png` of a batch.
+//!
+//! `summary.json`: `runs` (expected, finished, valid, invalid, failed), `fractions` (stable,
+//! lost_target, any_frame_lost, diverged: count, n, fraction, Wilson `ci95`) over the valid
+//! runs, `verdicts` (count per verdict), `metrics` (per metric of
+//! [`crate::point::METRIC_NAMES`]: n, mean, std, min, max, p05..p95, Student-t `mean_ci95`)
+//! and `values` (the same for each numeric drawn key). See [`super::stats`] for the methods.
+
+use super::journal::Entry;
+use super::stats::{Fraction, MetricStats, CONFIDENCE};
+use super::{BatchError, Manifest};
+use crate::plot::{self, Panel, Series, PALETTE};
+use crate::point::METRIC_NAMES;
+use serde_json::{json, Value as Json};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// The summary of the runs in `entries`.
+pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
+    let valid: Vec<&Entry> = entries
+        .iter()
+        .filter(|e| e.record.metrics.is_some())
+        .collect();
+    let count = |f: &dyn Fn(&Entry) -> bool| valid.iter().filter(|e| f(e)).count();
+    let n = valid.len();
+    let fraction = |f: &dyn Fn(&Entry) -> bool| Fraction::of(count(f), n);
+    let mut verdicts: BTreeMap<String, usize> = BTreeMap::new();
+    for e in entries {
+        *verdicts.entry(e.record.verdict.clone()).or_default() += 1;
+    }
+    let metrics: serde_json::Map<String, Json> = METRIC_NAMES
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let s = MetricStats::of(
+                valid
+                    .iter()
+                    .filter_map(|e| e.record.metrics.as_ref().and_then(|m| m.values()[i])),
+            );
+            (
+                name.to_string(),
+                serde_json::to_value(s).unwrap_or_default(),
+            )
+        })
+        .collect();
+    let mut keys: Vec<&String> = entries
+        .iter()
+        .flat_map(|e| e.record.values.keys())
+        .collect();
+    keys.sort();
+    keys.dedup();
+    let values: serde_json::Map<String, Json> = keys
+        .into_iter()
+        .filter_map(|k| {
+            let xs: Vec<f64> = entries
+                .iter()
+                .filter_map(|e| e.record.values.get(k).and_then(Json::as_f64))
+                .collect();
+            let s = MetricStats::of(xs)?;
+            Some((k.clone(), serde_json::to_value(s).unwrap_or_default()))
+        })
+        .collect();
+    let invalid = entries
+        .iter()
+        .filter(|e| e.record.verdict == "invalid")
+        .count();
+    json!({
+        "scenario_name": manifest.scenario_name,
+        "scenario_hash": manifest.scenario_hash,
+        "shard": manifest.shard,
+        "runs": {
+            "expected": manifest.end_run - manifest.first_run,
+            "finished": entries.len(),
+            "valid": n,
+            "invalid": invalid,
+            "failed": entries.len() - n - invalid,
+        },
+        "intervals": {
+            "confidence": CONFIDENCE,
+            "mean": "student_t",
+            "fraction": "wilson",
+            "quantiles": "linear interpolation (type 7)",
+        },
+        "fractions": {
+            "stable": fraction(&|e| e.record.stable),
+            "lost_target": fraction(&|e| e.record.verdict == "lost_target"),
+            "any_frame_lost": fraction(&|e| e.record.metrics.as_ref().is_some_and(|m| m.frames_lost > 0)),
+            "diverged": fraction(&|e| e.record.verdict == "diverged"),
+        },
+        "verdicts": verdicts,
+        "metrics": metrics,
+        "values": values,
+    })
+}
+
+/// Histogram of `xs` as a staircase outline (plots draw lines).
+fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
+    let xs: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    if xs.is_empty() {
+        return Vec::new();
+    }
+    let (lo, hi) = xs
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(*x), b.max(*x))
+        });
+    let bins = ((xs.len() as f64).sqrt().ceil() as usize).clamp(5, 40);
+    let width = if hi > lo {
+        (hi - lo) / bins as f64
+    } else {
+        lo.abs().max(1.0) * 1e-3
+    };
+    let mut counts = vec![0u32; bins];
+    for x in &xs {
+        let i = (((x - lo) / width) as usize).min(bins - 1);
+        counts[i] += 1;
+    }
+    let mut pts = vec![(lo, 0.0)];
+    for (i, c) in counts.iter().enumerate() {
+        let a = lo + i as f64 * width;
+        pts.push((a, f64::from(*c)));
+        pts.push((a + width, f64::from(*c)));
+    }
+    pts.push((lo + bins as f64 * width, 0.0));
+    pts
+}
+
+/// Writes `summary.json` and, when asked, `histograms.png` (key metrics, then each numeric
+/// drawn value).
+pub fn write(dir: &Path, summary: &Json, entries: &[Entry], plots: bool) -> Result<(), BatchError> {
+    crate::output::write_json(&dir.join("summary.json"), summary)?;
+    if !plots || entries.is_empty() {
+        return Ok(());
+    }
+    let metric = |name: &str| -> Vec<f64> {
+        let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
+        entries
+            .iter()
+            .filter_map(|e| e.record.metrics.as_ref().and_then(|m| m.values()[i]))
+            .collect()
+    };
+    let mut data: Vec<(String, String, Vec<f64>)> = [
+        ("rms_error_deg", "RMS tracking error [deg]"),
+        ("max_error_deg", "max tracking error [deg]"),
+        ("overshoot_pct", "overshoot [%]"),
+        ("settling_time_s", "settling time [s]"),
+    ]
+    .iter()
+    .map(|(k, label)| (k.to_string(), label.to_string(), metric(k)))
+    .collect();
+    let mut keys: Vec<&String> = entries
+        .iter()
+        .flat_map(|e| e.record.values.keys())
+        .collect();
+    keys.sort();
+    keys.dedup();
+    for k in keys.into_iter().take(6) {
+        let xs: Vec<f64> = entries
+            .iter()
+            .filter_map(|e| e.record.values.get(k).and_then(Json::as_f64))
+            .collect();
+        if !xs.is_empty() {
+            data.push((k.clone(), format!("drawn {k}"), xs));
+        }
+    }
+    let titles: Vec<String> = data
+        .iter()
+        .map(|(k, _, xs)| format!("{k} ({} runs)", xs.len()))
+        .collect();
+    let panels: Vec<Panel> = data
+        .iter()
+        .zip(&titles)
+        .enumerate()
+        .map(|(i, ((_, label, xs), title))| Panel {
+            title,
+            x_label: label,
+            y_label: "runs",
+            log_x: false,
+            series: vec![Series {
+                label: "count",
+                points: histogram(xs),
+                color: PALETTE[i % PALETTE.len()],
+            }],
+            markers: vec![],
+        })
+        .collect();
+    plot::draw(&dir.join("histograms.png"), &panels, 900, 260)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_counts_every_value() {
+        let xs: Vec<f64> = (0..100).map(|i| f64::from(i) * 0.1).collect();
+        let h = histogram(&xs);
+        // the outline's plateaus add up to the number of values
+        let total: f64 = h.iter().skip(1).step_by(2).map(|p| p.1).sum();
+        assert_eq!(total, 100.0);
+        assert_eq!(h.first().unwrap().1, 0.0);
+        assert!(histogram(&[]).is_empty());
+        let same = histogram(&[2.0, 2.0, 2.0]);
+        assert_eq!(same.iter().map(|p| p.1).fold(0.0, f64::max), 3.0);
+    }
+}
