@@ -11,7 +11,8 @@
 //! * `growing_oscillation`: `sigma > growth_per_s` and `A2 > settle_tol`;
 //! * `limit_cycle`: a sustained deviation `A2 > settle_tol` (not decaying by more than
 //!   `growth_per_s`) while some axis limit was active in more than `saturation_fraction` of
-//!   the window;
+//!   the window, or while the target swung out of view in more than 5 % of its frames (the
+//!   field of view is the limit then);
 //! * otherwise `settled` (`A2 <= settle_tol`) or `tracking` (bounded, e.g. a moving target).
 //!
 //! `stable` is true for `settled` and `tracking`.
@@ -62,6 +63,10 @@ fn half_amplitudes(t: &[f64], x: &[f64]) -> (f64, f64) {
     let peak = |r: std::ops::Range<usize>| r.map(dev).fold(0.0f64, f64::max);
     (peak(0..mid), peak(mid..x.len()))
 }
+
+/// Fraction of lost frames above which a sustained oscillation is taken to be bounded by the
+/// field of view (the target swings out of the image and back), i.e. a limit cycle.
+pub const INTERMITTENT_LOSS: f64 = 0.05;
 
 pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     let tr = &outcome.trace;
@@ -129,7 +134,7 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         VerdictKind::GrowingOscillation
     } else if final_amp > tol
         && growth > -rules.growth_per_s
-        && saturated_fraction > rules.saturation_fraction
+        && (saturated_fraction > rules.saturation_fraction || lost_fraction > INTERMITTENT_LOSS)
     {
         VerdictKind::LimitCycle
     } else if final_amp <= tol {

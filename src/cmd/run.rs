@@ -61,7 +61,10 @@ fn report(
         ),
     ];
     if let Some(l) = &summary.latency {
-        lines.push(format!("latency         p50 {:.4} s, p99 {:.4} s", l.p50_s, l.p99_s));
+        lines.push(format!(
+            "latency         p50 {:.4} s, p99 {:.4} s",
+            l.p50_s, l.p99_s
+        ));
     }
     lines.push(format!("wrote           {}", out.display()));
     lines.join("\n") + "\n"

@@ -1,0 +1,219 @@
+//! `avsim run`: shipped scenarios, determinism, output contracts and bad input.
+
+mod common;
+use common::*;
+
+#[test]
+fn every_shipped_scenario_runs_and_writes_its_files() {
+    let mut ran = 0;
+    for entry in std::fs::read_dir(repo("scenarios")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let name = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let out = out_dir(&format!("shipped_{name}"));
+        let o = avsim(&[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        for f in [
+            "timeseries.csv",
+            "frames.csv",
+            "summary.json",
+            "angles.png",
+            "tracking_error.png",
+        ] {
+            assert!(out.join(f).is_file(), "{name}: {f} missing");
+        }
+        image::open(out.join("angles.png")).expect("angles.png decodes");
+        ran += 1;
+    }
+    assert!(ran >= 4, "expected the shipped scenarios, found {ran}");
+}
+
+#[test]
+fn timeseries_and_summary_have_the_documented_fields() {
+    let out = out_dir("contract");
+    let s = run_json("scenarios/evi_d70_circle.toml", &out, &[]);
+    for key in [
+        "rms_error_deg",
+        "max_error_deg",
+        "final_error_deg",
+        "overshoot_pct",
+        "settling_time_s",
+        "frames",
+        "frames_dropped",
+        "stable",
+        "scenario",
+    ] {
+        assert!(s.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert!(
+        s["frames_dropped"].as_u64().unwrap() > 0,
+        "single worker at 60 ms drops frames"
+    );
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for col in [
+        "t_s",
+        "pan_rad",
+        "tilt_rad",
+        "zoom",
+        "target_pan_rad",
+        "target_tilt_rad",
+        "err_x_px",
+        "err_y_px",
+        "latency_s",
+        "measurement_ok",
+    ] {
+        assert!(header.contains(&col), "timeseries.csv lacks {col}");
+    }
+    assert_eq!(s["scenario"]["outer"]["law"], "look_at");
+}
+
+#[test]
+fn a_seeded_run_repeated_is_bit_identical() {
+    // Pixel noise, lognormal latency and a random walk: every random source is seeded.
+    let (a, b) = (out_dir("det_a"), out_dir("det_b"));
+    for out in [&a, &b] {
+        run_json("scenarios/reference.toml", out, &[]);
+    }
+    for f in ["timeseries.csv", "frames.csv"] {
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between two runs of the same seed");
+    }
+    // And a different seed does change the run.
+    let c = out_dir("det_c");
+    run_json("scenarios/reference.toml", &c, &["seed=43".into()]);
+    assert_ne!(
+        std::fs::read(a.join("timeseries.csv")).unwrap(),
+        std::fs::read(c.join("timeseries.csv")).unwrap()
+    );
+}
+
+#[test]
+fn an_unstable_loop_is_a_result_not_a_crash() {
+    let out = out_dir("unstable");
+    let s = run_json(
+        "scenarios/paper_step.toml",
+        &out,
+        &["latency.tau_s=1.6".into(), "duration_s=60".into()],
+    );
+    assert_eq!(s["stable"], false, "{}", s["stability"]);
+    assert!(out.join("timeseries.csv").is_file());
+}
+
+/// Writes a broken copy of paper_step.toml; returns its path and the 1-based line changed.
+fn broken(name: &str, from: &str, to: &str) -> (String, String) {
+    let text = std::fs::read_to_string(repo("scenarios/paper_step.toml")).unwrap();
+    let at = text
+        .find(from)
+        .unwrap_or_else(|| panic!("{from} not in the scenario"));
+    let line = text[..at].matches('\n').count() + 1;
+    let path = out_dir(&format!("bad_{name}")).join("scenario.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    (
+        path.to_string_lossy().into_owned(),
+        format!("scenario.toml:{line}"),
+    )
+}
+
+fn expect_input_error(args: &[&str], must_contain: &[&str]) {
+    let o = avsim(args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+    for s in must_contain {
+        assert!(err.contains(s), "{args:?}: `{s}` not in: {err}");
+    }
+}
+
+#[test]
+fn bad_input_gets_exit_code_2_and_names_file_line_and_key() {
+    let out = out_dir("bad_out");
+    let out = out.to_str().unwrap();
+    let (unknown, at) = broken("unknown", "tc_s = 0.2", "tc = 0.2");
+    expect_input_error(
+        &["run", &unknown, "--out", out],
+        &[
+            &at,
+            "axes.pan.tc",
+            "unknown field",
+            "expected one of",
+            "tc_s",
+        ],
+    );
+    let (wrong_type, at) = broken("type", "kp = 1.0", "kp = \"one\"");
+    expect_input_error(
+        &["run", &wrong_type, "--out", out],
+        &[&at, "outer.kp", "invalid type"],
+    );
+    let (tm0, at) = broken("tm0", "tm_s = 1.0", "tm_s = 0");
+    expect_input_error(&["run", &tm0, "--out", out], &[&at, "axes.pan.tm_s", "> 0"]);
+    let (neg_dt, at) = broken("dt", "dt_s = 0.001", "dt_s = -0.001");
+    expect_input_error(&["run", &neg_dt, "--out", out], &[&at, "dt_s", "> 0"]);
+    expect_input_error(
+        &[
+            "run",
+            "scenarios/paper_step.toml",
+            "--out",
+            out,
+            "--set",
+            "dt_s=0.05",
+        ],
+        &["--set dt_s=0.05", "frame period"],
+    );
+    expect_input_error(
+        &["run", "scenarios/does_not_exist.toml", "--out", out],
+        &["does_not_exist.toml", "No such file"],
+    );
+    let (malformed, at) = broken("toml", "[outer]", "[outer");
+    expect_input_error(
+        &["run", &malformed, "--out", out],
+        &[&format!("{at}:"), "malformed TOML"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "scenarios/paper_step.toml",
+            "--out",
+            out,
+            "--set",
+            "axes.pan.speed=3",
+        ],
+        &[
+            "--set axes.pan.speed=3",
+            "unknown field `speed`",
+            "expected one of",
+        ],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "scenarios/paper_step.toml",
+            "--out",
+            out,
+            "--set",
+            "outer.law=fast",
+        ],
+        &["outer.law", "unknown variant `fast`", "look_at"],
+    );
+    expect_input_error(
+        &[
+            "run",
+            "scenarios/paper_step.toml",
+            "--out",
+            out,
+            "--set",
+            "nonsense",
+        ],
+        &["--set nonsense", "dotted.key=value"],
+    );
+}
