@@ -217,3 +217,40 @@ fn bad_input_gets_exit_code_2_and_names_file_line_and_key() {
         &["--set nonsense", "dotted.key=value"],
     );
 }
+
+#[test]
+fn a_latency_trace_replays_a_run_bit_for_bit() {
+    // Lognormal latency behind a single worker (frames dropped): the trace replays the
+    // latency of every processed frame in order, so the whole run repeats exactly.
+    let (a, b) = (out_dir("trace_a"), out_dir("trace_b"));
+    run_json("scenarios/evi_d70_circle.toml", &a, &[]);
+    let frames = a.join("frames.csv");
+    run_json(
+        "scenarios/evi_d70_circle.toml",
+        &b,
+        &[
+            "latency.kind=trace".into(),
+            format!("latency.path=\"{}\"", frames.display()),
+        ],
+    );
+    assert!(
+        std::fs::read(a.join("timeseries.csv")).unwrap()
+            == std::fs::read(b.join("timeseries.csv")).unwrap(),
+        "replayed run differs"
+    );
+    // A trace that is too short is a clear error, not a panic.
+    let short = out_dir("trace_short").join("short.csv");
+    std::fs::write(&short, "latency_s\n0.05\n0.06\n").unwrap();
+    let o = avsim(&[
+        "run",
+        "scenarios/evi_d70_circle.toml",
+        "--out",
+        b.to_str().unwrap(),
+        "--set",
+        "latency.kind=trace",
+        "--set",
+        &format!("latency.path=\"{}\"", short.display()),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("has 2 values"), "{}", stderr(&o));
+}

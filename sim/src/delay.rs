@@ -70,3 +70,49 @@ pub fn latency_steps(tau_s: f64, dt_s: f64) -> u64 {
         steps as u64
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(capture_step: u64, arrival_step: u64) -> InFlight {
+        InFlight {
+            frame: capture_step,
+            capture_step,
+            arrival_step,
+            latency_s: 0.0,
+            pose_at_capture: HeadPose::default(),
+            measurement: None,
+        }
+    }
+
+    #[test]
+    fn single_worker_is_busy_until_arrival_and_pipelined_never() {
+        let mut single = DelayLine::new(ProcessingKind::SingleWorker);
+        single.push(item(0, 100));
+        assert!(single.busy(40) && single.busy(99) && !single.busy(100));
+        let mut piped = DelayLine::new(ProcessingKind::Pipelined);
+        piped.push(item(0, 100));
+        assert!(!piped.busy(40));
+    }
+
+    #[test]
+    fn frames_come_out_in_arrival_order() {
+        let mut line = DelayLine::new(ProcessingKind::Pipelined);
+        line.push(item(0, 90));
+        line.push(item(40, 60));
+        line.push(item(80, 60));
+        assert!(line.pop_arrived(59).is_none());
+        let order: Vec<u64> = std::iter::from_fn(|| line.pop_arrived(90))
+            .map(|i| i.capture_step)
+            .collect();
+        assert_eq!(order, vec![40, 80, 0]);
+    }
+
+    #[test]
+    fn latency_in_steps_rounds_up_but_not_exact_multiples() {
+        assert_eq!(latency_steps(0.1, 0.001), 100);
+        assert_eq!(latency_steps(0.1004, 0.001), 101);
+        assert_eq!(latency_steps(0.0, 0.001), 0);
+    }
+}

@@ -115,6 +115,7 @@ impl ScenarioSource {
     pub fn build(&self, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
         let mut doc = self.doc.clone();
         for o in overrides {
+            drop_variant_keys(&mut doc, o, overrides);
             set_path(&mut doc, o)?;
         }
         let text = doc.to_string();
@@ -202,6 +203,49 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
     (line, column)
+}
+
+/// Keys that belong to one variant of a `kind`-like switch. When an override changes the
+/// switch, the file's keys of the old variant are dropped (unless overridden too), so that
+/// `--set latency.kind=trace --set latency.path=run/frames.csv` works on a file written for
+/// `kind = "fixed"`. `None`: every other key of the table belongs to the variant.
+const VARIANT_KEYS: &[(&str, Option<&[&str]>)] = &[
+    (
+        "latency.kind",
+        Some(&["tau_s", "sigma", "min_s", "max_s", "path"]),
+    ),
+    ("object.trajectory.kind", None),
+    ("drive", Some(&["km", "tm_s", "dc_motor"])),
+];
+
+fn drop_variant_keys(doc: &mut DocumentMut, o: &Override, all: &[Override]) {
+    let Some((table_key, switch)) = o.key.rsplit_once('.') else {
+        return;
+    };
+    let Some((_, keys)) = VARIANT_KEYS
+        .iter()
+        .find(|(k, _)| *k == o.key || (!k.contains('.') && *k == switch))
+    else {
+        return;
+    };
+    let mut table: &mut dyn toml_edit::TableLike = doc.as_table_mut();
+    for name in table_key.split('.') {
+        match table.get_mut(name).and_then(Item::as_table_like_mut) {
+            Some(t) => table = t,
+            None => return,
+        }
+    }
+    let names: Vec<String> = table.iter().map(|(k, _)| k.to_string()).collect();
+    for name in names {
+        let belongs = match keys {
+            Some(keys) => keys.contains(&name.as_str()),
+            None => name != switch,
+        };
+        let full = format!("{table_key}.{name}");
+        if belongs && !all.iter().any(|x| x.key == full) {
+            table.remove(&name);
+        }
+    }
 }
 
 fn set_path(doc: &mut DocumentMut, o: &Override) -> Result<(), ScenarioError> {
