@@ -135,6 +135,20 @@ fn expect_input_error(args: &[&str], must_contain: &[&str]) {
     }
 }
 
+/// An override of paper_step.toml that must be refused.
+fn expect_set_error(set: &str, must_contain: &[&str]) {
+    let out = out_dir("bad_set");
+    let args = [
+        "run",
+        "scenarios/paper_step.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        set,
+    ];
+    expect_input_error(&args, must_contain);
+}
+
 #[test]
 fn bad_input_gets_exit_code_2_and_names_file_line_and_key() {
     let out = out_dir("bad_out");
@@ -159,17 +173,7 @@ fn bad_input_gets_exit_code_2_and_names_file_line_and_key() {
     expect_input_error(&["run", &tm0, "--out", out], &[&at, "axes.pan.tm_s", "> 0"]);
     let (neg_dt, at) = broken("dt", "dt_s = 0.001", "dt_s = -0.001");
     expect_input_error(&["run", &neg_dt, "--out", out], &[&at, "dt_s", "> 0"]);
-    expect_input_error(
-        &[
-            "run",
-            "scenarios/paper_step.toml",
-            "--out",
-            out,
-            "--set",
-            "dt_s=0.05",
-        ],
-        &["--set dt_s=0.05", "frame period"],
-    );
+    expect_set_error("dt_s=0.05", &["--set dt_s=0.05", "frame period"]);
     expect_input_error(
         &["run", "scenarios/does_not_exist.toml", "--out", out],
         &["does_not_exist.toml", "No such file"],
@@ -179,43 +183,19 @@ fn bad_input_gets_exit_code_2_and_names_file_line_and_key() {
         &["run", &malformed, "--out", out],
         &[&format!("{at}:"), "malformed TOML"],
     );
-    expect_input_error(
-        &[
-            "run",
-            "scenarios/paper_step.toml",
-            "--out",
-            out,
-            "--set",
-            "axes.pan.speed=3",
-        ],
+    expect_set_error(
+        "axes.pan.speed=3",
         &[
             "--set axes.pan.speed=3",
             "unknown field `speed`",
             "expected one of",
         ],
     );
-    expect_input_error(
-        &[
-            "run",
-            "scenarios/paper_step.toml",
-            "--out",
-            out,
-            "--set",
-            "outer.law=fast",
-        ],
+    expect_set_error(
+        "outer.law=fast",
         &["outer.law", "unknown variant `fast`", "look_at"],
     );
-    expect_input_error(
-        &[
-            "run",
-            "scenarios/paper_step.toml",
-            "--out",
-            out,
-            "--set",
-            "nonsense",
-        ],
-        &["--set nonsense", "dotted.key=value"],
-    );
+    expect_set_error("nonsense", &["--set nonsense", "dotted.key=value"]);
 }
 
 #[test]

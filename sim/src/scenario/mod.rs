@@ -130,21 +130,9 @@ pub enum Drive {
 }
 
 /// DC motor with armature `R, L`, torque constant `Kt`, back-emf `Ke`, rotor inertia `J`,
-/// viscous friction `b` (motor side) and gear ratio `N` (motor angle / load angle).
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct DcMotor {
-    pub r_ohm: f64,
-    pub l_h: f64,
-    pub kt_nm_a: f64,
-    pub ke_v_s_rad: f64,
-    pub j_kg_m2: f64,
-    pub b_nm_s_rad: f64,
-    pub gear_ratio: f64,
-    pub v_max: f64,
-    pub i_max_a: f64,
-    /// Load-velocity feedback gain, volts per (unit/s).
-    pub kv: f64,
-}
+/// viscous friction `b` (motor side) and gear ratio `N` (motor angle / load angle); the file's
+/// units are already SI, so the validated motor is the checked file table.
+pub type DcMotor = raw::DcMotorFile;
 
 /// The outer (vision) loop.
 #[derive(Debug, Clone, Serialize)]

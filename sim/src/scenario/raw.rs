@@ -145,7 +145,7 @@ fn neg_infinity() -> f64 {
 }
 
 /// Physical DC motor parameters (SI units).
-#[derive(Debug, Clone, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DcMotorFile {
     pub r_ohm: f64,

@@ -232,18 +232,21 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
                 );
             };
             let m_key = |field: &str| format!("{key}.dc_motor.{field}");
-            Drive::DcMotor(DcMotor {
-                r_ohm: c.positive(&m_key("r_ohm"), m.r_ohm)?,
-                l_h: c.positive(&m_key("l_h"), m.l_h)?,
-                kt_nm_a: c.positive(&m_key("kt_nm_a"), m.kt_nm_a)?,
-                ke_v_s_rad: c.positive(&m_key("ke_v_s_rad"), m.ke_v_s_rad)?,
-                j_kg_m2: c.positive(&m_key("j_kg_m2"), m.j_kg_m2)?,
-                b_nm_s_rad: c.non_negative(&m_key("b_nm_s_rad"), m.b_nm_s_rad)?,
-                gear_ratio: c.positive(&m_key("gear_ratio"), m.gear_ratio)?,
-                v_max: c.positive_or_inf(&m_key("v_max"), m.v_max)?,
-                i_max_a: c.positive_or_inf(&m_key("i_max_a"), m.i_max_a)?,
-                kv: c.non_negative(&m_key("kv"), m.kv)?,
-            })
+            for (field, v) in [
+                ("r_ohm", m.r_ohm),
+                ("l_h", m.l_h),
+                ("kt_nm_a", m.kt_nm_a),
+                ("ke_v_s_rad", m.ke_v_s_rad),
+                ("j_kg_m2", m.j_kg_m2),
+                ("gear_ratio", m.gear_ratio),
+            ] {
+                c.positive(&m_key(field), v)?;
+            }
+            c.non_negative(&m_key("b_nm_s_rad"), m.b_nm_s_rad)?;
+            c.non_negative(&m_key("kv"), m.kv)?;
+            c.positive_or_inf(&m_key("v_max"), m.v_max)?;
+            c.positive_or_inf(&m_key("i_max_a"), m.i_max_a)?;
+            Drive::DcMotor(*m)
         }
     };
     let u_max = c.positive_or_inf(&k("u_max"), f.u_max)?;
