@@ -31,10 +31,17 @@ pub struct LoopFreq {
     offset: f64,
 }
 
-/// Angle of `j w - p`, with `w = 0` taken as the limit `w -> 0+`.
+/// Angle of `j w - p` on a branch that is continuous in `w >= 0` (`w = 0` taken as the limit
+/// `w -> 0+`): `(-pi/2, pi/2)` for roots in the left half plane, `[pi/2, 3pi/2)` for roots in
+/// the right half plane, whose angle passes through `pi` at `w = Im p`.
 fn angle_to(p: Complex<f64>, w: f64) -> f64 {
     // -p.im + 0.0 turns -0.0 into +0.0 so a real root on the right gives +pi, as for w -> 0+
-    (w - p.im + 0.0).atan2(-p.re)
+    let a = (w - p.im + 0.0).atan2(-p.re);
+    if p.re > 0.0 && a < 0.0 {
+        a + 2.0 * PI
+    } else {
+        a
+    }
 }
 
 impl LoopFreq {
@@ -208,6 +215,15 @@ mod tests {
         let f = LoopFreq::new(&g, 0.0).unwrap();
         assert!((f.phase(1e-6).to_degrees() - 180.0).abs() < 1e-3);
         assert!((f.phase(1.0).to_degrees() - 135.0).abs() < 1e-9);
+        // non-minimum-phase complex zeros: continuous through w = Im z
+        let g = Tf::from_descending(&[1.0, -2.0, 5.0], &[1.0, 3.0, 3.0, 1.0]).unwrap();
+        let f = LoopFreq::new(&g, 0.0).unwrap();
+        let mut prev = f.phase(1e-3);
+        for k in 1..4000 {
+            let p = f.phase(1e-3 * 1.003f64.powi(k));
+            assert!((p - prev).abs() < 0.05, "jump at step {k}: {prev} -> {p}");
+            prev = p;
+        }
         // (1 - s)/(s + 1): 0 at DC down to -180
         let g = Tf::from_descending(&[-1.0, 1.0], &[1.0, 1.0]).unwrap();
         let f = LoopFreq::new(&g, 0.0).unwrap();

@@ -210,6 +210,10 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
                     Err(_) => continue,
                 }
             };
+            // a phase jump (pole or zero on the imaginary axis) is not a crossing
+            if g(w).abs() > 1e-6 {
+                continue;
+            }
             if !out.iter().any(|&o| ((o - w) / w).abs() < 1e-10) {
                 out.push(w);
             }
