@@ -25,6 +25,9 @@ struct Cli {
 enum Command {
     /// Run one scenario in closed loop and write time series, summary and plots.
     Run(cmd::run::Args),
+    /// Frequency-domain analysis of one axis loop: exact-delay, Pade and sampled-data
+    /// margins, step responses, zoom x kp table.
+    Analyze(cmd::analyze::Args),
 }
 
 /// An error with the exit code it should end the process with.
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cmd::run::main(args),
+        Command::Analyze(args) => cmd::analyze::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

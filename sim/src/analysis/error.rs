@@ -33,11 +33,18 @@ pub enum AnalysisError {
     Numerical(String),
 }
 
+impl AnalysisError {
+    /// Whether the user's input caused it (CLI exit code 2) rather than a numerical failure.
+    pub fn is_input_error(&self) -> bool {
+        !matches!(self, AnalysisError::Numerical(_))
+    }
+}
+
 /// Result alias for the analysis modules.
 pub type Result<T> = std::result::Result<T, AnalysisError>;
 
 /// Rejects NaN and infinities with a named error.
-pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
+pub fn finite(what: &'static str, value: f64) -> Result<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
@@ -46,7 +53,7 @@ pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64> {
 }
 
 /// Validates a dead time: finite and non-negative.
-pub(crate) fn check_delay(tau: f64) -> Result<f64> {
+pub fn check_delay(tau: f64) -> Result<f64> {
     finite("delay", tau)?;
     if tau < 0.0 {
         Err(AnalysisError::NegativeDelay(tau))

@@ -3,11 +3,13 @@
 //! the sampled-data limit at the camera frame rate, step responses and their metrics.
 
 pub mod error;
+pub mod files;
 pub mod freq;
 pub mod margins;
 pub mod model;
 pub mod pade;
 pub mod poly;
+pub mod report;
 pub mod roots1d;
 pub mod sampled;
 pub mod ss;
@@ -15,5 +17,6 @@ pub mod step;
 pub mod tf;
 pub mod zoom_kp;
 
+pub use crate::scenario::AxisName;
 pub use error::{AnalysisError, Result};
-pub use model::{Axis, Drive, InnerLoop, LoopModel, OuterLaw};
+pub use model::{parse_axis, Drive, InnerLoop, LoopModel, OuterLaw};

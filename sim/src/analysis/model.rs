@@ -5,49 +5,16 @@ use super::error::{finite, AnalysisError, Result};
 use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
+use crate::scenario::{self, AxisName, OuterLawKind, PixelToAngleKind, Scenario, ZoomModeKind};
 use nalgebra::{DMatrix, RowDVector};
-use std::fmt;
-use std::str::FromStr;
 
-/// Head axis an analysis is asked for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Axis {
-    /// Yaw.
-    Pan,
-    /// Pitch.
-    Tilt,
-    /// Focal length.
-    Zoom,
-}
-
-impl Axis {
-    /// All axes, in display order.
-    pub const ALL: [Axis; 3] = [Axis::Pan, Axis::Tilt, Axis::Zoom];
-
-    /// Lower-case name as used on the command line and in scenario files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Axis::Pan => "pan",
-            Axis::Tilt => "tilt",
-            Axis::Zoom => "zoom",
-        }
-    }
-}
-
-impl fmt::Display for Axis {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Axis {
-    type Err = AnalysisError;
-    fn from_str(s: &str) -> Result<Self> {
-        Axis::ALL
-            .into_iter()
-            .find(|a| a.name() == s)
-            .ok_or_else(|| AnalysisError::UnknownAxis(s.to_string()))
-    }
+/// Parses an axis name with the analysis' typed error (the scenario's own parser returns a
+/// plain string).
+pub fn parse_axis(s: &str) -> Result<AxisName> {
+    AxisName::ALL
+        .into_iter()
+        .find(|a| a.as_str() == s)
+        .ok_or_else(|| AnalysisError::UnknownAxis(s.to_string()))
 }
 
 /// Actuator behind the inner PI controller.
@@ -347,6 +314,65 @@ impl LoopModel {
         }
     }
 
+    /// The loop of one axis of a validated scenario, linearised: output, rate, voltage and
+    /// current limits are ignored. Pan and tilt use the scenario's outer law with the error
+    /// scale of the pixel-to-angle conversion at the axis' initial zoom; zoom uses the
+    /// `look_at` structure with `outer.zoom.kp` (and is not covered when zoom control is off).
+    pub fn from_scenario(sc: &Scenario, axis: AxisName) -> Result<Self> {
+        let zoom = sc.axes.zoom.initial;
+        Self::from_scenario_at_zoom(sc, axis, zoom)
+    }
+
+    /// As [`LoopModel::from_scenario`] with the camera at zoom `zoom`.
+    pub fn from_scenario_at_zoom(sc: &Scenario, axis: AxisName, zoom: f64) -> Result<Self> {
+        let a = sc.axes.get(axis);
+        let drive = match &a.drive {
+            scenario::Drive::Pt1 { km, tm_s } => Drive::Pt1 {
+                km: *km,
+                tm_s: *tm_s,
+            },
+            scenario::Drive::DcMotor(m) => Drive::DcMotor {
+                r_ohm: m.r_ohm,
+                l_h: m.l_h,
+                ke: m.ke_v_s_rad,
+                kt: m.kt_nm_a,
+                j: m.j_kg_m2,
+                b: m.b_nm_s_rad,
+                n: m.gear_ratio,
+                kv: m.kv,
+            },
+        };
+        let inner = InnerLoop {
+            kc: a.kc,
+            tc_s: a.tc_s,
+            drive,
+        };
+        let o = &sc.outer;
+        let (outer, scale) = match axis {
+            AxisName::Zoom => {
+                if o.zoom.mode == ZoomModeKind::Off {
+                    return Err(AnalysisError::LoopNotCovered(
+                        "the zoom axis has no vision feedback (outer.zoom.mode = \"off\")".into(),
+                    ));
+                }
+                // setpoint = zoom at capture + kz (desired - zoom at capture): look_at
+                (OuterLaw::LookAt { kp: o.zoom.kp }, 1.0)
+            }
+            AxisName::Pan | AxisName::Tilt => {
+                let outer = match o.law {
+                    OuterLawKind::Paper => OuterLaw::Paper { kp: o.kp },
+                    OuterLawKind::LookAt => OuterLaw::LookAt { kp: o.kp },
+                    OuterLawKind::Pi => OuterLaw::Pi {
+                        kp: o.kp,
+                        ki_per_s: o.ki_per_s,
+                    },
+                };
+                (outer, pixel_error_scale(sc, zoom)?)
+            }
+        };
+        Self::new(inner, outer, scale)
+    }
+
     /// Same model with another outer gain `kp` (other parameters unchanged).
     pub fn with_kp(&self, kp: f64) -> Self {
         let mut m = self.clone();
@@ -404,6 +430,17 @@ impl LoopModel {
     }
 }
 
+/// Factor by which the measured angle exceeds the true one at zoom `zoom`: the ratio of the
+/// focal length in use to the one the pixel error is divided by (small angles).
+pub fn pixel_error_scale(sc: &Scenario, zoom: f64) -> Result<f64> {
+    finite("zoom", zoom)?;
+    let k = &sc.camera.rig.intrinsics;
+    Ok(match sc.outer.pixel_to_angle {
+        PixelToAngleKind::CurrentFocal => 1.0,
+        PixelToAngleKind::Calibrated => k.focal_px(zoom) / k.focal_px(sc.outer.calibration_zoom),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -457,9 +494,9 @@ mod tests {
             ki_per_s: 0.2,
         };
         assert!(pi.open_loop().unwrap().dc_gain().is_infinite());
-        assert_eq!("tilt".parse::<Axis>().unwrap(), Axis::Tilt);
+        assert_eq!(parse_axis("tilt").unwrap(), AxisName::Tilt);
         assert_eq!(
-            "roll".parse::<Axis>(),
+            parse_axis("roll"),
             Err(AnalysisError::UnknownAxis("roll".into()))
         );
         assert!(LoopModel::new(m.inner, OuterLaw::Paper { kp: f64::NAN }, 1.0).is_err());
@@ -467,5 +504,31 @@ mod tests {
         let mut bad = m.inner;
         bad.tc_s = -1.0;
         assert!(bad.closed_loop().is_err());
+    }
+
+    fn scenario(name: &str) -> Scenario {
+        let path = format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
+        Scenario::load(std::path::Path::new(&path), &[]).unwrap()
+    }
+
+    #[test]
+    fn from_paper_scenario() {
+        let sc = scenario("paper_step.toml");
+        let m = LoopModel::from_scenario(&sc, AxisName::Pan).unwrap();
+        assert_eq!(m, LoopModel::paper_reference());
+        assert!(matches!(
+            LoopModel::from_scenario(&sc, AxisName::Zoom),
+            Err(AnalysisError::LoopNotCovered(_))
+        ));
+    }
+
+    #[test]
+    fn from_dc_motor_scenario() {
+        let sc = scenario("evi_d70_dc_motor.toml");
+        for axis in [AxisName::Pan, AxisName::Tilt] {
+            let m = LoopModel::from_scenario(&sc, axis).unwrap();
+            assert!(matches!(m.inner.drive, Drive::DcMotor { .. }));
+            assert!((m.inner.closed_loop().unwrap().dc_gain() - 1.0).abs() < 1e-9);
+        }
     }
 }

@@ -139,19 +139,30 @@ pub fn sampled_stability(model: &LoopModel, t: f64, tau: f64) -> Result<SampledS
     })
 }
 
-/// Smallest delay at which the sampled loop is unstable: scan in steps of `T/20`, then
-/// bisection to 1e-6 s. `Some(0)` if unstable without delay; `None` if still stable at
-/// twice the continuous critical delay plus two frames (or, without a continuous limit, at
-/// the largest delay the eigen-solve accepts).
-pub fn sampled_delay_margin(model: &LoopModel, t: f64) -> Result<Option<f64>> {
+/// Frames scanned by [`sampled_delay_margin`] when the continuous loop tolerates any delay
+/// (no gain crossover): the sampled loop is then stable too unless aliasing lifts the loop
+/// gain above 1, which a scan over 50 frames finds.
+pub const SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT: usize = 50;
+
+/// Upper end of the delay scan of [`sampled_delay_margin`]: twice the continuous critical
+/// delay plus two frames, or [`SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT`] frames without one;
+/// never more than the eigen-solve accepts.
+pub fn sampled_scan_limit(model: &LoopModel, t: f64) -> Result<f64> {
     check_period(t)?;
     let n_ctrl = usize::from(matches!(model.outer, OuterLaw::Pi { .. }));
     let max_frames = MAX_SAMPLED_STATES - model.inner.state_space()?.order() - n_ctrl - 2;
     let cap_frames = max_frames as f64 * t;
-    let cap = match critical_delay(&model.open_loop()?)? {
+    Ok(match critical_delay(&model.open_loop()?)? {
         Some(c) => (2.0 * c + 2.0 * t).min(cap_frames),
-        None => cap_frames,
-    };
+        None => (SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT as f64 * t).min(cap_frames),
+    })
+}
+
+/// Smallest delay at which the sampled loop is unstable: scan in steps of `T/20` up to
+/// [`sampled_scan_limit`], then bisection to 1e-6 s. `Some(0)` if unstable without delay;
+/// `None` if stable over the whole scan.
+pub fn sampled_delay_margin(model: &LoopModel, t: f64) -> Result<Option<f64>> {
+    let cap = sampled_scan_limit(model, t)?;
     let unstable = |tau: f64| -> Result<bool> { Ok(!sampled_stability(model, t, tau)?.stable) };
     if unstable(0.0)? {
         return Ok(Some(0.0));

@@ -1,0 +1,435 @@
+//! One axis of a scenario analysed at a list of delays: the content of `avsim analyze`, as a
+//! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
+
+use super::error::{check_delay, AnalysisError, Result};
+use super::margins::{all_margins, pade_critical_delay, AllMargins};
+use super::model::{LoopModel, OuterLaw};
+use super::pade::{check_order, pade, pade_accurate_bandwidth};
+use super::sampled::{sampled_delay_margin, sampled_stability};
+use super::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
+use super::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
+use crate::scenario::{AxisName, LatencySource, PixelToAngleKind, ProcessingKind, Scenario};
+use serde::Serialize;
+
+/// What to analyse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalyzeOptions {
+    /// Axis.
+    pub axis: AxisName,
+    /// Delays, s; empty = the scenario's latency.
+    pub delays: Vec<f64>,
+    /// Order of the Pade approximant compared with the exact delay (default 3, as the paper).
+    pub pade_order: usize,
+}
+
+/// A gain crossover as reported.
+#[derive(Debug, Clone, Serialize)]
+pub struct GainCrossoverOut {
+    /// rad/s.
+    pub w_rad_s: f64,
+    /// deg.
+    pub phase_margin_deg: f64,
+    /// Extra delay that destabilises through this crossover, s.
+    pub delay_margin_s: f64,
+}
+
+/// A phase crossover as reported.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhaseCrossoverOut {
+    /// rad/s.
+    pub w_rad_s: f64,
+    /// dB.
+    pub gain_margin_db: f64,
+}
+
+/// Margins of the Pade-approximated loop at one delay.
+#[derive(Debug, Clone, Serialize)]
+pub struct PadePoint {
+    /// Order.
+    pub order: usize,
+    /// dB, `None` = infinite.
+    pub gain_margin_db: Option<f64>,
+    /// deg, `None` = infinite.
+    pub phase_margin_deg: Option<f64>,
+    /// rad/s.
+    pub phase_crossover_rad_s: Option<f64>,
+    /// rad/s.
+    pub gain_crossover_rad_s: Option<f64>,
+    /// Closed-loop poles all in the left half plane.
+    pub stable: bool,
+    /// Frequency up to which the approximant's phase error is below 1 deg, rad/s.
+    pub phase_error_1deg_rad_s: Option<f64>,
+}
+
+/// Step metrics as reported (python-control `step_info` names).
+#[derive(Debug, Clone, Serialize)]
+pub struct StepOut {
+    /// s.
+    pub rise_time_s: f64,
+    /// s, `None` if not settled within the horizon.
+    pub settling_time_s: Option<f64>,
+    /// Percent of the final value.
+    pub overshoot_pct: f64,
+    /// Largest |y|.
+    pub peak: f64,
+    /// s.
+    pub peak_time_s: f64,
+    /// Closed-loop DC gain (unit step).
+    pub final_value: f64,
+}
+
+impl From<StepInfo> for StepOut {
+    fn from(s: StepInfo) -> Self {
+        Self {
+            rise_time_s: s.rise_time,
+            settling_time_s: s.settling_time,
+            overshoot_pct: s.overshoot,
+            peak: s.peak,
+            peak_time_s: s.peak_time,
+            final_value: s.steady_state_value,
+        }
+    }
+}
+
+/// Everything at one delay.
+#[derive(Debug, Clone, Serialize)]
+pub struct DelayPoint {
+    /// s.
+    pub delay_s: f64,
+    /// Exact-delay gain margin, dB (`None` = infinite).
+    pub gain_margin_db: Option<f64>,
+    /// Exact-delay phase margin, deg (`None` = infinite).
+    pub phase_margin_deg: Option<f64>,
+    /// Frequency of the reported gain margin, rad/s.
+    pub phase_crossover_rad_s: Option<f64>,
+    /// Frequency of the reported phase margin, rad/s.
+    pub gain_crossover_rad_s: Option<f64>,
+    /// Extra delay tolerated, s (`None` = any).
+    pub delay_margin_s: Option<f64>,
+    /// Exact-delay closed-loop stability (continuous time).
+    pub stable: bool,
+    /// Stability of the sampled loop at the camera frame rate (`None` if not computable).
+    pub sampled_stable: Option<bool>,
+    /// Spectral radius of the sampled loop.
+    pub sampled_spectral_radius: Option<f64>,
+    /// All gain crossovers.
+    pub gain_crossovers: Vec<GainCrossoverOut>,
+    /// The first phase crossovers (at most 10; a delay makes infinitely many).
+    pub phase_crossovers: Vec<PhaseCrossoverOut>,
+    /// The Pade loop at this delay.
+    pub pade: PadePoint,
+    /// Exact-delay unit-step metrics (stable loops only).
+    pub step: Option<StepOut>,
+}
+
+/// The analysis of one axis.
+#[derive(Debug, Clone, Serialize)]
+pub struct AnalysisReport {
+    /// Scenario name.
+    pub scenario: String,
+    /// Axis.
+    pub axis: &'static str,
+    /// Outer law (`look_at` for zoom).
+    pub law: &'static str,
+    /// Outer proportional gain.
+    pub kp: f64,
+    /// Outer integral gain, 1/s (pi law only).
+    pub ki_per_s: Option<f64>,
+    /// Factor on the measured error (pixel-to-angle at the analysed zoom).
+    pub error_scale: f64,
+    /// Delay-free open loop `G0 = Cf Gcl`, descending coefficients.
+    pub open_loop_num: Vec<f64>,
+    /// Denominator, descending coefficients.
+    pub open_loop_den: Vec<f64>,
+    /// Camera frame period, s.
+    pub frame_period_s: f64,
+    /// Largest total delay for continuous-time stability (exact delay), s; `None` = any.
+    pub delay_margin_s: Option<f64>,
+    /// Gain crossover that sets it, rad/s.
+    pub delay_margin_w_rad_s: Option<f64>,
+    /// Pade order used.
+    pub pade_order: usize,
+    /// Critical delay of the Pade-approximated loop, s.
+    pub pade_critical_delay_s: Option<f64>,
+    /// Largest total delay for stability of the sampled loop at the frame rate, s.
+    pub sampled_delay_margin_s: Option<f64>,
+    /// One entry per delay.
+    pub points: Vec<DelayPoint>,
+    /// Margins over zoom x kp at the first delay (pan and tilt only).
+    pub zoom_kp: Option<ZoomKpTableOut>,
+    /// Remarks: infinite margins, assumptions, what the figures ignore.
+    pub notes: Vec<String>,
+    /// Step responses behind `points[].step` (not serialised; for plots and CSV).
+    #[serde(skip)]
+    pub steps: Vec<StepResponse>,
+    /// Exact-delay margins behind `points` (not serialised; for plots).
+    #[serde(skip)]
+    pub margins: Vec<AllMargins>,
+    /// The model analysed.
+    #[serde(skip)]
+    pub model: Option<LoopModel>,
+}
+
+/// Serialisable zoom x kp table.
+#[derive(Debug, Clone, Serialize)]
+pub struct ZoomKpTableOut {
+    /// Delay, s.
+    pub delay_s: f64,
+    /// Rows.
+    pub rows: Vec<ZoomKpRowOut>,
+}
+
+/// One zoom x kp cell.
+#[derive(Debug, Clone, Serialize)]
+pub struct ZoomKpRowOut {
+    /// Zoom factor.
+    pub zoom: f64,
+    /// Outer gain.
+    pub kp: f64,
+    /// Factor on the measured error.
+    pub error_scale: f64,
+    /// dB.
+    pub gain_margin_db: Option<f64>,
+    /// deg.
+    pub phase_margin_deg: Option<f64>,
+    /// Extra delay tolerated, s.
+    pub delay_margin_s: Option<f64>,
+    /// Largest total delay, s.
+    pub critical_delay_s: Option<f64>,
+    /// Stable at the delay.
+    pub stable: bool,
+}
+
+fn table_out(t: &ZoomKpTable) -> ZoomKpTableOut {
+    ZoomKpTableOut {
+        delay_s: t.tau,
+        rows: t
+            .rows
+            .iter()
+            .map(|r| ZoomKpRowOut {
+                zoom: r.zoom,
+                kp: r.kp,
+                error_scale: r.error_scale,
+                gain_margin_db: r.gain_margin_db,
+                phase_margin_deg: r.phase_margin_deg,
+                delay_margin_s: r.delay_margin_s.is_finite().then_some(r.delay_margin_s),
+                critical_delay_s: r.critical_delay_s,
+                stable: r.stable,
+            })
+            .collect(),
+    }
+}
+
+/// The delays a scenario implies when none are given, with a note on how they were chosen.
+pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>)> {
+    Ok(match &sc.latency.source {
+        LatencySource::Fixed { tau_s } => (vec![*tau_s], None),
+        LatencySource::Lognormal { median_s, .. } => (
+            vec![*median_s],
+            Some("lognormal latency: analysed at its median".into()),
+        ),
+        LatencySource::Uniform { min_s, max_s } => (
+            vec![*min_s, *max_s],
+            Some("uniform latency: analysed at both ends of its range".into()),
+        ),
+        LatencySource::Trace { values_s, .. } => {
+            let max = values_s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if !max.is_finite() {
+                return Err(AnalysisError::InvalidInput(
+                    "latency trace is empty: give --delay".into(),
+                ));
+            }
+            (
+                vec![max],
+                Some("latency trace: analysed at its largest value".into()),
+            )
+        }
+        LatencySource::Measured => {
+            return Err(AnalysisError::InvalidInput(
+                "latency.kind = \"measured\" has no delay before a run: give --delay".into(),
+            ))
+        }
+    })
+}
+
+fn opt(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// Analyses one axis of a scenario.
+pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
+    check_order(opts.pade_order)?;
+    for &d in &opts.delays {
+        check_delay(d)?;
+    }
+    let model = LoopModel::from_scenario(sc, opts.axis)?;
+    let mut notes = Vec::new();
+    let delays = if opts.delays.is_empty() {
+        let (d, note) = scenario_delays(sc)?;
+        notes.extend(note);
+        d
+    } else {
+        opts.delays.clone()
+    };
+    let g0 = model.open_loop()?;
+    let t_frame = sc.camera.frame_period_s();
+    let crit = all_margins(&g0, 0.0)?;
+    let delay_margin = opt(crit.delay_margin_s);
+    let pade_crit = pade_critical_delay(&g0, opts.pade_order)?;
+    let sampled = match sampled_delay_margin(&model, t_frame) {
+        Ok(v) => v,
+        Err(AnalysisError::InvalidInput(m)) => {
+            notes.push(format!("sampled delay margin not computed: {m}"));
+            None
+        }
+        Err(e) => return Err(e),
+    };
+    if delay_margin.is_none() {
+        notes.push(if crit.stable {
+            "delay_margin_s = null: no gain crossover, the loop is stable for any delay".into()
+        } else {
+            "delay_margin_s = null: unstable without delay".into()
+        });
+    }
+    if sampled.is_none() {
+        notes.push(format!(
+            "sampled_delay_margin_s = null: the sampled loop stays stable for every delay up \
+             to {:.3} s (the scanned range)",
+            super::sampled::sampled_scan_limit(&model, t_frame)?
+        ));
+    }
+    if sc.latency.processing == ProcessingKind::SingleWorker && delays.iter().any(|&d| d > t_frame)
+    {
+        notes.push(
+            "latency.processing = single_worker drops frames while busy, so the loop samples \
+             slower than the frame rate when tau > T; the sampled figures assume every frame \
+             is processed (pipelined)"
+                .into(),
+        );
+    }
+    notes.push(
+        "linear analysis: output, rate, voltage and current limits and anti-windup are ignored"
+            .into(),
+    );
+
+    let mut points = Vec::new();
+    let mut steps = Vec::new();
+    let mut margins = Vec::new();
+    for &tau in &delays {
+        let m = all_margins(&g0, tau)?;
+        let lp = g0.series(&pade(tau, opts.pade_order)?);
+        let pm = all_margins(&lp, 0.0)?;
+        let ss = sampled_stability(&model, t_frame, tau).ok();
+        let step = if m.stable {
+            let r = step_response(&model, tau, sc.duration_s, DEFAULT_STEP_H)?;
+            let info = r.info().ok().map(StepOut::from);
+            steps.push(r);
+            info
+        } else {
+            None
+        };
+        if m.gain_margin.is_none() {
+            notes.push(format!(
+                "delay {tau} s: gain margin = null (infinite): the phase never reaches -180 deg"
+            ));
+        }
+        if m.phase_margin_deg.is_none() {
+            notes.push(format!(
+                "delay {tau} s: phase margin = null (infinite): |L| never crosses 1"
+            ));
+        }
+        points.push(DelayPoint {
+            delay_s: tau,
+            gain_margin_db: m.gain_margin_db(),
+            phase_margin_deg: m.phase_margin_deg,
+            phase_crossover_rad_s: m.phase_crossover_w,
+            gain_crossover_rad_s: m.gain_crossover_w,
+            delay_margin_s: opt(m.delay_margin_s),
+            stable: m.stable,
+            sampled_stable: ss.map(|s| s.stable),
+            sampled_spectral_radius: ss.map(|s| s.spectral_radius),
+            gain_crossovers: m
+                .gain_crossovers
+                .iter()
+                .map(|g| GainCrossoverOut {
+                    w_rad_s: g.w,
+                    phase_margin_deg: g.phase_margin_deg,
+                    delay_margin_s: g.delay_margin_s,
+                })
+                .collect(),
+            phase_crossovers: m
+                .phase_crossovers
+                .iter()
+                .take(10)
+                .map(|p| PhaseCrossoverOut {
+                    w_rad_s: p.w,
+                    gain_margin_db: p.gain_margin_db,
+                })
+                .collect(),
+            pade: PadePoint {
+                order: opts.pade_order,
+                gain_margin_db: pm.gain_margin_db(),
+                phase_margin_deg: pm.phase_margin_deg,
+                phase_crossover_rad_s: pm.phase_crossover_w,
+                gain_crossover_rad_s: pm.gain_crossover_w,
+                stable: pm.stable,
+                phase_error_1deg_rad_s: opt(pade_accurate_bandwidth(tau, opts.pade_order, 1.0)?),
+            },
+            step,
+        });
+        margins.push(m);
+    }
+
+    let zoom_kp = match opts.axis {
+        AxisName::Zoom => None,
+        _ => {
+            let z = &sc.axes.zoom;
+            let n = 8;
+            let zooms: Vec<f64> = if z.max > z.min {
+                super::freq::logspace(z.min, z.max, n)
+            } else {
+                vec![z.min]
+            };
+            let kp = match model.outer {
+                OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } | OuterLaw::Pi { kp, .. } => kp,
+            };
+            let kps: Vec<f64> = [0.5, 1.0, 1.5, 2.0].iter().map(|f| f * kp).collect();
+            let mode = match sc.outer.pixel_to_angle {
+                PixelToAngleKind::CurrentFocal => PixelToAngle::CurrentFocal,
+                PixelToAngleKind::Calibrated => PixelToAngle::CalibratedAt {
+                    z_cal: sc.outer.calibration_zoom,
+                },
+            };
+            let t = zoom_kp_table(&model, delays[0], &zooms, &kps, mode)?;
+            notes.extend(t.notes.iter().cloned());
+            Some(table_out(&t))
+        }
+    };
+    let (law, kp, ki) = match model.outer {
+        OuterLaw::Paper { kp } => ("paper", kp, None),
+        OuterLaw::LookAt { kp } => ("look_at", kp, None),
+        OuterLaw::Pi { kp, ki_per_s } => ("pi", kp, Some(ki_per_s)),
+    };
+    Ok(AnalysisReport {
+        scenario: sc.name.clone(),
+        axis: opts.axis.as_str(),
+        law,
+        kp,
+        ki_per_s: ki,
+        error_scale: model.error_scale,
+        open_loop_num: g0.num.coeffs().iter().rev().copied().collect(),
+        open_loop_den: g0.den.coeffs().iter().rev().copied().collect(),
+        frame_period_s: t_frame,
+        delay_margin_s: delay_margin,
+        delay_margin_w_rad_s: crit.delay_margin_w,
+        pade_order: opts.pade_order,
+        pade_critical_delay_s: pade_crit,
+        sampled_delay_margin_s: sampled,
+        points,
+        zoom_kp,
+        notes,
+        steps,
+        margins,
+        model: Some(model),
+    })
+}
