@@ -34,6 +34,9 @@ enum Command {
     Merge(cmd::merge::Args),
     /// Benchmarks.
     Bench(cmd::bench::Args),
+    /// Frequency-domain analysis of one axis loop: exact-delay, Pade and sampled-data
+    /// margins, step responses, zoom x kp table.
+    Analyze(cmd::analyze::Args),
 }
 
 /// An error with the exit code it should end the process with.
@@ -80,6 +83,7 @@ fn main() -> ExitCode {
         Command::Batch(args) => cmd::batch::main(args),
         Command::Merge(args) => cmd::merge::main(args),
         Command::Bench(args) => cmd::bench::main(args),
+        Command::Analyze(args) => cmd::analyze::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,16 +1,16 @@
 //! The analysis' delay margins of a scenario's loop, drawn on sweep plots and compared with
 //! the simulated stability boundary.
 //!
-//! The linear model is the scenario's axis loop as `sim::analysis` sees it: the inner PI and
-//! the drive (PT1 or DC motor), the outer law and gain, and the pixel-to-angle factor at the
-//! axis' initial zoom. What the linear model leaves out is said in [`DelayMargins::note`]:
+//! The linear model is the scenario's axis loop as `sim::analysis` builds it
+//! ([`LoopModel::from_scenario`]): the inner PI and the drive (PT1 or DC motor), the outer law
+//! and gain, and the pixel-to-angle factor at the axis' initial zoom. What the linear model leaves out is said in [`DelayMargins::note`]:
 //! output, rate and position limits, a single vision worker (which drops frames, so the loop
 //! is not sampled at the frame rate), zoom moving during the run.
 
 use crate::analysis::margins::critical_delay;
 use crate::analysis::sampled::sampled_delay_margin;
-use crate::analysis::{Drive, InnerLoop, LoopModel, OuterLaw};
-use crate::scenario::{self, AxisName, OuterLawKind, PixelToAngleKind, ProcessingKind, Scenario};
+use crate::analysis::LoopModel;
+use crate::scenario::{self, AxisName, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
 
 /// The two delay margins of one axis loop.
@@ -27,51 +27,6 @@ pub struct DelayMargins {
     pub sampled_delay_margin_s: Option<f64>,
     /// What the linear model leaves out of this scenario, or why a margin is missing.
     pub note: Option<String>,
-}
-
-/// The analysis model of one axis of a scenario.
-pub fn loop_model(scenario: &Scenario, axis: AxisName) -> Result<LoopModel, String> {
-    let a = scenario.axes.get(axis);
-    let drive = match &a.drive {
-        scenario::Drive::Pt1 { km, tm_s } => Drive::Pt1 {
-            km: *km,
-            tm_s: *tm_s,
-        },
-        scenario::Drive::DcMotor(m) => Drive::DcMotor {
-            r_ohm: m.r_ohm,
-            l_h: m.l_h,
-            ke: m.ke_v_s_rad,
-            kt: m.kt_nm_a,
-            j: m.j_kg_m2,
-            b: m.b_nm_s_rad,
-            n: m.gear_ratio,
-            kv: m.kv,
-        },
-    };
-    let o = &scenario.outer;
-    let outer = match o.law {
-        OuterLawKind::Paper => OuterLaw::Paper { kp: o.kp },
-        OuterLawKind::LookAt => OuterLaw::LookAt { kp: o.kp },
-        OuterLawKind::Pi => OuterLaw::Pi {
-            kp: o.kp,
-            ki_per_s: o.ki_per_s,
-        },
-    };
-    // A calibrated pixel-to-angle gain reads z / z_cal times the true angle at zoom z.
-    let error_scale = match o.pixel_to_angle {
-        PixelToAngleKind::CurrentFocal => 1.0,
-        PixelToAngleKind::Calibrated => scenario.axes.zoom.initial / o.calibration_zoom,
-    };
-    LoopModel::new(
-        InnerLoop {
-            kc: a.kc,
-            tc_s: a.tc_s,
-            drive,
-        },
-        outer,
-        error_scale,
-    )
-    .map_err(|e| e.to_string())
 }
 
 /// Parts of the scenario the linear model leaves out.
@@ -108,7 +63,7 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
     let t = scenario.camera.frame_period_s();
     let mut notes = caveats(scenario, axis);
     let (mut continuous, mut sampled) = (None, None);
-    match loop_model(scenario, axis) {
+    match LoopModel::from_scenario(scenario, axis) {
         Ok(model) => {
             match model.open_loop().and_then(|g0| critical_delay(&g0)) {
                 Ok(c) => continuous = c,
@@ -171,7 +126,7 @@ trajectory = { kind = "static", pan_deg = 10.0, distance_m = 5.0 }
             .build(&[])
             .unwrap();
         assert_eq!(
-            loop_model(&s, AxisName::Pan).unwrap(),
+            LoopModel::from_scenario(&s, AxisName::Pan).unwrap(),
             LoopModel::paper_reference()
         );
         let m = delay_margins(&s, AxisName::Pan);
@@ -199,7 +154,12 @@ trajectory = { kind = "static", pan_deg = 10.0, distance_m = 5.0 }
             .unwrap()
             .build(&[])
             .unwrap();
-        assert_eq!(loop_model(&s, AxisName::Pan).unwrap().error_scale, 2.0);
+        assert_eq!(
+            LoopModel::from_scenario(&s, AxisName::Pan)
+                .unwrap()
+                .error_scale,
+            2.0
+        );
         let m = delay_margins(&s, AxisName::Pan);
         assert!(m.note.unwrap().contains("limits"));
         // twice the loop gain: a smaller margin than the reference
