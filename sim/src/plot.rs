@@ -71,6 +71,11 @@ fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     if x0 > x1 {
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
+    if y0 > y1 {
+        // markers but no finite point: an empty unit range, not f64::MAX..f64::MIN (plotters
+        // would never finish laying out the mesh of an infinite range)
+        (y0, y1) = (0.0, 1.0);
+    }
     if x1 - x0 <= 0.0 {
         x1 = x0 + 1.0;
     }
@@ -168,4 +173,34 @@ pub fn draw(
     }
     root.present().map_err(|e| err(&e))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod bounds_tests {
+    use super::*;
+
+    #[test]
+    fn markers_without_points_give_a_finite_range() {
+        let panel = Panel {
+            title: "t",
+            x_label: "x",
+            y_label: "y",
+            log_x: false,
+            series: vec![Series {
+                label: "empty",
+                points: vec![(0.5, f64::NAN)],
+                color: PALETTE[0],
+            }],
+            markers: vec![Marker {
+                label: "m",
+                x: 0.97,
+                color: PALETTE[1],
+            }],
+        };
+        let ((x0, x1), (y0, y1)) = bounds(&panel);
+        for v in [x0, x1, y0, y1] {
+            assert!(v.is_finite() && v.abs() < 10.0, "{x0} {x1} {y0} {y1}");
+        }
+        assert!(x0 < x1 && y0 < y1);
+    }
 }

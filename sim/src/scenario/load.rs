@@ -151,7 +151,7 @@ impl ScenarioSource {
         let text = doc.to_string();
         let de = toml::Deserializer::new(&text);
         let raw: ScenarioFile = serde_path_to_error::deserialize(de).map_err(|e| {
-            let key = e.path().to_string();
+            let key = dotted_path(e.path());
             let message = e.inner().message().trim().to_string();
             self.invalid(overrides, &key, message)
         })?;
@@ -225,6 +225,28 @@ impl ScenarioSource {
             }
         }
         best.map(|s| line_col(text, s.start).0)
+    }
+}
+
+/// A serde path as a dotted key, with map keys that hold dots quoted as TOML quotes them
+/// (`monte_carlo.vary."axes.pan.km".std`), so the key can be located in the file.
+fn dotted_path(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut out = String::new();
+    for segment in path.iter() {
+        let text = match segment {
+            Segment::Map { key } if key.contains('.') => format!("\"{key}\""),
+            other => other.to_string(),
+        };
+        if !out.is_empty() && !matches!(segment, Segment::Seq { .. }) {
+            out.push('.');
+        }
+        out.push_str(&text);
+    }
+    if out.is_empty() {
+        ".".into()
+    } else {
+        out
     }
 }
 

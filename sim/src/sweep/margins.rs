@@ -8,7 +8,7 @@
 //! is not sampled at the frame rate), zoom moving during the run.
 
 use crate::analysis::margins::critical_delay;
-use crate::analysis::sampled::sampled_delay_margin;
+use crate::analysis::sampled::{sampled_delay_margin, sampled_scan_limit};
 use crate::analysis::LoopModel;
 use crate::scenario::{self, AxisName, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
@@ -66,11 +66,17 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
     match LoopModel::from_scenario(scenario, axis) {
         Ok(model) => {
             match model.open_loop().and_then(|g0| critical_delay(&g0)) {
-                Ok(c) => continuous = c,
+                Ok(Some(c)) => continuous = Some(c),
+                Ok(None) => notes
+                    .push("no gain crossover: the continuous loop is stable for any delay".into()),
                 Err(e) => notes.push(format!("continuous margin: {e}")),
             }
             match sampled_delay_margin(&model, t) {
-                Ok(s) => sampled = s,
+                Ok(Some(s)) => sampled = Some(s),
+                Ok(None) => notes.push(match sampled_scan_limit(&model, t) {
+                    Ok(l) => format!("the sampled loop is stable for every delay up to {l:.3} s (the scanned range)"),
+                    Err(e) => format!("sampled margin: {e}"),
+                }),
                 Err(e) => notes.push(format!("sampled margin: {e}")),
             }
         }

@@ -112,6 +112,9 @@ pub struct PointResult {
     /// The run, or the error it stopped with (a run-time failure such as a numerical
     /// breakdown; bad input ends the whole sweep before anything runs).
     pub outcome: Result<PointOutcome, String>,
+    /// The point's own delay margins, when the plotted key is not the latency (it may change
+    /// the loop, e.g. `outer.kp`); otherwise the line has them.
+    pub margins: Option<DelayMargins>,
 }
 
 /// One line (see the module docs).
@@ -122,7 +125,9 @@ pub struct Line {
     /// The varied keys other than the plotted one, with this line's values.
     #[serde(serialize_with = "serialize_fixed")]
     pub fixed: Vec<(String, Value)>,
-    pub margins: DelayMargins,
+    /// Delay margins of the line's loop, when the plotted key is the latency (or nothing is
+    /// varied); with another plotted key each point has its own.
+    pub margins: Option<DelayMargins>,
     pub critical: Option<Critical>,
 }
 
@@ -380,32 +385,39 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         .map(read_budget_file)
         .transpose()?;
 
-    let outcomes: Vec<Result<Result<PointOutcome, String>, SweepError>> = pool.install(|| {
+    let x_is_latency = x.is_some_and(|i| spec.vary[i].key == LATENCY_KEY);
+    let point_margins = x.is_some() && !x_is_latency;
+    type Ran = Result<(Result<PointOutcome, String>, Option<DelayMargins>), SweepError>;
+    let outcomes: Vec<Ran> = pool.install(|| {
         planned
             .par_iter()
-            .map(|(_, _, _, _, scenario)| run_one(scenario))
+            .map(|(_, _, _, _, scenario)| {
+                let m = point_margins.then(|| margins::delay_margins(scenario, spec.axis));
+                Ok((run_one(scenario)?, m))
+            })
             .collect()
     });
     let mut points = Vec::with_capacity(planned.len());
-    for ((point, si, line, values, _), outcome) in planned.iter().zip(outcomes) {
+    for ((point, si, line, values, _), ran) in planned.iter().zip(outcomes) {
+        let (outcome, margins) = ran?;
         points.push(PointResult {
             point: *point,
             scenario: *si,
             line: *line,
             values: values.clone(),
-            outcome: outcome?,
+            outcome,
+            margins,
         });
     }
 
     // Per line: margins and, when asked, the boundary search (lines in parallel).
-    let x_is_latency = x.is_some_and(|i| spec.vary[i].key == LATENCY_KEY);
     let line_results: Vec<Result<Line, SweepError>> = pool.install(|| {
         lines
             .par_iter()
             .enumerate()
             .map(|(li, (si, others))| {
                 let (base_overrides, base) = &line_bases[li];
-                let margins = margins::delay_margins(base, spec.axis);
+                let margins = (!point_margins).then(|| margins::delay_margins(base, spec.axis));
                 let critical = match &spec.critical {
                     None => None,
                     Some(c) => Some(search_line(
@@ -539,20 +551,27 @@ fn budget(
             ("scenario".to_string(), a, b)
         }
     };
-    let line = lines.iter().find(|l| l.scenario == si);
+    // The limit of the scenario as given: its first line's boundary when that line is the
+    // file with nothing else varied, else the analysis of the file as given.
+    let line = lines
+        .iter()
+        .find(|l| l.scenario == si)
+        .filter(|l| l.fixed.is_empty());
     let critical = line
         .and_then(|l| l.critical.as_ref())
         .and_then(|c| c.critical_latency_s);
-    let (limit_s, limit_from) = match (critical, line) {
-        (Some(c), _) => (Some(c), Some("critical_latency_s")),
-        (None, Some(l)) => match (
-            l.margins.sampled_delay_margin_s,
-            l.margins.continuous_delay_margin_s,
-        ) {
-            (Some(s), _) => (Some(s), Some("sampled_delay_margin_s")),
-            (None, Some(c)) => (Some(c), Some("continuous_delay_margin_s")),
-            _ => (None, None),
-        },
+    let margins = match line.and_then(|l| l.margins.clone()) {
+        Some(m) => m,
+        None => margins::delay_margins(base, spec.axis),
+    };
+    let (limit_s, limit_from) = match (
+        critical,
+        margins.sampled_delay_margin_s,
+        margins.continuous_delay_margin_s,
+    ) {
+        (Some(c), _, _) => (Some(c), Some("critical_latency_s")),
+        (None, Some(s), _) => (Some(s), Some("sampled_delay_margin_s")),
+        (None, None, Some(c)) => (Some(c), Some("continuous_delay_margin_s")),
         _ => (None, None),
     };
     let left = |p: Option<f64>| limit_s.zip(p).map(|(l, p)| l - p);

@@ -107,6 +107,9 @@ pub fn json(result: &SweepResult) -> Json {
                     o["error"] = e.clone().into();
                 }
             }
+            if let Some(m) = &p.margins {
+                o["margins"] = serde_json::to_value(m).unwrap_or_default();
+            }
             o
         })
         .collect();
@@ -134,9 +137,11 @@ pub fn json(result: &SweepResult) -> Json {
     });
     // The single-line case, flat: what scripts (and the acceptance test) read.
     if let [line] = result.lines.as_slice() {
-        doc["margins"] = serde_json::to_value(&line.margins).unwrap_or_default();
-        doc["continuous_delay_margin_s"] = line.margins.continuous_delay_margin_s.into();
-        doc["sampled_delay_margin_s"] = line.margins.sampled_delay_margin_s.into();
+        if let Some(m) = &line.margins {
+            doc["margins"] = serde_json::to_value(m).unwrap_or_default();
+            doc["continuous_delay_margin_s"] = m.continuous_delay_margin_s.into();
+            doc["sampled_delay_margin_s"] = m.sampled_delay_margin_s.into();
+        }
         if let Some(c) = &line.critical {
             doc["critical"] = serde_json::to_value(c).unwrap_or_default();
             doc["critical_latency_s"] = c.critical_latency_s.into();
@@ -204,10 +209,11 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             } else {
                 String::new()
             };
-            if let Some(c) = l.margins.continuous_delay_margin_s {
+            let m = l.margins.as_ref();
+            if let Some(c) = m.and_then(|m| m.continuous_delay_margin_s) {
                 marker_labels.push((format!("{who}continuous margin {c:.3} s"), c, 1));
             }
-            if let Some(s) = l.margins.sampled_delay_margin_s {
+            if let Some(s) = m.and_then(|m| m.sampled_delay_margin_s) {
                 marker_labels.push((format!("{who}sampled margin {s:.3} s"), s, 3));
             }
             if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {

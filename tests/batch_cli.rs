@@ -1,0 +1,352 @@
+//! `avsim batch` and `avsim merge`: results independent of threads and shards, resume after
+//! SIGKILL (with a torn last line), bad input refused with exit code 2 and nothing lost.
+
+mod common;
+use common::*;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const SMALL: &str = "tests/fixtures/batch_small.toml";
+
+fn batch(out: &Path, extra: &[&str]) {
+    let mut args = vec!["batch", SMALL, "--out", out.to_str().unwrap(), "--no-plots"];
+    args.extend_from_slice(extra);
+    let o = avsim(&args);
+    assert!(o.status.success(), "avsim {args:?}: {}", stderr(&o));
+}
+
+fn journal(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("runs.jsonl")).expect("runs.jsonl")
+}
+
+/// Every file of a directory with its bytes.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            let bytes = std::fs::read(&p).unwrap();
+            (p, bytes)
+        })
+        .collect()
+}
+
+#[test]
+fn two_hundred_runs_are_identical_with_one_or_two_threads_and_four_shards_merged() {
+    let one = out_dir("batch_threads_1");
+    let two = out_dir("batch_threads_2");
+    batch(&one, &["--threads", "1"]);
+    batch(&two, &["--threads", "2"]);
+    let reference = journal(&one);
+    assert_eq!(reference, journal(&two), "1 vs 2 threads");
+
+    // The journal is complete, in run order, and each line has the documented fields.
+    let lines: Vec<serde_json::Value> = reference
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("a JSON object per line"))
+        .collect();
+    assert_eq!(lines.len(), 200);
+    for (i, r) in lines.iter().enumerate() {
+        assert_eq!(r["run"], i as u64);
+        for key in ["seed", "values", "metrics", "stable", "verdict"] {
+            assert!(!r[key].is_null(), "run {i} lacks {key}");
+        }
+        assert_eq!(r["values"].as_object().unwrap().len(), 5);
+        assert!(r["metrics"]["rms_error_deg"].as_f64().unwrap() > 0.0);
+    }
+    // The draws differ between runs (and so do the seeds).
+    assert_ne!(lines[0]["values"], lines[1]["values"]);
+    assert_ne!(lines[0]["seed"], lines[1]["seed"]);
+
+    let mut shards = Vec::new();
+    for i in 0..4 {
+        let d = out_dir(&format!("batch_shard_{i}"));
+        batch(&d, &["--shard", &format!("{i}/4"), "--threads", "1"]);
+        let m: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("batch.json")).unwrap()).unwrap();
+        assert_eq!(m["first_run"], 50 * i);
+        assert_eq!(journal(&d).lines().count(), 50);
+        shards.push(d);
+    }
+    let merged = out_dir("batch_merged");
+    let mut args = vec!["merge"];
+    let names: Vec<String> = shards.iter().map(|d| d.display().to_string()).collect();
+    // shards given out of order: the merge orders runs itself
+    for n in names.iter().rev() {
+        args.push(n);
+    }
+    args.extend(["--out", merged.to_str().unwrap(), "--no-plots"]);
+    let o = avsim(&args);
+    assert!(o.status.success(), "merge: {}", stderr(&o));
+    assert_eq!(reference, journal(&merged), "4 shards merged");
+    assert_eq!(
+        std::fs::read_to_string(one.join("summary.json")).unwrap(),
+        std::fs::read_to_string(merged.join("summary.json")).unwrap(),
+        "summary of the merged shards"
+    );
+}
+
+#[test]
+fn a_batch_killed_half_way_resumes_to_the_same_result() {
+    // Six simulated seconds per run and one thread: the batch takes about a second, long
+    // enough to be caught half-way.
+    let extra = ["--set", "duration_s=6", "--threads", "1"];
+    let reference = out_dir("batch_kill_reference");
+    batch(&reference, &extra);
+
+    let dir = out_dir("batch_kill");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_avsim"))
+        .args(["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"])
+        .args(extra)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let journal_path = dir.join("runs.jsonl");
+    loop {
+        let n = std::fs::read(&journal_path)
+            .map(|b| b.iter().filter(|c| **c == b'\n').count())
+            .unwrap_or(0);
+        if n >= 60 {
+            break;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the batch made no progress"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let done = journal(&dir).lines().count();
+    assert!(
+        (60..200).contains(&done),
+        "killed half-way, not after {done} runs"
+    );
+    // A write cut short by the kill leaves a torn last line; make sure there is one.
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&journal_path)
+        .unwrap();
+    std::io::Write::write_all(&mut f, b"{\"run\":199,\"seed\":12").unwrap();
+    drop(f);
+
+    let mut args = vec!["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"];
+    args.extend_from_slice(&extra);
+    let o = avsim(&args);
+    assert!(o.status.success(), "resume: {}", stderr(&o));
+    let report = stdout(&o);
+    assert!(
+        report.contains(&format!("{done} found finished")) && report.contains("torn"),
+        "{report}"
+    );
+    assert_eq!(journal(&reference), journal(&dir));
+    assert_eq!(
+        std::fs::read_to_string(reference.join("summary.json")).unwrap(),
+        std::fs::read_to_string(dir.join("summary.json")).unwrap()
+    );
+    // Started again when complete, it runs nothing and changes nothing.
+    let before = snapshot(&dir);
+    let o = avsim(&args);
+    assert!(o.status.success());
+    assert!(stdout(&o).contains("200 found finished, 0 run now"));
+    assert_eq!(before, snapshot(&dir));
+}
+
+/// A copy of the small batch scenario with one text replaced.
+fn variant(name: &str, from: &str, to: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo(SMALL)).unwrap();
+    assert!(text.contains(from), "{from}");
+    let dir = out_dir(&format!("batch_variant_{name}"));
+    let p = dir.join(format!("{name}.toml"));
+    std::fs::write(&p, text.replacen(from, to, 1)).unwrap();
+    p
+}
+
+fn refused(args: &[&str], must_contain: &[&str]) {
+    let o = avsim(args);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+    let e = stderr(&o);
+    for m in must_contain {
+        assert!(e.contains(m), "{args:?}: `{m}` not in: {e}");
+    }
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn bad_input_gets_exit_code_2_and_leaves_the_directory_as_it_was() {
+    let dir = out_dir("batch_bad_input");
+    batch(&dir, &["--runs", "20"]);
+    let before = snapshot(&dir);
+    let out = dir.to_str().unwrap();
+
+    let typo = variant(
+        "typo",
+        "[monte_carlo.vary.\"axes.pan.km\"]",
+        "[monte_carlo.vary.\"axes.pan.kmm\"]",
+    );
+    refused(
+        &[
+            "batch",
+            typo.to_str().unwrap(),
+            "--runs",
+            "20",
+            "--out",
+            out,
+        ],
+        &[
+            "typo.toml:",
+            "monte_carlo.vary.\"axes.pan.kmm\"",
+            "unknown field `kmm`",
+        ],
+    );
+    let bad_std = variant("bad_std", "std = 0.1", "std = -0.1");
+    refused(
+        &[
+            "batch",
+            bad_std.to_str().unwrap(),
+            "--runs",
+            "20",
+            "--out",
+            out,
+        ],
+        &[
+            "monte_carlo.vary.\"axes.pan.km\".std",
+            "must be a finite number >= 0",
+        ],
+    );
+    let bad_dist = variant("bad_dist", "dist = \"normal\"", "dist = \"gauss\"");
+    refused(
+        &["batch", bad_dist.to_str().unwrap(), "--out", out],
+        &["unknown variant `gauss`", "uniform", "choice"],
+    );
+    let bad_weights = variant("bad_weights", "weights = [1, 2, 1]", "weights = [1, 2]");
+    refused(
+        &["batch", bad_weights.to_str().unwrap(), "--out", out],
+        &["weights", "2 weights for 3 values"],
+    );
+    let bad_value = variant("bad_value", "max = 0.3", "max = -0.3");
+    refused(
+        &["batch", bad_value.to_str().unwrap(), "--out", out],
+        &["monte_carlo.vary.\"latency.tau_s\".max", "must be >= min"],
+    );
+    let reach = variant(
+        "reach",
+        "[monte_carlo.vary.\"latency.tau_s\"]\ndist = \"uniform\"\nmin = 0.05",
+        "[monte_carlo.vary.\"latency.tau_s\"]\ndist = \"uniform\"\nmin = -0.05",
+    );
+    refused(
+        &["batch", reach.to_str().unwrap(), "--out", out],
+        &[
+            "cannot be drawn",
+            "latency.tau_s = -0.05",
+            "must be a finite number > 0",
+        ],
+    );
+    refused(
+        &[
+            "batch", SMALL, "--runs", "20", "--shard", "5/4", "--out", out,
+        ],
+        &["--shard 5/4", "out of range", "0-based"],
+    );
+    // Same directory, another batch: a different scenario (by --set) or run count.
+    refused(
+        &[
+            "batch",
+            SMALL,
+            "--runs",
+            "20",
+            "--set",
+            "outer.kp=2",
+            "--out",
+            out,
+        ],
+        &["another scenario", "nothing was changed"],
+    );
+    refused(
+        &["batch", SMALL, "--runs", "30", "--out", out],
+        &["batch of 20 runs, not 30"],
+    );
+    refused(
+        &["batch", SMALL, "--out", out, "--runs", "0"],
+        &["at least 1"],
+    );
+
+    // Merging shards of two different scenarios.
+    let a = out_dir("batch_bad_merge_a");
+    let b = out_dir("batch_bad_merge_b");
+    batch(&a, &["--runs", "20", "--shard", "0/2"]);
+    batch(&b, &["--runs", "20", "--shard", "1/2", "--set", "seed=6"]);
+    refused(
+        &[
+            "merge",
+            a.to_str().unwrap(),
+            b.to_str().unwrap(),
+            "--out",
+            out,
+        ],
+        &["different scenarios", "hash"],
+    );
+    // Overlapping and missing shards are reported with their runs.
+    refused(
+        &[
+            "merge",
+            a.to_str().unwrap(),
+            a.to_str().unwrap(),
+            "--out",
+            out,
+        ],
+        &["overlapping", "0-9"],
+    );
+    refused(
+        &["merge", a.to_str().unwrap(), "--out", out],
+        &["10 of 20 runs are in none", "10-19"],
+    );
+    assert_eq!(before, snapshot(&dir), "the batch directory was changed");
+}
+
+#[test]
+fn the_shipped_monte_carlo_scenario_runs_as_a_batch() {
+    let dir = out_dir("batch_shipped_motors");
+    let o = avsim(&[
+        "batch",
+        "scenarios/monte_carlo_motors.toml",
+        "--runs",
+        "4",
+        "--out",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(s["runs"]["valid"], 4);
+    assert_eq!(s["intervals"]["mean"], "student_t");
+    assert_eq!(s["intervals"]["fraction"], "wilson");
+    let ci = &s["fractions"]["stable"]["ci95"];
+    assert!(ci[0].as_f64().unwrap() <= ci[1].as_f64().unwrap());
+    let kt = &s["values"]["axes.pan.dc_motor.kt_nm_a"];
+    assert_eq!(kt["n"], 4);
+    assert!(dir.join("histograms.png").is_file());
+    image::open(dir.join("histograms.png")).expect("histograms.png decodes");
+}
+
+#[test]
+fn the_batch_benchmark_reports_the_ratio() {
+    let o = avsim(&[
+        "bench", "batch", SMALL, "--runs", "6", "--repeat", "1", "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r = v["results"].as_array().unwrap();
+    assert_eq!(r.len(), 2);
+    assert_eq!(
+        (r[0]["threads"].as_u64(), r[1]["threads"].as_u64()),
+        (Some(1), Some(2))
+    );
+    assert_eq!(r[0]["speedup"], 1.0);
+    assert!(r[1]["speedup"].as_f64().unwrap() > 0.0);
+}
