@@ -350,3 +350,40 @@ fn the_batch_benchmark_reports_the_ratio() {
     assert_eq!(r[0]["speedup"], 1.0);
     assert!(r[1]["speedup"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn the_slurm_scripts_run_a_sharded_batch_that_merges_to_the_whole() {
+    // The job array as Slurm would start it: one task per shard, indices from its variables.
+    let out = out_dir("batch_slurm");
+    for task in 1..=4 {
+        let o = Command::new("bash")
+            .arg(repo("deploy/slurm/batch.sbatch"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .env("SLURM_ARRAY_TASK_MIN", "1") // an --array=1-4
+            .env("SLURM_ARRAY_TASK_COUNT", "4")
+            .env("SLURM_CPUS_PER_TASK", "1")
+            .env("SCENARIO", SMALL)
+            .env("RUNS", "24")
+            .env("OUT", &out)
+            .env("AVSIM", env!("CARGO_BIN_EXE_avsim"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "task {task}: {}", stderr(&o));
+        assert!(
+            stdout(&o).contains(&format!("shard {}/4", task - 1)),
+            "{}",
+            stdout(&o)
+        );
+    }
+    let o = Command::new("bash")
+        .arg(repo("deploy/slurm/merge.sbatch"))
+        .env("OUT", &out)
+        .env("AVSIM", env!("CARGO_BIN_EXE_avsim"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "merge: {}", stderr(&o));
+    let whole = out_dir("batch_slurm_whole");
+    batch(&whole, &["--runs", "24"]);
+    assert_eq!(journal(&whole), journal(&out.join("all")));
+}

@@ -2,8 +2,9 @@
 //! thread counts, and the speed-up over the first.
 //!
 //! Each measurement is a real batch (journal, summary; no histograms) in a fresh temporary
-//! directory, removed afterwards; the best of `--repeat` wall times counts, which keeps a
-//! passing burst of other load on the machine from deciding the figure.
+//! directory, removed afterwards. Thread counts are interleaved within each of `--repeat`
+//! rounds and the fastest round of each count is kept, so that a passing burst of other load
+//! on the machine does not decide the figure.
 
 use super::finish_output;
 use crate::Failure;
@@ -57,10 +58,11 @@ fn batch_bench(args: BatchArgs) -> Result<(), Failure> {
     }
     let source = ScenarioSource::read(&args.scenario.scenario)?;
     let set = args.scenario.overrides()?;
-    let mut rows = Vec::new();
-    for &threads in &args.threads {
-        let mut best = f64::INFINITY;
-        for rep in 0..args.repeat {
+    // Thread counts interleaved within each repeat, so that a burst of other load on the
+    // machine hits every count alike; the fastest repeat of each count is kept.
+    let mut best = vec![f64::INFINITY; args.threads.len()];
+    for rep in 0..args.repeat {
+        for (i, &threads) in args.threads.iter().enumerate() {
             let dir = std::env::temp_dir().join(format!(
                 "avsim-bench-{}-{threads}-{rep}",
                 std::process::id()
@@ -80,10 +82,10 @@ fn batch_bench(args: BatchArgs) -> Result<(), Failure> {
             let secs = start.elapsed().as_secs_f64();
             let _ = std::fs::remove_dir_all(&dir);
             r?;
-            best = best.min(secs);
+            best[i] = best[i].min(secs);
         }
-        rows.push((threads, best));
     }
+    let rows: Vec<(usize, f64)> = args.threads.iter().copied().zip(best).collect();
     let base = rows[0];
     let figures: Vec<serde_json::Value> = rows
         .iter()
