@@ -220,30 +220,42 @@ fn bad_sweeps_get_exit_code_2_and_write_nothing() {
 }
 
 #[test]
-fn a_sweep_over_another_key_has_margins_per_point() {
+fn a_sweep_over_another_key_searches_the_boundary_at_each_value() {
     let out = out_dir("sweep_kp");
     let v = sweep_json(&[
         "sweep",
         "scenarios/paper_sweep.toml",
-        "--set",
-        "duration_s=2",
         "--vary",
         "outer.kp=1,2",
+        "--critical",
+        "--critical-max",
+        "1.2",
         "--json",
         "--out",
         out.to_str().unwrap(),
     ]);
     assert_eq!(v["x"], "outer.kp");
-    assert!(v["lines"][0]["margins"].is_null());
-    let m = |i: usize| {
-        v["points"][i]["margins"]["sampled_delay_margin_s"]
+    // no latency varied: every point is a line of its own, with its margins and boundary
+    let lines = v["lines"].as_array().unwrap();
+    assert_eq!(lines.len(), 2);
+    let sampled = |i: usize| {
+        lines[i]["margins"]["sampled_delay_margin_s"]
             .as_f64()
             .unwrap()
     };
-    assert!(m(1) < m(0), "{} {}", m(0), m(1));
-    // the budget falls back to the analysis of the file as given (kp = 1)
+    let critical = |i: usize| lines[i]["critical"]["critical_latency_s"].as_f64().unwrap();
+    assert!(sampled(1) < sampled(0), "{} {}", sampled(0), sampled(1));
+    for i in 0..2 {
+        assert!(
+            (critical(i) - sampled(i)).abs() <= 0.001,
+            "kp line {i}: {} vs {}",
+            critical(i),
+            sampled(i)
+        );
+    }
+    // the budget: the file as given (kp = 1), limit from the analysis (that line has kp fixed)
     let b = &v["latency_budget"][0];
     assert_eq!(b["limit_from"], "sampled_delay_margin_s");
-    assert!((b["limit_s"].as_f64().unwrap() - m(0)).abs() < 1e-12);
+    assert!((b["limit_s"].as_f64().unwrap() - sampled(0)).abs() < 1e-12);
     assert!(out.join("sweep.png").is_file());
 }

@@ -113,14 +113,13 @@ pub fn main(args: Args) -> Result<(), Failure> {
     for l in &result.lines {
         let label = l.label(&result.scenarios);
         let s = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4} s"));
-        if let Some(m) = &l.margins {
-            lines.push(format!(
-                "{label}: margins continuous {}, sampled {} ({} axis)",
-                s(m.continuous_delay_margin_s),
-                s(m.sampled_delay_margin_s),
-                m.axis
-            ));
-        }
+        let m = &l.margins;
+        lines.push(format!(
+            "{label}: margins continuous {}, sampled {} ({} axis)",
+            s(m.continuous_delay_margin_s),
+            s(m.sampled_delay_margin_s),
+            m.axis
+        ));
         if let Some(c) = &l.critical {
             lines.push(match c.status {
                 CriticalStatus::Found => format!(

@@ -7,9 +7,12 @@
 //! run on a rayon pool and are collected by index, so the order and the numbers do not depend
 //! on the thread count.
 //!
-//! *Lines*: points of the same file that differ only in the plotted key (`latency.tau_s` when
-//! it is varied, else the first `--vary`) form a line: one curve on the plot, one boundary
-//! search, one set of margins.
+//! *Lines*: points of the same file that differ only in `latency.tau_s` form a line: one
+//! boundary search, one set of margins (the latency does not change the loop the analysis
+//! sees). Without a varied latency every point is its own line. The plot draws the metrics
+//! against the latency when it is varied, else against the first `--vary`, with one curve per
+//! combination of the other keys; in that case a panel also shows the margins and the
+//! boundary against that key.
 
 pub mod critical;
 pub mod margins;
@@ -112,9 +115,6 @@ pub struct PointResult {
     /// The run, or the error it stopped with (a run-time failure such as a numerical
     /// breakdown; bad input ends the whole sweep before anything runs).
     pub outcome: Result<PointOutcome, String>,
-    /// The point's own delay margins, when the plotted key is not the latency (it may change
-    /// the loop, e.g. `outer.kp`); otherwise the line has them.
-    pub margins: Option<DelayMargins>,
 }
 
 /// One line (see the module docs).
@@ -122,12 +122,11 @@ pub struct PointResult {
 pub struct Line {
     pub line: usize,
     pub scenario: usize,
-    /// The varied keys other than the plotted one, with this line's values.
+    /// The varied keys other than `latency.tau_s`, with this line's values.
     #[serde(serialize_with = "serialize_fixed")]
     pub fixed: Vec<(String, Value)>,
-    /// Delay margins of the line's loop, when the plotted key is the latency (or nothing is
-    /// varied); with another plotted key each point has its own.
-    pub margins: Option<DelayMargins>,
+    /// Delay margins of the line's loop.
+    pub margins: DelayMargins,
     pub critical: Option<Critical>,
 }
 
@@ -302,11 +301,8 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         }
     }
     let pool = pool(spec.threads)?;
-    let x = spec
-        .vary
-        .iter()
-        .position(|v| v.key == LATENCY_KEY)
-        .or((!spec.vary.is_empty()).then_some(0));
+    let latency = spec.vary.iter().position(|v| v.key == LATENCY_KEY);
+    let x = latency.or((!spec.vary.is_empty()).then_some(0));
 
     // Validate everything before running anything: base scenarios, then every point.
     let mut scenarios = Vec::new();
@@ -321,14 +317,14 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         bases.push(base);
     }
     let combos = grid(&spec.vary);
-    let mut lines: Vec<(usize, Vec<Value>)> = Vec::new(); // (scenario, values other than x)
+    let mut lines: Vec<(usize, Vec<Value>)> = Vec::new(); // (scenario, values but the latency)
     let mut planned = Vec::new();
     for (si, source) in spec.sources.iter().enumerate() {
         for values in &combos {
             let others: Vec<Value> = values
                 .iter()
                 .enumerate()
-                .filter(|(i, _)| Some(*i) != x)
+                .filter(|(i, _)| Some(*i) != latency)
                 .map(|(_, v)| v.clone())
                 .collect();
             let line = match lines
@@ -357,7 +353,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         .vary
         .iter()
         .enumerate()
-        .filter(|(i, _)| Some(*i) != x)
+        .filter(|(i, _)| Some(*i) != latency)
         .map(|(_, v)| v)
         .collect();
     let mut line_bases = Vec::new();
@@ -385,28 +381,20 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         .map(read_budget_file)
         .transpose()?;
 
-    let x_is_latency = x.is_some_and(|i| spec.vary[i].key == LATENCY_KEY);
-    let point_margins = x.is_some() && !x_is_latency;
-    type Ran = Result<(Result<PointOutcome, String>, Option<DelayMargins>), SweepError>;
-    let outcomes: Vec<Ran> = pool.install(|| {
+    let outcomes: Vec<Result<Result<PointOutcome, String>, SweepError>> = pool.install(|| {
         planned
             .par_iter()
-            .map(|(_, _, _, _, scenario)| {
-                let m = point_margins.then(|| margins::delay_margins(scenario, spec.axis));
-                Ok((run_one(scenario)?, m))
-            })
+            .map(|(_, _, _, _, scenario)| run_one(scenario))
             .collect()
     });
     let mut points = Vec::with_capacity(planned.len());
-    for ((point, si, line, values, _), ran) in planned.iter().zip(outcomes) {
-        let (outcome, margins) = ran?;
+    for ((point, si, line, values, _), outcome) in planned.iter().zip(outcomes) {
         points.push(PointResult {
             point: *point,
             scenario: *si,
             line: *line,
             values: values.clone(),
-            outcome,
-            margins,
+            outcome: outcome?,
         });
     }
 
@@ -417,7 +405,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
             .enumerate()
             .map(|(li, (si, others))| {
                 let (base_overrides, base) = &line_bases[li];
-                let margins = (!point_margins).then(|| margins::delay_margins(base, spec.axis));
+                let margins = margins::delay_margins(base, spec.axis);
                 let critical = match &spec.critical {
                     None => None,
                     Some(c) => Some(search_line(
@@ -425,8 +413,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
                         base_overrides,
                         base,
                         c,
-                        x_is_latency.then(|| {
-                            let xi = x.unwrap_or(0);
+                        latency.map(|xi| {
                             points
                                 .iter()
                                 .zip(&planned)
@@ -560,8 +547,8 @@ fn budget(
     let critical = line
         .and_then(|l| l.critical.as_ref())
         .and_then(|c| c.critical_latency_s);
-    let margins = match line.and_then(|l| l.margins.clone()) {
-        Some(m) => m,
+    let margins = match line {
+        Some(l) => l.margins.clone(),
         None => margins::delay_margins(base, spec.axis),
     };
     let (limit_s, limit_from) = match (

@@ -107,9 +107,6 @@ pub fn json(result: &SweepResult) -> Json {
                     o["error"] = e.clone().into();
                 }
             }
-            if let Some(m) = &p.margins {
-                o["margins"] = serde_json::to_value(m).unwrap_or_default();
-            }
             o
         })
         .collect();
@@ -137,11 +134,10 @@ pub fn json(result: &SweepResult) -> Json {
     });
     // The single-line case, flat: what scripts (and the acceptance test) read.
     if let [line] = result.lines.as_slice() {
-        if let Some(m) = &line.margins {
-            doc["margins"] = serde_json::to_value(m).unwrap_or_default();
-            doc["continuous_delay_margin_s"] = m.continuous_delay_margin_s.into();
-            doc["sampled_delay_margin_s"] = m.sampled_delay_margin_s.into();
-        }
+        let m = &line.margins;
+        doc["margins"] = serde_json::to_value(m).unwrap_or_default();
+        doc["continuous_delay_margin_s"] = m.continuous_delay_margin_s.into();
+        doc["sampled_delay_margin_s"] = m.sampled_delay_margin_s.into();
         if let Some(c) = &line.critical {
             doc["critical"] = serde_json::to_value(c).unwrap_or_default();
             doc["critical_latency_s"] = c.critical_latency_s.into();
@@ -162,9 +158,13 @@ pub fn write(dir: &Path, result: &SweepResult) -> Result<(), SweepError> {
     plot(&dir.join("sweep.png"), result)
 }
 
-/// Latency (or the first varied key) against RMS error, overshoot and swing growth rate, one
-/// curve per line, with the margins, the boundary and the latency budget as markers when the
-/// plotted key is the latency.
+/// One figure of a line (a margin or the boundary).
+type LineFigure<'a> = &'a dyn Fn(&super::Line) -> Option<f64>;
+
+/// Metrics against the plotted key (the latency, else the first `--vary`), one curve per
+/// combination of the other varied keys. Against the latency, the margins, the boundary and
+/// the latency budget are vertical markers; against another key, a fourth panel shows the
+/// margins and the boundary as curves over that key.
 pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
     let Some(xi) = result.x else {
         return Ok(());
@@ -174,46 +174,93 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
         return Ok(());
     }
     let is_latency = xv.key == LATENCY_KEY;
-    let labels: Vec<String> = result
-        .lines
-        .iter()
-        .map(|l| l.label(&result.scenarios))
-        .collect();
-    let series = |metric: fn(&crate::point::RunMetrics) -> Option<f64>| -> Vec<Series> {
-        result
-            .lines
+    // Curves: points of one file with the same values of every key but x.
+    let mut curves: Vec<(usize, Vec<String>)> = Vec::new();
+    let mut curve_of = Vec::with_capacity(result.points.len());
+    for p in &result.points {
+        let others: Vec<String> = p
+            .values
             .iter()
             .enumerate()
-            .map(|(li, _)| Series {
-                label: &labels[li],
-                points: result
+            .filter(|(i, _)| *i != xi)
+            .map(|(_, v)| vary::display(v))
+            .collect();
+        let c = match curves
+            .iter()
+            .position(|(s, o)| *s == p.scenario && *o == others)
+        {
+            Some(c) => c,
+            None => {
+                curves.push((p.scenario, others));
+                curves.len() - 1
+            }
+        };
+        curve_of.push(c);
+    }
+    let other_keys: Vec<&str> = result
+        .vary
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| *i != xi)
+        .map(|(_, v)| v.key.as_str())
+        .collect();
+    let labels: Vec<String> = curves
+        .iter()
+        .map(|(si, others)| {
+            let fixed: Vec<String> = other_keys
+                .iter()
+                .zip(others)
+                .map(|(k, v)| format!("{k}={v}"))
+                .collect();
+            let name = &result.scenarios[*si].name;
+            match (fixed.is_empty(), result.scenarios.len() > 1) {
+                (true, _) => name.clone(),
+                (false, false) => fixed.join(", "),
+                (false, true) => format!("{name}: {}", fixed.join(", ")),
+            }
+        })
+        .collect();
+    let x_of = |p: &super::PointResult| vary::as_f64(&p.values[xi]);
+    let series = |metric: &dyn Fn(&super::PointResult) -> Option<f64>| -> Vec<Series> {
+        (0..curves.len())
+            .map(|c| {
+                let mut points: Vec<(f64, f64)> = result
                     .points
                     .iter()
-                    .filter(|p| p.line == li)
-                    .filter_map(|p| {
-                        let x = vary::as_f64(&p.values[xi])?;
-                        let y = p.outcome.as_ref().ok().and_then(|o| metric(&o.metrics))?;
-                        Some((x, y))
-                    })
-                    .collect(),
-                color: PALETTE[li % PALETTE.len()],
+                    .zip(&curve_of)
+                    .filter(|(_, pc)| **pc == c)
+                    .filter_map(|(p, _)| Some((x_of(p)?, metric(p)?)))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series {
+                    label: &labels[c],
+                    points,
+                    color: PALETTE[c % PALETTE.len()],
+                }
             })
             .collect()
+    };
+    let metric = |f: fn(&crate::point::RunMetrics) -> Option<f64>| {
+        move |p: &super::PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
     };
     let mut marker_labels: Vec<(String, f64, usize)> = Vec::new();
     if is_latency {
         // Markers for at most three lines, or the figure becomes unreadable.
+        let line_labels: Vec<String> = result
+            .lines
+            .iter()
+            .map(|l| l.label(&result.scenarios))
+            .collect();
         for (li, l) in result.lines.iter().enumerate().take(3) {
             let who = if result.lines.len() > 1 {
-                format!("{}: ", labels[li])
+                format!("{}: ", line_labels[li])
             } else {
                 String::new()
             };
-            let m = l.margins.as_ref();
-            if let Some(c) = m.and_then(|m| m.continuous_delay_margin_s) {
+            if let Some(c) = l.margins.continuous_delay_margin_s {
                 marker_labels.push((format!("{who}continuous margin {c:.3} s"), c, 1));
             }
-            if let Some(s) = m.and_then(|m| m.sampled_delay_margin_s) {
+            if let Some(s) = l.margins.sampled_delay_margin_s {
                 marker_labels.push((format!("{who}sampled margin {s:.3} s"), s, 3));
             }
             if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
@@ -251,13 +298,13 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
         ),
         _ => "RMS tracking error".to_string(),
     };
-    let panels = [
+    let mut panels = vec![
         Panel {
             title: &title_budget,
             x_label: &x_label,
             y_label: "rms error [deg]",
             log_x: false,
-            series: series(|m| Some(m.rms_error_deg)),
+            series: series(&metric(|m| Some(m.rms_error_deg))),
             markers: markers(),
         },
         Panel {
@@ -265,7 +312,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             x_label: &x_label,
             y_label: "overshoot [%]",
             log_x: false,
-            series: series(|m| m.overshoot_pct),
+            series: series(&metric(|m| m.overshoot_pct)),
             markers: markers(),
         },
         Panel {
@@ -273,10 +320,57 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             x_label: &x_label,
             y_label: "growth [1/s]",
             log_x: false,
-            series: series(|m| m.oscillation_growth_per_s),
+            series: series(&metric(|m| m.oscillation_growth_per_s)),
             markers: markers(),
         },
     ];
+    // A loop that settles leaves no swings to fit: drop the growth panel when it is empty.
+    if panels[2].series.iter().all(|s| s.points.is_empty()) {
+        panels.pop();
+    }
+    // Against another key: the delay limits as curves over it (for the first curve's file and
+    // other keys, so the panel stays readable).
+    let limit_labels = [
+        "continuous delay margin",
+        "sampled-data delay margin",
+        "simulated boundary",
+    ];
+    if !is_latency {
+        let line_of = |p: &super::PointResult| &result.lines[p.line];
+        let pick: [LineFigure; 3] = [
+            &|l| l.margins.continuous_delay_margin_s,
+            &|l| l.margins.sampled_delay_margin_s,
+            &|l| l.critical.as_ref().and_then(|c| c.critical_latency_s),
+        ];
+        let mut limit_series = Vec::new();
+        for (k, f) in pick.iter().enumerate() {
+            let mut pts: Vec<(f64, f64)> = result
+                .points
+                .iter()
+                .zip(&curve_of)
+                .filter(|(_, c)| **c == 0)
+                .filter_map(|(p, _)| Some((x_of(p)?, f(line_of(p))?)))
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if !pts.is_empty() {
+                limit_series.push(Series {
+                    label: limit_labels[k],
+                    points: pts,
+                    color: PALETTE[[1, 3, 4][k]],
+                });
+            }
+        }
+        if !limit_series.is_empty() {
+            panels.push(Panel {
+                title: "Delay limits (analysis and simulation)",
+                x_label: &x_label,
+                y_label: "latency [s]",
+                log_x: false,
+                series: limit_series,
+                markers: vec![],
+            });
+        }
+    }
     plot::draw(path, &panels, 1100, 380)?;
     Ok(())
 }
