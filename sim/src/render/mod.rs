@@ -1,0 +1,33 @@
+//! Synthetic stereo renderer: what the two cameras of the head see, with exact ground truth.
+//!
+//! A [`SceneConfig`] (the scenario's `[scene]` table) describes the target sphere, the light,
+//! the background (a procedural room or a picture at infinity), distractor objects and the
+//! sensor (noise, exposure). A [`Renderer`] draws a [`vision::frame::StereoFrame`] for a list of
+//! [`ExposureSample`]s using the same [`vision::camera`] model as the ideal measurement, and
+//! returns the [`GroundTruth`]: where the target really is in each image, including the true
+//! centroid of its (elliptical, off-axis) disk.
+//!
+//! Cost is kept to a few nanoseconds per pixel: background textures are precomputed with the
+//! lighting baked in, walls are planes whose texture coordinates are projective-linear along a
+//! row, objects are evaluated only inside their bounding boxes, and noise is a counter-based hash
+//! into a Gaussian table. See `BENCHMARKS.md` for the measured figures.
+
+mod backdrop;
+mod config;
+mod conic;
+mod error;
+mod noise;
+mod objects;
+mod renderer;
+mod room;
+mod texture;
+mod truth;
+
+pub use config::{
+    BackgroundConfig, BoxDistractor, Distractor, ImageBackdropConfig, LightConfig, PlainConfig,
+    Rgb8, RoomConfig, SceneConfig, SensorConfig, SphereDistractor, TargetConfig, MAX_BLUR_SAMPLES,
+};
+pub use conic::{Ellipse, SphereImage};
+pub use error::RenderError;
+pub use renderer::{ExposureSample, Renderer, MAX_DISTRACTORS};
+pub use truth::{EyeTruth, GroundTruth};

@@ -1,0 +1,505 @@
+//! Objects as one camera sees them: projected once per view, then evaluated per pixel inside
+//! their bounding box only.
+//!
+//! Both kinds give analytic edge coverage: a sphere through its silhouette conic
+//! ([`super::conic`]), a box face as a convex polygon whose coverage is `0.5 + ` the signed
+//! distance (pixels) to its nearest edge. A box face is flat and the light directional, so each
+//! face has one colour.
+
+use super::conic::{Coverage, SphereImage};
+use nalgebra::{Point2, Rotation3, Vector3};
+
+/// Depth of the near clipping plane, metres (boxes only; spheres need none).
+const Z_NEAR: f64 = 1e-3;
+
+/// Half-open pixel rectangle, already clipped to the image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct PixelBox {
+    pub(crate) x0: usize,
+    pub(crate) x1: usize,
+    pub(crate) y0: usize,
+    pub(crate) y1: usize,
+}
+
+impl PixelBox {
+    /// Pixels whose centre may lie within `margin` of `[u0, u1] x [v0, v1]`, clipped to
+    /// `width x height`; non-finite input gives the whole image.
+    fn around(
+        u0: f64,
+        u1: f64,
+        v0: f64,
+        v1: f64,
+        margin: f64,
+        width: usize,
+        height: usize,
+    ) -> Self {
+        let clip = |a: f64, n: usize| -> usize {
+            if a.is_nan() {
+                0
+            } else {
+                a.clamp(0.0, n as f64) as usize
+            }
+        };
+        let (lo_u, hi_u, lo_v, hi_v) = if [u0, u1, v0, v1].iter().all(|x| x.is_finite()) {
+            (u0 - margin, u1 + margin, v0 - margin, v1 + margin)
+        } else {
+            (0.0, width as f64, 0.0, height as f64)
+        };
+        Self {
+            x0: clip((lo_u - 0.5).floor(), width),
+            x1: clip((hi_u - 0.5).floor() + 1.0, width),
+            y0: clip((lo_v - 0.5).floor(), height),
+            y1: clip((hi_v - 0.5).floor() + 1.0, height),
+        }
+    }
+
+    fn whole(width: usize, height: usize) -> Self {
+        Self {
+            x0: 0,
+            x1: width,
+            y0: 0,
+            y1: height,
+        }
+    }
+
+    pub(crate) fn is_empty(&self) -> bool {
+        self.x0 >= self.x1 || self.y0 >= self.y1
+    }
+}
+
+/// Pinhole of one view in `f32`, for per-pixel rays `((u - cx) / f, (v - cy) / f, 1)`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Pinhole {
+    pub(crate) inv_f: f32,
+    pub(crate) cx: f32,
+    pub(crate) cy: f32,
+}
+
+/// Light in the camera frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CamLight {
+    /// Unit vector toward the light.
+    pub(crate) to_light: Vector3<f64>,
+    pub(crate) ambient: f64,
+    pub(crate) intensity: f64,
+}
+
+/// What a pixel sees of one object.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Hit {
+    /// Depth along the optical axis, metres.
+    pub(crate) z: f32,
+    /// Covered fraction of the pixel.
+    pub(crate) alpha: f32,
+    pub(crate) colour: [f32; 3],
+    pub(crate) is_target: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct SphereView {
+    coverage: Coverage,
+    c: [f32; 3],
+    /// `|c|^2 - r^2`.
+    k: f32,
+    inv_r: f32,
+    albedo: [f32; 3],
+    to_light: [f32; 3],
+    ambient: f32,
+    intensity: f32,
+}
+
+const MAX_POLY: usize = 5;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Face {
+    /// Edge lines `a u + b v + c`: signed distance in pixels, positive inside.
+    edges: [[f32; 3]; MAX_POLY],
+    n_edges: usize,
+    colour: [f32; 3],
+    /// `1 / z = p0 u + p1 v + p2` on the face plane.
+    inv_z: [f32; 3],
+}
+
+#[derive(Debug, Clone, Copy)]
+struct BoxView {
+    faces: [Face; 3],
+    n_faces: usize,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Shape {
+    Sphere(SphereView),
+    Box(BoxView),
+}
+
+/// One object projected into one view.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ViewObject {
+    pub(crate) bbox: PixelBox,
+    pub(crate) is_target: bool,
+    shape: Shape,
+}
+
+/// Image size and pinhole of a view, shared by all projections.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct ViewGeom {
+    pub(crate) width: usize,
+    pub(crate) height: usize,
+    pub(crate) f: f64,
+    pub(crate) cx: f64,
+    pub(crate) cy: f64,
+}
+
+impl ViewGeom {
+    fn project(&self, p: &Vector3<f64>) -> Point2<f64> {
+        Point2::new(self.cx + self.f * p.x / p.z, self.cy + self.f * p.y / p.z)
+    }
+}
+
+fn f3(v: &Vector3<f64>) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
+}
+
+fn lit(albedo: [u8; 3], shade: f64) -> [f32; 3] {
+    albedo.map(|a| (a as f64 * shade) as f32)
+}
+
+impl ViewObject {
+    /// A sphere with centre `c` in the camera frame; `None` when nothing of it can be seen.
+    /// `image` is its silhouette, `SphereImage::new(c, r, ..)` for this view.
+    pub(crate) fn sphere(
+        geom: &ViewGeom,
+        image: &SphereImage,
+        c: &Vector3<f64>,
+        r: f64,
+        albedo: [u8; 3],
+        light: &CamLight,
+        is_target: bool,
+    ) -> Option<Self> {
+        let (coverage, bbox) = match *image {
+            SphereImage::Hidden => return None,
+            SphereImage::Ellipse { ellipse, coverage } => {
+                let [hx, hy] = ellipse.half_extent;
+                let (u, v) = (ellipse.centre.x, ellipse.centre.y);
+                let b =
+                    PixelBox::around(u - hx, u + hx, v - hy, v + hy, 1.0, geom.width, geom.height);
+                (coverage, b)
+            }
+            SphereImage::Unbounded { coverage } => {
+                (coverage, PixelBox::whole(geom.width, geom.height))
+            }
+        };
+        if bbox.is_empty() {
+            return None;
+        }
+        Some(Self {
+            bbox,
+            is_target,
+            shape: Shape::Sphere(SphereView {
+                coverage,
+                c: f3(c),
+                k: (c.norm_squared() - r * r) as f32,
+                inv_r: (1.0 / r) as f32,
+                albedo: albedo.map(|a| a as f32),
+                to_light: f3(&light.to_light),
+                ambient: light.ambient as f32,
+                intensity: light.intensity as f32,
+            }),
+        })
+    }
+
+    /// An upright box: `centre` and rotation `yaw` (box to world), half sizes `half`, seen from a
+    /// camera at `eye` with rotation `cam_to_world`; `None` when no face can be seen.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn upright_box(
+        geom: &ViewGeom,
+        eye: &Vector3<f64>,
+        cam_to_world: &Rotation3<f64>,
+        centre: &Vector3<f64>,
+        yaw: &Rotation3<f64>,
+        half: &Vector3<f64>,
+        albedo: [u8; 3],
+        light: &CamLight,
+    ) -> Option<Self> {
+        let world_to_cam = cam_to_world.inverse();
+        let to_cam = |p: Vector3<f64>| world_to_cam * (p - eye);
+        let mut faces = [Face::default(); 3];
+        let mut n_faces = 0;
+        let (mut lo, mut hi) = (
+            Point2::new(f64::MAX, f64::MAX),
+            Point2::new(f64::MIN, f64::MIN),
+        );
+        for axis in 0..3 {
+            for sign in [-1.0, 1.0] {
+                let n_box = Vector3::ith(axis, sign);
+                let n = yaw * n_box;
+                let face_centre = centre + n * half[axis];
+                if n.dot(&(eye - face_centre)) <= 0.0 || n_faces == 3 {
+                    continue;
+                }
+                // The face's corners, in order around it, in the camera frame.
+                let (a1, a2) = ((axis + 1) % 3, (axis + 2) % 3);
+                let mut poly = [Vector3::zeros(); 8];
+                for (k, (s1, s2)) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let mut q = n_box * half[axis];
+                    q[a1] = s1 * half[a1];
+                    q[a2] = s2 * half[a2];
+                    poly[k] = to_cam(centre + yaw * q);
+                }
+                let (clipped, m) = clip_near(&poly[..4]);
+                if m < 3 {
+                    continue;
+                }
+                let mut px = [Point2::origin(); MAX_POLY];
+                for k in 0..m {
+                    px[k] = geom.project(&clipped[k]);
+                    lo = lo.inf(&px[k]);
+                    hi = hi.sup(&px[k]);
+                }
+                let Some(mut face) = polygon(&px[..m]) else {
+                    continue;
+                };
+                let n_cam = world_to_cam * n;
+                let shade = light.ambient + light.intensity * n_cam.dot(&light.to_light).max(0.0);
+                face.colour = lit(albedo, shade);
+                // Plane n.X = d in the camera frame; X = z ((u - cx) / f, (v - cy) / f, 1).
+                let d = n_cam.dot(&clipped[0]);
+                let (fx, fy) = (n_cam.x / geom.f, n_cam.y / geom.f);
+                face.inv_z = [
+                    (fx / d) as f32,
+                    (fy / d) as f32,
+                    ((n_cam.z - fx * geom.cx - fy * geom.cy) / d) as f32,
+                ];
+                faces[n_faces] = face;
+                n_faces += 1;
+            }
+        }
+        if n_faces == 0 {
+            return None;
+        }
+        let bbox = PixelBox::around(lo.x, hi.x, lo.y, hi.y, 1.0, geom.width, geom.height);
+        if bbox.is_empty() {
+            return None;
+        }
+        Some(Self {
+            bbox,
+            is_target: false,
+            shape: Shape::Box(BoxView { faces, n_faces }),
+        })
+    }
+
+    /// What the pixel centred at `(u, v)` sees of this object; `pin` is the view's pinhole.
+    #[inline]
+    pub(crate) fn hit(&self, u: f32, v: f32, pin: &Pinhole, antialias: bool) -> Option<Hit> {
+        match &self.shape {
+            Shape::Sphere(s) => {
+                let alpha = s.coverage.at(u, v, antialias);
+                if alpha <= 0.0 {
+                    return None;
+                }
+                let d = [(u - pin.cx) * pin.inv_f, (v - pin.cy) * pin.inv_f, 1.0];
+                let dc = d[0] * s.c[0] + d[1] * s.c[1] + s.c[2];
+                let dd = d[0] * d[0] + d[1] * d[1] + 1.0;
+                // Nearest intersection; at the very edge the tangent point.
+                let disc = (dc * dc - dd * s.k).max(0.0);
+                let t = (dc - disc.sqrt()) / dd;
+                let lam: f32 = (0..3).map(|k| (t * d[k] - s.c[k]) * s.to_light[k]).sum();
+                let shade = s.ambient + s.intensity * (lam * s.inv_r).max(0.0);
+                Some(Hit {
+                    z: t,
+                    alpha,
+                    colour: s.albedo.map(|a| a * shade),
+                    is_target: self.is_target,
+                })
+            }
+            Shape::Box(b) => {
+                let (mut sum, mut best, mut colour) = (0f32, (0f32, 0usize), [0f32; 3]);
+                for (fi, face) in b.faces[..b.n_faces].iter().enumerate() {
+                    let mut dist = f32::MAX;
+                    for e in &face.edges[..face.n_edges] {
+                        dist = dist.min(e[0] * u + e[1] * v + e[2]);
+                    }
+                    let cov = if antialias {
+                        (0.5 + dist).clamp(0.0, 1.0)
+                    } else if dist > 0.0 {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                    if cov > 0.0 {
+                        sum += cov;
+                        for (c, fc) in colour.iter_mut().zip(face.colour) {
+                            *c += cov * fc;
+                        }
+                        if cov > best.0 {
+                            best = (cov, fi);
+                        }
+                    }
+                }
+                if sum <= 0.0 {
+                    return None;
+                }
+                let p = b.faces[best.1].inv_z;
+                Some(Hit {
+                    z: 1.0 / (p[0] * u + p[1] * v + p[2]),
+                    alpha: sum.min(1.0),
+                    colour: colour.map(|c| c / sum),
+                    is_target: false,
+                })
+            }
+        }
+    }
+}
+
+/// Clips a convex polygon (camera frame) to `z >= Z_NEAR`.
+fn clip_near(poly: &[Vector3<f64>]) -> ([Vector3<f64>; MAX_POLY], usize) {
+    let mut out = [Vector3::zeros(); MAX_POLY];
+    let mut m = 0;
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let (ina, inb) = (a.z >= Z_NEAR, b.z >= Z_NEAR);
+        if ina && m < MAX_POLY {
+            out[m] = a;
+            m += 1;
+        }
+        if ina != inb && m < MAX_POLY {
+            let t = (Z_NEAR - a.z) / (b.z - a.z);
+            out[m] = a + (b - a) * t;
+            m += 1;
+        }
+    }
+    (out, m)
+}
+
+/// Edge lines of a convex polygon in pixels, oriented positive inside; `None` if degenerate.
+fn polygon(px: &[Point2<f64>]) -> Option<Face> {
+    let m = px.len();
+    let mut area2 = 0.0;
+    let mut centroid = Point2::origin();
+    for i in 0..m {
+        let (a, b) = (px[i], px[(i + 1) % m]);
+        area2 += a.x * b.y - b.x * a.y;
+        centroid += a.coords / m as f64;
+    }
+    if area2.is_nan() || area2.abs() <= 1e-9 {
+        return None;
+    }
+    let mut face = Face::default();
+    for i in 0..m {
+        let (a, b) = (px[i], px[(i + 1) % m]);
+        let e = b - a;
+        let len = e.norm();
+        if len.is_nan() || len <= 1e-12 {
+            continue;
+        }
+        let mut n = Vector3::new(-e.y / len, e.x / len, 0.0);
+        n.z = -(n.x * a.x + n.y * a.y);
+        if n.x * centroid.x + n.y * centroid.y + n.z < 0.0 {
+            n = -n;
+        }
+        face.edges[face.n_edges] = [n.x as f32, n.y as f32, n.z as f32];
+        face.n_edges += 1;
+    }
+    (face.n_edges >= 3).then_some(face)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn geom() -> ViewGeom {
+        ViewGeom {
+            width: 640,
+            height: 480,
+            f: 700.0,
+            cx: 320.0,
+            cy: 240.0,
+        }
+    }
+
+    fn light() -> CamLight {
+        CamLight {
+            to_light: Vector3::new(0.0, 0.0, -1.0),
+            ambient: 0.2,
+            intensity: 0.8,
+        }
+    }
+
+    fn pin() -> Pinhole {
+        Pinhole {
+            inv_f: 1.0 / 700.0,
+            cx: 320.0,
+            cy: 240.0,
+        }
+    }
+
+    #[test]
+    fn sphere_hit_has_the_right_depth_and_shading_at_its_centre() {
+        let c = Vector3::new(0.0, 0.0, 3.0);
+        let img = SphereImage::new(&c, 0.5, 700.0, 320.0, 240.0);
+        let o =
+            ViewObject::sphere(&geom(), &img, &c, 0.5, [100, 100, 100], &light(), true).unwrap();
+        let h = o.hit(320.0, 240.0, &pin(), true).unwrap();
+        assert!((h.z - 2.5).abs() < 1e-5);
+        assert!(
+            (h.colour[0] - 100.0).abs() < 1e-3,
+            "facing the light: full shade"
+        );
+        assert!(h.is_target && h.alpha == 1.0);
+        assert!(o.hit(0.5, 0.5, &pin(), true).is_none());
+        assert!(o.bbox.x0 > 150 && o.bbox.x1 < 490);
+    }
+
+    #[test]
+    fn box_face_ahead_covers_its_projection_with_ramps_at_the_edges() {
+        let g = geom();
+        // A 1 m cube 3.5 m ahead of a camera at the origin looking along +Z (camera frame =
+        // world frame here): the front face spans f * 0.5 / 3 = 116.7 px either side.
+        let o = ViewObject::upright_box(
+            &g,
+            &Vector3::zeros(),
+            &Rotation3::identity(),
+            &Vector3::new(0.0, 0.0, 3.5),
+            &Rotation3::identity(),
+            &Vector3::new(0.5, 0.5, 0.5),
+            [200, 100, 50],
+            &light(),
+        )
+        .unwrap();
+        let p = pin();
+        let h = o.hit(320.0, 240.0, &p, true).unwrap();
+        assert!((h.z - 3.0).abs() < 1e-4, "front face at z = 3, got {}", h.z);
+        assert_eq!(h.alpha, 1.0);
+        assert!((h.colour[0] - 200.0).abs() < 1e-3);
+        let edge = 320.0 + 700.0 * 0.5 / 3.0;
+        assert!((o.hit(edge as f32, 240.0, &p, true).unwrap().alpha - 0.5).abs() < 1e-3);
+        assert!(o.hit(edge as f32 + 0.6, 240.0, &p, true).is_none());
+        assert!(o.hit(edge as f32 - 0.1, 240.0, &p, false).is_some());
+    }
+
+    #[test]
+    fn a_box_around_or_behind_the_camera_is_not_drawn_and_one_straddling_is_clipped() {
+        let g = geom();
+        let args = |c: Vector3<f64>| {
+            ViewObject::upright_box(
+                &g,
+                &Vector3::zeros(),
+                &Rotation3::identity(),
+                &c,
+                &Rotation3::identity(),
+                &Vector3::new(0.5, 0.5, 0.5),
+                [1, 2, 3],
+                &light(),
+            )
+        };
+        assert!(args(Vector3::zeros()).is_none(), "camera inside");
+        assert!(args(Vector3::new(0.0, 0.0, -3.0)).is_none(), "behind");
+        // Straddling the camera plane, off to the right: visible, clipped, no panic.
+        let o = args(Vector3::new(0.6, 0.0, 0.3)).unwrap();
+        let h = o.hit(500.0, 240.0, &pin(), true).unwrap();
+        assert!((h.z - 0.1 * 700.0 / 180.0).abs() < 1e-3, "z {}", h.z);
+    }
+}

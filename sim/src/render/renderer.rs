@@ -1,0 +1,556 @@
+//! The stereo renderer: background, objects, motion blur and sensor noise into a
+//! [`StereoFrame`], plus the exact [`GroundTruth`] of the target.
+//!
+//! Work is split in bands of rows, each with its own scratch rows; every pixel's value depends
+//! only on its coordinates, the scene and (seed, frame index), so the result is bit-identical for
+//! any thread count. Nothing is allocated per frame once the renderer has seen the largest
+//! number of exposure samples.
+
+use super::backdrop::{Backdrop, Background};
+use super::config::{BackgroundConfig, Distractor, SceneConfig};
+use super::conic::SphereImage;
+use super::noise::GaussianNoise;
+use super::objects::{CamLight, Hit, Pinhole, ViewGeom, ViewObject};
+use super::room::{Room, RowRays};
+use super::texture::Texture;
+use super::truth::{EyeTruthAcc, GroundTruth};
+use super::RenderError;
+use nalgebra::{Point3, Rotation3, Vector3};
+use rayon::prelude::*;
+use std::path::Path;
+use vision::camera::{Eye, HeadPose, StereoRig};
+use vision::frame::StereoFrame;
+
+/// Where the target is and where the head points at one instant of the exposure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExposureSample {
+    /// Centre of the target sphere, world metres.
+    pub object: Point3<f64>,
+    /// Head pose (pan, tilt, zoom).
+    pub pose: HeadPose,
+}
+
+/// Rows per parallel work item.
+const BAND_ROWS: usize = 16;
+
+/// Most distractors a scene may have (plus the target: the per-pixel hit list is on the stack).
+pub const MAX_DISTRACTORS: usize = 32;
+const MAX_OBJECTS: usize = MAX_DISTRACTORS + 1;
+
+/// One camera at one exposure sample.
+#[derive(Debug, Clone, Default)]
+struct EyeView {
+    valid: bool,
+    /// World ray through pixel position `(u, v)`: `a + u bu + v bv`.
+    a: Vector3<f64>,
+    bu: Vector3<f64>,
+    bv: Vector3<f64>,
+    centre: Vector3<f64>,
+    pin: Option<Pinhole>,
+    objects: Vec<ViewObject>,
+}
+
+/// Scratch of one band of rows.
+#[derive(Debug, Clone, Default)]
+struct Band {
+    /// Colours of one row for one exposure sample.
+    row: Vec<f32>,
+    /// Sum over exposure samples.
+    acc: Vec<f32>,
+    /// Rendered coverage of the target and its part hidden by distractors, pixels.
+    coverage: f64,
+    hidden: f64,
+}
+
+/// A distractor ready to project.
+#[derive(Debug, Clone, Copy)]
+enum Prop {
+    Sphere {
+        centre: Point3<f64>,
+        radius: f64,
+        colour: [u8; 3],
+    },
+    Box {
+        centre: Vector3<f64>,
+        yaw: Rotation3<f64>,
+        half: Vector3<f64>,
+        colour: [u8; 3],
+    },
+}
+
+/// Renders stereo frames of one scene seen by one rig.
+#[derive(Debug)]
+pub struct Renderer {
+    rig: StereoRig,
+    width: usize,
+    height: usize,
+    seed: u64,
+    target_radius: f64,
+    target_colour: [u8; 3],
+    to_light: Vector3<f64>,
+    ambient: f64,
+    intensity: f64,
+    antialias: bool,
+    props: Vec<Prop>,
+    background: Background,
+    noise: GaussianNoise,
+    /// One entry per exposure sample, both eyes; grows, never shrinks.
+    views: Vec<[EyeView; 2]>,
+    /// Left eye's bands, then the right eye's.
+    bands: Vec<Band>,
+}
+
+impl Renderer {
+    /// A renderer for `scene` seen by `rig`; `seed` drives the sensor noise. A backdrop image
+    /// path is resolved against the working directory.
+    pub fn new(scene: &SceneConfig, rig: StereoRig, seed: u64) -> Result<Self, RenderError> {
+        Self::with_asset_root(scene, rig, seed, Path::new(""))
+    }
+
+    /// As [`Self::new`], resolving a backdrop image path against `root`.
+    pub fn with_asset_root(
+        scene: &SceneConfig,
+        rig: StereoRig,
+        seed: u64,
+        root: &Path,
+    ) -> Result<Self, RenderError> {
+        scene.validate()?;
+        let k = &rig.intrinsics;
+        if k.width == 0 || k.height == 0 {
+            return Err(RenderError::UnsupportedCamera(format!(
+                "image size must be at least 1x1, got {}x{}",
+                k.width, k.height
+            )));
+        }
+        if k.k1 != 0.0 || k.k2 != 0.0 {
+            return Err(RenderError::UnsupportedCamera(format!(
+                "lens distortion is not rendered yet (k1 = {}, k2 = {}); use k1 = k2 = 0",
+                k.k1, k.k2
+            )));
+        }
+        let finite = [k.focal_wide_px, k.cx, k.cy, rig.baseline_m]
+            .iter()
+            .chain(rig.head_position.iter())
+            .all(|x| x.is_finite());
+        if !finite || k.focal_wide_px <= 0.0 || rig.baseline_m < 0.0 {
+            return Err(RenderError::UnsupportedCamera(format!(
+                "focal length must be > 0 and all parameters finite, got {rig:?}"
+            )));
+        }
+        let background = match &scene.background {
+            BackgroundConfig::Room(cfg) => {
+                let room = Room::new(cfg, &scene.light);
+                let margin = 0.5 * rig.baseline_m + 0.01;
+                if !room.contains(&rig.head_position.coords, margin) {
+                    return Err(RenderError::field(
+                        "scene.background.centre_m",
+                        format!(
+                            "puts the cameras outside the room: head at {:?} must be at least \
+                             {margin} m inside the box of size {:?} centred at {:?}",
+                            rig.head_position.coords.as_slice(),
+                            cfg.size_m,
+                            cfg.centre_m
+                        ),
+                    ));
+                }
+                Background::Room(Box::new(room))
+            }
+            BackgroundConfig::Image(cfg) => {
+                let path = root.join(&cfg.path);
+                let img = image::open(&path)
+                    .map_err(|source| RenderError::BackdropImage {
+                        path: path.clone(),
+                        source,
+                    })?
+                    .to_rgb8();
+                Background::Backdrop(Backdrop::new(
+                    Texture::from_image(&img),
+                    cfg.hfov_deg.to_radians(),
+                ))
+            }
+            BackgroundConfig::Plain(p) => Background::Plain(p.colour.map(|c| c as f32)),
+        };
+        let props = scene
+            .distractors
+            .iter()
+            .map(|d| match *d {
+                Distractor::Sphere(s) => Prop::Sphere {
+                    centre: Point3::from(s.position_m),
+                    radius: s.radius_m,
+                    colour: s.colour,
+                },
+                Distractor::Box(b) => Prop::Box {
+                    centre: Vector3::from(b.position_m),
+                    yaw: Rotation3::from_axis_angle(&Vector3::z_axis(), b.yaw_deg.to_radians()),
+                    half: Vector3::from(b.size_m) * 0.5,
+                    colour: b.colour,
+                },
+            })
+            .collect();
+        let (width, height) = (k.width as usize, k.height as usize);
+        let bands_per_eye = height.div_ceil(BAND_ROWS);
+        let band = Band {
+            row: vec![0.0; 3 * width],
+            acc: vec![0.0; 3 * width],
+            ..Band::default()
+        };
+        let mut views = Vec::with_capacity(scene.sensor.blur_samples as usize);
+        views.resize_with(scene.sensor.blur_samples as usize, || {
+            let v = EyeView {
+                objects: Vec::with_capacity(1 + scene.distractors.len()),
+                ..EyeView::default()
+            };
+            [v.clone(), v]
+        });
+        Ok(Self {
+            rig,
+            width,
+            height,
+            seed,
+            target_radius: scene.target.radius_m,
+            target_colour: scene.target.colour,
+            to_light: -Vector3::from(scene.light.direction).normalize(),
+            ambient: scene.light.ambient,
+            intensity: scene.light.intensity,
+            antialias: scene.antialias,
+            props,
+            background,
+            noise: GaussianNoise::new(scene.sensor.noise_sigma),
+            views,
+            bands: vec![band; 2 * bands_per_eye],
+        })
+    }
+
+    /// The rig this renderer draws for.
+    pub fn rig(&self) -> &StereoRig {
+        &self.rig
+    }
+
+    /// Renders the exposure `samples` (one sample: no motion blur; several: their average) into
+    /// `out` and returns the target's ground truth. The noise is seeded by (seed, `frame_index`).
+    ///
+    /// `out` is resized to the rig's image size if needed (the only allocation); its `pose` is
+    /// set to the mean pose over the samples, `t_capture_s` is left to the caller. No samples
+    /// give a black frame and an empty truth.
+    pub fn render(
+        &mut self,
+        samples: &[ExposureSample],
+        frame_index: u64,
+        out: &mut StereoFrame,
+    ) -> GroundTruth {
+        let (w, h) = (self.width, self.height);
+        out.ensure_size(w as u32, h as u32);
+        if samples.is_empty() {
+            out.left.fill(0);
+            out.right.fill(0);
+            return GroundTruth::default();
+        }
+        let n = samples.len();
+        if self.views.len() < n {
+            self.views.resize_with(n, Default::default);
+        }
+        out.pose = mean_pose(samples);
+
+        let mut acc = [EyeTruthAcc::new(), EyeTruthAcc::new()];
+        let (mut depth_sum, mut disparity_sum, mut disparity_ok) = (0.0, 0.0, true);
+        for (k, s) in samples.iter().enumerate() {
+            let mut centre_u = [None; 2];
+            for (e, eye) in [Eye::Left, Eye::Right].into_iter().enumerate() {
+                let truth = self.prepare_view(k, e, eye, s);
+                if let Some((c_cam, image)) = truth {
+                    let centre = self
+                        .rig
+                        .intrinsics
+                        .project(s.pose.zoom, &Point3::from(c_cam));
+                    centre_u[e] = centre.map(|p| p.x);
+                    acc[e].add(centre, &image, w as f64, h as f64);
+                    if e == 0 {
+                        depth_sum += c_cam.z;
+                    }
+                } else {
+                    acc[e].add(None, &SphereImage::Hidden, w as f64, h as f64);
+                }
+            }
+            match centre_u {
+                [Some(l), Some(r)] => disparity_sum += l - r,
+                _ => disparity_ok = false,
+            }
+        }
+
+        self.render_bands(n, frame_index, out);
+
+        let bands_per_eye = self.bands.len() / 2;
+        let sum = |bands: &[Band]| {
+            bands
+                .iter()
+                .fold((0.0, 0.0), |(c, o), b| (c + b.coverage, o + b.hidden))
+        };
+        let (cl, hl) = sum(&self.bands[..bands_per_eye]);
+        let (cr, hr) = sum(&self.bands[bands_per_eye..]);
+        let nf = n as f64;
+        let depth = depth_sum / nf;
+        GroundTruth {
+            left: acc[0].finish(cl, hl),
+            right: acc[1].finish(cr, hr),
+            disparity_px: disparity_ok.then_some(disparity_sum / nf),
+            depth_m: depth.is_finite().then_some(depth),
+        }
+    }
+
+    /// Sets up view `(k, e)`; returns the target centre (camera frame) and silhouette when the
+    /// target is valid.
+    fn prepare_view(
+        &mut self,
+        k: usize,
+        e: usize,
+        eye: Eye,
+        s: &ExposureSample,
+    ) -> Option<(Vector3<f64>, SphereImage)> {
+        let rig = self.rig;
+        let intr = rig.intrinsics;
+        let view = &mut self.views[k][e];
+        view.objects.clear();
+        let p = s.pose;
+        view.valid = p.zoom > 0.0 && [p.pan, p.tilt, p.zoom].iter().all(|x| x.is_finite());
+        if !view.valid {
+            return None;
+        }
+        let r = p.camera_to_world();
+        let f = intr.focal_px(p.zoom);
+        view.bu = r * Vector3::x() / f;
+        view.bv = r * Vector3::y() / f;
+        view.a = r * Vector3::z() - view.bu * intr.cx - view.bv * intr.cy;
+        view.centre = rig.optical_centre(&p, eye).coords;
+        view.pin = Some(Pinhole {
+            inv_f: (1.0 / f) as f32,
+            cx: intr.cx as f32,
+            cy: intr.cy as f32,
+        });
+        let geom = ViewGeom {
+            width: self.width,
+            height: self.height,
+            f,
+            cx: intr.cx,
+            cy: intr.cy,
+        };
+        let world_to_cam = r.inverse();
+        let light = CamLight {
+            to_light: world_to_cam * self.to_light,
+            ambient: self.ambient,
+            intensity: self.intensity,
+        };
+        let to_cam = |q: &Point3<f64>| world_to_cam * (q.coords - view.centre);
+        for prop in &self.props {
+            let o = match prop {
+                Prop::Sphere {
+                    centre,
+                    radius,
+                    colour,
+                } => {
+                    let c = to_cam(centre);
+                    let img = SphereImage::new(&c, *radius, f, intr.cx, intr.cy);
+                    ViewObject::sphere(&geom, &img, &c, *radius, *colour, &light, false)
+                }
+                Prop::Box {
+                    centre,
+                    yaw,
+                    half,
+                    colour,
+                } => ViewObject::upright_box(
+                    &geom,
+                    &view.centre,
+                    &r,
+                    centre,
+                    yaw,
+                    half,
+                    *colour,
+                    &light,
+                ),
+            };
+            view.objects.extend(o);
+        }
+        if !s.object.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let c = to_cam(&s.object);
+        let img = SphereImage::new(&c, self.target_radius, f, intr.cx, intr.cy);
+        view.objects.extend(ViewObject::sphere(
+            &geom,
+            &img,
+            &c,
+            self.target_radius,
+            self.target_colour,
+            &light,
+            true,
+        ));
+        Some((c, img))
+    }
+
+    /// Renders both images from the prepared views `0..n`, in parallel over bands of rows.
+    fn render_bands(&mut self, n: usize, frame_index: u64, out: &mut StereoFrame) {
+        let w = self.width;
+        let chunk = BAND_ROWS * w * 3;
+        let bands_per_eye = self.bands.len() / 2;
+        let (bl, br) = self.bands.split_at_mut(bands_per_eye);
+        let ctx = BandContext {
+            views: &self.views[..n],
+            background: &self.background,
+            noise: &self.noise,
+            antialias: self.antialias,
+            width: w,
+            keys: [
+                GaussianNoise::frame_key(self.seed, frame_index, 0),
+                GaussianNoise::frame_key(self.seed, frame_index, 1),
+            ],
+        };
+        let left = out.left.par_chunks_mut(chunk).zip(bl.par_iter_mut());
+        let right = out.right.par_chunks_mut(chunk).zip(br.par_iter_mut());
+        left.enumerate()
+            .map(|(b, x)| (0usize, b, x))
+            .chain(right.enumerate().map(|(b, x)| (1usize, b, x)))
+            .for_each(|(eye, b, (pixels, band))| ctx.render_band(eye, b * BAND_ROWS, pixels, band));
+    }
+}
+
+/// Read-only state shared by the band workers.
+struct BandContext<'a> {
+    views: &'a [[EyeView; 2]],
+    background: &'a Background,
+    noise: &'a GaussianNoise,
+    antialias: bool,
+    width: usize,
+    keys: [u64; 2],
+}
+
+impl BandContext<'_> {
+    fn render_band(&self, eye: usize, first_row: usize, pixels: &mut [u8], band: &mut Band) {
+        let w = self.width;
+        let n = self.views.len();
+        let weight = 1.0 / n as f32;
+        band.coverage = 0.0;
+        band.hidden = 0.0;
+        for (r, out_row) in pixels.chunks_exact_mut(3 * w).enumerate() {
+            let j = first_row + r;
+            for (k, views) in self.views.iter().enumerate() {
+                let view = &views[eye];
+                let (cov, hid) = self.shade_row(view, j, &mut band.row);
+                band.coverage += cov / n as f64;
+                band.hidden += hid / n as f64;
+                if n > 1 {
+                    if k == 0 {
+                        for (a, x) in band.acc.iter_mut().zip(&band.row) {
+                            *a = x * weight;
+                        }
+                    } else {
+                        for (a, x) in band.acc.iter_mut().zip(&band.row) {
+                            *a += x * weight;
+                        }
+                    }
+                }
+            }
+            let row = if n > 1 { &band.acc } else { &band.row };
+            self.finish_row(eye, j, row, out_row);
+        }
+    }
+
+    /// One row of one view into `row`; returns the target's coverage and hidden coverage.
+    fn shade_row(&self, view: &EyeView, j: usize, row: &mut [f32]) -> (f64, f64) {
+        let (Some(pin), true) = (view.pin, view.valid) else {
+            row.fill(0.0);
+            return (0.0, 0.0);
+        };
+        let v = j as f64 + 0.5;
+        let rays = RowRays {
+            centre: view.centre,
+            e: view.a + view.bv * v,
+            bu: view.bu,
+        };
+        self.background.shade_row(&rays, row);
+
+        let mut active = [0usize; MAX_OBJECTS];
+        let mut n_active = 0;
+        let (mut x0, mut x1) = (usize::MAX, 0);
+        for (k, o) in view.objects.iter().enumerate() {
+            if o.bbox.y0 <= j && j < o.bbox.y1 && n_active < MAX_OBJECTS {
+                active[n_active] = k;
+                n_active += 1;
+                x0 = x0.min(o.bbox.x0);
+                x1 = x1.max(o.bbox.x1);
+            }
+        }
+        if n_active == 0 {
+            return (0.0, 0.0);
+        }
+        let (mut coverage, mut hidden) = (0f64, 0f64);
+        let mut hits = [Hit::default(); MAX_OBJECTS];
+        let vf = v as f32;
+        for i in x0..x1 {
+            let u = i as f32 + 0.5;
+            let mut nh = 0;
+            for &k in &active[..n_active] {
+                let o = &view.objects[k];
+                if o.bbox.x0 <= i && i < o.bbox.x1 {
+                    if let Some(h) = o.hit(u, vf, &pin, self.antialias) {
+                        // Insertion by depth, nearest first.
+                        let mut p = nh;
+                        while p > 0 && hits[p - 1].z > h.z {
+                            hits[p] = hits[p - 1];
+                            p -= 1;
+                        }
+                        hits[p] = h;
+                        nh += 1;
+                    }
+                }
+            }
+            if nh == 0 {
+                continue;
+            }
+            let (mut t, mut c) = (1f32, [0f32; 3]);
+            for h in &hits[..nh] {
+                for (c, hc) in c.iter_mut().zip(h.colour) {
+                    *c += t * h.alpha * hc;
+                }
+                if h.is_target {
+                    coverage += h.alpha as f64;
+                    hidden += (h.alpha * (1.0 - t)) as f64;
+                }
+                t *= 1.0 - h.alpha;
+            }
+            let px = &mut row[3 * i..3 * i + 3];
+            for ch in 0..3 {
+                px[ch] = c[ch] + t * px[ch];
+            }
+        }
+        (coverage, hidden)
+    }
+
+    /// Adds the sensor noise and quantises to 8 bits.
+    fn finish_row(&self, eye: usize, j: usize, row: &[f32], out: &mut [u8]) {
+        if self.noise.enabled() {
+            let key = self.keys[eye];
+            let base = (j * self.width) as u64;
+            for (i, (o, x)) in out.chunks_exact_mut(3).zip(row.chunks_exact(3)).enumerate() {
+                let nz = self.noise.rgb(key, base + i as u64);
+                for ch in 0..3 {
+                    o[ch] = (x[ch] + nz[ch] + 0.5) as u8;
+                }
+            }
+        } else {
+            for (o, x) in out.iter_mut().zip(row) {
+                *o = (x + 0.5) as u8;
+            }
+        }
+    }
+}
+
+fn mean_pose(samples: &[ExposureSample]) -> HeadPose {
+    let n = samples.len() as f64;
+    let sum = samples.iter().fold((0.0, 0.0, 0.0), |(p, t, z), s| {
+        (p + s.pose.pan, t + s.pose.tilt, z + s.pose.zoom)
+    });
+    HeadPose {
+        pan: sum.0 / n,
+        tilt: sum.1 / n,
+        zoom: sum.2 / n,
+    }
+}

@@ -1,0 +1,613 @@
+//! The procedural room: six textured planes around the cameras.
+//!
+//! Along one image row the world ray is linear in `u`, so for each face `1/t` (the inverse ray
+//! parameter to its plane) is linear in `u` too. The face a ray leaves the room through is the one
+//! with the largest `1/t`: the upper envelope of six lines, at most six segments per row, found
+//! once per row. Inside a segment the texture coordinates are a ratio of linear functions of `u`
+//! (one division per pixel) and the texel already holds the lit colour.
+
+use super::config::{LightConfig, RoomConfig};
+use super::texture::{fbm, hash01, value_noise, Texture};
+use nalgebra::Vector3;
+
+/// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.
+#[derive(Debug, Clone)]
+struct Face {
+    axis: usize,
+    bound: f64,
+    /// Texture column: `sign * (P[axis] - origin) * texels_per_m`.
+    s: AxisMap,
+    /// Texture row.
+    t: AxisMap,
+    texture: Texture,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct AxisMap {
+    axis: usize,
+    sign: f64,
+    origin: f64,
+}
+
+/// A room whose faces are painted and lit once, at construction.
+#[derive(Debug, Clone)]
+pub(crate) struct Room {
+    min: Vector3<f64>,
+    max: Vector3<f64>,
+    tpm: f64,
+    faces: Vec<Face>,
+}
+
+/// Share of the directional light that reaches a face turned away from it (bounce light).
+const WRAP: f64 = 0.35;
+
+/// Sample positions inside a texel, in texels.
+const SUBSAMPLES: [(f64, f64); 9] = [
+    (1.0 / 6.0, 1.0 / 6.0),
+    (0.5, 1.0 / 6.0),
+    (5.0 / 6.0, 1.0 / 6.0),
+    (1.0 / 6.0, 0.5),
+    (0.5, 0.5),
+    (5.0 / 6.0, 0.5),
+    (1.0 / 6.0, 5.0 / 6.0),
+    (0.5, 5.0 / 6.0),
+    (5.0 / 6.0, 5.0 / 6.0),
+];
+
+/// Which painted surface.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Surface {
+    LeftWall,
+    RightWall,
+    BackWall,
+    FrontWall,
+    Floor,
+    Ceiling,
+}
+
+/// Per-row geometry of one camera view: world ray `D(u) = e + u * bu` for the pixel centre at
+/// `u` on this row, and the optical centre.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RowRays {
+    pub(crate) centre: Vector3<f64>,
+    pub(crate) e: Vector3<f64>,
+    pub(crate) bu: Vector3<f64>,
+}
+
+impl Room {
+    pub(crate) fn new(cfg: &RoomConfig, light: &LightConfig) -> Self {
+        let size = Vector3::from(cfg.size_m);
+        let centre = Vector3::from(cfg.centre_m);
+        let min = centre - 0.5 * size;
+        let max = centre + 0.5 * size;
+        let tpm = cfg.texels_per_m;
+        let to_light = -Vector3::from(light.direction).normalize();
+        let m = |axis, sign: f64, origin| AxisMap { axis, sign, origin };
+        let specs = [
+            // (surface, axis, bound, inward normal, s, t); s runs to the right as seen from inside.
+            (
+                Surface::LeftWall,
+                0,
+                min.x,
+                Vector3::x(),
+                m(1, 1.0, min.y),
+                m(2, -1.0, max.z),
+            ),
+            (
+                Surface::RightWall,
+                0,
+                max.x,
+                -Vector3::x(),
+                m(1, -1.0, max.y),
+                m(2, -1.0, max.z),
+            ),
+            (
+                Surface::BackWall,
+                1,
+                min.y,
+                Vector3::y(),
+                m(0, -1.0, max.x),
+                m(2, -1.0, max.z),
+            ),
+            (
+                Surface::FrontWall,
+                1,
+                max.y,
+                -Vector3::y(),
+                m(0, 1.0, min.x),
+                m(2, -1.0, max.z),
+            ),
+            (
+                Surface::Floor,
+                2,
+                min.z,
+                Vector3::z(),
+                m(0, 1.0, min.x),
+                m(1, -1.0, max.y),
+            ),
+            (
+                Surface::Ceiling,
+                2,
+                max.z,
+                -Vector3::z(),
+                m(0, 1.0, min.x),
+                m(1, 1.0, min.y),
+            ),
+        ];
+        let faces = specs
+            .into_iter()
+            .map(|(surface, axis, bound, normal, s, t)| {
+                let w_m = size[s.axis];
+                let h_m = size[t.axis];
+                // Wrapped Lambert: light bounced around the room reaches faces turned away.
+                let lit = light.ambient
+                    + light.intensity * (WRAP + (1.0 - WRAP) * normal.dot(&to_light).max(0.0));
+                let seed = cfg
+                    .texture_seed
+                    .wrapping_mul(31)
+                    .wrapping_add(surface as u64);
+                let (tw, th) = ((w_m * tpm).ceil() as usize, (h_m * tpm).ceil() as usize);
+                let texture = Texture::from_fn(tw, th, |i, j| {
+                    // Each texel averages 3 x 3 samples, so features thinner than a texel (grout,
+                    // frames) stay visible instead of aliasing away.
+                    // Smooth terms (noise, ambient occlusion) are taken once, at the centre.
+                    let (sc, tc) = ((i as f64 + 0.5) / tpm, (j as f64 + 0.5) / tpm);
+                    let noise = TexelNoise::new(seed, sc, tc, h_m);
+                    // Darkening toward the room's edges and corners (ambient occlusion).
+                    let ao = 1.0 - 0.35 * (-sc.min(w_m - sc).min(tc).min(h_m - tc) / 0.15).exp();
+                    let mut sum = [0f64; 3];
+                    for (a, b) in SUBSAMPLES {
+                        let sm = (i as f64 + a) / tpm;
+                        let tm = (j as f64 + b) / tpm;
+                        let (albedo, emissive) = paint(surface, &noise, sm, tm, w_m, h_m);
+                        let k = if emissive { 1.0 } else { lit * ao };
+                        for c in 0..3 {
+                            sum[c] += albedo[c] * k / SUBSAMPLES.len() as f64;
+                        }
+                    }
+                    sum.map(|x| x as f32)
+                });
+                Face {
+                    axis,
+                    bound,
+                    s,
+                    t,
+                    texture,
+                }
+            })
+            .collect();
+        Self {
+            min,
+            max,
+            tpm,
+            faces,
+        }
+    }
+
+    /// Whether a point is inside the room with at least `margin` metres to every face.
+    pub(crate) fn contains(&self, p: &Vector3<f64>, margin: f64) -> bool {
+        (0..3).all(|k| p[k] > self.min[k] + margin && p[k] < self.max[k] - margin)
+    }
+
+    /// Writes the room's colours for one image row (`out` is `3 * width` values, 0..=255).
+    /// The optical centre must be inside the room.
+    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [f32]) {
+        let width = out.len() / 3;
+        if width == 0 {
+            return;
+        }
+        // Lines L_f(u) = (e_k + u bu_k) / (bound_f - C_k) = b_f + m_f u.
+        let mut b = [0f64; 6];
+        let mut m = [0f64; 6];
+        for (f, face) in self.faces.iter().enumerate() {
+            let inv = 1.0 / (face.bound - rays.centre[face.axis]);
+            b[f] = rays.e[face.axis] * inv;
+            m[f] = rays.bu[face.axis] * inv;
+        }
+        let mut u = 0.5;
+        let mut cur = argmax_at(&b, &m, u);
+        let mut i0 = 0usize;
+        loop {
+            // Next line to overtake the current one: steeper, earliest crossing after u.
+            let mut next: Option<(f64, usize)> = None;
+            for f in 0..6 {
+                if m[f] > m[cur] {
+                    let ux = (b[cur] - b[f]) / (m[f] - m[cur]);
+                    if ux > u && next.is_none_or(|(best, _)| ux < best) {
+                        next = Some((ux, f));
+                    }
+                }
+            }
+            let i1 = match next {
+                Some((ux, _)) => ((ux - 0.5).ceil().max(i0 as f64) as usize).min(width),
+                None => width,
+            };
+            self.shade_span(cur, b[cur], m[cur], rays, i0, i1, out);
+            match next {
+                Some((ux, f)) if i1 < width => {
+                    u = ux;
+                    cur = f;
+                    i0 = i1;
+                }
+                _ => break,
+            }
+        }
+    }
+
+    /// Pixels `i0..i1` of the row all see face `f`, with `1/t = b + m u`.
+    #[allow(clippy::too_many_arguments)]
+    fn shade_span(
+        &self,
+        f: usize,
+        b: f64,
+        m: f64,
+        rays: &RowRays,
+        i0: usize,
+        i1: usize,
+        out: &mut [f32],
+    ) {
+        let face = &self.faces[f];
+        // Texture coordinate x = X0 + (x0 + u x1) / (b + m u), same for y.
+        let coeffs = |a: &AxisMap| {
+            let k = a.sign * self.tpm;
+            (
+                (k * (rays.centre[a.axis] - a.origin)) as f32,
+                (k * rays.e[a.axis]) as f32,
+                (k * rays.bu[a.axis]) as f32,
+            )
+        };
+        let (sx0, sx, sxu) = coeffs(&face.s);
+        let (ty0, ty, tyu) = coeffs(&face.t);
+        let (b, m) = (b as f32, m as f32);
+        let tex = &face.texture;
+        for (i, px) in out[3 * i0..3 * i1].chunks_exact_mut(3).enumerate() {
+            let u = (i0 + i) as f32 + 0.5;
+            let inv = 1.0 / (b + m * u);
+            let x = sx0 + (sx + sxu * u) * inv;
+            let y = ty0 + (ty + tyu * u) * inv;
+            px.copy_from_slice(&tex.bilinear(x, y));
+        }
+    }
+}
+
+fn argmax_at(b: &[f64; 6], m: &[f64; 6], u: f64) -> usize {
+    let mut best = 0;
+    for f in 1..6 {
+        let (vf, vb) = (b[f] + m[f] * u, b[best] + m[best] * u);
+        if vf > vb || (vf == vb && m[f] > m[best]) {
+            best = f;
+        }
+    }
+    best
+}
+
+/// Albedo (0..=255) at `(s, t)` metres on a surface of `w x h` metres, and whether it glows
+/// (windows, lamps: not lit by the scene light). `t` runs down from the ceiling on walls.
+fn paint(surface: Surface, n: &TexelNoise, s: f64, t: f64, w: f64, h: f64) -> ([f64; 3], bool) {
+    match surface {
+        Surface::Floor => (floor(n, s, t), false),
+        Surface::Ceiling => ceiling(n, s, t, w, h),
+        _ => wall(surface, n, s, h - t, w),
+    }
+}
+
+/// The smooth noise terms of one texel, evaluated at its centre on first use.
+struct TexelNoise {
+    seed: u64,
+    s: f64,
+    t: f64,
+    /// Height above the floor of the centre, on walls.
+    z: f64,
+    memo: [std::cell::Cell<f64>; 6],
+}
+
+#[derive(Clone, Copy)]
+enum Grain {
+    Floor,
+    Ceiling,
+    Plaster,
+    Cloud,
+    Picture,
+    Wood,
+}
+
+impl TexelNoise {
+    fn new(seed: u64, s: f64, t: f64, h: f64) -> Self {
+        Self {
+            seed,
+            s,
+            t,
+            z: h - t,
+            memo: Default::default(),
+        }
+    }
+
+    fn get(&self, g: Grain) -> f64 {
+        let cell = &self.memo[g as usize];
+        if cell.get() == 0.0 {
+            let (seed, s, t, z) = (self.seed, self.s, self.t, self.z);
+            // Every value is > 0, so 0 marks "not computed".
+            cell.set(match g {
+                Grain::Floor => 0.93 + 0.1 * fbm(seed, s, t, 0.08, 3),
+                Grain::Ceiling => 0.96 + 0.05 * fbm(seed, s, t, 0.5, 3),
+                Grain::Plaster => {
+                    (0.93 + 0.08 * fbm(seed, s, z, 0.6, 4))
+                        * (0.985 + 0.03 * value_noise(seed ^ 9, s * 90.0, z * 90.0))
+                }
+                Grain::Cloud => 1e-9 + fbm(seed ^ 77, s, z, 0.35, 4),
+                Grain::Picture => 0.85 + 0.3 * fbm(seed, s, z, 0.05, 3),
+                Grain::Wood => 1e-9 + fbm(seed ^ 5, s * 25.0, z * 1.5, 1.0, 4),
+            });
+        }
+        cell.get()
+    }
+}
+
+fn scale(c: [f64; 3], k: f64) -> [f64; 3] {
+    c.map(|x| x * k)
+}
+
+fn inside(x: f64, y: f64, x0: f64, y0: f64, wx: f64, wy: f64) -> bool {
+    x >= x0 && x < x0 + wx && y >= y0 && y < y0 + wy
+}
+
+/// Ceramic tiles, 0.5 m, with grout and per-tile tone.
+fn floor(n: &TexelNoise, s: f64, t: f64) -> [f64; 3] {
+    let tile = 0.5;
+    let (ti, tj) = ((s / tile).floor(), (t / tile).floor());
+    let (fs, ft) = (s - ti * tile, t - tj * tile);
+    let speckle = n.get(Grain::Floor);
+    if fs < 0.008 || ft < 0.008 {
+        return scale([120.0, 116.0, 110.0], speckle);
+    }
+    let tone = 0.9 + 0.14 * hash01(n.seed ^ 0x55, ti as i64, tj as i64);
+    scale([188.0, 176.0, 158.0], tone * speckle)
+}
+
+/// Painted ceiling with a grid of light panels.
+fn ceiling(n: &TexelNoise, s: f64, t: f64, w: f64, h: f64) -> ([f64; 3], bool) {
+    let (ps, pt) = (2.0, 3.0);
+    let (fs, ft) = (
+        (s + 0.5 * ps - 0.3).rem_euclid(ps),
+        (t + 0.3 * pt).rem_euclid(pt),
+    );
+    let margin = s > 0.4 && s < w - 0.4 && t > 0.4 && t < h - 0.4;
+    if margin && inside(fs, ft, 0.0, 0.0, 0.6, 1.2) {
+        let frame = !(0.025..=0.575).contains(&fs) || !(0.025..=1.175).contains(&ft);
+        return if frame {
+            ([170.0, 170.0, 170.0], false)
+        } else {
+            ([255.0, 252.0, 240.0], true)
+        };
+    }
+    (scale([236.0, 234.0, 228.0], n.get(Grain::Ceiling)), false)
+}
+
+/// Plaster walls with a skirting board and furniture painted on: a window and a picture ahead,
+/// a door on the left, a bookshelf on the right, a whiteboard behind. `z` is height above floor.
+fn wall(surface: Surface, n: &TexelNoise, s: f64, z: f64, w: f64) -> ([f64; 3], bool) {
+    let base = match surface {
+        Surface::FrontWall => [214.0, 206.0, 190.0],
+        Surface::LeftWall => [188.0, 204.0, 196.0],
+        Surface::RightWall => [222.0, 212.0, 182.0],
+        _ => [200.0, 200.0, 204.0],
+    };
+    if z < 0.1 {
+        let k = if z > 0.092 { 0.75 } else { 1.0 };
+        return (scale([96.0, 84.0, 74.0], k), false);
+    }
+    let a = 0.2 * w.min(6.0); // features sit at fixed fractions of the wall, away from corners
+    match surface {
+        Surface::FrontWall => {
+            if let Some(c) = window(n, s - (w * 0.5 - 2.2), z - 0.9) {
+                return c;
+            }
+            if let Some(c) = picture(n, n.seed, s - (w * 0.5 + 0.8), z - 1.15) {
+                return (c, false);
+            }
+        }
+        Surface::LeftWall => {
+            if let Some(c) = door(n, s - (a + 1.0), z) {
+                return (c, false);
+            }
+            if let Some(c) = picture(n, n.seed ^ 3, s - (a + 3.0), z - 1.2) {
+                return (c, false);
+            }
+        }
+        Surface::RightWall => {
+            if let Some(c) = bookshelf(n.seed, w - s - (a + 1.2), z) {
+                return (c, false);
+            }
+        }
+        _ => {
+            if inside(s, z, w * 0.5 - 1.0, 0.95, 2.0, 1.1) {
+                let (x, y) = (s - (w * 0.5 - 1.0), z - 0.95);
+                let frame = !(0.03..=1.97).contains(&x) || !(0.03..=1.07).contains(&y);
+                return (
+                    if frame {
+                        [150.0, 152.0, 158.0]
+                    } else {
+                        [245.0, 246.0, 244.0]
+                    },
+                    false,
+                );
+            }
+        }
+    }
+    (scale(base, n.get(Grain::Plaster)), false)
+}
+
+/// A 1.6 x 1.4 m window with a white frame and a cross mullion; the glass shows sky (glowing).
+fn window(n: &TexelNoise, x: f64, y: f64) -> Option<([f64; 3], bool)> {
+    let (ww, wh, fr) = (1.6, 1.4, 0.06);
+    if !inside(x, y, 0.0, 0.0, ww, wh) {
+        return None;
+    }
+    let mullion = (x - 0.5 * ww).abs() < 0.025 || (y - 0.55 * wh).abs() < 0.025;
+    if x < fr || x > ww - fr || y < fr || y > wh - fr || mullion {
+        return Some(([236.0, 236.0, 230.0], false));
+    }
+    let up = y / wh;
+    let cloud = (n.get(Grain::Cloud) - 0.45).max(0.0) * 2.2;
+    let sky = [150.0 + 50.0 * (1.0 - up), 185.0 + 35.0 * (1.0 - up), 235.0];
+    let c = [0, 1, 2].map(|k| sky[k] + (250.0 - sky[k]) * cloud.min(1.0));
+    Some((c, true))
+}
+
+/// A framed 0.9 x 0.7 m picture: a stylised landscape.
+fn picture(n: &TexelNoise, seed: u64, x: f64, y: f64) -> Option<[f64; 3]> {
+    let (pw, ph, fr) = (0.9, 0.7, 0.04);
+    if !inside(x, y, 0.0, 0.0, pw, ph) {
+        return None;
+    }
+    if x < fr || x > pw - fr || y < fr || y > ph - fr {
+        return Some([70.0, 52.0, 38.0]);
+    }
+    let hill = 0.25 + 0.12 * (x * 7.0 + hash01(seed, 1, 1) * 6.0).sin();
+    if y < hill {
+        Some(scale([70.0, 120.0, 60.0], n.get(Grain::Picture)))
+    } else if (x - 0.62).hypot(y - 0.5) < 0.07 {
+        Some([235.0, 205.0, 90.0])
+    } else {
+        Some([120.0 + 60.0 * y, 160.0 + 40.0 * y, 205.0])
+    }
+}
+
+/// A 0.9 x 2.05 m wooden door with frame and handle.
+fn door(n: &TexelNoise, x: f64, z: f64) -> Option<[f64; 3]> {
+    if !inside(x, z, -0.05, 0.0, 1.0, 2.1) {
+        return None;
+    }
+    if !(0.0..=0.9).contains(&x) || z > 2.05 {
+        return Some([228.0, 226.0, 220.0]);
+    }
+    if inside(x, z, 0.76, 0.98, 0.1, 0.03) {
+        return Some([175.0, 175.0, 180.0]);
+    }
+    let grain = n.get(Grain::Wood);
+    let panel =
+        (inside(x, z, 0.12, 1.15, 0.66, 0.75) || inside(x, z, 0.12, 0.15, 0.66, 0.8)) as u8 as f64;
+    Some(scale(
+        [150.0, 102.0, 64.0],
+        (0.8 + 0.35 * grain) * (1.0 - 0.08 * panel),
+    ))
+}
+
+/// A 2.4 x 2 m bookshelf: five shelves of books with random widths, heights and colours.
+fn bookshelf(seed: u64, x: f64, z: f64) -> Option<[f64; 3]> {
+    let (bw, bh, board) = (2.4, 2.0, 0.03);
+    if !inside(x, z, 0.0, 0.0, bw, bh) {
+        return None;
+    }
+    let wood = [120.0, 86.0, 56.0];
+    let shelf_h = (bh - board) / 5.0;
+    let fz = (z - board).rem_euclid(shelf_h);
+    if x < board || x > bw - board || z > bh - board || z < board || fz > shelf_h - board {
+        return Some(wood);
+    }
+    let shelf = ((z - board) / shelf_h).floor() as i64;
+    // Walk the books of this shelf from the left until the one under x.
+    let mut left = board;
+    let mut k = 0i64;
+    while left < bw - board {
+        let width = 0.02 + 0.035 * hash01(seed, shelf, 2 * k);
+        if x < left + width {
+            let r = hash01(seed, shelf, 2 * k + 1);
+            let height = shelf_h * (0.62 + 0.3 * hash01(seed ^ 1, shelf, k));
+            if fz > height || x > left + width - 0.002 {
+                return Some(scale(wood, 0.45));
+            }
+            const PALETTE: [[f64; 3]; 7] = [
+                [52.0, 78.0, 130.0],
+                [60.0, 110.0, 70.0],
+                [128.0, 84.0, 50.0],
+                [220.0, 210.0, 180.0],
+                [50.0, 50.0, 56.0],
+                [190.0, 150.0, 60.0],
+                [110.0, 60.0, 90.0],
+            ];
+            let c = PALETTE[(r * PALETTE.len() as f64) as usize % PALETTE.len()];
+            let band = ((fz / height - 0.78).abs() < 0.03) as u8 as f64;
+            return Some(scale(c, 1.0 + 0.3 * band));
+        }
+        left += width;
+        k += 1;
+    }
+    Some(scale(wood, 0.45))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn room() -> Room {
+        Room::new(
+            &RoomConfig {
+                texels_per_m: 16.0,
+                ..RoomConfig::default()
+            },
+            &LightConfig::default(),
+        )
+    }
+
+    /// Reference: intersect every face by brute force and take the nearest positive hit.
+    fn reference_face(room: &Room, c: &Vector3<f64>, d: &Vector3<f64>) -> usize {
+        let mut best = (f64::INFINITY, 0);
+        for (f, face) in room.faces.iter().enumerate() {
+            let t = (face.bound - c[face.axis]) / d[face.axis];
+            if t > 0.0 && t < best.0 {
+                best = (t, f);
+            }
+        }
+        best.1
+    }
+
+    #[test]
+    fn the_row_envelope_picks_the_face_the_ray_leaves_through() {
+        let room = room();
+        let c = Vector3::new(0.3, 0.2, -0.1);
+        // A steep, rotated row of rays crossing several faces.
+        let rays = RowRays {
+            centre: c,
+            e: Vector3::new(-1.3, 0.4, 1.1),
+            bu: Vector3::new(0.004, 0.001, -0.0035),
+        };
+        let width = 640;
+        let mut out = vec![0f32; 3 * width];
+        room.shade_row(&rays, &mut out);
+        let mut faces_seen = std::collections::BTreeSet::new();
+        for i in 0..width {
+            let u = i as f64 + 0.5;
+            let d = rays.e + rays.bu * u;
+            let f = reference_face(&room, &c, &d);
+            faces_seen.insert(f);
+            // The colour must be the bilinear texel of that face at the hit point.
+            let face = &room.faces[f];
+            let t = (face.bound - c[face.axis]) / d[face.axis];
+            let p = c + d * t;
+            let tx = face.s.sign * (p[face.s.axis] - face.s.origin) * room.tpm;
+            let ty = face.t.sign * (p[face.t.axis] - face.t.origin) * room.tpm;
+            let want = face.texture.bilinear(tx as f32, ty as f32);
+            for k in 0..3 {
+                assert!(
+                    (out[3 * i + k] - want[k]).abs() < 2.0,
+                    "pixel {i} channel {k}: {} vs {}",
+                    out[3 * i + k],
+                    want[k]
+                );
+            }
+        }
+        assert!(
+            faces_seen.len() >= 3,
+            "test row should cross faces: {faces_seen:?}"
+        );
+    }
+
+    #[test]
+    fn contains_respects_the_margin() {
+        let room = room();
+        assert!(room.contains(&Vector3::zeros(), 0.1));
+        assert!(!room.contains(&Vector3::new(0.0, 0.0, -1.15), 0.1));
+        assert!(!room.contains(&Vector3::new(0.0, -3.0, 0.0), 0.0));
+    }
+}
