@@ -1,7 +1,7 @@
 //! Backgrounds other than the room: a picture at infinity, or one flat colour.
 
 use super::room::{Room, RowRays};
-use super::texture::Texture;
+use super::texture::{Projective, Texture};
 
 /// A picture on the plane at infinity ahead (`+Y`): a direction `D` lands at tangent coordinates
 /// `(D.x / D.y, D.z / D.y)`, a ratio of linear functions of `u` along a row.
@@ -19,25 +19,60 @@ impl Backdrop {
         Self { texture, k }
     }
 
-    fn shade_row(&self, rays: &RowRays, out: &mut [f32]) {
-        let (w, h) = (self.texture.width() as f32, self.texture.height() as f32);
-        let k = self.k as f32;
-        let [ex, ey, ez] = [rays.e.x as f32, rays.e.y as f32, rays.e.z as f32];
-        let [bx, by, bz] = [rays.bu.x as f32, rays.bu.y as f32, rays.bu.z as f32];
-        for (i, px) in out.chunks_exact_mut(3).enumerate() {
-            let u = i as f32 + 0.5;
-            let (dx, dy, dz) = (ex + bx * u, ey + by * u, ez + bz * u);
-            let (x, y) = if dy > 1e-6 {
-                let inv = 1.0 / dy;
-                (0.5 * w + k * dx * inv, 0.5 * h - k * dz * inv)
+    fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
+        let (w, h) = (self.texture.width() as f64, self.texture.height() as f64);
+        let k = self.k;
+        let (e, bu) = (&rays.e, &rays.bu);
+        // Pixels looking ahead (D.y > EPS) form one interval since D.y is linear in u.
+        const EPS: f64 = 1e-6;
+        let n = out.len();
+        let first_ahead = |u: f64| ((u - 0.5).max(0.0).ceil() as usize).min(n);
+        let (ia, ib) = if bu.y == 0.0 {
+            if e.y > EPS {
+                (0, n)
             } else {
-                // Looking sideways or backwards: the nearest border.
-                (
-                    if dx > 0.0 { w } else { 0.0 },
-                    if dz > 0.0 { 0.0 } else { h },
-                )
+                (0, 0)
+            }
+        } else {
+            let root = (EPS - e.y) / bu.y;
+            if bu.y > 0.0 {
+                (first_ahead(root), n)
+            } else {
+                (0, first_ahead(root))
+            }
+        };
+        let p = Projective {
+            b: e.y as f32,
+            m: bu.y as f32,
+            x0: (0.5 * w) as f32,
+            xa: (k * e.x) as f32,
+            xu: (k * bu.x) as f32,
+            y0: (0.5 * h) as f32,
+            ya: (-k * e.z) as f32,
+            yu: (-k * bu.z) as f32,
+        };
+        if ia < ib {
+            self.texture.sample_span(&p, ia, &mut out[ia..ib]);
+        }
+        // Looking sideways or backwards: the nearest border of the picture.
+        for (i, o) in out.iter_mut().enumerate() {
+            if (ia..ib).contains(&i) {
+                continue;
+            }
+            let u = i as f64 + 0.5;
+            let d = e + bu * u;
+            let border = Projective {
+                b: 1.0,
+                m: 0.0,
+                x0: if d.x > 0.0 { w as f32 } else { 0.0 },
+                xa: 0.0,
+                xu: 0.0,
+                y0: if d.z > 0.0 { 0.0 } else { h as f32 },
+                ya: 0.0,
+                yu: 0.0,
             };
-            px.copy_from_slice(&self.texture.bilinear(x, y));
+            self.texture
+                .sample_span(&border, 0, std::slice::from_mut(o));
         }
     }
 }
@@ -47,20 +82,17 @@ impl Backdrop {
 pub(crate) enum Background {
     Room(Box<Room>),
     Backdrop(Backdrop),
-    Plain([f32; 3]),
+    /// One packed colour.
+    Plain(u32),
 }
 
 impl Background {
-    /// Colours of one row (`out` holds `3 * width` values, 0..=255).
-    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [f32]) {
+    /// Colours of one row, one packed texel per pixel.
+    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
         match self {
             Self::Room(room) => room.shade_row(rays, out),
             Self::Backdrop(b) => b.shade_row(rays, out),
-            Self::Plain(c) => {
-                for px in out.chunks_exact_mut(3) {
-                    px.copy_from_slice(c);
-                }
-            }
+            Self::Plain(c) => out.fill(*c),
         }
     }
 }
@@ -68,6 +100,7 @@ impl Background {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::texture::unpack;
     use nalgebra::Vector3;
 
     #[test]
@@ -87,17 +120,18 @@ mod tests {
             e: Vector3::new(-0.5 - 0.01, 1.0, 0.0),
             bu: Vector3::new(0.5, 0.0, 0.0),
         };
-        let mut out = [0f32; 9];
+        let mut out = [0u32; 3];
         b.shade_row(&rays, &mut out);
-        assert_eq!(out[0], 10.0);
-        assert_eq!(out[6], 200.0);
+        assert_eq!(unpack(out[0])[0], 10.0);
+        assert_eq!(unpack(out[2])[0], 200.0);
         let back = RowRays {
             centre: Vector3::zeros(),
             e: Vector3::new(0.0, -1.0, 1.0),
             bu: Vector3::zeros(),
         };
-        let mut out = [0f32; 3];
+        let mut out = [0u32; 2];
         b.shade_row(&back, &mut out);
-        assert_eq!(out, [10.0, 255.0, 0.0]);
+        assert_eq!(unpack(out[0]), [10.0, 255.0, 0.0]);
+        assert_eq!(out[0], out[1]);
     }
 }

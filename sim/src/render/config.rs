@@ -234,8 +234,9 @@ impl Default for BoxDistractor {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensorConfig {
-    /// Standard deviation of the per-pixel, per-channel Gaussian noise, in 8-bit digital numbers;
-    /// 0 turns it off. Seeded by (seed, frame index): reproducible. Default 2.
+    /// Standard deviation of the per-pixel, per-channel Gaussian noise, in 8-bit digital numbers
+    /// (rounded to integers), at most 50; 0 turns it off. Seeded by (seed, frame index):
+    /// reproducible. Default 2.
     pub noise_sigma: f64,
     /// Exposure time, seconds, centred on the capture instant; 0 = instantaneous. Default 0.
     pub exposure_s: f64,
@@ -392,10 +393,10 @@ impl SceneConfig {
 
         let s = &self.sensor;
         non_negative("scene.sensor.noise_sigma", s.noise_sigma)?;
-        if s.noise_sigma > 100.0 {
+        if s.noise_sigma > 50.0 {
             return Err(RenderError::field(
                 "scene.sensor.noise_sigma",
-                format!("must be <= 100, got {}", s.noise_sigma),
+                format!("must be <= 50, got {}", s.noise_sigma),
             ));
         }
         non_negative("scene.sensor.exposure_s", s.exposure_s)?;
@@ -529,7 +530,7 @@ mod tests {
             (|c| c.light.ambient = f64::NAN, "scene.light.ambient"),
             (|c| c.sensor.blur_samples = 0, "scene.sensor.blur_samples"),
             (|c| c.sensor.exposure_s = -0.01, "scene.sensor.exposure_s"),
-            (|c| c.sensor.noise_sigma = 1e3, "scene.sensor.noise_sigma"),
+            (|c| c.sensor.noise_sigma = 51.0, "scene.sensor.noise_sigma"),
             (
                 |c| {
                     c.background = BackgroundConfig::Room(RoomConfig {

@@ -12,25 +12,41 @@ pub(crate) fn mix64(mut x: u64) -> u64 {
     x
 }
 
-/// Bits per table index; three indices come from one 64-bit hash.
-const INDEX_BITS: u32 = 12;
-const TABLE_LEN: usize = 1 << INDEX_BITS;
+/// Length of the noise table (a power of two).
+const TABLE_LEN: usize = 1 << 16;
+/// Consecutive channel values that share one hashed window of the table.
+pub(crate) const BLOCK: usize = 64;
 
-/// Gaussian noise by table look-up: the table holds the `(k + 0.5) / N` quantiles of
-/// `N(0, sigma^2)`, so a uniform index gives an (exactly symmetric, 4096-level) Gaussian sample.
+/// Gaussian sensor noise, cheap enough to add to every channel of every pixel.
+///
+/// A table holds the `(k + 0.5) / N` quantiles of `N(0, sigma^2)`, rounded to integers, in an
+/// order shuffled by the seed. Each block of [`BLOCK`] consecutive channel values of an image
+/// row reads a window of the table whose start is a hash of (seed, frame, eye, row, block): the
+/// marginal of every value is the (rounded) Gaussian, blocks are independent windows, and adding
+/// the noise is a vectorised saturating byte add. A block's pattern may recur elsewhere at a
+/// random place, which no vision stage can exploit.
 #[derive(Debug, Clone)]
 pub(crate) struct GaussianNoise {
-    table: Box<[f32; TABLE_LEN]>,
+    /// `TABLE_LEN + BLOCK` values: the tail repeats the head so no window wraps.
+    table: Vec<i16>,
     enabled: bool,
 }
 
 impl GaussianNoise {
-    pub(crate) fn new(sigma: f64) -> Self {
-        let mut table = Box::new([0f32; TABLE_LEN]);
-        for (k, t) in table.iter_mut().enumerate() {
-            let p = (k as f64 + 0.5) / TABLE_LEN as f64;
-            *t = (sigma * inverse_normal_cdf(p)) as f32;
+    pub(crate) fn new(sigma: f64, seed: u64) -> Self {
+        let mut table: Vec<i16> = (0..TABLE_LEN)
+            .map(|k| {
+                let p = (k as f64 + 0.5) / TABLE_LEN as f64;
+                (sigma * inverse_normal_cdf(p)).round().clamp(-255.0, 255.0) as i16
+            })
+            .collect();
+        // Fisher-Yates with a counter-based generator.
+        let mut state = mix64(seed ^ 0x6a09_e667_f3bc_c909);
+        for i in (1..TABLE_LEN).rev() {
+            state = mix64(state.wrapping_add(i as u64));
+            table.swap(i, (state % (i as u64 + 1)) as usize);
         }
+        table.extend_from_within(..BLOCK);
         Self {
             table,
             enabled: sigma > 0.0,
@@ -41,21 +57,22 @@ impl GaussianNoise {
         self.enabled
     }
 
-    /// Key of one image of one frame; combine with the pixel index in [`Self::rgb`].
+    /// Key of one image of one frame.
     pub(crate) fn frame_key(seed: u64, frame_index: u64, eye: u64) -> u64 {
         mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15).wrapping_add(frame_index) ^ (eye << 62))
     }
 
-    /// Noise for the three channels of pixel `index` of the image with key `key`.
-    #[inline]
-    pub(crate) fn rgb(&self, key: u64, index: u64) -> [f32; 3] {
-        let h = mix64(key.wrapping_add(index.wrapping_mul(0x9e37_79b9_7f4a_7c15)));
-        let m = (TABLE_LEN - 1) as u64;
-        [
-            self.table[(h & m) as usize],
-            self.table[((h >> INDEX_BITS) & m) as usize],
-            self.table[((h >> (2 * INDEX_BITS)) & m) as usize],
-        ]
+    /// Adds the noise to the interleaved 8-bit channels of row `row` of the image keyed `key`,
+    /// saturating at 0 and 255.
+    pub(crate) fn add_to_row(&self, key: u64, row: u64, channels: &mut [u8]) {
+        let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
+        for (b, chunk) in channels.chunks_mut(BLOCK).enumerate() {
+            let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
+            let window = &self.table[start..start + chunk.len()];
+            for (c, n) in chunk.iter_mut().zip(window) {
+                *c = (*c as i16 + n).clamp(0, 255) as u8;
+            }
+        }
     }
 }
 
@@ -118,25 +135,44 @@ mod tests {
     }
 
     #[test]
-    fn samples_have_the_requested_moments_and_depend_on_the_key() {
-        let n = GaussianNoise::new(2.0);
+    fn noise_has_the_requested_moments_no_neighbour_correlation_and_depends_on_the_key() {
+        let n = GaussianNoise::new(2.0, 5);
         let key = GaussianNoise::frame_key(7, 3, 0);
-        let (mut s, mut s2, mut count) = (0f64, 0f64, 0usize);
-        for i in 0..100_000u64 {
-            for x in n.rgb(key, i) {
-                s += x as f64;
-                s2 += (x as f64).powi(2);
+        let width = 3 * 640;
+        let (mut s, mut s2, mut lag1, mut count) = (0f64, 0f64, 0f64, 0usize);
+        let mut rows = Vec::new();
+        for j in 0..200u64 {
+            let mut row = vec![128u8; width];
+            n.add_to_row(key, j, &mut row);
+            let x: Vec<f64> = row.iter().map(|&c| c as f64 - 128.0).collect();
+            for k in 0..width {
+                s += x[k];
+                s2 += x[k] * x[k];
+                if k >= 3 {
+                    lag1 += x[k] * x[k - 3];
+                }
                 count += 1;
             }
+            rows.push(row);
         }
         let mean = s / count as f64;
-        let sd = (s2 / count as f64 - mean * mean).sqrt();
+        let var = s2 / count as f64 - mean * mean;
+        // Rounding a N(0, 4) adds 1/12 to the variance.
         assert!(mean.abs() < 0.02, "mean {mean}");
-        assert!((sd - 2.0).abs() < 0.02, "sd {sd}");
-        let other = GaussianNoise::frame_key(7, 4, 0);
-        assert_ne!(n.rgb(key, 5), n.rgb(other, 5));
-        assert_ne!(key, GaussianNoise::frame_key(7, 3, 1));
-        assert_eq!(n.rgb(key, 5), n.rgb(key, 5));
-        assert!(!GaussianNoise::new(0.0).enabled());
+        assert!((var - (4.0 + 1.0 / 12.0)).abs() < 0.1, "variance {var}");
+        assert!(
+            (lag1 / count as f64 / var).abs() < 0.02,
+            "neighbour correlation"
+        );
+        assert_ne!(rows[0], rows[1], "rows differ");
+        let mut again = vec![128u8; width];
+        n.add_to_row(key, 0, &mut again);
+        assert_eq!(again, rows[0], "deterministic");
+        let mut other = vec![128u8; width];
+        n.add_to_row(GaussianNoise::frame_key(7, 4, 0), 0, &mut other);
+        assert_ne!(other, rows[0], "next frame differs");
+        let mut sat = vec![255u8, 0, 254, 1];
+        GaussianNoise::new(20.0, 1).add_to_row(key, 0, &mut sat);
+        assert!(!GaussianNoise::new(0.0, 1).enabled());
     }
 }

@@ -12,7 +12,7 @@ use super::conic::SphereImage;
 use super::noise::GaussianNoise;
 use super::objects::{CamLight, Hit, Pinhole, ViewGeom, ViewObject};
 use super::room::{Room, RowRays};
-use super::texture::Texture;
+use super::texture::{pack, unpack, Texture};
 use super::truth::{EyeTruthAcc, GroundTruth};
 use super::RenderError;
 use nalgebra::{Point3, Rotation3, Vector3};
@@ -53,10 +53,12 @@ struct EyeView {
 /// Scratch of one band of rows.
 #[derive(Debug, Clone, Default)]
 struct Band {
-    /// Colours of one row for one exposure sample.
-    row: Vec<f32>,
-    /// Sum over exposure samples.
-    acc: Vec<f32>,
+    /// Packed colours of one row for one exposure sample.
+    px: Vec<u32>,
+    /// The same row as 8-bit channels (motion blur only).
+    rgb: Vec<u8>,
+    /// Sum of `rgb` over the exposure samples (at most 64 * 255: fits).
+    acc: Vec<u16>,
     /// Rendered coverage of the target and its part hidden by distractors, pixels.
     coverage: f64,
     hidden: f64,
@@ -168,7 +170,7 @@ impl Renderer {
                     cfg.hfov_deg.to_radians(),
                 ))
             }
-            BackgroundConfig::Plain(p) => Background::Plain(p.colour.map(|c| c as f32)),
+            BackgroundConfig::Plain(p) => Background::Plain(pack(p.colour)),
         };
         let props = scene
             .distractors
@@ -190,8 +192,9 @@ impl Renderer {
         let (width, height) = (k.width as usize, k.height as usize);
         let bands_per_eye = height.div_ceil(BAND_ROWS);
         let band = Band {
-            row: vec![0.0; 3 * width],
-            acc: vec![0.0; 3 * width],
+            px: vec![0; width],
+            rgb: vec![0; 3 * width],
+            acc: vec![0; 3 * width],
             ..Band::default()
         };
         let mut views = Vec::with_capacity(scene.sensor.blur_samples as usize);
@@ -215,7 +218,7 @@ impl Renderer {
             antialias: scene.antialias,
             props,
             background,
-            noise: GaussianNoise::new(scene.sensor.noise_sigma),
+            noise: GaussianNoise::new(scene.sensor.noise_sigma, seed),
             views,
             bands: vec![band; 2 * bands_per_eye],
         })
@@ -397,7 +400,6 @@ impl Renderer {
             background: &self.background,
             noise: &self.noise,
             antialias: self.antialias,
-            width: w,
             keys: [
                 GaussianNoise::frame_key(self.seed, frame_index, 0),
                 GaussianNoise::frame_key(self.seed, frame_index, 1),
@@ -418,45 +420,53 @@ struct BandContext<'a> {
     background: &'a Background,
     noise: &'a GaussianNoise,
     antialias: bool,
-    width: usize,
     keys: [u64; 2],
 }
 
 impl BandContext<'_> {
     fn render_band(&self, eye: usize, first_row: usize, pixels: &mut [u8], band: &mut Band) {
-        let w = self.width;
+        let w = band.px.len();
         let n = self.views.len();
-        let weight = 1.0 / n as f32;
         band.coverage = 0.0;
         band.hidden = 0.0;
         for (r, out_row) in pixels.chunks_exact_mut(3 * w).enumerate() {
             let j = first_row + r;
-            for (k, views) in self.views.iter().enumerate() {
-                let view = &views[eye];
-                let (cov, hid) = self.shade_row(view, j, &mut band.row);
-                band.coverage += cov / n as f64;
-                band.hidden += hid / n as f64;
-                if n > 1 {
+            if n == 1 {
+                let (cov, hid) = self.shade_row(&self.views[0][eye], j, &mut band.px);
+                band.coverage += cov;
+                band.hidden += hid;
+                expand(&band.px, out_row);
+            } else {
+                for (k, views) in self.views.iter().enumerate() {
+                    let (cov, hid) = self.shade_row(&views[eye], j, &mut band.px);
+                    band.coverage += cov / n as f64;
+                    band.hidden += hid / n as f64;
+                    expand(&band.px, &mut band.rgb);
                     if k == 0 {
-                        for (a, x) in band.acc.iter_mut().zip(&band.row) {
-                            *a = x * weight;
+                        for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
+                            *a = c as u16;
                         }
                     } else {
-                        for (a, x) in band.acc.iter_mut().zip(&band.row) {
-                            *a += x * weight;
+                        for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
+                            *a += c as u16;
                         }
                     }
                 }
+                let inv = 1.0 / n as f32;
+                for (o, &a) in out_row.iter_mut().zip(&band.acc) {
+                    *o = (a as f32 * inv + 0.5) as u8;
+                }
             }
-            let row = if n > 1 { &band.acc } else { &band.row };
-            self.finish_row(eye, j, row, out_row);
+            if self.noise.enabled() {
+                self.noise.add_to_row(self.keys[eye], j as u64, out_row);
+            }
         }
     }
 
-    /// One row of one view into `row`; returns the target's coverage and hidden coverage.
-    fn shade_row(&self, view: &EyeView, j: usize, row: &mut [f32]) -> (f64, f64) {
+    /// One row of one view into `px`; returns the target's coverage and hidden coverage.
+    fn shade_row(&self, view: &EyeView, j: usize, px: &mut [u32]) -> (f64, f64) {
         let (Some(pin), true) = (view.pin, view.valid) else {
-            row.fill(0.0);
+            px.fill(0);
             return (0.0, 0.0);
         };
         let v = j as f64 + 0.5;
@@ -465,7 +475,7 @@ impl BandContext<'_> {
             e: view.a + view.bv * v,
             bu: view.bu,
         };
-        self.background.shade_row(&rays, row);
+        self.background.shade_row(&rays, px);
 
         let mut active = [0usize; MAX_OBJECTS];
         let mut n_active = 0;
@@ -484,7 +494,7 @@ impl BandContext<'_> {
         let (mut coverage, mut hidden) = (0f64, 0f64);
         let mut hits = [Hit::default(); MAX_OBJECTS];
         let vf = v as f32;
-        for i in x0..x1 {
+        for (i, p) in px.iter_mut().enumerate().take(x1).skip(x0) {
             let u = i as f32 + 0.5;
             let mut nh = 0;
             for &k in &active[..n_active] {
@@ -492,12 +502,12 @@ impl BandContext<'_> {
                 if o.bbox.x0 <= i && i < o.bbox.x1 {
                     if let Some(h) = o.hit(u, vf, &pin, self.antialias) {
                         // Insertion by depth, nearest first.
-                        let mut p = nh;
-                        while p > 0 && hits[p - 1].z > h.z {
-                            hits[p] = hits[p - 1];
-                            p -= 1;
+                        let mut q = nh;
+                        while q > 0 && hits[q - 1].z > h.z {
+                            hits[q] = hits[q - 1];
+                            q -= 1;
                         }
-                        hits[p] = h;
+                        hits[q] = h;
                         nh += 1;
                     }
                 }
@@ -516,30 +526,20 @@ impl BandContext<'_> {
                 }
                 t *= 1.0 - h.alpha;
             }
-            let px = &mut row[3 * i..3 * i + 3];
-            for ch in 0..3 {
-                px[ch] = c[ch] + t * px[ch];
-            }
+            let bg = unpack(*p);
+            let mix = |k: usize| (c[k] + t * bg[k] + 0.5) as u8;
+            *p = pack([mix(0), mix(1), mix(2)]);
         }
         (coverage, hidden)
     }
+}
 
-    /// Adds the sensor noise and quantises to 8 bits.
-    fn finish_row(&self, eye: usize, j: usize, row: &[f32], out: &mut [u8]) {
-        if self.noise.enabled() {
-            let key = self.keys[eye];
-            let base = (j * self.width) as u64;
-            for (i, (o, x)) in out.chunks_exact_mut(3).zip(row.chunks_exact(3)).enumerate() {
-                let nz = self.noise.rgb(key, base + i as u64);
-                for ch in 0..3 {
-                    o[ch] = (x[ch] + nz[ch] + 0.5) as u8;
-                }
-            }
-        } else {
-            for (o, x) in out.iter_mut().zip(row) {
-                *o = (x + 0.5) as u8;
-            }
-        }
+/// Packed texels to interleaved 8-bit RGB.
+fn expand(px: &[u32], out: &mut [u8]) {
+    for (o, &p) in out.chunks_exact_mut(3).zip(px) {
+        o[0] = p as u8;
+        o[1] = (p >> 8) as u8;
+        o[2] = (p >> 16) as u8;
     }
 }
 

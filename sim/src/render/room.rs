@@ -7,7 +7,7 @@
 //! (one division per pixel) and the texel already holds the lit colour.
 
 use super::config::{LightConfig, RoomConfig};
-use super::texture::{fbm, hash01, value_noise, Texture};
+use super::texture::{fbm, hash01, value_noise, Projective, Texture};
 use nalgebra::Vector3;
 
 /// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.
@@ -189,10 +189,10 @@ impl Room {
         (0..3).all(|k| p[k] > self.min[k] + margin && p[k] < self.max[k] - margin)
     }
 
-    /// Writes the room's colours for one image row (`out` is `3 * width` values, 0..=255).
+    /// Writes the room's colours for one image row (`out` holds one packed texel per pixel).
     /// The optical centre must be inside the room.
-    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [f32]) {
-        let width = out.len() / 3;
+    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
+        let width = out.len();
         if width == 0 {
             return;
         }
@@ -222,7 +222,7 @@ impl Room {
                 Some((ux, _)) => ((ux - 0.5).ceil().max(i0 as f64) as usize).min(width),
                 None => width,
             };
-            self.shade_span(cur, b[cur], m[cur], rays, i0, i1, out);
+            self.shade_span(cur, b[cur], m[cur], rays, i0, &mut out[i0..i1]);
             match next {
                 Some((ux, f)) if i1 < width => {
                     u = ux;
@@ -234,20 +234,10 @@ impl Room {
         }
     }
 
-    /// Pixels `i0..i1` of the row all see face `f`, with `1/t = b + m u`.
-    #[allow(clippy::too_many_arguments)]
-    fn shade_span(
-        &self,
-        f: usize,
-        b: f64,
-        m: f64,
-        rays: &RowRays,
-        i0: usize,
-        i1: usize,
-        out: &mut [f32],
-    ) {
+    /// Pixels `i0..` of the row (`out`) all see face `f`, with `1/t = b + m u`.
+    fn shade_span(&self, f: usize, b: f64, m: f64, rays: &RowRays, i0: usize, out: &mut [u32]) {
         let face = &self.faces[f];
-        // Texture coordinate x = X0 + (x0 + u x1) / (b + m u), same for y.
+        // Texture coordinate = sign * tpm * (C + D(u) t - origin), with t = 1 / (b + m u).
         let coeffs = |a: &AxisMap| {
             let k = a.sign * self.tpm;
             (
@@ -256,17 +246,19 @@ impl Room {
                 (k * rays.bu[a.axis]) as f32,
             )
         };
-        let (sx0, sx, sxu) = coeffs(&face.s);
-        let (ty0, ty, tyu) = coeffs(&face.t);
-        let (b, m) = (b as f32, m as f32);
-        let tex = &face.texture;
-        for (i, px) in out[3 * i0..3 * i1].chunks_exact_mut(3).enumerate() {
-            let u = (i0 + i) as f32 + 0.5;
-            let inv = 1.0 / (b + m * u);
-            let x = sx0 + (sx + sxu * u) * inv;
-            let y = ty0 + (ty + tyu * u) * inv;
-            px.copy_from_slice(&tex.bilinear(x, y));
-        }
+        let (x0, xa, xu) = coeffs(&face.s);
+        let (y0, ya, yu) = coeffs(&face.t);
+        let p = Projective {
+            b: b as f32,
+            m: m as f32,
+            x0,
+            xa,
+            xu,
+            y0,
+            ya,
+            yu,
+        };
+        face.texture.sample_span(&p, i0, out);
     }
 }
 
@@ -539,6 +531,7 @@ fn bookshelf(seed: u64, x: f64, z: f64) -> Option<[f64; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::texture::unpack;
 
     fn room() -> Room {
         Room::new(
@@ -573,10 +566,10 @@ mod tests {
             bu: Vector3::new(0.004, 0.001, -0.0035),
         };
         let width = 640;
-        let mut out = vec![0f32; 3 * width];
+        let mut out = vec![0u32; width];
         room.shade_row(&rays, &mut out);
         let mut faces_seen = std::collections::BTreeSet::new();
-        for i in 0..width {
+        for (i, &px) in out.iter().enumerate() {
             let u = i as f64 + 0.5;
             let d = rays.e + rays.bu * u;
             let f = reference_face(&room, &c, &d);
@@ -588,11 +581,12 @@ mod tests {
             let tx = face.s.sign * (p[face.s.axis] - face.s.origin) * room.tpm;
             let ty = face.t.sign * (p[face.t.axis] - face.t.origin) * room.tpm;
             let want = face.texture.bilinear(tx as f32, ty as f32);
+            let got = unpack(px);
             for k in 0..3 {
                 assert!(
-                    (out[3 * i + k] - want[k]).abs() < 2.0,
+                    (got[k] - want[k]).abs() < 2.0,
                     "pixel {i} channel {k}: {} vs {}",
-                    out[3 * i + k],
+                    got[k],
                     want[k]
                 );
             }
