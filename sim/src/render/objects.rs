@@ -291,9 +291,48 @@ impl ViewObject {
         })
     }
 
-    /// What the pixel centred at `(u, v)` sees of this object; `pin` is the view's pinhole.
+    /// Where this object can cover pixels of row `j` (centre `v = j + 0.5`), to skip the edge
+    /// tests inside box faces and the pixels beside them.
+    pub(crate) fn row_spans(&self, j: usize, width: usize, antialias: bool) -> RowSpans {
+        let mut r = RowSpans {
+            extent: (self.bbox.x0, self.bbox.x1),
+            ..RowSpans::default()
+        };
+        let Shape::Box(b) = &self.shape else {
+            return r;
+        };
+        let v = j as f64 + 0.5;
+        let (any_margin, full_margin) = if antialias {
+            (-0.5, 0.5)
+        } else {
+            (0.0, f64::INFINITY)
+        };
+        let (mut lo, mut hi) = (usize::MAX, 0);
+        for (f, face) in b.faces[..b.n_faces].iter().enumerate() {
+            let edges = &face.edges[..face.n_edges];
+            r.any[f] = face_interval(edges, v, any_margin, width);
+            r.full[f] = face_interval(edges, v, full_margin, width);
+            if r.any[f].0 < r.any[f].1 {
+                lo = lo.min(r.any[f].0);
+                hi = hi.max(r.any[f].1);
+            }
+        }
+        r.extent = (lo.max(self.bbox.x0), hi.min(self.bbox.x1));
+        r
+    }
+
+    /// What pixel `i` of the row, centred at `(u, v)`, sees of this object; `row` comes from
+    /// [`Self::row_spans`] for that row and `pin` is the view's pinhole.
     #[inline]
-    pub(crate) fn hit(&self, u: f32, v: f32, pin: &Pinhole, antialias: bool) -> Option<Hit> {
+    pub(crate) fn hit(
+        &self,
+        i: usize,
+        u: f32,
+        v: f32,
+        row: &RowSpans,
+        pin: &Pinhole,
+        antialias: bool,
+    ) -> Option<Hit> {
         match &self.shape {
             Shape::Sphere(s) => {
                 let alpha = s.coverage.at(u, v, antialias);
@@ -318,16 +357,17 @@ impl ViewObject {
             Shape::Box(b) => {
                 let (mut sum, mut best, mut colour) = (0f32, (0f32, 0usize), [0f32; 3]);
                 for (fi, face) in b.faces[..b.n_faces].iter().enumerate() {
-                    let mut dist = f32::MAX;
-                    for e in &face.edges[..face.n_edges] {
-                        dist = dist.min(e[0] * u + e[1] * v + e[2]);
-                    }
-                    let cov = if antialias {
-                        (0.5 + dist).clamp(0.0, 1.0)
-                    } else if dist > 0.0 {
+                    let (full, any) = (row.full[fi], row.any[fi]);
+                    let cov = if full.0 <= i && i < full.1 {
                         1.0
-                    } else {
+                    } else if i < any.0 || i >= any.1 {
                         0.0
+                    } else {
+                        let mut dist = f32::MAX;
+                        for e in &face.edges[..face.n_edges] {
+                            dist = dist.min(e[0] * u + e[1] * v + e[2]);
+                        }
+                        edge_coverage(dist, antialias)
                     };
                     if cov > 0.0 {
                         sum += cov;
@@ -351,6 +391,54 @@ impl ViewObject {
                 })
             }
         }
+    }
+}
+
+/// Pixel columns of one row an object can touch, per box face: `any` where the coverage may be
+/// above 0, `full` where it is surely 1 (half-open index ranges).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct RowSpans {
+    /// Columns where anything of the object may show.
+    pub(crate) extent: (usize, usize),
+    any: [(usize, usize); 3],
+    full: [(usize, usize); 3],
+}
+
+/// Coverage of a pixel whose centre is `dist` pixels inside a polygon's nearest edge.
+#[inline]
+fn edge_coverage(dist: f32, antialias: bool) -> f32 {
+    if antialias {
+        (0.5 + dist).clamp(0.0, 1.0)
+    } else if dist > 0.0 {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+/// Columns `i` of a row at `v` whose centre `u = i + 0.5` is at least `margin` pixels inside
+/// every edge, clipped to `0..width`.
+fn face_interval(edges: &[[f32; 3]], v: f64, margin: f64, width: usize) -> (usize, usize) {
+    if !margin.is_finite() {
+        return (0, 0);
+    }
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for e in edges {
+        let (a, k) = (e[0] as f64, e[1] as f64 * v + e[2] as f64 - margin);
+        if a > 0.0 {
+            lo = lo.max(-k / a);
+        } else if a < 0.0 {
+            hi = hi.min(-k / a);
+        } else if k < 0.0 {
+            return (0, 0);
+        }
+    }
+    let first = (lo - 0.5).ceil().clamp(0.0, width as f64) as usize;
+    let end = ((hi - 0.5).floor() + 1.0).clamp(0.0, width as f64) as usize;
+    if first < end {
+        (first, end)
+    } else {
+        (0, 0)
     }
 }
 
@@ -436,20 +524,80 @@ mod tests {
         }
     }
 
+    fn hit_px(o: &ViewObject, i: usize, j: usize, aa: bool) -> Option<Hit> {
+        let (u, v) = (i as f32 + 0.5, j as f32 + 0.5);
+        o.hit(i, u, v, &o.row_spans(j, 640, aa), &pin(), aa)
+    }
+
+    /// The row spans only skip work: every pixel matches the full per-edge evaluation.
+    #[test]
+    fn row_spans_agree_with_evaluating_every_edge() {
+        let g = geom();
+        let yaw = Rotation3::from_axis_angle(&Vector3::y_axis(), 0.6);
+        let o = ViewObject::upright_box(
+            &g,
+            &Vector3::zeros(),
+            &Rotation3::identity(),
+            &Vector3::new(0.3, -0.2, 3.0),
+            &yaw,
+            &Vector3::new(0.5, 0.4, 0.3),
+            [200, 100, 50],
+            &light(),
+        )
+        .unwrap();
+        for aa in [true, false] {
+            let mut seen = 0;
+            for j in o.bbox.y0..o.bbox.y1 {
+                let fast_row = o.row_spans(j, 640, aa);
+                let slow_row = RowSpans {
+                    extent: (0, 640),
+                    any: [(0, 640); 3],
+                    full: [(0, 0); 3],
+                };
+                for i in o.bbox.x0..o.bbox.x1 {
+                    let (u, v) = (i as f32 + 0.5, j as f32 + 0.5);
+                    let fast = o.hit(i, u, v, &fast_row, &pin(), aa);
+                    let slow = o.hit(i, u, v, &slow_row, &pin(), aa);
+                    match (fast, slow) {
+                        (None, None) => {}
+                        (Some(a), Some(b)) => {
+                            seen += 1;
+                            assert!((a.alpha - b.alpha).abs() < 1e-4, "({i}, {j})");
+                            assert!((fast_row.extent.0..fast_row.extent.1).contains(&i));
+                        }
+                        _ => panic!("({i}, {j}): {fast:?} vs {slow:?}"),
+                    }
+                }
+            }
+            assert!(seen > 1000);
+        }
+    }
+
     #[test]
     fn sphere_hit_has_the_right_depth_and_shading_at_its_centre() {
         let c = Vector3::new(0.0, 0.0, 3.0);
         let img = SphereImage::new(&c, 0.5, 700.0, 320.0, 240.0);
         let o =
             ViewObject::sphere(&geom(), &img, &c, 0.5, [100, 100, 100], &light(), true).unwrap();
-        let h = o.hit(320.0, 240.0, &pin(), true).unwrap();
+        let h = o
+            .hit(
+                320,
+                320.0,
+                240.0,
+                &o.row_spans(240, 640, true),
+                &pin(),
+                true,
+            )
+            .unwrap();
         assert!((h.z - 2.5).abs() < 1e-5);
         assert!(
             (h.colour[0] - 100.0).abs() < 1e-3,
             "facing the light: full shade"
         );
         assert!(h.is_target && h.alpha == 1.0);
-        assert!(o.hit(0.5, 0.5, &pin(), true).is_none());
+        assert!(o
+            .hit(0, 0.5, 0.5, &o.row_spans(0, 640, true), &pin(), true)
+            .is_none());
         assert!(o.bbox.x0 > 150 && o.bbox.x1 < 490);
     }
 
@@ -469,15 +617,17 @@ mod tests {
             &light(),
         )
         .unwrap();
-        let p = pin();
-        let h = o.hit(320.0, 240.0, &p, true).unwrap();
+        let h = hit_px(&o, 320, 240, true).unwrap();
         assert!((h.z - 3.0).abs() < 1e-4, "front face at z = 3, got {}", h.z);
         assert_eq!(h.alpha, 1.0);
         assert!((h.colour[0] - 200.0).abs() < 1e-3);
-        let edge = 320.0 + 700.0 * 0.5 / 3.0;
-        assert!((o.hit(edge as f32, 240.0, &p, true).unwrap().alpha - 0.5).abs() < 1e-3);
-        assert!(o.hit(edge as f32 + 0.6, 240.0, &p, true).is_none());
-        assert!(o.hit(edge as f32 - 0.1, 240.0, &p, false).is_some());
+        // The right edge at u = 320 + 700 * 0.5 / 3 = 436.67: pixel 436 (centre 436.5) is
+        // covered 0.5 + 0.17, pixel 437 not at all, pixel 435 fully.
+        assert!((hit_px(&o, 436, 240, true).unwrap().alpha - 0.6667).abs() < 1e-3);
+        assert!(hit_px(&o, 437, 240, true).is_none());
+        assert_eq!(hit_px(&o, 435, 240, true).unwrap().alpha, 1.0);
+        assert_eq!(hit_px(&o, 436, 240, false).unwrap().alpha, 1.0);
+        assert!(hit_px(&o, 437, 240, false).is_none());
     }
 
     #[test]
@@ -499,7 +649,7 @@ mod tests {
         assert!(args(Vector3::new(0.0, 0.0, -3.0)).is_none(), "behind");
         // Straddling the camera plane, off to the right: visible, clipped, no panic.
         let o = args(Vector3::new(0.6, 0.0, 0.3)).unwrap();
-        let h = o.hit(500.0, 240.0, &pin(), true).unwrap();
-        assert!((h.z - 0.1 * 700.0 / 180.0).abs() < 1e-3, "z {}", h.z);
+        let h = hit_px(&o, 499, 239, true).unwrap();
+        assert!((h.z - 0.1 * 700.0 / 179.5).abs() < 1e-4, "z {}", h.z);
     }
 }

@@ -10,7 +10,7 @@ use super::backdrop::{Backdrop, Background};
 use super::config::{BackgroundConfig, Distractor, SceneConfig};
 use super::conic::SphereImage;
 use super::noise::GaussianNoise;
-use super::objects::{CamLight, Hit, Pinhole, ViewGeom, ViewObject};
+use super::objects::{CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
 use super::room::{Room, RowRays};
 use super::texture::{pack, unpack, Texture};
 use super::truth::{EyeTruthAcc, GroundTruth};
@@ -477,30 +477,49 @@ impl BandContext<'_> {
         };
         self.background.shade_row(&rays, px);
 
+        // Objects whose box meets this row, and the union of their column ranges as disjoint
+        // intervals sorted by start, so that pixels between objects cost nothing.
         let mut active = [0usize; MAX_OBJECTS];
+        let mut rows = [RowSpans::default(); MAX_OBJECTS];
+        let mut spans = [(0usize, 0usize); MAX_OBJECTS];
         let mut n_active = 0;
-        let (mut x0, mut x1) = (usize::MAX, 0);
         for (k, o) in view.objects.iter().enumerate() {
             if o.bbox.y0 <= j && j < o.bbox.y1 && n_active < MAX_OBJECTS {
-                active[n_active] = k;
-                n_active += 1;
-                x0 = x0.min(o.bbox.x0);
-                x1 = x1.max(o.bbox.x1);
+                let row = o.row_spans(j, px.len(), self.antialias);
+                if row.extent.0 < row.extent.1 {
+                    active[n_active] = k;
+                    rows[n_active] = row;
+                    spans[n_active] = row.extent;
+                    n_active += 1;
+                }
             }
         }
         if n_active == 0 {
             return (0.0, 0.0);
         }
+        let spans = &mut spans[..n_active];
+        spans.sort_unstable();
+        let mut n_merged = 0;
+        for k in 0..spans.len() {
+            if n_merged > 0 && spans[k].0 <= spans[n_merged - 1].1 {
+                spans[n_merged - 1].1 = spans[n_merged - 1].1.max(spans[k].1);
+            } else {
+                spans[n_merged] = spans[k];
+                n_merged += 1;
+            }
+        }
         let (mut coverage, mut hidden) = (0f64, 0f64);
         let mut hits = [Hit::default(); MAX_OBJECTS];
         let vf = v as f32;
-        for (i, p) in px.iter_mut().enumerate().take(x1).skip(x0) {
+        let columns = spans[..n_merged].iter().flat_map(|&(a, b)| a..b);
+        for i in columns {
+            let p = &mut px[i];
             let u = i as f32 + 0.5;
             let mut nh = 0;
-            for &k in &active[..n_active] {
+            for (&k, row) in active[..n_active].iter().zip(&rows) {
                 let o = &view.objects[k];
-                if o.bbox.x0 <= i && i < o.bbox.x1 {
-                    if let Some(h) = o.hit(u, vf, &pin, self.antialias) {
+                if row.extent.0 <= i && i < row.extent.1 {
+                    if let Some(h) = o.hit(i, u, vf, row, &pin, self.antialias) {
                         // Insertion by depth, nearest first.
                         let mut q = nh;
                         while q > 0 && hits[q - 1].z > h.z {
