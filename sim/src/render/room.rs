@@ -7,7 +7,7 @@
 //! (one division per pixel) and the texel already holds the lit colour.
 
 use super::config::{LightConfig, RoomConfig};
-use super::texture::{fbm, hash01, value_noise, Projective, Texture};
+use super::texture::{fbm, floor, hash01, value_noise, wrap, Projective, Texture};
 use nalgebra::Vector3;
 
 /// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.
@@ -277,7 +277,7 @@ fn argmax_at(b: &[f64; 6], m: &[f64; 6], u: f64) -> usize {
 /// (windows, lamps: not lit by the scene light). `t` runs down from the ceiling on walls.
 fn paint(surface: Surface, n: &TexelNoise, s: f64, t: f64, w: f64, h: f64) -> ([f64; 3], bool) {
     match surface {
-        Surface::Floor => (floor(n, s, t), false),
+        Surface::Floor => (floor_tiles(n, s, t), false),
         Surface::Ceiling => ceiling(n, s, t, w, h),
         _ => wall(surface, n, s, h - t, w),
     }
@@ -344,9 +344,9 @@ fn inside(x: f64, y: f64, x0: f64, y0: f64, wx: f64, wy: f64) -> bool {
 }
 
 /// Ceramic tiles, 0.5 m, with grout and per-tile tone.
-fn floor(n: &TexelNoise, s: f64, t: f64) -> [f64; 3] {
+fn floor_tiles(n: &TexelNoise, s: f64, t: f64) -> [f64; 3] {
     let tile = 0.5;
-    let (ti, tj) = ((s / tile).floor(), (t / tile).floor());
+    let (ti, tj) = (floor(s / tile), floor(t / tile));
     let (fs, ft) = (s - ti * tile, t - tj * tile);
     let speckle = n.get(Grain::Floor);
     if fs < 0.008 || ft < 0.008 {
@@ -359,10 +359,7 @@ fn floor(n: &TexelNoise, s: f64, t: f64) -> [f64; 3] {
 /// Painted ceiling with a grid of light panels.
 fn ceiling(n: &TexelNoise, s: f64, t: f64, w: f64, h: f64) -> ([f64; 3], bool) {
     let (ps, pt) = (2.0, 3.0);
-    let (fs, ft) = (
-        (s + 0.5 * ps - 0.3).rem_euclid(ps),
-        (t + 0.3 * pt).rem_euclid(pt),
-    );
+    let (fs, ft) = (wrap(s + 0.5 * ps - 0.3, ps), wrap(t + 0.3 * pt, pt));
     let margin = s > 0.4 && s < w - 0.4 && t > 0.4 && t < h - 0.4;
     if margin && inside(fs, ft, 0.0, 0.0, 0.6, 1.2) {
         let frame = !(0.025..=0.575).contains(&fs) || !(0.025..=1.175).contains(&ft);
@@ -493,11 +490,11 @@ fn bookshelf(seed: u64, x: f64, z: f64) -> Option<[f64; 3]> {
     }
     let wood = [120.0, 86.0, 56.0];
     let shelf_h = (bh - board) / 5.0;
-    let fz = (z - board).rem_euclid(shelf_h);
+    let fz = wrap(z - board, shelf_h);
     if x < board || x > bw - board || z > bh - board || z < board || fz > shelf_h - board {
         return Some(wood);
     }
-    let shelf = ((z - board) / shelf_h).floor() as i64;
+    let shelf = floor((z - board) / shelf_h) as i64;
     // Walk the books of this shelf from the left until the one under x.
     let mut left = board;
     let mut k = 0i64;

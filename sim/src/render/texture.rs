@@ -254,6 +254,24 @@ fn to_u8(x: f32) -> u8 {
     (x + 0.5) as u8
 }
 
+/// `x.floor()` without the libm call that baseline x86-64 makes of it (texture painting calls
+/// it tens of millions of times); exact for `|x| < 2^53`.
+#[inline]
+pub(crate) fn floor(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+/// `x.rem_euclid(p)` for `p > 0`, via [`floor`].
+#[inline]
+pub(crate) fn wrap(x: f64, p: f64) -> f64 {
+    x - floor(x / p) * p
+}
+
 /// Uniform value in `[0, 1)` from integer lattice coordinates and a seed.
 #[inline]
 pub(crate) fn hash01(seed: u64, i: i64, j: i64) -> f64 {
@@ -267,7 +285,7 @@ pub(crate) fn hash01(seed: u64, i: i64, j: i64) -> f64 {
 
 /// Smooth value noise in `[0, 1)` with unit lattice spacing.
 pub(crate) fn value_noise(seed: u64, x: f64, y: f64) -> f64 {
-    let (xi, yi) = (x.floor(), y.floor());
+    let (xi, yi) = (floor(x), floor(y));
     let (fx, fy) = (x - xi, y - yi);
     let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
     let (i, j) = (xi as i64, yi as i64);
@@ -336,6 +354,19 @@ mod tests {
             t.sample_span_scalar(&p, i0, &mut slow);
             assert_eq!(fast, slow, "case {case}");
         }
+    }
+
+    #[test]
+    fn fast_floor_and_wrap_match_std() {
+        for k in -2000..2000 {
+            let x = k as f64 * 0.37 + 0.001 * (k % 7) as f64;
+            assert_eq!(floor(x), x.floor(), "{x}");
+            // Equal modulo the period (at a multiple of it, 0 and 0.45 are both right).
+            let d = (wrap(x, 0.45) - x.rem_euclid(0.45)).abs();
+            assert!(d.min((0.45 - d).abs()) < 1e-12, "{x}");
+        }
+        assert_eq!(floor(-3.0), -3.0);
+        assert_eq!(floor(2.0), 2.0);
     }
 
     #[test]
