@@ -23,7 +23,7 @@ fn rig(width: u32, height: u32) -> StereoRig {
 fn flat_scene() -> SceneConfig {
     SceneConfig {
         target: TargetConfig {
-            radius_m: 0.1,
+            radius_m: Some(0.1),
             colour: [255, 255, 255],
         },
         light: LightConfig {
@@ -439,7 +439,7 @@ fn construction_errors_name_what_is_wrong() {
     assert!(Renderer::new(&SceneConfig::default(), rig(0, 48), 1).is_err());
 
     let mut bad = SceneConfig::default();
-    bad.target.radius_m = -1.0;
+    bad.target.radius_m = Some(-1.0);
     let err = Renderer::new(&bad, rig(64, 48), 1).unwrap_err();
     assert_eq!(err.to_string(), "scene.target.radius_m must be > 0, got -1");
 }

@@ -14,7 +14,7 @@ pub struct StereoFrame {
     pub left: RgbImage,
     /// Image of the right camera.
     pub right: RgbImage,
-    /// Simulated capture instant, seconds (middle of the exposure).
+    /// Simulated capture instant, seconds (end of the exposure).
     pub t_capture_s: f64,
     /// Head pose during the capture (mean over the exposure when the head moves).
     pub pose: HeadPose,

@@ -47,16 +47,28 @@ impl Default for SceneConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TargetConfig {
-    /// Radius, metres. Default 0.1.
-    pub radius_m: f64,
+    /// Radius, metres. Default: the scenario's `object.radius_m` (which it must equal if both
+    /// are given), or [`DEFAULT_TARGET_RADIUS_M`] for a scene used on its own.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius_m: Option<f64>,
     /// Albedo as an sRGB colour. Default `[210, 40, 30]` (a red ball).
     pub colour: Rgb8,
+}
+
+/// Target radius of a scene that does not say, metres.
+pub const DEFAULT_TARGET_RADIUS_M: f64 = 0.1;
+
+impl TargetConfig {
+    /// The radius in use, metres.
+    pub fn radius(&self) -> f64 {
+        self.radius_m.unwrap_or(DEFAULT_TARGET_RADIUS_M)
+    }
 }
 
 impl Default for TargetConfig {
     fn default() -> Self {
         Self {
-            radius_m: 0.1,
+            radius_m: None,
             colour: [210, 40, 30],
         }
     }
@@ -112,10 +124,11 @@ impl Default for BackgroundConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RoomConfig {
-    /// Inner size along X, Y, Z, metres. Default `[8, 14, 3]`.
+    /// Inner size along X, Y, Z, metres. Default `[10, 16, 4]`.
     pub size_m: [f64; 3],
-    /// Centre of the room box, world metres; the cameras must be inside. Default
-    /// `[0, 5, 0.3]` (with the head at the origin: floor 1.2 m below it, ceiling 1.8 m above).
+    /// Centre of the room box, world metres; the cameras must be inside. Default `[0, 5, 1]`:
+    /// floor at `z = -1`, ceiling at `z = 3`, walls at `x = +-5`, `y = -3` and `y = 13`, so a
+    /// head at the origin or at eye height (`z = 1.2`) both fit.
     pub centre_m: [f64; 3],
     /// Texture resolution, texels per metre. Default 64.
     pub texels_per_m: f64,
@@ -126,8 +139,8 @@ pub struct RoomConfig {
 impl Default for RoomConfig {
     fn default() -> Self {
         Self {
-            size_m: [8.0, 14.0, 3.0],
-            centre_m: [0.0, 5.0, 0.3],
+            size_m: [10.0, 16.0, 4.0],
+            centre_m: [0.0, 5.0, 1.0],
             texels_per_m: 64.0,
             texture_seed: 1,
         }
@@ -238,7 +251,9 @@ pub struct SensorConfig {
     /// (rounded to integers), at most 50; 0 turns it off. Seeded by (seed, frame index):
     /// reproducible. Default 2.
     pub noise_sigma: f64,
-    /// Exposure time, seconds, centred on the capture instant; 0 = instantaneous. Default 0.
+    /// Exposure time, seconds, ending at the capture instant (so the image is on average
+    /// `exposure_s / 2` old when captured, as with a real shutter); 0 = instantaneous.
+    /// Default 0.
     pub exposure_s: f64,
     /// Sub-frames averaged across the exposure for motion blur (1 = none); the render cost grows
     /// linearly with it. Default 1.
@@ -257,11 +272,12 @@ impl Default for SensorConfig {
 
 impl SensorConfig {
     /// Instants at which to sample object and head for a frame captured at `t_capture_s`:
-    /// `blur_samples` instants evenly spread (midpoint rule) over the exposure centred on it.
+    /// `blur_samples` instants evenly spread (midpoint rule) over the exposure that ends then.
+    /// With one sample (no blur) that is the capture instant itself.
     pub fn sample_times(&self, t_capture_s: f64) -> impl Iterator<Item = f64> {
         let n = self.blur_samples.max(1);
-        let exposure = self.exposure_s;
-        (0..n).map(move |i| t_capture_s + exposure * ((i as f64 + 0.5) / n as f64 - 0.5))
+        let exposure = if n == 1 { 0.0 } else { self.exposure_s };
+        (0..n).map(move |i| t_capture_s - exposure * (1.0 - (i as f64 + 0.5) / n as f64))
     }
 }
 
@@ -311,7 +327,7 @@ impl SceneConfig {
     /// `scene.target.radius_m must be > 0, got -1`. Checks that need the camera (cameras inside
     /// the room) happen in [`super::Renderer::new`].
     pub fn validate(&self) -> Result<(), RenderError> {
-        positive("scene.target.radius_m", self.target.radius_m)?;
+        positive("scene.target.radius_m", self.target.radius())?;
 
         let l = &self.light;
         finite3("scene.light.direction", &l.direction)?;
@@ -477,7 +493,7 @@ mod tests {
         )
         .unwrap();
         assert!(!c.antialias);
-        assert_eq!(c.target.radius_m, 0.2);
+        assert_eq!(c.target.radius(), 0.2);
         assert!(matches!(c.background, BackgroundConfig::Image(ref i) if i.path == "assets/x.png"));
         assert!(matches!(c.distractors[0], Distractor::Box(b) if b.size_m == [1.0, 2.0, 3.0]));
         assert!(matches!(c.distractors[1], Distractor::Sphere(s) if s.colour == [1, 2, 3]));
@@ -503,7 +519,7 @@ mod tests {
     #[test]
     fn validation_names_the_field_and_the_value() {
         let mut c = SceneConfig::default();
-        c.target.radius_m = -1.0;
+        c.target.radius_m = Some(-1.0);
         assert_eq!(
             c.validate().unwrap_err().to_string(),
             "scene.target.radius_m must be > 0, got -1"
@@ -578,7 +594,7 @@ mod tests {
     }
 
     #[test]
-    fn sample_times_are_centred_on_the_capture() {
+    fn sample_times_cover_the_exposure_ending_at_the_capture() {
         let s = SensorConfig {
             exposure_s: 0.02,
             blur_samples: 4,
@@ -586,8 +602,12 @@ mod tests {
         };
         let t: Vec<f64> = s.sample_times(1.0).collect();
         assert_eq!(t.len(), 4);
-        assert!((t[0] - (1.0 - 0.0075)).abs() < 1e-12);
-        assert!((t.iter().sum::<f64>() / 4.0 - 1.0).abs() < 1e-12);
+        assert!((t[0] - (1.0 - 0.0175)).abs() < 1e-12);
+        assert!((t[3] - (1.0 - 0.0025)).abs() < 1e-12);
+        assert!(
+            (t.iter().sum::<f64>() / 4.0 - 0.99).abs() < 1e-12,
+            "mean at mid-exposure"
+        );
         let one: Vec<f64> = SensorConfig::default().sample_times(2.5).collect();
         assert_eq!(one, vec![2.5]);
     }

@@ -25,7 +25,8 @@ mod truth;
 
 pub use config::{
     BackgroundConfig, BoxDistractor, Distractor, ImageBackdropConfig, LightConfig, PlainConfig,
-    Rgb8, RoomConfig, SceneConfig, SensorConfig, SphereDistractor, TargetConfig, MAX_BLUR_SAMPLES,
+    Rgb8, RoomConfig, SceneConfig, SensorConfig, SphereDistractor, TargetConfig,
+    DEFAULT_TARGET_RADIUS_M, MAX_BLUR_SAMPLES,
 };
 pub use conic::{Ellipse, SphereImage};
 pub use error::RenderError;

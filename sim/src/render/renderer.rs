@@ -210,7 +210,7 @@ impl Renderer {
             width,
             height,
             seed,
-            target_radius: scene.target.radius_m,
+            target_radius: scene.target.radius(),
             target_colour: scene.target.colour,
             to_light: -Vector3::from(scene.light.direction).normalize(),
             ambient: scene.light.ambient,
