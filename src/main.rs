@@ -25,6 +25,8 @@ struct Cli {
 enum Command {
     /// Run one scenario in closed loop and write time series, summary and plots.
     Run(cmd::run::Args),
+    /// Run a scenario to time T and write the rendered stereo pair there, truth marked.
+    Render(cmd::render::Args),
 }
 
 /// An error with the exit code it should end the process with.
@@ -61,6 +63,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => cmd::run::main(args),
+        Command::Render(args) => cmd::render::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

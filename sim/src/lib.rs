@@ -42,12 +42,18 @@ pub enum SimError {
     },
     #[error("plot {}: {message}", path.display())]
     Plot { path: PathBuf, message: String },
+    /// The renderer refused the scene or the camera, or cannot read its backdrop.
+    #[error(transparent)]
+    Render(#[from] render::RenderError),
 }
 
 impl SimError {
     /// Whether the error is the user's input (exit code 2) rather than a run-time failure.
     pub fn is_input_error(&self) -> bool {
-        matches!(self, SimError::Scenario(_) | SimError::Config(_))
+        matches!(
+            self,
+            SimError::Scenario(_) | SimError::Config(_) | SimError::Render(_)
+        )
     }
 }
 
@@ -64,8 +70,10 @@ pub fn make_source(
             scenario.camera.pixel_noise_px,
             scenario.seed,
         ))),
-        scenario::CameraModelKind::Rendered => Err(SimError::Config(
-            "camera.model = \"rendered\" is not available in this build yet".into(),
-        )),
+        scenario::CameraModelKind::Rendered => Ok(Box::new(render::RenderedCamera::new(
+            &scenario.scene,
+            rig,
+            scenario.seed,
+        )?)),
     }
 }

@@ -459,3 +459,20 @@ fn the_shipped_cluttered_scene_has_a_distractor_of_the_targets_colour() {
     });
     assert!(close);
 }
+
+#[test]
+fn the_shipped_backdrop_renders_with_the_default_image_settings() {
+    let mut scene = flat_scene();
+    scene.background = BackgroundConfig::Image(ImageBackdropConfig::default());
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut r = Renderer::with_asset_root(&scene, rig(64, 48), 1, &root).unwrap();
+    let (frame, _) = render_one(&mut r, Point3::new(0.0, -5.0, 0.0), pose(0.0, 0.0, 1.0));
+    // Sky above the horizon (blue dominates), field below (green dominates).
+    let top = frame.left.get_pixel(32, 2).0;
+    let bottom = frame.left.get_pixel(32, 45).0;
+    assert!(top[2] > top[0] && top[2] > top[1], "sky {top:?}");
+    assert!(
+        bottom[1] > bottom[0] && bottom[1] > bottom[2],
+        "field {bottom:?}"
+    );
+}

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod render;
 pub mod run;
 
 use std::path::PathBuf;

@@ -7,6 +7,7 @@
 
 use super::RenderError;
 use serde::{Deserialize, Serialize};
+use vision::camera::StereoRig;
 
 /// An 8-bit RGB colour, `[r, g, b]`.
 pub type Rgb8 = [u8; 3];
@@ -157,7 +158,7 @@ pub struct ImageBackdropConfig {
     pub path: String,
     /// Horizontal angle the picture spans, degrees, centred on `+Y`; its vertical span follows
     /// from the picture's aspect ratio. Directions outside it show the nearest border colour.
-    /// Default 140.
+    /// Default 100.
     pub hfov_deg: f64,
 }
 
@@ -165,7 +166,7 @@ impl Default for ImageBackdropConfig {
     fn default() -> Self {
         Self {
             path: "assets/backdrop.png".to_owned(),
-            hfov_deg: 140.0,
+            hfov_deg: 100.0,
         }
     }
 }
@@ -421,6 +422,59 @@ impl SceneConfig {
                 "scene.sensor.blur_samples",
                 format!("must be in [1, {MAX_BLUR_SAMPLES}], got {}", s.blur_samples),
             ));
+        }
+        Ok(())
+    }
+}
+
+impl SceneConfig {
+    /// [`Self::validate`] plus what the renderer needs of the camera: an image of at least one
+    /// pixel, no lens distortion (not rendered yet), finite parameters, and both optical centres
+    /// inside the room (at least 1 cm from every face).
+    pub fn validate_for(&self, rig: &StereoRig) -> Result<(), RenderError> {
+        self.validate()?;
+        let k = &rig.intrinsics;
+        if k.width == 0 || k.height == 0 {
+            return Err(RenderError::UnsupportedCamera(format!(
+                "image size must be at least 1x1, got {}x{}",
+                k.width, k.height
+            )));
+        }
+        if k.k1 != 0.0 || k.k2 != 0.0 {
+            return Err(RenderError::UnsupportedCamera(format!(
+                "lens distortion is not rendered yet (k1 = {}, k2 = {}); use k1 = k2 = 0",
+                k.k1, k.k2
+            )));
+        }
+        let finite = [k.focal_wide_px, k.cx, k.cy, rig.baseline_m]
+            .iter()
+            .chain(rig.head_position.iter())
+            .all(|x| x.is_finite());
+        if !finite || k.focal_wide_px <= 0.0 || rig.baseline_m < 0.0 {
+            return Err(RenderError::UnsupportedCamera(format!(
+                "focal length must be > 0 and all parameters finite, got {rig:?}"
+            )));
+        }
+        if let BackgroundConfig::Room(r) = &self.background {
+            // The optical centres stay within baseline / 2 of the head whatever the pose.
+            let margin = 0.5 * rig.baseline_m + 0.01;
+            let inside = (0..3).all(|i| {
+                let (c, h) = (r.centre_m[i], 0.5 * r.size_m[i]);
+                let p = rig.head_position[i];
+                p > c - h + margin && p < c + h - margin
+            });
+            if !inside {
+                return Err(RenderError::field(
+                    "scene.background.centre_m",
+                    format!(
+                        "puts the cameras outside the room: the head at {:?} must be at least \
+                         {margin:.3} m inside the box of size {:?} centred at {:?}",
+                        rig.head_position.coords.as_slice(),
+                        r.size_m,
+                        r.centre_m
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -7,11 +7,17 @@
 //! returns the [`GroundTruth`]: where the target really is in each image, including the true
 //! centroid of its (elliptical, off-axis) disk.
 //!
+//! With `camera.model = "rendered"` the engine renders every frame through [`RenderedCamera`];
+//! until the vision pipeline exists, that source measures the target by the ground-truth
+//! centroids (it is named `rendered+truth-centroid`). [`snapshot`] renders one instant of a run
+//! (`avsim render`), [`annotate`] marks the truth on the images.
+//!
 //! Cost is kept to a few nanoseconds per pixel: background textures are precomputed with the
 //! lighting baked in, walls are planes whose texture coordinates are projective-linear along a
 //! row, objects are evaluated only inside their bounding boxes, and noise is a counter-based hash
 //! into a Gaussian table. See `BENCHMARKS.md` for the measured figures.
 
+pub mod annotate;
 mod backdrop;
 mod config;
 mod conic;
@@ -20,6 +26,8 @@ mod noise;
 mod objects;
 mod renderer;
 mod room;
+pub mod snapshot;
+mod source;
 mod texture;
 mod truth;
 
@@ -31,4 +39,5 @@ pub use config::{
 pub use conic::{Ellipse, SphereImage};
 pub use error::RenderError;
 pub use renderer::{ExposureSample, Renderer, MAX_DISTRACTORS};
+pub use source::{RenderedCamera, MAX_OCCLUDED_FRACTION};
 pub use truth::{EyeTruth, GroundTruth};

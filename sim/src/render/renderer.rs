@@ -116,47 +116,10 @@ impl Renderer {
         seed: u64,
         root: &Path,
     ) -> Result<Self, RenderError> {
-        scene.validate()?;
+        scene.validate_for(&rig)?;
         let k = &rig.intrinsics;
-        if k.width == 0 || k.height == 0 {
-            return Err(RenderError::UnsupportedCamera(format!(
-                "image size must be at least 1x1, got {}x{}",
-                k.width, k.height
-            )));
-        }
-        if k.k1 != 0.0 || k.k2 != 0.0 {
-            return Err(RenderError::UnsupportedCamera(format!(
-                "lens distortion is not rendered yet (k1 = {}, k2 = {}); use k1 = k2 = 0",
-                k.k1, k.k2
-            )));
-        }
-        let finite = [k.focal_wide_px, k.cx, k.cy, rig.baseline_m]
-            .iter()
-            .chain(rig.head_position.iter())
-            .all(|x| x.is_finite());
-        if !finite || k.focal_wide_px <= 0.0 || rig.baseline_m < 0.0 {
-            return Err(RenderError::UnsupportedCamera(format!(
-                "focal length must be > 0 and all parameters finite, got {rig:?}"
-            )));
-        }
         let background = match &scene.background {
-            BackgroundConfig::Room(cfg) => {
-                let room = Room::new(cfg, &scene.light);
-                let margin = 0.5 * rig.baseline_m + 0.01;
-                if !room.contains(&rig.head_position.coords, margin) {
-                    return Err(RenderError::field(
-                        "scene.background.centre_m",
-                        format!(
-                            "puts the cameras outside the room: head at {:?} must be at least \
-                             {margin} m inside the box of size {:?} centred at {:?}",
-                            rig.head_position.coords.as_slice(),
-                            cfg.size_m,
-                            cfg.centre_m
-                        ),
-                    ));
-                }
-                Background::Room(Box::new(room))
-            }
+            BackgroundConfig::Room(cfg) => Background::Room(Box::new(Room::new(cfg, &scene.light))),
             BackgroundConfig::Image(cfg) => {
                 let path = root.join(&cfg.path);
                 let img = image::open(&path)

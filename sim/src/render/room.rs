@@ -32,8 +32,6 @@ struct AxisMap {
 /// A room whose faces are painted and lit once, at construction.
 #[derive(Debug, Clone)]
 pub(crate) struct Room {
-    min: Vector3<f64>,
-    max: Vector3<f64>,
     tpm: f64,
     faces: Vec<Face>,
 }
@@ -176,17 +174,7 @@ impl Room {
                 }
             })
             .collect();
-        Self {
-            min,
-            max,
-            tpm,
-            faces,
-        }
-    }
-
-    /// Whether a point is inside the room with at least `margin` metres to every face.
-    pub(crate) fn contains(&self, p: &Vector3<f64>, margin: f64) -> bool {
-        (0..3).all(|k| p[k] > self.min[k] + margin && p[k] < self.max[k] - margin)
+        Self { tpm, faces }
     }
 
     /// Writes the room's colours for one image row (`out` holds one packed texel per pixel).
@@ -592,13 +580,5 @@ mod tests {
             faces_seen.len() >= 3,
             "test row should cross faces: {faces_seen:?}"
         );
-    }
-
-    #[test]
-    fn contains_respects_the_margin() {
-        let room = room();
-        assert!(room.contains(&Vector3::zeros(), 0.1));
-        assert!(!room.contains(&Vector3::new(0.0, 0.0, -1.15), 0.1));
-        assert!(!room.contains(&Vector3::new(0.0, -3.0, 0.0), 0.0));
     }
 }

@@ -215,6 +215,7 @@ const VARIANT_KEYS: &[(&str, Option<&[&str]>)] = &[
         Some(&["tau_s", "sigma", "min_s", "max_s", "path"]),
     ),
     ("object.trajectory.kind", None),
+    ("scene.background.kind", None),
     ("drive", Some(&["km", "tm_s", "dc_motor"])),
 ];
 

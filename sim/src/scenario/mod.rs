@@ -38,6 +38,8 @@ pub struct Scenario {
     pub object: Object,
     pub log: raw::LogFile,
     pub stability: raw::StabilityFile,
+    /// The rendered camera's scene, checked; its target radius is `object.radius_m`.
+    pub scene: crate::render::SceneConfig,
     /// Stable hash of the resolved scenario (file plus overrides), hex.
     pub hash: String,
     /// The resolved scenario in the file's units, defaults filled in, for the record.

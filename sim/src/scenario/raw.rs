@@ -30,6 +30,10 @@ pub struct ScenarioFile {
     pub log: LogFile,
     #[serde(default)]
     pub stability: StabilityFile,
+    /// What a rendered camera sees (`camera.model = "rendered"`); documented field by field in
+    /// [`crate::render::SceneConfig`].
+    #[serde(default)]
+    pub scene: crate::render::SceneConfig,
 }
 
 mod defaults {

@@ -112,6 +112,7 @@ pub(super) fn validate(
             raw.seed,
         )?,
     };
+    let scene = scene(&c, &raw.scene, &object, &camera, head_position_m)?;
     if raw.log.every_n_steps == 0 {
         return c.fail("log.every_n_steps", "must be >= 1, got 0");
     }
@@ -150,6 +151,7 @@ pub(super) fn validate(
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
+        scene,
         hash,
         resolved: raw,
         source_path: source.path().to_path_buf(),
@@ -161,6 +163,55 @@ pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
     })
+}
+
+/// The `[scene]` table: always checked (a typo should not wait for `model = "rendered"`), and
+/// against the camera and the head when the camera is rendered.
+fn scene(
+    c: &Checker,
+    f: &crate::render::SceneConfig,
+    object: &Object,
+    camera: &Camera,
+    head_position_m: Point3<f64>,
+) -> Result<crate::render::SceneConfig> {
+    use crate::render::RenderError;
+    let mut scene = f.clone();
+    match scene.target.radius_m {
+        Some(r) if r != object.radius_m => {
+            return c.fail(
+                "scene.target.radius_m",
+                format!(
+                    "must equal object.radius_m ({} m) or be left out: the rendered target is \
+                     the object; got {r}",
+                    object.radius_m
+                ),
+            )
+        }
+        _ => scene.target.radius_m = Some(object.radius_m),
+    }
+    let checked = match camera.model {
+        CameraModelKind::Rendered => {
+            let k = &camera.rig.intrinsics;
+            for (key, v) in [("camera.k1", k.k1), ("camera.k2", k.k2)] {
+                if v != 0.0 {
+                    return c.fail(
+                        key,
+                        format!("must be 0 with camera.model = \"rendered\" (lens distortion is not rendered yet), got {v}"),
+                    );
+                }
+            }
+            let mut rig = camera.rig;
+            rig.head_position = head_position_m;
+            scene.validate_for(&rig)
+        }
+        CameraModelKind::Ideal => scene.validate(),
+    };
+    match checked {
+        Ok(()) => Ok(scene),
+        Err(RenderError::InvalidScene { field, message }) => c.fail(&field, message),
+        Err(RenderError::UnsupportedCamera(message)) => c.fail("camera", message),
+        Err(e) => c.fail("scene", e.to_string()),
+    }
 }
 
 fn camera(c: &Checker, f: &raw::CameraFile, dt_s: f64) -> Result<Camera> {
