@@ -192,6 +192,9 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
     let ph: Vec<f64> = ws[..=end].iter().map(|&w| f.phase(w)).collect();
     let mut out: Vec<f64> = Vec::new();
     for i in 0..end {
+        if out.len() >= MAX_PHASE_CROSSOVERS {
+            break;
+        }
         // targets -pi + 2 pi k strictly between or at the left end of the interval
         let (a, b) = (ph[i], ph[i + 1]);
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
@@ -232,6 +235,10 @@ fn lag_to_minus_one(phase: f64) -> f64 {
         r
     }
 }
+
+/// At most this many phase crossovers are searched (lowest frequencies first): with a delay
+/// they are infinitely many, and the later ones have ever larger gain margins.
+pub const MAX_PHASE_CROSSOVERS: usize = 5000;
 
 /// All margins with explicit search options.
 pub fn all_margins_with(g0: &Tf, tau: f64, opts: &MarginOptions) -> Result<AllMargins> {
@@ -337,22 +344,23 @@ fn stable_exact_with(f: &LoopFreq, wgc: &[f64]) -> Result<bool> {
         for &w in wgc {
             let first = lag_to_minus_one(f.phase_g0(w)) / w;
             let period = 2.0 * PI / w;
-            let mut tk = first;
-            let mut k = 0;
-            while tk <= tau * (1.0 + 1e-12) {
-                if ((tk - tau) / tau).abs() < 1e-10 {
-                    return Ok(false); // a root sits on the imaginary axis
-                }
-                let dir = crossing_direction(g0, w, tk);
-                count += 2 * dir as i64;
-                k += 1;
-                if k > 10_000_000 {
-                    return Err(AnalysisError::Numerical(
-                        "too many axis crossings to count".into(),
-                    ));
-                }
-                tk = first + k as f64 * period;
+            if first > tau * (1.0 + 1e-12) {
+                continue;
             }
+            // crossings at first + k period <= tau; the direction does not depend on k
+            // (Cooke & van den Driessche 1986: its sign is that of d(|D|^2 - |N|^2)/dw)
+            let k_max = ((tau - first) / period + 1e-12).floor();
+            let tk = first + k_max * period;
+            if ((tk - tau) / tau).abs() < 1e-10 {
+                return Ok(false); // a root sits on the imaginary axis
+            }
+            if k_max > 1e15 {
+                return Err(AnalysisError::Numerical(
+                    "too many axis crossings to count".into(),
+                ));
+            }
+            let dir = crossing_direction(g0, w, first);
+            count += 2 * dir as i64 * (k_max as i64 + 1);
         }
     }
     Ok(count == 0)
@@ -569,5 +577,62 @@ mod tests {
         .unwrap();
         let m = all_margins(&zero, 0.3).unwrap();
         assert!(m.stable && m.gain_margin.is_none() && m.phase_margin_deg.is_none());
+    }
+}
+
+#[cfg(test)]
+mod props {
+    use super::*;
+    use crate::analysis::poly::Poly;
+    use proptest::prelude::*;
+
+    fn loop_strategy() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, f64)> {
+        (
+            prop::collection::vec(-5.0f64..5.0, 1..=2),
+            prop::collection::vec(0.1f64..5.0, 2..=4),
+            0.0f64..1.5,
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+        /// Exact-delay stability by crossing counts agrees with the roots of the order-20
+        /// Pade loop (accurate far beyond the crossover frequencies here), away from the
+        /// delays where a root sits on the imaginary axis.
+        #[test]
+        fn counting_agrees_with_pade20((num, den, tau) in loop_strategy()) {
+            let g0 = Tf::new(Poly::new(num).unwrap(), Poly::new(den).unwrap()).unwrap();
+            prop_assume!(g0.is_strictly_proper());
+            let m = all_margins(&g0, tau).unwrap();
+            let m0 = all_margins(&g0, 0.0).unwrap();
+            // distance of tau from every crossing delay
+            let near = m0.gain_crossovers.iter().any(|g| {
+                let period = 2.0 * PI / g.w;
+                let k = ((tau - g.delay_margin_s) / period).round();
+                let tk = g.delay_margin_s + k * period;
+                (tau - tk).abs() < 0.05 * tk.max(1e-3)
+            });
+            prop_assume!(!near);
+            // Pade-20 is accurate (< 1 deg) for w tau < ~30: keep the crossovers there
+            prop_assume!(m0.gain_crossovers.iter().all(|g| g.w * tau < 20.0));
+            let pade_stable = pade_max_real_pole(&g0, tau, 20).unwrap() < 0.0;
+            prop_assert_eq!(m.stable, pade_stable, "margins {:?}", m);
+        }
+
+        /// No input of finite coefficients makes the margin search panic.
+        #[test]
+        fn never_panics(
+            num in prop::collection::vec(-1e3f64..1e3, 0..=4),
+            den in prop::collection::vec(-1e3f64..1e3, 1..=5),
+            tau in 0.0f64..5.0,
+        ) {
+            if let (Ok(n), Ok(d)) = (Poly::new(num), Poly::new(den)) {
+                if let Ok(g0) = Tf::new(n, d) {
+                    let _ = all_margins(&g0, tau);
+                    let _ = critical_delay(&g0);
+                }
+            }
+        }
     }
 }
