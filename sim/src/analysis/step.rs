@@ -339,5 +339,12 @@ mod tests {
         assert!(step_info(&t, &y, Some(0.0), 0.02, (0.1, 0.9)).is_err());
         assert!(step_info(&t[..3], &y, None, 0.02, (0.1, 0.9)).is_err());
         assert!(step_info(&t, &[f64::NAN; 6], None, 0.02, (0.1, 0.9)).is_err());
+        // irregular spacing (a logged run): the metrics read the time stamps themselves
+        let t = [0.0, 0.1, 0.15, 0.4, 0.41, 2.0];
+        let s = step_info(&t, &y, Some(1.0), 0.02, (0.1, 0.9)).unwrap();
+        assert!((s.rise_time - 0.05).abs() < 1e-15);
+        assert_eq!(s.settling_time, Some(0.41));
+        assert_eq!(s.peak_time, 0.15);
+        assert!(step_info(&[0.0, 1.0, 0.5, 2.0, 3.0, 4.0], &y, None, 0.02, (0.1, 0.9)).is_err());
     }
 }
