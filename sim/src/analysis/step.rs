@@ -7,8 +7,9 @@
 //! the buffer `m` steps back; over each step the delayed output is taken linear between its
 //! samples (first-order hold). The only approximation is that interpolation: `y` is smooth
 //! between grid points (its kinks fall on multiples of `tau`, which are grid points), so the
-//! error is `O(h^2)` — about 1e-8 for the paper loop at `h = 1 ms`, checked by halving `h`
-//! in the tests and against an independent DDE solution in the fixtures.
+//! error is `O(h^2)`: against an independent DDE solution (scipy, fixtures) the paper loop
+//! is off by at most 5e-8 / 7e-8 / 1.6e-7 at `h = 1 ms` for tau = 0.1 / 0.3 / 0.6 s, and by
+//! four times that at `h = 2 ms`.
 
 use super::error::{check_delay, finite, AnalysisError, Result};
 use super::model::{LoopModel, OuterLaw};
