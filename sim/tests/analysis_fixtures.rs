@@ -301,7 +301,7 @@ fn step_responses_and_step_info_match_reference() {
 
         // 2. exact-delay response against the independent DDE solution (scipy DOP853 at
         //    rtol 1e-12): our FOH error is O(h^2), measured <= 1.6e-7 at h = 1 ms, so 1e-6
-        //    has headroom yet fails for a first-order (O(h)) hold, which is off by ~1e-4
+        //    has headroom yet fails for a zero-order hold of y(t - tau) (O(h): 2e-4..5e-4)
         let r = step_response(&model, tau, 40.0, 1e-3).unwrap();
         assert_eq!(r.t.len(), 40_001);
         let mine: Vec<f64> = (0..t.len()).map(|k| r.y[50 * k]).collect();
