@@ -1,5 +1,6 @@
 //! Run metrics written to `summary.json`.
 
+use crate::analysis::step::step_info;
 use crate::engine::RunOutcome;
 use crate::scenario::Scenario;
 use crate::stability::{judge, Verdict};
@@ -20,45 +21,26 @@ pub struct StepMetrics {
     pub rise_time_s: Option<f64>,
 }
 
-/// Step metrics of `y(t)`; the final value is the last sample. `t` must be increasing.
+/// Step metrics of `y(t)` relative to its first sample and the time of its first sample,
+/// by python-control's `step_info` semantics ([`crate::analysis::step::step_info`], 2 %
+/// band given as `threshold`); the final value is the last sample. `None` for a response
+/// that does not move or has non-finite samples.
 pub fn step_metrics(t: &[f64], y: &[f64], threshold: f64) -> Option<StepMetrics> {
-    let (&y0, &yf) = (y.first()?, y.last()?);
-    let amp = yf - y0;
-    if amp == 0.0 || !amp.is_finite() {
+    let (&t0, &y0, &yf) = (t.first()?, y.first()?, y.last()?);
+    if yf == y0 {
         return None;
     }
-    let sign = amp.signum();
-    let (peak_i, _) = y
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |(bi, bv), (i, v)| {
-            let v = sign * (v - y0);
-            if v > bv {
-                (i, v)
-            } else {
-                (bi, bv)
-            }
-        });
-    let overshoot_pct = (100.0 * (y[peak_i] - yf) / amp).max(0.0);
-    let band = threshold * amp.abs();
-    let settling_time_s = match y.iter().rposition(|v| (v - yf).abs() > band) {
-        None => Some(0.0),
-        Some(i) if i + 1 < t.len() => Some(t[i + 1] - t[0]),
-        Some(_) => None,
-    };
-    let cross = |frac: f64| y.iter().position(|v| sign * (v - y0) >= frac * amp.abs());
-    let rise_time_s = match (cross(0.1), cross(0.9)) {
-        (Some(a), Some(b)) => Some(t[b] - t[a]),
-        _ => None,
-    };
+    let ts: Vec<f64> = t.iter().map(|v| v - t0).collect();
+    let ys: Vec<f64> = y.iter().map(|v| v - y0).collect();
+    let info = step_info(&ts, &ys, None, threshold, (0.1, 0.9)).ok()?;
     Some(StepMetrics {
         initial: y0,
         final_value: yf,
-        overshoot_pct,
-        peak: y[peak_i],
-        peak_time_s: t[peak_i] - t[0],
-        settling_time_s,
-        rise_time_s,
+        overshoot_pct: info.overshoot,
+        peak: y0 + info.peak.copysign(yf - y0),
+        peak_time_s: info.peak_time,
+        settling_time_s: info.settling_time,
+        rise_time_s: info.rise_time.is_finite().then_some(info.rise_time),
     })
 }
 
