@@ -1,0 +1,72 @@
+//! A captured stereo pair: the unit of work that flows from the renderer (or a real camera) into
+//! the vision pipeline.
+//!
+//! The buffers are meant to be reused frame after frame: a producer writes into an existing
+//! `StereoFrame` of the right size without allocating (see [`StereoFrame::ensure_size`]).
+
+use crate::camera::HeadPose;
+use image::RgbImage;
+
+/// Left and right RGB images captured together, with the capture instant and the head pose.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StereoFrame {
+    /// Image of the left camera (the one at `-T/2` along the head's right vector).
+    pub left: RgbImage,
+    /// Image of the right camera.
+    pub right: RgbImage,
+    /// Simulated capture instant, seconds (middle of the exposure).
+    pub t_capture_s: f64,
+    /// Head pose during the capture (mean over the exposure when the head moves).
+    pub pose: HeadPose,
+}
+
+impl StereoFrame {
+    /// A black frame of the given size, at time 0 with the default pose.
+    pub fn new(width: u32, height: u32) -> Self {
+        Self {
+            left: RgbImage::new(width, height),
+            right: RgbImage::new(width, height),
+            t_capture_s: 0.0,
+            pose: HeadPose::default(),
+        }
+    }
+
+    /// Image width in pixels (both images have the same size).
+    pub fn width(&self) -> u32 {
+        self.left.width()
+    }
+
+    /// Image height in pixels.
+    pub fn height(&self) -> u32 {
+        self.left.height()
+    }
+
+    /// Makes both images `width x height`, reallocating only when the size differs; the pixel
+    /// contents are unspecified afterwards if a reallocation happened.
+    pub fn ensure_size(&mut self, width: u32, height: u32) {
+        for img in [&mut self.left, &mut self.right] {
+            if img.dimensions() != (width, height) {
+                *img = RgbImage::new(width, height);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ensure_size_keeps_the_buffers_when_the_size_matches() {
+        let mut f = StereoFrame::new(8, 4);
+        f.left.as_mut()[0] = 7;
+        let ptr = f.left.as_ptr();
+        f.ensure_size(8, 4);
+        assert_eq!(f.left.as_ptr(), ptr);
+        assert_eq!(f.left.as_raw()[0], 7);
+        f.ensure_size(3, 5);
+        assert_eq!(f.left.dimensions(), (3, 5));
+        assert_eq!(f.right.dimensions(), (3, 5));
+        assert_eq!((f.width(), f.height()), (3, 5));
+    }
+}

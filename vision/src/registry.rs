@@ -1,0 +1,204 @@
+//! Stage kinds by name: what `kind = "..."` in a `[[vision.stages]]` table refers to.
+//!
+//! Shape borrowed from ripgrep's flag definitions: every kind is a unit struct behind one
+//! trait ([`StageKind`]), the built-in ones are gathered in a `const` slice
+//! ([`crate::stages::BUILTIN`]) in registration order, and a [`Registry`] keeps that order in a
+//! `Vec` (never a hash map) so listings and error messages are stable. Code outside this crate
+//! adds its own kinds with [`Registry::register`] and uses them from a scenario like any other.
+
+use serde::de::DeserializeOwned;
+
+use crate::stage::Stage;
+
+/// A bad parameter of one stage: which field and what is wrong. The registry adds the stage's
+/// index and kind.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{field}`: {message}")]
+pub struct ParamError {
+    /// Dotted path of the field inside the stage table (`.` for the table itself).
+    pub field: String,
+    pub message: String,
+}
+
+impl ParamError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Deserializes a stage's parameters with the field path kept for the error (use
+/// `#[serde(deny_unknown_fields)]` on `T` so that typos are caught).
+pub fn parse_params<T: DeserializeOwned>(params: &toml::Table) -> Result<T, ParamError> {
+    let value = toml::Value::Table(params.clone());
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let message = e.inner().to_string();
+        let mut field = e.path().to_string();
+        // Unknown fields are reported against the table; name the field itself.
+        if field == "." {
+            if let Some(name) = message
+                .strip_prefix("unknown field `")
+                .and_then(|rest| rest.split('`').next())
+            {
+                field = name.to_string();
+            }
+        }
+        ParamError { field, message }
+    })
+}
+
+/// A kind of stage: a name, a one-line description, and a constructor from parameters.
+pub trait StageKind: Send + Sync {
+    /// The `kind` string in a scenario.
+    fn name(&self) -> &'static str;
+    /// One line for listings.
+    fn summary(&self) -> &'static str;
+    /// Builds a stage from its table (everything but `kind` and `name`).
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError>;
+}
+
+impl<K: StageKind + ?Sized> StageKind for &K {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn summary(&self) -> &'static str {
+        (**self).summary()
+    }
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+        (**self).build(params)
+    }
+}
+
+/// Errors of building a pipeline from its configuration. Each names the stage by index and kind
+/// and lists the known kinds, so a typo can be fixed from the message alone.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ConfigError {
+    #[error(
+        "vision.stages[{index}]: unknown stage kind `{kind}`; known kinds: {}",
+        known.join(", ")
+    )]
+    UnknownKind {
+        index: usize,
+        kind: String,
+        known: Vec<String>,
+    },
+    #[error(
+        "vision.stages[{index}] (kind = \"{kind}\"): `{field}`: {message} (known kinds: {})",
+        known.join(", ")
+    )]
+    BadParameter {
+        index: usize,
+        kind: String,
+        field: String,
+        message: String,
+        known: Vec<String>,
+    },
+    #[error("vision.stages is empty: a pipeline needs at least one stage (known kinds: {})", known.join(", "))]
+    Empty { known: Vec<String> },
+    #[error("stage kind `{0}` is registered twice")]
+    DuplicateKind(String),
+}
+
+impl ConfigError {
+    /// Index of the stage the error is about.
+    pub fn index(&self) -> Option<usize> {
+        match self {
+            ConfigError::UnknownKind { index, .. } | ConfigError::BadParameter { index, .. } => {
+                Some(*index)
+            }
+            _ => None,
+        }
+    }
+
+    /// Field inside the stage table, for bad parameters.
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            ConfigError::BadParameter { field, .. } => Some(field),
+            _ => None,
+        }
+    }
+}
+
+/// Known stage kinds in registration order.
+pub struct Registry {
+    kinds: Vec<Box<dyn StageKind>>,
+}
+
+impl Default for Registry {
+    fn default() -> Self {
+        Self::builtin()
+    }
+}
+
+impl Registry {
+    /// No kinds at all.
+    pub fn empty() -> Self {
+        Self { kinds: Vec::new() }
+    }
+
+    /// The kinds this crate ships ([`crate::stages::BUILTIN`]).
+    pub fn builtin() -> Self {
+        let mut r = Self::empty();
+        for k in crate::stages::BUILTIN {
+            r.kinds.push(Box::new(*k));
+        }
+        r
+    }
+
+    /// Adds a kind after the existing ones; a name may be registered once.
+    pub fn register(&mut self, kind: Box<dyn StageKind>) -> Result<(), ConfigError> {
+        if self.get(kind.name()).is_some() {
+            return Err(ConfigError::DuplicateKind(kind.name().to_string()));
+        }
+        self.kinds.push(kind);
+        Ok(())
+    }
+
+    /// Builder form of [`Self::register`].
+    pub fn with(mut self, kind: impl StageKind + 'static) -> Result<Self, ConfigError> {
+        self.register(Box::new(kind))?;
+        Ok(self)
+    }
+
+    pub fn get(&self, name: &str) -> Option<&dyn StageKind> {
+        self.kinds
+            .iter()
+            .find(|k| k.name() == name)
+            .map(|k| k.as_ref())
+    }
+
+    /// Kind names in registration order.
+    pub fn names(&self) -> Vec<String> {
+        self.kinds.iter().map(|k| k.name().to_string()).collect()
+    }
+
+    /// `(name, summary)` in registration order.
+    pub fn list(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
+        self.kinds.iter().map(|k| (k.name(), k.summary()))
+    }
+
+    /// Builds stage `index` of kind `kind` from its parameters.
+    pub fn build(
+        &self,
+        index: usize,
+        kind: &str,
+        params: &toml::Table,
+    ) -> Result<Box<dyn Stage>, ConfigError> {
+        let Some(k) = self.get(kind) else {
+            return Err(ConfigError::UnknownKind {
+                index,
+                kind: kind.to_string(),
+                known: self.names(),
+            });
+        };
+        k.build(params).map_err(|e| ConfigError::BadParameter {
+            index,
+            kind: kind.to_string(),
+            field: e.field,
+            message: e.message,
+            known: self.names(),
+        })
+    }
+}

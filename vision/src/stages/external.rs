@@ -1,0 +1,559 @@
+//! `kind = "external"`: the measurement comes from a user's program, in any language, run as a
+//! long-lived child process that speaks the line protocol of `docs/external_protocol.md`
+//! (version [`PROTOCOL_VERSION`]): a JSON header line, then per frame a JSON line plus the raw
+//! RGB bytes of the left and right images; the child answers each frame with one JSON line.
+//!
+//! ```toml
+//! [[vision.stages]]
+//! kind = "external"
+//! command = ["python3", "examples/external_child.py"]
+//! timeout_s = 1.0            # per frame
+//! startup_timeout_s = 10.0   # for the child's answer to the header
+//! on_failure = "error"       # error | lost
+//! ```
+//!
+//! Never a hung simulator: frames are written by a writer thread and answers read by a reader
+//! thread, and the stage waits on a channel with `recv_timeout`. A child that does not answer
+//! in time is killed. A crash, a timeout or a malformed answer is a [`StageError`] with the
+//! child's last stderr lines, or (`on_failure = "lost"`) a lost frame, after which the child is
+//! restarted at the next frame. The stage's wall-clock time (the pipeline's `L_k`) includes the
+//! round trip, so the latency is measured exactly as for built-in stages.
+
+use crate::camera::Intrinsics;
+use crate::frame::StereoFrame;
+use crate::measurement::Measurement;
+use crate::registry::{parse_params, ParamError, StageKind};
+use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use nalgebra::Point2;
+use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Version of the stdin/stdout protocol this crate speaks.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Lines of the child's stderr kept for error messages.
+const STDERR_TAIL: usize = 12;
+
+/// What to do when the child fails.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OnFailure {
+    /// The run stops with the error.
+    #[default]
+    Error,
+    /// The frame counts as lost; the child is restarted for the next frame.
+    Lost,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    command: Vec<String>,
+    #[serde(default = "one")]
+    timeout_s: f64,
+    #[serde(default = "ten")]
+    startup_timeout_s: f64,
+    #[serde(default)]
+    on_failure: OnFailure,
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn ten() -> f64 {
+    10.0
+}
+
+/// Failures of the external program.
+#[derive(Debug, thiserror::Error)]
+pub enum ExternalError {
+    #[error("cannot start `{command}`: {source}")]
+    Spawn {
+        command: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("`{command}` exited ({status}) {when}{}", stderr_note(.stderr))]
+    Exited {
+        command: String,
+        status: String,
+        when: String,
+        stderr: Vec<String>,
+    },
+    #[error("`{command}` gave no answer {when} within {timeout_s} s; killed it{}", stderr_note(.stderr))]
+    Timeout {
+        command: String,
+        when: String,
+        timeout_s: f64,
+        stderr: Vec<String>,
+    },
+    #[error("`{command}` answered {when} with `{line}`: {message}")]
+    BadAnswer {
+        command: String,
+        when: String,
+        line: String,
+        message: String,
+    },
+    #[error("`{command}` speaks avsim protocol {got}; this avsim speaks {PROTOCOL_VERSION}")]
+    Protocol { command: String, got: String },
+}
+
+fn stderr_note(lines: &[String]) -> String {
+    if lines.is_empty() {
+        String::new()
+    } else {
+        format!("; its stderr ended with:\n  {}", lines.join("\n  "))
+    }
+}
+
+/// Header line sent once after start.
+#[derive(Debug, Clone, Serialize)]
+pub struct Header {
+    pub avsim_protocol: u32,
+    pub width: u32,
+    pub height: u32,
+    /// Focal length at zoom 1, pixels.
+    pub focal_wide_px: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub baseline_m: f64,
+}
+
+/// Line sent before each frame's bytes.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrameLine {
+    pub frame: u64,
+    pub t_capture_s: f64,
+    pub pan_rad: f64,
+    pub tilt_rad: f64,
+    pub zoom: f64,
+    /// Bytes that follow this line: left then right image, RGB, row-major, no padding.
+    pub bytes: usize,
+}
+
+/// The child's answer to a frame.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Answer {
+    pub found: bool,
+    #[serde(default)]
+    pub left_px: Option<[f64; 2]>,
+    #[serde(default)]
+    pub right_px: Option<[f64; 2]>,
+    #[serde(default)]
+    pub radius_px: Option<f64>,
+    #[serde(default)]
+    pub confidence: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Hello {
+    avsim_protocol: serde_json::Value,
+}
+
+enum FromChild {
+    Line(String),
+    Eof,
+}
+
+struct Running {
+    child: Child,
+    to_writer: Option<Sender<Vec<u8>>>,
+    recycled: Receiver<Vec<u8>>,
+    lines: Receiver<FromChild>,
+    stderr: Arc<Mutex<VecDeque<String>>>,
+}
+
+impl Running {
+    fn stderr_tail(&self) -> Vec<String> {
+        // A poisoned lock only means a reader thread panicked; the lines are still usable.
+        let g = self.stderr.lock().unwrap_or_else(|e| e.into_inner());
+        g.iter().cloned().collect()
+    }
+
+    fn shutdown(mut self) {
+        // Closing stdin asks a well-behaved child to exit; a short grace period, then kill.
+        self.to_writer = None;
+        for _ in 0..20 {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The stage.
+pub struct ExternalStage {
+    command: Vec<String>,
+    timeout: Duration,
+    startup_timeout: Duration,
+    on_failure: OnFailure,
+    running: Option<Running>,
+    failures: u64,
+}
+
+/// The kind.
+pub struct External;
+
+impl StageKind for External {
+    fn name(&self) -> &'static str {
+        "external"
+    }
+    fn summary(&self) -> &'static str {
+        "a user's program (any language) as a child process: JSON line + raw RGB in, JSON line out"
+    }
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+        let p: Params = parse_params(params)?;
+        if p.command.is_empty() || p.command[0].is_empty() {
+            return Err(ParamError::new(
+                "command",
+                "must name a program: command = [\"python3\", \"my_tracker.py\"]",
+            ));
+        }
+        for (field, v) in [
+            ("timeout_s", p.timeout_s),
+            ("startup_timeout_s", p.startup_timeout_s),
+        ] {
+            if !(v > 0.0 && v <= 3600.0) {
+                return Err(ParamError::new(
+                    field,
+                    format!("must be in (0, 3600] s, got {v}"),
+                ));
+            }
+        }
+        Ok(Box::new(ExternalStage::new(
+            p.command,
+            Duration::from_secs_f64(p.timeout_s),
+            Duration::from_secs_f64(p.startup_timeout_s),
+            p.on_failure,
+        )))
+    }
+}
+
+impl ExternalStage {
+    pub fn new(
+        command: Vec<String>,
+        timeout: Duration,
+        startup_timeout: Duration,
+        on_failure: OnFailure,
+    ) -> Self {
+        Self {
+            command,
+            timeout,
+            startup_timeout,
+            on_failure,
+            running: None,
+            failures: 0,
+        }
+    }
+
+    /// Failures turned into lost frames since the last reset.
+    pub fn failures(&self) -> u64 {
+        self.failures
+    }
+
+    fn command_text(&self) -> String {
+        self.command.join(" ")
+    }
+
+    fn spawn(&mut self, k: &Intrinsics, baseline_m: f64) -> Result<(), ExternalError> {
+        let command = self.command_text();
+        let mut child = Command::new(&self.command[0])
+            .args(&self.command[1..])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|source| ExternalError::Spawn {
+                command: command.clone(),
+                source,
+            })?;
+        let (Some(stdin), Some(stdout), Some(stderr)) =
+            (child.stdin.take(), child.stdout.take(), child.stderr.take())
+        else {
+            let _ = child.kill();
+            return Err(ExternalError::Spawn {
+                command,
+                source: std::io::Error::other("no pipes to the child"),
+            });
+        };
+        let (line_tx, lines) = mpsc::channel();
+        std::thread::spawn(move || read_lines(stdout, line_tx));
+        let tail = Arc::new(Mutex::new(VecDeque::new()));
+        let tail2 = Arc::clone(&tail);
+        std::thread::spawn(move || read_stderr(stderr, tail2));
+        let (to_writer, writer_rx) = mpsc::channel::<Vec<u8>>();
+        let (recycle_tx, recycled) = mpsc::channel();
+        std::thread::spawn(move || write_frames(stdin, writer_rx, recycle_tx));
+        let header = Header {
+            avsim_protocol: PROTOCOL_VERSION,
+            width: k.width,
+            height: k.height,
+            focal_wide_px: k.focal_wide_px,
+            cx: k.cx,
+            cy: k.cy,
+            baseline_m,
+        };
+        let mut line = serde_json::to_vec(&header).unwrap_or_default();
+        line.push(b'\n');
+        let mut running = Running {
+            child,
+            to_writer: Some(to_writer),
+            recycled,
+            lines,
+            stderr: tail,
+        };
+        if let Some(tx) = &running.to_writer {
+            let _ = tx.send(line);
+        }
+        let when = "to the header";
+        let reply = match wait_line(&mut running, self.startup_timeout, &command, when) {
+            Ok(l) => l,
+            Err(e) => {
+                running.shutdown();
+                return Err(e);
+            }
+        };
+        let hello: Result<Hello, _> = serde_json::from_str(&reply);
+        let result = match hello {
+            Ok(h) if h.avsim_protocol == serde_json::json!(PROTOCOL_VERSION) => Ok(()),
+            Ok(h) => Err(ExternalError::Protocol {
+                command,
+                got: h.avsim_protocol.to_string(),
+            }),
+            Err(e) => Err(ExternalError::BadAnswer {
+                command,
+                when: when.into(),
+                line: reply,
+                message: format!("expected {{\"avsim_protocol\": {PROTOCOL_VERSION}}}: {e}"),
+            }),
+        };
+        match result {
+            Ok(()) => {
+                self.running = Some(running);
+                Ok(())
+            }
+            Err(e) => {
+                running.shutdown();
+                Err(e)
+            }
+        }
+    }
+
+    fn exchange(
+        &mut self,
+        frame: &StereoFrame,
+        ctx: &StageContext<'_>,
+    ) -> Result<Answer, ExternalError> {
+        if self.running.is_none() {
+            self.spawn(&ctx.camera.intrinsics, ctx.camera.baseline_m)?;
+        }
+        let command = self.command_text();
+        let timeout = self.timeout;
+        let running = self.running.as_mut().expect("spawned above");
+        let image_bytes = frame.left.as_raw().len() + frame.right.as_raw().len();
+        let line = FrameLine {
+            frame: ctx.frame_index,
+            t_capture_s: frame.t_capture_s,
+            pan_rad: frame.pose.pan,
+            tilt_rad: frame.pose.tilt,
+            zoom: frame.pose.zoom,
+            bytes: image_bytes,
+        };
+        let mut buf = running.recycled.try_recv().unwrap_or_default();
+        buf.clear();
+        buf.reserve(image_bytes + 256);
+        serde_json::to_writer(&mut buf, &line).unwrap_or_default();
+        buf.push(b'\n');
+        buf.extend_from_slice(frame.left.as_raw());
+        buf.extend_from_slice(frame.right.as_raw());
+        let when = format!("to frame {}", ctx.frame_index);
+        if let Some(tx) = &running.to_writer {
+            // A send error means the writer ended (the child closed stdin); the read below
+            // then reports how the child ended.
+            let _ = tx.send(buf);
+        }
+        let reply = wait_line(running, timeout, &command, &when)?;
+        serde_json::from_str::<Answer>(&reply).map_err(|e| ExternalError::BadAnswer {
+            command,
+            when,
+            line: reply.chars().take(200).collect(),
+            message: e.to_string(),
+        })
+    }
+
+    fn fail(&mut self, e: ExternalError) -> Result<Flow, StageError> {
+        if let Some(r) = self.running.take() {
+            r.shutdown();
+        }
+        match self.on_failure {
+            OnFailure::Error => Err(e.into()),
+            OnFailure::Lost => {
+                self.failures += 1;
+                Ok(Flow::Lost(LostReason::External))
+            }
+        }
+    }
+}
+
+/// Waits for one line; on timeout the child is killed, on end of output its status is read.
+fn wait_line(
+    running: &mut Running,
+    timeout: Duration,
+    command: &str,
+    when: &str,
+) -> Result<String, ExternalError> {
+    match running.lines.recv_timeout(timeout) {
+        Ok(FromChild::Line(l)) => Ok(l),
+        Ok(FromChild::Eof) | Err(RecvTimeoutError::Disconnected) => {
+            let status = wait_bounded(&mut running.child, timeout);
+            // Give the stderr reader a moment to collect the last words.
+            std::thread::sleep(Duration::from_millis(20));
+            Err(ExternalError::Exited {
+                command: command.into(),
+                status,
+                when: format!("before answering {when}"),
+                stderr: running.stderr_tail(),
+            })
+        }
+        Err(RecvTimeoutError::Timeout) => {
+            let _ = running.child.kill();
+            let _ = running.child.wait();
+            Err(ExternalError::Timeout {
+                command: command.into(),
+                when: when.into(),
+                timeout_s: timeout.as_secs_f64(),
+                stderr: running.stderr_tail(),
+            })
+        }
+    }
+}
+
+/// Exit status of a child that closed its output, waiting at most `timeout` before killing
+/// it (a child may close stdout and keep running).
+fn wait_bounded(child: &mut Child, timeout: Duration) -> String {
+    let start = std::time::Instant::now();
+    loop {
+        match child.try_wait() {
+            Ok(Some(s)) => return s.to_string(),
+            Ok(None) if start.elapsed() < timeout => std::thread::sleep(Duration::from_millis(2)),
+            Ok(None) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return "closed its output and was killed".into();
+            }
+            Err(e) => return format!("status unknown: {e}"),
+        }
+    }
+}
+
+fn read_lines(stdout: impl Read, tx: Sender<FromChild>) {
+    let mut r = BufReader::new(stdout);
+    let mut line = String::new();
+    loop {
+        line.clear();
+        match r.read_line(&mut line) {
+            Ok(0) | Err(_) => {
+                let _ = tx.send(FromChild::Eof);
+                return;
+            }
+            Ok(_) => {
+                let l = line.trim_end_matches(['\n', '\r']).to_string();
+                if l.trim().is_empty() {
+                    continue;
+                }
+                if tx.send(FromChild::Line(l)).is_err() {
+                    return;
+                }
+            }
+        }
+    }
+}
+
+fn read_stderr(stderr: impl Read, tail: Arc<Mutex<VecDeque<String>>>) {
+    for line in BufReader::new(stderr).lines() {
+        let Ok(line) = line else { return };
+        let mut g = tail.lock().unwrap_or_else(|e| e.into_inner());
+        if g.len() == STDERR_TAIL {
+            g.pop_front();
+        }
+        g.push_back(line);
+    }
+}
+
+fn write_frames(mut stdin: ChildStdin, rx: Receiver<Vec<u8>>, recycle: Sender<Vec<u8>>) {
+    for buf in rx {
+        if stdin.write_all(&buf).and_then(|_| stdin.flush()).is_err() {
+            return;
+        }
+        let _ = recycle.send(buf);
+    }
+}
+
+impl Stage for ExternalStage {
+    fn process(
+        &mut self,
+        frame: &StereoFrame,
+        ctx: &StageContext<'_>,
+        state: &mut PipelineState,
+    ) -> Result<Flow, StageError> {
+        let answer = match self.exchange(frame, ctx) {
+            Ok(a) => a,
+            Err(e) => return self.fail(e),
+        };
+        if !answer.found {
+            return Ok(Flow::Lost(LostReason::External));
+        }
+        let finite = |p: [f64; 2]| p[0].is_finite() && p[1].is_finite();
+        let Some(l) = answer.left_px.filter(|p| finite(*p)) else {
+            let e = ExternalError::BadAnswer {
+                command: self.command_text(),
+                when: format!("to frame {}", ctx.frame_index),
+                line: format!("{answer:?}"),
+                message: "`found: true` needs `left_px: [x, y]` with finite numbers".into(),
+            };
+            return self.fail(e);
+        };
+        let right = answer.right_px.filter(|p| finite(*p));
+        let left_px = Point2::new(l[0], l[1]);
+        state.target_px = Some(left_px);
+        state.measurement = Some(Measurement::from_stereo(
+            &ctx.camera.intrinsics,
+            frame.pose.zoom,
+            ctx.camera.baseline_m,
+            left_px,
+            right.map(|r| Point2::new(r[0], r[1])),
+            answer
+                .radius_px
+                .filter(|r| r.is_finite())
+                .unwrap_or(0.0)
+                .max(0.0),
+            answer
+                .confidence
+                .filter(|c| c.is_finite())
+                .unwrap_or(1.0)
+                .clamp(0.0, 1.0),
+        ));
+        Ok(Flow::Continue)
+    }
+
+    fn reset(&mut self) {
+        self.failures = 0;
+    }
+}
+
+impl Drop for ExternalStage {
+    fn drop(&mut self) {
+        if let Some(r) = self.running.take() {
+            r.shutdown();
+        }
+    }
+}

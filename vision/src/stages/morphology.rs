@@ -1,0 +1,106 @@
+//! `kind = "morphology"`: binary opening / closing (or plain erosion / dilation) of the masks.
+//!
+//! ```toml
+//! [[vision.stages]]
+//! kind = "morphology"
+//! op = "open"          # open | close | erode | dilate
+//! radius = 1           # structuring element radius, pixels (0..=63)
+//! shape = "square"     # square (chessboard) | diamond (city block)
+//! ```
+//!
+//! Opening removes specks of sensor noise that pass the colour test; closing fills pinholes in
+//! the target so that it stays one component with an unbiased centroid.
+
+use crate::frame::StereoFrame;
+use crate::morph::{self, MorphScratch, Shape, MAX_RADIUS};
+use crate::registry::{parse_params, ParamError, StageKind};
+use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use serde::Deserialize;
+
+/// The operation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MorphOp {
+    Open,
+    Close,
+    Erode,
+    Dilate,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    op: MorphOp,
+    #[serde(default = "one")]
+    radius: u32,
+    #[serde(default)]
+    shape: Shape,
+}
+
+fn one() -> u32 {
+    1
+}
+
+/// The kind.
+pub struct Morphology;
+
+impl StageKind for Morphology {
+    fn name(&self) -> &'static str {
+        "morphology"
+    }
+    fn summary(&self) -> &'static str {
+        "binary open/close/erode/dilate of the masks (square or diamond element)"
+    }
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+        let p: Params = parse_params(params)?;
+        if p.radius > MAX_RADIUS {
+            return Err(ParamError::new(
+                "radius",
+                format!("must be in 0..={MAX_RADIUS}, got {}", p.radius),
+            ));
+        }
+        Ok(Box::new(MorphologyStage::new(p.op, p.shape, p.radius)))
+    }
+}
+
+/// Applies one morphological operation to both masks.
+pub struct MorphologyStage {
+    op: MorphOp,
+    shape: Shape,
+    radius: u32,
+    scratch: MorphScratch,
+}
+
+impl MorphologyStage {
+    pub fn new(op: MorphOp, shape: Shape, radius: u32) -> Self {
+        Self {
+            op,
+            shape,
+            radius,
+            scratch: MorphScratch::default(),
+        }
+    }
+}
+
+impl Stage for MorphologyStage {
+    fn process(
+        &mut self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        state: &mut PipelineState,
+    ) -> Result<Flow, StageError> {
+        let f = match self.op {
+            MorphOp::Open => morph::open,
+            MorphOp::Close => morph::close,
+            MorphOp::Erode => morph::erode,
+            MorphOp::Dilate => morph::dilate,
+        };
+        for side in [&mut state.left, &mut state.right] {
+            f(&mut side.mask, self.shape, self.radius, &mut self.scratch);
+        }
+        if state.left.mask.count_ones() == 0 {
+            return Ok(Flow::Lost(LostReason::NoPixels));
+        }
+        Ok(Flow::Continue)
+    }
+}

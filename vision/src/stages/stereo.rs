@@ -1,0 +1,262 @@
+//! `kind = "stereo"`: correspondence of the target along the epipolar line. The rig is
+//! rectified, so the epipolar line of a left pixel is the same row of the right image and the
+//! match is `x_R = x_L - d` with `d >= 0`.
+//!
+//! ```toml
+//! [[vision.stages]]
+//! kind = "stereo"
+//! disparity_px = [0.0, 400.0]   # admissible disparities
+//! max_row_offset_px = 2.0       # plus 10 % of the radius: centroid rows must agree this well
+//! max_area_ratio = 2.0          # areas of the two blobs may differ by this factor
+//! refine = "sad"                # centroid | sad
+//! sad_radius_px = 2             # sad: integer disparities tried around the centroid one
+//! required = false              # true: no match = lost frame; false: mono measurement
+//! ```
+//!
+//! Matching: among the right components on the target's rows with an admissible disparity and a
+//! similar area, the one with the lowest `|dy| + radius * |ln(area ratio)|`. Its centroid gives
+//! a sub-pixel disparity (moments average the edge pixels). `refine = "sad"` then takes the sum
+//! of absolute differences of grey levels (R+G+B) over the target's pixels and a one-pixel ring,
+//! at integer disparities around that value, and fits a parabola through the minimum and its
+//! neighbours: `d = d0 + (S(-1) - S(+1)) / (2 (S(-1) - 2 S(0) + S(+1)))`. The ring makes the
+//! anti-aliased edge count, which a binary centroid cannot see. If the minimum is at the end of
+//! the searched range, or the window leaves either image, the centroid disparity is kept.
+
+use crate::frame::StereoFrame;
+use crate::label::Blob;
+use crate::registry::{parse_params, ParamError, StageKind};
+use crate::stage::{
+    Flow, ImageState, LostReason, PipelineState, Stage, StageContext, StageError, StereoMatch,
+};
+use image::RgbImage;
+use nalgebra::Point2;
+use serde::Deserialize;
+
+/// How the disparity of the matched blobs is measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Refine {
+    /// Difference of the blob centroids.
+    Centroid,
+    /// Parabolic fit of the SAD around the centroid disparity.
+    #[default]
+    Sad,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Params {
+    #[serde(default = "disparity")]
+    disparity_px: [f64; 2],
+    #[serde(default = "two")]
+    max_row_offset_px: f64,
+    #[serde(default = "two")]
+    max_area_ratio: f64,
+    #[serde(default)]
+    refine: Refine,
+    #[serde(default = "sad_radius")]
+    sad_radius_px: u32,
+    #[serde(default)]
+    required: bool,
+}
+
+fn disparity() -> [f64; 2] {
+    [0.0, 400.0]
+}
+fn two() -> f64 {
+    2.0
+}
+fn sad_radius() -> u32 {
+    2
+}
+
+/// The kind.
+pub struct Stereo;
+
+impl StageKind for Stereo {
+    fn name(&self) -> &'static str {
+        "stereo"
+    }
+    fn summary(&self) -> &'static str {
+        "match the target in the right image on the same rows; sub-pixel disparity (centroid or SAD parabola)"
+    }
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+        let p: Params = parse_params(params)?;
+        let [lo, hi] = p.disparity_px;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi) {
+            return Err(ParamError::new(
+                "disparity_px",
+                format!("must be [min, max] with 0 <= min <= max, got [{lo}, {hi}]"),
+            ));
+        }
+        if !(p.max_row_offset_px >= 0.0 && p.max_row_offset_px.is_finite()) {
+            return Err(ParamError::new(
+                "max_row_offset_px",
+                format!("must be a finite number >= 0, got {}", p.max_row_offset_px),
+            ));
+        }
+        if !(p.max_area_ratio >= 1.0 && p.max_area_ratio.is_finite()) {
+            return Err(ParamError::new(
+                "max_area_ratio",
+                format!("must be a finite number >= 1, got {}", p.max_area_ratio),
+            ));
+        }
+        if !(1..=16).contains(&p.sad_radius_px) {
+            return Err(ParamError::new(
+                "sad_radius_px",
+                format!("must be in 1..=16, got {}", p.sad_radius_px),
+            ));
+        }
+        Ok(Box::new(StereoStage {
+            disparity_px: p.disparity_px,
+            max_row_offset_px: p.max_row_offset_px,
+            max_area_ratio: p.max_area_ratio,
+            refine: p.refine,
+            sad_radius_px: p.sad_radius_px,
+            required: p.required,
+            sad: Vec::new(),
+        }))
+    }
+}
+
+/// The matcher.
+pub struct StereoStage {
+    pub disparity_px: [f64; 2],
+    pub max_row_offset_px: f64,
+    pub max_area_ratio: f64,
+    pub refine: Refine,
+    pub sad_radius_px: u32,
+    pub required: bool,
+    sad: Vec<u64>,
+}
+
+impl StereoStage {
+    fn best_match(&self, target: &Blob, right: &[Blob]) -> Option<(Blob, f64)> {
+        let r = target.equivalent_radius();
+        let tol = self.max_row_offset_px + 0.1 * r;
+        let [dmin, dmax] = self.disparity_px;
+        right
+            .iter()
+            .filter_map(|b| {
+                let dy = (b.centroid.y - target.centroid.y).abs();
+                let d = target.centroid.x - b.centroid.x;
+                let ratio = b.area as f64 / target.area as f64;
+                let ok = dy <= tol
+                    && (dmin..=dmax).contains(&d)
+                    && ratio <= self.max_area_ratio
+                    && ratio >= 1.0 / self.max_area_ratio;
+                ok.then(|| (*b, dy + r * ratio.ln().abs()))
+            })
+            .fold(None, |acc: Option<(Blob, f64)>, (b, c)| match acc {
+                Some((_, bc)) if bc <= c => acc,
+                _ => Some((b, c)),
+            })
+    }
+
+    /// Sub-pixel disparity by a parabola through the SAD minimum, or `None` when the minimum
+    /// is not bracketed or the window does not fit.
+    fn sad_disparity(
+        &mut self,
+        left: &RgbImage,
+        right: &RgbImage,
+        mask: &ImageState,
+        target: &Blob,
+        d_centroid: f64,
+    ) -> Option<f64> {
+        let (w, h) = (left.width() as i64, left.height() as i64);
+        let rad = i64::from(self.sad_radius_px);
+        let d0 = d_centroid.round() as i64;
+        let b = target.bbox;
+        let (x0, y0) = (i64::from(b.x) - 1, i64::from(b.y) - 1);
+        let (x1, y1) = (i64::from(b.right()) + 1, i64::from(b.bottom()) + 1);
+        // Every tested position must stay inside both images.
+        if x0 < 0
+            || y0 < 0
+            || x1 > w
+            || y1 > h
+            || x0 - (d0 + rad + 1) < 0
+            || x1 - (d0 - rad - 1) > w
+        {
+            return None;
+        }
+        let near_target = |x: i64, y: i64| {
+            let win = mask.window;
+            let on = |xx: i64, yy: i64| {
+                let (mx, my) = (xx - i64::from(win.x), yy - i64::from(win.y));
+                mx >= 0 && my >= 0 && mask.mask.get(mx as u32, my as u32)
+            };
+            on(x, y) || on(x - 1, y) || on(x + 1, y) || on(x, y - 1) || on(x, y + 1)
+        };
+        let n = (2 * rad + 3) as usize;
+        self.sad.clear();
+        self.sad.resize(n, 0);
+        let (lr, rr) = (left.as_raw(), right.as_raw());
+        let stride = left.width() as usize * 3;
+        let grey = |raw: &[u8], x: i64, y: i64| {
+            let i = y as usize * stride + x as usize * 3;
+            i64::from(raw[i]) + i64::from(raw[i + 1]) + i64::from(raw[i + 2])
+        };
+        for y in y0..y1 {
+            for x in x0..x1 {
+                if !near_target(x, y) {
+                    continue;
+                }
+                let g = grey(lr, x, y);
+                for (k, s) in self.sad.iter_mut().enumerate() {
+                    let d = d0 - rad - 1 + k as i64;
+                    *s += (g - grey(rr, x - d, y)).unsigned_abs();
+                }
+            }
+        }
+        let (kmin, _) = self.sad.iter().enumerate().min_by_key(|(_, s)| **s)?;
+        if kmin == 0 || kmin == n - 1 {
+            return None;
+        }
+        let (sm, s0, sp) = (
+            self.sad[kmin - 1] as f64,
+            self.sad[kmin] as f64,
+            self.sad[kmin + 1] as f64,
+        );
+        let denom = sm - 2.0 * s0 + sp;
+        if denom <= 0.0 {
+            return None;
+        }
+        let delta = 0.5 * (sm - sp) / denom;
+        Some((d0 - rad - 1 + kmin as i64) as f64 + delta)
+    }
+}
+
+impl Stage for StereoStage {
+    fn process(
+        &mut self,
+        frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        state: &mut PipelineState,
+    ) -> Result<Flow, StageError> {
+        let Some(target) = state.target else {
+            return Ok(Flow::Lost(LostReason::NoTarget));
+        };
+        let left_px = state.target_position().unwrap_or(target.centroid);
+        let Some((right_blob, cost)) = self.best_match(&target, &state.right.blobs) else {
+            return Ok(if self.required {
+                Flow::Lost(LostReason::NoMatch)
+            } else {
+                Flow::Continue
+            });
+        };
+        let d_centroid = target.centroid.x - right_blob.centroid.x;
+        let disparity_px = match self.refine {
+            Refine::Centroid => d_centroid,
+            Refine::Sad => self
+                .sad_disparity(&frame.left, &frame.right, &state.left, &target, d_centroid)
+                .unwrap_or(d_centroid),
+        };
+        state.stereo = Some(StereoMatch {
+            right_blob,
+            right_px: Point2::new(left_px.x - disparity_px, right_blob.centroid.y),
+            disparity_px,
+            cost,
+        });
+        Ok(Flow::Continue)
+    }
+}
