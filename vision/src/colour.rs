@@ -114,13 +114,62 @@ impl ColourDistance {
 }
 
 /// Finished HSV tables by the bits of their range.
-type LutMemo = std::sync::Mutex<Vec<([u64; 6], std::sync::Arc<Vec<u64>>)>>;
+type LutMemo = std::sync::Mutex<Vec<([u64; 6], std::sync::Arc<ColourLut>)>>;
+
+/// A two-level colour table. `fine` has one bit per 24-bit colour (2 MiB, too big for the L1
+/// cache, so a frame of varied background colours misses a lot); `coarse` has one byte per
+/// 8x8x8 block of colours (32 KiB, cache-resident) saying whether the whole block is out (0),
+/// in (1) or mixed (2). Only pixels in mixed blocks, the colour boundary, read `fine`.
+#[derive(Debug, Clone)]
+pub struct ColourLut {
+    pub fine: Vec<u64>,
+    pub coarse: Vec<u8>,
+}
+
+impl ColourLut {
+    fn from_fine(fine: Vec<u64>) -> Self {
+        let mut coarse = vec![0u8; 1 << 15];
+        for (c, cell) in coarse.iter_mut().enumerate() {
+            let (r5, g5, b5) = (c >> 10, (c >> 5) & 31, c & 31);
+            let (mut any, mut all) = (false, true);
+            for r in r5 * 8..r5 * 8 + 8 {
+                for g in g5 * 8..g5 * 8 + 8 {
+                    let word = fine[(r << 10) | (g << 2) | (b5 >> 3)];
+                    let byte = (word >> (8 * (b5 & 7))) & 0xff;
+                    any |= byte != 0;
+                    all &= byte == 0xff;
+                }
+            }
+            *cell = if all {
+                1
+            } else if any {
+                2
+            } else {
+                0
+            };
+        }
+        Self { fine, coarse }
+    }
+
+    #[inline(always)]
+    fn bit(&self, p: &[u8]) -> u64 {
+        let (r, g, b) = (usize::from(p[0]), usize::from(p[1]), usize::from(p[2]));
+        match self.coarse[((r >> 3) << 10) | ((g >> 3) << 5) | (b >> 3)] {
+            0 => 0,
+            1 => 1,
+            _ => {
+                let i = (r << 16) | (g << 8) | b;
+                (self.fine[i >> 6] >> (i & 63)) & 1
+            }
+        }
+    }
+}
 
 /// A colour model ready for fast segmentation.
 #[derive(Debug, Clone)]
 pub enum Segmenter {
     /// One bit per 24-bit colour.
-    Lut(std::sync::Arc<Vec<u64>>),
+    Lut(std::sync::Arc<ColourLut>),
     /// Squared differences per channel and the integer threshold.
     Separable {
         tables: Box<[[u32; 256]; 3]>,
@@ -151,7 +200,7 @@ impl Segmenter {
         {
             return Segmenter::Lut(std::sync::Arc::clone(lut));
         }
-        let lut = std::sync::Arc::new(Self::build_hsv_lut(range));
+        let lut = std::sync::Arc::new(ColourLut::from_fine(Self::build_hsv_lut(range)));
         let mut memo = MEMO.lock().unwrap_or_else(|e| e.into_inner());
         if memo.len() >= 8 {
             memo.remove(0);
@@ -203,10 +252,7 @@ impl Segmenter {
     #[inline]
     pub fn contains(&self, p: [u8; 3]) -> bool {
         match self {
-            Segmenter::Lut(lut) => {
-                let i = (usize::from(p[0]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[2]);
-                (lut[i >> 6] >> (i & 63)) & 1 == 1
-            }
+            Segmenter::Lut(lut) => lut.bit(&p) == 1,
             Segmenter::Separable { tables, max_d2 } => {
                 let d = tables[0][usize::from(p[0])]
                     + tables[1][usize::from(p[1])]
@@ -230,11 +276,7 @@ impl Segmenter {
             let px = &raw[row_start..row_start + window.width as usize * 3];
             let words = out.row_mut(y);
             match self {
-                Segmenter::Lut(lut) => pack(px, words, |p| {
-                    let i =
-                        (usize::from(p[0]) << 16) | (usize::from(p[1]) << 8) | usize::from(p[2]);
-                    (lut[i >> 6] >> (i & 63)) & 1
-                }),
+                Segmenter::Lut(lut) => pack(px, words, |p| lut.bit(p)),
                 Segmenter::Separable { tables, max_d2 } => pack(px, words, |p| {
                     let d = tables[0][usize::from(p[0])]
                         + tables[1][usize::from(p[1])]
@@ -362,7 +404,20 @@ mod tests {
         let Segmenter::Lut(lut) = &seg else {
             unreachable!()
         };
-        let ones: u64 = lut.iter().map(|w| u64::from(w.count_ones())).sum();
+        let ones: u64 = lut.fine.iter().map(|w| u64::from(w.count_ones())).sum();
+        // The coarse level agrees with the fine one on every block it claims is uniform.
+        for c in 0..1usize << 15 {
+            let probe = [
+                ((c >> 10) * 8 + 3) as u8,
+                (((c >> 5) & 31) * 8 + 5) as u8,
+                ((c & 31) * 8 + 7) as u8,
+            ];
+            match lut.coarse[c] {
+                0 => assert!(!r.contains(probe)),
+                1 => assert!(r.contains(probe)),
+                _ => {}
+            }
+        }
         let mut count = 0u64;
         for i in (0..1u32 << 24).step_by(97) {
             let c = [(i >> 16) as u8, (i >> 8) as u8, i as u8];

@@ -62,19 +62,29 @@ fn horizontal(src: &BitMask, dst: &mut BitMask, k: u32, op: Op, padded: &mut Vec
             padded[wpr] |= !tail;
         }
         let out = dst.row_mut(y);
-        for j in 1..=wpr {
-            let (prev, cur, next) = (padded[j - 1], padded[j], padded[j + 1]);
-            let mut acc = cur;
-            for s in 1..=k {
-                // Pixel x takes the value of x - s (`from_left`) and of x + s (`from_right`).
-                let from_left = (cur << s) | (prev >> (64 - s));
-                let from_right = (cur >> s) | (next << (64 - s));
+        for (o, win) in out.iter_mut().zip(padded.windows(3)) {
+            let (prev, cur, next) = (win[0], win[1], win[2]);
+            *o = if k == 1 {
+                // The common radius, without the loop.
+                let from_left = (cur << 1) | (prev >> 63);
+                let from_right = (cur >> 1) | (next << 63);
                 match op {
-                    Op::Erode => acc &= from_left & from_right,
-                    Op::Dilate => acc |= from_left | from_right,
+                    Op::Erode => cur & from_left & from_right,
+                    Op::Dilate => cur | from_left | from_right,
                 }
-            }
-            out[j - 1] = acc;
+            } else {
+                let mut acc = cur;
+                for s in 1..=k {
+                    // Pixel x takes the value of x - s (`from_left`) and of x + s (`from_right`).
+                    let from_left = (cur << s) | (prev >> (64 - s));
+                    let from_right = (cur >> s) | (next << (64 - s));
+                    match op {
+                        Op::Erode => acc &= from_left & from_right,
+                        Op::Dilate => acc |= from_left | from_right,
+                    }
+                }
+                acc
+            };
         }
         out[wpr - 1] &= tail;
     }
@@ -84,13 +94,15 @@ fn horizontal(src: &BitMask, dst: &mut BitMask, k: u32, op: Op, padded: &mut Vec
 /// that exist.
 fn vertical(src: &BitMask, dst: &mut BitMask, k: u32, op: Op) {
     let h = src.height();
+    let wpr = src.words_per_row();
+    let (s, d) = (src.words(), dst.words_mut());
     for y in 0..h {
-        let lo = y.saturating_sub(k);
-        let hi = (y + k).min(h - 1);
-        let out = dst.row_mut(y);
-        out.copy_from_slice(src.row(lo));
+        let lo = y.saturating_sub(k) as usize;
+        let hi = (y + k).min(h - 1) as usize;
+        let out = &mut d[y as usize * wpr..(y as usize + 1) * wpr];
+        out.copy_from_slice(&s[lo * wpr..(lo + 1) * wpr]);
         for yy in lo + 1..=hi {
-            let r = src.row(yy);
+            let r = &s[yy * wpr..(yy + 1) * wpr];
             match op {
                 Op::Erode => out.iter_mut().zip(r).for_each(|(o, w)| *o &= w),
                 Op::Dilate => out.iter_mut().zip(r).for_each(|(o, w)| *o |= w),

@@ -6,10 +6,12 @@
 //! ```toml
 //! [[vision.stages]]
 //! kind = "roi"
-//! scale = 2.5              # window half-size = scale * radius + margin_px
-//! margin_px = 12.0
+//! scale = 2.0              # window half-size = scale * radius + margin_px
+//! margin_px = 10.0
 //! min_half_size_px = 24.0
-//! disparity_px = [0.0, 200.0]   # right window: the left one shifted left by this range
+//! disparity_px = [0.0, 200.0]   # right window before a disparity is known: the left one
+//!                                # shifted left by this range
+//! disparity_margin_px = 6.0      # once tracked: last disparity +- (this + 20 % of it)
 //! velocity = true          # constant angular velocity between frames
 //! ```
 //!
@@ -37,15 +39,21 @@ struct Params {
     min_half_size_px: f64,
     #[serde(default = "disparity")]
     disparity_px: [f64; 2],
+    #[serde(default = "disparity_margin")]
+    disparity_margin_px: f64,
     #[serde(default = "yes")]
     velocity: bool,
 }
 
+fn disparity_margin() -> f64 {
+    6.0
+}
+
 fn scale() -> f64 {
-    2.5
+    2.0
 }
 fn margin() -> f64 {
-    12.0
+    10.0
 }
 fn min_half() -> f64 {
     24.0
@@ -73,6 +81,7 @@ impl StageKind for Roi {
             ("scale", p.scale),
             ("margin_px", p.margin_px),
             ("min_half_size_px", p.min_half_size_px),
+            ("disparity_margin_px", p.disparity_margin_px),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(ParamError::new(
@@ -93,6 +102,7 @@ impl StageKind for Roi {
             margin_px: p.margin_px,
             min_half_size_px: p.min_half_size_px,
             disparity_px: p.disparity_px,
+            disparity_margin_px: p.disparity_margin_px,
             velocity: p.velocity,
             track: None,
             pending: None,
@@ -109,6 +119,8 @@ struct Track {
     /// Bearing change per frame, rad.
     rate: [f64; 2],
     radius_px: f64,
+    /// Last measured disparity, pixels, when there was a match.
+    disparity_px: Option<f64>,
     zoom: f64,
 }
 
@@ -118,6 +130,7 @@ pub struct RoiStage {
     margin_px: f64,
     min_half_size_px: f64,
     disparity_px: [f64; 2],
+    disparity_margin_px: f64,
     velocity: bool,
     track: Option<Track>,
     /// This frame's index and pose, for `end_frame`.
@@ -168,7 +181,20 @@ impl Stage for RoiStage {
         match Rect::around(u, v, half, half, k.width, k.height) {
             Some(w) => {
                 state.left.window = w;
-                let [dmin, dmax] = self.disparity_px;
+                // The right window: where the disparity can put the target. Disparity scales
+                // with the zoom (d = f T / Z); depth changes between frames are what the
+                // margin is for.
+                let [dmin, dmax] = match t.disparity_px {
+                    Some(d) => {
+                        let d = d * frame.pose.zoom / t.zoom;
+                        let pad = self.disparity_margin_px + 0.2 * d.abs();
+                        [
+                            (d - pad).max(self.disparity_px[0]),
+                            (d + pad).min(self.disparity_px[1]),
+                        ]
+                    }
+                    None => self.disparity_px,
+                };
                 let x0 = (f64::from(w.x) - dmax).floor().max(0.0);
                 let x1 = (f64::from(w.right()) - dmin).ceil().min(f64::from(k.width));
                 state.right.window = if x1 > x0 {
@@ -208,6 +234,7 @@ impl Stage for RoiStage {
                     bearing,
                     rate,
                     radius_px: m.radius_px,
+                    disparity_px: m.disparity_px,
                     zoom: pose.zoom,
                 });
             }

@@ -115,6 +115,8 @@ impl StageKind for Stereo {
             sad_radius_px: p.sad_radius_px,
             required: p.required,
             sad: Vec::new(),
+            pixels: Vec::new(),
+            right_grey: Vec::new(),
         }))
     }
 }
@@ -128,6 +130,8 @@ pub struct StereoStage {
     pub sad_radius_px: u32,
     pub required: bool,
     sad: Vec<u64>,
+    pixels: Vec<(u32, u32)>,
+    right_grey: Vec<u32>,
 }
 
 impl StereoStage {
@@ -179,34 +183,49 @@ impl StereoStage {
         {
             return None;
         }
-        let near_target = |x: i64, y: i64| {
-            let win = mask.window;
-            let on = |xx: i64, yy: i64| {
-                let (mx, my) = (xx - i64::from(win.x), yy - i64::from(win.y));
-                mx >= 0 && my >= 0 && mask.mask.get(mx as u32, my as u32)
-            };
-            on(x, y) || on(x - 1, y) || on(x + 1, y) || on(x, y - 1) || on(x, y + 1)
+        // The pixels that take part: the target's mask pixels and a one-pixel ring (4-neighbours
+        // of the mask), with their left grey level. Collected once, then every tested
+        // disparity is a tight loop over them against a grey copy of the right region.
+        let win = mask.window;
+        let on = |xx: i64, yy: i64| {
+            let (mx, my) = (xx - i64::from(win.x), yy - i64::from(win.y));
+            mx >= 0 && my >= 0 && mask.mask.get(mx as u32, my as u32)
         };
-        let n = (2 * rad + 3) as usize;
-        self.sad.clear();
-        self.sad.resize(n, 0);
         let (lr, rr) = (left.as_raw(), right.as_raw());
         let stride = left.width() as usize * 3;
         let grey = |raw: &[u8], x: i64, y: i64| {
             let i = y as usize * stride + x as usize * 3;
-            i64::from(raw[i]) + i64::from(raw[i + 1]) + i64::from(raw[i + 2])
+            u32::from(raw[i]) + u32::from(raw[i + 1]) + u32::from(raw[i + 2])
         };
+        let n = (2 * rad + 3) as usize;
+        let d_lo = d0 - rad - 1;
+        // Right region columns: x - d for x in [x0, x1), d in [d_lo, d_lo + n).
+        let rx0 = x0 - (d_lo + n as i64 - 1);
+        let rw = (x1 - x0) + n as i64 - 1;
+        self.pixels.clear();
+        self.right_grey.clear();
         for y in y0..y1 {
+            for x in rx0..rx0 + rw {
+                self.right_grey.push(grey(rr, x, y));
+            }
             for x in x0..x1 {
-                if !near_target(x, y) {
-                    continue;
-                }
-                let g = grey(lr, x, y);
-                for (k, s) in self.sad.iter_mut().enumerate() {
-                    let d = d0 - rad - 1 + k as i64;
-                    *s += (g - grey(rr, x - d, y)).unsigned_abs();
+                if on(x, y) || on(x - 1, y) || on(x + 1, y) || on(x, y - 1) || on(x, y + 1) {
+                    // Index of (x - d_lo, y) in the right region; disparity d_lo + k reads
+                    // index - k.
+                    let idx = (y - y0) * rw + (x - d_lo - rx0);
+                    self.pixels.push((idx as u32, grey(lr, x, y)));
                 }
             }
+        }
+        self.sad.clear();
+        self.sad.resize(n, 0);
+        for (k, s) in self.sad.iter_mut().enumerate() {
+            let rg = &self.right_grey;
+            *s = self
+                .pixels
+                .iter()
+                .map(|&(idx, g)| u64::from(g.abs_diff(rg[idx as usize - k])))
+                .sum();
         }
         let (kmin, _) = self.sad.iter().enumerate().min_by_key(|(_, s)| **s)?;
         if kmin == 0 || kmin == n - 1 {
@@ -222,7 +241,7 @@ impl StereoStage {
             return None;
         }
         let delta = 0.5 * (sm - sp) / denom;
-        Some((d0 - rad - 1 + kmin as i64) as f64 + delta)
+        Some((d_lo + kmin as i64) as f64 + delta)
     }
 }
 
