@@ -9,6 +9,7 @@ pub mod metrics;
 pub mod outer;
 pub mod output;
 pub mod plot;
+pub mod render;
 pub mod scenario;
 pub mod source;
 pub mod stability;
