@@ -10,6 +10,7 @@ pub mod outer;
 pub mod output;
 pub mod plot;
 pub mod render;
+pub mod rendered;
 pub mod scenario;
 pub mod source;
 pub mod stability;
@@ -64,8 +65,8 @@ pub fn make_source(
             scenario.camera.pixel_noise_px,
             scenario.seed,
         ))),
-        scenario::CameraModelKind::Rendered => Err(SimError::Config(
-            "camera.model = \"rendered\" is not available in this build yet".into(),
-        )),
+        scenario::CameraModelKind::Rendered => {
+            Ok(Box::new(rendered::RenderedPipelineSource::new(scenario)?))
+        }
     }
 }

@@ -35,6 +35,11 @@ pub struct Scenario {
     pub outer: Outer,
     pub latency: Latency,
     pub camera: Camera,
+    /// Scene of the renderer (target radius = `object.radius_m`).
+    pub scene: crate::render::SceneConfig,
+    /// Stage list of the vision pipeline (the default one when the file has none); checked by
+    /// building it once during validation.
+    pub vision_stages: Vec<vision::pipeline::StageSpec>,
     pub object: Object,
     pub log: raw::LogFile,
     pub stability: raw::StabilityFile,

@@ -25,6 +25,13 @@ pub struct ScenarioFile {
     pub latency: LatencyFile,
     #[serde(default)]
     pub camera: CameraFile,
+    /// What rendered cameras see (`camera.model = "rendered"`); see [`crate::render::SceneConfig`].
+    #[serde(default)]
+    pub scene: crate::render::SceneConfig,
+    /// The vision pipeline of rendered cameras: `[[vision.stages]]` tables, each with a `kind`
+    /// and that kind's parameters (see `vision::stages`). Empty: the default ROI pipeline.
+    #[serde(default)]
+    pub vision: vision::pipeline::PipelineConfig,
     pub object: ObjectFile,
     #[serde(default)]
     pub log: LogFile,

@@ -112,6 +112,7 @@ pub(super) fn validate(
             raw.seed,
         )?,
     };
+    let (scene, vision_stages) = rendering(&c, &raw, &camera, &latency, object.radius_m)?;
     if raw.log.every_n_steps == 0 {
         return c.fail("log.every_n_steps", "must be >= 1, got 0");
     }
@@ -147,6 +148,8 @@ pub(super) fn validate(
         outer,
         latency,
         camera,
+        scene,
+        vision_stages,
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
@@ -203,6 +206,90 @@ fn camera(c: &Checker, f: &raw::CameraFile, dt_s: f64) -> Result<Camera> {
         },
         pixel_noise_px: c.non_negative("camera.pixel_noise_px", f.pixel_noise_px)?,
     })
+}
+
+/// The renderer's scene and the vision stages: checked here so that a bad stage parameter is
+/// reported with its file line before the run starts.
+fn rendering(
+    c: &Checker,
+    raw: &ScenarioFile,
+    camera: &Camera,
+    latency: &Latency,
+    object_radius_m: f64,
+) -> Result<(crate::render::SceneConfig, Vec<vision::pipeline::StageSpec>)> {
+    use vision::pipeline::{default_specs, Pipeline};
+    use vision::registry::{ConfigError, Registry};
+    let rendered = camera.model == CameraModelKind::Rendered;
+    if !rendered && !raw.vision.stages.is_empty() {
+        return c.fail(
+            "vision.stages",
+            "applies only to camera.model = \"rendered\" (the ideal camera has no images)",
+        );
+    }
+    if !rendered && matches!(latency.source, LatencySource::Measured) {
+        return c.fail(
+            "latency.kind",
+            "\"measured\" times the vision pipeline on rendered frames: it needs \
+             camera.model = \"rendered\"",
+        );
+    }
+    let mut scene = raw.scene.clone();
+    let default_radius = crate::render::SceneConfig::default().target.radius_m;
+    if scene.target.radius_m != default_radius && scene.target.radius_m != object_radius_m {
+        return c.fail(
+            "scene.target.radius_m",
+            format!("differs from object.radius_m ({object_radius_m} m); set object.radius_m only"),
+        );
+    }
+    scene.target.radius_m = object_radius_m;
+    if let Err(e) = scene.validate() {
+        return match e {
+            crate::render::RenderError::InvalidScene { field, message } => c.fail(&field, message),
+            other => c.fail("scene", other.to_string()),
+        };
+    }
+    let stages = if raw.vision.stages.is_empty() {
+        default_specs(true)
+    } else {
+        raw.vision.stages.clone()
+    };
+    if rendered {
+        let model = vision::stage::CameraModel {
+            intrinsics: camera.rig.intrinsics,
+            baseline_m: camera.rig.baseline_m,
+        };
+        if let Err(e) = Pipeline::build(&stages, &Registry::builtin(), model) {
+            let (key, message) = match &e {
+                ConfigError::UnknownKind { index, kind, known } => (
+                    format!("vision.stages[{index}].kind"),
+                    format!(
+                        "unknown stage kind `{kind}`; known kinds: {}",
+                        known.join(", ")
+                    ),
+                ),
+                ConfigError::BadParameter {
+                    index,
+                    kind,
+                    field,
+                    message,
+                    known,
+                } => (
+                    if field == "." {
+                        format!("vision.stages[{index}]")
+                    } else {
+                        format!("vision.stages[{index}].{field}")
+                    },
+                    format!(
+                        "{message} (stage kind \"{kind}\"; known kinds: {})",
+                        known.join(", ")
+                    ),
+                ),
+                other => ("vision.stages".into(), other.to_string()),
+            };
+            return c.fail(&key, message);
+        }
+    }
+    Ok((scene, stages))
 }
 
 fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
