@@ -280,3 +280,77 @@ fn zoom_follows_the_stereo_depth() {
     );
     assert!(zoom <= 18.0);
 }
+
+/// Delay margin of the paper's loop `kp Gcl(s) e^{-s tau}` (Gcl: PI + PT1 inner loop), from the
+/// exact frequency response: `tau_max = min over gain crossovers of PM / w_gc`.
+fn paper_delay_margin(kc_km: f64, tc: f64, tm: f64, kp: f64) -> f64 {
+    let gcl = |w: f64| {
+        // R P = Kc Km (1 + Tc s) / (Tc s (1 + Tm s)); Gcl = RP / (1 + RP).
+        let s = nalgebra::Complex::new(0.0, w);
+        let rp = kc_km * (1.0 + tc * s) / (tc * s * (1.0 + tm * s));
+        kp * rp / (1.0 + rp)
+    };
+    let mut best = f64::INFINITY;
+    let mut prev = gcl(1e-3).norm() - 1.0;
+    let mut w = 1e-3;
+    while w < 100.0 {
+        let w2 = w * 1.001;
+        let cur = gcl(w2).norm() - 1.0;
+        if prev.signum() != cur.signum() {
+            let pm = std::f64::consts::PI + gcl(w2).arg();
+            best = best.min(pm / w2);
+        }
+        prev = cur;
+        w = w2;
+    }
+    best
+}
+
+#[test]
+fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
+    // The paper's loop (Kc Km = 0.5, Tc = 0.2 s, Tm = 1 s, kp = 1): PM 98 deg at 1.73 rad/s,
+    // tau_max ~ 0.99 s. Rendered 320x240 frames, the default pipeline, every frame processed.
+    let tau_max = paper_delay_margin(0.5, 0.2, 1.0, 1.0);
+    assert!((tau_max - 0.99).abs() < 0.02, "tau_max {tau_max}");
+    let base = [
+        "camera.model=rendered",
+        "camera.width_px=320",
+        "camera.height_px=240",
+        "latency.kind=measured",
+        "log.plots=false",
+    ];
+    let scenario = |extra: &[String]| {
+        let mut o: Vec<Override> = sets(&base);
+        o.extend(extra.iter().map(|s| s.parse().unwrap()));
+        Scenario::load(&repo("scenarios/paper_step.toml"), &o).unwrap()
+    };
+    // L_k of this pipeline on this machine, to aim tau = scale * L at a multiple of tau_max.
+    let calib = scenario(&["duration_s=1.0".into()]);
+    let out = run_to(&calib, &tmp("calibrate"));
+    let mut l = out.frames.processing_s.clone();
+    l.sort_by(f64::total_cmp);
+    let l_med = l[l.len() / 2];
+    let verdict = |factor: f64, name: &str| {
+        let scale = factor * tau_max / l_med;
+        let s = scenario(&["duration_s=24.0".into(), format!("latency.scale={scale}")]);
+        let out = run_to(&s, &tmp(name));
+        let summary = sim::metrics::summarize(&s, &out);
+        let mut taus = out.frames.latencies_s.clone();
+        taus.sort_by(f64::total_cmp);
+        eprintln!(
+            "tau = {factor} tau_max: median tau {:.3} s, stable {} ({:?})",
+            taus[taus.len() / 2],
+            summary.stable,
+            summary.stability.verdict
+        );
+        summary.stable
+    };
+    assert!(
+        verdict(0.5, "half"),
+        "stable at half the predicted delay margin"
+    );
+    assert!(
+        !verdict(1.6, "beyond"),
+        "unstable beyond the predicted delay margin"
+    );
+}
