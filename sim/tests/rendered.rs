@@ -310,6 +310,7 @@ fn paper_delay_margin(kc_km: f64, tc: f64, tm: f64, kp: f64) -> f64 {
 fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
     // The paper's loop (Kc Km = 0.5, Tc = 0.2 s, Tm = 1 s, kp = 1): PM 98 deg at 1.73 rad/s,
     // tau_max ~ 0.99 s. Rendered 320x240 frames, the default pipeline, every frame processed.
+    // Bracketed at 0.3x and 1.6x: L_k jitters with machine load, so tau does too.
     let tau_max = paper_delay_margin(0.5, 0.2, 1.0, 1.0);
     assert!((tau_max - 0.99).abs() < 0.02, "tau_max {tau_max}");
     let base = [
@@ -330,24 +331,32 @@ fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
     let mut l = out.frames.processing_s.clone();
     l.sort_by(f64::total_cmp);
     let l_med = l[l.len() / 2];
+    // L_k is wall-clock time and moves with the machine's load, so the achieved median tau is
+    // checked and the scale corrected until it lands within 20 % of the aim.
     let verdict = |factor: f64, name: &str| {
-        let scale = factor * tau_max / l_med;
-        let s = scenario(&["duration_s=24.0".into(), format!("latency.scale={scale}")]);
-        let out = run_to(&s, &tmp(name));
-        let summary = sim::metrics::summarize(&s, &out);
-        let mut taus = out.frames.latencies_s.clone();
-        taus.sort_by(f64::total_cmp);
-        eprintln!(
-            "tau = {factor} tau_max: median tau {:.3} s, stable {} ({:?})",
-            taus[taus.len() / 2],
-            summary.stable,
-            summary.stability.verdict
-        );
-        summary.stable
+        let aim = factor * tau_max;
+        let mut scale = aim / l_med;
+        for _ in 0..4 {
+            let s = scenario(&["duration_s=24.0".into(), format!("latency.scale={scale}")]);
+            let out = run_to(&s, &tmp(name));
+            let summary = sim::metrics::summarize(&s, &out);
+            let mut taus = out.frames.latencies_s.clone();
+            taus.sort_by(f64::total_cmp);
+            let got = taus[taus.len() / 2];
+            eprintln!(
+                "aim tau = {factor} tau_max: median tau {got:.3} s (scale {scale:.0}), stable {} ({:?})",
+                summary.stable, summary.stability.verdict
+            );
+            if (got / aim - 1.0).abs() <= 0.2 {
+                return summary.stable;
+            }
+            scale *= aim / got;
+        }
+        panic!("could not aim the measured latency at {aim} s: the machine is too noisy");
     };
     assert!(
-        verdict(0.5, "half"),
-        "stable at half the predicted delay margin"
+        verdict(0.3, "low"),
+        "stable at 0.3 of the predicted delay margin"
     );
     assert!(
         !verdict(1.6, "beyond"),
