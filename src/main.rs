@@ -27,6 +27,9 @@ enum Command {
     Run(cmd::run::Args),
     /// Run a scenario to time T and write the rendered stereo pair there, truth marked.
     Render(cmd::render::Args),
+    /// Frequency-domain analysis of one axis loop: exact-delay, Pade and sampled-data
+    /// margins, step responses, zoom x kp table.
+    Analyze(cmd::analyze::Args),
 }
 
 /// An error with the exit code it should end the process with.
@@ -64,6 +67,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => cmd::run::main(args),
         Command::Render(args) => cmd::render::main(args),
+        Command::Analyze(args) => cmd::analyze::main(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

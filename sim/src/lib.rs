@@ -1,6 +1,7 @@
 //! avsim's engine: head axes, outer controllers, dead-time, trajectories, the closed loop,
 //! metrics, output files and plots. The CLI is a thin layer over this crate.
 
+pub mod analysis;
 pub mod axis;
 pub mod delay;
 pub mod engine;
@@ -10,6 +11,7 @@ pub mod outer;
 pub mod output;
 pub mod plot;
 pub mod render;
+pub mod rendered;
 pub mod scenario;
 pub mod source;
 pub mod stability;
@@ -70,10 +72,8 @@ pub fn make_source(
             scenario.camera.pixel_noise_px,
             scenario.seed,
         ))),
-        scenario::CameraModelKind::Rendered => Ok(Box::new(render::RenderedCamera::new(
-            &scenario.scene,
-            rig,
-            scenario.seed,
-        )?)),
+        scenario::CameraModelKind::Rendered => {
+            Ok(Box::new(rendered::RenderedPipelineSource::new(scenario)?))
+        }
     }
 }

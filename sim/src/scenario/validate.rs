@@ -112,7 +112,14 @@ pub(super) fn validate(
             raw.seed,
         )?,
     };
-    let scene = scene(&c, &raw.scene, &object, &camera, head_position_m)?;
+    let (scene, vision_stages) = rendering(
+        &c,
+        &raw,
+        &camera,
+        &latency,
+        object.radius_m,
+        head_position_m,
+    )?;
     if raw.log.every_n_steps == 0 {
         return c.fail("log.every_n_steps", "must be >= 1, got 0");
     }
@@ -148,10 +155,11 @@ pub(super) fn validate(
         outer,
         latency,
         camera,
+        scene,
+        vision_stages,
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
-        scene,
         hash,
         resolved: raw,
         source_path: source.path().to_path_buf(),
@@ -163,55 +171,6 @@ pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
         (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3)
     })
-}
-
-/// The `[scene]` table: always checked (a typo should not wait for `model = "rendered"`), and
-/// against the camera and the head when the camera is rendered.
-fn scene(
-    c: &Checker,
-    f: &crate::render::SceneConfig,
-    object: &Object,
-    camera: &Camera,
-    head_position_m: Point3<f64>,
-) -> Result<crate::render::SceneConfig> {
-    use crate::render::RenderError;
-    let mut scene = f.clone();
-    match scene.target.radius_m {
-        Some(r) if r != object.radius_m => {
-            return c.fail(
-                "scene.target.radius_m",
-                format!(
-                    "must equal object.radius_m ({} m) or be left out: the rendered target is \
-                     the object; got {r}",
-                    object.radius_m
-                ),
-            )
-        }
-        _ => scene.target.radius_m = Some(object.radius_m),
-    }
-    let checked = match camera.model {
-        CameraModelKind::Rendered => {
-            let k = &camera.rig.intrinsics;
-            for (key, v) in [("camera.k1", k.k1), ("camera.k2", k.k2)] {
-                if v != 0.0 {
-                    return c.fail(
-                        key,
-                        format!("must be 0 with camera.model = \"rendered\" (lens distortion is not rendered yet), got {v}"),
-                    );
-                }
-            }
-            let mut rig = camera.rig;
-            rig.head_position = head_position_m;
-            scene.validate_for(&rig)
-        }
-        CameraModelKind::Ideal => scene.validate(),
-    };
-    match checked {
-        Ok(()) => Ok(scene),
-        Err(RenderError::InvalidScene { field, message }) => c.fail(&field, message),
-        Err(RenderError::UnsupportedCamera(message)) => c.fail("camera", message),
-        Err(e) => c.fail("scene", e.to_string()),
-    }
 }
 
 fn camera(c: &Checker, f: &raw::CameraFile, dt_s: f64) -> Result<Camera> {
@@ -254,6 +213,117 @@ fn camera(c: &Checker, f: &raw::CameraFile, dt_s: f64) -> Result<Camera> {
         },
         pixel_noise_px: c.non_negative("camera.pixel_noise_px", f.pixel_noise_px)?,
     })
+}
+
+/// The renderer's scene and the vision stages: checked here so that a bad stage parameter is
+/// reported with its file line before the run starts.
+fn rendering(
+    c: &Checker,
+    raw: &ScenarioFile,
+    camera: &Camera,
+    latency: &Latency,
+    object_radius_m: f64,
+    head_position_m: Point3<f64>,
+) -> Result<(crate::render::SceneConfig, Vec<vision::pipeline::StageSpec>)> {
+    use vision::pipeline::{default_specs, Pipeline};
+    use vision::registry::{ConfigError, Registry};
+    let rendered = camera.model == CameraModelKind::Rendered;
+    if !rendered && !raw.vision.stages.is_empty() {
+        return c.fail(
+            "vision.stages",
+            "applies only to camera.model = \"rendered\" (the ideal camera has no images)",
+        );
+    }
+    if !rendered && matches!(latency.source, LatencySource::Measured) {
+        return c.fail(
+            "latency.kind",
+            "\"measured\" times the vision pipeline on rendered frames: it needs \
+             camera.model = \"rendered\"",
+        );
+    }
+    let mut scene = raw.scene.clone();
+    match scene.target.radius_m {
+        Some(r) if r != object_radius_m => {
+            return c.fail(
+                "scene.target.radius_m",
+                format!(
+                    "differs from object.radius_m ({object_radius_m} m); set object.radius_m only, \
+                     got {r}"
+                ),
+            )
+        }
+        _ => scene.target.radius_m = Some(object_radius_m),
+    }
+    // Always checked (a typo should not wait for `model = "rendered"`); against the camera and
+    // the head too when the camera is rendered.
+    let checked = if rendered {
+        let k = &camera.rig.intrinsics;
+        for (key, v) in [("camera.k1", k.k1), ("camera.k2", k.k2)] {
+            if v != 0.0 {
+                return c.fail(
+                    key,
+                    format!(
+                        "must be 0 with camera.model = \"rendered\" (lens distortion is not \
+                         rendered yet), got {v}"
+                    ),
+                );
+            }
+        }
+        let mut rig = camera.rig;
+        rig.head_position = head_position_m;
+        scene.validate_for(&rig)
+    } else {
+        scene.validate()
+    };
+    if let Err(e) = checked {
+        return match e {
+            crate::render::RenderError::InvalidScene { field, message } => c.fail(&field, message),
+            crate::render::RenderError::UnsupportedCamera(message) => c.fail("camera", message),
+            other => c.fail("scene", other.to_string()),
+        };
+    }
+    let stages = if raw.vision.stages.is_empty() {
+        default_specs(true)
+    } else {
+        raw.vision.stages.clone()
+    };
+    if rendered {
+        let model = vision::stage::CameraModel {
+            intrinsics: camera.rig.intrinsics,
+            baseline_m: camera.rig.baseline_m,
+        };
+        if let Err(e) = Pipeline::build(&stages, &Registry::builtin(), model) {
+            let (key, message) = match &e {
+                ConfigError::UnknownKind { index, kind, known } => (
+                    format!("vision.stages[{index}].kind"),
+                    format!(
+                        "unknown stage kind `{kind}`; known kinds: {}",
+                        known.join(", ")
+                    ),
+                ),
+                ConfigError::BadParameter {
+                    index,
+                    kind,
+                    field,
+                    message,
+                    known,
+                } => (
+                    if field == "." {
+                        format!("vision.stages[{index}]")
+                    } else {
+                        format!("vision.stages[{index}].{field}")
+                    },
+                    format!(
+                        "{message} (stage kind \"{kind}\"; known kinds: {})",
+                        known.join(", ")
+                    ),
+                ),
+                other => ("vision.stages".into(), other.to_string()),
+            };
+            return c.fail(&key, message);
+        }
+    }
+    Ok((scene, stages))
 }
 
 fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
