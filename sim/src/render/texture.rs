@@ -180,27 +180,33 @@ impl Texture {
             );
             _mm256_min_ps(_mm256_max_ps(c, zero), cmax)
         };
+        // 16-bit multiplies (one micro-op, unlike 32-bit ones): red and blue sit in separate
+        // 16-bit halves, green is moved to the low half; no product exceeds 16 bits, so this is
+        // the scalar `lerp` exactly.
         let lerp8 = |a: __m256i, b: __m256i, f: __m256i| {
             let g = _mm256_sub_epi32(_mm256_set1_epi32(256), f);
+            let (g2, f2) = (
+                _mm256_or_si256(g, _mm256_slli_epi32::<16>(g)),
+                _mm256_or_si256(f, _mm256_slli_epi32::<16>(f)),
+            );
             let rb_mask = _mm256_set1_epi32(0x00ff_00ff);
-            let g_mask = _mm256_set1_epi32(0x0000_ff00);
+            let low = _mm256_set1_epi32(0x0000_00ff);
             let rb = _mm256_add_epi32(
                 _mm256_add_epi32(
-                    _mm256_mullo_epi32(_mm256_and_si256(a, rb_mask), g),
-                    _mm256_mullo_epi32(_mm256_and_si256(b, rb_mask), f),
+                    _mm256_mullo_epi16(_mm256_and_si256(a, rb_mask), g2),
+                    _mm256_mullo_epi16(_mm256_and_si256(b, rb_mask), f2),
                 ),
                 _mm256_set1_epi32(0x0080_0080),
             );
+            let ga = _mm256_and_si256(_mm256_srli_epi32::<8>(a), low);
+            let gb = _mm256_and_si256(_mm256_srli_epi32::<8>(b), low);
             let gg = _mm256_add_epi32(
-                _mm256_add_epi32(
-                    _mm256_mullo_epi32(_mm256_and_si256(a, g_mask), g),
-                    _mm256_mullo_epi32(_mm256_and_si256(b, g_mask), f),
-                ),
-                _mm256_set1_epi32(0x0000_8000),
+                _mm256_add_epi32(_mm256_mullo_epi16(ga, g), _mm256_mullo_epi16(gb, f)),
+                _mm256_set1_epi32(0x0000_0080),
             );
             _mm256_or_si256(
                 _mm256_and_si256(_mm256_srli_epi32::<8>(rb), rb_mask),
-                _mm256_and_si256(_mm256_srli_epi32::<8>(gg), g_mask),
+                _mm256_and_si256(gg, _mm256_set1_epi32(0x0000_ff00)),
             )
         };
         for k in (0..full).step_by(8) {
