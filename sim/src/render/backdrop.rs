@@ -116,7 +116,7 @@ mod tests {
         let b = Backdrop::new(tex, 90f64.to_radians());
         let rays = RowRays {
             centre: Vector3::zeros(),
-            // u = 0.5 looks 45 deg left... u = 1.5 straight ahead... u = 2.5 right.
+            // Pixel 0 looks 15 deg left (the dark half), pixel 2 36 deg right (the bright half).
             e: Vector3::new(-0.5 - 0.01, 1.0, 0.0),
             bu: Vector3::new(0.5, 0.0, 0.0),
         };

@@ -65,7 +65,7 @@ impl EyeTruthAcc {
         }
     }
 
-    /// Adds one sample: the target centre `c` (camera frame), its projection and silhouette.
+    /// Adds one sample: the image of the target centre and the target's silhouette.
     pub(crate) fn add(
         &mut self,
         centre_image: Option<Point2<f64>>,
