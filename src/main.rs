@@ -34,6 +34,8 @@ enum Command {
     Merge(cmd::merge::Args),
     /// Benchmarks.
     Bench(cmd::bench::Args),
+    /// Run a scenario to time T and write the rendered stereo pair there, truth marked.
+    Render(cmd::render::Args),
     /// Frequency-domain analysis of one axis loop: exact-delay, Pade and sampled-data
     /// margins, step responses, zoom x kp table.
     Analyze(cmd::analyze::Args),
@@ -83,6 +85,7 @@ fn main() -> ExitCode {
         Command::Batch(args) => cmd::batch::main(args),
         Command::Merge(args) => cmd::merge::main(args),
         Command::Bench(args) => cmd::bench::main(args),
+        Command::Render(args) => cmd::render::main(args),
         Command::Analyze(args) => cmd::analyze::main(args),
     };
     match result {

@@ -12,6 +12,8 @@ pub mod outer;
 pub mod output;
 pub mod plot;
 pub mod point;
+pub mod render;
+pub mod rendered;
 pub mod scenario;
 pub mod source;
 pub mod stability;
@@ -45,12 +47,18 @@ pub enum SimError {
     },
     #[error("plot {}: {message}", path.display())]
     Plot { path: PathBuf, message: String },
+    /// The renderer refused the scene or the camera, or cannot read its backdrop.
+    #[error(transparent)]
+    Render(#[from] render::RenderError),
 }
 
 impl SimError {
     /// Whether the error is the user's input (exit code 2) rather than a run-time failure.
     pub fn is_input_error(&self) -> bool {
-        matches!(self, SimError::Scenario(_) | SimError::Config(_))
+        matches!(
+            self,
+            SimError::Scenario(_) | SimError::Config(_) | SimError::Render(_)
+        )
     }
 }
 
@@ -67,8 +75,8 @@ pub fn make_source(
             scenario.camera.pixel_noise_px,
             scenario.seed,
         ))),
-        scenario::CameraModelKind::Rendered => Err(SimError::Config(
-            "camera.model = \"rendered\" is not available in this build yet".into(),
-        )),
+        scenario::CameraModelKind::Rendered => {
+            Ok(Box::new(rendered::RenderedPipelineSource::new(scenario)?))
+        }
     }
 }

@@ -4,6 +4,7 @@ pub mod analyze;
 pub mod batch;
 pub mod bench;
 pub mod merge;
+pub mod render;
 pub mod run;
 pub mod sweep;
 

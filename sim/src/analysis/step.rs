@@ -7,8 +7,9 @@
 //! the buffer `m` steps back; over each step the delayed output is taken linear between its
 //! samples (first-order hold). The only approximation is that interpolation: `y` is smooth
 //! between grid points (its kinks fall on multiples of `tau`, which are grid points), so the
-//! error is `O(h^2)` — about 1e-8 for the paper loop at `h = 1 ms`, checked by halving `h`
-//! in the tests and against an independent DDE solution in the fixtures.
+//! error is `O(h^2)`: against an independent DDE solution (scipy, fixtures) the paper loop
+//! is off by at most 5e-8 / 7e-8 / 1.6e-7 at `h = 1 ms` for tau = 0.1 / 0.3 / 0.6 s, and by
+//! four times that at `h = 2 ms`.
 
 use super::error::{check_delay, finite, AnalysisError, Result};
 use super::model::{LoopModel, OuterLaw};
@@ -339,5 +340,12 @@ mod tests {
         assert!(step_info(&t, &y, Some(0.0), 0.02, (0.1, 0.9)).is_err());
         assert!(step_info(&t[..3], &y, None, 0.02, (0.1, 0.9)).is_err());
         assert!(step_info(&t, &[f64::NAN; 6], None, 0.02, (0.1, 0.9)).is_err());
+        // irregular spacing (a logged run): the metrics read the time stamps themselves
+        let t = [0.0, 0.1, 0.15, 0.4, 0.41, 2.0];
+        let s = step_info(&t, &y, Some(1.0), 0.02, (0.1, 0.9)).unwrap();
+        assert!((s.rise_time - 0.05).abs() < 1e-15);
+        assert_eq!(s.settling_time, Some(0.41));
+        assert_eq!(s.peak_time, 0.15);
+        assert!(step_info(&[0.0, 1.0, 0.5, 2.0, 3.0, 4.0], &y, None, 0.02, (0.1, 0.9)).is_err());
     }
 }

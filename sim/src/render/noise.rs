@@ -1,0 +1,178 @@
+//! Counter-based sensor noise: the noise of a pixel depends only on (seed, frame, eye, pixel), so
+//! a frame is the same whatever the thread count or the order in which rows are rendered.
+
+/// 64-bit finaliser of MurmurHash3: a cheap bijective mix with good avalanche.
+#[inline]
+pub(crate) fn mix64(mut x: u64) -> u64 {
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    x ^= x >> 33;
+    x = x.wrapping_mul(0xc4ce_b9fe_1a85_ec53);
+    x ^= x >> 33;
+    x
+}
+
+/// Length of the noise table (a power of two).
+const TABLE_LEN: usize = 1 << 16;
+/// Consecutive channel values that share one hashed window of the table.
+pub(crate) const BLOCK: usize = 64;
+
+/// Gaussian sensor noise, cheap enough to add to every channel of every pixel.
+///
+/// A table holds the `(k + 0.5) / N` quantiles of `N(0, sigma^2)`, rounded to integers, in an
+/// order shuffled by the seed. Each block of [`BLOCK`] consecutive channel values of an image
+/// row reads a window of the table whose start is a hash of (seed, frame, eye, row, block): the
+/// marginal of every value is the (rounded) Gaussian, blocks are independent windows, and adding
+/// the noise is a vectorised saturating byte add. A block's pattern may recur elsewhere at a
+/// random place, which no vision stage can exploit.
+#[derive(Debug, Clone)]
+pub(crate) struct GaussianNoise {
+    /// `TABLE_LEN + BLOCK` values: the tail repeats the head so no window wraps.
+    table: Vec<i16>,
+    enabled: bool,
+}
+
+impl GaussianNoise {
+    pub(crate) fn new(sigma: f64, seed: u64) -> Self {
+        let mut table: Vec<i16> = (0..TABLE_LEN)
+            .map(|k| {
+                let p = (k as f64 + 0.5) / TABLE_LEN as f64;
+                (sigma * inverse_normal_cdf(p)).round().clamp(-255.0, 255.0) as i16
+            })
+            .collect();
+        // Fisher-Yates with a counter-based generator.
+        let mut state = mix64(seed ^ 0x6a09_e667_f3bc_c909);
+        for i in (1..TABLE_LEN).rev() {
+            state = mix64(state.wrapping_add(i as u64));
+            table.swap(i, (state % (i as u64 + 1)) as usize);
+        }
+        table.extend_from_within(..BLOCK);
+        Self {
+            table,
+            enabled: sigma > 0.0,
+        }
+    }
+
+    pub(crate) fn enabled(&self) -> bool {
+        self.enabled
+    }
+
+    /// Key of one image of one frame.
+    pub(crate) fn frame_key(seed: u64, frame_index: u64, eye: u64) -> u64 {
+        mix64(mix64(seed ^ 0x9e37_79b9_7f4a_7c15).wrapping_add(frame_index) ^ (eye << 62))
+    }
+
+    /// Adds the noise to the interleaved 8-bit channels of row `row` of the image keyed `key`,
+    /// saturating at 0 and 255.
+    pub(crate) fn add_to_row(&self, key: u64, row: u64, channels: &mut [u8]) {
+        let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
+        for (b, chunk) in channels.chunks_mut(BLOCK).enumerate() {
+            let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
+            let window = &self.table[start..start + chunk.len()];
+            for (c, n) in chunk.iter_mut().zip(window) {
+                *c = (*c as i16 + n).clamp(0, 255) as u8;
+            }
+        }
+    }
+}
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation, relative error below
+/// 1.2e-9 over (0, 1)).
+pub(crate) fn inverse_normal_cdf(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969_683_028_665_376e1,
+        2.209_460_984_245_205e2,
+        -2.759_285_104_469_687e2,
+        1.383_577_518_672_69e2,
+        -3.066_479_806_614_716e1,
+        2.506_628_277_459_239,
+    ];
+    const B: [f64; 5] = [
+        -5.447_609_879_822_406e1,
+        1.615_858_368_580_409e2,
+        -1.556_989_798_598_866e2,
+        6.680_131_188_771_972e1,
+        -1.328_068_155_288_572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784_894_002_430_293e-3,
+        -3.223_964_580_411_365e-1,
+        -2.400_758_277_161_838,
+        -2.549_732_539_343_734,
+        4.374_664_141_464_968,
+        2.938_163_982_698_783,
+    ];
+    const D: [f64; 4] = [
+        7.784_695_709_041_462e-3,
+        3.224_671_290_700_398e-1,
+        2.445_134_137_142_996,
+        3.754_408_661_907_416,
+    ];
+    let p_low = 0.02425;
+    if p < p_low {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p <= 1.0 - p_low {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    } else {
+        -inverse_normal_cdf(1.0 - p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inverse_cdf_matches_known_quantiles() {
+        assert!(inverse_normal_cdf(0.5).abs() < 1e-12);
+        assert!((inverse_normal_cdf(0.975) - 1.959_963_984_540_054).abs() < 1e-8);
+        assert!((inverse_normal_cdf(0.001) + 3.090_232_306_167_813).abs() < 1e-7);
+    }
+
+    #[test]
+    fn noise_has_the_requested_moments_no_neighbour_correlation_and_depends_on_the_key() {
+        let n = GaussianNoise::new(2.0, 5);
+        let key = GaussianNoise::frame_key(7, 3, 0);
+        let width = 3 * 640;
+        let (mut s, mut s2, mut lag1, mut count) = (0f64, 0f64, 0f64, 0usize);
+        let mut rows = Vec::new();
+        for j in 0..200u64 {
+            let mut row = vec![128u8; width];
+            n.add_to_row(key, j, &mut row);
+            let x: Vec<f64> = row.iter().map(|&c| c as f64 - 128.0).collect();
+            for k in 0..width {
+                s += x[k];
+                s2 += x[k] * x[k];
+                if k >= 3 {
+                    lag1 += x[k] * x[k - 3];
+                }
+                count += 1;
+            }
+            rows.push(row);
+        }
+        let mean = s / count as f64;
+        let var = s2 / count as f64 - mean * mean;
+        // Rounding a N(0, 4) adds 1/12 to the variance.
+        assert!(mean.abs() < 0.02, "mean {mean}");
+        assert!((var - (4.0 + 1.0 / 12.0)).abs() < 0.1, "variance {var}");
+        assert!(
+            (lag1 / count as f64 / var).abs() < 0.02,
+            "neighbour correlation"
+        );
+        assert_ne!(rows[0], rows[1], "rows differ");
+        let mut again = vec![128u8; width];
+        n.add_to_row(key, 0, &mut again);
+        assert_eq!(again, rows[0], "deterministic");
+        let mut other = vec![128u8; width];
+        n.add_to_row(GaussianNoise::frame_key(7, 4, 0), 0, &mut other);
+        assert_ne!(other, rows[0], "next frame differs");
+        let mut sat = vec![255u8, 0, 254, 1];
+        GaussianNoise::new(20.0, 1).add_to_row(key, 0, &mut sat);
+        assert!(!GaussianNoise::new(0.0, 1).enabled());
+    }
+}
