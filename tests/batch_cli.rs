@@ -120,6 +120,10 @@ fn a_batch_killed_half_way_resumes_to_the_same_result() {
         );
         std::thread::sleep(Duration::from_millis(1));
     }
+    // A second batch in the same directory while the first still runs is refused.
+    let mut args = vec!["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"];
+    args.extend_from_slice(&extra);
+    refused(&args, &["another avsim batch is running"]);
     child.kill().unwrap(); // SIGKILL
     child.wait().unwrap();
     let done = journal(&dir).lines().count();
@@ -135,8 +139,6 @@ fn a_batch_killed_half_way_resumes_to_the_same_result() {
     std::io::Write::write_all(&mut f, b"{\"run\":199,\"seed\":12").unwrap();
     drop(f);
 
-    let mut args = vec!["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"];
-    args.extend_from_slice(&extra);
     let o = avsim(&args);
     assert!(o.status.success(), "resume: {}", stderr(&o));
     let report = stdout(&o);

@@ -9,7 +9,9 @@
 //!   resume or a merge never mixes runs of different scenarios;
 //! * `runs.jsonl`: one line per finished run (see [`journal::RunRecord`]), in run order once
 //!   the batch is complete;
-//! * `summary.json` and `histograms.png` once the batch is complete.
+//! * `summary.json` and `histograms.png` once the batch is complete;
+//! * `batch.lock`: an empty file a running batch holds an advisory lock on, so that a second
+//!   batch cannot append to the same journal at the same time.
 //!
 //! Results depend only on the scenario (with `--set`), the run count and the run indices: a
 //! run's draws and seed come from the scenario seed and its index ([`monte_carlo`]), runs
@@ -336,6 +338,28 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
         .map_err(|e| BatchError::Input(format!("cannot start {threads:?} threads: {e}")))
 }
 
+/// Takes `dir/batch.lock` for this process: two batches appending to one journal (a
+/// scheduler's retry started while the first attempt still runs, a command typed twice) would
+/// run the same runs twice. The lock is the operating system's advisory file lock, so it goes
+/// with the process, also when the process is killed; the empty file stays.
+fn lock(dir: &Path) -> Result<std::fs::File, BatchError> {
+    let path = dir.join("batch.lock");
+    let f = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(io(&path))?;
+    match f.try_lock() {
+        Ok(()) => Ok(f),
+        Err(std::fs::TryLockError::WouldBlock) => Err(BatchError::Mismatch {
+            dir: dir.to_path_buf(),
+            message: "another avsim batch is running in it (batch.lock is held)".into(),
+        }),
+        Err(std::fs::TryLockError::Error(e)) => Err(io(&path)(e)),
+    }
+}
+
 /// Runs (or resumes) a batch.
 pub fn run(spec: BatchSpec, progress: &dyn Progress) -> Result<BatchReport, BatchError> {
     let plan = Plan::new(spec)?;
@@ -349,9 +373,13 @@ pub fn run_plan(plan: &Plan, progress: &dyn Progress) -> Result<BatchReport, Bat
     let range = m.first_run..m.end_run;
     let journal_path = dir.join("runs.jsonl");
     // Read (and check) what is there before writing anything.
-    let found = journal::read(&journal_path, Some(&range))?;
+    journal::read(&journal_path, Some(&range))?;
     let pool = pool(plan.spec.threads)?;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let _lock = lock(dir)?;
+    // Under the lock: what another process may have added before it let go.
+    check_dir(dir, m)?;
+    let found = journal::read(&journal_path, Some(&range))?;
     if Manifest::read(dir)?.is_none() {
         m.write(dir)?;
     }
