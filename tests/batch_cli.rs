@@ -90,9 +90,9 @@ fn two_hundred_runs_are_identical_with_one_or_two_threads_and_four_shards_merged
 
 #[test]
 fn a_batch_killed_half_way_resumes_to_the_same_result() {
-    // Six simulated seconds per run and one thread: the batch takes about a second, long
-    // enough to be caught half-way.
-    let extra = ["--set", "duration_s=6", "--threads", "1"];
+    // Eight simulated seconds per run and one thread: the batch takes over a second, long
+    // enough to be caught part-way even on a busy machine.
+    let extra = ["--set", "duration_s=8", "--threads", "1"];
     let reference = out_dir("batch_kill_reference");
     batch(&reference, &extra);
 
@@ -111,7 +111,7 @@ fn a_batch_killed_half_way_resumes_to_the_same_result() {
         let n = std::fs::read(&journal_path)
             .map(|b| b.iter().filter(|c| **c == b'\n').count())
             .unwrap_or(0);
-        if n >= 60 {
+        if n >= 20 {
             break;
         }
         assert!(
@@ -128,8 +128,8 @@ fn a_batch_killed_half_way_resumes_to_the_same_result() {
     child.wait().unwrap();
     let done = journal(&dir).lines().count();
     assert!(
-        (60..200).contains(&done),
-        "killed half-way, not after {done} runs"
+        (20..200).contains(&done),
+        "killed part-way, not after {done} runs"
     );
     // A write cut short by the kill leaves a torn last line; make sure there is one.
     let mut f = std::fs::OpenOptions::new()

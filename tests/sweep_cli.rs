@@ -259,3 +259,36 @@ fn a_sweep_over_another_key_searches_the_boundary_at_each_value() {
     assert!((b["limit_s"].as_f64().unwrap() - sampled(0)).abs() < 1e-12);
     assert!(out.join("sweep.png").is_file());
 }
+
+#[test]
+fn the_latency_budget_can_come_from_a_measured_run() {
+    // A run whose latency is a distribution stands in for a measured pipeline.
+    let run = out_dir("sweep_budget_run");
+    let summary = run_json("scenarios/evi_d70_circle.toml", &run, &[]);
+    let (p50, p99) = (
+        summary["latency"]["p50_s"].as_f64().unwrap(),
+        summary["latency"]["p99_s"].as_f64().unwrap(),
+    );
+    let out = out_dir("sweep_budget");
+    let file = run.join("summary.json");
+    let v = sweep_json(&[
+        "sweep",
+        "scenarios/paper_sweep.toml",
+        "--vary",
+        "latency.tau_s=0.2,0.8",
+        "--budget",
+        file.to_str().unwrap(),
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let b = &v["latency_budget"][0];
+    assert_eq!(b["latency_from"], file.display().to_string());
+    // (serde_json reads numbers back to within an ulp, not always bit for bit)
+    assert!((b["latency_p50_s"].as_f64().unwrap() - p50).abs() < 1e-12);
+    assert!((b["latency_p99_s"].as_f64().unwrap() - p99).abs() < 1e-12);
+    let limit = b["limit_s"].as_f64().unwrap();
+    assert_eq!(b["limit_from"], "sampled_delay_margin_s");
+    assert!((b["margin_left_p99_s"].as_f64().unwrap() - (limit - p99)).abs() < 1e-12);
+    assert_eq!(b["within_budget"], p99 < limit);
+}
