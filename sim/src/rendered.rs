@@ -14,7 +14,6 @@ use crate::SimError;
 use std::time::Instant;
 use vision::frame::StereoFrame;
 use vision::pipeline::Pipeline;
-use vision::registry::Registry;
 use vision::stage::CameraModel;
 
 /// Renderer + pipeline as a [`MeasurementSource`].
@@ -41,7 +40,7 @@ impl RenderedPipelineSource {
             intrinsics: rig.intrinsics,
             baseline_m: rig.baseline_m,
         };
-        let pipeline = Pipeline::build(&scenario.vision_stages, &Registry::builtin(), camera)
+        let pipeline = Pipeline::build(&scenario.vision_stages, &scenario.stage_registry, camera)
             .map_err(|e| SimError::Config(e.to_string()))?;
         Ok(Self::from_parts(renderer, pipeline, scenario.scene.sensor))
     }

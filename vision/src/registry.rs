@@ -126,6 +126,14 @@ pub struct Registry {
     kinds: Vec<Box<dyn StageKind>>,
 }
 
+impl std::fmt::Debug for Registry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list()
+            .entries(self.kinds.iter().map(|k| k.name()))
+            .finish()
+    }
+}
+
 impl Default for Registry {
     fn default() -> Self {
         Self::builtin()

@@ -6,7 +6,9 @@ use super::raw::ScenarioFile;
 use super::Scenario;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
+use std::sync::Arc;
 use toml_edit::{DocumentMut, ImDocument, Item, Value};
+use vision::registry::Registry;
 
 /// One `dotted.key=value` override. The value is parsed as a TOML value (`3`, `0.5`, `"pi"`,
 /// `[1, 2, 0]`, `true`); anything that is not valid TOML is taken as a bare string, so
@@ -65,6 +67,9 @@ pub struct ScenarioSource {
     path: PathBuf,
     doc: DocumentMut,
     spans: ImDocument<String>,
+    /// Stage kinds `[[vision.stages]]` may name: the built-in ones unless the caller added
+    /// its own ([`Self::with_stage_registry`]).
+    registry: Arc<Registry>,
 }
 
 /// One step of a dotted key: `stages[2]` is the table `stages`, element 2.
@@ -103,7 +108,20 @@ impl ScenarioSource {
             path: path.to_path_buf(),
             doc,
             spans,
+            registry: Arc::new(Registry::builtin()),
         })
+    }
+
+    /// Lets the scenario's `[[vision.stages]]` use stage kinds registered outside the vision
+    /// crate (start from `Registry::builtin()` and `register` your own).
+    pub fn with_stage_registry(mut self, registry: Arc<Registry>) -> Self {
+        self.registry = registry;
+        self
+    }
+
+    /// The stage kinds this source's scenarios may use.
+    pub fn stage_registry(&self) -> &Arc<Registry> {
+        &self.registry
     }
 
     /// The file this source was read from.

@@ -40,6 +40,10 @@ pub struct Scenario {
     /// Stage list of the vision pipeline (the default one when the file has none); checked by
     /// building it once during validation.
     pub vision_stages: Vec<vision::pipeline::StageSpec>,
+    /// The stage kinds `vision_stages` were checked against (built-in plus any the caller
+    /// registered on the [`ScenarioSource`]).
+    #[serde(skip)]
+    pub stage_registry: std::sync::Arc<vision::registry::Registry>,
     pub object: Object,
     pub log: raw::LogFile,
     pub stability: raw::StabilityFile,

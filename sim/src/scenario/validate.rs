@@ -157,6 +157,7 @@ pub(super) fn validate(
         camera,
         scene,
         vision_stages,
+        stage_registry: source.stage_registry().clone(),
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
@@ -226,7 +227,7 @@ fn rendering(
     head_position_m: Point3<f64>,
 ) -> Result<(crate::render::SceneConfig, Vec<vision::pipeline::StageSpec>)> {
     use vision::pipeline::{default_specs, Pipeline};
-    use vision::registry::{ConfigError, Registry};
+    use vision::registry::ConfigError;
     let rendered = camera.model == CameraModelKind::Rendered;
     if !rendered && !raw.vision.stages.is_empty() {
         return c.fail(
@@ -292,7 +293,7 @@ fn rendering(
             intrinsics: camera.rig.intrinsics,
             baseline_m: camera.rig.baseline_m,
         };
-        if let Err(e) = Pipeline::build(&stages, &Registry::builtin(), model) {
+        if let Err(e) = Pipeline::build(&stages, c.source.stage_registry(), model) {
             let (key, message) = match &e {
                 ConfigError::UnknownKind { index, kind, known } => (
                     format!("vision.stages[{index}].kind"),
