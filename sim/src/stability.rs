@@ -2,13 +2,19 @@
 //! than one threshold on the last sample.
 //!
 //! Rule (documented in the README): the judged window is the second half of the time after
-//! the first measurement arrived. For the pan and tilt gaze errors `e = target - head`, the
-//! window's least-squares line is removed and the peak deviation `A1`, `A2` of its two halves is taken;
-//! the envelope growth rate is `sigma = ln(A2 / A1) / (window / 2)`. Then, in this order:
+//! the first measurement arrived, and the signals are the pan and tilt gaze errors
+//! `e = target - head`. Their envelope growth rate `sigma` is the least-squares slope of
+//! `ln(swing)` against time, a swing being the peak-to-peak change between successive turning
+//! points ([`oscillation_growth_rate`]; a steady lag cancels in a swing); growth counts when
+//! the fit's lower two-standard-error bound passes `growth_per_s`. With fewer than
+//! [`MIN_SWINGS`] swings there is no established oscillation: then the window's
+//! least-squares line is removed, the peak deviations `A1`, `A2` of its two halves give
+//! `sigma = ln(A2 / A1) / (window / 2)`, and growth needs `A2 > 2 A1` as well. `A2` is the
+//! final amplitude in either case. Then, in this order:
 //! * `diverged`: a state left [`crate::engine::DIVERGENCE_LIMIT`] (the run stopped early);
 //! * `lost_target`: more than `lost_fraction` of the frames processed in the window found no
 //!   target;
-//! * `growing_oscillation`: `sigma > growth_per_s` and `A2 > settle_tol`;
+//! * `growing_oscillation`: `sigma > growth_per_s` (see above) and `A2 > settle_tol`;
 //! * `limit_cycle`: a sustained deviation `A2 > settle_tol` (not decaying by more than
 //!   `growth_per_s`) while some axis limit was active in more than `saturation_fraction` of
 //!   the window, or while the target swung out of view in more than 5 % of its frames (the
@@ -19,13 +25,8 @@
 //!
 //! The verdict's `growth_per_s` band is deliberately wide (a loop whose envelope changes by
 //! less than 2 %/s is not called unstable on a finite run). Locating the stability *boundary*
-//! needs the sign of the growth rate itself, which the peak-of-halves estimate above cannot
-//! give to better than a few hundredths per second (a half's peak depends on where the
-//! oscillation's phase falls). [`oscillation_growth_rate`] is the estimate used for that
-//! (`avsim sweep --critical`): the least-squares slope of `ln` of the peak-to-peak swings
-//! between successive turning points of the error in the same judged window. A swing is the
-//! difference of two consecutive extrema, so a steady offset or tracking lag cancels exactly,
-//! and every swing enters the fit, not just two peaks.
+//! (`avsim sweep --critical`) needs the sign of the swing growth rate itself; every swing
+//! enters that fit, not just two peaks.
 
 use crate::engine::RunOutcome;
 use crate::scenario::raw::StabilityFile;
@@ -115,6 +116,22 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     if !growth.is_finite() {
         growth = 0.0;
     }
+    // An established oscillation (enough swings) has its growth measured swing by swing; the
+    // peak-of-halves estimate is kept only where there is none, and there it must see the
+    // envelope at least double before it calls growth: without swings, a half-window shorter
+    // than a moving target's period sees the tracking lag change, not the loop grow.
+    // Growth must be significant: the lower two-standard-error bound of the fitted rate has to
+    // pass the threshold, so swings driven by an irregular target do not count.
+    let lower_bound = oscillation_fits(outcome)
+        .map(|f| (f.rate, f.rate - 2.0 * f.std_err))
+        .reduce(|a, b| if b.1 > a.1 { b } else { a });
+    let growing = match lower_bound {
+        Some((rate, lower)) => {
+            growth = rate;
+            lower > rules.growth_per_s
+        }
+        None => growth > rules.growth_per_s.max(std::f64::consts::LN_2 / half_span),
+    };
     let window = &tr.saturated[a..];
     let saturated_fraction =
         window.iter().filter(|s| **s).count() as f64 / window.len().max(1) as f64;
@@ -140,7 +157,7 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         VerdictKind::Diverged
     } else if outcome.frames.first_arrival_s.is_none() || lost_fraction > rules.lost_fraction {
         VerdictKind::LostTarget
-    } else if growth > rules.growth_per_s && final_amp > tol {
+    } else if growing && final_amp > tol {
         VerdictKind::GrowingOscillation
     } else if final_amp > tol
         && growth > -rules.growth_per_s
@@ -176,6 +193,19 @@ pub const MIN_SWINGS: usize = 4;
 /// peak-to-peak change between successive turning points (see the module docs). `None` when
 /// no axis has [`MIN_SWINGS`] swings larger than `1e-12` rad (settled, or monotonic).
 pub fn oscillation_growth_rate(outcome: &RunOutcome) -> Option<f64> {
+    oscillation_fits(outcome).map(|f| f.rate).reduce(f64::max)
+}
+
+/// The growth-rate fit of one error signal: the slope of `ln(swing)` and its standard error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingFit {
+    pub rate: f64,
+    pub std_err: f64,
+}
+
+/// Swing fits of the pan and tilt errors in the judged window (axes without an established
+/// oscillation are left out).
+fn oscillation_fits(outcome: &RunOutcome) -> impl Iterator<Item = SwingFit> + '_ {
     let tr = &outcome.trace;
     let n = tr.t_s.len();
     let start_t = outcome.frames.first_arrival_s.unwrap_or(0.0);
@@ -183,21 +213,19 @@ pub fn oscillation_growth_rate(outcome: &RunOutcome) -> Option<f64> {
     let window_start_t = start_t + 0.5 * (end_t - start_t);
     let a = tr.t_s.partition_point(|t| *t < window_start_t).min(n);
     let t = &tr.t_s[a..];
-    let mut worst: Option<f64> = None;
-    for (head, target) in [
+    [
         (&tr.pan_rad, &tr.target_pan_rad),
         (&tr.tilt_rad, &tr.target_tilt_rad),
-    ] {
+    ]
+    .into_iter()
+    .filter_map(move |(head, target)| {
         let e: Vec<f64> = head[a..]
             .iter()
             .zip(&target[a..])
             .map(|(h, t)| t - h)
             .collect();
-        if let Some(g) = swing_growth(t, &e) {
-            worst = Some(worst.map_or(g, |w: f64| w.max(g)));
-        }
-    }
-    worst
+        swing_fit(t, &e)
+    })
 }
 
 /// Turning points of `x` with a reversal of at least `h`: indices of confirmed extrema. The
@@ -256,7 +284,7 @@ fn turning_points(x: &[f64], h: f64) -> Vec<usize> {
 }
 
 /// Growth rate of the swings of `x(t)`, or `None` with fewer than [`MIN_SWINGS`].
-fn swing_growth(t: &[f64], x: &[f64]) -> Option<f64> {
+fn swing_fit(t: &[f64], x: &[f64]) -> Option<SwingFit> {
     let (lo, hi) = x
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
@@ -284,7 +312,21 @@ fn swing_growth(t: &[f64], x: &[f64]) -> Option<f64> {
         stt += (x - tm) * (x - tm);
         sty += (x - tm) * (y - ym);
     }
-    (stt > 0.0).then(|| sty / stt)
+    if stt <= 0.0 {
+        return None;
+    }
+    let rate = sty / stt;
+    let residual: f64 = pts
+        .iter()
+        .map(|(x, y)| (y - ym - rate * (x - tm)).powi(2))
+        .sum();
+    let std_err = (residual / (n - 2.0).max(1.0) / stt).sqrt();
+    Some(SwingFit { rate, std_err })
+}
+
+#[cfg(test)]
+fn swing_growth(t: &[f64], x: &[f64]) -> Option<f64> {
+    swing_fit(t, x).map(|f| f.rate)
 }
 
 #[cfg(test)]
