@@ -61,7 +61,7 @@ pub enum BatchError {
     Merge(String),
     #[error(transparent)]
     Sim(#[from] SimError),
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         path: PathBuf,
         #[source]

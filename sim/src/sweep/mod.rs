@@ -53,7 +53,7 @@ pub enum SweepError {
     Budget { path: PathBuf, message: String },
     #[error(transparent)]
     Sim(#[from] SimError),
-    #[error("{}: {source}", path.display())]
+    #[error("{}", path.display())]
     Io {
         path: PathBuf,
         #[source]
