@@ -108,8 +108,15 @@ impl Texture {
     pub(crate) fn sample_span(&self, p: &Projective, i0: usize, out: &mut [u32]) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            let done = unsafe { self.sample_span_avx2(p, i0, out) };
+            let mut done = 0;
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+            {
+                // SAFETY: the CPU supports AVX-512F and BW, checked just above.
+                done = unsafe { self.sample_span_avx512(p, i0, out) };
+            }
+            // SAFETY: the CPU supports AVX2, checked above.
+            done += unsafe { self.sample_span_avx2(p, i0 + done, &mut out[done..]) };
             self.sample_span_scalar(p, i0 + done, &mut out[done..]);
             return;
         }
@@ -140,6 +147,102 @@ impl Texture {
     /// Largest texel coordinates sampled, so that the texel to the right and below exist.
     fn max_coords(&self) -> (f32, f32) {
         ((self.w - 1) as f32 - 1e-3, (self.h - 1) as f32 - 1e-3)
+    }
+
+    /// The AVX-512 twin of [`Self::sample_span_scalar`] for the first `16 * (out.len() / 16)`
+    /// pixels, sixteen at once (the AVX2 kernel on twice the lanes: same operations, same bits);
+    /// returns how many it wrote.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    unsafe fn sample_span_avx512(&self, p: &Projective, i0: usize, out: &mut [u32]) -> usize {
+        use std::arch::x86_64::*;
+        let full = out.len() / 16 * 16;
+        let (xmax, ymax) = self.max_coords();
+        let data = self.data.as_ptr() as *const i32;
+        let mask = _mm512_set1_epi32((self.data.len() - 1) as i32);
+        let w = _mm512_set1_epi32(self.w as i32);
+        let one_i = _mm512_set1_epi32(1);
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let (half, zero) = (_mm512_set1_ps(0.5), _mm512_setzero_ps());
+        let (one, s256) = (_mm512_set1_ps(1.0), _mm512_set1_ps(256.0));
+        let (b, m) = (_mm512_set1_ps(p.b), _mm512_set1_ps(p.m));
+        let (x0, xa, xu) = (
+            _mm512_set1_ps(p.x0),
+            _mm512_set1_ps(p.xa),
+            _mm512_set1_ps(p.xu),
+        );
+        let (y0, ya, yu) = (
+            _mm512_set1_ps(p.y0),
+            _mm512_set1_ps(p.ya),
+            _mm512_set1_ps(p.yu),
+        );
+        let (xmax, ymax) = (_mm512_set1_ps(xmax), _mm512_set1_ps(ymax));
+        let coord = |c0, ca, cu, u, inv, cmax| {
+            // c0 + (ca + cu u) inv - 0.5, then max(0) (NaN -> 0) and min(cmax), as in scalar.
+            let c = _mm512_sub_ps(
+                _mm512_add_ps(
+                    c0,
+                    _mm512_mul_ps(_mm512_add_ps(ca, _mm512_mul_ps(cu, u)), inv),
+                ),
+                half,
+            );
+            _mm512_min_ps(_mm512_max_ps(c, zero), cmax)
+        };
+        let lerp16 = |a: __m512i, b: __m512i, f: __m512i| {
+            let g = _mm512_sub_epi32(_mm512_set1_epi32(256), f);
+            let (g2, f2) = (
+                _mm512_or_si512(g, _mm512_slli_epi32::<16>(g)),
+                _mm512_or_si512(f, _mm512_slli_epi32::<16>(f)),
+            );
+            let rb_mask = _mm512_set1_epi32(0x00ff_00ff);
+            let low = _mm512_set1_epi32(0x0000_00ff);
+            let rb = _mm512_add_epi32(
+                _mm512_add_epi32(
+                    _mm512_mullo_epi16(_mm512_and_si512(a, rb_mask), g2),
+                    _mm512_mullo_epi16(_mm512_and_si512(b, rb_mask), f2),
+                ),
+                _mm512_set1_epi32(0x0080_0080),
+            );
+            let ga = _mm512_and_si512(_mm512_srli_epi32::<8>(a), low);
+            let gb = _mm512_and_si512(_mm512_srli_epi32::<8>(b), low);
+            let gg = _mm512_add_epi32(
+                _mm512_add_epi32(_mm512_mullo_epi16(ga, g), _mm512_mullo_epi16(gb, f)),
+                _mm512_set1_epi32(0x0000_0080),
+            );
+            _mm512_or_si512(
+                _mm512_and_si512(_mm512_srli_epi32::<8>(rb), rb_mask),
+                _mm512_and_si512(gg, _mm512_set1_epi32(0x0000_ff00)),
+            )
+        };
+        for k in (0..full).step_by(16) {
+            let idx = _mm512_add_epi32(_mm512_set1_epi32((i0 + k) as i32), lane);
+            let u = _mm512_add_ps(_mm512_cvtepi32_ps(idx), half);
+            let inv = _mm512_div_ps(one, _mm512_add_ps(b, _mm512_mul_ps(m, u)));
+            let x = coord(x0, xa, xu, u, inv, xmax);
+            let y = coord(y0, ya, yu, u, inv, ymax);
+            // Round toward -inf, no exception: `floor`.
+            let xf = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(x);
+            let yf = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(y);
+            // Default rounding (nearest even), as `small_int`.
+            let fx = _mm512_cvtps_epi32(_mm512_mul_ps(_mm512_sub_ps(x, xf), s256));
+            let fy = _mm512_cvtps_epi32(_mm512_mul_ps(_mm512_sub_ps(y, yf), s256));
+            let i00 = _mm512_add_epi32(
+                _mm512_mullo_epi32(_mm512_cvttps_epi32(yf), w),
+                _mm512_cvttps_epi32(xf),
+            );
+            let i10 = _mm512_add_epi32(i00, one_i);
+            let i01 = _mm512_add_epi32(i00, w);
+            let i11 = _mm512_add_epi32(i01, one_i);
+            // SAFETY: every index is masked to below `data.len()` (a power of two).
+            let gather =
+                |i| unsafe { _mm512_i32gather_epi32::<4>(_mm512_and_si512(i, mask), data) };
+            let top = lerp16(gather(i00), gather(i10), fx);
+            let bot = lerp16(gather(i01), gather(i11), fx);
+            let px = lerp16(top, bot, fy);
+            // SAFETY: `k + 16 <= full <= out.len()`.
+            unsafe { _mm512_storeu_si512(out.as_mut_ptr().add(k) as *mut _, px) };
+        }
+        full
     }
 
     /// The AVX2 twin of [`Self::sample_span_scalar`] for the first `8 * (out.len() / 8)` pixels;
@@ -359,6 +462,22 @@ mod tests {
             t.sample_span(&p, i0, &mut fast);
             t.sample_span_scalar(&p, i0, &mut slow);
             assert_eq!(fast, slow, "case {case}");
+            // Each vector kernel alone (the dispatcher mixes them by span length).
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut v = slow.clone();
+                // SAFETY: AVX2 checked just above.
+                let done = unsafe { t.sample_span_avx2(&p, i0, &mut v) };
+                assert_eq!(v, slow, "case {case}, AVX2 ({done} pixels)");
+                if std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512bw")
+                {
+                    v.fill(0);
+                    // SAFETY: AVX-512F and BW checked just above.
+                    let done = unsafe { t.sample_span_avx512(&p, i0, &mut v) };
+                    assert_eq!(v[..done], slow[..done], "case {case}, AVX-512");
+                }
+            }
         }
     }
 
