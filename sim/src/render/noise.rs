@@ -66,12 +66,59 @@ impl GaussianNoise {
     /// saturating at 0 and 255.
     pub(crate) fn add_to_row(&self, key: u64, row: u64, channels: &mut [u8]) {
         let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
         for (b, chunk) in channels.chunks_mut(BLOCK).enumerate() {
             let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
             let window = &self.table[start..start + chunk.len()];
-            for (c, n) in chunk.iter_mut().zip(window) {
-                *c = (*c as i16 + n).clamp(0, 255) as u8;
+            #[cfg(target_arch = "x86_64")]
+            if avx2 && chunk.len() == BLOCK {
+                // SAFETY: the CPU supports AVX2, checked above; both slices hold `BLOCK` values.
+                unsafe { add_block_avx2(chunk, window) };
+                continue;
             }
+            add_block(chunk, window);
+        }
+    }
+}
+
+/// `c + n` clamped to `0..=255`, per channel.
+fn add_block(chunk: &mut [u8], window: &[i16]) {
+    for (c, n) in chunk.iter_mut().zip(window) {
+        *c = (*c as i16 + n).clamp(0, 255) as u8;
+    }
+}
+
+/// [`add_block`] on one whole block: widen to 16 bits, add (no overflow: the sum is within
+/// -255..=510), pack back with unsigned saturation (the clamp). Same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn add_block_avx2(chunk: &mut [u8], window: &[i16]) {
+    use std::arch::x86_64::*;
+    assert!(chunk.len() == BLOCK && window.len() == BLOCK);
+    let (c, n) = (chunk.as_mut_ptr(), window.as_ptr());
+    for h in (0..BLOCK).step_by(32) {
+        // SAFETY: `h + 32 <= BLOCK`, the length of both slices (asserted).
+        unsafe {
+            let v = _mm256_loadu_si256(c.add(h) as *const __m256i);
+            let lo = _mm256_cvtepu8_epi16(_mm256_castsi256_si128(v));
+            let hi = _mm256_cvtepu8_epi16(_mm256_extracti128_si256::<1>(v));
+            let a = _mm256_add_epi16(lo, _mm256_loadu_si256(n.add(h) as *const __m256i));
+            let b = _mm256_add_epi16(hi, _mm256_loadu_si256(n.add(h + 16) as *const __m256i));
+            // `packus` interleaves the 128-bit lanes of `a` and `b`; put them back in order.
+            let packed = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packus_epi16(a, b));
+            _mm256_storeu_si256(c.add(h) as *mut __m256i, packed);
+        }
+    }
+}
+
+impl GaussianNoise {
+    #[cfg(test)]
+    fn add_to_row_scalar(&self, key: u64, row: u64, channels: &mut [u8]) {
+        let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
+        for (b, chunk) in channels.chunks_mut(BLOCK).enumerate() {
+            let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
+            add_block(chunk, &self.table[start..start + chunk.len()]);
         }
     }
 }
@@ -126,6 +173,19 @@ pub(crate) fn inverse_normal_cdf(p: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn vector_and_scalar_noise_agree_bit_for_bit() {
+        let n = GaussianNoise::new(20.0, 3);
+        let key = GaussianNoise::frame_key(1, 2, 1);
+        for width in [1, 63, 64, 100, 1920] {
+            let row: Vec<u8> = (0..width).map(|k| (k * 37 % 256) as u8).collect();
+            let (mut a, mut b) = (row.clone(), row);
+            n.add_to_row(key, width as u64, &mut a);
+            n.add_to_row_scalar(key, width as u64, &mut b);
+            assert_eq!(a, b, "width {width}");
+        }
+    }
 
     #[test]
     fn inverse_cdf_matches_known_quantiles() {

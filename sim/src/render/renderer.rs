@@ -518,6 +518,78 @@ impl BandContext<'_> {
 
 /// Packed texels to interleaved 8-bit RGB.
 fn expand(px: &[u32], out: &mut [u8]) {
+    let n = px.len().min(out.len() / 3);
+    let (px, out) = (&px[..n], &mut out[..3 * n]);
+    #[cfg(target_arch = "x86_64")]
+    let done = if std::arch::is_x86_feature_detected!("avx512vbmi") {
+        // SAFETY: the CPU supports AVX-512 VBMI (and so F and BW), checked just above.
+        unsafe { expand_avx512(px, out) }
+    } else if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        unsafe { expand_avx2(px, out) }
+    } else {
+        0
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = 0;
+    expand_scalar(&px[done..], &mut out[3 * done..]);
+}
+
+/// [`expand`] of the first `16 * (px.len() / 16)` texels, sixteen at once; returns how many.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
+unsafe fn expand_avx512(px: &[u32], out: &mut [u8]) -> usize {
+    use std::arch::x86_64::*;
+    assert!(out.len() >= 3 * px.len());
+    let full = px.len() / 16 * 16;
+    // Byte `3 k + c` of the output is byte `4 k + c` of the input.
+    let mut idx = [0u8; 64];
+    for (j, x) in idx.iter_mut().enumerate().take(48) {
+        *x = (4 * (j / 3) + j % 3) as u8;
+    }
+    // SAFETY: `idx` holds 64 bytes.
+    let idx = unsafe { _mm512_loadu_si512(idx.as_ptr() as *const _) };
+    for k in (0..full).step_by(16) {
+        // SAFETY: `k + 16 <= px.len()` and `3 k + 48 <= out.len()` (asserted); the store
+        // writes only the 48 bytes its mask selects.
+        unsafe {
+            let v = _mm512_loadu_si512(px.as_ptr().add(k) as *const _);
+            let rgb = _mm512_permutexvar_epi8(idx, v);
+            _mm512_mask_storeu_epi8(out.as_mut_ptr().add(3 * k) as *mut i8, (1 << 48) - 1, rgb);
+        }
+    }
+    full
+}
+
+/// [`expand`] eight texels at a time while a 16-byte store past them stays inside `out`;
+/// returns how many texels it wrote.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn expand_avx2(px: &[u32], out: &mut [u8]) -> usize {
+    use std::arch::x86_64::*;
+    assert!(out.len() >= 3 * px.len());
+    // Within each 128-bit half: the four texels' 12 RGB bytes first.
+    let shuf = _mm256_setr_epi8(
+        0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13,
+        14, -1, -1, -1, -1,
+    );
+    let mut k = 0;
+    while k + 8 <= px.len() && 3 * k + 28 <= out.len() {
+        // SAFETY: `k + 8 <= px.len()`, `3 k + 28 <= out.len()`; the 4 bytes written past the
+        // 24 of these texels are rewritten by the next group or by the scalar tail.
+        unsafe {
+            let v = _mm256_loadu_si256(px.as_ptr().add(k) as *const __m256i);
+            let s = _mm256_shuffle_epi8(v, shuf);
+            let o = out.as_mut_ptr().add(3 * k);
+            _mm_storeu_si128(o as *mut __m128i, _mm256_castsi256_si128(s));
+            _mm_storeu_si128(o.add(12) as *mut __m128i, _mm256_extracti128_si256::<1>(s));
+        }
+        k += 8;
+    }
+    k
+}
+
+fn expand_scalar(px: &[u32], out: &mut [u8]) {
     for (o, &p) in out.chunks_exact_mut(3).zip(px) {
         o[0] = p as u8;
         o[1] = (p >> 8) as u8;
@@ -534,5 +606,29 @@ fn mean_pose(samples: &[ExposureSample]) -> HeadPose {
         pan: sum.0 / n,
         tilt: sum.1 / n,
         zoom: sum.2 / n,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_and_scalar_expand_agree() {
+        for n in [0, 1, 7, 8, 9, 15, 16, 17, 33, 640] {
+            let px: Vec<u32> = (0..n as u32).map(|k| k.wrapping_mul(0x9e37_79b9)).collect();
+            let (mut a, mut b) = (vec![7u8; 3 * n], vec![7u8; 3 * n]);
+            expand(&px, &mut a);
+            expand_scalar(&px, &mut b);
+            assert_eq!(a, b, "{n}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                let mut c = vec![7u8; 3 * n];
+                // SAFETY: AVX2 checked just above.
+                let done = unsafe { expand_avx2(&px, &mut c) };
+                expand_scalar(&px[done..], &mut c[3 * done..]);
+                assert_eq!(c, b, "{n} (AVX2)");
+            }
+        }
     }
 }
