@@ -149,14 +149,14 @@ impl Texture {
         ((self.w - 1) as f32 - 1e-3, (self.h - 1) as f32 - 1e-3)
     }
 
-    /// The AVX-512 twin of [`Self::sample_span_scalar`] for the first `16 * (out.len() / 16)`
-    /// pixels, sixteen at once (the AVX2 kernel on twice the lanes: same operations, same bits);
-    /// returns how many it wrote.
+    /// The AVX-512 twin of [`Self::sample_span_scalar`], sixteen pixels at once (the AVX2
+    /// kernel on twice the lanes: same operations, same bits); the last, partial group is
+    /// computed whole into a scratch and copied (a pixel depends only on its own `u`). Returns
+    /// how many pixels it wrote: all of them.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx512f,avx512bw")]
     unsafe fn sample_span_avx512(&self, p: &Projective, i0: usize, out: &mut [u32]) -> usize {
         use std::arch::x86_64::*;
-        let full = out.len() / 16 * 16;
         let (xmax, ymax) = self.max_coords();
         let data = self.data.as_ptr() as *const i32;
         let mask = _mm512_set1_epi32((self.data.len() - 1) as i32);
@@ -214,7 +214,7 @@ impl Texture {
                 _mm512_and_si512(gg, _mm512_set1_epi32(0x0000_ff00)),
             )
         };
-        for k in (0..full).step_by(16) {
+        let group = |k: usize| {
             let idx = _mm512_add_epi32(_mm512_set1_epi32((i0 + k) as i32), lane);
             let u = _mm512_add_ps(_mm512_cvtepi32_ps(idx), half);
             let inv = _mm512_div_ps(one, _mm512_add_ps(b, _mm512_mul_ps(m, u)));
@@ -238,11 +238,22 @@ impl Texture {
                 |i| unsafe { _mm512_i32gather_epi32::<4>(_mm512_and_si512(i, mask), data) };
             let top = lerp16(gather(i00), gather(i10), fx);
             let bot = lerp16(gather(i01), gather(i11), fx);
-            let px = lerp16(top, bot, fy);
-            // SAFETY: `k + 16 <= full <= out.len()`.
-            unsafe { _mm512_storeu_si512(out.as_mut_ptr().add(k) as *mut _, px) };
+            lerp16(top, bot, fy)
+        };
+        let n = out.len();
+        let mut k = 0;
+        while k + 16 <= n {
+            // SAFETY: `k + 16 <= out.len()`.
+            unsafe { _mm512_storeu_si512(out.as_mut_ptr().add(k) as *mut _, group(k)) };
+            k += 16;
         }
-        full
+        if k < n {
+            let mut tail = [0u32; 16];
+            // SAFETY: `tail` holds 16 texels.
+            unsafe { _mm512_storeu_si512(tail.as_mut_ptr() as *mut _, group(k)) };
+            out[k..].copy_from_slice(&tail[..n - k]);
+        }
+        n
     }
 
     /// The AVX2 twin of [`Self::sample_span_scalar`] for the first `8 * (out.len() / 8)` pixels;
@@ -475,7 +486,7 @@ mod tests {
                     v.fill(0);
                     // SAFETY: AVX-512F and BW checked just above.
                     let done = unsafe { t.sample_span_avx512(&p, i0, &mut v) };
-                    assert_eq!(v[..done], slow[..done], "case {case}, AVX-512");
+                    assert_eq!((done, &v), (n, &slow), "case {case}, AVX-512");
                 }
             }
         }
