@@ -339,7 +339,7 @@ fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
         let aim = factor * tau_max;
         let mut scale = aim / l_med;
         for _ in 0..4 {
-            let s = scenario(&["duration_s=24.0".into(), format!("latency.scale={scale}")]);
+            let s = scenario(&["duration_s=60.0".into(), format!("latency.scale={scale}")]);
             let out = run_to(&s, &tmp(name));
             let summary = sim::metrics::summarize(&s, &out);
             let mut taus = out.frames.latencies_s.clone();
