@@ -15,13 +15,10 @@
 //! * `lost_target`: more than `lost_fraction` of the frames processed in the window found no
 //!   target;
 //! * `growing_oscillation`: `sigma > growth_per_s` (see above) and `A2 > settle_tol`;
-//! * `limit_cycle`: a sustained deviation `A2 > settle_tol` (not decaying by more than
-//!   `growth_per_s`) while some axis limit was active in more than `saturation_fraction` of
-//!   the window, or while the target swung out of view in more than 5 % of its frames (the
-//!   field of view is the limit then); or a deviation `A2` larger than the range the
-//!   target's own bearing covered in the window that is not surely decaying (swings shrinking
-//!   beyond two standard errors): the head swings by itself, a static target cannot explain
-//!   an oscillation;
+//! * `limit_cycle`: a sustained deviation `A2 > settle_tol` (not surely decaying: the swings'
+//!   upper two-standard-error bound on the rate is above `-growth_per_s`) while some axis
+//!   limit was active in more than `saturation_fraction` of the window, or while the target
+//!   swung out of view in more than 5 % of its frames (the field of view is the limit then);
 //! * otherwise `settled` (`A2 <= settle_tol`) or `tracking` (bounded, e.g. a moving target).
 //!
 //! `stable` is true for `settled` and `tracking`.
@@ -128,12 +125,14 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     let lower_bound = oscillation_fits(outcome)
         .map(|f| (f.rate, f.rate - 2.0 * f.std_err))
         .reduce(|a, b| if b.1 > a.1 { b } else { a });
-    // Decaying for sure: every axis' swings shrink beyond two standard errors.
+    // Decaying for sure: every axis' swings shrink faster than the band, beyond two standard
+    // errors (a jittery latency makes the fit noisy; noise is not decay).
     let fits: Vec<SwingFit> = oscillation_fits(outcome).collect();
     let decaying = if fits.is_empty() {
         growth < -rules.growth_per_s
     } else {
-        fits.iter().all(|f| f.rate + 2.0 * f.std_err < 0.0)
+        fits.iter()
+            .all(|f| f.rate + 2.0 * f.std_err < -rules.growth_per_s)
     };
     let growing = match lower_bound {
         Some((rate, lower)) => {
@@ -163,17 +162,6 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         lost as f64 / processed as f64
     };
     let tol = rules.settle_tol_deg.to_radians();
-    // How far the target's own bearing moved in the window: an error oscillation larger than
-    // that is the loop swinging by itself, not the lag of tracking a moving target.
-    let range = |x: &[f64]| {
-        let (lo, hi) = x
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
-                (lo.min(*v), hi.max(*v))
-            });
-        (hi - lo).max(0.0)
-    };
-    let target_range = range(&tr.target_pan_rad[a..]).max(range(&tr.target_tilt_rad[a..]));
     let verdict = if outcome.diverged_at_s.is_some() {
         VerdictKind::Diverged
     } else if outcome.frames.first_arrival_s.is_none() || lost_fraction > rules.lost_fraction {
@@ -181,10 +169,8 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     } else if growing && final_amp > tol {
         VerdictKind::GrowingOscillation
     } else if final_amp > tol
-        && ((final_amp > target_range && !decaying)
-            || (growth > -rules.growth_per_s
-                && (saturated_fraction > rules.saturation_fraction
-                    || lost_fraction > INTERMITTENT_LOSS)))
+        && !decaying
+        && (saturated_fraction > rules.saturation_fraction || lost_fraction > INTERMITTENT_LOSS)
     {
         VerdictKind::LimitCycle
     } else if final_amp <= tol {
