@@ -122,12 +122,13 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     // than a moving target's period sees the tracking lag change, not the loop grow.
     // Growth must be significant: the lower two-standard-error bound of the fitted rate has to
     // pass the threshold, so swings driven by an irregular target do not count.
-    let lower_bound = oscillation_fits(outcome)
+    let fits: Vec<SwingFit> = oscillation_fits(outcome).collect();
+    let lower_bound = fits
+        .iter()
         .map(|f| (f.rate, f.rate - 2.0 * f.std_err))
         .reduce(|a, b| if b.1 > a.1 { b } else { a });
     // Decaying for sure: every axis' swings shrink faster than the band, beyond two standard
     // errors (a jittery latency makes the fit noisy; noise is not decay).
-    let fits: Vec<SwingFit> = oscillation_fits(outcome).collect();
     let decaying = if fits.is_empty() {
         growth < -rules.growth_per_s
     } else {

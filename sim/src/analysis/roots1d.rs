@@ -2,20 +2,29 @@
 
 use super::error::{AnalysisError, Result};
 
-/// Bisection of `f` on `[a, b]` (needs `f(a) f(b) <= 0`) until the bracket is below `xtol`.
-pub fn bisect(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, xtol: f64) -> Result<f64> {
-    let mut fa = f(a);
-    let fb = f(b);
+/// Checks a bracket: `Some(end)` when `f` vanishes at an end, an error when the signs do not
+/// differ (or a value is not finite), `None` when the bracket holds a root inside.
+fn bracket_end_root(a: f64, fa: f64, b: f64, fb: f64) -> Result<Option<f64>> {
     if fa == 0.0 {
-        return Ok(a);
+        return Ok(Some(a));
     }
     if fb == 0.0 {
-        return Ok(b);
+        return Ok(Some(b));
     }
     if !(fa.is_finite() && fb.is_finite()) || fa.signum() == fb.signum() {
         return Err(AnalysisError::Numerical(format!(
             "no sign change on [{a}, {b}] (f = {fa}, {fb})"
         )));
+    }
+    Ok(None)
+}
+
+/// Bisection of `f` on `[a, b]` (needs `f(a) f(b) <= 0`) until the bracket is below `xtol`.
+pub fn bisect(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, xtol: f64) -> Result<f64> {
+    let mut fa = f(a);
+    let fb = f(b);
+    if let Some(root) = bracket_end_root(a, fa, b, fb)? {
+        return Ok(root);
     }
     for _ in 0..400 {
         let m = 0.5 * (a + b);
@@ -41,16 +50,8 @@ pub fn bisect(f: &impl Fn(f64) -> f64, mut a: f64, mut b: f64, xtol: f64) -> Res
 pub fn brent(f: &impl Fn(f64) -> f64, a0: f64, b0: f64, xtol_rel: f64) -> Result<f64> {
     let (mut a, mut b) = (a0, b0);
     let (mut fa, mut fb) = (f(a), f(b));
-    if fa == 0.0 {
-        return Ok(a);
-    }
-    if fb == 0.0 {
-        return Ok(b);
-    }
-    if !(fa.is_finite() && fb.is_finite()) || fa.signum() == fb.signum() {
-        return Err(AnalysisError::Numerical(format!(
-            "no sign change on [{a}, {b}] (f = {fa}, {fb})"
-        )));
+    if let Some(root) = bracket_end_root(a, fa, b, fb)? {
+        return Ok(root);
     }
     let (mut c, mut fc) = (a, fa);
     let mut d = b - a;
