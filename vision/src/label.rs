@@ -270,6 +270,15 @@ mod tests {
             Connectivity::Four => imageproc::region_labelling::Connectivity::Four,
             Connectivity::Eight => imageproc::region_labelling::Connectivity::Eight,
         };
+        // imageproc 0.26 panics (union-find index assertion) on a one-pixel foreground image
+        // with 4-connectivity; that image's answer is plain: one component of that pixel.
+        if img.width() * img.height() == 1 {
+            return if img.get_pixel(0, 0)[0] != 0 {
+                vec![(1, Rect::new(0, 0, 1, 1), [0; 5], 0)]
+            } else {
+                Vec::new()
+            };
+        }
         let labels = imageproc::region_labelling::connected_components(img, c, Luma([0u8]));
         let mut map: std::collections::BTreeMap<u32, (u64, [u32; 4], [u64; 5], u64)> =
             Default::default();
