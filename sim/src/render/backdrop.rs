@@ -1,7 +1,8 @@
 //! Backgrounds other than the room: a picture at infinity, or one flat colour.
 
 use super::room::{Room, RowRays};
-use super::texture::{Projective, Texture};
+use super::sampler::Projective;
+use super::texture::Texture;
 
 /// A picture on the plane at infinity ahead (`+Y`): a direction `D` lands at tangent coordinates
 /// `(D.x / D.y, D.z / D.y)`, a ratio of linear functions of `u` along a row.
@@ -22,7 +23,7 @@ impl Backdrop {
     fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
         let (w, h) = (self.texture.width() as f64, self.texture.height() as f64);
         let k = self.k;
-        let (e, bu) = (&rays.e, &rays.bu);
+        let (e, bu, bv) = (&rays.e, &rays.bu, &rays.bv);
         // Pixels looking ahead (D.y > EPS) form one interval since D.y is linear in u.
         const EPS: f64 = 1e-6;
         let n = out.len();
@@ -44,12 +45,15 @@ impl Backdrop {
         let p = Projective {
             b: e.y as f32,
             m: bu.y as f32,
+            n: bv.y as f32,
             x0: (0.5 * w) as f32,
             xa: (k * e.x) as f32,
             xu: (k * bu.x) as f32,
+            xv: (k * bv.x) as f32,
             y0: (0.5 * h) as f32,
             ya: (-k * e.z) as f32,
             yu: (-k * bu.z) as f32,
+            yv: (-k * bv.z) as f32,
         };
         if ia < ib {
             self.texture.sample_span(&p, ia, &mut out[ia..ib]);
@@ -61,16 +65,10 @@ impl Backdrop {
             }
             let u = i as f64 + 0.5;
             let d = e + bu * u;
-            let border = Projective {
-                b: 1.0,
-                m: 0.0,
-                x0: if d.x > 0.0 { w as f32 } else { 0.0 },
-                xa: 0.0,
-                xu: 0.0,
-                y0: if d.z > 0.0 { 0.0 } else { h as f32 },
-                ya: 0.0,
-                yu: 0.0,
-            };
+            let border = Projective::constant(
+                if d.x > 0.0 { w as f32 } else { 0.0 },
+                if d.z > 0.0 { 0.0 } else { h as f32 },
+            );
             self.texture
                 .sample_span(&border, 0, std::slice::from_mut(o));
         }
@@ -119,6 +117,7 @@ mod tests {
             // Pixel 0 looks 15 deg left (the dark half), pixel 2 36 deg right (the bright half).
             e: Vector3::new(-0.5 - 0.01, 1.0, 0.0),
             bu: Vector3::new(0.5, 0.0, 0.0),
+            bv: Vector3::zeros(),
         };
         let mut out = [0u32; 3];
         b.shade_row(&rays, &mut out);
@@ -128,6 +127,7 @@ mod tests {
             centre: Vector3::zeros(),
             e: Vector3::new(0.0, -1.0, 1.0),
             bu: Vector3::zeros(),
+            bv: Vector3::zeros(),
         };
         let mut out = [0u32; 2];
         b.shade_row(&back, &mut out);

@@ -25,6 +25,7 @@ mod noise;
 mod objects;
 mod renderer;
 mod room;
+mod sampler;
 pub mod snapshot;
 mod texture;
 mod truth;

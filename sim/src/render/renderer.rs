@@ -437,6 +437,7 @@ impl BandContext<'_> {
             centre: view.centre,
             e: view.a + view.bv * v,
             bu: view.bu,
+            bv: view.bv,
         };
         self.background.shade_row(&rays, px);
 

@@ -7,7 +7,8 @@
 //! (one division per pixel) and the texel already holds the lit colour.
 
 use super::config::{LightConfig, RoomConfig};
-use super::texture::{fbm, floor, hash01, value_noise, wrap, Projective, Texture};
+use super::sampler::Projective;
+use super::texture::{fbm, floor, hash01, value_noise, wrap, Texture};
 use nalgebra::Vector3;
 
 /// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.
@@ -64,12 +65,13 @@ enum Surface {
 }
 
 /// Per-row geometry of one camera view: world ray `D(u) = e + u * bu` for the pixel centre at
-/// `u` on this row, and the optical centre.
+/// `u` on this row (one row down adds `bv`), and the optical centre.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct RowRays {
     pub(crate) centre: Vector3<f64>,
     pub(crate) e: Vector3<f64>,
     pub(crate) bu: Vector3<f64>,
+    pub(crate) bv: Vector3<f64>,
 }
 
 impl Room {
@@ -180,17 +182,32 @@ impl Room {
     /// Writes the room's colours for one image row (`out` holds one packed texel per pixel).
     /// The optical centre must be inside the room.
     pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
-        let width = out.len();
+        self.row_spans(rays, out.len(), |f, p, i0, i1| {
+            self.faces[f].texture.sample_span(p, i0, &mut out[i0..i1]);
+        });
+    }
+
+    /// Cuts a row of `width` pixels into spans `i0..i1` that each see one face `f`, and hands
+    /// each to `span(f, texture coordinates, i0, i1)`, left to right.
+    fn row_spans(
+        &self,
+        rays: &RowRays,
+        width: usize,
+        mut span: impl FnMut(usize, &Projective, usize, usize),
+    ) {
         if width == 0 {
             return;
         }
-        // Lines L_f(u) = (e_k + u bu_k) / (bound_f - C_k) = b_f + m_f u.
+        // Lines L_f(u) = (e_k + u bu_k) / (bound_f - C_k) = b_f + m_f u; one row down, b_f
+        // grows by n_f.
         let mut b = [0f64; 6];
         let mut m = [0f64; 6];
+        let mut n = [0f64; 6];
         for (f, face) in self.faces.iter().enumerate() {
             let inv = 1.0 / (face.bound - rays.centre[face.axis]);
             b[f] = rays.e[face.axis] * inv;
             m[f] = rays.bu[face.axis] * inv;
+            n[f] = rays.bv[face.axis] * inv;
         }
         let mut u = 0.5;
         let mut cur = argmax_at(&b, &m, u);
@@ -210,7 +227,14 @@ impl Room {
                 Some((ux, _)) => ((ux - 0.5).ceil().max(i0 as f64) as usize).min(width),
                 None => width,
             };
-            self.shade_span(cur, b[cur], m[cur], rays, i0, &mut out[i0..i1]);
+            if i0 < i1 {
+                span(
+                    cur,
+                    &self.projective(cur, [b[cur], m[cur], n[cur]], rays),
+                    i0,
+                    i1,
+                );
+            }
             match next {
                 Some((ux, f)) if i1 < width => {
                     u = ux;
@@ -222,31 +246,37 @@ impl Room {
         }
     }
 
-    /// Pixels `i0..` of the row (`out`) all see face `f`, with `1/t = b + m u`.
-    fn shade_span(&self, f: usize, b: f64, m: f64, rays: &RowRays, i0: usize, out: &mut [u32]) {
+    /// Texture coordinates along the row on face `f`, where `1/t = b + m u` (`+ n` one row
+    /// down; `bmn = [b, m, n]`).
+    fn projective(&self, f: usize, bmn: [f64; 3], rays: &RowRays) -> Projective {
         let face = &self.faces[f];
         // Texture coordinate = sign * tpm * (C + D(u) t - origin), with t = 1 / (b + m u).
         let coeffs = |a: &AxisMap| {
             let k = a.sign * self.tpm;
-            (
-                (k * (rays.centre[a.axis] - a.origin)) as f32,
-                (k * rays.e[a.axis]) as f32,
-                (k * rays.bu[a.axis]) as f32,
-            )
+            [
+                k * (rays.centre[a.axis] - a.origin),
+                k * rays.e[a.axis],
+                k * rays.bu[a.axis],
+                k * rays.bv[a.axis],
+            ]
+            .map(|c| c as f32)
         };
-        let (x0, xa, xu) = coeffs(&face.s);
-        let (y0, ya, yu) = coeffs(&face.t);
-        let p = Projective {
-            b: b as f32,
-            m: m as f32,
+        let [x0, xa, xu, xv] = coeffs(&face.s);
+        let [y0, ya, yu, yv] = coeffs(&face.t);
+        let [b, m, n] = bmn.map(|c| c as f32);
+        Projective {
+            b,
+            m,
+            n,
             x0,
             xa,
             xu,
+            xv,
             y0,
             ya,
             yu,
-        };
-        face.texture.sample_span(&p, i0, out);
+            yv,
+        }
     }
 }
 
@@ -516,16 +546,26 @@ fn bookshelf(seed: u64, x: f64, z: f64) -> Option<[f64; 3]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::sampler::probe;
     use crate::render::texture::unpack;
+    use vision::camera::{HeadPose, Intrinsics};
 
-    fn room() -> Room {
-        Room::new(
+    /// A room whose faces are ramps (red = texel column, green = texel row) in a flat blue that
+    /// names the face: a sampled colour tells which face, and where on it, a pixel saw.
+    fn ramp_room() -> Room {
+        let mut room = Room::new(
             &RoomConfig {
                 texels_per_m: 16.0,
                 ..RoomConfig::default()
             },
             &LightConfig::default(),
-        )
+        );
+        for (f, face) in room.faces.iter_mut().enumerate() {
+            let (w, h) = (face.texture.width(), face.texture.height());
+            assert!(w <= 256 && h <= 256, "ramps must fit 8 bits");
+            face.texture = Texture::from_fn(w, h, |i, j| [i as f32, j as f32, 40.0 * f as f32]);
+        }
+        room
     }
 
     /// Reference: intersect every face by brute force and take the nearest positive hit.
@@ -540,45 +580,134 @@ mod tests {
         best.1
     }
 
-    #[test]
-    fn the_row_envelope_picks_the_face_the_ray_leaves_through() {
-        let room = room();
-        let c = Vector3::new(0.3, 0.2, -0.1);
-        // A steep, rotated row of rays crossing several faces.
-        let rays = RowRays {
+    /// Rays of image row `v` of a 640 x 480 camera (60 deg across) with head pose `pose` at `c`.
+    fn camera_row(pose: &HeadPose, c: Vector3<f64>, v: f64) -> RowRays {
+        let k = Intrinsics::from_hfov(640, 480, 60f64.to_radians());
+        let r = pose.camera_to_world();
+        let f = k.focal_px(pose.zoom);
+        let (bu, bv) = (r * Vector3::x() / f, r * Vector3::y() / f);
+        RowRays {
             centre: c,
-            e: Vector3::new(-1.3, 0.4, 1.1),
-            bu: Vector3::new(0.004, 0.001, -0.0035),
-        };
-        let width = 640;
-        let mut out = vec![0u32; width];
-        room.shade_row(&rays, &mut out);
+            e: r * Vector3::z() - bu * k.cx + bv * (v - k.cy),
+            bu,
+            bv,
+        }
+    }
+
+    /// Every pixel shows the face its ray leaves the room through (brute force), at the right
+    /// place on it: on ramp textures the colour is the texture coordinate at the hit point, up
+    /// to the level's filtering (half a texel of rounding per level) and the interpolation
+    /// error bounded below.
+    #[test]
+    fn each_pixel_shows_the_face_its_ray_leaves_through_at_the_right_place() {
+        let room = ramp_room();
+        let c = Vector3::new(0.3, 0.2, -0.1);
         let mut faces_seen = std::collections::BTreeSet::new();
-        for (i, &px) in out.iter().enumerate() {
-            let u = i as f64 + 0.5;
-            let d = rays.e + rays.bu * u;
-            let f = reference_face(&room, &c, &d);
-            faces_seen.insert(f);
-            // The colour must be the bilinear texel of that face at the hit point.
-            let face = &room.faces[f];
-            let t = (face.bound - c[face.axis]) / d[face.axis];
-            let p = c + d * t;
-            let tx = face.s.sign * (p[face.s.axis] - face.s.origin) * room.tpm;
-            let ty = face.t.sign * (p[face.t.axis] - face.t.origin) * room.tpm;
-            let want = face.texture.bilinear(tx as f32, ty as f32);
-            let got = unpack(px);
-            for k in 0..3 {
-                assert!(
-                    (got[k] - want[k]).abs() < 2.0,
-                    "pixel {i} channel {k}: {} vs {}",
-                    got[k],
-                    want[k]
-                );
+        let mut worst = 0f64;
+        for (pan, tilt) in [(0.9, -0.35), (-2.4, 0.5), (0.0, 0.0), (1.7, 0.9)] {
+            let pose = HeadPose {
+                pan,
+                tilt,
+                zoom: 1.0,
+            };
+            for v in (0..480).step_by(10) {
+                let rays = camera_row(&pose, c, v as f64 + 0.5);
+                let mut out = vec![0u32; 640];
+                room.shade_row(&rays, &mut out);
+                let mut levels = vec![(0, 0); 640];
+                room.row_spans(&rays, 640, |f, p, i0, i1| {
+                    let probes = probe::coordinates(&room.faces[f].texture, p, i0, i1 - i0);
+                    for (k, pr) in probes.iter().enumerate() {
+                        levels[i0 + k] = pr.level;
+                    }
+                });
+                for (i, &px) in out.iter().enumerate() {
+                    let d = rays.e + rays.bu * (i as f64 + 0.5);
+                    let f = reference_face(&room, &c, &d);
+                    faces_seen.insert(f);
+                    let got = unpack(px).map(|x| x as f64);
+                    assert_eq!(
+                        got[2],
+                        40.0 * f as f64,
+                        "pose ({pan}, {tilt}) row {v} pixel {i}"
+                    );
+                    let face = &room.faces[f];
+                    let p = c + d * ((face.bound - c[face.axis]) / d[face.axis]);
+                    let tx = face.s.sign * (p[face.s.axis] - face.s.origin) * room.tpm;
+                    let ty = face.t.sign * (p[face.t.axis] - face.t.origin) * room.tpm;
+                    // Away from the borders, where coarser levels clamp sooner.
+                    let (w, h) = (face.texture.width() as f64, face.texture.height() as f64);
+                    let (lx, ly) = levels[i];
+                    let (sx, sy) = ((1 << lx) as f64, (1 << ly) as f64);
+                    if (2.0 * sx..w - 2.0 * sx).contains(&tx)
+                        && (2.0 * sy..h - 2.0 * sy).contains(&ty)
+                    {
+                        let ex = (got[0] - (tx - 0.5)).abs() / sx;
+                        let ey = (got[1] - (ty - 0.5)).abs() / sy;
+                        worst = worst.max(ex.max(ey));
+                    }
+                }
             }
         }
+        assert!(worst < 1.0, "ramp off by {worst} level texels");
         assert!(
-            faces_seen.len() >= 3,
-            "test row should cross faces: {faces_seen:?}"
+            faces_seen.len() == 6,
+            "the views should see every face: {faces_seen:?}"
+        );
+    }
+
+    /// The sampler interpolates texture coordinates linearly across 16 pixels between exact
+    /// perspective ends. On real views of the default room (64 texels/m; pans, tilts, zoom 1 and
+    /// 4) that stays within a small fraction of a texel of the exact perspective.
+    #[test]
+    fn affine_groups_stay_close_to_the_exact_perspective() {
+        let room = Room::new(&RoomConfig::default(), &LightConfig::default());
+        let centre = Vector3::new(0.0, 0.0, 0.0);
+        let (mut worst, mut pixels) = (0f64, 0usize);
+        let mut levels = [0usize; 3];
+        let mut hist = [0usize; 20];
+        for (pan, tilt, zoom) in [
+            (0.0, 0.0, 1.0),
+            (0.6, -0.3, 1.0),
+            (-1.2, 0.4, 1.0),
+            (2.5, -0.6, 1.0),
+            (0.2, -0.1, 4.0),
+        ] {
+            let pose = HeadPose { pan, tilt, zoom };
+            for v in (0..480).step_by(5) {
+                let rays = camera_row(&pose, centre, v as f64 + 0.5);
+                room.row_spans(&rays, 640, |f, p, i0, i1| {
+                    let tex = &room.faces[f].texture;
+                    for c in probe::coordinates(tex, p, i0, i1 - i0) {
+                        let l = c.level;
+                        levels[(l.0 + l.1).min(2)] += 1;
+                        if c.ends_inside {
+                            let e = (c.got[0] - c.exact[0])
+                                .abs()
+                                .max((c.got[1] - c.exact[1]).abs());
+                            worst = worst.max(e);
+                            pixels += 1;
+                            hist[(e * 20.0).min(19.0) as usize] += 1;
+                        }
+                    }
+                });
+            }
+        }
+        let above = hist[4..].iter().sum::<usize>() as f64 / pixels as f64;
+        eprintln!(
+            "affine error: worst {worst:.3} level texels, {:.2} % above 0.2, over {pixels} pixels; \
+             levels (lx + ly = 0, 1, 2+): {levels:?}",
+            100.0 * above
+        );
+        assert!(
+            pixels > 100_000 && levels[1] > 0 && levels[2] > 0,
+            "{pixels} {levels:?}"
+        );
+        // Measured: worst 0.33, 0.5 % above 0.2 (the floor and side walls near their vanishing
+        // points, where the perspective bends most within 16 pixels).
+        assert!(
+            worst < 0.4 && above < 0.01,
+            "worst {worst}, {above} above 0.2"
         );
     }
 }

@@ -1,34 +1,47 @@
-//! Precomputed RGB textures and the value noise used to paint them.
+//! Precomputed RGB textures with mip levels, and the value noise used to paint them.
 //!
 //! Textures are computed once when the renderer is built (lighting baked in), so a background
-//! pixel costs one look-up per frame.
+//! pixel costs one filtered look-up per frame ([`super::sampler`]).
 
 use super::noise::mix64;
+use super::sampler::LevelTable;
 use rayon::prelude::*;
 
-/// An RGB texture, texels packed as `r | g << 8 | b << 16`, at least 2 x 2 texels.
+/// An RGB texture with its rip-map levels, texels packed as `r | g << 8 | b << 16`.
+///
+/// Level `(0, 0)` is the texture as painted (at least 2 x 2 texels). Level `(lx, ly)` is it
+/// halved `lx` times across and `ly` times down (sizes rounded up, the odd edge texel
+/// repeated), each halving a rounded two-texel box filter, down to 2 texels or [`MAX_LEVELS`]
+/// levels per axis. The sampler picks a level per group of pixels so that a texel covers about
+/// one pixel along each texture axis: minified walls neither alias nor thrash the cache, and a
+/// floor seen at a grazing angle is filtered along its foreshortened direction only, so lines
+/// receding from the camera stay as sharp as the pixels allow (a square mip chain would blur
+/// them too).
 #[derive(Debug, Clone)]
 pub(crate) struct Texture {
-    w: usize,
-    h: usize,
-    /// Row-major texels, padded to a power-of-two length so that a masked index needs no bounds
-    /// check in the sampling loop.
-    data: Vec<u32>,
+    /// Levels across.
+    pub(super) nx: usize,
+    /// Level `(lx, ly)` at `ly * nx + lx`.
+    pub(super) levels: Vec<Level>,
+    /// Every level's texels, row-major, level after level.
+    pub(super) data: Vec<u32>,
+    /// The levels as the sampler's look-up tables (1 KiB: boxed, to keep textures small to move).
+    pub(super) table: Box<LevelTable>,
 }
 
-/// Texture coordinates along a span of pixels: `x(u) = x0 + (xa + xu u) / (b + m u)`, same for
-/// `y`, in texels (texel `(i, j)` centred at `(i + 0.5, j + 0.5)`), at pixel centres `u`.
+/// One level: its size and where its texels start in [`Texture::data`].
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Projective {
-    pub(crate) b: f32,
-    pub(crate) m: f32,
-    pub(crate) x0: f32,
-    pub(crate) xa: f32,
-    pub(crate) xu: f32,
-    pub(crate) y0: f32,
-    pub(crate) ya: f32,
-    pub(crate) yu: f32,
+pub(crate) struct Level {
+    pub(super) w: usize,
+    pub(super) h: usize,
+    pub(super) offset: usize,
 }
+
+/// Most levels per axis (level 7 is 128 x coarser than level 0).
+pub(crate) const MAX_LEVELS: usize = 8;
+
+/// Largest texture side, texels: the sampler's 16.16 fixed-point coordinates must fit an `i32`.
+pub(crate) const MAX_SIDE: usize = 16_384;
 
 /// Packs an 8-bit RGB triple.
 #[inline]
@@ -48,24 +61,71 @@ pub(crate) fn unpack(t: u32) -> [f32; 3] {
 
 impl Texture {
     /// Texture of `w x h` texels whose texel `(i, j)` is `f(i, j)` (values 0..=255, clamped);
-    /// sizes below 2 are raised to 2 (edge texels repeated).
+    /// sizes below 2 are raised to 2 (edge texels repeated). Panics on a side above
+    /// [`MAX_SIDE`]: callers validate sizes first.
     pub(crate) fn from_fn(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 3] + Sync) -> Self {
+        assert!(
+            w <= MAX_SIDE && h <= MAX_SIDE,
+            "texture {w} x {h} too large"
+        );
         let (w0, h0) = (w.max(1), h.max(1));
         let (w, h) = (w0.max(2), h0.max(2));
-        let mut data = vec![0u32; (w * h).next_power_of_two()];
-        data[..w * h]
-            .par_chunks_mut(w)
-            .enumerate()
-            .for_each(|(j, row)| {
-                for (i, t) in row.iter_mut().enumerate() {
-                    let c = f(i.min(w0 - 1), j.min(h0 - 1));
-                    *t = pack([to_u8(c[0]), to_u8(c[1]), to_u8(c[2])]);
+        let mut data = vec![0u32; w * h];
+        data.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+            for (i, t) in row.iter_mut().enumerate() {
+                let c = f(i.min(w0 - 1), j.min(h0 - 1));
+                *t = pack([to_u8(c[0]), to_u8(c[1]), to_u8(c[2])]);
+            }
+        });
+        // Levels per axis: halve while 2 texels remain.
+        let count = |n: usize| {
+            (1..MAX_LEVELS)
+                .take_while(|&l| n.div_ceil(1 << l) >= 2)
+                .count()
+                + 1
+        };
+        let (nx, ny) = (count(w), count(h));
+        data.reserve(3 * w * h);
+        let mut levels: Vec<Level> = Vec::with_capacity(nx * ny);
+        for ly in 0..ny {
+            for lx in 0..nx {
+                let (lw, lh) = (w.div_ceil(1 << lx), h.div_ceil(1 << ly));
+                let level = Level {
+                    w: lw,
+                    h: lh,
+                    offset: if (lx, ly) == (0, 0) { 0 } else { data.len() },
+                };
+                if (lx, ly) != (0, 0) {
+                    // Halve the level to the left across, or the one above down.
+                    let (src, across) = if lx > 0 {
+                        (levels[ly * nx + lx - 1], true)
+                    } else {
+                        (levels[(ly - 1) * nx], false)
+                    };
+                    for j in 0..lh {
+                        for i in 0..lw {
+                            let ((x0, y0), (x1, y1)) = if across {
+                                ((2 * i, j), ((2 * i + 1).min(src.w - 1), j))
+                            } else {
+                                ((i, 2 * j), (i, (2 * j + 1).min(src.h - 1)))
+                            };
+                            let at = |x: usize, y: usize| data[src.offset + y * src.w + x];
+                            data.push(mean2(at(x0, y0), at(x1, y1)));
+                        }
+                    }
                 }
-            });
-        Self { w, h, data }
+                levels.push(level);
+            }
+        }
+        Self {
+            table: Box::new(LevelTable::new(&levels, nx, ny)),
+            nx,
+            levels,
+            data,
+        }
     }
 
-    /// Texture from an 8-bit RGB image.
+    /// Texture from an 8-bit RGB image (at most [`MAX_SIDE`] on a side).
     pub(crate) fn from_image(img: &image::RgbImage) -> Self {
         let (w, h) = (img.width() as usize, img.height() as usize);
         Self::from_fn(w, h, |i, j| {
@@ -75,299 +135,30 @@ impl Texture {
     }
 
     pub(crate) fn width(&self) -> usize {
-        self.w
+        self.level(0, 0).w
     }
 
     pub(crate) fn height(&self) -> usize {
-        self.h
+        self.level(0, 0).h
     }
 
-    /// Bilinear look-up at texel coordinates `(x, y)`, clamped to the border; the reference for
-    /// [`Self::sample_span`].
+    /// Level `(lx, ly)`.
+    pub(super) fn level(&self, lx: usize, ly: usize) -> Level {
+        self.levels[ly * self.nx + lx]
+    }
+
+    /// Texel `(i, j)` of level `(lx, ly)`.
     #[cfg(test)]
-    pub(crate) fn bilinear(&self, x: f32, y: f32) -> [f32; 3] {
-        let mut out = [0u32];
-        let p = Projective {
-            b: 1.0,
-            m: 0.0,
-            x0: x,
-            xa: 0.0,
-            xu: 0.0,
-            y0: y,
-            ya: 0.0,
-            yu: 0.0,
-        };
-        self.sample_span(&p, 0, &mut out);
-        unpack(out[0])
-    }
-
-    /// Writes the bilinearly filtered texels along a span into `out`, whose element `k` is the
-    /// pixel centred at `u = i0 + k + 0.5`. Weights are 8-bit fixed point. On CPUs with AVX2
-    /// eight pixels go at once with gathers; the integer and `f32` operations are the same, in
-    /// the same order, so both paths give the same bits.
-    pub(crate) fn sample_span(&self, p: &Projective, i0: usize, out: &mut [u32]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            let mut done = 0;
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512bw")
-            {
-                // SAFETY: the CPU supports AVX-512F and BW, checked just above.
-                done = unsafe { self.sample_span_avx512(p, i0, out) };
-            }
-            // SAFETY: the CPU supports AVX2, checked above.
-            done += unsafe { self.sample_span_avx2(p, i0 + done, &mut out[done..]) };
-            self.sample_span_scalar(p, i0 + done, &mut out[done..]);
-            return;
-        }
-        self.sample_span_scalar(p, i0, out);
-    }
-
-    fn sample_span_scalar(&self, p: &Projective, i0: usize, out: &mut [u32]) {
-        let data = &self.data[..];
-        let mask = data.len() - 1;
-        let w = self.w;
-        let (xmax, ymax) = self.max_coords();
-        for (k, o) in out.iter_mut().enumerate() {
-            let u = (i0 + k) as f32 + 0.5;
-            let inv = 1.0 / (p.b + p.m * u);
-            // `max` first: a NaN coordinate becomes 0 instead of propagating.
-            let x = (p.x0 + (p.xa + p.xu * u) * inv - 0.5).max(0.0).min(xmax);
-            let y = (p.y0 + (p.ya + p.yu * u) * inv - 0.5).max(0.0).min(ymax);
-            let (xf, yf) = (x.floor(), y.floor());
-            let fx = small_int((x - xf) * 256.0);
-            let fy = small_int((y - yf) * 256.0);
-            let i00 = small_int(yf) as usize * w + small_int(xf) as usize;
-            let top = lerp(data[i00 & mask], data[(i00 + 1) & mask], fx);
-            let bot = lerp(data[(i00 + w) & mask], data[(i00 + w + 1) & mask], fx);
-            *o = lerp(top, bot, fy);
-        }
-    }
-
-    /// Largest texel coordinates sampled, so that the texel to the right and below exist.
-    fn max_coords(&self) -> (f32, f32) {
-        ((self.w - 1) as f32 - 1e-3, (self.h - 1) as f32 - 1e-3)
-    }
-
-    /// The AVX-512 twin of [`Self::sample_span_scalar`], sixteen pixels at once (the AVX2
-    /// kernel on twice the lanes: same operations, same bits); the last, partial group is
-    /// computed whole into a scratch and copied (a pixel depends only on its own `u`). Returns
-    /// how many pixels it wrote: all of them.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx512f,avx512bw")]
-    unsafe fn sample_span_avx512(&self, p: &Projective, i0: usize, out: &mut [u32]) -> usize {
-        use std::arch::x86_64::*;
-        let (xmax, ymax) = self.max_coords();
-        let data = self.data.as_ptr() as *const i32;
-        let mask = _mm512_set1_epi32((self.data.len() - 1) as i32);
-        let w = _mm512_set1_epi32(self.w as i32);
-        let one_i = _mm512_set1_epi32(1);
-        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        let (half, zero) = (_mm512_set1_ps(0.5), _mm512_setzero_ps());
-        let (one, s256) = (_mm512_set1_ps(1.0), _mm512_set1_ps(256.0));
-        let (b, m) = (_mm512_set1_ps(p.b), _mm512_set1_ps(p.m));
-        let (x0, xa, xu) = (
-            _mm512_set1_ps(p.x0),
-            _mm512_set1_ps(p.xa),
-            _mm512_set1_ps(p.xu),
-        );
-        let (y0, ya, yu) = (
-            _mm512_set1_ps(p.y0),
-            _mm512_set1_ps(p.ya),
-            _mm512_set1_ps(p.yu),
-        );
-        let (xmax, ymax) = (_mm512_set1_ps(xmax), _mm512_set1_ps(ymax));
-        let coord = |c0, ca, cu, u, inv, cmax| {
-            // c0 + (ca + cu u) inv - 0.5, then max(0) (NaN -> 0) and min(cmax), as in scalar.
-            let c = _mm512_sub_ps(
-                _mm512_add_ps(
-                    c0,
-                    _mm512_mul_ps(_mm512_add_ps(ca, _mm512_mul_ps(cu, u)), inv),
-                ),
-                half,
-            );
-            _mm512_min_ps(_mm512_max_ps(c, zero), cmax)
-        };
-        let lerp16 = |a: __m512i, b: __m512i, f: __m512i| {
-            let g = _mm512_sub_epi32(_mm512_set1_epi32(256), f);
-            let (g2, f2) = (
-                _mm512_or_si512(g, _mm512_slli_epi32::<16>(g)),
-                _mm512_or_si512(f, _mm512_slli_epi32::<16>(f)),
-            );
-            let rb_mask = _mm512_set1_epi32(0x00ff_00ff);
-            let low = _mm512_set1_epi32(0x0000_00ff);
-            let rb = _mm512_add_epi32(
-                _mm512_add_epi32(
-                    _mm512_mullo_epi16(_mm512_and_si512(a, rb_mask), g2),
-                    _mm512_mullo_epi16(_mm512_and_si512(b, rb_mask), f2),
-                ),
-                _mm512_set1_epi32(0x0080_0080),
-            );
-            let ga = _mm512_and_si512(_mm512_srli_epi32::<8>(a), low);
-            let gb = _mm512_and_si512(_mm512_srli_epi32::<8>(b), low);
-            let gg = _mm512_add_epi32(
-                _mm512_add_epi32(_mm512_mullo_epi16(ga, g), _mm512_mullo_epi16(gb, f)),
-                _mm512_set1_epi32(0x0000_0080),
-            );
-            _mm512_or_si512(
-                _mm512_and_si512(_mm512_srli_epi32::<8>(rb), rb_mask),
-                _mm512_and_si512(gg, _mm512_set1_epi32(0x0000_ff00)),
-            )
-        };
-        let group = |k: usize| {
-            let idx = _mm512_add_epi32(_mm512_set1_epi32((i0 + k) as i32), lane);
-            let u = _mm512_add_ps(_mm512_cvtepi32_ps(idx), half);
-            let inv = _mm512_div_ps(one, _mm512_add_ps(b, _mm512_mul_ps(m, u)));
-            let x = coord(x0, xa, xu, u, inv, xmax);
-            let y = coord(y0, ya, yu, u, inv, ymax);
-            // Round toward -inf, no exception: `floor`.
-            let xf = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(x);
-            let yf = _mm512_roundscale_ps::<{ _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC }>(y);
-            // Default rounding (nearest even), as `small_int`.
-            let fx = _mm512_cvtps_epi32(_mm512_mul_ps(_mm512_sub_ps(x, xf), s256));
-            let fy = _mm512_cvtps_epi32(_mm512_mul_ps(_mm512_sub_ps(y, yf), s256));
-            let i00 = _mm512_add_epi32(
-                _mm512_mullo_epi32(_mm512_cvttps_epi32(yf), w),
-                _mm512_cvttps_epi32(xf),
-            );
-            let i10 = _mm512_add_epi32(i00, one_i);
-            let i01 = _mm512_add_epi32(i00, w);
-            let i11 = _mm512_add_epi32(i01, one_i);
-            // SAFETY: every index is masked to below `data.len()` (a power of two).
-            let gather =
-                |i| unsafe { _mm512_i32gather_epi32::<4>(_mm512_and_si512(i, mask), data) };
-            let top = lerp16(gather(i00), gather(i10), fx);
-            let bot = lerp16(gather(i01), gather(i11), fx);
-            lerp16(top, bot, fy)
-        };
-        let n = out.len();
-        let mut k = 0;
-        while k + 16 <= n {
-            // SAFETY: `k + 16 <= out.len()`.
-            unsafe { _mm512_storeu_si512(out.as_mut_ptr().add(k) as *mut _, group(k)) };
-            k += 16;
-        }
-        if k < n {
-            let mut tail = [0u32; 16];
-            // SAFETY: `tail` holds 16 texels.
-            unsafe { _mm512_storeu_si512(tail.as_mut_ptr() as *mut _, group(k)) };
-            out[k..].copy_from_slice(&tail[..n - k]);
-        }
-        n
-    }
-
-    /// The AVX2 twin of [`Self::sample_span_scalar`] for the first `8 * (out.len() / 8)` pixels;
-    /// returns how many it wrote.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn sample_span_avx2(&self, p: &Projective, i0: usize, out: &mut [u32]) -> usize {
-        use std::arch::x86_64::*;
-        let full = out.len() / 8 * 8;
-        let (xmax, ymax) = self.max_coords();
-        let data = self.data.as_ptr() as *const i32;
-        let mask = _mm256_set1_epi32((self.data.len() - 1) as i32);
-        let w = _mm256_set1_epi32(self.w as i32);
-        let one_i = _mm256_set1_epi32(1);
-        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-        let (half, zero) = (_mm256_set1_ps(0.5), _mm256_setzero_ps());
-        let (one, s256) = (_mm256_set1_ps(1.0), _mm256_set1_ps(256.0));
-        let (b, m) = (_mm256_set1_ps(p.b), _mm256_set1_ps(p.m));
-        let (x0, xa, xu) = (
-            _mm256_set1_ps(p.x0),
-            _mm256_set1_ps(p.xa),
-            _mm256_set1_ps(p.xu),
-        );
-        let (y0, ya, yu) = (
-            _mm256_set1_ps(p.y0),
-            _mm256_set1_ps(p.ya),
-            _mm256_set1_ps(p.yu),
-        );
-        let (xmax, ymax) = (_mm256_set1_ps(xmax), _mm256_set1_ps(ymax));
-        let coord = |c0, ca, cu, u, inv, cmax| {
-            // c0 + (ca + cu u) inv - 0.5, then max(0) (NaN -> 0) and min(cmax), as in scalar.
-            let c = _mm256_sub_ps(
-                _mm256_add_ps(
-                    c0,
-                    _mm256_mul_ps(_mm256_add_ps(ca, _mm256_mul_ps(cu, u)), inv),
-                ),
-                half,
-            );
-            _mm256_min_ps(_mm256_max_ps(c, zero), cmax)
-        };
-        // 16-bit multiplies (one micro-op, unlike 32-bit ones): red and blue sit in separate
-        // 16-bit halves, green is moved to the low half; no product exceeds 16 bits, so this is
-        // the scalar `lerp` exactly.
-        let lerp8 = |a: __m256i, b: __m256i, f: __m256i| {
-            let g = _mm256_sub_epi32(_mm256_set1_epi32(256), f);
-            let (g2, f2) = (
-                _mm256_or_si256(g, _mm256_slli_epi32::<16>(g)),
-                _mm256_or_si256(f, _mm256_slli_epi32::<16>(f)),
-            );
-            let rb_mask = _mm256_set1_epi32(0x00ff_00ff);
-            let low = _mm256_set1_epi32(0x0000_00ff);
-            let rb = _mm256_add_epi32(
-                _mm256_add_epi32(
-                    _mm256_mullo_epi16(_mm256_and_si256(a, rb_mask), g2),
-                    _mm256_mullo_epi16(_mm256_and_si256(b, rb_mask), f2),
-                ),
-                _mm256_set1_epi32(0x0080_0080),
-            );
-            let ga = _mm256_and_si256(_mm256_srli_epi32::<8>(a), low);
-            let gb = _mm256_and_si256(_mm256_srli_epi32::<8>(b), low);
-            let gg = _mm256_add_epi32(
-                _mm256_add_epi32(_mm256_mullo_epi16(ga, g), _mm256_mullo_epi16(gb, f)),
-                _mm256_set1_epi32(0x0000_0080),
-            );
-            _mm256_or_si256(
-                _mm256_and_si256(_mm256_srli_epi32::<8>(rb), rb_mask),
-                _mm256_and_si256(gg, _mm256_set1_epi32(0x0000_ff00)),
-            )
-        };
-        for k in (0..full).step_by(8) {
-            let idx = _mm256_add_epi32(_mm256_set1_epi32((i0 + k) as i32), lane);
-            let u = _mm256_add_ps(_mm256_cvtepi32_ps(idx), half);
-            let inv = _mm256_div_ps(one, _mm256_add_ps(b, _mm256_mul_ps(m, u)));
-            let x = coord(x0, xa, xu, u, inv, xmax);
-            let y = coord(y0, ya, yu, u, inv, ymax);
-            let (xf, yf) = (_mm256_floor_ps(x), _mm256_floor_ps(y));
-            // Default rounding (nearest even), as `small_int`.
-            let fx = _mm256_cvtps_epi32(_mm256_mul_ps(_mm256_sub_ps(x, xf), s256));
-            let fy = _mm256_cvtps_epi32(_mm256_mul_ps(_mm256_sub_ps(y, yf), s256));
-            let i00 = _mm256_add_epi32(
-                _mm256_mullo_epi32(_mm256_cvttps_epi32(yf), w),
-                _mm256_cvttps_epi32(xf),
-            );
-            let i10 = _mm256_add_epi32(i00, one_i);
-            let i01 = _mm256_add_epi32(i00, w);
-            let i11 = _mm256_add_epi32(i01, one_i);
-            // SAFETY: every index is masked to below `data.len()` (a power of two).
-            let gather =
-                |i| unsafe { _mm256_i32gather_epi32::<4>(data, _mm256_and_si256(i, mask)) };
-            let top = lerp8(gather(i00), gather(i10), fx);
-            let bot = lerp8(gather(i01), gather(i11), fx);
-            let px = lerp8(top, bot, fy);
-            // SAFETY: `k + 8 <= full <= out.len()`.
-            unsafe { _mm256_storeu_si256(out.as_mut_ptr().add(k) as *mut __m256i, px) };
-        }
-        full
+    pub(crate) fn texel(&self, (lx, ly): (usize, usize), i: usize, j: usize) -> u32 {
+        let lv = self.level(lx, ly);
+        self.data[lv.offset + j * lv.w + i]
     }
 }
 
-/// `(1 - f/256) a + (f/256) b` per 8-bit channel of packed texels, rounded; `f` in `0..=256`.
-/// Red and blue share one multiply (16-bit fields), green has its own.
-#[inline(always)]
-fn lerp(a: u32, b: u32, f: u32) -> u32 {
-    let g = 256 - f;
-    let rb = ((a & 0x00ff_00ff) * g + (b & 0x00ff_00ff) * f + 0x0080_0080) >> 8;
-    let gg = ((a & 0x0000_ff00) * g + (b & 0x0000_ff00) * f + 0x0000_8000) >> 8;
-    (rb & 0x00ff_00ff) | (gg & 0x0000_ff00)
-}
-
-/// `v` rounded to the nearest integer, for `0 <= v < 2^22`: adding 2^23 puts the integer in
-/// the low mantissa bits.
-#[inline(always)]
-fn small_int(v: f32) -> u32 {
-    (v + 8_388_608.0).to_bits() - 0x4b00_0000
+/// Rounded mean of two packed texels, per channel.
+fn mean2(a: u32, b: u32) -> u32 {
+    let ch = |s: u32| (((a >> s) & 0xff) + ((b >> s) & 0xff)).div_ceil(2);
+    ch(0) | ch(8) << 8 | ch(16) << 16
 }
 
 fn to_u8(x: f32) -> u8 {
@@ -435,61 +226,61 @@ mod tests {
     use super::*;
 
     #[test]
-    fn lookups_clamp_and_interpolate() {
-        let t = Texture::from_fn(2, 1, |i, _| [i as f32 * 100.0, 0.0, 300.0]);
-        assert_eq!((t.width(), t.height()), (2, 2), "raised to 2 x 2");
-        assert_eq!(t.bilinear(-5.0, 9.0), [0.0, 0.0, 255.0]);
-        assert_eq!(t.bilinear(1.5, 0.5), [100.0, 0.0, 255.0]);
-        assert_eq!(t.bilinear(1.0, 0.5)[0], 50.0);
-        assert_eq!(t.bilinear(1.25, 1.0)[0], 75.0);
-        assert_eq!(t.bilinear(100.0, -3.0)[0], 100.0);
-        assert_eq!(t.bilinear(f32::NAN, 0.5)[0], 0.0);
-        assert_eq!(unpack(pack([1, 2, 3])), [1.0, 2.0, 3.0]);
-    }
-
-    /// The vector path must give the scalar path's bits (frames identical on every CPU).
-    #[test]
-    fn vector_and_scalar_spans_agree_bit_for_bit() {
-        let t = Texture::from_fn(37, 23, |i, j| {
+    fn each_level_halves_its_neighbour_across_or_down() {
+        let t = Texture::from_fn(37, 10, |i, j| {
             let h = hash01(9, i as i64, j as i64) as f32;
-            [255.0 * h, 255.0 * (1.0 - h), (i * 7 % 256) as f32]
+            [255.0 * h, (i * 7 % 256) as f32, (j * 20) as f32]
         });
-        for case in 0..200u64 {
-            let r = |k| hash01(case, k, 0) as f32;
-            let p = Projective {
-                b: 0.2 + r(0),
-                m: (r(1) - 0.5) * 0.01,
-                x0: 40.0 * r(2) - 5.0,
-                xa: r(3) * 20.0 - 10.0,
-                xu: (r(4) - 0.5) * 0.3,
-                y0: 30.0 * r(5) - 5.0,
-                ya: r(6) * 10.0 - 5.0,
-                yu: (r(7) - 0.5) * 0.2,
-            };
-            let i0 = (r(8) * 100.0) as usize;
-            let n = 1 + (r(9) * 60.0) as usize;
-            let mut fast = vec![0u32; n];
-            let mut slow = vec![0u32; n];
-            t.sample_span(&p, i0, &mut fast);
-            t.sample_span_scalar(&p, i0, &mut slow);
-            assert_eq!(fast, slow, "case {case}");
-            // Each vector kernel alone (the dispatcher mixes them by span length).
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                let mut v = slow.clone();
-                // SAFETY: AVX2 checked just above.
-                let done = unsafe { t.sample_span_avx2(&p, i0, &mut v) };
-                assert_eq!(v, slow, "case {case}, AVX2 ({done} pixels)");
-                if std::arch::is_x86_feature_detected!("avx512f")
-                    && std::arch::is_x86_feature_detected!("avx512bw")
-                {
-                    v.fill(0);
-                    // SAFETY: AVX-512F and BW checked just above.
-                    let done = unsafe { t.sample_span_avx512(&p, i0, &mut v) };
-                    assert_eq!((done, &v), (n, &slow), "case {case}, AVX-512");
+        let ny = t.levels.len() / t.nx;
+        assert_eq!((t.nx, ny), (6, 4));
+        let widths: Vec<_> = (0..t.nx).map(|lx| t.level(lx, 0).w).collect();
+        let heights: Vec<_> = (0..ny).map(|ly| t.level(0, ly).h).collect();
+        assert_eq!(
+            (widths, heights),
+            (vec![37, 19, 10, 5, 3, 2], vec![10, 5, 3, 2])
+        );
+        for ly in 0..ny {
+            for lx in 0..t.nx {
+                let lv = t.level(lx, ly);
+                assert_eq!((lv.w, lv.h), (t.level(lx, 0).w, t.level(0, ly).h));
+                if (lx, ly) == (0, 0) {
+                    continue;
+                }
+                let (src, across) = if lx > 0 {
+                    ((lx - 1, ly), true)
+                } else {
+                    ((0, ly - 1), false)
+                };
+                let (sw, sh) = (t.level(src.0, src.1).w, t.level(src.0, src.1).h);
+                for j in 0..lv.h {
+                    for i in 0..lv.w {
+                        let (a, b) = if across {
+                            (
+                                t.texel(src, 2 * i, j),
+                                t.texel(src, (2 * i + 1).min(sw - 1), j),
+                            )
+                        } else {
+                            (
+                                t.texel(src, i, 2 * j),
+                                t.texel(src, i, (2 * j + 1).min(sh - 1)),
+                            )
+                        };
+                        let (a, b) = (unpack(a), unpack(b));
+                        let want: Vec<f32> = (0..3)
+                            .map(|c| ((a[c] + b[c]) / 2.0 + 0.5).floor())
+                            .collect();
+                        assert_eq!(
+                            unpack(t.texel((lx, ly), i, j)).to_vec(),
+                            want,
+                            "level ({lx}, {ly}) texel ({i}, {j})"
+                        );
+                    }
                 }
             }
         }
+        let tiny = Texture::from_fn(1, 1, |_, _| [300.0, 1.0, 2.0]);
+        assert_eq!((tiny.width(), tiny.height(), tiny.levels.len()), (2, 2, 1));
+        assert_eq!(unpack(tiny.texel((0, 0), 1, 1)), [255.0, 1.0, 2.0]);
     }
 
     #[test]

@@ -1,0 +1,815 @@
+//! Filtered texture look-ups along a span of pixels: the background's inner loop.
+//!
+//! Along one image row a plane's texture coordinates are a ratio of linear functions of the
+//! pixel position `u` ([`Projective`]). The span is cut into groups of 16 pixels. At both ends
+//! of a group the exact coordinates are computed in `f32`; inside it they are interpolated
+//! linearly in 16.16 fixed point, so there is one division per group instead of one per pixel.
+//! The error is the perspective's curvature over 16 pixels; the room's tests bound it on real
+//! views. Each group also picks its mip level from the texel footprint of its first pixel (the
+//! level nearest `log2` of texels per pixel), then samples that level bilinearly with 8-bit
+//! weights.
+//!
+//! The same arithmetic runs in three twins: scalar, AVX2 (8 lanes) and AVX-512 (16 lanes). They
+//! use the same IEEE `f32` operations in the same order and the same integer steps, so every
+//! CPU gives the same bits (tested). One group's set-up is one vector lane; its pixels are the
+//! lanes of the bilinear kernel, which gathers four texels per pixel and blends them with
+//! 16-bit `mulhrs` steps.
+
+#[cfg(doc)]
+use super::texture::MAX_SIDE;
+use super::texture::{Level, Texture, MAX_LEVELS};
+
+/// Texture coordinates of the pixel centred at `u` on this row:
+/// `x = x0 + (xa + xu u) / (b + m u)`, `y` likewise, in level-0 texels (texel `(i, j)` centred
+/// at `(i + 0.5, j + 0.5)`). One row down, the numerators grow by `xv` and `yv` and the
+/// denominator by `n`; these are used only to choose the mip level.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Projective {
+    pub(crate) b: f32,
+    pub(crate) m: f32,
+    pub(crate) n: f32,
+    pub(crate) x0: f32,
+    pub(crate) xa: f32,
+    pub(crate) xu: f32,
+    pub(crate) xv: f32,
+    pub(crate) y0: f32,
+    pub(crate) ya: f32,
+    pub(crate) yu: f32,
+    pub(crate) yv: f32,
+}
+
+impl Projective {
+    /// The same texel coordinates `(x, y)` for every pixel.
+    pub(crate) fn constant(x: f32, y: f32) -> Self {
+        Self {
+            b: 1.0,
+            x0: x,
+            y0: y,
+            ..Self::default()
+        }
+    }
+}
+
+/// Pixels per group: one division and one mip level each.
+const GROUP: usize = 16;
+/// Groups set up together (one per vector lane).
+const CHUNK_GROUPS: usize = 16;
+const CHUNK: usize = GROUP * CHUNK_GROUPS;
+
+/// 1.0 in 16.16 fixed point.
+const ONE: f32 = 65_536.0;
+/// Coordinates are clamped this far (level texels) inside the sampled range, so that the
+/// fixed-point interpolation never steps outside it: 1/512 is 128 units of 16.16, and `f32`
+/// rounding moves an interpolated coordinate by at most ~64 units on a [`MAX_SIDE`]-texel side.
+const EDGE: f32 = 1.0 / 512.0;
+/// Squared footprint (level-0 texels per pixel) from which level `l` is used: `2^(2l - 1)`, so
+/// a group uses the level nearest `log2` of its footprint.
+const LEVEL_FROM: [f32; MAX_LEVELS] = [0.0, 2.0, 8.0, 32.0, 128.0, 512.0, 2048.0, 8192.0];
+
+/// Per-level constants of a texture, as tables the vector set-up can permute from. Level
+/// `(lx, ly)` has the index `ly * MAX_LEVELS + lx` here.
+#[derive(Debug, Clone)]
+pub(crate) struct LevelTable {
+    nx: usize,
+    ny: usize,
+    /// `2^-l`.
+    scale: [f32; 16],
+    /// Largest coordinate sampled (bilinear base) across at level `lx`: `w - 1 - EDGE`.
+    xmax: [f32; 16],
+    /// The same down, at level `ly`.
+    ymax: [f32; 16],
+    /// Width of the levels `(lx, _)`.
+    w: [i32; MAX_LEVELS],
+    offset: [usize; MAX_LEVELS * MAX_LEVELS],
+    /// Largest top-left texel index, `w (h - 1) - 2`: the texels right of and below it exist.
+    limit: [u32; MAX_LEVELS * MAX_LEVELS],
+}
+
+impl LevelTable {
+    /// Tables for `levels`, `nx` across and `ny` down (row-major by `ly`).
+    pub(super) fn new(levels: &[Level], nx: usize, ny: usize) -> Self {
+        let mut t = Self {
+            nx,
+            ny,
+            scale: [0.0; 16],
+            xmax: [0.0; 16],
+            ymax: [0.0; 16],
+            w: [0; MAX_LEVELS],
+            offset: [0; MAX_LEVELS * MAX_LEVELS],
+            limit: [0; MAX_LEVELS * MAX_LEVELS],
+        };
+        for l in 0..MAX_LEVELS {
+            t.scale[l] = 1.0 / (1u32 << l) as f32;
+        }
+        for ly in 0..ny {
+            for lx in 0..nx {
+                let lv = levels[ly * nx + lx];
+                t.xmax[lx] = (lv.w - 1) as f32 - EDGE;
+                t.ymax[ly] = (lv.h - 1) as f32 - EDGE;
+                t.w[lx] = lv.w as i32;
+                t.offset[ly * MAX_LEVELS + lx] = lv.offset;
+                t.limit[ly * MAX_LEVELS + lx] = (lv.w * (lv.h - 1) - 2) as u32;
+            }
+        }
+        t
+    }
+}
+
+/// Set-up of up to [`CHUNK_GROUPS`] groups: level (`ly * MAX_LEVELS + lx`), 16.16 texel
+/// coordinates (of that level, minus half a texel: the bilinear base) at the first pixel and
+/// their step per pixel.
+#[derive(Debug, Default)]
+#[repr(C, align(64))]
+struct Groups {
+    level: [i32; CHUNK_GROUPS],
+    x: [i32; CHUNK_GROUPS],
+    dx: [i32; CHUNK_GROUPS],
+    y: [i32; CHUNK_GROUPS],
+    dy: [i32; CHUNK_GROUPS],
+}
+
+/// Which twin runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kernel {
+    Scalar,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+}
+
+impl Kernel {
+    fn best() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512bw") {
+                return Self::Avx512;
+            }
+            if has!("avx2") {
+                return Self::Avx2;
+            }
+        }
+        Self::Scalar
+    }
+}
+
+impl Texture {
+    /// Writes the filtered texels along a span into `out`, whose element `k` is the pixel centred
+    /// at `u = i0 + k + 0.5`.
+    pub(crate) fn sample_span(&self, p: &Projective, i0: usize, out: &mut [u32]) {
+        self.sample_span_with(Kernel::best(), p, i0, out);
+    }
+
+    fn sample_span_with(&self, kernel: Kernel, p: &Projective, i0: usize, out: &mut [u32]) {
+        for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
+            let first = i0 + c * CHUNK;
+            let mut g = Groups::default();
+            match kernel {
+                Kernel::Scalar => {
+                    self.setup_scalar(p, first, chunk.len(), &mut g);
+                    self.body_scalar(&g, chunk);
+                }
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: `Kernel::best` chose this kernel because the CPU has AVX2 (tests
+                // choose it only after the same check).
+                Kernel::Avx2 => unsafe {
+                    self.setup_avx2(p, first, chunk.len(), &mut g, 0);
+                    self.setup_avx2(p, first, chunk.len(), &mut g, 8);
+                    self.body_avx2(&g, chunk);
+                },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above, for AVX-512F and BW.
+                Kernel::Avx512 => unsafe {
+                    self.setup_avx512(p, first, chunk.len(), &mut g);
+                    self.body_avx512(&g, chunk);
+                },
+            }
+        }
+    }
+
+    /// Set-up of the groups of a chunk of `n` pixels starting at pixel `first`.
+    fn setup_scalar(&self, p: &Projective, first: usize, n: usize, g: &mut Groups) {
+        let t = &self.table;
+        for l in 0..n.div_ceil(GROUP) {
+            // From the first pixel to the last (both inside the span, so never clamped by a
+            // face edge the span stops at).
+            let last = (n - GROUP * l).min(GROUP) - 1;
+            let us = (first + GROUP * l) as i32 as f32 + 0.5;
+            let ue = us + last as f32;
+            let (qxs, qys, inv) = project(p, us);
+            let (qxe, qye, _) = project(p, ue);
+            let (fx2, fy2) = footprint2(p, qxs, qys, inv);
+            let (lx, ly) = (level_of(fx2, t.nx), level_of(fy2, t.ny));
+            let fit = |q: f32, c0: f32, scale: f32, max: f32| {
+                min_ps(max_ps((c0 + q) * scale - 0.5, EDGE), max)
+            };
+            let x = |q| fit(q, p.x0, t.scale[lx], t.xmax[lx]);
+            let y = |q| fit(q, p.y0, t.scale[ly], t.ymax[ly]);
+            let (xs, xe, ys, ye) = (x(qxs), x(qxe), y(qys), y(qye));
+            let step = ONE / last.max(1) as f32;
+            g.level[l] = (ly * MAX_LEVELS + lx) as i32;
+            g.x[l] = (xs * ONE) as i32;
+            g.dx[l] = ((xe - xs) * step) as i32;
+            g.y[l] = (ys * ONE) as i32;
+            g.dy[l] = ((ye - ys) * step) as i32;
+        }
+    }
+
+    fn body_scalar(&self, g: &Groups, out: &mut [u32]) {
+        let t = &self.table;
+        for (l, px) in out.chunks_mut(GROUP).enumerate() {
+            let lv = g.level[l] as usize;
+            let (w, limit) = (t.w[lv % MAX_LEVELS], t.limit[lv]);
+            let data = &self.data[t.offset[lv]..];
+            for (j, o) in px.iter_mut().enumerate() {
+                let x = g.x[l].wrapping_add((j as i32).wrapping_mul(g.dx[l]));
+                let y = g.y[l].wrapping_add((j as i32).wrapping_mul(g.dy[l]));
+                let idx = ((y >> 16).wrapping_mul(w).wrapping_add(x >> 16) as u32).min(limit);
+                let (i, w) = (idx as usize, w as usize);
+                let texels = [data[i], data[i + 1], data[i + w], data[i + w + 1]];
+                *o = bilerp(texels, weight(x), weight(y));
+            }
+        }
+    }
+
+    /// The AVX-512 twin of [`Self::setup_scalar`]: one group per lane.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    unsafe fn setup_avx512(&self, p: &Projective, first: usize, n: usize, g: &mut Groups) {
+        use std::arch::x86_64::*;
+        let t = &self.table;
+        let set = _mm512_set1_ps;
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let start = _mm512_slli_epi32::<4>(lane);
+        let left = _mm512_sub_epi32(_mm512_set1_epi32(n as i32), start);
+        let len_i = _mm512_max_epi32(
+            _mm512_min_epi32(left, _mm512_set1_epi32(GROUP as i32)),
+            _mm512_set1_epi32(1),
+        );
+        let last = _mm512_sub_epi32(len_i, _mm512_set1_epi32(1));
+        let us = _mm512_add_ps(
+            _mm512_cvtepi32_ps(_mm512_add_epi32(_mm512_set1_epi32(first as i32), start)),
+            set(0.5),
+        );
+        let ue = _mm512_add_ps(us, _mm512_cvtepi32_ps(last));
+        let project = |u| {
+            let inv = _mm512_div_ps(
+                set(1.0),
+                _mm512_add_ps(set(p.b), _mm512_mul_ps(set(p.m), u)),
+            );
+            let q = |a: f32, k: f32| {
+                _mm512_mul_ps(_mm512_add_ps(set(a), _mm512_mul_ps(set(k), u)), inv)
+            };
+            (q(p.xa, p.xu), q(p.ya, p.yu), inv)
+        };
+        let (qxs, qys, inv) = project(us);
+        let (qxe, qye, _) = project(ue);
+        let d =
+            |k: f32, q, m: f32| _mm512_mul_ps(_mm512_sub_ps(set(k), _mm512_mul_ps(q, set(m))), inv);
+        let (dxu, dyu) = (d(p.xu, qxs, p.m), d(p.yu, qys, p.m));
+        let (dxv, dyv) = (d(p.xv, qxs, p.n), d(p.yv, qys, p.n));
+        let sq = |a, b| _mm512_max_ps(_mm512_mul_ps(a, a), _mm512_mul_ps(b, b));
+        let level_of = |r2, count: usize| {
+            let mut level = _mm512_setzero_si512();
+            for &from in &LEVEL_FROM[1..count] {
+                let k = _mm512_cmp_ps_mask::<_CMP_GE_OQ>(r2, set(from));
+                level = _mm512_mask_add_epi32(level, k, level, _mm512_set1_epi32(1));
+            }
+            level
+        };
+        let (lx, ly) = (level_of(sq(dxu, dxv), t.nx), level_of(sq(dyu, dyv), t.ny));
+        let level = _mm512_add_epi32(_mm512_slli_epi32::<3>(ly), lx);
+        // SAFETY: the tables hold 16 lanes.
+        let table =
+            |v: &[f32; 16], l| _mm512_permutexvar_ps(l, unsafe { _mm512_loadu_ps(v.as_ptr()) });
+        let fit = |q, c0: f32, scale, max| {
+            let c = _mm512_sub_ps(_mm512_mul_ps(_mm512_add_ps(set(c0), q), scale), set(0.5));
+            _mm512_min_ps(_mm512_max_ps(c, set(EDGE)), max)
+        };
+        let (sx, xmax) = (table(&t.scale, lx), table(&t.xmax, lx));
+        let (sy, ymax) = (table(&t.scale, ly), table(&t.ymax, ly));
+        let (xs, xe) = (fit(qxs, p.x0, sx, xmax), fit(qxe, p.x0, sx, xmax));
+        let (ys, ye) = (fit(qys, p.y0, sy, ymax), fit(qye, p.y0, sy, ymax));
+        let step = _mm512_div_ps(
+            set(ONE),
+            _mm512_cvtepi32_ps(_mm512_max_epi32(last, _mm512_set1_epi32(1))),
+        );
+        let fixed = |v| _mm512_cvttps_epi32(_mm512_mul_ps(v, set(ONE)));
+        let delta = |a, b| _mm512_cvttps_epi32(_mm512_mul_ps(_mm512_sub_ps(b, a), step));
+        // SAFETY: each array holds 16 lanes.
+        unsafe {
+            _mm512_storeu_si512(g.level.as_mut_ptr() as *mut _, level);
+            _mm512_storeu_si512(g.x.as_mut_ptr() as *mut _, fixed(xs));
+            _mm512_storeu_si512(g.dx.as_mut_ptr() as *mut _, delta(xs, xe));
+            _mm512_storeu_si512(g.y.as_mut_ptr() as *mut _, fixed(ys));
+            _mm512_storeu_si512(g.dy.as_mut_ptr() as *mut _, delta(ys, ye));
+        }
+    }
+
+    /// The AVX-512 twin of [`Self::body_scalar`]: sixteen pixels (one group) at once.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512bw")]
+    unsafe fn body_avx512(&self, g: &Groups, out: &mut [u32]) {
+        use std::arch::x86_64::*;
+        let t = &self.table;
+        let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let frac = _mm512_set1_epi32(0x7f80);
+        let zero = _mm512_setzero_si512();
+        // Each pixel's 16-bit weight, repeated over its four channels (unpacked halves).
+        let spread_lo = _mm512_broadcast_i32x4(_mm_setr_epi8(
+            0, 1, 0, 1, 0, 1, 0, 1, 4, 5, 4, 5, 4, 5, 4, 5,
+        ));
+        let spread_hi = _mm512_broadcast_i32x4(_mm_setr_epi8(
+            8, 9, 8, 9, 8, 9, 8, 9, 12, 13, 12, 13, 12, 13, 12, 13,
+        ));
+        for (l, px) in out.chunks_mut(GROUP).enumerate() {
+            let lv = g.level[l] as usize;
+            let w = _mm512_set1_epi32(t.w[lv % MAX_LEVELS]);
+            // SAFETY: the offset is inside `data` (it starts a level).
+            let base = unsafe { self.data.as_ptr().add(t.offset[lv]) } as *const i32;
+            let at = |c: i32, dc: i32| {
+                _mm512_add_epi32(
+                    _mm512_set1_epi32(c),
+                    _mm512_mullo_epi32(lane, _mm512_set1_epi32(dc)),
+                )
+            };
+            let (x, y) = (at(g.x[l], g.dx[l]), at(g.y[l], g.dy[l]));
+            let idx = _mm512_min_epu32(
+                _mm512_add_epi32(
+                    _mm512_mullo_epi32(_mm512_srai_epi32::<16>(y), w),
+                    _mm512_srai_epi32::<16>(x),
+                ),
+                _mm512_set1_epi32(t.limit[lv] as i32),
+            );
+            let below = _mm512_add_epi32(idx, w);
+            // SAFETY: `idx <= limit`, so `idx + w + 1` is inside this level.
+            let (t00, t10, t01, t11) = unsafe {
+                (
+                    _mm512_i32gather_epi32::<4>(idx, base),
+                    _mm512_i32gather_epi32::<4>(idx, base.add(1)),
+                    _mm512_i32gather_epi32::<4>(below, base),
+                    _mm512_i32gather_epi32::<4>(below, base.add(1)),
+                )
+            };
+            let fx = _mm512_and_si512(_mm512_srli_epi32::<1>(x), frac);
+            let fy = _mm512_and_si512(_mm512_srli_epi32::<1>(y), frac);
+            let (fxl, fxh) = (
+                _mm512_shuffle_epi8(fx, spread_lo),
+                _mm512_shuffle_epi8(fx, spread_hi),
+            );
+            let (fyl, fyh) = (
+                _mm512_shuffle_epi8(fy, spread_lo),
+                _mm512_shuffle_epi8(fy, spread_hi),
+            );
+            let lerp =
+                |a, b, f| _mm512_add_epi16(a, _mm512_mulhrs_epi16(_mm512_sub_epi16(b, a), f));
+            let lo = |v| _mm512_unpacklo_epi8(v, zero);
+            let hi = |v| _mm512_unpackhi_epi8(v, zero);
+            let top_l = lerp(lo(t00), lo(t10), fxl);
+            let top_h = lerp(hi(t00), hi(t10), fxh);
+            let bot_l = lerp(lo(t01), lo(t11), fxl);
+            let bot_h = lerp(hi(t01), hi(t11), fxh);
+            let v = _mm512_packus_epi16(lerp(top_l, bot_l, fyl), lerp(top_h, bot_h, fyh));
+            // SAFETY: the mask selects the `px.len() <= 16` pixels of this group.
+            unsafe {
+                _mm512_mask_storeu_epi32(
+                    px.as_mut_ptr() as *mut i32,
+                    (1u32 << px.len()).wrapping_sub(1) as u16,
+                    v,
+                )
+            };
+        }
+    }
+
+    /// The AVX2 twin of [`Self::setup_scalar`] for groups `l0..l0 + 8` of the chunk.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn setup_avx2(&self, p: &Projective, first: usize, n: usize, g: &mut Groups, l0: usize) {
+        use std::arch::x86_64::*;
+        let t = &self.table;
+        let set = _mm256_set1_ps;
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let start = _mm256_slli_epi32::<4>(_mm256_add_epi32(lane, _mm256_set1_epi32(l0 as i32)));
+        let left = _mm256_sub_epi32(_mm256_set1_epi32(n as i32), start);
+        let len_i = _mm256_max_epi32(
+            _mm256_min_epi32(left, _mm256_set1_epi32(GROUP as i32)),
+            _mm256_set1_epi32(1),
+        );
+        let last = _mm256_sub_epi32(len_i, _mm256_set1_epi32(1));
+        let us = _mm256_add_ps(
+            _mm256_cvtepi32_ps(_mm256_add_epi32(_mm256_set1_epi32(first as i32), start)),
+            set(0.5),
+        );
+        let ue = _mm256_add_ps(us, _mm256_cvtepi32_ps(last));
+        let project = |u| {
+            let inv = _mm256_div_ps(
+                set(1.0),
+                _mm256_add_ps(set(p.b), _mm256_mul_ps(set(p.m), u)),
+            );
+            let q = |a: f32, k: f32| {
+                _mm256_mul_ps(_mm256_add_ps(set(a), _mm256_mul_ps(set(k), u)), inv)
+            };
+            (q(p.xa, p.xu), q(p.ya, p.yu), inv)
+        };
+        let (qxs, qys, inv) = project(us);
+        let (qxe, qye, _) = project(ue);
+        let d =
+            |k: f32, q, m: f32| _mm256_mul_ps(_mm256_sub_ps(set(k), _mm256_mul_ps(q, set(m))), inv);
+        let (dxu, dyu) = (d(p.xu, qxs, p.m), d(p.yu, qys, p.m));
+        let (dxv, dyv) = (d(p.xv, qxs, p.n), d(p.yv, qys, p.n));
+        let sq = |a, b| _mm256_max_ps(_mm256_mul_ps(a, a), _mm256_mul_ps(b, b));
+        let level_of = |r2, count: usize| {
+            let mut level = _mm256_setzero_si256();
+            for &from in &LEVEL_FROM[1..count] {
+                // All ones (-1) where the footprint reaches this level.
+                let k = _mm256_castps_si256(_mm256_cmp_ps::<_CMP_GE_OQ>(r2, set(from)));
+                level = _mm256_sub_epi32(level, k);
+            }
+            level
+        };
+        let (lx, ly) = (level_of(sq(dxu, dxv), t.nx), level_of(sq(dyu, dyv), t.ny));
+        let level = _mm256_add_epi32(_mm256_slli_epi32::<3>(ly), lx);
+        // SAFETY: the tables hold at least 8 lanes.
+        let table =
+            |v: &[f32; 16], l| _mm256_permutevar8x32_ps(unsafe { _mm256_loadu_ps(v.as_ptr()) }, l);
+        let fit = |q, c0: f32, scale, max| {
+            let c = _mm256_sub_ps(_mm256_mul_ps(_mm256_add_ps(set(c0), q), scale), set(0.5));
+            _mm256_min_ps(_mm256_max_ps(c, set(EDGE)), max)
+        };
+        let (sx, xmax) = (table(&t.scale, lx), table(&t.xmax, lx));
+        let (sy, ymax) = (table(&t.scale, ly), table(&t.ymax, ly));
+        let (xs, xe) = (fit(qxs, p.x0, sx, xmax), fit(qxe, p.x0, sx, xmax));
+        let (ys, ye) = (fit(qys, p.y0, sy, ymax), fit(qye, p.y0, sy, ymax));
+        let step = _mm256_div_ps(
+            set(ONE),
+            _mm256_cvtepi32_ps(_mm256_max_epi32(last, _mm256_set1_epi32(1))),
+        );
+        let fixed = |v| _mm256_cvttps_epi32(_mm256_mul_ps(v, set(ONE)));
+        let delta = |a, b| _mm256_cvttps_epi32(_mm256_mul_ps(_mm256_sub_ps(b, a), step));
+        let store = |dst: &mut [i32; CHUNK_GROUPS], v| {
+            // SAFETY: `l0 + 8 <= 16` lanes.
+            unsafe { _mm256_storeu_si256(dst.as_mut_ptr().add(l0) as *mut __m256i, v) }
+        };
+        store(&mut g.level, level);
+        store(&mut g.x, fixed(xs));
+        store(&mut g.dx, delta(xs, xe));
+        store(&mut g.y, fixed(ys));
+        store(&mut g.dy, delta(ys, ye));
+    }
+
+    /// The AVX2 twin of [`Self::body_scalar`]: eight pixels at once, two steps per group.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn body_avx2(&self, g: &Groups, out: &mut [u32]) {
+        use std::arch::x86_64::*;
+        let t = &self.table;
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let frac = _mm256_set1_epi32(0x7f80);
+        let zero = _mm256_setzero_si256();
+        let spread_lo = _mm256_setr_epi8(
+            0, 1, 0, 1, 0, 1, 0, 1, 4, 5, 4, 5, 4, 5, 4, 5, 0, 1, 0, 1, 0, 1, 0, 1, 4, 5, 4, 5, 4,
+            5, 4, 5,
+        );
+        let spread_hi = _mm256_setr_epi8(
+            8, 9, 8, 9, 8, 9, 8, 9, 12, 13, 12, 13, 12, 13, 12, 13, 8, 9, 8, 9, 8, 9, 8, 9, 12, 13,
+            12, 13, 12, 13, 12, 13,
+        );
+        for (k, px) in out.chunks_mut(GROUP / 2).enumerate() {
+            let (l, half) = (k / 2, (k % 2 * 8) as i32);
+            let lv = g.level[l] as usize;
+            let w = _mm256_set1_epi32(t.w[lv % MAX_LEVELS]);
+            // SAFETY: the offset is inside `data` (it starts a level).
+            let base = unsafe { self.data.as_ptr().add(t.offset[lv]) } as *const i32;
+            let j = _mm256_add_epi32(lane, _mm256_set1_epi32(half));
+            let at = |c: i32, dc: i32| {
+                _mm256_add_epi32(
+                    _mm256_set1_epi32(c),
+                    _mm256_mullo_epi32(j, _mm256_set1_epi32(dc)),
+                )
+            };
+            let (x, y) = (at(g.x[l], g.dx[l]), at(g.y[l], g.dy[l]));
+            let idx = _mm256_min_epu32(
+                _mm256_add_epi32(
+                    _mm256_mullo_epi32(_mm256_srai_epi32::<16>(y), w),
+                    _mm256_srai_epi32::<16>(x),
+                ),
+                _mm256_set1_epi32(t.limit[lv] as i32),
+            );
+            let below = _mm256_add_epi32(idx, w);
+            // SAFETY: `idx <= limit`, so `idx + w + 1` is inside this level.
+            let (t00, t10, t01, t11) = unsafe {
+                (
+                    _mm256_i32gather_epi32::<4>(base, idx),
+                    _mm256_i32gather_epi32::<4>(base.add(1), idx),
+                    _mm256_i32gather_epi32::<4>(base, below),
+                    _mm256_i32gather_epi32::<4>(base.add(1), below),
+                )
+            };
+            let fx = _mm256_and_si256(_mm256_srli_epi32::<1>(x), frac);
+            let fy = _mm256_and_si256(_mm256_srli_epi32::<1>(y), frac);
+            let (fxl, fxh) = (
+                _mm256_shuffle_epi8(fx, spread_lo),
+                _mm256_shuffle_epi8(fx, spread_hi),
+            );
+            let (fyl, fyh) = (
+                _mm256_shuffle_epi8(fy, spread_lo),
+                _mm256_shuffle_epi8(fy, spread_hi),
+            );
+            let lerp =
+                |a, b, f| _mm256_add_epi16(a, _mm256_mulhrs_epi16(_mm256_sub_epi16(b, a), f));
+            let lo = |v| _mm256_unpacklo_epi8(v, zero);
+            let hi = |v| _mm256_unpackhi_epi8(v, zero);
+            let top_l = lerp(lo(t00), lo(t10), fxl);
+            let top_h = lerp(hi(t00), hi(t10), fxh);
+            let bot_l = lerp(lo(t01), lo(t11), fxl);
+            let bot_h = lerp(hi(t01), hi(t11), fxh);
+            let v = _mm256_packus_epi16(lerp(top_l, bot_l, fyl), lerp(top_h, bot_h, fyh));
+            let n = px.len() as i32;
+            let mask = _mm256_cmpgt_epi32(_mm256_set1_epi32(n), lane);
+            // SAFETY: the mask selects the `px.len() <= 8` pixels of this step.
+            unsafe { _mm256_maskstore_epi32(px.as_mut_ptr() as *mut i32, mask, v) };
+        }
+    }
+}
+
+/// Texel coordinates relative to `(x0, y0)` of the pixel centred at `u`, and `1 / (b + m u)`.
+#[inline(always)]
+fn project(p: &Projective, u: f32) -> (f32, f32, f32) {
+    let inv = 1.0 / (p.b + p.m * u);
+    ((p.xa + p.xu * u) * inv, (p.ya + p.yu * u) * inv, inv)
+}
+
+/// Squared texel footprint of a pixel along each texture axis: the larger of the steps one
+/// pixel along the row and one down the column make along that axis (level-0 texels).
+#[inline(always)]
+fn footprint2(p: &Projective, qx: f32, qy: f32, inv: f32) -> (f32, f32) {
+    let d = |k: f32, q: f32, m: f32| (k - q * m) * inv;
+    let (dxu, dyu) = (d(p.xu, qx, p.m), d(p.yu, qy, p.m));
+    let (dxv, dyv) = (d(p.xv, qx, p.n), d(p.yv, qy, p.n));
+    (max_ps(dxu * dxu, dxv * dxv), max_ps(dyu * dyu, dyv * dyv))
+}
+
+/// Level along one axis for a squared footprint (NaN: level 0).
+#[inline(always)]
+fn level_of(r2: f32, count: usize) -> usize {
+    LEVEL_FROM[1..count]
+        .iter()
+        .filter(|&&from| r2 >= from)
+        .count()
+}
+
+/// `maxps`: `a` if `a > b`, else `b` (so NaN in `a` gives `b`).
+#[inline(always)]
+fn max_ps(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `minps`: `a` if `a < b`, else `b`.
+#[inline(always)]
+fn min_ps(a: f32, b: f32) -> f32 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The 8-bit fraction of a 16.16 coordinate, times 128 (a `mulhrs` weight).
+#[inline(always)]
+fn weight(c: i32) -> i32 {
+    ((c as u32 >> 1) & 0x7f80) as i32
+}
+
+/// `(a b + 2^14) >> 15`: the `pmulhrsw` step.
+#[inline(always)]
+fn mulhrs(a: i32, b: i32) -> i32 {
+    (a * b + 0x4000) >> 15
+}
+
+/// Bilinear blend of texels `[top-left, top-right, bottom-left, bottom-right]` per channel.
+#[inline(always)]
+fn bilerp(t: [u32; 4], fx: i32, fy: i32) -> u32 {
+    let mut out = 0;
+    for s in [0, 8, 16] {
+        let c = |k: usize| ((t[k] >> s) & 0xff) as i32;
+        let top = c(0) + mulhrs(c(1) - c(0), fx);
+        let bot = c(2) + mulhrs(c(3) - c(2), fx);
+        out |= ((top + mulhrs(bot - top, fy)) as u32) << s;
+    }
+    out
+}
+
+/// Test hooks: each pixel's level and coordinates, exact and as interpolated.
+#[cfg(test)]
+pub(crate) mod probe {
+    use super::*;
+
+    /// One pixel as the sampler sees it.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Probe {
+        /// Level across and down.
+        pub(crate) level: (usize, usize),
+        /// Bilinear-base coordinates (level texels) as interpolated in fixed point.
+        pub(crate) got: [f64; 2],
+        /// The same computed exactly (`f64`, before clamping).
+        pub(crate) exact: [f64; 2],
+        /// Whether the group's first and last pixels lie inside the clamped range (else the
+        /// group is squeezed toward the texture's edge, by design).
+        pub(crate) ends_inside: bool,
+    }
+
+    /// Every pixel of the span of `n` pixels from `i0`.
+    pub(crate) fn coordinates(tex: &Texture, p: &Projective, i0: usize, n: usize) -> Vec<Probe> {
+        let t = &tex.table;
+        let mut out = Vec::with_capacity(n);
+        for c in (0..n).step_by(CHUNK) {
+            let len = (n - c).min(CHUNK);
+            let mut g = Groups::default();
+            tex.setup_scalar(p, i0 + c, len, &mut g);
+            for k in 0..len {
+                let (l, j) = (k / GROUP, (k % GROUP) as i32);
+                let level = g.level[l] as usize;
+                let (lx, ly) = (level % MAX_LEVELS, level / MAX_LEVELS);
+                let x = g.x[l].wrapping_add(j.wrapping_mul(g.dx[l]));
+                let y = g.y[l].wrapping_add(j.wrapping_mul(g.dy[l]));
+                let exact = |k: usize| {
+                    let u = (i0 + c + k) as f64 + 0.5;
+                    let den = p.b as f64 + p.m as f64 * u;
+                    let at = |c0: f32, a: f32, b: f32, l: usize| {
+                        (c0 as f64 + (a as f64 + b as f64 * u) / den) / (1u32 << l) as f64 - 0.5
+                    };
+                    [at(p.x0, p.xa, p.xu, lx), at(p.y0, p.ya, p.yu, ly)]
+                };
+                let inside = |e: [f64; 2]| {
+                    let ok = |v: f64, max: f32| (EDGE as f64..=max as f64).contains(&v);
+                    ok(e[0], t.xmax[lx]) && ok(e[1], t.ymax[ly])
+                };
+                let (first, last) = (GROUP * l, (GROUP * l + GROUP).min(len) - 1);
+                out.push(Probe {
+                    level: (lx, ly),
+                    got: [x as f64 / ONE as f64, y as f64 / ONE as f64],
+                    exact: exact(k),
+                    ends_inside: inside(exact(first)) && inside(exact(last)),
+                });
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::texture::{hash01, pack, unpack};
+
+    fn at(t: &Texture, x: f32, y: f32) -> [f32; 3] {
+        let mut out = [0u32];
+        t.sample_span(&Projective::constant(x, y), 0, &mut out);
+        unpack(out[0])
+    }
+
+    #[test]
+    fn lookups_clamp_and_interpolate() {
+        let t = Texture::from_fn(2, 1, |i, _| [i as f32 * 100.0, 0.0, 300.0]);
+        assert_eq!((t.width(), t.height()), (2, 2), "raised to 2 x 2");
+        assert_eq!(at(&t, -5.0, 9.0), [0.0, 0.0, 255.0]);
+        assert_eq!(at(&t, 1.5, 0.5), [100.0, 0.0, 255.0]);
+        assert_eq!(at(&t, 1.0, 0.5)[0], 50.0);
+        assert_eq!(at(&t, 1.25, 1.0)[0], 75.0);
+        assert_eq!(at(&t, 100.0, -3.0)[0], 100.0);
+        assert_eq!(at(&t, f32::NAN, 0.5)[0], 0.0);
+        assert_eq!(unpack(pack([1, 2, 3])), [1.0, 2.0, 3.0]);
+    }
+
+    /// A plane seen square-on at `s` texels per pixel across and `4 s` down uses, on each axis,
+    /// the level nearest `log2` of its footprint; a one-texel checkerboard minified four times
+    /// comes out grey instead of aliased.
+    #[test]
+    fn the_level_follows_the_footprint_on_each_axis() {
+        let t = Texture::from_fn(1024, 1024, |i, j| [((i + j) % 2 * 255) as f32; 3]);
+        assert_eq!(
+            (t.nx, t.levels.len()),
+            (MAX_LEVELS, MAX_LEVELS * MAX_LEVELS)
+        );
+        let cases = [
+            (0.25, 0),
+            (0.5, 0),
+            (1.0, 0),
+            (1.4, 0),
+            (1.5, 1),
+            (2.5, 1),
+            (3.0, 2),
+            (20.0, 4),
+            (1e4, 7),
+        ];
+        for (s, want) in cases {
+            let p = Projective {
+                b: 1.0,
+                xu: s,
+                yv: 4.0 * s,
+                x0: 3.0,
+                y0: 5.0,
+                ..Projective::default()
+            };
+            let down = cases.iter().find(|c| c.0 == 4.0 * s).map(|c| c.1);
+            for c in probe::coordinates(&t, &p, 0, 40) {
+                assert_eq!(c.level.0, want, "footprint {s}: {c:?}");
+                if let Some(down) = down {
+                    assert_eq!(c.level.1, down, "footprint {s} down: {c:?}");
+                }
+            }
+        }
+        let p = Projective {
+            b: 1.0,
+            xu: 4.0,
+            yv: 4.0,
+            x0: 17.0,
+            y0: 9.0,
+            ..Projective::default()
+        };
+        let mut out = vec![0u32; 200];
+        t.sample_span(&p, 0, &mut out);
+        for (k, &px) in out.iter().enumerate() {
+            let g = unpack(px)[0];
+            assert!((g - 127.5).abs() <= 1.5, "pixel {k}: {g}");
+        }
+    }
+
+    /// Inside a group the coordinates are interpolated; on a plane seen square-on that is
+    /// exact up to the 16.16 rounding.
+    #[test]
+    fn affine_coordinates_are_exact_on_a_plane_seen_square_on() {
+        let t = Texture::from_fn(512, 512, |i, j| [i as f32, j as f32, 0.0]);
+        let p = Projective {
+            b: 1.0,
+            xu: 0.7,
+            xa: 3.3,
+            yv: 0.7,
+            y0: 100.25,
+            ..Projective::default()
+        };
+        for c in probe::coordinates(&t, &p, 5, 600) {
+            if c.exact[0] < t.width() as f64 - 2.0 {
+                let err = (c.got[0] - c.exact[0])
+                    .abs()
+                    .max((c.got[1] - c.exact[1]).abs());
+                assert!(err < 1e-3, "{c:?}");
+            }
+        }
+    }
+
+    /// The vector twins must give the scalar twin's bits (frames identical on every CPU).
+    #[test]
+    fn vector_and_scalar_spans_agree_bit_for_bit() {
+        let t = Texture::from_fn(301, 77, |i, j| {
+            let h = hash01(9, i as i64, j as i64) as f32;
+            [255.0 * h, 255.0 * (1.0 - h), (i * 7 % 256) as f32]
+        });
+        let mut kernels = vec![];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") {
+                kernels.push(Kernel::Avx2);
+            }
+            if has!("avx512f") && has!("avx512bw") {
+                kernels.push(Kernel::Avx512);
+            }
+        }
+        for case in 0..400u64 {
+            let r = |k| hash01(case, k, 0) as f32;
+            // Perspective strong enough to change level along the span, sometimes.
+            let p = Projective {
+                b: 0.2 + r(0),
+                m: (r(1) - 0.5) * 0.004,
+                n: (r(10) - 0.5) * 0.004,
+                x0: 400.0 * r(2) - 50.0,
+                xa: r(3) * 200.0 - 100.0,
+                xu: (r(4) - 0.5) * 3.0,
+                xv: (r(11) - 0.5) * 3.0,
+                y0: 100.0 * r(5) - 10.0,
+                ya: r(6) * 100.0 - 50.0,
+                yu: (r(7) - 0.5) * 2.0,
+                yv: (r(12) - 0.5) * 4.0,
+            };
+            let i0 = (r(8) * 100.0) as usize;
+            let n = 1 + (r(9) * 700.0) as usize;
+            let mut slow = vec![0u32; n];
+            t.sample_span_with(Kernel::Scalar, &p, i0, &mut slow);
+            for &k in &kernels {
+                let mut fast = vec![0xdead_beef; n + 5];
+                t.sample_span_with(k, &p, i0, &mut fast[..n]);
+                assert_eq!(fast[..n], slow[..], "case {case}, {k:?}");
+                assert!(
+                    fast[n..].iter().all(|&v| v == 0xdead_beef),
+                    "case {case}: wrote past the span"
+                );
+            }
+        }
+    }
+}
