@@ -368,12 +368,16 @@ impl Renderer {
                 GaussianNoise::frame_key(self.seed, frame_index, 1),
             ],
         };
+        // Both eyes' bands of the same rows in one work item: they read nearly the same texels,
+        // so the second finds them in cache.
         let left = out.left.par_chunks_mut(chunk).zip(bl.par_iter_mut());
         let right = out.right.par_chunks_mut(chunk).zip(br.par_iter_mut());
-        left.enumerate()
-            .map(|(b, x)| (0usize, b, x))
-            .chain(right.enumerate().map(|(b, x)| (1usize, b, x)))
-            .for_each(|(eye, b, (pixels, band))| ctx.render_band(eye, b * BAND_ROWS, pixels, band));
+        left.zip(right)
+            .enumerate()
+            .for_each(|(b, ((lp, lb), (rp, rb)))| {
+                ctx.render_band(0, b * BAND_ROWS, lp, lb);
+                ctx.render_band(1, b * BAND_ROWS, rp, rb);
+            });
     }
 }
 

@@ -56,6 +56,12 @@ const GROUP: usize = 16;
 const CHUNK_GROUPS: usize = 16;
 const CHUNK: usize = GROUP * CHUNK_GROUPS;
 
+/// A group whose texels lie in two rows and fewer than this many columns is read with row
+/// loads instead of gathers (AVX-512: two 16-texel registers per row).
+const WINDOW: i32 = 31;
+/// Texels of padding after a texture's last level, so that a window's row loads stay inside.
+pub(crate) const WINDOW_PAD: usize = 32;
+
 /// 1.0 in 16.16 fixed point.
 const ONE: f32 = 65_536.0;
 /// Coordinates are clamped this far (level texels) inside the sampled range, so that the
@@ -320,6 +326,8 @@ impl Texture {
         let spread_lo = _mm512_broadcast_i32x4(_mm_setr_epi8(
             0, 1, 0, 1, 0, 1, 0, 1, 4, 5, 4, 5, 4, 5, 4, 5,
         ));
+        let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+        let odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
         let spread_hi = _mm512_broadcast_i32x4(_mm_setr_epi8(
             8, 9, 8, 9, 8, 9, 8, 9, 12, 13, 12, 13, 12, 13, 12, 13,
         ));
@@ -342,15 +350,62 @@ impl Texture {
                 ),
                 _mm512_set1_epi32(t.limit[lv] as i32),
             );
-            let below = _mm512_add_epi32(idx, w);
-            // SAFETY: `idx <= limit`, so `idx + w + 1` is inside this level.
-            let (t00, t10, t01, t11) = unsafe {
+            let (wl, limit) = (t.w[lv % MAX_LEVELS], t.limit[lv]);
+            let last = px.len() as i32 - 1;
+            let texel = |c: i32, dc: i32| c.wrapping_add(last.wrapping_mul(dc)) >> 16;
+            let (xa, xb) = (g.x[l] >> 16, texel(g.x[l], g.dx[l]));
+            let (ya, yb) = (g.y[l] >> 16, texel(g.y[l], g.dy[l]));
+            let ((t00, t10), (t01, t11)) = if ya == yb && (xa - xb).abs() < WINDOW {
+                // The group reads two texel rows within 32 columns (most rows of a wall or a
+                // floor seen near 1:1): load them and permute instead of gathering.
+                let start = (ya.wrapping_mul(wl).wrapping_add(xa.min(xb)) as u32).min(limit);
+                // SAFETY: `start <= limit` and `data` has `WINDOW_PAD` texels after its last
+                // level, so both 32-texel rows are inside it.
+                let (r0a, r0b, r1a, r1b) = unsafe {
+                    let r = base.add(start as usize);
+                    (
+                        _mm512_loadu_si512(r as *const _),
+                        _mm512_loadu_si512(r.add(16) as *const _),
+                        _mm512_loadu_si512(r.add(wl as usize) as *const _),
+                        _mm512_loadu_si512(r.add(wl as usize + 16) as *const _),
+                    )
+                };
+                let k = _mm512_sub_epi32(_mm512_srai_epi32::<16>(x), _mm512_set1_epi32(xa.min(xb)));
+                let k1 = _mm512_add_epi32(k, _mm512_set1_epi32(1));
                 (
-                    _mm512_i32gather_epi32::<4>(idx, base),
-                    _mm512_i32gather_epi32::<4>(idx, base.add(1)),
-                    _mm512_i32gather_epi32::<4>(below, base),
-                    _mm512_i32gather_epi32::<4>(below, base.add(1)),
+                    (
+                        _mm512_permutex2var_epi32(r0a, k, r0b),
+                        _mm512_permutex2var_epi32(r0a, k1, r0b),
+                    ),
+                    (
+                        _mm512_permutex2var_epi32(r1a, k, r1b),
+                        _mm512_permutex2var_epi32(r1a, k1, r1b),
+                    ),
                 )
+            } else {
+                let below = _mm512_add_epi32(idx, w);
+                // Each pixel's two texels side by side are one 64-bit element: half the loads
+                // of gathering texels one by one, then split into left and right texels.
+                let pairs = |i: __m512i| {
+                    // SAFETY: `idx <= limit`, so `idx + w + 1` is inside this level.
+                    let (a, b) = unsafe {
+                        (
+                            _mm512_i32gather_epi64::<4>(
+                                _mm512_castsi512_si256(i),
+                                base as *const i64,
+                            ),
+                            _mm512_i32gather_epi64::<4>(
+                                _mm512_extracti64x4_epi64::<1>(i),
+                                base as *const i64,
+                            ),
+                        )
+                    };
+                    (
+                        _mm512_permutex2var_epi32(a, even, b),
+                        _mm512_permutex2var_epi32(a, odd, b),
+                    )
+                };
+                (pairs(idx), pairs(below))
             };
             let fx = _mm512_and_si512(_mm512_srli_epi32::<1>(x), frac);
             let fy = _mm512_and_si512(_mm512_srli_epi32::<1>(y), frac);

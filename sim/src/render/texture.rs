@@ -4,7 +4,7 @@
 //! pixel costs one filtered look-up per frame ([`super::sampler`]).
 
 use super::noise::mix64;
-use super::sampler::LevelTable;
+use super::sampler::{LevelTable, WINDOW_PAD};
 use rayon::prelude::*;
 
 /// An RGB texture with its rip-map levels, texels packed as `r | g << 8 | b << 16`.
@@ -117,6 +117,7 @@ impl Texture {
                 levels.push(level);
             }
         }
+        data.resize(data.len() + WINDOW_PAD, 0);
         Self {
             table: Box::new(LevelTable::new(&levels, nx, ny)),
             nx,
