@@ -1,6 +1,6 @@
 //! Minimum and median wall time of one 640x480 stereo render, on 1 thread and on the global pool.
 //!
-//! `cargo run --release -p sim --example render_timing -- [SCENE.toml] [FRAMES]`
+//! `cargo run --release -p sim --example render_timing -- [SCENE.toml|-] [FRAMES] [ZOOM]`
 
 use nalgebra::Point3;
 use sim::render::{ExposureSample, Renderer, SceneConfig};
@@ -15,6 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => SceneConfig::default(),
     };
     let frames: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200);
+    let zoom: f64 = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(1.0);
     let rig = StereoRig {
         intrinsics: Intrinsics::from_hfov(640, 480, 60f64.to_radians()),
         baseline_m: 0.12,
@@ -25,11 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (pan, tilt) = bearing(&Point3::origin(), &object);
     let s = [ExposureSample {
         object,
-        pose: HeadPose {
-            pan,
-            tilt,
-            zoom: 1.0,
-        },
+        pose: HeadPose { pan, tilt, zoom },
     }];
     let mut frame = StereoFrame::new(640, 480);
     let mut time = |r: &mut Renderer| {

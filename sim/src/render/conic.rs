@@ -83,7 +83,7 @@ pub struct Coverage {
 impl Coverage {
     /// Fraction of the pixel centred at `(u, v)` inside the silhouette; with `antialias` off, 0 or
     /// 1 by the centre alone.
-    #[inline]
+    #[inline(always)]
     pub fn at(&self, u: f32, v: f32, antialias: bool) -> f32 {
         let dx = u - self.origin[0];
         let dy = v - self.origin[1];

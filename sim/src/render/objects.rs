@@ -7,6 +7,7 @@
 //! face has one colour.
 
 use super::conic::{Coverage, SphereImage};
+use super::texture::{pack, unpack};
 use nalgebra::{Point2, Rotation3, Vector3};
 
 /// Depth of the near clipping plane, metres (boxes only; spheres need none).
@@ -339,18 +340,11 @@ impl ViewObject {
                 if alpha <= 0.0 {
                     return None;
                 }
-                let d = [(u - pin.cx) * pin.inv_f, (v - pin.cy) * pin.inv_f, 1.0];
-                let dc = d[0] * s.c[0] + d[1] * s.c[1] + s.c[2];
-                let dd = d[0] * d[0] + d[1] * d[1] + 1.0;
-                // Nearest intersection; at the very edge the tangent point.
-                let disc = (dc * dc - dd * s.k).max(0.0);
-                let t = (dc - disc.sqrt()) / dd;
-                let lam: f32 = (0..3).map(|k| (t * d[k] - s.c[k]) * s.to_light[k]).sum();
-                let shade = s.ambient + s.intensity * (lam * s.inv_r).max(0.0);
+                let (z, colour) = s.surface(u, v, pin);
                 Some(Hit {
-                    z: t,
+                    z,
                     alpha,
-                    colour: s.albedo.map(|a| a * shade),
+                    colour,
                     is_target: self.is_target,
                 })
             }
@@ -391,6 +385,122 @@ impl ViewObject {
                 })
             }
         }
+    }
+}
+
+impl SphereView {
+    /// Depth and lit colour of the sphere's near surface under the pixel centre `(u, v)` (at the
+    /// very edge, the tangent point).
+    #[inline(always)]
+    fn surface(&self, u: f32, v: f32, pin: &Pinhole) -> (f32, [f32; 3]) {
+        let d = [(u - pin.cx) * pin.inv_f, (v - pin.cy) * pin.inv_f, 1.0];
+        let dc = d[0] * self.c[0] + d[1] * self.c[1] + self.c[2];
+        let dd = d[0] * d[0] + d[1] * d[1] + 1.0;
+        let disc = (dc * dc - dd * self.k).max(0.0);
+        let t = (dc - disc.sqrt()) / dd;
+        let lam: f32 = (0..3)
+            .map(|k| (t * d[k] - self.c[k]) * self.to_light[k])
+            .sum();
+        let shade = self.ambient + self.intensity * (lam * self.inv_r).max(0.0);
+        (t, self.albedo.map(|a| a * shade))
+    }
+
+    /// Blends the sphere over the background in `px`, pixels `i0..` of the row at `v` where it
+    /// is the only object, and writes each pixel's coverage into `alpha`. The same pixels as
+    /// [`ViewObject::hit`] and the general blend would give, written so that the loop
+    /// vectorises (every operation is IEEE-exact, so vector and scalar builds agree).
+    #[inline(always)]
+    fn blend_span(
+        &self,
+        i0: usize,
+        v: f32,
+        pin: &Pinhole,
+        aa: bool,
+        px: &mut [u32],
+        alpha: &mut [f32],
+    ) {
+        for (k, (p, a)) in px.iter_mut().zip(alpha.iter_mut()).enumerate() {
+            let u = (i0 as i32 + k as i32) as f32 + 0.5;
+            let al = self.coverage.at(u, v, aa);
+            let (_, c) = self.surface(u, v, pin);
+            let t = 1.0 - al;
+            let bg = unpack(*p);
+            let mix = |k: usize| (al * c[k] + t * bg[k] + 0.5) as u8;
+            let blended = pack([mix(0), mix(1), mix(2)]);
+            *p = if al > 0.0 { blended } else { *p };
+            *a = al.max(0.0);
+        }
+    }
+}
+
+/// [`SphereView::blend_span`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn blend_span_avx2(
+    s: &SphereView,
+    i0: usize,
+    v: f32,
+    pin: &Pinhole,
+    aa: bool,
+    px: &mut [u32],
+    alpha: &mut [f32],
+) {
+    s.blend_span(i0, v, pin, aa, px, alpha);
+}
+
+/// [`SphereView::blend_span`] compiled for AVX-512.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl")]
+unsafe fn blend_span_avx512(
+    s: &SphereView,
+    i0: usize,
+    v: f32,
+    pin: &Pinhole,
+    aa: bool,
+    px: &mut [u32],
+    alpha: &mut [f32],
+) {
+    s.blend_span(i0, v, pin, aa, px, alpha);
+}
+
+impl ViewObject {
+    /// Blends this object over pixels `i0..i0 + px.len()` of row `v` when it is a sphere and the
+    /// only object there; returns the covered pixels, or `None` (nothing written) for a box.
+    /// `alpha` is scratch of at least `px.len()`.
+    pub(crate) fn blend_alone(
+        &self,
+        i0: usize,
+        v: f32,
+        pin: &Pinhole,
+        antialias: bool,
+        px: &mut [u32],
+        alpha: &mut [f32],
+    ) -> Option<f64> {
+        let Shape::Sphere(s) = &self.shape else {
+            return None;
+        };
+        let alpha = &mut alpha[..px.len()];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl") {
+                // SAFETY: the CPU has these features, checked just above.
+                unsafe { blend_span_avx512(s, i0, v, pin, antialias, px, alpha) };
+            } else if has!("avx2") {
+                // SAFETY: as above.
+                unsafe { blend_span_avx2(s, i0, v, pin, antialias, px, alpha) };
+            } else {
+                s.blend_span(i0, v, pin, antialias, px, alpha);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        s.blend_span(i0, v, pin, antialias, px, alpha);
+        // Four partial sums in a fixed order: deterministic, and no long dependency chain.
+        let mut sum = [0f64; 4];
+        for (k, &a) in alpha.iter().enumerate() {
+            sum[k % 4] += a as f64;
+        }
+        Some((sum[0] + sum[1]) + (sum[2] + sum[3]))
     }
 }
 
@@ -527,6 +637,72 @@ mod tests {
     fn hit_px(o: &ViewObject, i: usize, j: usize, aa: bool) -> Option<Hit> {
         let (u, v) = (i as f32 + 0.5, j as f32 + 0.5);
         o.hit(i, u, v, &o.row_spans(j, 640, aa), &pin(), aa)
+    }
+
+    /// The vectorised single-sphere blend gives, bit for bit, what the per-pixel hit and the
+    /// general blend give, and the same coverage; on every compiled path.
+    #[test]
+    fn blending_a_sphere_alone_matches_the_per_pixel_path() {
+        let g = geom();
+        for (case, (c, r)) in [
+            (Vector3::new(0.1, -0.05, 2.0), 0.2),
+            (Vector3::new(-0.5, 0.2, 1.2), 0.5),
+            (Vector3::new(0.0, 0.0, 0.6), 0.5),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let img = SphereImage::new(&c, r, g.f, g.cx, g.cy);
+            let o = ViewObject::sphere(&g, &img, &c, r, [200, 40, 30], &light(), true)
+                .expect("visible");
+            for aa in [true, false] {
+                for j in (o.bbox.y0..o.bbox.y1).step_by(7) {
+                    let (a, b) = (o.bbox.x0, o.bbox.x1);
+                    let bg: Vec<u32> = (a..b)
+                        .map(|i| pack([(i % 256) as u8, 90, (j % 256) as u8]))
+                        .collect();
+                    let mut want = bg.clone();
+                    let mut want_cov = 0f64;
+                    for (k, p) in want.iter_mut().enumerate() {
+                        if let Some(h) = hit_px(&o, a + k, j, aa) {
+                            let bgc = unpack(*p);
+                            let t = 1.0 - h.alpha;
+                            let mix =
+                                |q: usize| (1.0 * h.alpha * h.colour[q] + t * bgc[q] + 0.5) as u8;
+                            *p = pack([mix(0), mix(1), mix(2)]);
+                            want_cov += h.alpha as f64;
+                        }
+                    }
+                    let mut paths: Vec<(&str, Vec<u32>, f64)> = vec![];
+                    let mut alpha = vec![0f32; b - a];
+                    let mut got = bg.clone();
+                    let cov = o.blend_alone(a, j as f32 + 0.5, &pin(), aa, &mut got, &mut alpha);
+                    paths.push(("dispatched", got, cov.expect("a sphere")));
+                    let Shape::Sphere(s) = &o.shape else {
+                        unreachable!()
+                    };
+                    let mut got = bg.clone();
+                    s.blend_span(a, j as f32 + 0.5, &pin(), aa, &mut got, &mut alpha);
+                    paths.push(("scalar", got, alpha.iter().map(|&x| x as f64).sum()));
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        let mut got = bg.clone();
+                        // SAFETY: AVX2 checked just above.
+                        unsafe {
+                            blend_span_avx2(s, a, j as f32 + 0.5, &pin(), aa, &mut got, &mut alpha)
+                        };
+                        paths.push(("avx2", got, alpha.iter().map(|&x| x as f64).sum()));
+                    }
+                    for (name, got, cov) in paths {
+                        assert_eq!(got, want, "case {case} row {j} aa {aa}: {name}");
+                        assert!(
+                            (cov - want_cov).abs() < 1e-6 * (1.0 + want_cov),
+                            "case {case} row {j}: {name} coverage"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// The row spans only skip work: every pixel matches the full per-edge evaluation.

@@ -59,6 +59,8 @@ struct Band {
     rgb: Vec<u8>,
     /// Sum of `rgb` over the exposure samples (at most 64 * 255: fits).
     acc: Vec<u16>,
+    /// Per-pixel coverage of a sphere blended alone.
+    alpha: Vec<f32>,
     /// Rendered coverage of the target and its part hidden by distractors, pixels.
     coverage: f64,
     hidden: f64,
@@ -158,6 +160,7 @@ impl Renderer {
             px: vec![0; width],
             rgb: vec![0; 3 * width],
             acc: vec![0; 3 * width],
+            alpha: vec![0.0; width],
             ..Band::default()
         };
         let mut views = Vec::with_capacity(scene.sensor.blur_samples as usize);
@@ -399,13 +402,14 @@ impl BandContext<'_> {
         for (r, out_row) in pixels.chunks_exact_mut(3 * w).enumerate() {
             let j = first_row + r;
             if n == 1 {
-                let (cov, hid) = self.shade_row(&self.views[0][eye], j, &mut band.px);
+                let (cov, hid) =
+                    self.shade_row(&self.views[0][eye], j, &mut band.px, &mut band.alpha);
                 band.coverage += cov;
                 band.hidden += hid;
                 expand(&band.px, out_row);
             } else {
                 for (k, views) in self.views.iter().enumerate() {
-                    let (cov, hid) = self.shade_row(&views[eye], j, &mut band.px);
+                    let (cov, hid) = self.shade_row(&views[eye], j, &mut band.px, &mut band.alpha);
                     band.coverage += cov / n as f64;
                     band.hidden += hid / n as f64;
                     expand(&band.px, &mut band.rgb);
@@ -431,7 +435,8 @@ impl BandContext<'_> {
     }
 
     /// One row of one view into `px`; returns the target's coverage and hidden coverage.
-    fn shade_row(&self, view: &EyeView, j: usize, px: &mut [u32]) -> (f64, f64) {
+    /// `alpha` is scratch of one row.
+    fn shade_row(&self, view: &EyeView, j: usize, px: &mut [u32], alpha: &mut [f32]) -> (f64, f64) {
         let (Some(pin), true) = (view.pin, view.valid) else {
             px.fill(0);
             return (0.0, 0.0);
@@ -479,7 +484,27 @@ impl BandContext<'_> {
         let (mut coverage, mut hidden) = (0f64, 0f64);
         let mut hits = [Hit::default(); MAX_OBJECTS];
         let vf = v as f32;
-        let columns = spans[..n_merged].iter().flat_map(|&(a, b)| a..b);
+        let mut general = [(0usize, 0usize); MAX_OBJECTS];
+        let mut n_general = 0;
+        for &(a, b) in &spans[..n_merged] {
+            // A stretch with one object, a sphere, is blended in one vectorised pass.
+            let mut inside = rows[..n_active]
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.extent.0 < b && a < r.extent.1);
+            if let (Some((q, _)), None) = (inside.next(), inside.next()) {
+                let o = &view.objects[active[q]];
+                if let Some(c) = o.blend_alone(a, vf, &pin, self.antialias, &mut px[a..b], alpha) {
+                    if o.is_target {
+                        coverage += c;
+                    }
+                    continue;
+                }
+            }
+            general[n_general] = (a, b);
+            n_general += 1;
+        }
+        let columns = general[..n_general].iter().flat_map(|&(a, b)| a..b);
         for i in columns {
             let p = &mut px[i];
             let u = i as f32 + 0.5;
