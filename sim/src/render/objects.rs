@@ -433,74 +433,124 @@ impl SphereView {
     }
 }
 
-/// [`SphereView::blend_span`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn blend_span_avx2(
-    s: &SphereView,
-    i0: usize,
-    v: f32,
-    pin: &Pinhole,
-    aa: bool,
-    px: &mut [u32],
-    alpha: &mut [f32],
-) {
-    s.blend_span(i0, v, pin, aa, px, alpha);
-}
-
-/// [`SphereView::blend_span`] compiled for AVX-512.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl")]
-unsafe fn blend_span_avx512(
-    s: &SphereView,
-    i0: usize,
-    v: f32,
-    pin: &Pinhole,
-    aa: bool,
-    px: &mut [u32],
-    alpha: &mut [f32],
-) {
-    s.blend_span(i0, v, pin, aa, px, alpha);
-}
-
-impl ViewObject {
-    /// Blends this object over pixels `i0..i0 + px.len()` of row `v` when it is a sphere and the
-    /// only object there; returns the covered pixels, or `None` (nothing written) for a box.
-    /// `alpha` is scratch of at least `px.len()`.
-    pub(crate) fn blend_alone(
+impl BoxView {
+    /// As [`SphereView::blend_span`], for a box alone on pixels `i0..` of the row at `v`
+    /// (`row` from [`ViewObject::row_spans`]): the coverage and colour [`ViewObject::hit`]
+    /// gives, with every face and edge evaluated (unused ones cannot win), so that the pixel
+    /// loop has no inner loops left and vectorises.
+    #[inline(always)]
+    fn blend_span(
         &self,
         i0: usize,
         v: f32,
-        pin: &Pinhole,
-        antialias: bool,
+        row: &RowSpans,
+        aa: bool,
         px: &mut [u32],
         alpha: &mut [f32],
-    ) -> Option<f64> {
-        let Shape::Sphere(s) = &self.shape else {
-            return None;
-        };
+    ) {
+        // Unused edges never lower the distance; unused faces have empty column ranges.
+        let mut edges = [[[0.0, 0.0, f32::MAX]; MAX_POLY]; 3];
+        for (f, face) in self.faces[..self.n_faces].iter().enumerate() {
+            edges[f][..face.n_edges].copy_from_slice(&face.edges[..face.n_edges]);
+        }
+        let range = |r: (usize, usize)| (r.0 as i32, r.1 as i32);
+        let (full, any) = (row.full.map(range), row.any.map(range));
+        for (k, (p, a)) in px.iter_mut().zip(alpha.iter_mut()).enumerate() {
+            let i = i0 as i32 + k as i32;
+            let u = i as f32 + 0.5;
+            let (mut sum, mut colour) = (0f32, [0f32; 3]);
+            for f in 0..3 {
+                let mut dist = f32::MAX;
+                for e in &edges[f] {
+                    dist = dist.min(e[0] * u + e[1] * v + e[2]);
+                }
+                let cov = if full[f].0 <= i && i < full[f].1 {
+                    1.0
+                } else if i < any[f].0 || i >= any[f].1 {
+                    0.0
+                } else {
+                    edge_coverage(dist, aa)
+                };
+                sum += cov;
+                for (c, fc) in colour.iter_mut().zip(self.faces[f].colour) {
+                    *c += cov * fc;
+                }
+            }
+            let al = sum.min(1.0);
+            let t = 1.0 - al;
+            let bg = unpack(*p);
+            let mix = |k: usize| (al * (colour[k] / sum) + t * bg[k] + 0.5) as u8;
+            let blended = pack([mix(0), mix(1), mix(2)]);
+            *p = if sum > 0.0 { blended } else { *p };
+            *a = al.max(0.0);
+        }
+    }
+}
+
+/// Where a stretch of row starts and how to shade it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BlendSpan {
+    /// First pixel column.
+    pub(crate) i0: usize,
+    /// Row centre, pixels.
+    pub(crate) v: f32,
+    pub(crate) pin: Pinhole,
+    pub(crate) antialias: bool,
+    /// The object's [`ViewObject::row_spans`] for this row.
+    pub(crate) row: RowSpans,
+}
+
+/// Blends one object alone over a stretch of row: [`SphereView::blend_span`] or
+/// [`BoxView::blend_span`], inlined into each compiled path below.
+#[inline(always)]
+fn blend_span(o: &ViewObject, span: &BlendSpan, px: &mut [u32], alpha: &mut [f32]) {
+    let (i0, v, aa) = (span.i0, span.v, span.antialias);
+    match &o.shape {
+        Shape::Sphere(s) => s.blend_span(i0, v, &span.pin, aa, px, alpha),
+        Shape::Box(b) => b.blend_span(i0, v, &span.row, aa, px, alpha),
+    }
+}
+
+/// [`blend_span`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn blend_span_avx2(o: &ViewObject, span: &BlendSpan, px: &mut [u32], alpha: &mut [f32]) {
+    blend_span(o, span, px, alpha);
+}
+
+/// [`blend_span`] compiled for AVX-512.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl")]
+unsafe fn blend_span_avx512(o: &ViewObject, span: &BlendSpan, px: &mut [u32], alpha: &mut [f32]) {
+    blend_span(o, span, px, alpha);
+}
+
+impl ViewObject {
+    /// Blends this object over the pixels `px` of `span`, where it is the only object, and
+    /// returns the covered pixels; `alpha` is scratch of at least `px.len()`.
+    pub(crate) fn blend_alone(&self, span: &BlendSpan, px: &mut [u32], alpha: &mut [f32]) -> f64 {
         let alpha = &mut alpha[..px.len()];
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::is_x86_feature_detected as has;
             if has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl") {
                 // SAFETY: the CPU has these features, checked just above.
-                unsafe { blend_span_avx512(s, i0, v, pin, antialias, px, alpha) };
+                unsafe { blend_span_avx512(self, span, px, alpha) };
             } else if has!("avx2") {
                 // SAFETY: as above.
-                unsafe { blend_span_avx2(s, i0, v, pin, antialias, px, alpha) };
+                unsafe { blend_span_avx2(self, span, px, alpha) };
             } else {
-                s.blend_span(i0, v, pin, antialias, px, alpha);
+                blend_span(self, span, px, alpha);
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        s.blend_span(i0, v, pin, antialias, px, alpha);
+        blend_span(self, span, px, alpha);
         // Four partial sums in a fixed order: deterministic, and no long dependency chain.
         let mut sum = [0f64; 4];
         for (k, &a) in alpha.iter().enumerate() {
             sum[k % 4] += a as f64;
         }
-        Some((sum[0] + sum[1]) + (sum[2] + sum[3]))
+        (sum[0] + sum[1]) + (sum[2] + sum[3])
     }
 }
 
@@ -639,24 +689,41 @@ mod tests {
         o.hit(i, u, v, &o.row_spans(j, 640, aa), &pin(), aa)
     }
 
-    /// The vectorised single-sphere blend gives, bit for bit, what the per-pixel hit and the
-    /// general blend give, and the same coverage; on every compiled path.
+    /// The vectorised blend of an object alone gives, bit for bit, what the per-pixel hit and
+    /// the general blend give, and the same coverage, on every compiled path; for spheres
+    /// (near, off-axis, large) and boxes (two and three faces visible).
     #[test]
-    fn blending_a_sphere_alone_matches_the_per_pixel_path() {
+    fn blending_an_object_alone_matches_the_per_pixel_path() {
         let g = geom();
-        for (case, (c, r)) in [
-            (Vector3::new(0.1, -0.05, 2.0), 0.2),
-            (Vector3::new(-0.5, 0.2, 1.2), 0.5),
-            (Vector3::new(0.0, 0.0, 0.6), 0.5),
-        ]
-        .into_iter()
-        .enumerate()
-        {
+        let sphere = |c: Vector3<f64>, r| {
             let img = SphereImage::new(&c, r, g.f, g.cx, g.cy);
-            let o = ViewObject::sphere(&g, &img, &c, r, [200, 40, 30], &light(), true)
-                .expect("visible");
+            ViewObject::sphere(&g, &img, &c, r, [200, 40, 30], &light(), true).expect("visible")
+        };
+        let cube = |c: Vector3<f64>, yaw: f64| {
+            let yaw = Rotation3::from_axis_angle(&Vector3::y_axis(), yaw);
+            let half = Vector3::new(0.3, 0.2, 0.25);
+            let (eye, cam) = (Vector3::zeros(), Rotation3::identity());
+            ViewObject::upright_box(&g, &eye, &cam, &c, &yaw, &half, [90, 160, 60], &light())
+                .expect("visible")
+        };
+        let objects = [
+            sphere(Vector3::new(0.1, -0.05, 2.0), 0.2),
+            sphere(Vector3::new(-0.5, 0.2, 1.2), 0.5),
+            sphere(Vector3::new(0.0, 0.0, 0.6), 0.5),
+            cube(Vector3::new(0.3, -0.2, 3.0), 0.6),
+            cube(Vector3::new(0.8, 0.6, 2.0), -0.4),
+        ];
+        let faces: Vec<usize> = objects
+            .iter()
+            .filter_map(|o| match &o.shape {
+                Shape::Box(b) => Some(b.n_faces),
+                Shape::Sphere(_) => None,
+            })
+            .collect();
+        assert_eq!(faces, [2, 3], "box cases should show two and three faces");
+        for (case, o) in objects.iter().enumerate() {
             for aa in [true, false] {
-                for j in (o.bbox.y0..o.bbox.y1).step_by(7) {
+                for j in (o.bbox.y0..o.bbox.y1).step_by(3) {
                     let (a, b) = (o.bbox.x0, o.bbox.x1);
                     let bg: Vec<u32> = (a..b)
                         .map(|i| pack([(i % 256) as u8, 90, (j % 256) as u8]))
@@ -664,7 +731,7 @@ mod tests {
                     let mut want = bg.clone();
                     let mut want_cov = 0f64;
                     for (k, p) in want.iter_mut().enumerate() {
-                        if let Some(h) = hit_px(&o, a + k, j, aa) {
+                        if let Some(h) = hit_px(o, a + k, j, aa) {
                             let bgc = unpack(*p);
                             let t = 1.0 - h.alpha;
                             let mix =
@@ -673,24 +740,25 @@ mod tests {
                             want_cov += h.alpha as f64;
                         }
                     }
-                    let mut paths: Vec<(&str, Vec<u32>, f64)> = vec![];
+                    let span = BlendSpan {
+                        i0: a,
+                        v: j as f32 + 0.5,
+                        pin: pin(),
+                        antialias: aa,
+                        row: o.row_spans(j, 640, aa),
+                    };
                     let mut alpha = vec![0f32; b - a];
                     let mut got = bg.clone();
-                    let cov = o.blend_alone(a, j as f32 + 0.5, &pin(), aa, &mut got, &mut alpha);
-                    paths.push(("dispatched", got, cov.expect("a sphere")));
-                    let Shape::Sphere(s) = &o.shape else {
-                        unreachable!()
-                    };
+                    let cov = o.blend_alone(&span, &mut got, &mut alpha);
+                    let mut paths = vec![("dispatched", got, cov)];
                     let mut got = bg.clone();
-                    s.blend_span(a, j as f32 + 0.5, &pin(), aa, &mut got, &mut alpha);
+                    blend_span(o, &span, &mut got, &mut alpha);
                     paths.push(("scalar", got, alpha.iter().map(|&x| x as f64).sum()));
                     #[cfg(target_arch = "x86_64")]
                     if std::arch::is_x86_feature_detected!("avx2") {
                         let mut got = bg.clone();
                         // SAFETY: AVX2 checked just above.
-                        unsafe {
-                            blend_span_avx2(s, a, j as f32 + 0.5, &pin(), aa, &mut got, &mut alpha)
-                        };
+                        unsafe { blend_span_avx2(o, &span, &mut got, &mut alpha) };
                         paths.push(("avx2", got, alpha.iter().map(|&x| x as f64).sum()));
                     }
                     for (name, got, cov) in paths {

@@ -10,7 +10,7 @@ use super::backdrop::{Backdrop, Background};
 use super::config::{BackgroundConfig, Distractor, SceneConfig};
 use super::conic::SphereImage;
 use super::noise::GaussianNoise;
-use super::objects::{CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
+use super::objects::{BlendSpan, CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
 use super::room::{Room, RowRays};
 use super::texture::{pack, unpack, Texture};
 use super::truth::{EyeTruthAcc, GroundTruth};
@@ -487,19 +487,25 @@ impl BandContext<'_> {
         let mut general = [(0usize, 0usize); MAX_OBJECTS];
         let mut n_general = 0;
         for &(a, b) in &spans[..n_merged] {
-            // A stretch with one object, a sphere, is blended in one vectorised pass.
+            // A stretch with one object is blended in one vectorised pass.
             let mut inside = rows[..n_active]
                 .iter()
                 .enumerate()
                 .filter(|(_, r)| r.extent.0 < b && a < r.extent.1);
-            if let (Some((q, _)), None) = (inside.next(), inside.next()) {
+            if let (Some((q, &row)), None) = (inside.next(), inside.next()) {
                 let o = &view.objects[active[q]];
-                if let Some(c) = o.blend_alone(a, vf, &pin, self.antialias, &mut px[a..b], alpha) {
-                    if o.is_target {
-                        coverage += c;
-                    }
-                    continue;
+                let span = BlendSpan {
+                    i0: a,
+                    v: vf,
+                    pin,
+                    antialias: self.antialias,
+                    row,
+                };
+                let c = o.blend_alone(&span, &mut px[a..b], alpha);
+                if o.is_target {
+                    coverage += c;
                 }
+                continue;
             }
             general[n_general] = (a, b);
             n_general += 1;
