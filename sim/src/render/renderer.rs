@@ -371,15 +371,23 @@ impl Renderer {
                 GaussianNoise::frame_key(self.seed, frame_index, 1),
             ],
         };
-        // Both eyes' bands of the same rows in one work item: they read nearly the same texels,
-        // so the second finds them in cache.
+        // Both eyes' bands of the same rows in one work item, row after row: the two rows read
+        // nearly the same texels, so the second finds them in cache.
         let left = out.left.par_chunks_mut(chunk).zip(bl.par_iter_mut());
         let right = out.right.par_chunks_mut(chunk).zip(br.par_iter_mut());
         left.zip(right)
             .enumerate()
             .for_each(|(b, ((lp, lb), (rp, rb)))| {
-                ctx.render_band(0, b * BAND_ROWS, lp, lb);
-                ctx.render_band(1, b * BAND_ROWS, rp, rb);
+                let rows = lp.chunks_exact_mut(3 * w).zip(rp.chunks_exact_mut(3 * w));
+                for band in [&mut *lb, &mut *rb] {
+                    band.coverage = 0.0;
+                    band.hidden = 0.0;
+                }
+                for (r, (left_row, right_row)) in rows.enumerate() {
+                    let j = b * BAND_ROWS + r;
+                    ctx.render_row(0, j, left_row, lb);
+                    ctx.render_row(1, j, right_row, rb);
+                }
             });
     }
 }
@@ -394,43 +402,38 @@ struct BandContext<'a> {
 }
 
 impl BandContext<'_> {
-    fn render_band(&self, eye: usize, first_row: usize, pixels: &mut [u8], band: &mut Band) {
-        let w = band.px.len();
+    /// Row `j` of eye `eye` into `out_row` (RGB), with `band`'s scratch; adds the target's
+    /// coverage to the band's.
+    fn render_row(&self, eye: usize, j: usize, out_row: &mut [u8], band: &mut Band) {
         let n = self.views.len();
-        band.coverage = 0.0;
-        band.hidden = 0.0;
-        for (r, out_row) in pixels.chunks_exact_mut(3 * w).enumerate() {
-            let j = first_row + r;
-            if n == 1 {
-                let (cov, hid) =
-                    self.shade_row(&self.views[0][eye], j, &mut band.px, &mut band.alpha);
-                band.coverage += cov;
-                band.hidden += hid;
-                expand(&band.px, out_row);
-            } else {
-                for (k, views) in self.views.iter().enumerate() {
-                    let (cov, hid) = self.shade_row(&views[eye], j, &mut band.px, &mut band.alpha);
-                    band.coverage += cov / n as f64;
-                    band.hidden += hid / n as f64;
-                    expand(&band.px, &mut band.rgb);
-                    if k == 0 {
-                        for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
-                            *a = c as u16;
-                        }
-                    } else {
-                        for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
-                            *a += c as u16;
-                        }
+        if n == 1 {
+            let (cov, hid) = self.shade_row(&self.views[0][eye], j, &mut band.px, &mut band.alpha);
+            band.coverage += cov;
+            band.hidden += hid;
+            expand(&band.px, out_row);
+        } else {
+            for (k, views) in self.views.iter().enumerate() {
+                let (cov, hid) = self.shade_row(&views[eye], j, &mut band.px, &mut band.alpha);
+                band.coverage += cov / n as f64;
+                band.hidden += hid / n as f64;
+                expand(&band.px, &mut band.rgb);
+                if k == 0 {
+                    for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
+                        *a = c as u16;
+                    }
+                } else {
+                    for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
+                        *a += c as u16;
                     }
                 }
-                let inv = 1.0 / n as f32;
-                for (o, &a) in out_row.iter_mut().zip(&band.acc) {
-                    *o = (a as f32 * inv + 0.5) as u8;
-                }
             }
-            if self.noise.enabled() {
-                self.noise.add_to_row(self.keys[eye], j as u64, out_row);
+            let inv = 1.0 / n as f32;
+            for (o, &a) in out_row.iter_mut().zip(&band.acc) {
+                *o = (a as f32 * inv + 0.5) as u8;
             }
+        }
+        if self.noise.enabled() {
+            self.noise.add_to_row(self.keys[eye], j as u64, out_row);
         }
     }
 

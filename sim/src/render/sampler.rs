@@ -56,10 +56,11 @@ const GROUP: usize = 16;
 const CHUNK_GROUPS: usize = 16;
 const CHUNK: usize = GROUP * CHUNK_GROUPS;
 
-/// A group whose texels lie in two rows and fewer than this many columns is read with row
+/// A group whose texels lie in three rows and fewer than this many columns is read with row
 /// loads instead of gathers (AVX-512: two 16-texel registers per row).
 const WINDOW: i32 = 31;
-/// Texels of padding after a texture's last level, so that a window's row loads stay inside.
+/// Padding after a texture's last level, beyond one level-0 row, so that a window's three
+/// row loads stay inside its data.
 pub(crate) const WINDOW_PAD: usize = 32;
 
 /// 1.0 in 16.16 fixed point.
@@ -355,33 +356,43 @@ impl Texture {
             let texel = |c: i32, dc: i32| c.wrapping_add(last.wrapping_mul(dc)) >> 16;
             let (xa, xb) = (g.x[l] >> 16, texel(g.x[l], g.dx[l]));
             let (ya, yb) = (g.y[l] >> 16, texel(g.y[l], g.dy[l]));
-            let ((t00, t10), (t01, t11)) = if ya == yb && (xa - xb).abs() < WINDOW {
-                // The group reads two texel rows within 32 columns (most rows of a wall or a
-                // floor seen near 1:1): load them and permute instead of gathering.
-                let start = (ya.wrapping_mul(wl).wrapping_add(xa.min(xb)) as u32).min(limit);
-                // SAFETY: `start <= limit` and `data` has `WINDOW_PAD` texels after its last
-                // level, so both 32-texel rows are inside it.
-                let (r0a, r0b, r1a, r1b) = unsafe {
-                    let r = base.add(start as usize);
+            let ((t00, t10), (t01, t11)) = if (ya - yb).abs() <= 1 && (xa - xb).abs() < WINDOW {
+                // The group reads three texel rows or fewer within 32 columns (most groups on
+                // walls and floors seen near 1:1): load them and permute instead of gathering.
+                let (x0, y0) = (xa.min(xb), ya.min(yb));
+                let start = (y0.wrapping_mul(wl).wrapping_add(x0) as u32).min(limit) as usize;
+                let wu = wl as usize;
+                // SAFETY: `start <= limit = w (h - 1) - 2`, so the three 32-texel rows end at most
+                // `w + 29` texels past this level, and `data` holds a level-0 row plus
+                // `WINDOW_PAD` texels after its last level.
+                let rows = unsafe {
+                    let r = base.add(start);
+                    let load = |k: usize| _mm512_loadu_si512(r.add(k) as *const _);
+                    [
+                        (load(0), load(16)),
+                        (load(wu), load(wu + 16)),
+                        (load(2 * wu), load(2 * wu + 16)),
+                    ]
+                };
+                let k = _mm512_sub_epi32(_mm512_srai_epi32::<16>(x), _mm512_set1_epi32(x0));
+                let k1 = _mm512_add_epi32(k, _mm512_set1_epi32(1));
+                let pick = |(a, b): (__m512i, __m512i)| {
                     (
-                        _mm512_loadu_si512(r as *const _),
-                        _mm512_loadu_si512(r.add(16) as *const _),
-                        _mm512_loadu_si512(r.add(wl as usize) as *const _),
-                        _mm512_loadu_si512(r.add(wl as usize + 16) as *const _),
+                        _mm512_permutex2var_epi32(a, k, b),
+                        _mm512_permutex2var_epi32(a, k1, b),
                     )
                 };
-                let k = _mm512_sub_epi32(_mm512_srai_epi32::<16>(x), _mm512_set1_epi32(xa.min(xb)));
-                let k1 = _mm512_add_epi32(k, _mm512_set1_epi32(1));
-                (
+                let [r0, r1, r2] = rows.map(pick);
+                // Lanes whose top texel row is the second one.
+                let down =
+                    _mm512_cmpgt_epi32_mask(_mm512_srai_epi32::<16>(y), _mm512_set1_epi32(y0));
+                let sel = |a: (__m512i, __m512i), b: (__m512i, __m512i)| {
                     (
-                        _mm512_permutex2var_epi32(r0a, k, r0b),
-                        _mm512_permutex2var_epi32(r0a, k1, r0b),
-                    ),
-                    (
-                        _mm512_permutex2var_epi32(r1a, k, r1b),
-                        _mm512_permutex2var_epi32(r1a, k1, r1b),
-                    ),
-                )
+                        _mm512_mask_mov_epi32(a.0, down, b.0),
+                        _mm512_mask_mov_epi32(a.1, down, b.1),
+                    )
+                };
+                (sel(r0, r1), sel(r1, r2))
             } else {
                 let below = _mm512_add_epi32(idx, w);
                 // Each pixel's two texels side by side are one 64-bit element: half the loads

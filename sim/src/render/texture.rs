@@ -117,7 +117,7 @@ impl Texture {
                 levels.push(level);
             }
         }
-        data.resize(data.len() + WINDOW_PAD, 0);
+        data.resize(data.len() + w + WINDOW_PAD, 0);
         Self {
             table: Box::new(LevelTable::new(&levels, nx, ny)),
             nx,
