@@ -38,11 +38,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             })
             .collect();
         t.sort_by(f64::total_cmp);
+        if std::env::var_os("DECILES").is_some() {
+            let d: Vec<String> = (0..=10)
+                .map(|k| format!("{:.3}", t[(k * (t.len() - 1)) / 10]))
+                .collect();
+            eprintln!("deciles: {}", d.join(" "));
+        }
         (t[0], t[t.len() / 2])
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let (min1, med1) = pool.install(|| time(&mut r));
     let (min, med) = time(&mut r);
+    let pool2 = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
+    let (min2, med2) = pool2.install(|| time(&mut r));
+    println!("inside a 2-thread pool: min {min2:.3} ms, median {med2:.3} ms");
     println!(
         "1 thread: min {min1:.3} ms, median {med1:.3} ms; {} threads: min {min:.3} ms, median {med:.3} ms",
         rayon::current_num_threads()

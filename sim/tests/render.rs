@@ -419,6 +419,21 @@ fn image_backdrop_is_at_infinity_so_both_eyes_see_it_alike() {
     let err = Renderer::with_asset_root(&scene, rig(16, 12), 1, &dir).unwrap_err();
     assert!(matches!(err, RenderError::BackdropImage { .. }));
     assert!(err.to_string().contains("none.png"), "{err}");
+
+    // Wider than the sampler's fixed point allows: an error, not a panic.
+    RgbImage::new(16_385, 1)
+        .save(dir.join("assets/wide.png"))
+        .unwrap();
+    scene.background = BackgroundConfig::Image(ImageBackdropConfig {
+        path: "assets/wide.png".into(),
+        hfov_deg: 120.0,
+    });
+    let err = Renderer::with_asset_root(&scene, rig(16, 12), 1, &dir).unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.starts_with("scene.background.path") && msg.contains("16385 x 1"),
+        "{msg}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -5,6 +5,7 @@
 //! degrees (suffix `_deg`), colours are 8-bit sRGB triples as they should appear at full light.
 //! World frame as in [`vision::camera`]: `+X` right, `+Y` forward, `+Z` up.
 
+use super::texture::MAX_SIDE;
 use super::RenderError;
 use serde::{Deserialize, Serialize};
 use vision::camera::StereoRig;
@@ -352,6 +353,17 @@ impl SceneConfig {
                         format!("must be in [4, 512], got {tpm}"),
                     ));
                 }
+                let side = r.size_m.iter().fold(0f64, |a, &b| a.max(b)) * tpm;
+                if side > MAX_SIDE as f64 {
+                    return Err(RenderError::field(
+                        "scene.background.texels_per_m",
+                        format!(
+                            "gives {side:.0} texels along the longest side (size_m {:?}), more \
+                             than {MAX_SIDE}: lower it",
+                            r.size_m
+                        ),
+                    ));
+                }
                 let texels = (r.size_m[0] * r.size_m[1] * tpm * tpm)
                     .max((r.size_m[0].max(r.size_m[1])) * r.size_m[2] * tpm * tpm);
                 if texels > MAX_FACE_TEXELS {
@@ -480,7 +492,8 @@ impl SceneConfig {
     }
 }
 
-/// Upper bound on one room face's texture, texels (16 M texels = 64 MiB).
+/// Upper bound on one room face's texture, texels (16 M texels = 64 MiB; its levels take as
+/// much again three times over).
 const MAX_FACE_TEXELS: f64 = 16.0 * 1024.0 * 1024.0;
 
 /// Backdrop paths stay inside the project's `assets/` folder: relative, no `..`.
@@ -615,6 +628,17 @@ mod tests {
                     c.background = BackgroundConfig::Room(RoomConfig {
                         texels_per_m: 500.0,
                         size_m: [100.0, 100.0, 3.0],
+                        ..Default::default()
+                    })
+                },
+                "scene.background.texels_per_m",
+            ),
+            (
+                // Few texels in all, but too many along one side for the sampler.
+                |c| {
+                    c.background = BackgroundConfig::Room(RoomConfig {
+                        texels_per_m: 100.0,
+                        size_m: [200.0, 1.0, 1.0],
                         ..Default::default()
                     })
                 },

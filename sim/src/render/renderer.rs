@@ -12,7 +12,7 @@ use super::conic::SphereImage;
 use super::noise::GaussianNoise;
 use super::objects::{BlendSpan, CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
 use super::room::{Room, RowRays};
-use super::texture::{pack, unpack, Texture};
+use super::texture::{pack, unpack, Texture, MAX_SIDE};
 use super::truth::{EyeTruthAcc, GroundTruth};
 use super::RenderError;
 use nalgebra::{Point3, Rotation3, Vector3};
@@ -130,6 +130,16 @@ impl Renderer {
                         source,
                     })?
                     .to_rgb8();
+                let (w, h) = img.dimensions();
+                if w.max(h) as usize > MAX_SIDE {
+                    return Err(RenderError::field(
+                        "scene.background.path",
+                        format!(
+                            "{} is {w} x {h} pixels, more than {MAX_SIDE} on a side: scale it down",
+                            path.display()
+                        ),
+                    ));
+                }
                 Background::Backdrop(Backdrop::new(
                     Texture::from_image(&img),
                     cfg.hfov_deg.to_radians(),

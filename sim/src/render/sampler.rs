@@ -849,19 +849,21 @@ mod tests {
         }
         for case in 0..400u64 {
             let r = |k| hash01(case, k, 0) as f32;
-            // Perspective strong enough to change level along the span, sometimes.
+            // Perspective strong enough to change level along the span, sometimes; every
+            // third case magnified, so that most groups take the row-window path.
+            let k = if case % 3 == 0 { 0.05 } else { 1.0 };
             let p = Projective {
                 b: 0.2 + r(0),
                 m: (r(1) - 0.5) * 0.004,
                 n: (r(10) - 0.5) * 0.004,
                 x0: 400.0 * r(2) - 50.0,
-                xa: r(3) * 200.0 - 100.0,
-                xu: (r(4) - 0.5) * 3.0,
-                xv: (r(11) - 0.5) * 3.0,
+                xa: k * (r(3) * 200.0 - 100.0),
+                xu: k * (r(4) - 0.5) * 3.0,
+                xv: k * (r(11) - 0.5) * 3.0,
                 y0: 100.0 * r(5) - 10.0,
-                ya: r(6) * 100.0 - 50.0,
-                yu: (r(7) - 0.5) * 2.0,
-                yv: (r(12) - 0.5) * 4.0,
+                ya: k * (r(6) * 100.0 - 50.0),
+                yu: k * (r(7) - 0.5) * 2.0,
+                yv: k * (r(12) - 0.5) * 4.0,
             };
             let i0 = (r(8) * 100.0) as usize;
             let n = 1 + (r(9) * 700.0) as usize;
