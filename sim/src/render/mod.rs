@@ -12,9 +12,12 @@
 //! [`annotate`] marks the truth on the images.
 //!
 //! Cost is kept to a few nanoseconds per pixel: background textures are precomputed with the
-//! lighting baked in, walls are planes whose texture coordinates are projective-linear along a
-//! row, objects are evaluated only inside their bounding boxes, and noise is a counter-based hash
-//! into a Gaussian table. See `BENCHMARKS.md` for the measured figures.
+//! lighting baked in and kept as rip-map levels (`texture.rs`); walls are planes whose texture
+//! coordinates are projective-linear along a row, sampled exactly every 16 pixels and
+//! interpolated between (`sampler.rs`: one of the simplifications, at most a third of a texel off
+//! on real views); objects are evaluated only inside their bounding boxes, one object alone on a
+//! stretch of row in one vectorised pass; noise is a counter-based hash into a Gaussian table.
+//! See `BENCHMARKS.md` for the measured figures.
 
 pub mod annotate;
 mod backdrop;
