@@ -67,18 +67,38 @@ impl GaussianNoise {
     pub(crate) fn add_to_row(&self, key: u64, row: u64, channels: &mut [u8]) {
         let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
         #[cfg(target_arch = "x86_64")]
-        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { self.add_to_row_avx2(row_key, channels) };
+            return;
+        }
+        self.add_blocks(row_key, channels, add_block);
+    }
+
+    /// The row's blocks, each with its window of the table, through `add` (the last block may
+    /// be short).
+    #[inline(always)]
+    fn add_blocks(&self, row_key: u64, channels: &mut [u8], add: impl Fn(&mut [u8], &[i16])) {
         for (b, chunk) in channels.chunks_mut(BLOCK).enumerate() {
             let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
-            let window = &self.table[start..start + chunk.len()];
-            #[cfg(target_arch = "x86_64")]
-            if avx2 && chunk.len() == BLOCK {
-                // SAFETY: the CPU supports AVX2, checked above; both slices hold `BLOCK` values.
-                unsafe { add_block_avx2(chunk, window) };
-                continue;
-            }
-            add_block(chunk, window);
+            add(chunk, &self.table[start..start + chunk.len()]);
         }
+    }
+
+    /// [`Self::add_blocks`] with the AVX2 block kernel inlined: one call per row, so that the
+    /// table loads of successive blocks overlap.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn add_to_row_avx2(&self, row_key: u64, channels: &mut [u8]) {
+        self.add_blocks(row_key, channels, |chunk, window| {
+            if chunk.len() == BLOCK {
+                // SAFETY: the CPU supports AVX2 (this function's contract); both slices hold
+                // `BLOCK` values.
+                unsafe { add_block_avx2(chunk, window) }
+            } else {
+                add_block(chunk, window)
+            }
+        });
     }
 }
 
@@ -93,6 +113,7 @@ fn add_block(chunk: &mut [u8], window: &[i16]) {
 /// -255..=510), pack back with unsigned saturation (the clamp). Same bits.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[inline]
 unsafe fn add_block_avx2(chunk: &mut [u8], window: &[i16]) {
     use std::arch::x86_64::*;
     assert!(chunk.len() == BLOCK && window.len() == BLOCK);
@@ -116,10 +137,7 @@ impl GaussianNoise {
     #[cfg(test)]
     fn add_to_row_scalar(&self, key: u64, row: u64, channels: &mut [u8]) {
         let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
-        for (b, chunk) in channels.chunks_mut(BLOCK).enumerate() {
-            let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
-            add_block(chunk, &self.table[start..start + chunk.len()]);
-        }
+        self.add_blocks(row_key, channels, add_block);
     }
 }
 
