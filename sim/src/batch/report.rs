@@ -32,30 +32,16 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
         .iter()
         .enumerate()
         .map(|(i, name)| {
-            let s = MetricStats::of(
-                valid
-                    .iter()
-                    .filter_map(|e| e.record.metrics.as_ref().and_then(|m| m.values()[i])),
-            );
+            let s = MetricStats::of(metric_values(valid.iter().copied(), i));
             (
                 name.to_string(),
                 serde_json::to_value(s).unwrap_or_default(),
             )
         })
         .collect();
-    let mut keys: Vec<&String> = entries
-        .iter()
-        .flat_map(|e| e.record.values.keys())
-        .collect();
-    keys.sort();
-    keys.dedup();
-    let values: serde_json::Map<String, Json> = keys
+    let values: serde_json::Map<String, Json> = drawn_values(entries)
         .into_iter()
-        .filter_map(|k| {
-            let xs: Vec<f64> = entries
-                .iter()
-                .filter_map(|e| e.record.values.get(k).and_then(Json::as_f64))
-                .collect();
+        .filter_map(|(k, xs)| {
             let s = MetricStats::of(xs)?;
             Some((k.clone(), serde_json::to_value(s).unwrap_or_default()))
         })
@@ -91,6 +77,26 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
         "metrics": metrics,
         "values": values,
     })
+}
+
+/// Metric `i` (of [`METRIC_NAMES`]) of each run that has metrics.
+fn metric_values<'a, I: IntoIterator<Item = &'a Entry>>(
+    entries: I,
+    i: usize,
+) -> impl Iterator<Item = f64> + use<'a, I> {
+    entries
+        .into_iter()
+        .filter_map(move |e| e.record.metrics.as_ref().and_then(|m| m.values()[i]))
+}
+
+/// Each drawn key of any run (sorted), with its numeric values over the runs.
+fn drawn_values(entries: &[Entry]) -> BTreeMap<&String, Vec<f64>> {
+    let mut out: BTreeMap<&String, Vec<f64>> = BTreeMap::new();
+    for (k, v) in entries.iter().flat_map(|e| &e.record.values) {
+        let xs = out.entry(k).or_default();
+        xs.extend(v.as_f64());
+    }
+    out
 }
 
 /// Histogram of `xs` as a staircase outline (plots draw lines).
@@ -134,10 +140,7 @@ pub fn write(dir: &Path, summary: &Json, entries: &[Entry], plots: bool) -> Resu
     }
     let metric = |name: &str| -> Vec<f64> {
         let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
-        entries
-            .iter()
-            .filter_map(|e| e.record.metrics.as_ref().and_then(|m| m.values()[i]))
-            .collect()
+        metric_values(entries, i).collect()
     };
     let mut data: Vec<(String, String, Vec<f64>)> = [
         ("rms_error_deg", "RMS tracking error [deg]"),
@@ -148,17 +151,7 @@ pub fn write(dir: &Path, summary: &Json, entries: &[Entry], plots: bool) -> Resu
     .iter()
     .map(|(k, label)| (k.to_string(), label.to_string(), metric(k)))
     .collect();
-    let mut keys: Vec<&String> = entries
-        .iter()
-        .flat_map(|e| e.record.values.keys())
-        .collect();
-    keys.sort();
-    keys.dedup();
-    for k in keys.into_iter().take(6) {
-        let xs: Vec<f64> = entries
-            .iter()
-            .filter_map(|e| e.record.values.get(k).and_then(Json::as_f64))
-            .collect();
+    for (k, xs) in drawn_values(entries).into_iter().take(6) {
         if !xs.is_empty() {
             data.push((k.clone(), format!("drawn {k}"), xs));
         }
