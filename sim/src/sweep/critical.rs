@@ -97,17 +97,25 @@ pub fn search<E>(
 ) -> Result<Critical, E> {
     let tol = spec.tol_s.unwrap_or(dt_s).max(dt_s);
     let scanned_to_s = scan.last().map_or(0.0, |s| s.0);
+    let result = |status, critical_latency_s, bracket_s, extra_runs| Critical {
+        status,
+        critical_latency_s,
+        bracket_s,
+        tolerance_s: tol,
+        scanned_to_s,
+        extra_runs,
+    };
+    let unstable_at_zero =
+        |extra_runs| result(CriticalStatus::UnstableAtZero, Some(0.0), None, extra_runs);
     let mut extra_runs = 0;
     let first_unstable = scan.iter().position(|s| s.1);
     let Some(j) = first_unstable else {
-        return Ok(Critical {
-            status: CriticalStatus::StableThroughout,
-            critical_latency_s: None,
-            bracket_s: None,
-            tolerance_s: tol,
-            scanned_to_s,
+        return Ok(result(
+            CriticalStatus::StableThroughout,
+            None,
+            None,
             extra_runs,
-        });
+        ));
     };
     let steps = |tau: f64| crate::delay::latency_steps(tau, dt_s);
     let mut hi = steps(scan[j].0);
@@ -118,28 +126,14 @@ pub fn search<E>(
     } else {
         extra_runs += 1;
         if probe(0.0)? {
-            return Ok(Critical {
-                status: CriticalStatus::UnstableAtZero,
-                critical_latency_s: Some(0.0),
-                bracket_s: None,
-                tolerance_s: tol,
-                scanned_to_s,
-                extra_runs,
-            });
+            return Ok(unstable_at_zero(extra_runs));
         }
         0
     };
     if hi == lo {
         // A stable and an unstable latency within the same physics step: unstable at zero
         // is the only way (both are step 0).
-        return Ok(Critical {
-            status: CriticalStatus::UnstableAtZero,
-            critical_latency_s: Some(0.0),
-            bracket_s: None,
-            tolerance_s: tol,
-            scanned_to_s,
-            extra_runs,
-        });
+        return Ok(unstable_at_zero(extra_runs));
     }
     while hi - lo > 1 && (hi - lo) as f64 * dt_s > tol * (1.0 + 1e-9) {
         let mid = lo + (hi - lo) / 2;
@@ -151,14 +145,12 @@ pub fn search<E>(
         }
     }
     let (a, b) = (steps_to_latency(lo, dt_s), steps_to_latency(hi, dt_s));
-    Ok(Critical {
-        status: CriticalStatus::Found,
-        critical_latency_s: Some(0.5 * (a + b)),
-        bracket_s: Some([a, b]),
-        tolerance_s: tol,
-        scanned_to_s,
+    Ok(result(
+        CriticalStatus::Found,
+        Some(0.5 * (a + b)),
+        Some([a, b]),
         extra_runs,
-    })
+    ))
 }
 
 #[cfg(test)]
