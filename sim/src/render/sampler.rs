@@ -334,7 +334,7 @@ impl Texture {
         ));
         for (l, px) in out.chunks_mut(GROUP).enumerate() {
             let lv = g.level[l] as usize;
-            let w = _mm512_set1_epi32(t.w[lv % MAX_LEVELS]);
+            let (wl, limit) = (t.w[lv % MAX_LEVELS], t.limit[lv]);
             // SAFETY: the offset is inside `data` (it starts a level).
             let base = unsafe { self.data.as_ptr().add(t.offset[lv]) } as *const i32;
             let at = |c: i32, dc: i32| {
@@ -344,14 +344,6 @@ impl Texture {
                 )
             };
             let (x, y) = (at(g.x[l], g.dx[l]), at(g.y[l], g.dy[l]));
-            let idx = _mm512_min_epu32(
-                _mm512_add_epi32(
-                    _mm512_mullo_epi32(_mm512_srai_epi32::<16>(y), w),
-                    _mm512_srai_epi32::<16>(x),
-                ),
-                _mm512_set1_epi32(t.limit[lv] as i32),
-            );
-            let (wl, limit) = (t.w[lv % MAX_LEVELS], t.limit[lv]);
             let last = px.len() as i32 - 1;
             let texel = |c: i32, dc: i32| c.wrapping_add(last.wrapping_mul(dc)) >> 16;
             let (xa, xb) = (g.x[l] >> 16, texel(g.x[l], g.dx[l]));
@@ -394,6 +386,14 @@ impl Texture {
                 };
                 (sel(r0, r1), sel(r1, r2))
             } else {
+                let w = _mm512_set1_epi32(wl);
+                let idx = _mm512_min_epu32(
+                    _mm512_add_epi32(
+                        _mm512_mullo_epi32(_mm512_srai_epi32::<16>(y), w),
+                        _mm512_srai_epi32::<16>(x),
+                    ),
+                    _mm512_set1_epi32(limit as i32),
+                );
                 let below = _mm512_add_epi32(idx, w);
                 // Each pixel's two texels side by side are one 64-bit element: half the loads
                 // of gathering texels one by one, then split into left and right texels.
