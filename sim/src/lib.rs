@@ -13,6 +13,7 @@ pub mod output;
 pub mod plot;
 pub mod point;
 pub mod render;
+pub mod report;
 pub mod rendered;
 pub mod scenario;
 pub mod source;

@@ -7,7 +7,7 @@
 
 use crate::engine::{FrameRecord, Recorder, RunOutcome, StepRecord};
 use crate::metrics::Summary;
-use crate::plot::{self, Panel, Series, PALETTE};
+use crate::plot::{self, Figure, Panel, Quantity, Series};
 use crate::scenario::Scenario;
 use crate::SimError;
 use std::fmt::Write as _;
@@ -57,6 +57,8 @@ pub struct RunWriter {
     timeseries: BufWriter<File>,
     frames: BufWriter<File>,
     stages: Option<BufWriter<File>>,
+    /// The command line that made the run, for `report.html` (empty: not recorded).
+    command: Vec<String>,
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SimError + '_ {
@@ -80,7 +82,14 @@ impl RunWriter {
             timeseries: create(&dir.join("timeseries.csv"), TIMESERIES_COLUMNS)?,
             frames: create(&dir.join("frames.csv"), FRAMES_COLUMNS)?,
             stages: None,
+            command: Vec::new(),
         })
+    }
+
+    /// Records the command line that made the run (shown, re-quoted, in `report.html`).
+    pub fn with_command(mut self, command: crate::report::Invocation) -> Self {
+        self.command = command.into_args();
+        self
     }
 
     /// Flushes the CSVs and writes `summary.json` and the plots.
@@ -99,9 +108,12 @@ impl RunWriter {
             s.flush().map_err(io(&dir.join("stages.csv")))?;
         }
         write_json(&dir.join("summary.json"), &summary_json(scenario, summary))?;
-        if scenario.log.plots {
-            plot_run(&dir, outcome)?;
-        }
+        let figures = if scenario.log.plots {
+            plot_run(&dir, outcome)?
+        } else {
+            Vec::new()
+        };
+        crate::report::run::write(&dir, scenario, summary, &figures, &self.command)?;
         Ok(())
     }
 }
@@ -185,8 +197,8 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), SimError
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
-/// `angles.png` (head vs true bearings) and `tracking_error.png`.
-pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<(), SimError> {
+/// `angles.png` (head vs true bearings) and `tracking_error.png`, each with its SVG.
+pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<Vec<Figure>, SimError> {
     let tr = &outcome.trace;
     let stride = (tr.t_s.len() / 4000).max(1);
     let series = |label, y: &[f64], color| Series {
@@ -200,7 +212,7 @@ pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<(), SimError> {
             .collect(),
         color,
     };
-    plot::draw(
+    let angles = plot::draw(
         &dir.join("angles.png"),
         &[
             Panel {
@@ -209,10 +221,11 @@ pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<(), SimError> {
                 y_label: "angle [deg]",
                 log_x: false,
                 series: vec![
-                    series("target bearing", &tr.target_pan_rad, PALETTE[1]),
-                    series("head pan", &tr.pan_rad, PALETTE[0]),
+                    series("target bearing", &tr.target_pan_rad, Quantity::Target.color()),
+                    series("head pan", &tr.pan_rad, Quantity::Response.color()),
                 ],
                 markers: vec![],
+                bands: vec![],
             },
             Panel {
                 title: "Tilt",
@@ -220,26 +233,33 @@ pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<(), SimError> {
                 y_label: "angle [deg]",
                 log_x: false,
                 series: vec![
-                    series("target bearing", &tr.target_tilt_rad, PALETTE[1]),
-                    series("head tilt", &tr.tilt_rad, PALETTE[0]),
+                    series("target bearing", &tr.target_tilt_rad, Quantity::Target.color()),
+                    series("head tilt", &tr.tilt_rad, Quantity::Response.color()),
                 ],
                 markers: vec![],
+                bands: vec![],
             },
         ],
         1000,
         350,
     )?;
-    plot::draw(
+    let error = plot::draw(
         &dir.join("tracking_error.png"),
         &[Panel {
             title: "Tracking error (angle between gaze and target)",
             x_label: "t [s]",
             y_label: "error [deg]",
             log_x: false,
-            series: vec![series("gaze error", &tr.gaze_error_rad, PALETTE[0])],
+            series: vec![series(
+                "gaze error",
+                &tr.gaze_error_rad,
+                Quantity::TrackingError.color(),
+            )],
             markers: vec![],
+            bands: vec![],
         }],
         1000,
         400,
-    )
+    )?;
+    Ok(vec![angles, error])
 }

@@ -35,6 +35,14 @@ impl ScenarioArgs {
     }
 }
 
+/// The command line of this process, for the reports' "Reproduce" section.
+pub fn invocation() -> sim::report::Invocation {
+    sim::report::Invocation::from_argv(
+        std::env::args_os().map(|a| a.to_string_lossy().into_owned()),
+        std::env::current_dir().ok(),
+    )
+}
+
 /// Ends a command's report: a closed pipe (`avsim run ... | head`) is not an error.
 pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> {
     match result {

@@ -20,7 +20,7 @@ pub struct Args {
 pub fn main(args: Args) -> Result<(), Failure> {
     let scenario = args.scenario.load()?;
     let mut source = sim::make_source(&scenario)?;
-    let mut writer = sim::output::RunWriter::create(&args.out)?;
+    let mut writer = sim::output::RunWriter::create(&args.out)?.with_command(super::invocation());
     let outcome = sim::engine::run(&scenario, source.as_mut(), &mut writer)?;
     let summary = sim::metrics::summarize(&scenario, &outcome);
     writer.finish(&scenario, &outcome, &summary)?;

@@ -6,9 +6,8 @@ use super::freq::{logspace, LoopFreq};
 use super::pade::pade;
 use super::report::AnalysisReport;
 use crate::output::write_json;
-use crate::plot::{self, Marker, Panel, Series, PALETTE};
+use crate::plot::{self, family, Figure, Marker, Panel, Quantity, Series};
 use crate::SimError;
-use plotters::style::RGBColor;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -49,6 +48,16 @@ fn tag(tau: f64) -> String {
 
 /// Writes every file into `dir` (created) and returns their paths.
 pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>, SimError> {
+    Ok(write_outputs_with_figures(report, dir)?.0)
+}
+
+/// [`write_outputs`], also returning the figures drawn (each PNG with its SVG), for
+/// `report.html`.
+pub fn write_outputs_with_figures(
+    report: &AnalysisReport,
+    dir: &Path,
+) -> Result<(Vec<PathBuf>, Vec<Figure>), SimError> {
+    let mut figures = Vec::new();
     std::fs::create_dir_all(dir).map_err(|source| SimError::Io {
         path: dir.to_path_buf(),
         source,
@@ -104,21 +113,21 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                 v.push(Marker {
                     label: &gc_label,
                     x: w,
-                    color: PALETTE[2],
+                    color: Quantity::GainCrossover.color(),
                 });
             }
             if let Some(w) = p.phase_crossover_rad_s {
                 v.push(Marker {
                     label: &pc_label,
                     x: w,
-                    color: PALETTE[3],
+                    color: Quantity::PhaseCrossover.color(),
                 });
             }
             v
         };
         let (w0, w1) = (ws[0], ws[ws.len() - 1]);
         let flat = |y: f64| vec![(w0, y), (w1, y)];
-        let grey = RGBColor(128, 128, 128);
+        let grey = Quantity::Reference.color();
         let mag_title = format!(
             "{} {} loop, tau = {tau} s: |L(jw)| (exact delay and Pade-{r} coincide)",
             report.scenario, report.axis
@@ -148,7 +157,7 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                     Series {
                         label: "|L|",
                         points: mag,
-                        color: PALETTE[0],
+                        color: Quantity::Response.color(),
                     },
                     Series {
                         label: "0 dB",
@@ -157,6 +166,7 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                     },
                 ],
                 markers: markers(),
+                bands: vec![],
             },
             Panel {
                 title: &dm_title,
@@ -167,12 +177,12 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                     Series {
                         label: "exact e^{-s tau}",
                         points: clip(&ph_exact),
-                        color: PALETTE[0],
+                        color: Quantity::Response.color(),
                     },
                     Series {
                         label: &pade_label,
                         points: clip(&ph_pade),
-                        color: PALETTE[1],
+                        color: Quantity::Pade.color(),
                     },
                     Series {
                         label: "-180 deg",
@@ -181,11 +191,14 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                     },
                 ],
                 markers: markers(),
+                bands: vec![],
             },
         ];
         let png = dir.join(format!("bode_{}.png", tag(tau)));
-        plot::draw(&png, &panels, 1000, 380)?;
+        let fig = plot::draw(&png, &panels, 1000, 380)?;
         written.push(png);
+        written.push(fig.svg_path.clone());
+        figures.push(fig);
     }
 
     if !report.steps.is_empty() {
@@ -206,7 +219,7 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
             series.push(Series {
                 label: &labels[i],
                 points: pts,
-                color: PALETTE[i % PALETTE.len()],
+                color: family(i),
             });
         }
         let path = dir.join("step.csv");
@@ -217,20 +230,23 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
             report.scenario, report.axis, report.steps[0].final_value
         );
         let png = dir.join("step.png");
-        plot::draw(
+        let fig = plot::draw(
             &png,
             &[Panel {
                 title: &title,
                 x_label: "t [s]",
-                y_label: "y",
+                y_label: "y [1] (output per unit step)",
                 log_x: false,
                 series,
                 markers: vec![],
+                bands: vec![],
             }],
             1000,
             450,
         )?;
         written.push(png);
+        written.push(fig.svg_path.clone());
+        figures.push(fig);
     }
 
     if let Some(t) = &report.zoom_kp {
@@ -273,36 +289,40 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                         .filter(|r| r.kp == *k)
                         .filter_map(|r| f(r).map(|v| (r.zoom, v)))
                         .collect(),
-                    color: PALETTE[i % PALETTE.len()],
+                    color: family(i),
                 })
                 .collect()
         };
         let t1 = format!("gain margin vs zoom at tau = {} s", t.delay_s);
         let png = dir.join("zoom_kp.png");
-        plot::draw(
+        let fig = plot::draw(
             &png,
             &[
                 Panel {
                     title: &t1,
-                    x_label: "zoom",
+                    x_label: "zoom factor [1]",
                     y_label: "GM [dB]",
                     log_x: true,
                     series: curves(&|r| r.gain_margin_db),
                     markers: vec![],
+                    bands: vec![],
                 },
                 Panel {
                     title: "largest total delay for stability vs zoom",
-                    x_label: "zoom",
+                    x_label: "zoom factor [1]",
                     y_label: "critical delay [s]",
                     log_x: true,
                     series: curves(&|r| r.critical_delay_s),
                     markers: vec![],
+                    bands: vec![],
                 },
             ],
             1000,
             380,
         )?;
         written.push(png);
+        written.push(fig.svg_path.clone());
+        figures.push(fig);
     }
 
     let json = dir.join("analysis.json");
@@ -311,5 +331,5 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
         &serde_json::to_value(report).map_err(|e| SimError::Config(e.to_string()))?,
     )?;
     written.push(json);
-    Ok(written)
+    Ok((written, figures))
 }

@@ -19,6 +19,8 @@ pub struct MergeReport {
     pub manifest: Manifest,
     pub inputs: usize,
     pub summary: serde_json::Value,
+    /// The histograms drawn, for `report.html`.
+    pub figures: Vec<crate::plot::Figure>,
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {
@@ -150,8 +152,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
     journal::write_sorted(&out.join("runs.jsonl"), &mut entries)?;
     manifest.write(out)?;
     let summary = report::summary(&manifest, &entries);
-    report::write(out, &summary, &entries, plots)?;
+    let figures = report::write(out, &summary, &entries, plots)?;
     Ok(MergeReport {
+        figures: figures.into_iter().collect(),
         manifest,
         inputs: inputs.len(),
         summary,

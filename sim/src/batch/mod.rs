@@ -202,6 +202,8 @@ pub struct BatchReport {
     /// A torn last line was cut off `runs.jsonl`.
     pub cut_torn_line: bool,
     pub summary: serde_json::Value,
+    /// The histograms drawn (`histograms.png` with its SVG), for `report.html`.
+    pub figures: Vec<crate::plot::Figure>,
 }
 
 /// A batch checked and ready to run: nothing has been written yet.
@@ -401,8 +403,9 @@ pub fn run_plan(plan: &Plan, progress: &dyn Progress) -> Result<BatchReport, Bat
     let mut entries = journal::read(&journal_path, Some(&range))?.entries;
     journal::write_sorted(&journal_path, &mut entries)?;
     let summary = report::summary(m, &entries);
-    report::write(dir, &summary, &entries, plan.spec.plots)?;
+    let figures = report::write(dir, &summary, &entries, plan.spec.plots)?;
     Ok(BatchReport {
+        figures: figures.into_iter().collect(),
         manifest: m.clone(),
         resumed: done.len() as u64,
         ran: todo.len() as u64,

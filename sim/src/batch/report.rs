@@ -9,7 +9,7 @@
 use super::journal::Entry;
 use super::stats::{Fraction, MetricStats, CONFIDENCE};
 use super::{BatchError, Manifest};
-use crate::plot::{self, Panel, Series, PALETTE};
+use crate::plot::{self, Band, Figure, Marker, Panel, Quantity, Series};
 use crate::point::METRIC_NAMES;
 use serde_json::{json, Value as Json};
 use std::collections::BTreeMap;
@@ -131,12 +131,18 @@ fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
     pts
 }
 
-/// Writes `summary.json` and, when asked, `histograms.png` (key metrics, then each numeric
-/// drawn value).
-pub fn write(dir: &Path, summary: &Json, entries: &[Entry], plots: bool) -> Result<(), BatchError> {
+/// Writes `summary.json` and, when asked, `histograms.png` and `histograms.svg` (key metrics,
+/// then each numeric drawn value; each with its mean and the mean's Student-t 95 % interval
+/// shaded) and returns the figure.
+pub fn write(
+    dir: &Path,
+    summary: &Json,
+    entries: &[Entry],
+    plots: bool,
+) -> Result<Option<Figure>, BatchError> {
     crate::output::write_json(&dir.join("summary.json"), summary)?;
     if !plots || entries.is_empty() {
-        return Ok(());
+        return Ok(None);
     }
     let metric = |name: &str| -> Vec<f64> {
         let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
@@ -153,32 +159,85 @@ pub fn write(dir: &Path, summary: &Json, entries: &[Entry], plots: bool) -> Resu
     .collect();
     for (k, xs) in drawn_values(entries).into_iter().take(6) {
         if !xs.is_empty() {
-            data.push((k.clone(), format!("drawn {k}"), xs));
+            data.push((
+                k.clone(),
+                format!("drawn {}", plot::key_axis_label(k)),
+                xs,
+            ));
         }
     }
     let titles: Vec<String> = data
         .iter()
         .map(|(k, _, xs)| format!("{k} ({} runs)", xs.len()))
         .collect();
+    // the mean and its interval, as summary.json has them
+    let stats: Vec<Option<MetricStats>> = data
+        .iter()
+        .map(|(_, _, xs)| MetricStats::of(xs.iter().copied()))
+        .collect();
+    let mean_labels: Vec<(String, String)> = stats
+        .iter()
+        .map(|s| match s {
+            Some(s) => (
+                format!("mean {}", short(s.mean)),
+                match s.mean_ci95 {
+                    Some([lo, hi]) => format!("95 % CI of the mean [{}, {}]", short(lo), short(hi)),
+                    None => String::new(),
+                },
+            ),
+            None => (String::new(), String::new()),
+        })
+        .collect();
     let panels: Vec<Panel> = data
         .iter()
         .zip(&titles)
-        .enumerate()
-        .map(|(i, ((_, label, xs), title))| Panel {
+        .zip(stats.iter().zip(&mean_labels))
+        .map(|(((_, label, xs), title), (st, (mean_l, ci_l)))| Panel {
             title,
             x_label: label,
-            y_label: "runs",
+            y_label: "runs [count]",
             log_x: false,
             series: vec![Series {
-                label: "count",
+                label: "runs per bin",
                 points: histogram(xs),
-                color: PALETTE[i % PALETTE.len()],
+                color: Quantity::Response.color(),
             }],
-            markers: vec![],
+            markers: st
+                .iter()
+                .map(|s| Marker {
+                    label: mean_l,
+                    x: s.mean,
+                    color: Quantity::Mean.color(),
+                })
+                .collect(),
+            bands: st
+                .iter()
+                .filter_map(|s| s.mean_ci95)
+                .map(|[lo, hi]| Band {
+                    label: ci_l,
+                    x0: lo,
+                    x1: hi,
+                    color: Quantity::Mean.color(),
+                    opacity: 0.25,
+                })
+                .collect(),
         })
         .collect();
-    plot::draw(&dir.join("histograms.png"), &panels, 900, 260)?;
-    Ok(())
+    Ok(Some(plot::draw(
+        &dir.join("histograms.png"),
+        &panels,
+        900,
+        260,
+    )?))
+}
+
+/// Four significant digits, for legend labels.
+fn short(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    format!("{v:.digits$}")
 }
 
 #[cfg(test)]

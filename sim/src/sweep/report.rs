@@ -8,7 +8,8 @@
 
 use super::{vary, SweepError, SweepResult, LATENCY_KEY};
 use crate::output::write_json;
-use crate::plot::{self, Marker, Panel, Series, PALETTE};
+use crate::plot::{self, family, Band, Figure, Marker, Panel, Quantity, Series};
+use plotters::style::RGBColor;
 use crate::point::METRIC_NAMES;
 use serde_json::{json, Value as Json};
 use std::fmt::Write as _;
@@ -146,9 +147,10 @@ pub fn json(result: &SweepResult) -> Json {
     doc
 }
 
-/// Writes `sweep.csv`, `sweep.json` and (when the plotted key is numeric) `sweep.png` into
-/// `dir`, each replaced whole (written to a temporary name, then renamed).
-pub fn write(dir: &Path, result: &SweepResult) -> Result<(), SweepError> {
+/// Writes `sweep.csv`, `sweep.json` and (when the plotted key is numeric) `sweep.png` and
+/// `sweep.svg` into `dir`, each replaced whole (written to a temporary name, then renamed);
+/// returns the figure if one was drawn.
+pub fn write(dir: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let path = dir.join("sweep.csv");
     let tmp = dir.join("sweep.csv.tmp");
@@ -164,14 +166,15 @@ type LineFigure<'a> = &'a dyn Fn(&super::Line) -> Option<f64>;
 /// Metrics against the plotted key (the latency, else the first `--vary`), one curve per
 /// combination of the other varied keys. Against the latency, the margins, the boundary and
 /// the latency budget are vertical markers; against another key, a fourth panel shows the
-/// margins and the boundary as curves over that key.
-pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
+/// margins and the boundary as curves over that key. Where the simulation judged the loop
+/// unstable, the panels are shaded.
+pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepError> {
     let Some(xi) = result.x else {
-        return Ok(());
+        return Ok(None);
     };
     let xv = &result.vary[xi];
     if !xv.numeric() {
-        return Ok(());
+        return Ok(None);
     }
     let is_latency = xv.key == LATENCY_KEY;
     // Curves: points of one file with the same values of every key but x.
@@ -235,7 +238,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
                 Series {
                     label: &labels[c],
                     points,
-                    color: PALETTE[c % PALETTE.len()],
+                    color: family(c),
                 }
             })
             .collect()
@@ -243,7 +246,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
     let metric = |f: fn(&crate::point::RunMetrics) -> Option<f64>| {
         move |p: &super::PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
     };
-    let mut marker_labels: Vec<(String, f64, usize)> = Vec::new();
+    let mut marker_labels: Vec<(String, f64, RGBColor)> = Vec::new();
     if is_latency {
         // Markers for at most three lines, or the figure becomes unreadable.
         let line_labels: Vec<String> = result
@@ -258,21 +261,41 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
                 String::new()
             };
             if let Some(c) = l.margins.continuous_delay_margin_s {
-                marker_labels.push((format!("{who}continuous margin {c:.3} s"), c, 1));
+                marker_labels.push((
+                    format!("{who}continuous margin {c:.3} s"),
+                    c,
+                    Quantity::ContinuousMargin.color(),
+                ));
             }
             if let Some(s) = l.margins.sampled_delay_margin_s {
-                marker_labels.push((format!("{who}sampled margin {s:.3} s"), s, 3));
+                marker_labels.push((
+                    format!("{who}sampled margin {s:.3} s"),
+                    s,
+                    Quantity::SampledMargin.color(),
+                ));
             }
             if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
-                marker_labels.push((format!("{who}simulated boundary {c:.3} s"), c, 4));
+                marker_labels.push((
+                    format!("{who}simulated boundary {c:.3} s"),
+                    c,
+                    Quantity::SimulatedBoundary.color(),
+                ));
             }
         }
         if let Some(b) = result.budgets.first() {
             if let Some(p) = b.latency_p50_s {
-                marker_labels.push((format!("pipeline latency p50 {p:.3} s"), p, 2));
+                marker_labels.push((
+                    format!("pipeline latency p50 {p:.3} s"),
+                    p,
+                    Quantity::LatencyP50.color(),
+                ));
             }
             if let Some(p) = b.latency_p99_s {
-                marker_labels.push((format!("pipeline latency p99 {p:.3} s"), p, 5));
+                marker_labels.push((
+                    format!("pipeline latency p99 {p:.3} s"),
+                    p,
+                    Quantity::LatencyP99.color(),
+                ));
             }
         }
     }
@@ -282,14 +305,38 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             .map(|(label, x, c)| Marker {
                 label,
                 x: *x,
-                color: PALETTE[*c],
+                color: *c,
             })
             .collect()
     };
     let x_label = if is_latency {
         "latency tau [s]".to_string()
     } else {
-        xv.key.clone()
+        plot::key_axis_label(&xv.key)
+    };
+    // Shading where the simulation judged the loop unstable (at every curve's point, or at
+    // some curves' points when there are several).
+    let verdicts: Vec<(f64, bool)> = result
+        .points
+        .iter()
+        .filter_map(|p| Some((x_of(p)?, p.outcome.as_ref().is_ok_and(|o| o.stable))))
+        .collect();
+    let spans = unstable_spans(&verdicts);
+    let bands = || -> Vec<Band> {
+        spans
+            .iter()
+            .map(|(x0, x1, all)| Band {
+                label: if *all {
+                    UNSTABLE_ALL
+                } else {
+                    UNSTABLE_SOME
+                },
+                x0: *x0,
+                x1: *x1,
+                color: Quantity::Unstable.color(),
+                opacity: if *all { 0.18 } else { 0.08 },
+            })
+            .collect()
     };
     let title_budget = match result.budgets.first() {
         Some(b) if is_latency && b.margin_left_p99_s.is_some() => format!(
@@ -306,6 +353,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             log_x: false,
             series: series(&metric(|m| Some(m.rms_error_deg))),
             markers: markers(),
+            bands: bands(),
         },
         Panel {
             title: "Overshoot of the step",
@@ -314,6 +362,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             log_x: false,
             series: series(&metric(|m| m.overshoot_pct)),
             markers: markers(),
+            bands: bands(),
         },
         Panel {
             title: "Envelope growth rate of the oscillation (> 0: unstable)",
@@ -322,6 +371,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
             log_x: false,
             series: series(&metric(|m| m.oscillation_growth_per_s)),
             markers: markers(),
+            bands: bands(),
         },
     ];
     // A loop that settles leaves no swings to fit: drop the growth panel when it is empty.
@@ -356,7 +406,12 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
                 limit_series.push(Series {
                     label: limit_labels[k],
                     points: pts,
-                    color: PALETTE[[1, 3, 4][k]],
+                    color: [
+                        Quantity::ContinuousMargin,
+                        Quantity::SampledMargin,
+                        Quantity::SimulatedBoundary,
+                    ][k]
+                        .color(),
                 });
             }
         }
@@ -368,9 +423,84 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
                 log_x: false,
                 series: limit_series,
                 markers: vec![],
+                bands: bands(),
             });
         }
     }
-    plot::draw(path, &panels, 1100, 380)?;
-    Ok(())
+    Ok(Some(plot::draw(path, &panels, 1100, 380)?))
+}
+
+/// Legend of the shading where every curve is unstable.
+const UNSTABLE_ALL: &str = "unstable (simulated verdict)";
+/// Legend of the shading where some curves are unstable.
+const UNSTABLE_SOME: &str = "unstable for some curves";
+
+/// The x-intervals to shade from `(x, stable)` per point (several points may share an x):
+/// each x value owns the interval between the midpoints to its neighbours (the outermost
+/// ones end at the outermost x); consecutive intervals of the same kind are merged. The flag
+/// says whether every point at those x values is unstable (else only some are).
+pub fn unstable_spans(points: &[(f64, bool)]) -> Vec<(f64, f64, bool)> {
+    let mut pts: Vec<(f64, bool)> = points.iter().copied().filter(|p| p.0.is_finite()).collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // per distinct x: (x, unstable count, count)
+    let mut xs: Vec<(f64, usize, usize)> = Vec::new();
+    for (x, stable) in pts {
+        match xs.last_mut() {
+            Some(last) if last.0 == x => {
+                last.1 += usize::from(!stable);
+                last.2 += 1;
+            }
+            _ => xs.push((x, usize::from(!stable), 1)),
+        }
+    }
+    let mut spans: Vec<(f64, f64, bool)> = Vec::new();
+    for i in 0..xs.len() {
+        let (x, unstable, n) = xs[i];
+        if unstable == 0 {
+            continue;
+        }
+        let all = unstable == n;
+        let lo = if i == 0 { x } else { 0.5 * (xs[i - 1].0 + x) };
+        let hi = if i + 1 == xs.len() {
+            x
+        } else {
+            0.5 * (x + xs[i + 1].0)
+        };
+        match spans.last_mut() {
+            Some(last) if last.2 == all && last.1 == lo => last.1 = hi,
+            _ => spans.push((lo, hi, all)),
+        }
+    }
+    spans.retain(|s| s.1 > s.0);
+    spans
+}
+
+#[cfg(test)]
+mod tests {
+    use super::unstable_spans;
+
+    #[test]
+    fn unstable_spans_reach_halfway_to_the_stable_neighbours() {
+        let pts = [(0.0, true), (0.1, true), (0.2, false), (0.3, false), (0.4, false)];
+        assert_eq!(unstable_spans(&pts), vec![(0.15000000000000002, 0.4, true)]);
+        // two curves: one turns unstable earlier
+        let two = [
+            (0.0, true),
+            (0.0, true),
+            (1.0, true),
+            (1.0, false),
+            (2.0, false),
+            (2.0, false),
+        ];
+        assert_eq!(
+            unstable_spans(&two),
+            vec![(0.5, 1.5, false), (1.5, 2.0, true)]
+        );
+        assert!(unstable_spans(&[(0.0, true), (1.0, true)]).is_empty());
+        // an unstable island in the middle
+        assert_eq!(
+            unstable_spans(&[(0.0, true), (1.0, false), (2.0, true)]),
+            vec![(0.5, 1.5, true)]
+        );
+    }
 }

@@ -1,0 +1,201 @@
+//! `report.html` of `avsim run`: the summary figures, the angle and tracking-error plots, the
+//! animation when there is one, the resolved scenario and the commands.
+
+use super::{
+    animation_block, commands_section, figure_blocks, fmt_opt, key_values, scenario_text,
+    shell_quote, Block, Cell, Invocation, Page, Section,
+};
+use crate::metrics::Summary;
+use crate::plot::Figure;
+use crate::scenario::{LatencySource, Scenario};
+use crate::SimError;
+use std::path::{Path, PathBuf};
+
+fn name_of<T: serde::Serialize>(v: &T) -> String {
+    serde_json::to_value(v)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// The page of a run in `dir`; `figures` are the plots the run drew (none when
+/// `log.plots = false`).
+pub fn page(
+    dir: &Path,
+    scenario: &Scenario,
+    summary: &Summary,
+    figures: &[Figure],
+    inv: &Invocation,
+) -> Page {
+    let s = summary;
+    let verdict = name_of(&s.stability.verdict);
+    let mut rows = vec![
+        ("scenario", Cell::text(&scenario.name)),
+        ("camera model", Cell::text(name_of(&scenario.camera.model))),
+        (
+            "stable (verdict)",
+            Cell::verdict(
+                format!("{} ({verdict})", if s.stable { "yes" } else { "no" }),
+                s.stable,
+            ),
+        ),
+        (
+            "envelope growth rate",
+            Cell::num(format!("{:+.4} 1/s", s.stability.growth_rate_per_s)),
+        ),
+        ("RMS tracking error", Cell::num(format!("{:.4} deg", s.rms_error_deg))),
+        ("max tracking error", Cell::num(format!("{:.4} deg", s.max_error_deg))),
+        ("final tracking error", Cell::num(format!("{:.4} deg", s.final_error_deg))),
+        (
+            "overshoot",
+            Cell::num(format!("{} ({} axis)", fmt_opt(s.overshoot_pct, 2, "%"), s.step_axis)),
+        ),
+        ("settling time (2 %)", Cell::num(fmt_opt(s.settling_time_s, 3, "s"))),
+        ("frames", Cell::num(s.frames.to_string())),
+        ("frames dropped (worker busy)", Cell::num(s.frames_dropped.to_string())),
+        ("frames without the target", Cell::num(s.frames_lost.to_string())),
+        (
+            "first measurement arrives",
+            Cell::num(fmt_opt(s.first_measurement_s, 3, "s")),
+        ),
+        ("simulated time", Cell::num(format!("{:.3} s", s.simulated_s))),
+    ];
+    if let Some(l) = &s.latency {
+        rows.push((
+            "latency p50 / p99 / max",
+            Cell::num(format!(
+                "{:.4} / {:.4} / {:.4} s",
+                l.p50_s, l.p99_s, l.max_s
+            )),
+        ));
+    }
+    if let Some(l) = &s.processing {
+        rows.push((
+            "pipeline time p50 / p99",
+            Cell::num(format!("{:.4} / {:.4} s", l.p50_s, l.p99_s)),
+        ));
+    }
+    if let Some(t) = s.diverged_at_s {
+        rows.push(("diverged at", Cell::verdict(format!("{t:.3} s"), false)));
+    }
+    rows.push(("scenario hash", Cell::text(&scenario.hash)));
+
+    let mut sections = vec![Section {
+        id: "summary".into(),
+        heading: "Summary".into(),
+        blocks: vec![
+            Block::Table(key_values(None, rows)),
+            Block::Text(
+                "Errors are the true angle between the gaze and the object over the whole \
+                 run; the verdict is judged on the second half of the time after the first \
+                 measurement arrived (README, Stability verdict)."
+                    .into(),
+            ),
+        ],
+    }];
+
+    let captions: Vec<(String, &Figure)> = figures
+        .iter()
+        .map(|f| {
+            let c = if f.svg_path.ends_with("angles.svg") {
+                "Head angles against the target's true bearings, pan and tilt."
+            } else if f.svg_path.ends_with("tracking_error.svg") {
+                "Tracking error: the true angle between the gaze and the target."
+            } else {
+                ""
+            };
+            (c.to_string(), f)
+        })
+        .collect();
+    sections.push(Section {
+        id: "plots".into(),
+        heading: "Plots".into(),
+        blocks: if figures.is_empty() {
+            vec![Block::Text(
+                "No plots: the scenario sets [log] plots = false.".into(),
+            )]
+        } else {
+            figure_blocks(&captions)
+        },
+    });
+    if let Some(b) = animation_block(dir) {
+        sections.push(Section {
+            id: "animation".into(),
+            heading: "Animation".into(),
+            blocks: vec![b],
+        });
+    }
+    sections.push(Section {
+        id: "scenario".into(),
+        heading: "Scenario".into(),
+        blocks: vec![
+            Block::Text(format!(
+                "From {}, with the --set overrides applied and every default filled in.",
+                scenario.source_path.display()
+            )),
+            Block::Details {
+                summary: "resolved scenario (TOML)".into(),
+                body: vec![Block::Code(scenario_text(&scenario.resolved))],
+            },
+        ],
+    });
+    sections.push(Section {
+        id: "files".into(),
+        heading: "Files".into(),
+        blocks: vec![Block::List(files(dir, scenario, figures))],
+    });
+    let mut extra = Vec::new();
+    if matches!(scenario.latency.source, LatencySource::Measured) {
+        if let Some(cmd) = inv.shell_in_dir() {
+            let frames = dir.join("frames.csv");
+            extra.push((
+                "The latency was measured, so a rerun differs; this replays this run bit for \
+                 bit from its frames.csv:"
+                    .to_string(),
+                format!(
+                    "{cmd} --set latency.kind=trace --set {}",
+                    shell_quote(&format!("latency.path={}", frames.display()))
+                ),
+            ));
+        }
+    }
+    sections.push(commands_section(inv, extra));
+    Page {
+        title: format!("avsim run: {}", scenario.name),
+        subtitle: format!(
+            "{} s simulated, {} frames, {}",
+            s.simulated_s,
+            s.frames,
+            if s.stable { "stable" } else { "not stable" }
+        ),
+        sections,
+    }
+}
+
+fn files(dir: &Path, scenario: &Scenario, figures: &[Figure]) -> Vec<String> {
+    let mut v = vec![
+        "timeseries.csv: one row per logged physics step".to_string(),
+        "frames.csv: one row per camera frame (the latency record a trace replays)".into(),
+        "summary.json: the summary figures and the resolved scenario".into(),
+    ];
+    if dir.join("stages.csv").exists() && scenario.camera.model != crate::scenario::CameraModelKind::Ideal {
+        v.push("stages.csv: time of each pipeline stage per frame".into());
+    }
+    for f in figures {
+        let name = |p: &Path| p.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        v.push(format!("{}, {}: {}", name(&f.png), name(&f.svg_path), f.title));
+    }
+    v
+}
+
+/// Writes `dir/report.html` of a run; `command` is what [`Invocation::into_args`] stored.
+pub fn write(
+    dir: &Path,
+    scenario: &Scenario,
+    summary: &Summary,
+    figures: &[Figure],
+    command: &[String],
+) -> Result<PathBuf, SimError> {
+    let inv = Invocation::from_stored(command);
+    super::write(dir, &page(dir, scenario, summary, figures, &inv))
+}
