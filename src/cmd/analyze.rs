@@ -57,7 +57,15 @@ pub fn main(args: Args) -> Result<(), Failure> {
     let report = analyze(&scenario, &opts).map_err(failure)?;
     let mut written = Vec::new();
     if let Some(dir) = &args.out {
-        written = sim::analysis::files::write_outputs(&report, dir)?;
+        let (files, figures) = sim::analysis::files::write_outputs_with_figures(&report, dir)?;
+        written = files;
+        written.push(sim::report::analyze::write(
+            dir,
+            &report,
+            &scenario,
+            &figures,
+            &super::invocation(),
+        )?);
     }
     let text = if args.json {
         serde_json::to_string_pretty(&report)? + "\n"

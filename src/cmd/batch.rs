@@ -82,9 +82,11 @@ pub fn shard(text: Option<&str>) -> Result<Shard, sim::batch::BatchError> {
 
 pub fn main(args: Args) -> Result<(), Failure> {
     let shard = shard(args.shard.as_deref())?;
+    let source = ScenarioSource::read(&args.scenario.scenario)?;
+    let set = args.scenario.overrides()?;
     let spec = BatchSpec {
-        source: ScenarioSource::read(&args.scenario.scenario)?,
-        set: args.scenario.overrides()?,
+        source: source.clone(),
+        set: set.clone(),
         runs: args.runs,
         shard,
         threads: args.threads,
@@ -93,6 +95,18 @@ pub fn main(args: Args) -> Result<(), Failure> {
     };
     let bar = Bar::new("batch");
     let r = batch::run(spec, &bar)?;
+    let resolved = source
+        .build(&set)
+        .ok()
+        .map(|s| sim::report::scenario_text(&s.resolved));
+    sim::report::batch::write(
+        &args.out,
+        &r.manifest,
+        &r.summary,
+        resolved.as_deref(),
+        r.figures.first(),
+        &super::invocation(),
+    )?;
     let mut out = std::io::stdout().lock();
     if args.json {
         let text = serde_json::to_string_pretty(&r.summary)?;

@@ -65,6 +65,28 @@ pub fn summary_lines(s: &serde_json::Value) -> Vec<String> {
 
 pub fn main(args: Args) -> Result<(), Failure> {
     let r = sim::batch::merge::merge(&args.dirs, &args.out, !args.no_plots)?;
+    // the scenario as the shards ran it, if its file is still there
+    let resolved = sim::scenario::ScenarioSource::read(&r.manifest.scenario_path)
+        .ok()
+        .and_then(|src| {
+            let set = r
+                .manifest
+                .set
+                .iter()
+                .map(|s| s.parse())
+                .collect::<Result<Vec<sim::scenario::Override>, _>>()
+                .ok()?;
+            src.build(&set).ok()
+        })
+        .map(|s| sim::report::scenario_text(&s.resolved));
+    sim::report::batch::write(
+        &args.out,
+        &r.manifest,
+        &r.summary,
+        resolved.as_deref(),
+        r.figures.first(),
+        &super::invocation(),
+    )?;
     let mut out = std::io::stdout().lock();
     if args.json {
         let text = serde_json::to_string_pretty(&r.summary)?;

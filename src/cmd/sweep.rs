@@ -95,7 +95,22 @@ pub fn main(args: Args) -> Result<(), Failure> {
         budget_from: args.budget.clone(),
     };
     let result = sweep::run(&spec)?;
-    report::write(&args.out, &result)?;
+    let figure = report::write(&args.out, &result)?;
+    let resolved: Vec<String> = spec
+        .sources
+        .iter()
+        .map(|s| match s.build(&spec.set) {
+            Ok(sc) => sim::report::scenario_text(&sc.resolved),
+            Err(e) => format!("(not resolved: {e})"),
+        })
+        .collect();
+    sim::report::sweep::write(
+        &args.out,
+        &result,
+        &resolved,
+        figure.as_ref(),
+        &super::invocation(),
+    )?;
     let mut out = std::io::stdout().lock();
     if args.json {
         let text = serde_json::to_string_pretty(&report::json(&result))?;
