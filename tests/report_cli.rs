@@ -18,14 +18,25 @@ fn sel(s: &str) -> Selector {
 fn check_page(dir: &Path, sections: &[&str], min_figures: usize) -> Html {
     let path = dir.join("report.html");
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path:?}: {e}"));
-    assert!(text.starts_with("<!DOCTYPE html>"), "{path:?} has no doctype");
+    assert!(
+        text.starts_with("<!DOCTYPE html>"),
+        "{path:?} has no doctype"
+    );
     let doc = Html::parse_document(&text);
     assert!(
         doc.errors.is_empty(),
         "{path:?}: HTML5 parse errors {:?}",
         doc.errors
     );
-    for tag in ["script", "link", "iframe", "object", "embed", "base", "img[src^='http']"] {
+    for tag in [
+        "script",
+        "link",
+        "iframe",
+        "object",
+        "embed",
+        "base",
+        "img[src^='http']",
+    ] {
         assert_eq!(doc.select(&sel(tag)).count(), 0, "{path:?} has <{tag}>");
     }
     let mut refs = 0;
@@ -80,7 +91,10 @@ fn check_page(dir: &Path, sections: &[&str], min_figures: usize) -> Html {
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
         if p.extension().is_some_and(|x| x == "png") {
-            assert!(p.with_extension("svg").is_file(), "{p:?} has no SVG beside it");
+            assert!(
+                p.with_extension("svg").is_file(),
+                "{p:?} has no SVG beside it"
+            );
         }
     }
     doc
@@ -110,7 +124,11 @@ fn run_report_shows_the_summary_plots_scenario_and_the_command_re_quoted() {
         "--set",
         "name=step <b>&amp; 'quoted'",
     ]);
-    let doc = check_page(&dir, &["summary", "plots", "scenario", "files", "reproduce"], 2);
+    let doc = check_page(
+        &dir,
+        &["summary", "plots", "scenario", "files", "reproduce"],
+        2,
+    );
     // what the page shows is text, escaped: no <b> element, the name as given
     assert_eq!(doc.select(&sel("body b")).count(), 0);
     let h1: String = doc.select(&sel("h1")).next().unwrap().text().collect();
@@ -130,12 +148,19 @@ fn run_report_shows_the_summary_plots_scenario_and_the_command_re_quoted() {
         .text()
         .collect();
     assert!(details.contains("duration_s = 30"), "{details}");
-    assert!(doc.select(&sel("section#scenario details[open]")).next().is_none());
+    assert!(doc
+        .select(&sel("section#scenario details[open]"))
+        .next()
+        .is_none());
     // the summary figures agree with summary.json
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap())
-            .unwrap();
-    let table: String = doc.select(&sel("section#summary table")).next().unwrap().text().collect();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let table: String = doc
+        .select(&sel("section#summary table"))
+        .next()
+        .unwrap()
+        .text()
+        .collect();
     let rms = format!("{:.4} deg", summary["rms_error_deg"].as_f64().unwrap());
     assert!(table.contains(&rms), "{rms} not in {table}");
     // no plots asked for: the page says so and has none
@@ -170,7 +195,12 @@ fn analyze_report_has_bode_step_and_zoom_kp() {
         &["summary", "zoom-kp", "plots", "scenario", "reproduce"],
         4,
     );
-    let text: String = doc.select(&sel("section#summary")).next().unwrap().text().collect();
+    let text: String = doc
+        .select(&sel("section#summary"))
+        .next()
+        .unwrap()
+        .text()
+        .collect();
     // the paper's margins at 0.1 s and 0.6 s, and the exact delay margin
     for want in ["27.81", "88.29", "3.74", "38.67", "0.9897 s"] {
         assert!(text.contains(want), "{want} not in the summary");
@@ -181,7 +211,10 @@ fn analyze_report_has_bode_step_and_zoom_kp() {
         .find(|f| f.text().any(|t| t.contains("bode_tau0.6.svg")))
         .expect("the Bode figure at 0.6 s");
     let legend: String = bode.text().collect();
-    assert!(legend.contains("PM 38.7 deg") && legend.contains("GM 3.74 dB"), "{legend}");
+    assert!(
+        legend.contains("PM 38.7 deg") && legend.contains("GM 3.74 dB"),
+        "{legend}"
+    );
     assert!(doc.select(&sel("section#zoom-kp tbody tr")).count() >= 4);
     assert!(reproduce(&doc).contains("avsim analyze scenarios/paper_step.toml --delay 0.1"));
 }
@@ -202,7 +235,12 @@ fn sweep_report_shades_the_unstable_points_and_marks_the_limits() {
         &["summary", "plots", "points", "scenario", "reproduce"],
         1,
     );
-    let fig: String = doc.select(&sel("section#plots figure")).next().unwrap().text().collect();
+    let fig: String = doc
+        .select(&sel("section#plots figure"))
+        .next()
+        .unwrap()
+        .text()
+        .collect();
     for want in [
         "continuous margin 0.990 s",
         "sampled margin 0.970 s",
@@ -235,10 +273,20 @@ fn batch_report_has_intervals_and_histograms() {
         dir.to_str().unwrap(),
     ]);
     let doc = check_page(&dir, &["summary", "plots", "scenario", "reproduce"], 1);
-    let summary: String = doc.select(&sel("section#summary")).next().unwrap().text().collect();
+    let summary: String = doc
+        .select(&sel("section#summary"))
+        .next()
+        .unwrap()
+        .text()
+        .collect();
     assert!(summary.contains("Wilson 95 % interval"));
     assert!(summary.contains("95 % CI of the mean"));
-    let fig: String = doc.select(&sel("section#plots figure")).next().unwrap().text().collect();
+    let fig: String = doc
+        .select(&sel("section#plots figure"))
+        .next()
+        .unwrap()
+        .text()
+        .collect();
     assert!(fig.contains("95 % CI of the mean ["), "{fig}");
     assert!(fig.contains("runs [count]"));
     assert!(reproduce(&doc).contains("avsim batch tests/fixtures/batch_small.toml --runs 8"));

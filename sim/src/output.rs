@@ -221,7 +221,11 @@ pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<Vec<Figure>, SimErro
                 y_label: "angle [deg]",
                 log_x: false,
                 series: vec![
-                    series("target bearing", &tr.target_pan_rad, Quantity::Target.color()),
+                    series(
+                        "target bearing",
+                        &tr.target_pan_rad,
+                        Quantity::Target.color(),
+                    ),
                     series("head pan", &tr.pan_rad, Quantity::Response.color()),
                 ],
                 markers: vec![],
@@ -233,7 +237,11 @@ pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<Vec<Figure>, SimErro
                 y_label: "angle [deg]",
                 log_x: false,
                 series: vec![
-                    series("target bearing", &tr.target_tilt_rad, Quantity::Target.color()),
+                    series(
+                        "target bearing",
+                        &tr.target_tilt_rad,
+                        Quantity::Target.color(),
+                    ),
                     series("head tilt", &tr.tilt_rad, Quantity::Response.color()),
                 ],
                 markers: vec![],

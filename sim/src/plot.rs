@@ -449,8 +449,11 @@ fn draw_legend<DB: DrawingBackend>(
             Sample::Dashed(c) => {
                 for k in 0..3 {
                     let a = x + k * 10;
-                    area.draw(&PathElement::new([(a, mid), (a + 6, mid)], c.stroke_width(2)))
-                        .map_err(|e| err(&e))?;
+                    area.draw(&PathElement::new(
+                        [(a, mid), (a + 6, mid)],
+                        c.stroke_width(2),
+                    ))
+                    .map_err(|e| err(&e))?;
                 }
             }
             Sample::Swatch(c, o) => area
@@ -523,7 +526,9 @@ pub fn draw(
         png: path.to_path_buf(),
         svg_path,
         svg: text,
-        title: panels.first().map_or(String::new(), |p| p.title.to_string()),
+        title: panels
+            .first()
+            .map_or(String::new(), |p| p.title.to_string()),
     })
 }
 
@@ -570,7 +575,9 @@ mod figure_tests {
             log_x: false,
             series: vec![Series {
                 label: &labels[0],
-                points: (0..50).map(|i| (i as f64 * 0.1, (i as f64 * 0.3).sin())).collect(),
+                points: (0..50)
+                    .map(|i| (i as f64 * 0.1, (i as f64 * 0.3).sin()))
+                    .collect(),
                 color: Quantity::Response.color(),
             }],
             markers: vec![Marker {
@@ -608,13 +615,20 @@ mod figure_tests {
 
     #[test]
     fn legend_entries_sit_right_of_the_plotting_area_once_each() {
-        let labels = ["head pan".to_string(), "margin 2.5 s".into(), "unstable".into()];
+        let labels = [
+            "head pan".to_string(),
+            "margin 2.5 s".into(),
+            "unstable".into(),
+        ];
         let width = 600;
         let text = svg(&[panel(&labels)], width, 300).unwrap();
         assert!(text.starts_with("<svg"), "{}", &text[..40]);
         for l in &labels {
             let x = text_x(&text, l).unwrap_or_else(|| panic!("{l} not in the SVG"));
-            assert!(x >= width as f64, "legend entry {l} at x = {x}, inside the chart");
+            assert!(
+                x >= width as f64,
+                "legend entry {l} at x = {x}, inside the chart"
+            );
             assert_eq!(text.matches(&format!(">\n{l}\n</text>")).count(), 1, "{l}");
         }
         // the shading is drawn (two bands), filled with the unstable colour
@@ -665,6 +679,9 @@ mod figure_tests {
         assert_eq!(key_axis_label("axes.pan.kc"), "axes.pan.kc [1]");
         assert_eq!(key_axis_label("object.radius_m"), "object.radius_m [m]");
         assert_eq!(key_axis_label("camera.fps_hz"), "camera.fps_hz [Hz]");
-        assert_eq!(key_axis_label("axes.pan.rate_deg_s"), "axes.pan.rate_deg_s [deg/s]");
+        assert_eq!(
+            key_axis_label("axes.pan.rate_deg_s"),
+            "axes.pan.rate_deg_s [deg/s]"
+        );
     }
 }

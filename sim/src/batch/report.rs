@@ -159,11 +159,7 @@ pub fn write(
     .collect();
     for (k, xs) in drawn_values(entries).into_iter().take(6) {
         if !xs.is_empty() {
-            data.push((
-                k.clone(),
-                format!("drawn {}", plot::key_axis_label(k)),
-                xs,
-            ));
+            data.push((k.clone(), format!("drawn {}", plot::key_axis_label(k)), xs));
         }
     }
     let titles: Vec<String> = data

@@ -3,8 +3,8 @@
 //! with the crossovers marked, the step responses, the scenario and the commands.
 
 use super::{
-    commands_section, figure_blocks, fmt_opt, key_values, scenario_text, Block, Cell,
-    Invocation, Page, Section, Table,
+    commands_section, figure_blocks, fmt_opt, key_values, scenario_text, Block, Cell, Invocation,
+    Page, Section, Table,
 };
 use crate::analysis::report::AnalysisReport;
 use crate::plot::Figure;
@@ -38,8 +38,7 @@ fn caption(f: &Figure) -> String {
     } else if name == "step.svg" {
         "Closed-loop unit-step responses with the exact delay, one per analysed delay.".into()
     } else if name == "zoom_kp.svg" {
-        "Gain margin and largest total delay for stability against zoom, one curve per kp."
-            .into()
+        "Gain margin and largest total delay for stability against zoom, one curve per kp.".into()
     } else {
         f.title.clone()
     }
@@ -68,7 +67,10 @@ pub fn page(
                 "open loop G0(s) numerator (descending powers)",
                 Cell::text(coeffs(&r.open_loop_num)),
             ),
-            ("open loop G0(s) denominator", Cell::text(coeffs(&r.open_loop_den))),
+            (
+                "open loop G0(s) denominator",
+                Cell::text(coeffs(&r.open_loop_den)),
+            ),
             (
                 "delay margin (exact delay, continuous)",
                 Cell::num(format!(
@@ -127,8 +129,7 @@ pub fn page(
                     Cell::num(o(p.gain_crossover_rad_s, 4)),
                     Cell::num(o(p.delay_margin_s, 4)),
                     Cell::yes_no(p.stable),
-                    p.sampled_stable
-                        .map_or(Cell::text("-"), Cell::yes_no),
+                    p.sampled_stable.map_or(Cell::text("-"), Cell::yes_no),
                     Cell::num(o(p.pade.gain_margin_db, 2)),
                     Cell::num(o(p.pade.phase_margin_deg, 2)),
                 ]

@@ -61,7 +61,10 @@ pub enum Block {
     /// Preformatted text (a scenario, a command).
     Code(String),
     /// A collapsible block: `<details>` with a summary line, closed by default.
-    Details { summary: String, body: Vec<Block> },
+    Details {
+        summary: String,
+        body: Vec<Block>,
+    },
     /// An embedded image (`data:` URI), e.g. the animation.
     Image {
         alt: String,
@@ -302,14 +305,12 @@ pub fn commands_section(inv: &Invocation, extra: Vec<(String, String)>) -> Secti
     match inv.shell_in_dir() {
         Some(cmd) => {
             blocks.push(Block::Text(
-                "The command that made this result (arguments re-quoted for a POSIX shell):"
-                    .into(),
+                "The command that made this result (arguments re-quoted for a POSIX shell):".into(),
             ));
             blocks.push(Block::Code(cmd));
         }
         None => blocks.push(Block::Text(
-            "The command line was not recorded (the result was made through the library)."
-                .into(),
+            "The command line was not recorded (the result was made through the library).".into(),
         )),
     }
     for (what, cmd) in extra {
@@ -335,10 +336,12 @@ pub fn scenario_text<T: serde::Serialize>(value: &T) -> String {
 pub fn figure_blocks(figures: &[(String, &Figure)]) -> Vec<Block> {
     figures
         .iter()
-        .map(|(caption, f)| match FigureBlock::from_figure(caption.clone(), f) {
-            Ok(b) => Block::Figure(b),
-            Err(e) => Block::Text(format!("{}: not shown ({e})", f.svg_path.display())),
-        })
+        .map(
+            |(caption, f)| match FigureBlock::from_figure(caption.clone(), f) {
+                Ok(b) => Block::Figure(b),
+                Err(e) => Block::Text(format!("{}: not shown ({e})", f.svg_path.display())),
+            },
+        )
         .collect()
 }
 
@@ -594,14 +597,26 @@ mod tests {
     #[test]
     fn shell_quoting_round_trips_through_a_posix_shell_s_rules() {
         assert_eq!(shell_quote("scenarios/a.toml"), "scenarios/a.toml");
-        assert_eq!(shell_quote("latency.tau_s=0:1.2:0.05"), "latency.tau_s=0:1.2:0.05");
-        assert_eq!(shell_quote("head.position_m=[0,0,1.5]"), "'head.position_m=[0,0,1.5]'");
+        assert_eq!(
+            shell_quote("latency.tau_s=0:1.2:0.05"),
+            "latency.tau_s=0:1.2:0.05"
+        );
+        assert_eq!(
+            shell_quote("head.position_m=[0,0,1.5]"),
+            "'head.position_m=[0,0,1.5]'"
+        );
         assert_eq!(shell_quote("it's"), "'it'\\''s'");
         assert_eq!(shell_quote(""), "''");
         assert_eq!(shell_quote("a b"), "'a b'");
         let inv = Invocation::from_argv(
-            ["/x/target/release/avsim", "run", "my file.toml", "--set", "name=a;b"]
-                .map(String::from),
+            [
+                "/x/target/release/avsim",
+                "run",
+                "my file.toml",
+                "--set",
+                "name=a;b",
+            ]
+            .map(String::from),
             Some(PathBuf::from("/work/dir")),
         );
         assert_eq!(

@@ -43,22 +43,47 @@ pub fn page(
             "envelope growth rate",
             Cell::num(format!("{:+.4} 1/s", s.stability.growth_rate_per_s)),
         ),
-        ("RMS tracking error", Cell::num(format!("{:.4} deg", s.rms_error_deg))),
-        ("max tracking error", Cell::num(format!("{:.4} deg", s.max_error_deg))),
-        ("final tracking error", Cell::num(format!("{:.4} deg", s.final_error_deg))),
+        (
+            "RMS tracking error",
+            Cell::num(format!("{:.4} deg", s.rms_error_deg)),
+        ),
+        (
+            "max tracking error",
+            Cell::num(format!("{:.4} deg", s.max_error_deg)),
+        ),
+        (
+            "final tracking error",
+            Cell::num(format!("{:.4} deg", s.final_error_deg)),
+        ),
         (
             "overshoot",
-            Cell::num(format!("{} ({} axis)", fmt_opt(s.overshoot_pct, 2, "%"), s.step_axis)),
+            Cell::num(format!(
+                "{} ({} axis)",
+                fmt_opt(s.overshoot_pct, 2, "%"),
+                s.step_axis
+            )),
         ),
-        ("settling time (2 %)", Cell::num(fmt_opt(s.settling_time_s, 3, "s"))),
+        (
+            "settling time (2 %)",
+            Cell::num(fmt_opt(s.settling_time_s, 3, "s")),
+        ),
         ("frames", Cell::num(s.frames.to_string())),
-        ("frames dropped (worker busy)", Cell::num(s.frames_dropped.to_string())),
-        ("frames without the target", Cell::num(s.frames_lost.to_string())),
+        (
+            "frames dropped (worker busy)",
+            Cell::num(s.frames_dropped.to_string()),
+        ),
+        (
+            "frames without the target",
+            Cell::num(s.frames_lost.to_string()),
+        ),
         (
             "first measurement arrives",
             Cell::num(fmt_opt(s.first_measurement_s, 3, "s")),
         ),
-        ("simulated time", Cell::num(format!("{:.3} s", s.simulated_s))),
+        (
+            "simulated time",
+            Cell::num(format!("{:.3} s", s.simulated_s)),
+        ),
     ];
     if let Some(l) = &s.latency {
         rows.push((
@@ -178,12 +203,22 @@ fn files(dir: &Path, scenario: &Scenario, figures: &[Figure]) -> Vec<String> {
         "frames.csv: one row per camera frame (the latency record a trace replays)".into(),
         "summary.json: the summary figures and the resolved scenario".into(),
     ];
-    if dir.join("stages.csv").exists() && scenario.camera.model != crate::scenario::CameraModelKind::Ideal {
+    if dir.join("stages.csv").exists()
+        && scenario.camera.model != crate::scenario::CameraModelKind::Ideal
+    {
         v.push("stages.csv: time of each pipeline stage per frame".into());
     }
     for f in figures {
-        let name = |p: &Path| p.file_name().map_or(String::new(), |n| n.to_string_lossy().into_owned());
-        v.push(format!("{}, {}: {}", name(&f.png), name(&f.svg_path), f.title));
+        let name = |p: &Path| {
+            p.file_name()
+                .map_or(String::new(), |n| n.to_string_lossy().into_owned())
+        };
+        v.push(format!(
+            "{}, {}: {}",
+            name(&f.png),
+            name(&f.svg_path),
+            f.title
+        ));
     }
     v
 }

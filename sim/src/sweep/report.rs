@@ -9,8 +9,8 @@
 use super::{vary, SweepError, SweepResult, LATENCY_KEY};
 use crate::output::write_json;
 use crate::plot::{self, family, Band, Figure, Marker, Panel, Quantity, Series};
-use plotters::style::RGBColor;
 use crate::point::METRIC_NAMES;
+use plotters::style::RGBColor;
 use serde_json::{json, Value as Json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -326,11 +326,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
         spans
             .iter()
             .map(|(x0, x1, all)| Band {
-                label: if *all {
-                    UNSTABLE_ALL
-                } else {
-                    UNSTABLE_SOME
-                },
+                label: if *all { UNSTABLE_ALL } else { UNSTABLE_SOME },
                 x0: *x0,
                 x1: *x1,
                 color: Quantity::Unstable.color(),
@@ -481,7 +477,13 @@ mod tests {
 
     #[test]
     fn unstable_spans_reach_halfway_to_the_stable_neighbours() {
-        let pts = [(0.0, true), (0.1, true), (0.2, false), (0.3, false), (0.4, false)];
+        let pts = [
+            (0.0, true),
+            (0.1, true),
+            (0.2, false),
+            (0.3, false),
+            (0.4, false),
+        ];
         assert_eq!(unstable_spans(&pts), vec![(0.15000000000000002, 0.4, true)]);
         // two curves: one turns unstable earlier
         let two = [
