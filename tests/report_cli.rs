@@ -163,6 +163,17 @@ fn run_report_shows_the_summary_plots_scenario_and_the_command_re_quoted() {
         .collect();
     let rms = format!("{:.4} deg", summary["rms_error_deg"].as_f64().unwrap());
     assert!(table.contains(&rms), "{rms} not in {table}");
+    // the same command again gives the same page, byte for byte
+    let first = std::fs::read(dir.join("report.html")).unwrap();
+    ok(&[
+        "run",
+        "scenarios/paper_step.toml",
+        "--out",
+        d,
+        "--set",
+        "name=step <b>&amp; 'quoted'",
+    ]);
+    assert!(std::fs::read(dir.join("report.html")).unwrap() == first);
     // no plots asked for: the page says so and has none
     let bare = out_dir("report_run_no_plots");
     ok(&[

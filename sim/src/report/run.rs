@@ -119,19 +119,7 @@ pub fn page(
         ],
     }];
 
-    let captions: Vec<(String, &Figure)> = figures
-        .iter()
-        .map(|f| {
-            let c = if f.svg_path.ends_with("angles.svg") {
-                "Head angles against the target's true bearings, pan and tilt."
-            } else if f.svg_path.ends_with("tracking_error.svg") {
-                "Tracking error: the true angle between the gaze and the target."
-            } else {
-                ""
-            };
-            (c.to_string(), f)
-        })
-        .collect();
+    let captions: Vec<(String, &Figure)> = figures.iter().map(|f| (caption(f), f)).collect();
     sections.push(Section {
         id: "plots".into(),
         heading: "Plots".into(),
@@ -197,6 +185,16 @@ pub fn page(
     }
 }
 
+fn caption(f: &Figure) -> String {
+    if f.svg_path.ends_with("angles.svg") {
+        "Head angles against the target's true bearings, pan and tilt.".into()
+    } else if f.svg_path.ends_with("tracking_error.svg") {
+        "Tracking error: the true angle between the gaze and the target.".into()
+    } else {
+        f.title.clone()
+    }
+}
+
 fn files(dir: &Path, scenario: &Scenario, figures: &[Figure]) -> Vec<String> {
     let mut v = vec![
         "timeseries.csv: one row per logged physics step".to_string(),
@@ -217,7 +215,7 @@ fn files(dir: &Path, scenario: &Scenario, figures: &[Figure]) -> Vec<String> {
             "{}, {}: {}",
             name(&f.png),
             name(&f.svg_path),
-            f.title
+            caption(f)
         ));
     }
     v
