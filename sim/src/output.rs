@@ -92,7 +92,7 @@ impl RunWriter {
         self
     }
 
-    /// Flushes the CSVs and writes `summary.json` and the plots.
+    /// Flushes the CSVs and writes `summary.json`, the plots and `report.html`.
     pub fn finish(
         mut self,
         scenario: &Scenario,
