@@ -48,6 +48,13 @@ pub struct Failure {
     pub error: anyhow::Error,
 }
 
+impl Failure {
+    /// A run-time failure (exit code 1).
+    pub fn runtime(error: anyhow::Error) -> Self {
+        Failure { code: 1, error }
+    }
+}
+
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
         let error = e.into();

@@ -193,7 +193,7 @@ fn bad_input_gets_exit_code_2_and_names_file_line_and_key() {
     );
     expect_set_error(
         "outer.law=fast",
-        &["outer.law", "unknown variant `fast`", "look_at"],
+        &["outer.law", "unknown law `fast`", "look_at"],
     );
     expect_set_error("nonsense", &["--set nonsense", "dotted.key=value"]);
 }

@@ -138,12 +138,19 @@ impl AxisModel {
     pub fn step(&mut self, setpoint: f64, dt: f64) {
         let s = self.state;
         let k1 = self.derivative(&s, setpoint);
-        let k2 = self.derivative(&s.add_scaled(&k1.d, 0.5 * dt), setpoint);
-        let k3 = self.derivative(&s.add_scaled(&k2.d, 0.5 * dt), setpoint);
-        let k4 = self.derivative(&s.add_scaled(&k3.d, dt), setpoint);
         let mut next = s;
-        for (k, w) in [(&k1.d, 1.0), (&k2.d, 2.0), (&k3.d, 2.0), (&k4.d, 1.0)] {
-            next = next.add_scaled(k, w * dt / 6.0);
+        if k1.d == AxisState::default() {
+            // At rest on its setpoint: every RK4 stage sees the same state, nothing moves
+            // (the common case of an axis the outer loop leaves alone, e.g. zoom off).
+            self.saturated = k1.saturated;
+        } else {
+            let k2 = self.derivative(&s.add_scaled(&k1.d, 0.5 * dt), setpoint);
+            let k3 = self.derivative(&s.add_scaled(&k2.d, 0.5 * dt), setpoint);
+            let k4 = self.derivative(&s.add_scaled(&k3.d, dt), setpoint);
+            for (k, w) in [(&k1.d, 1.0), (&k2.d, 2.0), (&k3.d, 2.0), (&k4.d, 1.0)] {
+                next = next.add_scaled(k, w * dt / 6.0);
+            }
+            self.saturated = k1.saturated || k2.saturated || k3.saturated || k4.saturated;
         }
         let c = &self.config;
         next.position = next.position.clamp(c.min, c.max);
@@ -157,7 +164,6 @@ impl AxisModel {
                 next.motor_speed = 0.0;
             }
         }
-        self.saturated = k1.saturated || k2.saturated || k3.saturated || k4.saturated;
         self.state = next;
     }
 }

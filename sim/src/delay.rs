@@ -2,6 +2,8 @@
 //! worker that is either single (drops frames while busy) or pipelined.
 
 use crate::scenario::ProcessingKind;
+use crate::SimError;
+use std::collections::VecDeque;
 use vision::camera::HeadPose;
 use vision::measurement::Measurement;
 
@@ -22,15 +24,19 @@ pub struct InFlight {
 pub struct DelayLine {
     processing: ProcessingKind,
     busy_until_step: u64,
-    queue: Vec<InFlight>,
+    queue: VecDeque<InFlight>,
 }
+
+/// Most frames a delay line holds in flight (a latency of this many frame periods, pipelined):
+/// past it the run is refused rather than its memory growing with the latency.
+pub const MAX_IN_FLIGHT: usize = 1 << 16;
 
 impl DelayLine {
     pub fn new(processing: ProcessingKind) -> Self {
         Self {
             processing,
             busy_until_step: 0,
-            queue: Vec::new(),
+            queue: VecDeque::new(),
         }
     }
 
@@ -39,22 +45,39 @@ impl DelayLine {
         self.processing == ProcessingKind::SingleWorker && step < self.busy_until_step
     }
 
-    /// Queues a processed frame; a single worker stays busy until it arrives.
-    pub fn push(&mut self, item: InFlight) {
+    /// Queues a processed frame; a single worker stays busy until it arrives. A frame that
+    /// would arrive after `last_step` (the run's end) is not kept: it can never act.
+    pub fn push(&mut self, item: InFlight, last_step: u64) -> Result<(), SimError> {
         self.busy_until_step = self.busy_until_step.max(item.arrival_step);
+        if item.arrival_step > last_step {
+            return Ok(());
+        }
+        if self.queue.len() >= MAX_IN_FLIGHT {
+            return Err(SimError::Limit(format!(
+                "more than {MAX_IN_FLIGHT} frames in flight at once (frame {} has a latency of \
+                 {} s); lower the latency or the frame rate",
+                item.frame, item.latency_s
+            )));
+        }
         let key = (item.arrival_step, item.capture_step);
         let at = self
             .queue
             .partition_point(|q| (q.arrival_step, q.capture_step) <= key);
         self.queue.insert(at, item);
+        Ok(())
     }
 
     /// Removes and returns the next frame whose arrival step has come.
     pub fn pop_arrived(&mut self, step: u64) -> Option<InFlight> {
-        match self.queue.first() {
-            Some(q) if q.arrival_step <= step => Some(self.queue.remove(0)),
+        match self.queue.front() {
+            Some(q) if q.arrival_step <= step => self.queue.pop_front(),
             _ => None,
         }
+    }
+
+    /// Frames in flight, in arrival order.
+    pub fn in_flight(&self) -> impl Iterator<Item = &InFlight> {
+        self.queue.iter()
     }
 }
 
@@ -89,19 +112,19 @@ mod tests {
     #[test]
     fn single_worker_is_busy_until_arrival_and_pipelined_never() {
         let mut single = DelayLine::new(ProcessingKind::SingleWorker);
-        single.push(item(0, 100));
+        single.push(item(0, 100), u64::MAX).unwrap();
         assert!(single.busy(40) && single.busy(99) && !single.busy(100));
         let mut piped = DelayLine::new(ProcessingKind::Pipelined);
-        piped.push(item(0, 100));
+        piped.push(item(0, 100), u64::MAX).unwrap();
         assert!(!piped.busy(40));
     }
 
     #[test]
     fn frames_come_out_in_arrival_order() {
         let mut line = DelayLine::new(ProcessingKind::Pipelined);
-        line.push(item(0, 90));
-        line.push(item(40, 60));
-        line.push(item(80, 60));
+        line.push(item(0, 90), u64::MAX).unwrap();
+        line.push(item(40, 60), u64::MAX).unwrap();
+        line.push(item(80, 60), u64::MAX).unwrap();
         assert!(line.pop_arrived(59).is_none());
         let order: Vec<u64> = std::iter::from_fn(|| line.pop_arrived(90))
             .map(|i| i.capture_step)

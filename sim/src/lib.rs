@@ -4,17 +4,18 @@
 pub mod analysis;
 pub mod axis;
 pub mod batch;
+pub mod control;
 pub mod delay;
 pub mod engine;
 pub mod latency;
 pub mod metrics;
-pub mod outer;
 pub mod output;
 pub mod plot;
 pub mod point;
 pub mod render;
 pub mod rendered;
 pub mod scenario;
+pub mod snapshot;
 pub mod source;
 pub mod stability;
 pub mod sweep;
@@ -37,6 +38,12 @@ pub enum SimError {
     },
     #[error("{0}")]
     Config(String),
+    /// The outer law refused its parameters.
+    #[error("outer law: {0}")]
+    Law(String),
+    /// The run would exceed a documented bound (frames in flight, pose history).
+    #[error("{0}")]
+    Limit(String),
     #[error("vision: {0}")]
     Vision(String),
     #[error("{}", path.display())]
@@ -57,7 +64,11 @@ impl SimError {
     pub fn is_input_error(&self) -> bool {
         matches!(
             self,
-            SimError::Scenario(_) | SimError::Config(_) | SimError::Render(_)
+            SimError::Scenario(_)
+                | SimError::Config(_)
+                | SimError::Render(_)
+                | SimError::Law(_)
+                | SimError::Limit(_)
         )
     }
 }

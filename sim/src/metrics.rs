@@ -1,6 +1,7 @@
 //! Run metrics written to `summary.json`.
 
 use crate::analysis::step::step_info;
+use crate::engine::history::Sample;
 use crate::engine::RunOutcome;
 use crate::scenario::Scenario;
 use crate::stability::{judge, Verdict};
@@ -54,6 +55,7 @@ pub struct LatencyStats {
 }
 
 impl LatencyStats {
+    /// Quantiles of every value.
     pub fn of(values: &[f64]) -> Option<Self> {
         if values.is_empty() {
             return None;
@@ -66,6 +68,21 @@ impl LatencyStats {
             p50_s: q(0.5),
             p99_s: q(0.99),
             max_s: v[v.len() - 1],
+        })
+    }
+
+    /// Quantiles of a run's sample: exact while every value is kept, else the quantiles of
+    /// the evenly thinned values with the exact mean and maximum.
+    pub fn of_sample(sample: &Sample) -> Option<Self> {
+        let stats = Self::of(&sample.kept)?;
+        Some(if sample.is_exact() {
+            stats
+        } else {
+            Self {
+                mean_s: sample.sum / sample.count as f64,
+                max_s: sample.max,
+                ..stats
+            }
         })
     }
 }
@@ -97,11 +114,7 @@ pub struct Summary {
 
 pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
     let tr = &outcome.trace;
-    let err_deg: Vec<f64> = tr.gaze_error_rad.iter().map(|e| e.to_degrees()).collect();
-    let n = err_deg.len().max(1) as f64;
-    let rms_error_deg = (err_deg.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
-    let max_error_deg = err_deg.iter().copied().fold(0.0, f64::max);
-    let final_error_deg = err_deg.last().copied().unwrap_or(f64::NAN);
+    let errors = &outcome.errors;
     let start = outcome.frames.first_arrival_s.unwrap_or(0.0);
     let a = tr.t_s.partition_point(|t| *t < start);
     let moved =
@@ -118,9 +131,9 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
     });
     let stability = judge(outcome, &scenario.stability);
     Summary {
-        rms_error_deg,
-        max_error_deg,
-        final_error_deg,
+        rms_error_deg: errors.rms_deg(),
+        max_error_deg: errors.max_deg,
+        final_error_deg: errors.last_deg.unwrap_or(f64::NAN),
         step_axis,
         overshoot_pct: step.map(|s| s.overshoot_pct),
         settling_time_s: step.and_then(|s| s.settling_time_s),
@@ -131,8 +144,8 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         frames_lost: outcome.frames.lost,
         measurements_stale: outcome.frames.stale,
         first_measurement_s: outcome.frames.first_arrival_s,
-        latency: LatencyStats::of(&outcome.frames.latencies_s),
-        processing: LatencyStats::of(&outcome.frames.processing_s),
+        latency: LatencyStats::of_sample(&outcome.frames.latencies_s),
+        processing: LatencyStats::of_sample(&outcome.frames.processing_s),
         stable: stability.stable,
         stability,
         diverged_at_s: outcome.diverged_at_s,

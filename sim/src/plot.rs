@@ -2,6 +2,7 @@
 //! plotters and a font compiled into the binary (no system fonts needed).
 
 use crate::SimError;
+use image::ImageEncoder;
 use plotters::prelude::*;
 use std::path::Path;
 use std::sync::Once;
@@ -100,79 +101,90 @@ pub fn draw(
         message: e.to_string(),
     };
     let height = height_per_panel * panels.len().max(1) as u32;
-    let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(&e))?;
-    let areas = root.split_evenly((panels.len().max(1), 1));
-    for (panel, area) in panels.iter().zip(areas) {
-        let ((x0, x1), (y0, y1)) = bounds(panel);
-        let mut builder = ChartBuilder::on(&area);
-        builder
-            .caption(panel.title, ("sans-serif", 20))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70);
-        macro_rules! body {
-            ($chart:expr) => {{
-                let mut chart = $chart;
-                chart
-                    .configure_mesh()
-                    .x_desc(panel.x_label)
-                    .y_desc(panel.y_label)
-                    .label_style(("sans-serif", 14))
-                    .draw()
-                    .map_err(|e| err(&e))?;
-                for s in &panel.series {
-                    let pts = s
-                        .points
-                        .iter()
-                        .copied()
-                        .filter(|(x, y)| x.is_finite() && y.is_finite());
-                    let color = s.color;
+    // Drawn into memory and written by us, so that a write error reads as the OS says it.
+    let mut pixels = vec![0u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let areas = root.split_evenly((panels.len().max(1), 1));
+        for (panel, area) in panels.iter().zip(areas) {
+            let ((x0, x1), (y0, y1)) = bounds(panel);
+            let mut builder = ChartBuilder::on(&area);
+            builder
+                .caption(panel.title, ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(40)
+                .y_label_area_size(70);
+            macro_rules! body {
+                ($chart:expr) => {{
+                    let mut chart = $chart;
                     chart
-                        .draw_series(LineSeries::new(pts, color.stroke_width(2)))
-                        .map_err(|e| err(&e))?
-                        .label(s.label)
-                        .legend(move |(x, y)| {
-                            PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                        });
-                }
-                for m in &panel.markers {
-                    let color = m.color;
+                        .configure_mesh()
+                        .x_desc(panel.x_label)
+                        .y_desc(panel.y_label)
+                        .label_style(("sans-serif", 14))
+                        .draw()
+                        .map_err(|e| err(&e))?;
+                    for s in &panel.series {
+                        let pts = s
+                            .points
+                            .iter()
+                            .copied()
+                            .filter(|(x, y)| x.is_finite() && y.is_finite());
+                        let color = s.color;
+                        chart
+                            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                            .map_err(|e| err(&e))?
+                            .label(s.label)
+                            .legend(move |(x, y)| {
+                                PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                            });
+                    }
+                    for m in &panel.markers {
+                        let color = m.color;
+                        chart
+                            .draw_series(DashedLineSeries::new(
+                                [(m.x, y0), (m.x, y1)],
+                                6,
+                                4,
+                                color.stroke_width(2),
+                            ))
+                            .map_err(|e| err(&e))?
+                            .label(m.label)
+                            .legend(move |(x, y)| {
+                                PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
+                            });
+                    }
                     chart
-                        .draw_series(DashedLineSeries::new(
-                            [(m.x, y0), (m.x, y1)],
-                            6,
-                            4,
-                            color.stroke_width(2),
-                        ))
-                        .map_err(|e| err(&e))?
-                        .label(m.label)
-                        .legend(move |(x, y)| {
-                            PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
-                        });
-                }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK)
-                    .label_font(("sans-serif", 14))
-                    .draw()
-                    .map_err(|e| err(&e))?;
-            }};
+                        .configure_series_labels()
+                        .background_style(WHITE.mix(0.8))
+                        .border_style(BLACK)
+                        .label_font(("sans-serif", 14))
+                        .draw()
+                        .map_err(|e| err(&e))?;
+                }};
+            }
+            if panel.log_x {
+                let x0 = x0.max(1e-12);
+                body!(builder
+                    .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                    .map_err(|e| err(&e))?);
+            } else {
+                body!(builder
+                    .build_cartesian_2d(x0..x1, y0..y1)
+                    .map_err(|e| err(&e))?);
+            }
         }
-        if panel.log_x {
-            let x0 = x0.max(1e-12);
-            body!(builder
-                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-                .map_err(|e| err(&e))?);
-        } else {
-            body!(builder
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(|e| err(&e))?);
-        }
+        root.present().map_err(|e| err(&e))?;
     }
-    root.present().map_err(|e| err(&e))?;
-    Ok(())
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&pixels, width, height, image::ExtendedColorType::Rgb8)
+        .map_err(|e| err(&e))?;
+    std::fs::write(path, png).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 #[cfg(test)]

@@ -137,8 +137,7 @@ pub fn verdict_name(v: VerdictKind) -> &'static str {
 
 /// Runs a scenario to its end and summarizes it.
 pub fn evaluate(scenario: &Scenario) -> Result<PointOutcome, SimError> {
-    let mut source = crate::make_source(scenario)?;
-    let outcome = engine::run(scenario, source.as_mut(), &mut ())?;
+    let (outcome, ()) = engine::run(scenario, crate::make_source(scenario)?, ())?;
     let summary = summarize(scenario, &outcome);
     Ok(PointOutcome {
         metrics: RunMetrics::new(&summary, &outcome),

@@ -101,6 +101,17 @@ impl MeasurementSource for RenderedPipelineSource {
         "rendered+pipeline"
     }
 
+    fn lookback_s(&self) -> f64 {
+        self.sensor.sample_times(0.0).fold(0.0, |m, t| m.max(-t))
+    }
+
+    fn last_view(&self) -> Option<crate::source::SourceView<'_>> {
+        Some(crate::source::SourceView {
+            frame: &self.frame,
+            pipeline: &self.pipeline,
+        })
+    }
+
     fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError> {
         self.samples.clear();
         for t in self.sensor.sample_times(capture.t_s) {

@@ -76,6 +76,22 @@ pub trait MeasurementSource: Send {
     fn name(&self) -> &str;
     /// Measures the target in the frame captured now.
     fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError>;
+    /// How far before a capture `Capture::pose_at` is asked for, s (an exposure); the loop
+    /// keeps that much pose history.
+    fn lookback_s(&self) -> f64 {
+        0.0
+    }
+    /// What the source last saw, for observers that draw it (an animation): the rendered
+    /// pair and the pipeline after the last frame. `None` for sources without images.
+    fn last_view(&self) -> Option<SourceView<'_>> {
+        None
+    }
+}
+
+/// The last frame a source rendered and the pipeline state that measured it.
+pub struct SourceView<'a> {
+    pub frame: &'a vision::frame::StereoFrame,
+    pub pipeline: &'a vision::pipeline::Pipeline,
 }
 
 /// Analytic pinhole projection of the object centre into both cameras, with optional

@@ -145,18 +145,7 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     let window = &tr.saturated[a..];
     let saturated_fraction =
         window.iter().filter(|s| **s).count() as f64 / window.len().max(1) as f64;
-    let processed = outcome
-        .frames
-        .processed_at_s
-        .iter()
-        .filter(|t| **t >= window_start_t)
-        .count();
-    let lost = outcome
-        .frames
-        .lost_at_s
-        .iter()
-        .filter(|t| **t >= window_start_t)
-        .count();
+    let (processed, lost) = outcome.frames.processed_since(window_start_t);
     let lost_fraction = if processed == 0 {
         1.0
     } else {

@@ -9,7 +9,7 @@ use serde::Serialize;
 use std::f64::consts::TAU;
 
 /// A validated trajectory.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Trajectory {
     Static {
@@ -117,7 +117,7 @@ impl Trajectory {
 }
 
 /// Cubic Hermite segments through knots with given velocities; constant outside the knots.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct HermitePath {
     pub times: Vec<f64>,
     pub positions: Vec<Point3<f64>>,

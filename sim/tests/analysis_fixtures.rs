@@ -6,7 +6,7 @@ use sim::analysis::margins::{all_margins, critical_delay, pade_critical_delay};
 use sim::analysis::pade::pade;
 use sim::analysis::step::{step_info, step_response, StepInfo};
 use sim::analysis::tf::Tf;
-use sim::analysis::{Drive, InnerLoop, LoopModel, OuterLaw};
+use sim::analysis::{DcMotor, Drive, InnerLoop, LoopModel, OuterLaw};
 
 /// Crossover frequencies and margins: both sides refine roots to ~1e-13, so 1e-6 relative
 /// leaves six orders of headroom while still catching any wrong branch or missed crossover.
@@ -53,16 +53,18 @@ fn model_from(v: &Value) -> LoopModel {
             km: f(&inner["km"]),
             tm_s: f(&inner["tm_s"]),
         },
-        "dc_motor" => Drive::DcMotor {
+        "dc_motor" => Drive::DcMotor(DcMotor {
             r_ohm: f(&inner["r_ohm"]),
             l_h: f(&inner["l_h"]),
-            ke: f(&inner["ke"]),
-            kt: f(&inner["kt"]),
-            j: f(&inner["j"]),
-            b: f(&inner["b"]),
-            n: f(&inner["n"]),
+            ke_v_s_rad: f(&inner["ke"]),
+            kt_nm_a: f(&inner["kt"]),
+            j_kg_m2: f(&inner["j"]),
+            b_nm_s_rad: f(&inner["b"]),
+            gear_ratio: f(&inner["n"]),
             kv: f(&inner["kv"]),
-        },
+            v_max: f64::INFINITY,
+            i_max_a: f64::INFINITY,
+        }),
         d => panic!("drive {d}"),
     };
     let o = &v["outer"];

@@ -3,7 +3,7 @@
 //! sharing no code with `sim::analysis::sampled`.
 
 use sim::analysis::sampled::sampled_delay_margin;
-use sim::analysis::{Drive, InnerLoop, LoopModel, OuterLaw};
+use sim::analysis::{DcMotor, Drive, InnerLoop, LoopModel, OuterLaw};
 
 /// Right-hand side of the inner loop with setpoint `u`: PT1 states `[y, xi]`, DC motor
 /// states `[i, w_m, theta_m, xi]`.
@@ -16,16 +16,17 @@ fn rhs(inner: &InnerLoop, x: &[f64], u: f64, dx: &mut [f64]) {
             dx[0] = (km * v - x[0]) / tm_s;
             dx[1] = e;
         }
-        Drive::DcMotor {
+        Drive::DcMotor(DcMotor {
             r_ohm,
             l_h,
-            ke,
-            kt,
-            j,
-            b,
-            n,
+            ke_v_s_rad: ke,
+            kt_nm_a: kt,
+            j_kg_m2: j,
+            b_nm_s_rad: b,
+            gear_ratio: n,
             kv,
-        } => {
+            ..
+        }) => {
             let th_load = x[2] / n;
             let w_load = x[1] / n;
             let e = u - th_load;
@@ -41,7 +42,7 @@ fn rhs(inner: &InnerLoop, x: &[f64], u: f64, dx: &mut [f64]) {
 fn output(inner: &InnerLoop, x: &[f64]) -> f64 {
     match inner.drive {
         Drive::Pt1 { .. } => x[0],
-        Drive::DcMotor { n, .. } => x[2] / n,
+        Drive::DcMotor(DcMotor { gear_ratio: n, .. }) => x[2] / n,
     }
 }
 
@@ -69,13 +70,13 @@ fn growth(model: &LoopModel, t_frame: f64, tau: f64, t_end: f64, hmax: f64) -> f
     let inner = &model.inner;
     let nx = match inner.drive {
         Drive::Pt1 { .. } => 2,
-        Drive::DcMotor { .. } => 4,
+        Drive::DcMotor(_) => 4,
     };
     let mut x = vec![0.0; nx];
     // start displaced: y = 0.1 (for the DC motor theta_m = 0.1 n)
     match inner.drive {
         Drive::Pt1 { .. } => x[0] = 0.1,
-        Drive::DcMotor { n, .. } => x[2] = 0.1 * n,
+        Drive::DcMotor(DcMotor { gear_ratio: n, .. }) => x[2] = 0.1 * n,
     }
     let s = model.error_scale;
     let mut u = 0.0;
@@ -171,16 +172,10 @@ fn dc_motor_drive() {
         InnerLoop {
             kc: 8.0,
             tc_s: 0.3,
-            drive: Drive::DcMotor {
-                r_ohm: 2.0,
-                l_h: 2e-3,
-                ke: 0.05,
-                kt: 0.05,
-                j: 2e-5,
-                b: 1e-5,
-                n: 50.0,
+            drive: Drive::DcMotor(DcMotor {
                 kv: 0.5,
-            },
+                ..DcMotor::default()
+            }),
         },
         OuterLaw::Paper { kp: 1.0 },
         1.0,

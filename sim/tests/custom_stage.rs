@@ -69,8 +69,8 @@ fn a_scenario_uses_a_stage_registered_outside_the_crate() {
         .unwrap()
         .with_stage_registry(Arc::new(custom_stage::registry()));
     let scenario = source.build(&[]).expect("the registered kind is accepted");
-    let mut camera = sim::make_source(&scenario).unwrap();
-    let outcome = sim::engine::run(&scenario, camera.as_mut(), &mut ()).unwrap();
+    let camera = sim::make_source(&scenario).unwrap();
+    let (outcome, ()) = sim::engine::run(&scenario, camera, ()).unwrap();
     let summary = sim::metrics::summarize(&scenario, &outcome);
     assert_eq!(summary.frames_lost, 0);
     // The highlight sits up-left of the ball's centre (light from above): within a ball radius.

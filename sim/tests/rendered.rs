@@ -37,9 +37,9 @@ fn track(extra: &str, overrides: &[&str]) -> Scenario {
 }
 
 fn run_to(scenario: &Scenario, dir: &Path) -> RunOutcome {
-    let mut source = sim::make_source(scenario).unwrap();
-    let mut w = RunWriter::create(dir).unwrap();
-    let outcome = run(scenario, source.as_mut(), &mut w).unwrap();
+    let source = sim::make_source(scenario).unwrap();
+    let w = RunWriter::create(dir).unwrap();
+    let (outcome, w) = run(scenario, source, w).unwrap();
     let summary = sim::metrics::summarize(scenario, &outcome);
     w.finish(scenario, &outcome, &summary).unwrap();
     outcome
@@ -125,7 +125,7 @@ fn measured_latency_is_recorded_and_a_trace_run_replays_it_bit_for_bit() {
         ],
     );
     let out = run_to(&scenario, &a);
-    assert!(out.frames.processing_s.len() > 40);
+    assert!(out.frames.processing_s.count > 40);
     let frames = std::fs::read_to_string(a.join("frames.csv")).unwrap();
     let mut lines = frames.lines();
     let header: Vec<_> = lines.next().unwrap().split(',').collect();
@@ -191,7 +191,14 @@ colour = [150, 120, 90]
     );
     let out = run_to(&scenario, &tmp("occlusion"));
     assert!(out.frames.lost >= 3, "lost {} frames", out.frames.lost);
-    let last_lost = *out.frames.lost_at_s.last().unwrap();
+    let last_lost = out
+        .frames
+        .processed
+        .iter()
+        .filter(|f| f.lost)
+        .map(|f| f.t_capture_s)
+        .last()
+        .unwrap();
     assert!(
         last_lost < 2.5,
         "found again after the box, last loss at {last_lost} s"
@@ -330,7 +337,7 @@ fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
     // L_k of this pipeline on this machine, to aim tau = scale * L at a multiple of tau_max.
     let calib = scenario(&["duration_s=1.0".into()]);
     let out = run_to(&calib, &tmp("calibrate"));
-    let mut l = out.frames.processing_s.clone();
+    let mut l = out.frames.processing_s.kept.clone();
     l.sort_by(f64::total_cmp);
     let l_med = l[l.len() / 2];
     // L_k is wall-clock time and moves with the machine's load, so the achieved median tau is
@@ -342,7 +349,7 @@ fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
             let s = scenario(&["duration_s=60.0".into(), format!("latency.scale={scale}")]);
             let out = run_to(&s, &tmp(name));
             let summary = sim::metrics::summarize(&s, &out);
-            let mut taus = out.frames.latencies_s.clone();
+            let mut taus = out.frames.latencies_s.kept.clone();
             taus.sort_by(f64::total_cmp);
             let got = taus[taus.len() / 2];
             eprintln!(

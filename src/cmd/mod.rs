@@ -42,3 +42,78 @@ pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> 
         _ => Ok(()),
     }
 }
+
+/// Prints a command's JSON on standard output. Unlike a text report, JSON that cannot be
+/// written (stdout closed or a broken pipe) is a failure: a script would lose its result.
+pub fn print_json(value: &serde_json::Value) -> Result<(), crate::Failure> {
+    use std::io::Write;
+    let text = serde_json::to_string_pretty(value)? + "\n";
+    // Rust's stdout quietly drops writes to a closed descriptor; a duplicate of it does not.
+    let stdout = std::io::stdout();
+    let written = std::os::fd::AsFd::as_fd(&stdout)
+        .try_clone_to_owned()
+        .map(std::fs::File::from)
+        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.flush()));
+    written.map_err(|e| {
+        crate::Failure::runtime(anyhow::anyhow!(
+            "cannot write the JSON result to standard output: {e}"
+        ))
+    })
+}
+
+/// Prints a text report on standard output (a closed pipe, as with `| head`, is fine).
+pub fn print_report(text: &str) -> Result<(), crate::Failure> {
+    use std::io::Write;
+    finish_output(std::io::stdout().lock().write_all(text.as_bytes()))
+}
+
+/// The error of a run that stopped, with where its partial files went.
+pub fn abandoned(kept: Option<PathBuf>, e: sim::SimError) -> crate::Failure {
+    let mut failure = crate::Failure::from(e);
+    if let Some(kept) = kept {
+        failure.error = failure.error.context(format!(
+            "the run stopped; earlier results in the output directory are untouched, the \
+             partial files are in {}",
+            kept.display()
+        ));
+    }
+    failure
+}
+
+/// A progress bar on a terminal for runs long enough to need one (nothing otherwise).
+pub struct Progress(Option<indicatif::ProgressBar>);
+
+impl Progress {
+    /// Steps from which a run shows progress (about a second of work).
+    const MIN_STEPS: u64 = 2_000_000;
+
+    pub fn for_steps(steps: u64) -> Self {
+        use std::io::IsTerminal;
+        if steps < Self::MIN_STEPS || !std::io::stderr().is_terminal() {
+            return Self(None);
+        }
+        let bar = indicatif::ProgressBar::new(steps);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% {human_pos}/{human_len} steps, eta {eta}",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Self(Some(bar))
+    }
+
+    /// The run is at step `n`.
+    pub fn at(&mut self, n: u64) {
+        if let Some(bar) = &self.0 {
+            if n % (1 << 16) == 0 {
+                bar.set_position(n);
+            }
+        }
+    }
+
+    pub fn done(&mut self) {
+        if let Some(bar) = self.0.take() {
+            bar.finish_and_clear();
+        }
+    }
+}

@@ -2,14 +2,15 @@
 
 use super::ScenarioArgs;
 use crate::Failure;
-use std::io::Write;
+use sim::engine::Loop;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Output directory (created; files in it are replaced).
+    /// Output directory (created; replaced only when the run is complete, earlier results
+    /// stay untouched if it fails).
     #[arg(long, default_value = "out/run")]
     pub out: PathBuf,
     /// Print the summary as JSON on stdout instead of a short report.
@@ -19,17 +20,31 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<(), Failure> {
     let scenario = args.scenario.load()?;
-    let mut source = sim::make_source(&scenario)?;
-    let mut writer = sim::output::RunWriter::create(&args.out)?;
-    let outcome = sim::engine::run(&scenario, source.as_mut(), &mut writer)?;
+    let source = sim::make_source(&scenario)?;
+    let source_name = source.name().to_string();
+    let writer = sim::output::RunWriter::create(&args.out)?;
+    let mut lp = Loop::with_observer(scenario.clone(), source, writer)?;
+    let mut progress = super::Progress::for_steps(lp.total_steps());
+    let ran = loop {
+        match lp.step() {
+            Ok(true) => progress.at(lp.step_index()),
+            Ok(false) => break Ok(()),
+            Err(e) => break Err(e),
+        }
+    };
+    progress.done();
+    let (outcome, writer) = lp.into_outcome();
+    if let Err(e) = ran {
+        return Err(super::abandoned(writer.abandon(), e));
+    }
     let summary = sim::metrics::summarize(&scenario, &outcome);
     writer.finish(&scenario, &outcome, &summary)?;
-    let report = if args.json {
-        serde_json::to_string_pretty(&sim::output::summary_json(&scenario, &summary))? + "\n"
+    if args.json {
+        let json = sim::output::summary_json(&scenario, &summary);
+        super::print_json(&json)
     } else {
-        report(&scenario, source.name(), &summary, &args.out)
-    };
-    super::finish_output(std::io::stdout().lock().write_all(report.as_bytes()))
+        super::print_report(&report(&scenario, &source_name, &summary, &args.out))
+    }
 }
 
 /// The short human-readable report of a run.

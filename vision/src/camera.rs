@@ -134,11 +134,17 @@ impl HeadPose {
     /// Rotation from camera coordinates to world coordinates (columns: camera x, y, z in world).
     pub fn camera_to_world(&self) -> Rotation3<f64> {
         let (sp, cp) = self.pan.sin_cos();
-        let (st, ct) = self.tilt.sin_cos();
-        let forward = Vector3::new(sp * ct, cp * ct, st);
+        let forward = self.gaze();
         let right = Vector3::new(cp, -sp, 0.0);
         let down = forward.cross(&right);
         Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[right, down, forward]))
+    }
+
+    /// The gaze direction (the optical axis, `camera_to_world * z`), a unit vector.
+    pub fn gaze(&self) -> Vector3<f64> {
+        let (sp, cp) = self.pan.sin_cos();
+        let (st, ct) = self.tilt.sin_cos();
+        Vector3::new(sp * ct, cp * ct, st)
     }
 }
 

@@ -19,4 +19,4 @@ pub mod zoom_kp;
 
 pub use crate::scenario::AxisName;
 pub use error::{AnalysisError, Result};
-pub use model::{parse_axis, Drive, InnerLoop, LoopModel, OuterLaw};
+pub use model::{parse_axis, DcMotor, Drive, InnerLoop, LoopModel, OuterLaw};

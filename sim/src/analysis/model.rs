@@ -5,7 +5,7 @@ use super::error::{finite, AnalysisError, Result};
 use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
-use crate::scenario::{self, AxisName, OuterLawKind, PixelToAngleKind, Scenario, ZoomModeKind};
+use crate::scenario::{AxisName, PixelToAngleKind, Scenario, ZoomModeKind};
 use nalgebra::{DMatrix, RowDVector};
 
 /// Parses an axis name with the analysis' typed error (the scenario's own parser returns a
@@ -17,38 +17,9 @@ pub fn parse_axis(s: &str) -> Result<AxisName> {
         .ok_or_else(|| AnalysisError::UnknownAxis(s.to_string()))
 }
 
-/// Actuator behind the inner PI controller.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Drive {
-    /// The paper's `P(s) = Km / (1 + Tm s)`.
-    Pt1 {
-        /// Gain (output units per controller unit).
-        km: f64,
-        /// Time constant, s.
-        tm_s: f64,
-    },
-    /// Armature-controlled DC motor with gearbox and load-velocity feedback `kv`:
-    /// `L di/dt = V - R i - Ke w_m`, `J dw_m/dt = Kt i - b w_m`, load angle `theta_m / N`,
-    /// `V = Kc (e + (1/Tc) int e) - kv w_load`.
-    DcMotor {
-        /// Armature resistance, ohm.
-        r_ohm: f64,
-        /// Armature inductance, H.
-        l_h: f64,
-        /// Back-EMF constant, V s/rad.
-        ke: f64,
-        /// Torque constant, N m/A.
-        kt: f64,
-        /// Rotor + reflected inertia, kg m^2.
-        j: f64,
-        /// Viscous friction, N m s/rad.
-        b: f64,
-        /// Gear ratio (motor turns per load turn), > 0.
-        n: f64,
-        /// Load-velocity feedback gain, V s/rad.
-        kv: f64,
-    },
-}
+/// Actuator behind the inner PI controller: the scenario's own drive type (one vocabulary for
+/// the simulator and the analysis).
+pub use crate::scenario::{DcMotor, Drive};
 
 /// Inner position loop: PI `Kc (1 + Tc s)/(Tc s)` around the drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -106,46 +77,20 @@ fn positive(what: &'static str, v: f64) -> Result<f64> {
     }
 }
 
-fn nonneg(what: &'static str, v: f64) -> Result<f64> {
-    finite(what, v)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(AnalysisError::InvalidInput(format!(
-            "{what} must be >= 0, got {v}"
-        )))
-    }
-}
-
 impl InnerLoop {
-    /// Checks every parameter (finite, physical sign).
+    /// Checks every parameter (finite, physical sign); a DC motor by the scenario's own
+    /// check.
     pub fn validate(&self) -> Result<()> {
         finite("inner kc", self.kc)?;
         positive("inner tc_s", self.tc_s)?;
-        match self.drive {
+        match &self.drive {
             Drive::Pt1 { km, tm_s } => {
-                finite("drive km", km)?;
-                positive("drive tm_s", tm_s)?;
+                finite("drive km", *km)?;
+                positive("drive tm_s", *tm_s)?;
             }
-            Drive::DcMotor {
-                r_ohm,
-                l_h,
-                ke,
-                kt,
-                j,
-                b,
-                n,
-                kv,
-            } => {
-                positive("motor r_ohm", r_ohm)?;
-                positive("motor l_h", l_h)?;
-                nonneg("motor ke", ke)?;
-                positive("motor kt", kt)?;
-                positive("motor j", j)?;
-                nonneg("motor b", b)?;
-                positive("gear ratio n", n)?;
-                finite("velocity feedback kv", kv)?;
-            }
+            Drive::DcMotor(m) => m.check().map_err(|e| {
+                AnalysisError::InvalidInput(format!("motor {} {}", e.field, e.message))
+            })?,
         }
         Ok(())
     }
@@ -165,16 +110,18 @@ impl InnerLoop {
                 Poly::from_trusted(vec![km]),
                 Poly::from_trusted(vec![1.0, tm_s]),
             ),
-            Drive::DcMotor {
-                r_ohm,
-                l_h,
-                ke,
-                kt,
-                j,
-                b,
-                n,
-                kv,
-            } => {
+            Drive::DcMotor(m) => {
+                let DcMotor {
+                    r_ohm,
+                    l_h,
+                    ke_v_s_rad: ke,
+                    kt_nm_a: kt,
+                    j_kg_m2: j,
+                    b_nm_s_rad: b,
+                    gear_ratio: n,
+                    kv,
+                    ..
+                } = m;
                 // theta_load / V = Kt / (N s ((L s + R)(J s + b) + Kt Ke))
                 let elec = Poly::from_trusted(vec![r_ohm, l_h]);
                 let mech = Poly::from_trusted(vec![b, j]);
@@ -218,16 +165,18 @@ impl InnerLoop {
                     RowDVector::zeros(1),
                 )
             }
-            Drive::DcMotor {
-                r_ohm,
-                l_h,
-                ke,
-                kt,
-                j,
-                b,
-                n,
-                kv,
-            } => {
+            Drive::DcMotor(m) => {
+                let DcMotor {
+                    r_ohm,
+                    l_h,
+                    ke_v_s_rad: ke,
+                    kt_nm_a: kt,
+                    j_kg_m2: j,
+                    b_nm_s_rad: b,
+                    gear_ratio: n,
+                    kv,
+                    ..
+                } = m;
                 // V = kc (u - th/n + xi/tc) - kv w/n
                 let a = DMatrix::from_row_slice(
                     4,
@@ -326,26 +275,10 @@ impl LoopModel {
     /// As [`LoopModel::from_scenario`] with the camera at zoom `zoom`.
     pub fn from_scenario_at_zoom(sc: &Scenario, axis: AxisName, zoom: f64) -> Result<Self> {
         let a = sc.axes.get(axis);
-        let drive = match &a.drive {
-            scenario::Drive::Pt1 { km, tm_s } => Drive::Pt1 {
-                km: *km,
-                tm_s: *tm_s,
-            },
-            scenario::Drive::DcMotor(m) => Drive::DcMotor {
-                r_ohm: m.r_ohm,
-                l_h: m.l_h,
-                ke: m.ke_v_s_rad,
-                kt: m.kt_nm_a,
-                j: m.j_kg_m2,
-                b: m.b_nm_s_rad,
-                n: m.gear_ratio,
-                kv: m.kv,
-            },
-        };
         let inner = InnerLoop {
             kc: a.kc,
             tc_s: a.tc_s,
-            drive,
+            drive: a.drive,
         };
         let o = &sc.outer;
         let (outer, scale) = match axis {
@@ -359,14 +292,16 @@ impl LoopModel {
                 (OuterLaw::LookAt { kp: o.zoom.kp }, 1.0)
             }
             AxisName::Pan | AxisName::Tilt => {
-                let outer = match o.law {
-                    OuterLawKind::Paper => OuterLaw::Paper { kp: o.kp },
-                    OuterLawKind::LookAt => OuterLaw::LookAt { kp: o.kp },
-                    OuterLawKind::Pi => OuterLaw::Pi {
-                        kp: o.kp,
-                        ki_per_s: o.ki_per_s,
-                    },
-                };
+                // The law says what its linear form is; one without any is not analysed.
+                let law = sc
+                    .build_law()
+                    .map_err(|e| AnalysisError::InvalidInput(format!("outer.{e}")))?;
+                let outer = law.linear_model(axis).ok_or_else(|| {
+                    AnalysisError::LoopNotCovered(format!(
+                        "law `{}` has no linear model",
+                        o.law.kind
+                    ))
+                })?;
                 (outer, pixel_error_scale(sc, zoom)?)
             }
         };
@@ -449,16 +384,10 @@ mod tests {
         InnerLoop {
             kc: 8.0,
             tc_s: 0.3,
-            drive: Drive::DcMotor {
-                r_ohm: 2.0,
-                l_h: 2e-3,
-                ke: 0.05,
-                kt: 0.05,
-                j: 2e-5,
-                b: 1e-5,
-                n: 50.0,
+            drive: Drive::DcMotor(DcMotor {
                 kv: 0.5,
-            },
+                ..DcMotor::default()
+            }),
         }
     }
 

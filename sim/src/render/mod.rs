@@ -8,7 +8,7 @@
 //! centroid of its (elliptical, off-axis) disk.
 //!
 //! With `camera.model = "rendered"` the engine renders every frame and hands it to the vision
-//! pipeline (`crate::rendered`). [`snapshot`] renders one instant of a run (`avsim render`),
+//! pipeline (`crate::rendered`). `crate::snapshot` renders one instant of a run (`avsim render`),
 //! [`annotate`] marks the truth on the images.
 //!
 //! Cost is kept to a few nanoseconds per pixel: background textures are precomputed with the
@@ -29,7 +29,6 @@ mod objects;
 mod renderer;
 mod room;
 mod sampler;
-pub mod snapshot;
 mod texture;
 mod truth;
 

@@ -4,6 +4,7 @@
 use super::error::{Origin, ScenarioError};
 use super::raw::ScenarioFile;
 use super::Scenario;
+use crate::control::LawRegistry;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 use std::sync::Arc;
@@ -70,6 +71,8 @@ pub struct ScenarioSource {
     /// Stage kinds `[[vision.stages]]` may name: the built-in ones unless the caller added
     /// its own ([`Self::with_stage_registry`]).
     registry: Arc<Registry>,
+    /// Law kinds `[outer] law` may name ([`Self::with_law_registry`]).
+    laws: Arc<LawRegistry>,
 }
 
 /// One step of a dotted key: `stages[2]` is the table `stages`, element 2. A step in double
@@ -128,6 +131,7 @@ impl ScenarioSource {
             doc,
             spans,
             registry: Arc::new(Registry::builtin()),
+            laws: Arc::new(LawRegistry::builtin()),
         })
     }
 
@@ -141,6 +145,18 @@ impl ScenarioSource {
     /// The stage kinds this source's scenarios may use.
     pub fn stage_registry(&self) -> &Arc<Registry> {
         &self.registry
+    }
+
+    /// Lets `[outer] law` name law kinds registered outside this crate (start from
+    /// `LawRegistry::builtin()` and `register` your own).
+    pub fn with_law_registry(mut self, laws: Arc<LawRegistry>) -> Self {
+        self.laws = laws;
+        self
+    }
+
+    /// The law kinds this source's scenarios may use.
+    pub fn law_registry(&self) -> &Arc<LawRegistry> {
+        &self.laws
     }
 
     /// The file this source was read from.

@@ -11,14 +11,14 @@ mod validate;
 
 pub use error::ScenarioError;
 pub use load::{Override, ScenarioSource};
+pub use validate::MAX_STEPS;
 
 use nalgebra::Point3;
 use serde::Serialize;
 use std::path::PathBuf;
 
 pub use raw::{
-    CameraModelKind, DriveKind, LatencyKind, OuterLawKind, PixelToAngleKind, ProcessingKind,
-    ZoomModeKind,
+    CameraModelKind, DriveKind, LatencyKind, PixelToAngleKind, ProcessingKind, ZoomModeKind,
 };
 
 /// A validated scenario, SI units (radians, seconds, metres).
@@ -44,6 +44,9 @@ pub struct Scenario {
     /// registered on the [`ScenarioSource`]).
     #[serde(skip)]
     pub stage_registry: std::sync::Arc<vision::registry::Registry>,
+    /// The law kinds `outer.law` was checked against.
+    #[serde(skip)]
+    pub law_registry: std::sync::Arc<crate::control::LawRegistry>,
     pub object: Object,
     pub log: raw::LogFile,
     pub stability: raw::StabilityFile,
@@ -93,7 +96,7 @@ impl std::str::FromStr for AxisName {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Axes {
     pub pan: Axis,
     pub tilt: Axis,
@@ -111,7 +114,7 @@ impl Axes {
 }
 
 /// One axis in SI units: radians for pan/tilt, the zoom factor for zoom.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Axis {
     /// PI gain `Kc`.
     pub kc: f64,
@@ -131,8 +134,26 @@ pub struct Axis {
     pub initial: f64,
 }
 
+impl Default for Axis {
+    /// The paper's axis: `Kc = 0.5`, `Tc = 0.2 s` around `P(s) = 1 / (1 + s)`, no limits,
+    /// starting at 0.
+    fn default() -> Self {
+        Self {
+            kc: 0.5,
+            tc_s: 0.2,
+            drive: Drive::default(),
+            u_max: f64::INFINITY,
+            anti_windup: true,
+            min: f64::NEG_INFINITY,
+            max: f64::INFINITY,
+            rate_max: f64::INFINITY,
+            initial: 0.0,
+        }
+    }
+}
+
 /// The process an axis controller drives.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Drive {
     /// `P(s) = Km / (1 + Tm s)`.
@@ -141,33 +162,145 @@ pub enum Drive {
     DcMotor(DcMotor),
 }
 
-/// DC motor with armature `R, L`, torque constant `Kt`, back-emf `Ke`, rotor inertia `J`,
-/// viscous friction `b` (motor side) and gear ratio `N` (motor angle / load angle); the file's
-/// units are already SI, so the validated motor is the checked file table.
-pub type DcMotor = raw::DcMotorFile;
+impl Default for Drive {
+    /// The paper's process, `Km = 1`, `Tm = 1 s`.
+    fn default() -> Self {
+        Drive::Pt1 { km: 1.0, tm_s: 1.0 }
+    }
+}
 
-/// The outer (vision) loop.
-#[derive(Debug, Clone, Serialize)]
+/// Armature-controlled DC motor with gearbox and load-velocity feedback `kv`:
+/// `L di/dt = V - R i - Ke w_m`, `J dw_m/dt = Kt i - b w_m`, load angle `theta_m / N`,
+/// `V = Kc (e + (1/Tc) int e) - kv w_load`, voltage limited to `v_max`, current to `i_max_a`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DcMotor {
+    /// Armature resistance, ohm.
+    pub r_ohm: f64,
+    /// Armature inductance, H.
+    pub l_h: f64,
+    /// Torque constant, N m/A.
+    pub kt_nm_a: f64,
+    /// Back-EMF constant, V s/rad.
+    pub ke_v_s_rad: f64,
+    /// Rotor + reflected inertia, kg m^2.
+    pub j_kg_m2: f64,
+    /// Viscous friction, N m s/rad (motor side).
+    pub b_nm_s_rad: f64,
+    /// Gear ratio (motor turns per load turn), > 0.
+    pub gear_ratio: f64,
+    /// Voltage limit, V (infinite: none).
+    pub v_max: f64,
+    /// Current limit, A (infinite: none).
+    pub i_max_a: f64,
+    /// Load-velocity feedback gain, V s/rad.
+    pub kv: f64,
+}
+
+/// A motor parameter out of its range: the field and what is valid.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FieldError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl DcMotor {
+    /// The one range check of a motor (scenario validation and the analysis both use it).
+    pub fn check(&self) -> std::result::Result<(), FieldError> {
+        let fail = |field, what: &str, v: f64| {
+            Err(FieldError {
+                field,
+                message: format!("must be {what}, got {v}"),
+            })
+        };
+        for (field, v) in [
+            ("r_ohm", self.r_ohm),
+            ("l_h", self.l_h),
+            ("kt_nm_a", self.kt_nm_a),
+            ("ke_v_s_rad", self.ke_v_s_rad),
+            ("j_kg_m2", self.j_kg_m2),
+            ("gear_ratio", self.gear_ratio),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return fail(field, "a finite number > 0", v);
+            }
+        }
+        for (field, v) in [("b_nm_s_rad", self.b_nm_s_rad), ("kv", self.kv)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return fail(field, "a finite number >= 0", v);
+            }
+        }
+        for (field, v) in [("v_max", self.v_max), ("i_max_a", self.i_max_a)] {
+            if !(v > 0.0) {
+                return fail(field, "> 0 (or left out for no limit)", v);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Default for DcMotor {
+    /// A small gearmotor (the one of `scenarios/evi_d70_dc_motor.toml`'s pan axis scale),
+    /// without voltage or current limits.
+    fn default() -> Self {
+        Self {
+            r_ohm: 2.0,
+            l_h: 2e-3,
+            kt_nm_a: 0.05,
+            ke_v_s_rad: 0.05,
+            j_kg_m2: 2e-5,
+            b_nm_s_rad: 1e-5,
+            gear_ratio: 50.0,
+            v_max: f64::INFINITY,
+            i_max_a: f64::INFINITY,
+            kv: 0.0,
+        }
+    }
+}
+
+/// The outer (vision) loop: the pan/tilt law (a plugin, see [`crate::control`]), the
+/// pixel-to-angle conversion and the zoom law.
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Outer {
-    pub law: OuterLawKind,
-    pub kp: f64,
-    /// Integral gain of the `pi` law, 1/s.
-    pub ki_per_s: f64,
+    pub law: crate::control::LawSpec,
     pub pixel_to_angle: PixelToAngleKind,
     /// Zoom at which a `calibrated` pixel-to-angle gain was measured.
     pub calibration_zoom: f64,
     pub zoom: ZoomLaw,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ZoomLaw {
     pub mode: ZoomModeKind,
     pub kp: f64,
     pub target_radius_px: f64,
 }
 
+impl Default for ZoomLaw {
+    /// No zoom control (the file's defaults for the gain and the reference radius).
+    fn default() -> Self {
+        Self {
+            mode: ZoomModeKind::Off,
+            kp: 0.5,
+            target_radius_px: 40.0,
+        }
+    }
+}
+
+impl Default for Outer {
+    /// The paper's outer loop: law `paper`, `kp = 1`, pixel errors through the current focal
+    /// length, no zoom control.
+    fn default() -> Self {
+        Self {
+            law: crate::control::LawSpec::new("paper", 1.0),
+            pixel_to_angle: PixelToAngleKind::CurrentFocal,
+            calibration_zoom: 1.0,
+            zoom: ZoomLaw::default(),
+        }
+    }
+}
+
 /// Where each frame's latency comes from.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Latency {
     pub source: LatencySource,
     /// `tau = scale * L + offset` for measured latency.
@@ -176,7 +309,7 @@ pub struct Latency {
     pub processing: ProcessingKind,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum LatencySource {
     Fixed {
@@ -201,7 +334,7 @@ pub enum LatencySource {
     Measured,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Camera {
     pub model: CameraModelKind,
     pub frame_rate_hz: f64,
@@ -216,7 +349,7 @@ impl Camera {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Object {
     pub radius_m: f64,
     pub trajectory: crate::trajectory::Trajectory,
@@ -226,6 +359,14 @@ impl Scenario {
     /// Loads and validates a scenario file with `--set` overrides.
     pub fn load(path: &std::path::Path, overrides: &[Override]) -> Result<Self, ScenarioError> {
         ScenarioSource::read(path)?.build(overrides)
+    }
+
+    /// Builds the scenario's pan/tilt law (a fresh one, for one run).
+    pub fn build_law(&self) -> Result<Box<dyn crate::control::Law>, crate::control::LawError> {
+        self.law_registry.build(
+            &self.outer.law,
+            &validate::law_context(&self.axes, &self.camera),
+        )
     }
 
     /// Number of physics steps in the run.

@@ -155,7 +155,8 @@ fn neg_infinity() -> f64 {
     f64::NEG_INFINITY
 }
 
-/// Physical DC motor parameters (SI units).
+/// Physical DC motor parameters as written (SI units); validated into
+/// [`super::DcMotor`].
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct DcMotorFile {
@@ -178,14 +179,6 @@ pub struct DcMotorFile {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum OuterLawKind {
-    Paper,
-    LookAt,
-    Pi,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
 pub enum PixelToAngleKind {
     CurrentFocal,
     Calibrated,
@@ -194,10 +187,14 @@ pub enum PixelToAngleKind {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OuterFile {
-    pub law: OuterLawKind,
+    /// A law kind of the law registry (`paper`, `look_at`, `pi`, or one a crate registered).
+    pub law: String,
     pub kp: f64,
     #[serde(default)]
     pub ki_per_s: f64,
+    /// The law's own parameters (`[outer.params]`), checked by the law's kind.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub params: Option<toml::Table>,
     #[serde(default = "current_focal")]
     pub pixel_to_angle: PixelToAngleKind,
     #[serde(default = "defaults::one")]

@@ -79,6 +79,10 @@ impl Checker<'_> {
     }
 }
 
+/// Most physics steps one run may take (`duration_s / dt_s`): 1e10, about half an hour of
+/// computing at the loop's speed. Memory does not depend on it (see `engine::history`).
+pub const MAX_STEPS: u64 = 10_000_000_000;
+
 pub(super) fn validate(
     raw: ScenarioFile,
     source: &ScenarioSource,
@@ -94,13 +98,23 @@ pub(super) fn validate(
             format!("must not exceed duration_s ({duration_s} s), got {dt_s}"),
         );
     }
+    let steps = (duration_s / dt_s).round();
+    if steps > MAX_STEPS as f64 {
+        return c.fail(
+            "duration_s",
+            format!(
+                "the run would take {steps:e} physics steps (duration_s / dt_s = {duration_s} s \
+                 / {dt_s} s); at most {MAX_STEPS:e} are allowed: shorten duration_s or raise dt_s"
+            ),
+        );
+    }
     let camera = camera(&c, &raw.camera, dt_s)?;
     let axes = Axes {
         pan: axis(&c, "axes.pan", &raw.axes.pan, AxisName::Pan)?,
         tilt: axis(&c, "axes.tilt", &raw.axes.tilt, AxisName::Tilt)?,
         zoom: axis(&c, "axes.zoom", &raw.axes.zoom, AxisName::Zoom)?,
     };
-    let outer = outer(&c, &raw.outer)?;
+    let outer = outer(&c, &raw.outer, &axes, &camera)?;
     let latency = latency(&c, &raw.latency, source.path())?;
     let head_position_m = c.point("head.position_m", raw.head.position_m)?;
     let object = Object {
@@ -163,6 +177,7 @@ pub(super) fn validate(
         scene,
         vision_stages,
         stage_registry: source.stage_registry().clone(),
+        law_registry: source.law_registry().clone(),
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
@@ -359,22 +374,22 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
                      ke_v_s_rad, j_kg_m2, b_nm_s_rad",
                 );
             };
-            let m_key = |field: &str| format!("{key}.dc_motor.{field}");
-            for (field, v) in [
-                ("r_ohm", m.r_ohm),
-                ("l_h", m.l_h),
-                ("kt_nm_a", m.kt_nm_a),
-                ("ke_v_s_rad", m.ke_v_s_rad),
-                ("j_kg_m2", m.j_kg_m2),
-                ("gear_ratio", m.gear_ratio),
-            ] {
-                c.positive(&m_key(field), v)?;
+            let motor = DcMotor {
+                r_ohm: m.r_ohm,
+                l_h: m.l_h,
+                kt_nm_a: m.kt_nm_a,
+                ke_v_s_rad: m.ke_v_s_rad,
+                j_kg_m2: m.j_kg_m2,
+                b_nm_s_rad: m.b_nm_s_rad,
+                gear_ratio: m.gear_ratio,
+                v_max: m.v_max,
+                i_max_a: m.i_max_a,
+                kv: m.kv,
+            };
+            if let Err(e) = motor.check() {
+                return c.fail(&format!("{key}.dc_motor.{}", e.field), e.message);
             }
-            c.non_negative(&m_key("b_nm_s_rad"), m.b_nm_s_rad)?;
-            c.non_negative(&m_key("kv"), m.kv)?;
-            c.positive_or_inf(&m_key("v_max"), m.v_max)?;
-            c.positive_or_inf(&m_key("i_max_a"), m.i_max_a)?;
-            Drive::DcMotor(*m)
+            Drive::DcMotor(motor)
         }
     };
     let u_max = c.positive_or_inf(&k("u_max"), f.u_max)?;
@@ -430,19 +445,23 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
     })
 }
 
-fn outer(c: &Checker, f: &raw::OuterFile) -> Result<Outer> {
-    let kp = c.positive("outer.kp", f.kp)?;
-    let ki_per_s = c.non_negative("outer.ki_per_s", f.ki_per_s)?;
-    if f.law != OuterLawKind::Pi && ki_per_s != 0.0 {
-        return c.fail(
-            "outer.ki_per_s",
-            "applies only to law = \"pi\"; remove it or set law = \"pi\"",
-        );
+fn outer(c: &Checker, f: &raw::OuterFile, axes: &Axes, camera: &Camera) -> Result<Outer> {
+    let law = crate::control::LawSpec {
+        kind: f.law.clone(),
+        kp: c.positive("outer.kp", f.kp)?,
+        ki_per_s: c.non_negative("outer.ki_per_s", f.ki_per_s)?,
+        params: f.params.clone().unwrap_or_default(),
+    };
+    // Built once here so that a bad law or parameter is reported against the file.
+    if let Err(e) = c
+        .source
+        .law_registry()
+        .build(&law, &law_context(axes, camera))
+    {
+        return c.fail(&format!("outer.{}", e.field), e.message);
     }
     Ok(Outer {
-        law: f.law,
-        kp,
-        ki_per_s,
+        law,
         pixel_to_angle: f.pixel_to_angle,
         calibration_zoom: c.positive("outer.calibration_zoom", f.calibration_zoom)?,
         zoom: ZoomLaw {
@@ -451,6 +470,15 @@ fn outer(c: &Checker, f: &raw::OuterFile) -> Result<Outer> {
             target_radius_px: c.positive("outer.zoom.target_radius_px", f.zoom.target_radius_px)?,
         },
     })
+}
+
+/// What the outer law of a scenario knows of its head.
+pub(super) fn law_context(axes: &Axes, camera: &Camera) -> crate::control::LawContext {
+    crate::control::LawContext {
+        limits: [(axes.pan.min, axes.pan.max), (axes.tilt.min, axes.tilt.max)],
+        initial: [axes.pan.initial, axes.tilt.initial],
+        frame_period_s: camera.frame_period_s(),
+    }
 }
 
 fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -> Result<Latency> {

@@ -1,11 +1,10 @@
-//! One rendered frame of a closed-loop run: run the scenario to time `T`, then render what the
-//! head sees at `T` (`avsim render`).
+//! One rendered frame of a closed-loop run: step the scenario's [`Loop`] to time `T`, then
+//! render what the head sees at `T` (`avsim render`). The renderer itself never runs the loop.
 
-use super::{ExposureSample, GroundTruth, Renderer};
-use crate::engine::{Recorder, StepRecord};
+use crate::engine::Loop;
+use crate::render::{ExposureSample, GroundTruth, Renderer};
 use crate::scenario::Scenario;
 use crate::SimError;
-use vision::camera::HeadPose;
 use vision::frame::StereoFrame;
 
 /// The frame at one instant of a run, with its truth.
@@ -20,60 +19,41 @@ pub struct Snapshot {
     pub truth: GroundTruth,
 }
 
-/// Keeps the head pose of every physics step.
-#[derive(Default)]
-struct PoseLog {
-    t_s: Vec<f64>,
-    poses: Vec<HeadPose>,
-}
-
-impl Recorder for PoseLog {
-    fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
-        self.t_s.push(r.t_s);
-        self.poses.push(HeadPose {
-            pan: r.pan_rad,
-            tilt: r.tilt_rad,
-            zoom: r.zoom,
-        });
-        Ok(())
-    }
-}
-
-impl PoseLog {
-    /// Pose of the last step at or before `t` (the first one before the run starts).
-    fn at(&self, t: f64) -> HeadPose {
-        let i = self.t_s.partition_point(|&s| s <= t + 1e-12);
-        self.poses[i.saturating_sub(1).min(self.poses.len() - 1)]
-    }
+/// The instant asked for lies outside the run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the instant must lie within the run, 0..={duration_s} s, got {t_s}")]
+pub struct OutsideRun {
+    pub t_s: f64,
+    pub duration_s: f64,
 }
 
 /// Runs `scenario` in closed loop (with its own measurement source) up to `t_s`, then renders
-/// the scene at `t_s` with the scenario's camera, scene and seed. `t_s` must lie in
-/// `[0, duration_s]`.
+/// the scene at `t_s` with the scenario's camera, scene and seed from the loop's own pose
+/// history. `t_s` must lie in `[0, duration_s]`.
 pub fn run_and_render(scenario: &Scenario, t_s: f64) -> Result<Snapshot, SimError> {
     if !(0.0..=scenario.duration_s).contains(&t_s) {
-        return Err(SimError::Config(format!(
-            "--at must be within the run, 0..={} s, got {t_s}",
-            scenario.duration_s
-        )));
+        return Err(SimError::Config(
+            OutsideRun {
+                t_s,
+                duration_s: scenario.duration_s,
+            }
+            .to_string(),
+        ));
     }
-    let mut run = scenario.clone();
-    run.duration_s = t_s;
-    run.log.every_n_steps = 1;
-    let mut source = crate::make_source(&run)?;
-    let mut log = PoseLog::default();
-    crate::engine::run(&run, source.as_mut(), &mut log)?;
+    // The loop keeps the poses the exposure looks back on: the scene's, whatever the camera.
+    let source = crate::make_source(scenario)?;
+    let sensor = scenario.scene.sensor;
+    let mut lp = Loop::with_observer(scenario.clone(), Lookback::wrap(source, &sensor), ())?;
+    lp.run_until(t_s)?;
 
     let mut rig = scenario.camera.rig;
     rig.head_position = scenario.head_position_m;
     let mut renderer = Renderer::new(&scenario.scene, rig, scenario.seed)?;
-    let samples: Vec<ExposureSample> = scenario
-        .scene
-        .sensor
+    let samples: Vec<ExposureSample> = sensor
         .sample_times(t_s)
         .map(|t| ExposureSample {
             object: scenario.object.trajectory.position(t.max(0.0)),
-            pose: log.at(t),
+            pose: lp.pose_at(t),
         })
         .collect();
     let frame_index = (t_s / scenario.camera.frame_period_s() + 1e-9).floor() as u64;
@@ -87,6 +67,38 @@ pub fn run_and_render(scenario: &Scenario, t_s: f64) -> Result<Snapshot, SimErro
         frame,
         truth,
     })
+}
+
+/// A source that asks the loop to keep the scene's exposure worth of poses (an ideal camera
+/// does not look back, but the snapshot renders the scene's exposure).
+struct Lookback {
+    inner: Box<dyn crate::source::MeasurementSource>,
+    lookback_s: f64,
+}
+
+impl Lookback {
+    fn wrap(
+        inner: Box<dyn crate::source::MeasurementSource>,
+        sensor: &crate::render::SensorConfig,
+    ) -> Box<dyn crate::source::MeasurementSource> {
+        let lookback_s = sensor.sample_times(0.0).fold(0.0_f64, |m, t| m.max(-t));
+        Box::new(Self { inner, lookback_s })
+    }
+}
+
+impl crate::source::MeasurementSource for Lookback {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn observe(
+        &mut self,
+        capture: &crate::source::Capture,
+    ) -> Result<crate::source::Observation, SimError> {
+        self.inner.observe(capture)
+    }
+    fn lookback_s(&self) -> f64 {
+        self.lookback_s.max(self.inner.lookback_s())
+    }
 }
 
 impl Snapshot {
@@ -104,11 +116,11 @@ impl Snapshot {
         };
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         let (left, right) = if marks {
-            super::annotate::marked(&self.frame, &self.truth)
+            crate::render::annotate::marked(&self.frame, &self.truth)
         } else {
             (self.frame.left.clone(), self.frame.right.clone())
         };
-        let both = super::annotate::side_by_side(&left, &right);
+        let both = crate::render::annotate::side_by_side(&left, &right);
         let mut written = Vec::new();
         for (name, img) in [
             ("left.png", &left),

@@ -1,0 +1,150 @@
+//! The built-in laws. Each acts per axis on the angular error `e` of the delayed measurement:
+//! * `paper`: `u = kp e`, the paper's Fig. 2 (it leaves a steady-state error);
+//! * `look_at`: `u = y(t_capture) + kp e`, the head angle at capture plus the error;
+//! * `pi`: `u = kp e + ki sum(e T_frame)`, integrating only while `u` is inside the axis range.
+
+use super::{Arrival, Law, LawContext, LawError, LawKind, LawSpec};
+use crate::analysis::OuterLaw as LinearLaw;
+use crate::scenario::AxisName;
+
+/// The built-in kinds in registration order.
+pub(super) const BUILTIN: &[&dyn LawKind] = &[&PaperKind, &LookAtKind, &PiKind];
+
+/// Refuses `[outer.params]` and `ki_per_s` for laws that take neither.
+fn plain(spec: &LawSpec) -> Result<(), LawError> {
+    if let Some(key) = spec.params.keys().next() {
+        return Err(LawError::new(
+            format!("params.{key}"),
+            format!("law `{}` takes no parameters; remove it", spec.kind),
+        ));
+    }
+    if spec.ki_per_s != 0.0 {
+        return Err(LawError::new(
+            "ki_per_s",
+            "applies only to law = \"pi\"; remove it or set law = \"pi\"",
+        ));
+    }
+    Ok(())
+}
+
+/// `u = kp e`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Paper {
+    pub kp: f64,
+}
+
+impl Law for Paper {
+    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+        a.error_rad.map(|e| e.map(|e| self.kp * e))
+    }
+    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
+        Some(LinearLaw::Paper { kp: self.kp })
+    }
+}
+
+/// `u = y(t_capture) + kp e`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LookAt {
+    pub kp: f64,
+}
+
+impl Law for LookAt {
+    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+        let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
+        a.error_rad
+            .map(|e| [at[0] + self.kp * e[0], at[1] + self.kp * e[1]])
+    }
+    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
+        Some(LinearLaw::LookAt { kp: self.kp })
+    }
+}
+
+/// `u = kp e + ki sum(e T_frame)` with conditional integration (anti-windup): the integral
+/// grows only while the output is inside the axis range.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pi {
+    pub kp: f64,
+    pub ki_per_s: f64,
+    /// Integration step: the frame period, s.
+    pub period_s: f64,
+    pub limits: [(f64, f64); 2],
+    pub integral: [f64; 2],
+}
+
+impl Law for Pi {
+    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+        let e = a.error_rad?;
+        let mut out = [0.0; 2];
+        for axis in 0..2 {
+            let trial = self.integral[axis] + e[axis] * self.period_s;
+            let free = self.kp * e[axis] + self.ki_per_s * trial;
+            let (lo, hi) = self.limits[axis];
+            let held = free.clamp(lo, hi);
+            if held == free {
+                self.integral[axis] = trial;
+            }
+            out[axis] = held;
+        }
+        Some(out)
+    }
+    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
+        Some(LinearLaw::Pi {
+            kp: self.kp,
+            ki_per_s: self.ki_per_s,
+        })
+    }
+}
+
+struct PaperKind;
+struct LookAtKind;
+struct PiKind;
+
+impl LawKind for PaperKind {
+    fn name(&self) -> &'static str {
+        "paper"
+    }
+    fn summary(&self) -> &'static str {
+        "setpoint = kp * delayed error (the paper's Fig. 2)"
+    }
+    fn build(&self, spec: &LawSpec, _ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        plain(spec)?;
+        Ok(Box::new(Paper { kp: spec.kp }))
+    }
+}
+
+impl LawKind for LookAtKind {
+    fn name(&self) -> &'static str {
+        "look_at"
+    }
+    fn summary(&self) -> &'static str {
+        "setpoint = head angle at capture + kp * delayed error"
+    }
+    fn build(&self, spec: &LawSpec, _ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        plain(spec)?;
+        Ok(Box::new(LookAt { kp: spec.kp }))
+    }
+}
+
+impl LawKind for PiKind {
+    fn name(&self) -> &'static str {
+        "pi"
+    }
+    fn summary(&self) -> &'static str {
+        "setpoint = kp * error + ki * sum(error * frame period), with anti-windup"
+    }
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        if let Some(key) = spec.params.keys().next() {
+            return Err(LawError::new(
+                format!("params.{key}"),
+                "law `pi` takes no parameters beyond kp and ki_per_s; remove it",
+            ));
+        }
+        Ok(Box::new(Pi {
+            kp: spec.kp,
+            ki_per_s: spec.ki_per_s,
+            period_s: ctx.frame_period_s,
+            limits: ctx.limits,
+            integral: [0.0; 2],
+        }))
+    }
+}

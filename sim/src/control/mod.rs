@@ -1,0 +1,235 @@
+//! The outer (vision) loop as plugins: a [`Law`] turns an arriving, delayed measurement into
+//! pan and tilt setpoints for the inner axis loops, the way a vision stage turns a frame into
+//! a measurement. Laws are found by `[outer] law = "..."` in a [`LawRegistry`]; the built-in
+//! `paper`, `look_at` and `pi` are registered like any other (`builtin.rs`), and a crate of
+//! its own registers more (`sim/examples/custom_law.rs`).
+//!
+//! The framework around the law ([`OuterController`]) does what every law shares: the pixel
+//! error to angle conversion, the clamp into the axes' position ranges, and the zoom law
+//! (zoom keeps the target's image size, from stereo depth or apparent radius).
+
+mod builtin;
+mod registry;
+
+pub use builtin::{LookAt, Paper, Pi};
+pub use registry::{LawKind, LawRegistry, LawSpec};
+
+use crate::analysis::OuterLaw as LinearLaw;
+use crate::scenario::{AxisName, Outer, PixelToAngleKind, ZoomModeKind};
+use vision::camera::{HeadPose, Intrinsics};
+use vision::measurement::Measurement;
+
+/// Inner-loop setpoints for the three axes (radians, radians, zoom factor).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Setpoints {
+    pub pan: f64,
+    pub tilt: f64,
+    pub zoom: f64,
+}
+
+/// A bad law parameter: the field (inside `[outer]`) and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{field}`: {message}")]
+pub struct LawError {
+    pub field: String,
+    pub message: String,
+}
+
+impl LawError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Deserializes a law's `[outer.params]` with the field path kept for the error (use
+/// `#[serde(deny_unknown_fields)]` on `T` so that typos are caught).
+pub fn parse_params<T: serde::de::DeserializeOwned>(params: &toml::Table) -> Result<T, LawError> {
+    vision::registry::parse_params(params).map_err(|e| {
+        let field = if e.field == "." {
+            "params".to_string()
+        } else {
+            format!("params.{}", e.field)
+        };
+        LawError::new(field, e.message)
+    })
+}
+
+/// What a law knows of the head for the whole run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawContext {
+    /// Position range of pan and tilt, rad (a law with an integrator needs it for anti-windup).
+    pub limits: [(f64, f64); 2],
+    /// Initial pan and tilt, rad: the setpoints before the first measurement.
+    pub initial: [f64; 2],
+    /// Camera frame period, s.
+    pub frame_period_s: f64,
+}
+
+/// One measurement as it reaches the outer loop, after its dead-time.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrival<'a> {
+    /// Now (arrival), s.
+    pub t_s: f64,
+    /// Capture time of the frame, s.
+    pub t_capture_s: f64,
+    /// The frame's dead-time, s (`t_s - t_capture_s` up to the physics step).
+    pub latency_s: f64,
+    /// Head pose when the frame was captured.
+    pub pose_at_capture: HeadPose,
+    /// Head pose now.
+    pub pose_now: HeadPose,
+    /// `None` when the frame lost the target.
+    pub measurement: Option<&'a Measurement>,
+    /// Angular error of the target at capture `[pan, tilt]`, rad (pan positive right, tilt
+    /// positive up), through the scenario's pixel-to-angle conversion; `None` when lost.
+    pub error_rad: Option<[f64; 2]>,
+}
+
+/// An outer control law for pan and tilt.
+pub trait Law: Send {
+    /// A measurement arrived (or a frame that lost the target did): the new pan and tilt
+    /// setpoints, or `None` to keep the ones in force.
+    fn update(&mut self, arrival: &Arrival) -> Option<[f64; 2]>;
+
+    /// Called every physics step before the axes integrate, with the head's pose now: a law
+    /// that acts between measurements (prediction, feedforward) returns new setpoints here.
+    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> Option<[f64; 2]> {
+        None
+    }
+
+    /// The law's linear form for the frequency-domain analysis of one axis, or `None` when it
+    /// has none (the analysis then says so instead of guessing).
+    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
+        None
+    }
+}
+
+impl<L: Law + ?Sized> Law for Box<L> {
+    fn update(&mut self, arrival: &Arrival) -> Option<[f64; 2]> {
+        (**self).update(arrival)
+    }
+    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
+        (**self).tick(t_s, pose)
+    }
+    fn linear_model(&self, axis: AxisName) -> Option<LinearLaw> {
+        (**self).linear_model(axis)
+    }
+}
+
+/// Angular error of the target seen in a measurement, radians (pan positive right, tilt
+/// positive up), through the pixel-to-angle conversion the scenario chose.
+pub fn angular_error(
+    outer: &Outer,
+    intrinsics: &Intrinsics,
+    zoom_at_capture: f64,
+    m: &Measurement,
+) -> [f64; 2] {
+    let f = match outer.pixel_to_angle {
+        PixelToAngleKind::CurrentFocal => intrinsics.focal_px(zoom_at_capture),
+        PixelToAngleKind::Calibrated => intrinsics.focal_px(outer.calibration_zoom),
+    };
+    [(m.err_x_px / f).atan(), -(m.err_y_px / f).atan()]
+}
+
+/// The outer loop of a run: the scenario's law for pan and tilt, the zoom law, the clamps.
+pub struct OuterController {
+    config: Outer,
+    law: Box<dyn Law>,
+    intrinsics: Intrinsics,
+    object_radius_m: f64,
+    limits: [(f64, f64); 3],
+    setpoints: Setpoints,
+}
+
+impl OuterController {
+    /// `initial` are the axes' starting positions (the setpoints before any measurement).
+    pub fn new(
+        config: &Outer,
+        law: Box<dyn Law>,
+        limits: [(f64, f64); 3],
+        initial: Setpoints,
+        intrinsics: Intrinsics,
+        object_radius_m: f64,
+    ) -> Self {
+        Self {
+            config: config.clone(),
+            law,
+            intrinsics,
+            object_radius_m,
+            limits,
+            setpoints: initial,
+        }
+    }
+
+    /// Setpoints in force now.
+    pub fn setpoints(&self) -> Setpoints {
+        self.setpoints
+    }
+
+    /// The pan/tilt law.
+    pub fn law(&self) -> &dyn Law {
+        self.law.as_ref()
+    }
+
+    fn apply(&mut self, pan_tilt: Option<[f64; 2]>) {
+        if let Some([pan, tilt]) = pan_tilt {
+            self.setpoints.pan = pan.clamp(self.limits[0].0, self.limits[0].1);
+            self.setpoints.tilt = tilt.clamp(self.limits[1].0, self.limits[1].1);
+        }
+    }
+
+    /// Applies one arrived frame: `measurement` is `None` when it lost the target.
+    pub fn arrive(
+        &mut self,
+        t_s: f64,
+        t_capture_s: f64,
+        latency_s: f64,
+        pose_at_capture: &HeadPose,
+        pose_now: &HeadPose,
+        measurement: Option<&Measurement>,
+    ) {
+        let error_rad = measurement
+            .map(|m| angular_error(&self.config, &self.intrinsics, pose_at_capture.zoom, m));
+        let arrival = Arrival {
+            t_s,
+            t_capture_s,
+            latency_s,
+            pose_at_capture: *pose_at_capture,
+            pose_now: *pose_now,
+            measurement,
+            error_rad,
+        };
+        let update = self.law.update(&arrival);
+        self.apply(update);
+        if let Some(z) = measurement.and_then(|m| self.desired_zoom(pose_at_capture.zoom, m)) {
+            let (lo, hi) = self.limits[2];
+            let zc = pose_at_capture.zoom;
+            self.setpoints.zoom = (zc + self.config.zoom.kp * (z - zc)).clamp(lo, hi);
+        }
+    }
+
+    /// Gives the law its per-step call.
+    pub fn tick(&mut self, t_s: f64, pose: &HeadPose) {
+        let update = self.law.tick(t_s, pose);
+        self.apply(update);
+    }
+
+    /// Zoom that would give the target its reference image radius.
+    fn desired_zoom(&self, zoom_at_capture: f64, m: &Measurement) -> Option<f64> {
+        let target = self.config.zoom.target_radius_px;
+        match self.config.zoom.mode {
+            ZoomModeKind::Off => None,
+            // r_px ~ f R / Z with f = f_wide * zoom.
+            ZoomModeKind::Depth => m
+                .depth_m()
+                .filter(|z| *z > 0.0)
+                .map(|z| target * z / (self.object_radius_m * self.intrinsics.focal_wide_px)),
+            ZoomModeKind::Size => {
+                (m.radius_px > 0.0).then(|| zoom_at_capture * target / m.radius_px)
+            }
+        }
+    }
+}

@@ -1,0 +1,118 @@
+//! Law kinds by name: what `[outer] law = "..."` refers to. The same shape as the vision
+//! stage registry: every kind is a unit struct behind [`LawKind`], the built-in ones sit in a
+//! `const` slice in registration order, and a [`LawRegistry`] keeps that order in a `Vec` so
+//! listings and error messages are stable.
+
+use super::{Law, LawContext, LawError};
+use serde::Serialize;
+
+/// A validated `[outer]` law choice: the kind and its parameters. `kp` and `ki_per_s` are the
+/// scenario's own keys (`outer.kp`, `outer.ki_per_s`); everything else a law needs comes
+/// from the `[outer.params]` table, which the law's kind checks.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LawSpec {
+    pub kind: String,
+    /// Outer gain.
+    pub kp: f64,
+    /// Integral gain, 1/s (0 for laws without an integrator).
+    pub ki_per_s: f64,
+    /// `[outer.params]`: the law's own parameters.
+    pub params: toml::Table,
+}
+
+impl LawSpec {
+    /// A built-in law with gain `kp` and no other parameters.
+    pub fn new(kind: &str, kp: f64) -> Self {
+        Self {
+            kind: kind.to_string(),
+            kp,
+            ki_per_s: 0.0,
+            params: toml::Table::new(),
+        }
+    }
+}
+
+/// A kind of law: a name, a one-line description, and a constructor.
+pub trait LawKind: Send + Sync {
+    /// The `law` string in a scenario.
+    fn name(&self) -> &'static str;
+    /// One line for listings.
+    fn summary(&self) -> &'static str;
+    /// Builds the law for one run. Called once while the scenario is validated (so a bad
+    /// parameter is reported with the file and line) and once per run.
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError>;
+}
+
+impl<K: LawKind + ?Sized> LawKind for &K {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn summary(&self) -> &'static str {
+        (**self).summary()
+    }
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        (**self).build(spec, ctx)
+    }
+}
+
+/// The law kinds a scenario may name.
+pub struct LawRegistry {
+    kinds: Vec<Box<dyn LawKind>>,
+}
+
+impl std::fmt::Debug for LawRegistry {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.names()).finish()
+    }
+}
+
+impl Default for LawRegistry {
+    fn default() -> Self {
+        Self::builtin()
+    }
+}
+
+impl LawRegistry {
+    /// The built-in laws: `paper`, `look_at`, `pi`.
+    pub fn builtin() -> Self {
+        let mut r = Self { kinds: Vec::new() };
+        for kind in super::builtin::BUILTIN {
+            r.kinds.push(Box::new(*kind));
+        }
+        r
+    }
+
+    /// Adds a kind; a kind of the same name is replaced (a crate may override a built-in).
+    pub fn register(&mut self, kind: impl LawKind + 'static) -> &mut Self {
+        self.kinds.retain(|k| k.name() != kind.name());
+        self.kinds.push(Box::new(kind));
+        self
+    }
+
+    /// Names in registration order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.kinds.iter().map(|k| k.name()).collect()
+    }
+
+    pub fn get(&self, name: &str) -> Option<&dyn LawKind> {
+        self.kinds
+            .iter()
+            .find(|k| k.name() == name)
+            .map(|k| k.as_ref())
+    }
+
+    /// Builds the law a spec names. An unknown kind lists the known ones.
+    pub fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        match self.get(&spec.kind) {
+            Some(kind) => kind.build(spec, ctx),
+            None => Err(LawError::new(
+                "law",
+                format!(
+                    "unknown law `{}`; known laws: {}",
+                    spec.kind,
+                    self.names().join(", ")
+                ),
+            )),
+        }
+    }
+}

@@ -1,0 +1,337 @@
+//! What a run keeps of its past, in memory that does not grow with its duration: a decimated
+//! trace for the metrics and the stability verdict, frame statistics, and the recent head
+//! poses a camera's exposure looks back on. Everything else goes to the observer (files).
+//!
+//! Decimation: a buffer keeps every `stride`-th sample; when it is full it drops every other
+//! sample it holds and doubles the stride. Up to [`TRACE_CAPACITY`] samples (262 s at 1 kHz)
+//! nothing is dropped, so results of shorter runs are exact; past it the verdict, the step
+//! metrics and the latency quantiles are computed on evenly thinned samples (every 2nd, 4th,
+//! ... step), while the RMS, maximum and final errors, the frame counters and the latency
+//! mean and maximum stay exact (they are accumulated online).
+
+use vision::camera::HeadPose;
+
+/// Samples a decimated buffer holds at most (per field of the trace, per frame statistic).
+pub const TRACE_CAPACITY: usize = 1 << 18;
+
+/// The stride logic of a decimated buffer.
+#[derive(Debug, Clone, Copy)]
+struct Decimator {
+    stride: u64,
+    seen: u64,
+}
+
+impl Default for Decimator {
+    fn default() -> Self {
+        Self { stride: 1, seen: 0 }
+    }
+}
+
+impl Decimator {
+    /// For the next sample, with the buffer holding `len`: whether to halve the buffer first
+    /// (keep every other sample it holds), and whether to keep the sample.
+    fn offer(&mut self, len: usize) -> (bool, bool) {
+        let i = self.seen;
+        self.seen += 1;
+        if i % self.stride != 0 {
+            return (false, false);
+        }
+        if len >= TRACE_CAPACITY {
+            self.stride *= 2;
+            return (true, i % self.stride == 0);
+        }
+        (false, true)
+    }
+
+    /// Whether every sample offered was kept.
+    fn exact(&self) -> bool {
+        self.stride == 1
+    }
+}
+
+fn keep_even<T>(v: &mut Vec<T>) {
+    let mut i = 0;
+    v.retain(|_| {
+        i += 1;
+        i % 2 == 1
+    });
+}
+
+/// One physics step as the metrics and the verdict need it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TraceSample {
+    pub t_s: f64,
+    pub pan_rad: f64,
+    pub tilt_rad: f64,
+    pub target_pan_rad: f64,
+    pub target_tilt_rad: f64,
+    pub gaze_error_rad: f64,
+    pub saturated: bool,
+}
+
+/// Per-step trace kept for metrics and the stability verdict (decimated past
+/// [`TRACE_CAPACITY`] samples, see the module docs).
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    pub t_s: Vec<f64>,
+    pub pan_rad: Vec<f64>,
+    pub tilt_rad: Vec<f64>,
+    pub target_pan_rad: Vec<f64>,
+    pub target_tilt_rad: Vec<f64>,
+    pub gaze_error_rad: Vec<f64>,
+    pub saturated: Vec<bool>,
+    decimator: Decimator,
+    last: Option<TraceSample>,
+}
+
+impl Trace {
+    pub fn push(&mut self, s: TraceSample) {
+        self.last = Some(s);
+        let (halve, keep) = self.decimator.offer(self.t_s.len());
+        if halve {
+            self.halve();
+        }
+        if keep {
+            self.keep(s);
+        }
+    }
+
+    fn keep(&mut self, s: TraceSample) {
+        self.t_s.push(s.t_s);
+        self.pan_rad.push(s.pan_rad);
+        self.tilt_rad.push(s.tilt_rad);
+        self.target_pan_rad.push(s.target_pan_rad);
+        self.target_tilt_rad.push(s.target_tilt_rad);
+        self.gaze_error_rad.push(s.gaze_error_rad);
+        self.saturated.push(s.saturated);
+    }
+
+    fn halve(&mut self) {
+        keep_even(&mut self.t_s);
+        keep_even(&mut self.pan_rad);
+        keep_even(&mut self.tilt_rad);
+        keep_even(&mut self.target_pan_rad);
+        keep_even(&mut self.target_tilt_rad);
+        keep_even(&mut self.gaze_error_rad);
+        keep_even(&mut self.saturated);
+    }
+
+    /// Ends the trace with the last sample pushed, if decimation skipped it (the final value
+    /// of a step response is the run's last sample).
+    pub fn finish(&mut self) {
+        if let Some(s) = self.last {
+            if self.t_s.last() != Some(&s.t_s) {
+                self.keep(s);
+            }
+        }
+    }
+
+    /// Whether every step is in the trace (no decimation happened).
+    pub fn is_exact(&self) -> bool {
+        self.decimator.exact()
+    }
+}
+
+/// The tracking error accumulated over every step (exact whatever the decimation).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ErrorStats {
+    pub steps: u64,
+    /// Sum of the squared gaze error, deg^2.
+    pub sum_sq_deg2: f64,
+    pub max_deg: f64,
+    pub last_deg: Option<f64>,
+}
+
+impl ErrorStats {
+    pub fn push(&mut self, gaze_error_rad: f64) {
+        let e = gaze_error_rad.to_degrees();
+        self.steps += 1;
+        self.sum_sq_deg2 += e * e;
+        self.max_deg = self.max_deg.max(e);
+        self.last_deg = Some(e);
+    }
+
+    pub fn rms_deg(&self) -> f64 {
+        (self.sum_sq_deg2 / self.steps.max(1) as f64).sqrt()
+    }
+}
+
+/// A sample of values with its exact count, sum and maximum: quantiles come from the kept
+/// (possibly decimated) values, the mean and the maximum from every value.
+#[derive(Debug, Clone, Default)]
+pub struct Sample {
+    pub kept: Vec<f64>,
+    pub count: u64,
+    pub sum: f64,
+    pub max: f64,
+    decimator: Decimator,
+}
+
+impl Sample {
+    pub fn push(&mut self, v: f64) {
+        self.max = if self.count == 0 { v } else { self.max.max(v) };
+        self.count += 1;
+        self.sum += v;
+        let (halve, keep) = self.decimator.offer(self.kept.len());
+        if halve {
+            keep_even(&mut self.kept);
+        }
+        if keep {
+            self.kept.push(v);
+        }
+    }
+
+    /// Whether every value is kept.
+    pub fn is_exact(&self) -> bool {
+        self.decimator.exact()
+    }
+}
+
+/// A processed frame as the lost-target fraction of the verdict needs it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProcessedFrame {
+    pub t_capture_s: f64,
+    pub lost: bool,
+}
+
+/// Frame counters and latencies.
+#[derive(Debug, Clone, Default)]
+pub struct FrameStats {
+    pub frames: u64,
+    pub dropped: u64,
+    /// Processed frames in which the target was not found.
+    pub lost: u64,
+    /// Arrivals older than a measurement already applied (out of order), ignored.
+    pub stale: u64,
+    /// Processed frames (decimated like the trace).
+    pub processed: Vec<ProcessedFrame>,
+    processed_decimator: Decimator,
+    /// Latency of every processed frame, s.
+    pub latencies_s: Sample,
+    /// Wall-clock pipeline time of every processed frame, s (measured sources only).
+    pub processing_s: Sample,
+    /// Time the first measurement arrived, s.
+    pub first_arrival_s: Option<f64>,
+}
+
+impl FrameStats {
+    pub fn push_processed(&mut self, f: ProcessedFrame) {
+        let (halve, keep) = self.processed_decimator.offer(self.processed.len());
+        if halve {
+            keep_even(&mut self.processed);
+        }
+        if keep {
+            self.processed.push(f);
+        }
+    }
+
+    /// Processed frames captured at or after `t`, and how many of them lost the target (of
+    /// the kept ones: their ratio is the lost fraction, decimated or not).
+    pub fn processed_since(&self, t: f64) -> (usize, usize) {
+        let since = self.processed.iter().filter(|f| f.t_capture_s >= t);
+        since.fold((0, 0), |(n, lost), f| (n + 1, lost + usize::from(f.lost)))
+    }
+}
+
+/// The head poses of the last `capacity` physics steps, for a camera whose exposure looks
+/// back in time (motion blur).
+#[derive(Debug, Clone)]
+pub struct PoseHistory {
+    poses: std::collections::VecDeque<HeadPose>,
+    /// Step index of `poses[0]`.
+    first_step: u64,
+    capacity: usize,
+}
+
+impl PoseHistory {
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            poses: std::collections::VecDeque::with_capacity(capacity.min(1 << 16)),
+            first_step: 0,
+            capacity: capacity.max(1),
+        }
+    }
+
+    /// Records the pose of the next step.
+    pub fn push(&mut self, pose: HeadPose) {
+        if self.poses.len() == self.capacity {
+            self.poses.pop_front();
+            self.first_step += 1;
+        }
+        self.poses.push_back(pose);
+    }
+
+    /// Pose of step `step`, held at the oldest and newest ones kept.
+    pub fn at_step(&self, step: u64) -> HeadPose {
+        let i = step.saturating_sub(self.first_step) as usize;
+        self.poses[i.min(self.poses.len() - 1)]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimation_keeps_evenly_spaced_samples_within_capacity() {
+        let mut s = Sample::default();
+        let n = 3 * TRACE_CAPACITY as u64 + 5;
+        for i in 0..n {
+            s.push(i as f64);
+        }
+        assert!(s.kept.len() <= TRACE_CAPACITY);
+        assert!(!s.is_exact());
+        // every 4th value, from 0
+        assert!(s.kept.iter().enumerate().all(|(k, v)| *v == (4 * k) as f64));
+        assert_eq!(s.count, n);
+        assert_eq!(s.max, (n - 1) as f64);
+        assert_eq!(s.sum, (0..n).map(|i| i as f64).sum::<f64>());
+    }
+
+    #[test]
+    fn short_samples_are_exact_and_the_trace_ends_on_its_last_step() {
+        let mut tr = Trace::default();
+        let sample = |i: usize| TraceSample {
+            t_s: i as f64,
+            pan_rad: 0.0,
+            tilt_rad: 0.0,
+            target_pan_rad: 0.0,
+            target_tilt_rad: 0.0,
+            gaze_error_rad: 0.0,
+            saturated: false,
+        };
+        for i in 0..1000 {
+            tr.push(sample(i));
+        }
+        tr.finish();
+        assert!(tr.is_exact());
+        assert_eq!(tr.t_s.len(), 1000);
+        let mut long = Trace::default();
+        for i in 0..=TRACE_CAPACITY {
+            long.push(sample(i));
+        }
+        long.finish();
+        assert!(!long.is_exact());
+        assert_eq!(long.t_s.last(), Some(&(TRACE_CAPACITY as f64)));
+        assert!(long.t_s.len() <= TRACE_CAPACITY + 1);
+    }
+
+    #[test]
+    fn pose_history_forgets_old_steps() {
+        let mut h = PoseHistory::new(3);
+        for i in 0..10 {
+            h.push(HeadPose {
+                pan: i as f64,
+                ..HeadPose::default()
+            });
+        }
+        assert_eq!(h.at_step(9).pan, 9.0);
+        assert_eq!(h.at_step(7).pan, 7.0);
+        assert_eq!(
+            h.at_step(2).pan,
+            7.0,
+            "older steps are held at the oldest kept"
+        );
+        assert_eq!(h.at_step(20).pan, 9.0);
+    }
+}

@@ -1,0 +1,114 @@
+//! What a run reports as it goes: one [`StepRecord`] per logged physics step
+//! (`timeseries.csv`), one [`FrameRecord`] per camera frame (`frames.csv`), handed to an
+//! [`Observer`].
+
+use crate::source::{FrameTruth, MeasurementSource};
+use crate::SimError;
+
+/// One physics step as logged (`timeseries.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepRecord {
+    pub t_s: f64,
+    pub pan_rad: f64,
+    pub tilt_rad: f64,
+    pub zoom: f64,
+    /// True bearings of the object from the head.
+    pub target_pan_rad: f64,
+    pub target_tilt_rad: f64,
+    pub pan_setpoint_rad: f64,
+    pub tilt_setpoint_rad: f64,
+    pub zoom_setpoint: f64,
+    /// Measured pixel error of the measurement in use (NaN before the first one, or when the
+    /// last frame lost the target).
+    pub err_x_px: f64,
+    pub err_y_px: f64,
+    /// Latency of the measurement in use (NaN before the first one).
+    pub latency_s: f64,
+    pub measurement_ok: bool,
+    /// Angle between the gaze and the direction to the object, rad.
+    pub gaze_error_rad: f64,
+    /// Stereo depth of the measurement in use, m (NaN when none).
+    pub depth_m: f64,
+    /// Some axis limit was active during this step.
+    pub saturated: bool,
+}
+
+/// One camera frame as logged (`frames.csv`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRecord {
+    pub frame: u64,
+    pub t_capture_s: f64,
+    /// Dropped because the single vision worker was busy.
+    pub dropped: bool,
+    /// Latency used for the frame (`tau_k`), s; NaN when dropped.
+    pub latency_s: f64,
+    /// Wall-clock pipeline time `L_k`, s, when measured; NaN otherwise.
+    pub processing_s: f64,
+    pub found: bool,
+    pub err_x_px: f64,
+    pub err_y_px: f64,
+    pub depth_m: f64,
+    pub truth: FrameTruth,
+    pub stage_times_s: Vec<(String, f64)>,
+}
+
+/// Receives the run as it happens: the CLI writes files, batches keep nothing, an animation
+/// draws frames. `frame` also gets the measurement source, so an observer can look at what the
+/// source saw (the rendered images and the pipeline's state, for a rendered camera).
+pub trait Observer {
+    fn step(&mut self, _record: &StepRecord) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn frame(
+        &mut self,
+        _record: &FrameRecord,
+        _source: &dyn MeasurementSource,
+    ) -> Result<(), SimError> {
+        Ok(())
+    }
+}
+
+/// An observer that keeps nothing.
+impl Observer for () {}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
+        (**self).step(record)
+    }
+    fn frame(
+        &mut self,
+        record: &FrameRecord,
+        source: &dyn MeasurementSource,
+    ) -> Result<(), SimError> {
+        (**self).frame(record, source)
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for Box<O> {
+    fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
+        (**self).step(record)
+    }
+    fn frame(
+        &mut self,
+        record: &FrameRecord,
+        source: &dyn MeasurementSource,
+    ) -> Result<(), SimError> {
+        (**self).frame(record, source)
+    }
+}
+
+/// Two observers, both told everything (first `A`, then `B`).
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
+        self.0.step(record)?;
+        self.1.step(record)
+    }
+    fn frame(
+        &mut self,
+        record: &FrameRecord,
+        source: &dyn MeasurementSource,
+    ) -> Result<(), SimError> {
+        self.0.frame(record, source)?;
+        self.1.frame(record, source)
+    }
+}

@@ -1,0 +1,402 @@
+//! Files of a run: `timeseries.csv` (one row per logged step), `frames.csv` (one row per
+//! camera frame, the latency record a `trace` replays), `stages.csv` (per-stage pipeline
+//! times), `summary.json`, and PNG plots.
+//!
+//! Numbers are written in their shortest round-trip form (`ryu`), so a CSV read back gives the
+//! same `f64` bits; a missing value (NaN) is an empty cell; flags and frame numbers are
+//! integers. The step rows are formatted and written on a thread of their own while the loop
+//! runs. Everything goes into a staging directory that replaces `--out` only when the run is
+//! complete ([`staged`]).
+
+pub mod staged;
+
+use crate::engine::{FrameRecord, Observer, RunOutcome, StepRecord};
+use crate::metrics::Summary;
+use crate::plot::{self, Panel, Series, PALETTE};
+use crate::scenario::Scenario;
+use crate::source::MeasurementSource;
+use crate::SimError;
+use staged::StagedDir;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+/// Columns of `timeseries.csv` (a contract: add columns at the end, never rename).
+pub const TIMESERIES_COLUMNS: &str = "t_s,pan_rad,tilt_rad,zoom,target_pan_rad,target_tilt_rad,\
+err_x_px,err_y_px,latency_s,measurement_ok,pan_setpoint_rad,tilt_setpoint_rad,zoom_setpoint,\
+gaze_error_rad,depth_m,saturated";
+
+/// Columns of `frames.csv`.
+pub const FRAMES_COLUMNS: &str = "frame,t_capture_s,dropped,latency_s,processing_s,found,\
+err_x_px,err_y_px,depth_m,true_err_x_px,true_err_y_px,true_depth_m,in_view";
+
+/// Files `avsim run` writes (an output directory holding only these is replaced whole).
+pub const RUN_FILES: &[&str] = &[
+    "timeseries.csv",
+    "frames.csv",
+    "stages.csv",
+    "summary.json",
+    "angles.png",
+    "tracking_error.png",
+];
+
+/// One CSV cell.
+enum Cell {
+    Num(f64),
+    Int(u64),
+    Flag(bool),
+}
+
+/// Writes rows of cells with the `csv` crate: floats by `ryu`, NaN as an empty cell.
+struct CsvOut<W: Write> {
+    csv: csv::Writer<W>,
+    float: ryu::Buffer,
+    int: itoa::Buffer,
+}
+
+impl<W: Write> CsvOut<W> {
+    fn new(inner: W, header: &str) -> csv::Result<Self> {
+        let mut csv = csv::WriterBuilder::new()
+            .has_headers(false)
+            .buffer_capacity(1 << 16)
+            .from_writer(inner);
+        csv.write_record(header.split(','))?;
+        Ok(Self {
+            csv,
+            float: ryu::Buffer::new(),
+            int: itoa::Buffer::new(),
+        })
+    }
+
+    fn row(&mut self, cells: &[Cell]) -> csv::Result<()> {
+        for c in cells {
+            match *c {
+                Cell::Num(v) if v.is_nan() => self.csv.write_field([])?,
+                Cell::Num(v) if v.is_finite() => {
+                    self.csv.write_field(self.float.format_finite(v))?
+                }
+                Cell::Num(v) => self.csv.write_field(if v > 0.0 { "inf" } else { "-inf" })?,
+                Cell::Int(v) => self.csv.write_field(self.int.format(v))?,
+                Cell::Flag(b) => self.csv.write_field(if b { "1" } else { "0" })?,
+            }
+        }
+        self.csv.write_record(None::<&[u8]>)
+    }
+
+    fn finish(self) -> std::io::Result<W> {
+        self.csv.into_inner().map_err(|e| e.into_error())
+    }
+}
+
+fn csv_io(path: &Path) -> impl FnOnce(csv::Error) -> SimError + '_ {
+    move |e| SimError::Io {
+        path: path.to_path_buf(),
+        source: match e.into_kind() {
+            csv::ErrorKind::Io(e) => e,
+            other => std::io::Error::other(format!("{other:?}")),
+        },
+    }
+}
+
+fn step_cells(r: &StepRecord) -> [Cell; 16] {
+    [
+        Cell::Num(r.t_s),
+        Cell::Num(r.pan_rad),
+        Cell::Num(r.tilt_rad),
+        Cell::Num(r.zoom),
+        Cell::Num(r.target_pan_rad),
+        Cell::Num(r.target_tilt_rad),
+        Cell::Num(r.err_x_px),
+        Cell::Num(r.err_y_px),
+        Cell::Num(r.latency_s),
+        Cell::Flag(r.measurement_ok),
+        Cell::Num(r.pan_setpoint_rad),
+        Cell::Num(r.tilt_setpoint_rad),
+        Cell::Num(r.zoom_setpoint),
+        Cell::Num(r.gaze_error_rad),
+        Cell::Num(r.depth_m),
+        Cell::Flag(r.saturated),
+    ]
+}
+
+/// Step rows handed to the writer thread at a time.
+const STEP_BATCH: usize = 4096;
+
+/// `timeseries.csv`, formatted and written on its own thread.
+struct StepWriter {
+    path: PathBuf,
+    batch: Vec<StepRecord>,
+    tx: Option<mpsc::SyncSender<Vec<StepRecord>>>,
+    thread: Option<JoinHandle<Result<(), SimError>>>,
+}
+
+impl StepWriter {
+    fn create(path: PathBuf) -> Result<Self, SimError> {
+        let file = File::create(&path).map_err(io(&path))?;
+        let mut out = CsvOut::new(BufWriter::with_capacity(1 << 16, file), TIMESERIES_COLUMNS)
+            .map_err(csv_io(&path))?;
+        let (tx, rx) = mpsc::sync_channel::<Vec<StepRecord>>(4);
+        let thread_path = path.clone();
+        let thread = std::thread::Builder::new()
+            .name("timeseries.csv".into())
+            .spawn(move || {
+                for batch in rx {
+                    for r in &batch {
+                        out.row(&step_cells(r)).map_err(csv_io(&thread_path))?;
+                    }
+                }
+                out.finish()
+                    .and_then(|mut w| w.flush())
+                    .map_err(io(&thread_path))
+            })
+            .map_err(io(&path))?;
+        Ok(Self {
+            path,
+            batch: Vec::with_capacity(STEP_BATCH),
+            tx: Some(tx),
+            thread: Some(thread),
+        })
+    }
+
+    fn push(&mut self, r: &StepRecord) -> Result<(), SimError> {
+        self.batch.push(*r);
+        if self.batch.len() == STEP_BATCH {
+            self.send()?;
+        }
+        Ok(())
+    }
+
+    fn send(&mut self) -> Result<(), SimError> {
+        let batch = std::mem::replace(&mut self.batch, Vec::with_capacity(STEP_BATCH));
+        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
+        if sent {
+            Ok(())
+        } else {
+            // The thread stopped: its error says why.
+            self.join()
+        }
+    }
+
+    fn join(&mut self) -> Result<(), SimError> {
+        self.tx = None;
+        match self.thread.take().map(JoinHandle::join) {
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(SimError::Io {
+                path: self.path.clone(),
+                source: std::io::Error::other("the writer thread panicked"),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn finish(mut self) -> Result<(), SimError> {
+        if !self.batch.is_empty() {
+            self.send()?;
+        }
+        self.join()
+    }
+}
+
+/// Writes a run's files as the run goes, into a staging directory that becomes `--out` when
+/// [`RunWriter::finish`] succeeds.
+pub struct RunWriter {
+    dir: StagedDir,
+    timeseries: StepWriter,
+    frames: CsvOut<BufWriter<File>>,
+    stages: Option<BufWriter<File>>,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SimError + '_ {
+    move |source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+impl RunWriter {
+    pub fn create(dir: &Path) -> Result<Self, SimError> {
+        let dir = StagedDir::create(dir, RUN_FILES).map_err(|e| SimError::Io {
+            path: e.path,
+            source: e.source,
+        })?;
+        let frames_path = dir.path().join("frames.csv");
+        let frames_file = File::create(&frames_path).map_err(io(&frames_path))?;
+        Ok(Self {
+            timeseries: StepWriter::create(dir.path().join("timeseries.csv"))?,
+            frames: CsvOut::new(BufWriter::new(frames_file), FRAMES_COLUMNS)
+                .map_err(csv_io(&frames_path))?,
+            stages: None,
+            dir,
+        })
+    }
+
+    /// The directory the results go to.
+    pub fn target(&self) -> &Path {
+        self.dir.target()
+    }
+
+    /// Flushes the CSVs, writes `summary.json` and the plots, and moves the whole run into
+    /// place.
+    pub fn finish(
+        self,
+        scenario: &Scenario,
+        outcome: &RunOutcome,
+        summary: &Summary,
+    ) -> Result<(), SimError> {
+        let Self {
+            dir,
+            timeseries,
+            frames,
+            stages,
+        } = self;
+        let work = dir.path().to_path_buf();
+        timeseries.finish()?;
+        let path = work.join("frames.csv");
+        frames
+            .finish()
+            .and_then(|mut w| w.flush())
+            .map_err(io(&path))?;
+        if let Some(mut s) = stages {
+            s.flush().map_err(io(&work.join("stages.csv")))?;
+        }
+        write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
+        if scenario.log.plots {
+            plot_run(&work, outcome)?;
+        }
+        dir.commit().map_err(|e| SimError::Io {
+            path: e.path,
+            source: e.source,
+        })
+    }
+
+    /// Gives up: the target stays as it was; what was written is kept under
+    /// `OUT.incomplete`, whose path is returned.
+    pub fn abandon(self) -> Option<PathBuf> {
+        let Self { dir, .. } = self;
+        dir.abandon()
+    }
+}
+
+impl Observer for RunWriter {
+    fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
+        self.timeseries.push(r)
+    }
+
+    fn frame(&mut self, r: &FrameRecord, _source: &dyn MeasurementSource) -> Result<(), SimError> {
+        let path = self.dir.path().join("frames.csv");
+        self.frames
+            .row(&[
+                Cell::Int(r.frame),
+                Cell::Num(r.t_capture_s),
+                Cell::Flag(r.dropped),
+                Cell::Num(r.latency_s),
+                Cell::Num(r.processing_s),
+                Cell::Flag(r.found),
+                Cell::Num(r.err_x_px),
+                Cell::Num(r.err_y_px),
+                Cell::Num(r.depth_m),
+                Cell::Num(r.truth.err_x_px),
+                Cell::Num(r.truth.err_y_px),
+                Cell::Num(r.truth.depth_m),
+                Cell::Flag(r.truth.in_view),
+            ])
+            .map_err(csv_io(&path))?;
+        if !r.stage_times_s.is_empty() {
+            let path = self.dir.path().join("stages.csv");
+            if self.stages.is_none() {
+                let mut w = BufWriter::new(File::create(&path).map_err(io(&path))?);
+                writeln!(w, "frame,stage,index,time_s").map_err(io(&path))?;
+                self.stages = Some(w);
+            }
+            let w = self.stages.as_mut().expect("created above");
+            for (i, (name, t)) in r.stage_times_s.iter().enumerate() {
+                writeln!(w, "{},{name},{i},{t}", r.frame).map_err(io(&path))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// `summary.json`: the metrics, then the scenario as resolved (file units, defaults filled).
+pub fn summary_json(scenario: &Scenario, summary: &Summary) -> serde_json::Value {
+    let mut v = serde_json::to_value(summary).unwrap_or_default();
+    if let serde_json::Value::Object(m) = &mut v {
+        m.insert("scenario_name".into(), scenario.name.clone().into());
+        m.insert("scenario_hash".into(), scenario.hash.clone().into());
+        m.insert(
+            "scenario".into(),
+            serde_json::to_value(&scenario.resolved).unwrap_or_default(),
+        );
+    }
+    v
+}
+
+/// Writes JSON to a temporary file and renames it into place, so a reader never sees half a
+/// file and an existing file is replaced only by a complete one.
+pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), SimError> {
+    let tmp = path.with_extension("json.tmp");
+    let text = serde_json::to_string_pretty(value).unwrap_or_default();
+    std::fs::write(&tmp, text + "\n").map_err(io(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// `angles.png` (head vs true bearings) and `tracking_error.png`.
+pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<(), SimError> {
+    let tr = &outcome.trace;
+    let stride = (tr.t_s.len() / 4000).max(1);
+    let series = |label, y: &[f64], color| Series {
+        label,
+        points: tr
+            .t_s
+            .iter()
+            .zip(y)
+            .step_by(stride)
+            .map(|(t, v)| (*t, v.to_degrees()))
+            .collect(),
+        color,
+    };
+    plot::draw(
+        &dir.join("angles.png"),
+        &[
+            Panel {
+                title: "Pan",
+                x_label: "t [s]",
+                y_label: "angle [deg]",
+                log_x: false,
+                series: vec![
+                    series("target bearing", &tr.target_pan_rad, PALETTE[1]),
+                    series("head pan", &tr.pan_rad, PALETTE[0]),
+                ],
+                markers: vec![],
+            },
+            Panel {
+                title: "Tilt",
+                x_label: "t [s]",
+                y_label: "angle [deg]",
+                log_x: false,
+                series: vec![
+                    series("target bearing", &tr.target_tilt_rad, PALETTE[1]),
+                    series("head tilt", &tr.tilt_rad, PALETTE[0]),
+                ],
+                markers: vec![],
+            },
+        ],
+        1000,
+        350,
+    )?;
+    plot::draw(
+        &dir.join("tracking_error.png"),
+        &[Panel {
+            title: "Tracking error (angle between gaze and target)",
+            x_label: "t [s]",
+            y_label: "error [deg]",
+            log_x: false,
+            series: vec![series("gaze error", &tr.gaze_error_rad, PALETTE[0])],
+            markers: vec![],
+        }],
+        1000,
+        400,
+    )
+}

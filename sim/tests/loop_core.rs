@@ -1,0 +1,154 @@
+//! The steppable loop: stepping it by hand gives the same run as running it through; a law
+//! from outside the crate runs from a scenario file; the built-in laws are plugins like it.
+
+#[path = "../examples/custom_law/dead_zone.rs"]
+mod dead_zone;
+
+use sim::control::LawRegistry;
+use sim::engine::{FrameRecord, Loop, Observer, StepRecord};
+use sim::scenario::{Override, Scenario, ScenarioSource};
+use sim::source::MeasurementSource;
+use sim::SimError;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+fn load(path: &str, sets: &[&str]) -> Scenario {
+    let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+    Scenario::load(&repo(path), &overrides).unwrap()
+}
+
+/// Keeps every logged step and frame.
+#[derive(Default)]
+struct Keep {
+    steps: Vec<StepRecord>,
+    frames: Vec<FrameRecord>,
+}
+
+impl Observer for Keep {
+    fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
+        self.steps.push(*r);
+        Ok(())
+    }
+    fn frame(&mut self, r: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
+        self.frames.push(r.clone());
+        Ok(())
+    }
+}
+
+/// The same records, bit for bit (NaN cells included, which `==` would call different).
+fn assert_same(a: &Keep, b: &Keep) {
+    assert_eq!(a.steps.len(), b.steps.len());
+    assert_eq!(format!("{:?}", a.steps), format!("{:?}", b.steps));
+    assert_eq!(format!("{:?}", a.frames), format!("{:?}", b.frames));
+}
+
+fn run_through(sc: &Scenario) -> Keep {
+    let lp = Loop::with_observer(sc.clone(), sim::make_source(sc).unwrap(), Keep::default());
+    lp.unwrap().run().unwrap().1
+}
+
+#[test]
+fn stepping_by_hand_and_stopping_at_times_gives_the_same_run() {
+    let sc = load("scenarios/evi_d70_circle.toml", &["duration_s=4"]);
+    let whole = run_through(&sc);
+    let mut lp =
+        Loop::with_observer(sc.clone(), sim::make_source(&sc).unwrap(), Keep::default()).unwrap();
+    lp.run_until(1.0).unwrap();
+    assert_eq!(lp.step_index(), 1000);
+    assert!((lp.time_s() - 1.0).abs() < 1e-12);
+    // The state now is the pose the next logged step will show.
+    let pose = lp.pose();
+    assert!(lp.step().unwrap());
+    assert_eq!(lp.observer().steps.last().unwrap().pan_rad, pose.pan);
+    lp.run_until(2.5).unwrap();
+    let in_use = *lp
+        .measurement_in_use()
+        .expect("measurements arrive by 2.5 s");
+    assert!(in_use.t_capture_s < 2.5 && in_use.latency_s > 0.0);
+    assert!(lp.frame_stats().frames > 50);
+    while lp.step().unwrap() {}
+    assert!(lp.finished());
+    assert!(!lp.step().unwrap(), "a finished loop stays finished");
+    let (_, kept) = lp.into_outcome();
+    assert_same(&kept, &whole);
+}
+
+#[test]
+fn every_built_in_law_is_a_registered_plugin() {
+    assert_eq!(
+        LawRegistry::builtin().names(),
+        vec!["paper", "look_at", "pi"]
+    );
+    let o: Vec<Override> = vec!["outer.law=chase".parse().unwrap()];
+    let err = Scenario::load(&repo("scenarios/paper_step.toml"), &o)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("--set outer.law") && err.contains("known laws: paper, look_at, pi"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_custom_law_runs_from_a_scenario_file() {
+    let mut laws = LawRegistry::builtin();
+    laws.register(dead_zone::DeadZoneKind);
+    let laws = Arc::new(laws);
+    let path = repo("sim/examples/custom_law/dead_zone.toml");
+    let source = ScenarioSource::read(&path)
+        .unwrap()
+        .with_law_registry(laws.clone());
+    let build = |sets: &[&str]| {
+        let o: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+        source.build(&o)
+    };
+    // With no dead zone it is `look_at`, bit for bit.
+    let zero = build(&["outer.params.dead_zone_deg=0"]).unwrap();
+    let look_at = build(&["outer.law=look_at", "outer.params={}"]).unwrap();
+    let (a, b) = (run_through(&zero), run_through(&look_at));
+    assert_same(&a, &b);
+    // With one, the head stops inside it: the last error is below the zone, and larger than
+    // look_at's (which keeps closing in).
+    let zoned = build(&[]).unwrap();
+    let (outcome, ()) = Loop::new(zoned.clone(), sim::make_source(&zoned).unwrap())
+        .unwrap()
+        .run()
+        .unwrap();
+    let s = sim::metrics::summarize(&zoned, &outcome);
+    let last_look_at = b.steps.last().unwrap().gaze_error_rad.to_degrees();
+    assert!(s.final_error_deg < 0.5 + 1e-6, "{}", s.final_error_deg);
+    assert!(
+        s.final_error_deg > last_look_at,
+        "{} vs {last_look_at}",
+        s.final_error_deg
+    );
+    // It has no linear model, and the analysis says so.
+    let err = sim::analysis::LoopModel::from_scenario(&zoned, sim::scenario::AxisName::Pan)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("dead_zone") && err.contains("no linear model"),
+        "{err}"
+    );
+    // A bad parameter is reported against the file's line.
+    let bad = build(&["outer.params.dead_zone_deg=-1"])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        bad.contains("outer.params.dead_zone_deg") && bad.contains("[0, 90)"),
+        "{bad}"
+    );
+    let unknown = build(&["outer.params.zone=1"]).unwrap_err().to_string();
+    assert!(unknown.contains("outer.params"), "{unknown}");
+    // Without the registration the law is unknown, and the known ones are listed.
+    let plain = ScenarioSource::read(&path).unwrap().build(&[]).unwrap_err();
+    let plain = plain.to_string();
+    assert!(
+        plain.contains("unknown law `dead_zone`") && plain.contains("look_at"),
+        "{plain}"
+    );
+}
