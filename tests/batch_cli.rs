@@ -263,7 +263,7 @@ fn bad_input_gets_exit_code_2_and_leaves_the_directory_as_it_was() {
             "--runs",
             "20",
             "--set",
-            "outer.kp=2",
+            "axes.tilt.kc=0.6",
             "--out",
             out,
         ],
@@ -353,39 +353,141 @@ fn the_batch_benchmark_reports_the_ratio() {
     assert!(r[1]["speedup"].as_f64().unwrap() > 0.0);
 }
 
+/// One task of deploy/slurm/batch.sbatch as Slurm would start it.
+fn slurm_task(out: &Path, task: u32, array_min: u32, array_count: u32) -> std::process::Output {
+    Command::new("bash")
+        .arg(repo("deploy/slurm/batch.sbatch"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("SLURM_ARRAY_TASK_ID", task.to_string())
+        .env("SLURM_ARRAY_TASK_MIN", array_min.to_string())
+        .env("SLURM_ARRAY_TASK_COUNT", array_count.to_string())
+        .env("SLURM_CPUS_PER_TASK", "1")
+        .env("SCENARIO", SMALL)
+        .env("RUNS", "24")
+        .env("SHARDS", "4")
+        .env("OUT", out)
+        .env("AVSIM", env!("CARGO_BIN_EXE_avsim"))
+        .output()
+        .unwrap()
+}
+
+fn slurm_merge(out: &Path) -> std::process::Output {
+    Command::new("bash")
+        .arg(repo("deploy/slurm/merge.sbatch"))
+        .env("OUT", out)
+        .env("SHARDS", "4")
+        .env("AVSIM", env!("CARGO_BIN_EXE_avsim"))
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn the_slurm_scripts_run_a_sharded_batch_that_merges_to_the_whole() {
-    // The job array as Slurm would start it: one task per shard, indices from its variables.
+    // The job array as Slurm would start it: task ID = shard index; tasks 0, 1 and 3 first.
     let out = out_dir("batch_slurm");
-    for task in 1..=4 {
-        let o = Command::new("bash")
-            .arg(repo("deploy/slurm/batch.sbatch"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .env("SLURM_ARRAY_TASK_ID", task.to_string())
-            .env("SLURM_ARRAY_TASK_MIN", "1") // an --array=1-4
-            .env("SLURM_ARRAY_TASK_COUNT", "4")
-            .env("SLURM_CPUS_PER_TASK", "1")
-            .env("SCENARIO", SMALL)
-            .env("RUNS", "24")
-            .env("OUT", &out)
-            .env("AVSIM", env!("CARGO_BIN_EXE_avsim"))
-            .output()
-            .unwrap();
+    for task in [0, 1, 3] {
+        let o = slurm_task(&out, task, 0, 4);
         assert!(o.status.success(), "task {task}: {}", stderr(&o));
         assert!(
-            stdout(&o).contains(&format!("shard {}/4", task - 1)),
+            stdout(&o).contains(&format!("shard {task}/4")),
             "{}",
             stdout(&o)
         );
     }
-    let o = Command::new("bash")
-        .arg(repo("deploy/slurm/merge.sbatch"))
-        .env("OUT", &out)
-        .env("AVSIM", env!("CARGO_BIN_EXE_avsim"))
-        .output()
-        .unwrap();
+    // The merge (afterany: it runs after a failed task too) names the missing shard and the
+    // command that resubmits it, and writes nothing.
+    let o = slurm_merge(&out);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("1 of 4 shards are not complete: 2") && e.contains("submit.sh --array=2"),
+        "{e}"
+    );
+    assert!(!out.join("all").exists());
+    // Task 2 resubmitted alone (`--array=2`: MIN = 2, COUNT = 1) still runs shard 2/4.
+    let o = slurm_task(&out, 2, 2, 1);
+    assert!(o.status.success(), "task 2: {}", stderr(&o));
+    assert!(
+        stdout(&o).contains("12..18 of 24 (shard 2/4)"),
+        "{}",
+        stdout(&o)
+    );
+    let o = slurm_merge(&out);
     assert!(o.status.success(), "merge: {}", stderr(&o));
     let whole = out_dir("batch_slurm_whole");
     batch(&whole, &["--runs", "24"]);
     assert_eq!(journal(&whole), journal(&out.join("all")));
+}
+
+/// deploy/slurm/submit.sh --dry-run: the sbatch commands it would run, on stderr.
+fn submit_dry(args: &[&str], shards: &str) -> std::process::Output {
+    Command::new("bash")
+        .arg(repo("deploy/slurm/submit.sh"))
+        .arg("--dry-run")
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("SCENARIO", SMALL)
+        .env("RUNS", "24")
+        .env("SHARDS", shards)
+        .env("OUT", out_dir("batch_submit_dry"))
+        .env_remove("CPUS")
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn submit_sh_passes_sbatch_options_the_shard_count_and_checks_the_array() {
+    let o = submit_dry(&["--partition=long", "-c", "3", "--array=1,3"], "4");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    let lines: Vec<&str> = e.lines().filter(|l| l.starts_with("sbatch")).collect();
+    assert_eq!(lines.len(), 2, "{e}");
+    let (array, merge) = (lines[0], lines[1]);
+    for needle in [
+        "--array=1\\,3",
+        "--cpus-per-task=3",
+        "SHARDS=4",
+        "RUNS=24",
+        "--partition=long",
+        "batch.sbatch",
+    ] {
+        assert!(array.contains(needle), "`{needle}` not in {array}");
+    }
+    for needle in [
+        "--dependency=afterany:DRYRUN",
+        "SHARDS=4",
+        "--partition=long",
+        "merge.sbatch",
+    ] {
+        assert!(merge.contains(needle), "`{needle}` not in {merge}");
+    }
+    assert!(!merge.contains("cpus-per-task"), "{merge}");
+    // the whole array by default, CPUs 4 without a cluster to ask
+    let o = submit_dry(&[], "16");
+    let e = stderr(&o);
+    assert!(
+        e.contains("--array=0-15") && e.contains("--cpus-per-task=4"),
+        "{e}"
+    );
+    // --merge-only: the merge alone, no dependency
+    let o = submit_dry(&["--merge-only"], "4");
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert_eq!(e.lines().filter(|l| l.starts_with("sbatch")).count(), 1);
+    assert!(
+        e.contains("merge.sbatch") && !e.contains("dependency"),
+        "{e}"
+    );
+    // tasks outside 0..SHARDS-1 are refused before anything is submitted
+    for (args, needle) in [
+        (vec!["--array=4"], "task 4 is not a shard of 4"),
+        (vec!["--array", "1-9"], "task 9 is not a shard of 4"),
+        (vec!["--array=x"], "is not an index"),
+        (vec!["-c", "0"], "CPUS must be a whole number"),
+    ] {
+        let o = submit_dry(&args, "4");
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("sbatch "), "{}", stderr(&o));
+    }
 }

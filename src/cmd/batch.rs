@@ -13,11 +13,12 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub scenario: super::ScenarioArgs,
-    /// Runs of the whole batch (all shards) [default: monte_carlo.runs of the scenario].
-    #[arg(long)]
+    /// Runs of the whole batch (all shards), at most 1000000 [default: monte_carlo.runs of
+    /// the scenario].
+    #[arg(long, value_parser = super::runs_arg)]
     pub runs: Option<u64>,
-    /// Worker threads [default: one per core]. Results do not depend on it.
-    #[arg(long)]
+    /// Worker threads, at most 1024 [default: one per core]. Results do not depend on it.
+    #[arg(long, value_parser = super::threads_arg)]
     pub threads: Option<usize>,
     /// Run the I-th of N slices of the run indices, 0-based (`0/4` .. `3/4`); `auto/N` or
     /// `auto` take I from JOB_COMPLETION_INDEX (Kubernetes) or SLURM_ARRAY_TASK_ID (Slurm).

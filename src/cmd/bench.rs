@@ -29,11 +29,12 @@ pub struct Args {
 pub struct BatchArgs {
     #[command(flatten)]
     pub scenario: super::ScenarioArgs,
-    /// Runs per measurement.
-    #[arg(long, default_value_t = 100)]
+    /// Runs per measurement (at most 1000000).
+    #[arg(long, default_value_t = 100, value_parser = super::runs_arg)]
     pub runs: u64,
-    /// Thread counts to measure, comma-separated; the ratio is against the first.
-    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    /// Thread counts to measure, comma-separated (each at most 1024); the ratio is against
+    /// the first.
+    #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = super::threads_arg)]
     pub threads: Vec<usize>,
     /// Measurements per thread count; the fastest counts.
     #[arg(long, default_value_t = 3)]

@@ -15,6 +15,29 @@ use std::path::PathBuf;
 #[error("{0}")]
 pub struct InputError(pub String);
 
+/// `--threads N`: a whole number in `1..=sim::batch::MAX_THREADS` (clap reports a bad one with
+/// the flag, exit code 2, before anything runs).
+pub fn threads_arg(text: &str) -> Result<usize, String> {
+    let max = sim::batch::MAX_THREADS;
+    match text.trim().parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "must be a whole number from 1 to {max} (the limit of worker threads)"
+        )),
+    }
+}
+
+/// `--runs N`: a whole number in `1..=sim::batch::MAX_RUNS`.
+pub fn runs_arg(text: &str) -> Result<u64, String> {
+    let max = sim::batch::MAX_RUNS;
+    match text.trim().parse::<u64>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!(
+            "must be a whole number, at least 1 and at most {max} (the limit of runs per batch)"
+        )),
+    }
+}
+
 /// Scenario file plus `--set` overrides, shared by every command that reads a scenario.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ScenarioArgs {

@@ -50,8 +50,8 @@ pub struct Args {
     /// scenario run once as given).
     #[arg(long, value_name = "SUMMARY_JSON")]
     pub budget: Option<PathBuf>,
-    /// Worker threads [default: one per core].
-    #[arg(long)]
+    /// Worker threads, at most 1024 [default: one per core].
+    #[arg(long, value_parser = super::threads_arg)]
     pub threads: Option<usize>,
     /// Output directory (created; sweep.csv, sweep.json and sweep.png in it are replaced).
     #[arg(long, default_value = "out/sweep")]

@@ -139,40 +139,121 @@ pub fn truncate_torn(path: &Path, contents: &Contents) -> Result<(), BatchError>
 }
 
 /// An open journal that threads append to.
+///
+/// When an append fails (a full disk, an I/O error) the bytes of that line that did reach the
+/// file are cut off again (best effort; a resume cuts a torn tail anyway) and the journal stops
+/// taking lines: a later append might succeed after space was freed and would glue a line to
+/// a torn one. [`Journal::failure`] then says what is kept and what is lost.
 pub struct Journal {
     path: PathBuf,
-    file: Mutex<File>,
+    state: Mutex<State>,
+}
+
+struct State {
+    file: File,
+    /// Length of the complete lines.
+    len: u64,
+    /// Complete lines in the file.
+    lines: u64,
+    /// The first failed append: its error, as text.
+    failed: Option<String>,
+    /// Runs whose line did not reach the file (the failed one and every one after it).
+    lost: Vec<u64>,
+}
+
+/// Why a journal stopped taking lines: what [`Journal::failure`] reports.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Failure {
+    /// The error of the first failed append.
+    pub cause: String,
+    /// Complete lines (runs) in the file.
+    pub kept: u64,
+    /// Runs that were not written, sorted.
+    pub lost: Vec<u64>,
 }
 
 impl Journal {
-    /// Opens (creating) a journal for appending.
-    pub fn open(path: &Path) -> Result<Self, BatchError> {
+    /// Opens (creating) a journal for appending; `lines`: the complete lines it holds (as
+    /// [`read`] found them, a torn tail already cut).
+    pub fn open(path: &Path, lines: u64) -> Result<Self, BatchError> {
         let file = OpenOptions::new()
             .create(true)
             .append(true)
             .open(path)
             .map_err(io(path))?;
+        let len = file.metadata().map_err(io(path))?.len();
         Ok(Self {
             path: path.to_path_buf(),
-            file: Mutex::new(file),
+            state: Mutex::new(State {
+                file,
+                len,
+                lines,
+                failed: None,
+                lost: Vec::new(),
+            }),
         })
     }
 
-    /// Appends one record as one write.
+    /// Appends one record as one write. After a failed append every later one fails too,
+    /// writing nothing.
     pub fn append(&self, record: &RunRecord) -> Result<(), BatchError> {
         let mut line = record.line();
         line.push('\n');
-        let mut f = self
-            .file
+        let mut st = self
+            .state
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner);
-        f.write_all(line.as_bytes()).map_err(io(&self.path))?;
-        f.flush().map_err(io(&self.path))
+        if st.failed.is_some() {
+            st.lost.push(record.run);
+            return Err(self.stopped(&st));
+        }
+        let written = st
+            .file
+            .write_all(line.as_bytes())
+            .and_then(|()| st.file.flush());
+        match written {
+            Ok(()) => {
+                st.len += line.len() as u64;
+                st.lines += 1;
+                Ok(())
+            }
+            Err(e) => {
+                // cut what reached the file of this line (set_len needs no space)
+                let _ = st.file.set_len(st.len);
+                st.failed = Some(e.to_string());
+                st.lost.push(record.run);
+                Err(self.stopped(&st))
+            }
+        }
+    }
+
+    fn stopped(&self, st: &State) -> BatchError {
+        BatchError::Io {
+            path: self.path.clone(),
+            source: std::io::Error::other(st.failed.clone().unwrap_or_default()),
+        }
+    }
+
+    /// Why the journal stopped taking lines, if it did.
+    pub fn failure(&self) -> Option<Failure> {
+        let st = self
+            .state
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let cause = st.failed.clone()?;
+        let mut lost = st.lost.clone();
+        lost.sort_unstable();
+        Some(Failure {
+            cause,
+            kept: st.lines,
+            lost,
+        })
     }
 }
 
 /// Writes `entries` sorted by run as the whole journal (temporary file, then rename), unless
-/// the file already holds exactly that.
+/// the file already holds exactly that. When the write fails the temporary file is removed and
+/// `path` is as it was.
 pub fn write_sorted(path: &Path, entries: &mut [Entry]) -> Result<(), BatchError> {
     entries.sort_by_key(|e| e.record.run);
     let mut text = String::with_capacity(entries.iter().map(|e| e.line.len() + 1).sum());
@@ -183,9 +264,7 @@ pub fn write_sorted(path: &Path, entries: &mut [Entry]) -> Result<(), BatchError
     if std::fs::read(path).is_ok_and(|b| b == text.as_bytes()) {
         return Ok(());
     }
-    let tmp = path.with_extension("jsonl.tmp");
-    std::fs::write(&tmp, text).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io(path))
+    super::write_atomic(path, text.as_bytes())
 }
 
 #[cfg(test)]
@@ -215,7 +294,7 @@ mod tests {
     fn torn_tail_is_found_and_cut() {
         let d = dir("torn");
         let p = d.join("runs.jsonl");
-        let j = Journal::open(&p).unwrap();
+        let j = Journal::open(&p, 0).unwrap();
         j.append(&record(2)).unwrap();
         j.append(&record(0)).unwrap();
         drop(j);

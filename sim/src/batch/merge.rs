@@ -6,6 +6,10 @@
 //! indices. Inputs are only read (a torn last line in one is ignored, and its run counts as
 //! missing). The output is an ordinary complete batch directory (shard `0/1`) whose
 //! `runs.jsonl` is byte-identical to that of the same batch run in one piece.
+//!
+//! The output is written in full into a sibling directory (`.NAME.merge-tmp`) and renamed into
+//! place, so a merge that fails (a full disk) or is killed leaves `out` as it was, and merging
+//! again succeeds; see `install` for an `out` that already holds the batch.
 
 use super::journal::{self, Entry};
 use super::shard::{ranges_text, Shard};
@@ -19,6 +23,103 @@ pub struct MergeReport {
     pub manifest: Manifest,
     pub inputs: usize,
     pub summary: serde_json::Value,
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> BatchError + '_ {
+    move |source| BatchError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The merge written in full into a sibling of `out`, not yet in place.
+struct Staged {
+    dir: PathBuf,
+    summary: serde_json::Value,
+}
+
+/// The sibling directory a merge into `out` is written in first: `.NAME.merge-tmp`, on the
+/// same file system so that it can be renamed into place.
+fn staging_dir(out: &Path) -> Result<PathBuf, BatchError> {
+    // (`.` or `x/..` have no name of their own until resolved)
+    let out = out.canonicalize().unwrap_or_else(|_| out.to_path_buf());
+    let name = out.file_name().ok_or_else(|| {
+        BatchError::Merge(format!(
+            "cannot merge into {}: give the merged batch a directory of its own",
+            out.display()
+        ))
+    })?;
+    let mut staging = std::ffi::OsString::from(".");
+    staging.push(name);
+    staging.push(".merge-tmp");
+    Ok(out.with_file_name(staging))
+}
+
+/// Writes the whole merge into the staging directory. Any failure (a full disk) removes it
+/// again and leaves `out` untouched.
+fn stage(
+    out: &Path,
+    manifest: &Manifest,
+    entries: &mut [Entry],
+    plots: bool,
+) -> Result<Staged, BatchError> {
+    let dir = staging_dir(out)?;
+    let unfinished = |e: BatchError| BatchError::Unfinished {
+        cause: super::chain(&e),
+        advice: format!(
+            "nothing was changed: the inputs are as they were and {} was not touched; free \
+             space (or fix the cause) and merge again",
+            out.display()
+        ),
+    };
+    // Left over by a merge that was killed: it was never in place, so it holds nothing of value.
+    if dir.symlink_metadata().is_ok() {
+        std::fs::remove_dir_all(&dir)
+            .map_err(io(&dir))
+            .map_err(unfinished)?;
+    }
+    let mut write = || -> Result<serde_json::Value, BatchError> {
+        std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+        journal::write_sorted(&dir.join("runs.jsonl"), entries)?;
+        manifest.write(&dir)?;
+        let summary = report::summary(manifest, entries);
+        report::write(&dir, &summary, entries, plots)?;
+        Ok(summary)
+    };
+    match write() {
+        Ok(summary) => Ok(Staged { dir, summary }),
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&dir);
+            Err(unfinished(e))
+        }
+    }
+}
+
+/// Moves a staged merge into `out`. A new (or empty) `out` is the staging directory renamed:
+/// all or nothing. An `out` that already holds this batch (a merge made again) gets the files
+/// one rename each, `batch.json` first, so that a merge killed part-way leaves a directory the
+/// next merge accepts and replaces.
+fn install(staged: &Staged, out: &Path) -> Result<(), BatchError> {
+    let empty = match std::fs::read_dir(out) {
+        Ok(mut d) => d.next().is_none(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => true,
+        Err(e) => return Err(io(out)(e)),
+    };
+    if empty && std::fs::rename(&staged.dir, out).is_ok() {
+        return Ok(());
+    }
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let mut names: Vec<std::ffi::OsString> = std::fs::read_dir(&staged.dir)
+        .map_err(io(&staged.dir))?
+        .map(|e| e.map(|e| e.file_name()))
+        .collect::<Result<_, _>>()
+        .map_err(io(&staged.dir))?;
+    names.sort_by_key(|n| (n != "batch.json", n.clone()));
+    for n in names {
+        let to = out.join(&n);
+        std::fs::rename(staged.dir.join(&n), &to).map_err(io(&to))?;
+    }
+    std::fs::remove_dir(&staged.dir).map_err(io(&staged.dir))
 }
 
 fn same_dir(a: &Path, b: &Path) -> bool {
@@ -143,14 +244,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
             message: "it has a runs.jsonl but no batch.json".into(),
         });
     }
-    std::fs::create_dir_all(out).map_err(|source| BatchError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    journal::write_sorted(&out.join("runs.jsonl"), &mut entries)?;
-    manifest.write(out)?;
-    let summary = report::summary(&manifest, &entries);
-    report::write(out, &summary, &entries, plots)?;
+    let staging = stage(out, &manifest, &mut entries, plots)?;
+    install(&staging, out)?;
+    let summary = staging.summary;
     Ok(MergeReport {
         manifest,
         inputs: inputs.len(),

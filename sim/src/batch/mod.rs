@@ -59,6 +59,27 @@ pub enum BatchError {
     },
     #[error("merge: {0}")]
     Merge(String),
+    /// Appending to `runs.jsonl` failed (disk full, I/O error): the batch stopped.
+    #[error(
+        "{}: {cause}: the batch stopped; the {kept} finished runs in it are kept, {} \
+         that were running when the write failed are lost ({}); free space (or fix the \
+         cause) and run the same batch again: it resumes, running only the runs not in the file",
+        path.display(),
+        runs_text(lost.len()),
+        shard::ranges_text(lost)
+    )]
+    RunsLost {
+        path: PathBuf,
+        cause: String,
+        /// Runs in the file (complete lines).
+        kept: u64,
+        /// Runs that finished or were running but are not in the file, sorted.
+        lost: Vec<u64>,
+    },
+    /// A write after the runs, or of a merge, failed; `advice` says what is kept and how to
+    /// go on.
+    #[error("{cause}; {advice}")]
+    Unfinished { cause: String, advice: String },
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error("{}", path.display())]
@@ -74,9 +95,69 @@ impl BatchError {
     pub fn is_input_error(&self) -> bool {
         match self {
             BatchError::Sim(e) => e.is_input_error(),
-            BatchError::Io { .. } => false,
+            BatchError::Io { .. } | BatchError::RunsLost { .. } | BatchError::Unfinished { .. } => {
+                false
+            }
             _ => true,
         }
+    }
+}
+
+fn runs_text(n: usize) -> String {
+    if n == 1 {
+        "1 run".into()
+    } else {
+        format!("{n} runs")
+    }
+}
+
+/// An error with its causes, `a: b: c`, as one line (for the `Unfinished` messages).
+fn chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}
+
+/// Writes `bytes` to `path` through `path.tmp` and a rename. When the write fails (a full
+/// disk) the temporary file is removed again: `path` stays as it was and nothing is left over.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BatchError> {
+    let name = path.file_name().map_or_else(
+        || std::ffi::OsString::from("file"),
+        std::ffi::OsStr::to_os_string,
+    );
+    let mut tmp_name = name;
+    tmp_name.push(".tmp");
+    let tmp = path.with_file_name(tmp_name);
+    if let Err(e) = std::fs::write(&tmp, bytes) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(&tmp)(e));
+    }
+    std::fs::rename(&tmp, path).map_err(io(path))
+}
+
+/// Most runs one batch may have (all its shards together). A merge, and the summary of a
+/// batch in one piece, hold every run's record in memory (about 1.5 KB each, estimated from a
+/// run's ~0.8 KB line), so the limit keeps that near 1.5 GB; a larger study is several
+/// batches (e.g. with different `seed`s).
+pub const MAX_RUNS: u64 = 1_000_000;
+
+/// Most worker threads a batch or a sweep may be given (more than the cores only adds
+/// threads that wait).
+pub const MAX_THREADS: usize = 1024;
+
+/// Refuses a thread count outside `1..=MAX_THREADS`.
+pub fn check_threads(threads: Option<usize>) -> Result<(), String> {
+    match threads {
+        Some(0) => Err("the worker thread count must be at least 1".into()),
+        Some(n) if n > MAX_THREADS => Err(format!(
+            "{n} worker threads is more than the limit of {MAX_THREADS}"
+        )),
+        _ => Ok(()),
     }
 }
 
@@ -130,11 +211,12 @@ impl Manifest {
             })
     }
 
-    /// Writes `dir/batch.json` atomically.
+    /// Writes `dir/batch.json` atomically (no `batch.json.tmp` is left when it fails).
     pub fn write(&self, dir: &Path) -> Result<(), BatchError> {
+        // (through a Value, as before: the same bytes as earlier versions wrote)
         let v = serde_json::to_value(self).unwrap_or_default();
-        crate::output::write_json(&dir.join("batch.json"), &v)?;
-        Ok(())
+        let text = serde_json::to_string_pretty(&v).unwrap_or_default() + "\n";
+        write_atomic(&dir.join("batch.json"), text.as_bytes())
     }
 
     /// Why `self` (found in `dir`) is not the batch `want`, if it is not.
@@ -233,9 +315,14 @@ impl Plan {
         if runs == 0 {
             return Err(BatchError::Input("--runs must be at least 1".into()));
         }
-        if spec.threads == Some(0) {
-            return Err(BatchError::Input("--threads must be at least 1".into()));
+        if runs > MAX_RUNS {
+            return Err(BatchError::Input(format!(
+                "a batch of {runs} runs is more than the limit of {MAX_RUNS} runs per batch \
+                 (a larger study is several batches, e.g. with different seeds)"
+            )));
         }
+        check_threads(spec.threads).map_err(BatchError::Input)?;
+        check_set_not_drawn(&spec, &mc)?;
         let range = spec.shard.range(runs);
         let manifest = Manifest {
             format: FORMAT,
@@ -304,6 +391,85 @@ impl Plan {
     }
 }
 
+/// The steps of a dotted key (`monte_carlo.vary."axes.pan.km"` has three), unquoted.
+fn key_steps(key: &str) -> Vec<String> {
+    let mut steps = Vec::new();
+    let (mut current, mut quoted) = (String::new(), false);
+    for ch in key.chars() {
+        match ch {
+            '"' => quoted = !quoted,
+            '.' if !quoted => steps.push(std::mem::take(&mut current).trim().to_string()),
+            c => current.push(c),
+        }
+    }
+    steps.push(current.trim().to_string());
+    steps
+}
+
+/// Whether the inline value `v` (a table given whole) holds the key `path` below it.
+fn holds(v: &Value, path: &[String]) -> bool {
+    let Some((first, rest)) = path.split_first() else {
+        return true;
+    };
+    let (name, index) = match first.split_once('[') {
+        Some((n, i)) => (n, i.trim_end_matches(']').trim().parse::<usize>().ok()),
+        None => (first.as_str(), None),
+    };
+    let Some(item) = v.as_inline_table().and_then(|t| t.get(name.trim())) else {
+        return false;
+    };
+    match index {
+        None => holds(item, rest),
+        Some(i) => item
+            .as_array()
+            .and_then(|a| a.get(i))
+            .is_some_and(|x| holds(x, rest)),
+    }
+}
+
+/// Refuses an override that the Monte Carlo table replaces in every run (`--set outer.kp=0.4`
+/// while `[monte_carlo.vary."outer.kp"]` draws it): it would be ignored, silently. Caught: the
+/// same key, a key below a drawn one, and a table given whole that holds a drawn key.
+fn check_set_not_drawn(spec: &BatchSpec, mc: &MonteCarlo) -> Result<(), BatchError> {
+    for o in &spec.set {
+        let set = key_steps(&o.key);
+        for (key, _) in &mc.vary {
+            let drawn = key_steps(key);
+            let n = set.len().min(drawn.len());
+            if set[..n] != drawn[..n] || (set.len() < drawn.len() && !holds(&o.value, &drawn[n..]))
+            {
+                continue;
+            }
+            let table_key = format!("monte_carlo.vary.\"{key}\"");
+            let at = match spec.source.invalid(&[], &table_key, String::new()) {
+                ScenarioError::Invalid { origin, .. } => origin.to_string(),
+                other => other.to_string(),
+            };
+            let what = if set.len() > drawn.len() {
+                "is inside a key".to_string()
+            } else if set.len() < drawn.len() {
+                format!("sets {key}, which is")
+            } else {
+                "is".to_string()
+            };
+            // (located at the override itself: its key is the error's key)
+            return Err(spec
+                .source
+                .invalid(
+                    std::slice::from_ref(o),
+                    &o.key,
+                    format!(
+                    "{what} drawn in every run by {table_key} ({at}), so this value would be \
+                     ignored; leave the override out, or fix the value for the whole batch \
+                     with a one-value choice: {table_key} = {{ dist = \"choice\", values = [...] }}"
+                    ),
+                )
+                .into());
+        }
+    }
+    Ok(())
+}
+
 /// Refuses a directory that holds another batch or files that are not a batch's.
 fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
     match Manifest::read(dir)? {
@@ -330,6 +496,7 @@ fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
+    check_threads(threads).map_err(BatchError::Input)?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);
@@ -387,21 +554,39 @@ pub fn run_plan(plan: &Plan, progress: &dyn Progress) -> Result<BatchReport, Bat
     let done: std::collections::HashSet<u64> = found.entries.iter().map(|e| e.record.run).collect();
     let todo: Vec<u64> = range.clone().filter(|r| !done.contains(r)).collect();
     progress.start(range.end - range.start, done.len() as u64);
-    let journal = Journal::open(&journal_path)?;
-    pool.install(|| {
+    let journal = Journal::open(&journal_path, found.entries.len() as u64)?;
+    let ran = pool.install(|| {
         todo.par_iter().try_for_each(|run| {
             let record = plan.run_one(*run);
             journal.append(&record)?;
             progress.advance();
             Ok::<(), BatchError>(())
         })
-    })?;
-    drop(journal);
+    });
     progress.finish();
+    if let Some(f) = journal.failure() {
+        return Err(BatchError::RunsLost {
+            path: journal_path,
+            cause: f.cause,
+            kept: f.kept,
+            lost: f.lost,
+        });
+    }
+    ran?;
+    drop(journal);
+    // Every run is in the journal now: what fails from here on costs no run.
+    let finish = |e: BatchError| BatchError::Unfinished {
+        cause: chain(&e),
+        advice: format!(
+            "every run is kept in {}; free space (or fix the cause) and run the same batch \
+             again: it runs nothing again and writes the sorted runs.jsonl and the summary",
+            journal_path.display()
+        ),
+    };
     let mut entries = journal::read(&journal_path, Some(&range))?.entries;
-    journal::write_sorted(&journal_path, &mut entries)?;
+    journal::write_sorted(&journal_path, &mut entries).map_err(finish)?;
     let summary = report::summary(m, &entries);
-    report::write(dir, &summary, &entries, plan.spec.plots)?;
+    report::write(dir, &summary, &entries, plan.spec.plots).map_err(finish)?;
     Ok(BatchReport {
         manifest: m.clone(),
         resumed: done.len() as u64,

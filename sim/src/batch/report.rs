@@ -134,7 +134,9 @@ fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
 /// Writes `summary.json` and, when asked, `histograms.png` (key metrics, then each numeric
 /// drawn value).
 pub fn write(dir: &Path, summary: &Json, entries: &[Entry], plots: bool) -> Result<(), BatchError> {
-    crate::output::write_json(&dir.join("summary.json"), summary)?;
+    // (the bytes of output::write_json, but no summary.json.tmp is left when it fails)
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default() + "\n";
+    super::write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     if !plots || entries.is_empty() {
         return Ok(());
     }

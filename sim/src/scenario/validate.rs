@@ -657,8 +657,14 @@ fn monte_carlo(
 ) -> Result<crate::batch::monte_carlo::MonteCarlo> {
     use crate::batch::monte_carlo::{Distribution, MonteCarlo};
     use raw::DistFile;
-    if f.runs == Some(0) {
-        return c.fail("monte_carlo.runs", "must be >= 1, got 0");
+    if let Some(runs) = f.runs {
+        let max = crate::batch::MAX_RUNS;
+        if runs == 0 || runs > max {
+            return c.fail(
+                "monte_carlo.runs",
+                format!("must be >= 1 and <= {max} (the limit of runs per batch), got {runs}"),
+            );
+        }
     }
     let mut vary = Vec::with_capacity(f.vary.len());
     for (key, d) in &f.vary {
@@ -693,16 +699,46 @@ fn monte_carlo(
                 if max < min {
                     return c.fail(&k("max"), format!("must be >= min ({min}), got {max}"));
                 }
+                // a draw is min + (max - min) u: the width must be a number too
+                if !(max - min).is_finite() {
+                    return c.fail(
+                        &k("max"),
+                        format!("max - min must be a finite number, got {max:e} - {min:e}"),
+                    );
+                }
                 Distribution::Uniform { min, max }
             }
-            DistFile::Normal { mean, std } => Distribution::Normal {
-                mean: c.finite(&k("mean"), *mean)?,
-                std: c.non_negative(&k("std"), *std)?,
-            },
-            DistFile::Lognormal { median, sigma } => Distribution::Lognormal {
-                median: c.positive(&k("median"), *median)?,
-                sigma: c.non_negative(&k("sigma"), *sigma)?,
-            },
+            // Draws beyond 10 standard deviations have a probability below 1e-23: the range
+            // up to there must hold finite values (and, for a lognormal, positive ones).
+            DistFile::Normal { mean, std } => {
+                let mean = c.finite(&k("mean"), *mean)?;
+                let std = c.non_negative(&k("std"), *std)?;
+                if !(mean.abs() + 10.0 * std).is_finite() {
+                    return c.fail(
+                        &k("std"),
+                        format!("is too large: mean +- 10 std must be finite, got std {std}"),
+                    );
+                }
+                Distribution::Normal { mean, std }
+            }
+            DistFile::Lognormal { median, sigma } => {
+                let median = c.positive(&k("median"), *median)?;
+                let sigma = c.non_negative(&k("sigma"), *sigma)?;
+                let (lo, hi) = (
+                    median * (-10.0 * sigma).exp(),
+                    median * (10.0 * sigma).exp(),
+                );
+                if !(hi.is_finite() && lo > 0.0) {
+                    return c.fail(
+                        &k("sigma"),
+                        format!(
+                            "is too large for median {median}: median * exp(+-10 sigma) must be \
+                             finite and > 0, got sigma {sigma}"
+                        ),
+                    );
+                }
+                Distribution::Lognormal { median, sigma }
+            }
             DistFile::Choice { values, weights } => {
                 if values.is_empty() {
                     return c.fail(&k("values"), "needs at least one value");
@@ -723,8 +759,16 @@ fn monte_carlo(
                         for (i, x) in w.iter().enumerate() {
                             c.non_negative(&format!("{}[{i}]", k("weights")), *x)?;
                         }
-                        if w.iter().sum::<f64>() <= 0.0 {
+                        let sum = w.iter().sum::<f64>();
+                        if sum == 0.0 {
                             return c.fail(&k("weights"), "must not all be zero");
+                        }
+                        // each weight is finite, their sum may not be (2 x 1.8e308)
+                        if !sum.is_finite() {
+                            return c.fail(
+                                &k("weights"),
+                                format!("must sum to a finite number, got {sum}"),
+                            );
                         }
                         w.clone()
                     }

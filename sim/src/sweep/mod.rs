@@ -242,6 +242,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
     if threads == Some(0) {
         return Err(SweepError::Input("--threads must be at least 1".into()));
     }
+    crate::batch::check_threads(threads).map_err(SweepError::Input)?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);
