@@ -10,7 +10,7 @@
 # Needs root on Debian (12: Slurm 22.05). The node gets AVSIM_SLURM_CPUS CPUs (default: all
 # the machine has, `nproc`). The script writes /etc/slurm/slurm.conf only if there is none or
 # it is one this script wrote (marked by its first line): it never replaces a real cluster's
-# configuration. Daemons are started directly (no systemd needed); their logs and pid files
+# configuration. Daemons talk over 127.0.0.1, so the host name need not resolve. Daemons are started directly (no systemd needed); their logs and pid files
 # are in /var/log/slurm and /run/slurm, munge's in /var/log/munge and /run/munge.
 set -euo pipefail
 
@@ -55,7 +55,7 @@ write_config() {
     cat >"$CONF" <<EOF
 $MARK
 ClusterName=avsim-local
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=slurm
 AuthType=auth/munge
 CryptoType=crypto/munge
@@ -80,7 +80,7 @@ InactiveLimit=0
 MinJobAge=300
 KillWait=5
 Waittime=0
-NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
     # Debian's cgroup.conf is not needed without cgroup plugins; an empty one keeps slurmd quiet.
