@@ -234,3 +234,122 @@ fn a_latency_trace_replays_a_run_bit_for_bit() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("has 2 values"), "{}", stderr(&o));
 }
+
+#[test]
+fn durations_and_steps_beyond_the_limit_are_refused_up_front() {
+    for set in ["duration_s=1e9", "duration_s=1e15", "dt_s=1e-12"] {
+        expect_set_error(set, &["physics steps", "at most 1e10"]);
+    }
+}
+
+#[test]
+fn a_batch_draw_beyond_the_step_limit_is_an_invalid_run_and_the_batch_goes_on() {
+    let dir = out_dir("batch_step_limit");
+    let scenario = dir.join("mc.toml");
+    let text = std::fs::read_to_string(repo("scenarios/paper_step.toml")).unwrap()
+        + "\n[monte_carlo]\nruns = 4\n\n[monte_carlo.vary.duration_s]\ndist = \"choice\"\n\
+           values = [2.0, 1e12]\n";
+    std::fs::write(&scenario, text).unwrap();
+    let out = dir.join("batch");
+    let o = avsim(&[
+        "batch",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let runs = std::fs::read_to_string(out.join("runs.jsonl")).unwrap();
+    let verdicts: Vec<serde_json::Value> = runs
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(verdicts.len(), 4);
+    let invalid: Vec<_> = verdicts
+        .iter()
+        .filter(|v| v["verdict"] == "invalid")
+        .collect();
+    assert!(!invalid.is_empty(), "some draw takes 1e12 s: {runs}");
+    assert!(
+        invalid
+            .iter()
+            .all(|v| v["error"].as_str().unwrap().contains("physics steps")),
+        "{runs}"
+    );
+    assert!(invalid.len() < 4, "the 2 s draws run: {runs}");
+}
+
+#[test]
+fn a_failed_run_leaves_the_earlier_results_untouched() {
+    let out = out_dir("atomic");
+    let dir = out.join("run");
+    let good = run_json("scenarios/paper_step.toml", &dir, &["duration_s=2".into()]);
+    let before: Vec<(String, Vec<u8>)> = ["summary.json", "timeseries.csv", "frames.csv"]
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read(dir.join(f)).unwrap()))
+        .collect();
+    // A full disk: writes past 64 KiB fail (EFBIG; SIGXFSZ is ignored so the write returns it).
+    let o = std::process::Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 128; exec '{}' run scenarios/paper_step.toml --set \
+             duration_s=20 --out '{}'",
+            env!("CARGO_BIN_EXE_avsim"),
+            dir.display()
+        ))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("timeseries.csv") && err.contains("File too large"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("Custom") && !err.contains("IoError"),
+        "no debug dump: {err}"
+    );
+    assert!(
+        err.contains("run.incomplete"),
+        "says where the partial files are: {err}"
+    );
+    for (f, bytes) in &before {
+        assert_eq!(&std::fs::read(dir.join(f)).unwrap(), bytes, "{f} changed");
+    }
+    assert_eq!(good["stable"], true);
+    assert!(out.join("run.incomplete").join("frames.csv").is_file());
+    let hidden: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "no staging directory is left behind");
+}
+
+#[test]
+fn json_that_cannot_be_written_is_a_failure() {
+    let out = out_dir("closed_stdout");
+    for (redirect, says) in [(">&-", "closed"), (">/dev/full", "No space left")] {
+        let o = std::process::Command::new("bash")
+            .arg("-c")
+            .arg(format!(
+                "exec '{}' run scenarios/paper_step.toml --set duration_s=1 --json --out '{}' \
+                 {redirect}",
+                env!("CARGO_BIN_EXE_avsim"),
+                out.display()
+            ))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{redirect}: {err}");
+        assert!(
+            err.contains("standard output") && err.contains(says),
+            "{redirect}: {err}"
+        );
+    }
+    // The run itself is complete: only printing its summary failed.
+    assert!(out.join("summary.json").is_file());
+}

@@ -71,6 +71,11 @@ pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> 
 pub fn print_json(value: &serde_json::Value) -> Result<(), crate::Failure> {
     use std::io::Write;
     let text = serde_json::to_string_pretty(value)? + "\n";
+    if stdout_was_closed() {
+        return Err(crate::Failure::runtime(anyhow::anyhow!(
+            "cannot write the JSON result: standard output is closed"
+        )));
+    }
     // Rust's stdout quietly drops writes to a closed descriptor; a duplicate of it does not.
     let stdout = std::io::stdout();
     let written = std::os::fd::AsFd::as_fd(&stdout)
@@ -82,6 +87,28 @@ pub fn print_json(value: &serde_json::Value) -> Result<(), crate::Failure> {
             "cannot write the JSON result to standard output: {e}"
         ))
     })
+}
+
+/// Whether the process started with standard output closed. Rust's runtime then puts
+/// `/dev/null` there, opened read-write (a shell's `>/dev/null` opens it write-only), so that
+/// writes vanish instead of landing in the next file opened.
+fn stdout_was_closed() -> bool {
+    use std::os::fd::AsRawFd;
+    use std::os::unix::fs::MetadataExt;
+    let stdout = std::io::stdout();
+    let fd = stdout.as_raw_fd();
+    let Ok(file) = std::os::fd::AsFd::as_fd(&stdout).try_clone_to_owned() else {
+        return true;
+    };
+    let (Ok(out), Ok(null)) = (
+        std::fs::File::from(file).metadata(),
+        std::fs::metadata("/dev/null"),
+    ) else {
+        return false;
+    };
+    // SAFETY: F_GETFL on a descriptor this process owns only reads its flags.
+    let flags = unsafe { libc::fcntl(fd, libc::F_GETFL) };
+    out.rdev() == null.rdev() && flags >= 0 && flags & libc::O_ACCMODE == libc::O_RDWR
 }
 
 /// Prints a text report on standard output (a closed pipe, as with `| head`, is fine).

@@ -31,14 +31,15 @@ impl Decimator {
     /// For the next sample, with the buffer holding `len`: whether to halve the buffer first
     /// (keep every other sample it holds), and whether to keep the sample.
     fn offer(&mut self, len: usize) -> (bool, bool) {
+        // The stride is a power of two: a mask instead of a division on every step.
         let i = self.seen;
         self.seen += 1;
-        if i % self.stride != 0 {
+        if i & (self.stride - 1) != 0 {
             return (false, false);
         }
         if len >= TRACE_CAPACITY {
             self.stride *= 2;
-            return (true, i % self.stride == 0);
+            return (true, i & (self.stride - 1) == 0);
         }
         (false, true)
     }

@@ -84,6 +84,11 @@ pub struct Loop<O: Observer = ()> {
     errors: ErrorStats,
     diverged_at_s: Option<f64>,
     finished: bool,
+    /// Steps until the next logged one (counts down: no division per step).
+    until_logged: u32,
+    /// The object's last position and its bearings from the head (a static or slow target
+    /// needs no new trigonometry).
+    bearing_cache: (Point3<f64>, (f64, f64)),
 }
 
 impl Loop<()> {
@@ -152,6 +157,11 @@ impl<O: Observer> Loop<O> {
             errors: ErrorStats::default(),
             diverged_at_s: None,
             finished: false,
+            until_logged: 0,
+            bearing_cache: (
+                Point3::new(f64::NAN, f64::NAN, f64::NAN),
+                (f64::NAN, f64::NAN),
+            ),
             scenario,
             source,
             observer,
@@ -459,7 +469,10 @@ impl<O: Observer> Loop<O> {
         object: &Point3<f64>,
     ) -> Result<(), SimError> {
         let head = &self.scenario.head_position_m;
-        let (target_pan, target_tilt) = bearing(head, object);
+        if self.bearing_cache.0 != *object {
+            self.bearing_cache = (*object, bearing(head, object));
+        }
+        let (target_pan, target_tilt) = self.bearing_cache.1;
         let gaze_error = gaze_error(pose, head, object);
         let saturated = self.axes.iter().any(AxisModel::saturated);
         self.trace.push(TraceSample {
@@ -472,7 +485,12 @@ impl<O: Observer> Loop<O> {
             saturated,
         });
         self.errors.push(gaze_error);
-        if n % u64::from(self.scenario.log.every_n_steps) != 0 && n != self.steps {
+        let logged = self.until_logged == 0 || n == self.steps;
+        self.until_logged = match self.until_logged {
+            0 => self.scenario.log.every_n_steps - 1,
+            k => k - 1,
+        };
+        if !logged {
             return Ok(());
         }
         let sp = self.outer.setpoints();
