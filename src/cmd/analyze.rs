@@ -1,8 +1,12 @@
-//! `avsim analyze SCENARIO [--axis A] [--delay S]... [--pade-order N] [--json] [--out DIR]`
+//! `avsim analyze SCENARIO [--axis A] [--delay S]... [--pade-order N] [--latency FILE] [--json]
+//! [--out DIR]`
 
 use super::ScenarioArgs;
 use crate::Failure;
-use sim::analysis::report::{analyze, AnalysisReport, AnalyzeOptions};
+use sim::analysis::random::{LatencyDistribution, MAX_LATENCY_SAMPLES};
+use sim::analysis::report::{
+    analyze, check_analysis_delay, scenario_delays, AnalysisReport, AnalyzeOptions,
+};
 use sim::analysis::AnalysisError;
 use std::io::Write;
 use std::path::PathBuf;
@@ -20,6 +24,10 @@ pub struct Args {
     /// Order of the Pade approximant compared with the exact delay (1..=20).
     #[arg(long, default_value_t = 3, allow_negative_numbers = true)]
     pub pade_order: i64,
+    /// Latency distribution to analyse (random-latency section): a run's `frames.csv`, or a
+    /// file of latencies one per line; default: the scenario's latency distribution.
+    #[arg(long, value_name = "FILE")]
+    pub latency: Option<PathBuf>,
     /// Print the report as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -36,6 +44,42 @@ fn failure(e: AnalysisError) -> Failure {
     }
 }
 
+/// An analysis error re-worded to name where the value came from, with its exit code.
+fn failure_msg(e: &AnalysisError, message: String) -> Failure {
+    Failure {
+        code: if e.is_input_error() { 2 } else { 1 },
+        error: anyhow::anyhow!(message),
+    }
+}
+
+/// Largest `--latency` file read, bytes (checked before reading).
+const MAX_LATENCY_FILE_BYTES: u64 = 1 << 30;
+
+fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, String), Failure> {
+    let bad = |m: String| -> Failure { super::InputError(format!("--latency {}: {m}", path.display())).into() };
+    let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(bad("not a regular file".into()));
+    }
+    if meta.len() > MAX_LATENCY_FILE_BYTES {
+        return Err(bad(format!(
+            "{} bytes, more than the {MAX_LATENCY_FILE_BYTES} read",
+            meta.len()
+        )));
+    }
+    let values = sim::latency::read_trace(path).map_err(bad)?;
+    if values.len() > MAX_LATENCY_SAMPLES {
+        return Err(bad(format!(
+            "{} latencies, more than {MAX_LATENCY_SAMPLES}",
+            values.len()
+        )));
+    }
+    Ok((
+        LatencyDistribution::Samples(values),
+        path.display().to_string(),
+    ))
+}
+
 pub fn main(args: Args) -> Result<(), Failure> {
     let axis = sim::analysis::parse_axis(&args.axis).map_err(failure)?;
     let pade_order = usize::try_from(args.pade_order).map_err(|_| {
@@ -46,13 +90,37 @@ pub fn main(args: Args) -> Result<(), Failure> {
     })?;
     sim::analysis::pade::check_order(pade_order).map_err(failure)?;
     for &d in &args.delays {
-        sim::analysis::error::check_delay(d).map_err(failure)?;
+        check_analysis_delay(d).map_err(|e| {
+            failure_msg(&e, format!("--delay {}: {e}", sim::analysis::report::short(d)))
+        })?;
     }
+    let latency = match &args.latency {
+        Some(path) => Some(read_latency_file(path)?),
+        None => None,
+    };
     let scenario = args.scenario.load()?;
+    if args.delays.is_empty() {
+        // the scenario's own delays: errors name the file's latency keys
+        let (delays, _) = scenario_delays(&scenario).map_err(|e| {
+            failure_msg(&e, format!("{}: latency: {e}", args.scenario.scenario.display()))
+        })?;
+        for d in delays {
+            check_analysis_delay(d).map_err(|e| {
+                failure_msg(
+                    &e,
+                    format!(
+                        "{}: the scenario's latency ([latency]): {e}; give --delay",
+                        args.scenario.scenario.display()
+                    ),
+                )
+            })?;
+        }
+    }
     let opts = AnalyzeOptions {
         axis,
         delays: args.delays.clone(),
         pade_order,
+        latency,
     };
     let report = analyze(&scenario, &opts).map_err(failure)?;
     let mut written = Vec::new();
@@ -99,14 +167,66 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
         o(r.pade_critical_delay_s, 4)
     );
     s += &format!(
-        "delay margin, sampled at {:.1} fps        {} s\n\n",
+        "delay margin, sampled at {:.1} fps        {} s  ({})\n",
         1.0 / r.frame_period_s,
-        o(r.sampled_delay_margin_s, 4)
+        o(r.sampled_delay_margin_s, 4),
+        r.processing
     );
-    s += "  delay s    GM dB  w_pc rad/s   PM deg  w_gc rad/s     DM s  stable  sampled  Pade GM dB  Pade PM deg\n";
+    if r.processing != "pipelined" {
+        s += &format!(
+            "  (every frame processed, pipelined      {} s)\n",
+            o(r.pipelined_sampled_delay_margin_s, 4)
+        );
+    }
+    if let Some(d) = r.scenario_delay_s {
+        s += &format!(
+            "jitter margin at {d:.4} s (continuous)    {} s\n",
+            r.jitter_margin_s
+                .map_or("- (unstable)".to_string(), |j| format!("{j:.4}"))
+        );
+    }
+    if let Some(rl) = &r.random_latency {
+        s += &format!(
+            "latency ({}, {}): p50 {:.4} s, p90 {:.4} s, p99 {:.4} s{}\n",
+            rl.kind,
+            rl.source,
+            rl.p50_s,
+            rl.p90_s,
+            rl.p99_s,
+            rl.max_s.map_or(String::new(), |m| format!(", max {m:.4} s"))
+        );
+        if let (Some(l), Some(f)) = (rl.limit_s, rl.fraction_above_limit) {
+            s += &format!(
+                "  against the sampled limit {l:.4} s: {:.3} % of frames above it\n",
+                100.0 * f
+            );
+        }
+        s += &format!(
+            "  jitter margin at the median {} s, jitter p50 -> p99 {:.4} s\n",
+            o(rl.jitter_margin_at_median_s, 4),
+            rl.jitter_p50_to_p99_s
+        );
+        match &rl.mean_square {
+            Some(ms) => {
+                s += &format!(
+                    "  mean-square stability with i.i.d. delays: {} (spectral radius {:.6} per processed frame, {} bins of {} s)\n",
+                    if ms.stable { "stable" } else { "UNSTABLE" },
+                    ms.spectral_radius,
+                    ms.bins,
+                    ms.grid_s
+                );
+            }
+            None => s += "  mean-square stability: not computed (see notes)\n",
+        }
+        for n in &rl.notes {
+            s += &format!("  note: {n}\n");
+        }
+    }
+    s += "\n";
+    s += "  delay s    GM dB  w_pc rad/s   PM deg  w_gc rad/s     DM s  stable  sampled  Pade GM dB  Pade PM deg  jitter s\n";
     for p in &r.points {
         s += &format!(
-            "{:>9.4} {:>8} {:>11} {:>8} {:>11} {:>8} {:>7} {:>8} {:>11} {:>12}\n",
+            "{:>9.4} {:>8} {:>11} {:>8} {:>11} {:>8} {:>7} {:>8} {:>11} {:>12} {:>9}\n",
             p.delay_s,
             o(p.gain_margin_db, 2),
             o(p.phase_crossover_rad_s, 4),
@@ -118,6 +238,8 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
                 .map_or("-", |b| if b { "yes" } else { "NO" }),
             o(p.pade.gain_margin_db, 2),
             o(p.pade.phase_margin_deg, 2),
+            p.jitter_margin_s
+                .map_or("-".to_string(), |j| format!("{j:.4}")),
         );
     }
     for p in &r.points {

@@ -115,9 +115,15 @@ pub fn main(args: Args) -> Result<(), Failure> {
         let s = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4} s"));
         let m = &l.margins;
         lines.push(format!(
-            "{label}: margins continuous {}, sampled {} ({} axis)",
+            "{label}: margins continuous {}, sampled {} ({}{}) ({} axis)",
             s(m.continuous_delay_margin_s),
             s(m.sampled_delay_margin_s),
+            m.processing,
+            if m.processing == "pipelined" {
+                String::new()
+            } else {
+                format!("; pipelined {}", s(m.pipelined_sampled_delay_margin_s))
+            },
             m.axis
         ));
         if let Some(c) = &l.critical {
@@ -143,7 +149,11 @@ pub fn main(args: Args) -> Result<(), Failure> {
             s(b.latency_p50_s),
             s(b.latency_p99_s),
             s(b.limit_s),
-            b.limit_from.unwrap_or("none"),
+            match (b.limit_from, b.limit_processing) {
+                (Some(f), Some(p)) => format!("{f}, {p}"),
+                (Some(f), None) => f.to_string(),
+                _ => "none".to_string(),
+            },
             s(b.margin_left_p99_s),
         ));
     }

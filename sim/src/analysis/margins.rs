@@ -201,6 +201,9 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
         let k_lo = ((lo + PI) / (2.0 * PI)).ceil() as i64;
         let k_hi = ((hi + PI) / (2.0 * PI)).floor() as i64;
         for k in k_lo..=k_hi {
+            if out.len() >= MAX_PHASE_CROSSOVERS {
+                break;
+            }
             let target = -PI + 2.0 * PI * k as f64;
             let g = |w: f64| f.phase(w) - target;
             let w = if g(ws[i]) == 0.0 {

@@ -1,20 +1,25 @@
 //! Frequency-domain and loop analysis of the head's axis loops (the paper's Section 2):
 //! polynomials and transfer functions, Pade approximants of any order, exact-delay margins,
-//! the sampled-data limit at the camera frame rate, step responses and their metrics.
+//! the sampled-data limit at the camera frame rate (every frame processed, or a single worker
+//! that drops frames while busy), the jitter margin, mean-square stability with random
+//! delays, step responses and their metrics.
 
 pub mod error;
 pub mod files;
 pub mod freq;
+pub mod jitter;
 pub mod margins;
 pub mod model;
 pub mod pade;
 pub mod poly;
+pub mod random;
 pub mod report;
 pub mod roots1d;
 pub mod sampled;
 pub mod ss;
 pub mod step;
 pub mod tf;
+pub mod timing;
 pub mod zoom_kp;
 
 pub use crate::scenario::AxisName;

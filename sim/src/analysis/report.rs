@@ -5,7 +5,12 @@ use super::error::{check_delay, AnalysisError, Result};
 use super::margins::{all_margins, pade_critical_delay, AllMargins};
 use super::model::{LoopModel, OuterLaw};
 use super::pade::{check_order, pade, pade_accurate_bandwidth};
-use super::sampled::{sampled_delay_margin, sampled_stability};
+use super::jitter::jitter_margin;
+use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
+use super::sampled::sampled_delay_margin;
+use super::timing::{
+    mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
+};
 use super::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
 use super::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
 use crate::scenario::{AxisName, LatencySource, PixelToAngleKind, ProcessingKind, Scenario};
@@ -20,6 +25,35 @@ pub struct AnalyzeOptions {
     pub delays: Vec<f64>,
     /// Order of the Pade approximant compared with the exact delay (default 3, as the paper).
     pub pade_order: usize,
+    /// A latency distribution to analyse instead of the scenario's (e.g. a run's
+    /// `frames.csv`), with the name of where it came from.
+    pub latency: Option<(LatencyDistribution, String)>,
+}
+
+/// Largest delay the analysis takes, s: far above any vision latency, and below where the
+/// exact-delay phase `w tau` and the frame counts of the sampled views stop being
+/// representable with useful precision. Checked before any work starts.
+pub const MAX_ANALYSIS_DELAY_S: f64 = 1e4;
+
+/// A number for a message: plain when moderate, else in scientific notation.
+pub fn short(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// Checks a delay against [`MAX_ANALYSIS_DELAY_S`] (and that it is finite and >= 0).
+pub fn check_analysis_delay(tau: f64) -> Result<f64> {
+    check_delay(tau)?;
+    if tau > MAX_ANALYSIS_DELAY_S {
+        return Err(AnalysisError::InvalidInput(format!(
+            "delay {} s is above the analysis' limit of {MAX_ANALYSIS_DELAY_S} s",
+            short(tau)
+        )));
+    }
+    Ok(tau)
 }
 
 /// A gain crossover as reported.
@@ -108,10 +142,14 @@ pub struct DelayPoint {
     pub delay_margin_s: Option<f64>,
     /// Exact-delay closed-loop stability (continuous time).
     pub stable: bool,
-    /// Stability of the sampled loop at the camera frame rate (`None` if not computable).
+    /// Stability of the sampled loop at the camera frame rate for the scenario's processing
+    /// mode (`None` if not computable).
     pub sampled_stable: Option<bool>,
-    /// Spectral radius of the sampled loop.
+    /// Spectral radius of the sampled loop (per processed frame).
     pub sampled_spectral_radius: Option<f64>,
+    /// Continuous jitter margin (Kao-Lincoln) at this delay, s: any time-varying extra delay
+    /// in `[0, J]` keeps the loop stable. `None` where the loop is unstable at this delay.
+    pub jitter_margin_s: Option<f64>,
     /// All gain crossovers.
     pub gain_crossovers: Vec<GainCrossoverOut>,
     /// The first phase crossovers (at most 10; a delay makes infinitely many).
@@ -151,8 +189,23 @@ pub struct AnalysisReport {
     pub pade_order: usize,
     /// Critical delay of the Pade-approximated loop, s.
     pub pade_critical_delay_s: Option<f64>,
-    /// Largest total delay for stability of the sampled loop at the frame rate, s.
+    /// Processing mode of the scenario (`single_worker` or `pipelined`): what
+    /// `sampled_delay_margin_s` and `points[].sampled_*` assume.
+    pub processing: &'static str,
+    /// Physics step of the scenario, s (the single-worker analysis follows its timing).
+    pub dt_s: f64,
+    /// Smallest total delay at which the sampled loop at the frame rate is unstable, for the
+    /// scenario's processing mode, s.
     pub sampled_delay_margin_s: Option<f64>,
+    /// The same with every frame processed (`pipelined`), whatever the scenario's mode, s.
+    pub pipelined_sampled_delay_margin_s: Option<f64>,
+    /// The scenario's own (nominal) delay: fixed value, or the median of its distribution, s.
+    pub scenario_delay_s: Option<f64>,
+    /// Continuous jitter margin at `scenario_delay_s`, s (`None`: unstable there, or no
+    /// nominal delay).
+    pub jitter_margin_s: Option<f64>,
+    /// What a random latency implies (random latency kinds, or `latency` given).
+    pub random_latency: Option<RandomLatencyReport>,
     /// One entry per delay.
     pub points: Vec<DelayPoint>,
     /// Margins over zoom x kp at the first delay (pan and tilt only).
@@ -252,6 +305,31 @@ pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>)> {
     })
 }
 
+/// The scenario's nominal delay: the fixed value, or the median of its distribution (a
+/// trace's median value); `None` for a measured latency.
+pub fn scenario_nominal_delay(sc: &Scenario) -> Option<f64> {
+    scenario_distribution(sc).map(|d| d.quantile(0.5))
+}
+
+/// The scenario's latency as a distribution (`None` for a measured latency).
+pub fn scenario_distribution(sc: &Scenario) -> Option<LatencyDistribution> {
+    Some(match &sc.latency.source {
+        LatencySource::Fixed { tau_s } => LatencyDistribution::Fixed(*tau_s),
+        LatencySource::Lognormal { median_s, sigma } => LatencyDistribution::Lognormal {
+            median_s: *median_s,
+            sigma: *sigma,
+        },
+        LatencySource::Uniform { min_s, max_s } => LatencyDistribution::Uniform {
+            min_s: *min_s,
+            max_s: *max_s,
+        },
+        LatencySource::Trace { values_s, .. } if !values_s.is_empty() => {
+            LatencyDistribution::Samples(values_s.clone())
+        }
+        LatencySource::Trace { .. } | LatencySource::Measured => return None,
+    })
+}
+
 fn opt(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
@@ -260,7 +338,7 @@ fn opt(v: f64) -> Option<f64> {
 pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     check_order(opts.pade_order)?;
     for &d in &opts.delays {
-        check_delay(d)?;
+        check_analysis_delay(d)?;
     }
     let model = LoopModel::from_scenario(sc, opts.axis)?;
     let mut notes = Vec::new();
@@ -271,18 +349,36 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     } else {
         opts.delays.clone()
     };
+    for &d in &delays {
+        check_analysis_delay(d)?;
+    }
+    let dt = sc.dt_s;
+    let processing = sc.latency.processing;
     let g0 = model.open_loop()?;
     let t_frame = sc.camera.frame_period_s();
     let crit = all_margins(&g0, 0.0)?;
     let delay_margin = opt(crit.delay_margin_s);
     let pade_crit = pade_critical_delay(&g0, opts.pade_order)?;
-    let sampled = match sampled_delay_margin(&model, t_frame) {
+    let pipelined = match sampled_delay_margin(&model, t_frame) {
         Ok(v) => v,
         Err(AnalysisError::InvalidInput(m)) => {
             notes.push(format!("sampled delay margin not computed: {m}"));
             None
         }
         Err(e) => return Err(e),
+    };
+    let sampled = match processing {
+        ProcessingKind::Pipelined => pipelined,
+        ProcessingKind::SingleWorker => {
+            match single_worker_delay_margin(&model, t_frame, Timing::Engine { dt }) {
+                Ok(v) => v,
+                Err(AnalysisError::InvalidInput(m)) => {
+                    notes.push(format!("single-worker sampled delay margin not computed: {m}"));
+                    None
+                }
+                Err(e) => return Err(e),
+            }
+        }
     };
     if delay_margin.is_none() {
         notes.push(if crit.stable {
@@ -292,20 +388,22 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         });
     }
     if sampled.is_none() {
+        let scanned = match processing {
+            ProcessingKind::Pipelined => super::sampled::sampled_scan_limit(&model, t_frame)?,
+            ProcessingKind::SingleWorker => single_worker_scan_limit(&model, t_frame)?,
+        };
         notes.push(format!(
             "sampled_delay_margin_s = null: the sampled loop stays stable for every delay up \
-             to {:.3} s (the scanned range)",
-            super::sampled::sampled_scan_limit(&model, t_frame)?
+             to {scanned:.3} s (the scanned range)"
         ));
     }
-    if sc.latency.processing == ProcessingKind::SingleWorker && delays.iter().any(|&d| d > t_frame)
-    {
-        notes.push(
-            "latency.processing = single_worker drops frames while busy, so the loop samples \
-             slower than the frame rate when tau > T; the sampled figures assume every frame \
-             is processed (pipelined)"
-                .into(),
-        );
+    if processing == ProcessingKind::SingleWorker {
+        notes.push(format!(
+            "latency.processing = single_worker: a frame is processed only when the worker is \
+             free, so the loop samples every ceil(tau / T) frames; the sampled figures follow \
+             the simulator's timing at dt = {dt} s (pipelined_sampled_delay_margin_s: every \
+             frame processed)"
+        ));
     }
     notes.push(
         "linear analysis: output, rate, voltage and current limits and anti-windup are ignored"
@@ -319,12 +417,28 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         let m = all_margins(&g0, tau)?;
         let lp = g0.series(&pade(tau, opts.pade_order)?);
         let pm = all_margins(&lp, 0.0)?;
-        let ss = sampled_stability(&model, t_frame, tau).ok();
+        let ss = mode_stability(&model, processing, t_frame, dt, tau).ok();
+        let jm = match jitter_margin(&g0, tau) {
+            Ok(j) => j.and_then(|j| opt(j.j_s)),
+            Err(AnalysisError::InvalidInput(msg)) => {
+                notes.push(format!("delay {tau} s: jitter margin not computed: {msg}"));
+                None
+            }
+            Err(e) => return Err(e),
+        };
         let step = if m.stable {
-            let r = step_response(&model, tau, sc.duration_s, DEFAULT_STEP_H)?;
-            let info = r.info().ok().map(StepOut::from);
-            steps.push(r);
-            info
+            match step_response(&model, tau, sc.duration_s, DEFAULT_STEP_H) {
+                Ok(r) => {
+                    let info = r.info().ok().map(StepOut::from);
+                    steps.push(r);
+                    info
+                }
+                Err(AnalysisError::InvalidInput(msg)) => {
+                    notes.push(format!("delay {tau} s: step response not computed: {msg}"));
+                    None
+                }
+                Err(e) => return Err(e),
+            }
         } else {
             None
         };
@@ -348,6 +462,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
             stable: m.stable,
             sampled_stable: ss.map(|s| s.stable),
             sampled_spectral_radius: ss.map(|s| s.spectral_radius),
+            jitter_margin_s: jm,
             gain_crossovers: m
                 .gain_crossovers
                 .iter()
@@ -405,6 +520,38 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
             Some(table_out(&t))
         }
     };
+    let scenario_delay = match &opts.latency {
+        Some((d, _)) => Some(d.quantile(0.5)),
+        None => scenario_nominal_delay(sc),
+    };
+    let jitter_at_scenario = match scenario_delay {
+        Some(d) if d <= MAX_ANALYSIS_DELAY_S => match jitter_margin(&g0, d) {
+            Ok(j) => j.and_then(|j| opt(j.j_s)),
+            Err(AnalysisError::InvalidInput(_)) => None,
+            Err(e) => return Err(e),
+        },
+        _ => None,
+    };
+    let dist = match &opts.latency {
+        Some((d, src)) => Some((d.clone(), src.clone())),
+        None => match (&sc.latency.source, scenario_distribution(sc)) {
+            (LatencySource::Fixed { .. }, _) | (_, None) => None,
+            (_, Some(d)) => Some((d, "scenario".to_string())),
+        },
+    };
+    if matches!(sc.latency.source, LatencySource::Measured) && opts.latency.is_none() {
+        notes.push(
+            "latency.kind = measured: give a run's frames.csv (latency file) for the random-latency \
+             analysis"
+                .into(),
+        );
+    }
+    let random_latency = match dist {
+        Some((d, src)) => Some(random_latency_report(
+            &model, processing, t_frame, dt, &d, src, sampled,
+        )?),
+        None => None,
+    };
     let (law, kp, ki) = match model.outer {
         OuterLaw::Paper { kp } => ("paper", kp, None),
         OuterLaw::LookAt { kp } => ("look_at", kp, None),
@@ -424,7 +571,13 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         delay_margin_w_rad_s: crit.delay_margin_w,
         pade_order: opts.pade_order,
         pade_critical_delay_s: pade_crit,
+        processing: processing_name(processing),
+        dt_s: dt,
         sampled_delay_margin_s: sampled,
+        pipelined_sampled_delay_margin_s: pipelined,
+        scenario_delay_s: scenario_delay,
+        jitter_margin_s: jitter_at_scenario,
+        random_latency,
         points,
         zoom_kp,
         notes,

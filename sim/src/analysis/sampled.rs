@@ -59,6 +59,32 @@ pub fn split_delay(tau: f64, t: f64) -> (usize, f64) {
     (m as usize, frac * t)
 }
 
+/// The outer law as a sampled controller at frame period `t`:
+/// `u_k = cc xi_{k-1} - g (C x_k)`, `xi_k = xi_{k-1} - bc (C x_k)` (`nc` = 1 with an integral).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawGains {
+    /// Proportional feedback gain on the measured output.
+    pub g: f64,
+    /// Controller states (1 for the `pi` law).
+    pub nc: usize,
+    /// Integral gain on the accumulated error.
+    pub cc: f64,
+    /// Integral increment per unit output.
+    pub bc: f64,
+}
+
+/// [`LawGains`] of a model; the PI integral accumulates `T e_k` per arrival, as the
+/// simulator's law does.
+pub fn law_gains(model: &LoopModel, t: f64) -> LawGains {
+    let s = model.error_scale;
+    let (g, nc, cc, bc) = match model.outer {
+        OuterLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
+        OuterLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
+        OuterLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
+    };
+    LawGains { g, nc, cc, bc }
+}
+
 /// Closed-loop transition matrix of the state `[x_j, xi_{j-1}, u_{j-1}, ..., u_{j-m-1}]`
 /// (xi: PI integral, present only for the `pi` law) with the reference at zero.
 pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result<DMatrix<f64>> {
@@ -67,21 +93,15 @@ pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result
     let ss = model.inner.state_space()?;
     let n = ss.order();
     let (m, delta) = split_delay(tau, t);
-    let s = model.error_scale;
-    // controller: u_k = cc xi_{k-1} - g (C x_k);  xi_k = xi_{k-1} - bc (C x_k)
-    let (g, nc, cc, bc) = match model.outer {
-        OuterLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
-        OuterLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
-        OuterLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
-    };
-    let np = m + 1;
-    let dim = n + nc + np;
+    let LawGains { g, nc, cc, bc } = law_gains(model, t);
+    let dim = n.saturating_add(nc).saturating_add(m).saturating_add(1);
     if dim > MAX_SAMPLED_STATES {
         return Err(AnalysisError::InvalidInput(format!(
             "delay {tau} s is {m} frames of {t} s: the sampled analysis handles at most {} frames",
             MAX_SAMPLED_STATES - n - nc - 1
         )));
     }
+    let np = m + 1;
     let (phi, _) = zoh(&ss.a, &ss.b, t)?;
     let (phi_a, g0) = zoh(&ss.a, &ss.b, t - delta)?;
     let (_, gd) = zoh(&ss.a, &ss.b, delta)?;

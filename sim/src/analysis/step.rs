@@ -65,6 +65,10 @@ fn augmented(model: &LoopModel) -> Result<(DMatrix<f64>, DMatrix<f64>, DVector<f
     Ok((a, b, c))
 }
 
+/// Most integration steps of one step response (the horizon over the step, or over the
+/// delay when the delay is shorter than the step).
+pub const MAX_STEP_RESPONSE_STEPS: f64 = 5e7;
+
 /// Unit-step response up to `t_end` with nominal step `h` (reduced so that `tau / h` is an
 /// integer).
 pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<StepResponse> {
@@ -77,7 +81,7 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
         )));
     }
     let nsteps = (t_end / h).ceil();
-    if nsteps > 5e7 {
+    if nsteps > MAX_STEP_RESPONSE_STEPS {
         return Err(AnalysisError::InvalidInput(format!(
             "{nsteps} integration steps requested: choose a larger step or shorter horizon"
         )));
@@ -107,8 +111,15 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
     } else {
         let m = (tau / h).ceil().max(1.0);
         let h = tau / m;
+        let n = (t_end / h).ceil();
+        if n > MAX_STEP_RESPONSE_STEPS {
+            return Err(AnalysisError::InvalidInput(format!(
+                "the method of steps needs steps no longer than the delay ({tau} s): {n:.3e} \
+                 steps over {t_end} s, more than {MAX_STEP_RESPONSE_STEPS:.0e}"
+            )));
+        }
         let m = m as usize;
-        let n = (t_end / h).ceil() as usize;
+        let n = n as usize;
         let (phi, g0, g1) = foh(&a, &b, h)?;
         for k in 0..=n {
             t.push(k as f64 * h);

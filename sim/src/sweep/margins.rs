@@ -4,11 +4,13 @@
 //! The linear model is the scenario's axis loop as `sim::analysis` builds it
 //! ([`LoopModel::from_scenario`]): the inner PI and the drive (PT1 or DC motor), the outer law
 //! and gain, and the pixel-to-angle factor at the axis' initial zoom. What the linear model leaves out is said in [`DelayMargins::note`]:
-//! output, rate and position limits, a single vision worker (which drops frames, so the loop
-//! is not sampled at the frame rate), zoom moving during the run.
+//! output, rate and position limits, zoom moving during the run. The sampled-data margin
+//! follows the scenario's processing mode: with a single worker it is the frame-drop-aware
+//! limit of [`crate::analysis::timing`] (the simulator's timing at its `dt`).
 
 use crate::analysis::margins::critical_delay;
 use crate::analysis::sampled::{sampled_delay_margin, sampled_scan_limit};
+use crate::analysis::timing::{processing_name, single_worker_delay_margin, Timing};
 use crate::analysis::LoopModel;
 use crate::scenario::{self, AxisName, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
@@ -23,8 +25,12 @@ pub struct DelayMargins {
     /// (`None`: stable for every delay, or the analysis could not be done; see `note`).
     pub continuous_delay_margin_s: Option<f64>,
     /// Smallest dead-time at which the loop sampled at the frame rate (measurement held until
-    /// the next arrives) is unstable, s.
+    /// the next arrives) is unstable, for the scenario's processing mode, s.
     pub sampled_delay_margin_s: Option<f64>,
+    /// The processing mode `sampled_delay_margin_s` is for (`single_worker`, `pipelined`).
+    pub processing: &'static str,
+    /// The sampled-data margin with every frame processed (`pipelined`), s.
+    pub pipelined_sampled_delay_margin_s: Option<f64>,
     /// What the linear model leaves out of this scenario, or why a margin is missing.
     pub note: Option<String>,
 }
@@ -42,13 +48,6 @@ fn caveats(scenario: &Scenario, axis: AxisName) -> Vec<String> {
             axis.as_str()
         ));
     }
-    if scenario.latency.processing == ProcessingKind::SingleWorker {
-        out.push(
-            "single_worker drops frames once the latency exceeds a frame period; the sampled \
-             margin assumes every frame is processed (pipelined)"
-                .into(),
-        );
-    }
     if scenario.outer.zoom.mode != crate::scenario::ZoomModeKind::Off
         && scenario.outer.pixel_to_angle == PixelToAngleKind::Calibrated
     {
@@ -62,7 +61,8 @@ fn caveats(scenario: &Scenario, axis: AxisName) -> Vec<String> {
 pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
     let t = scenario.camera.frame_period_s();
     let mut notes = caveats(scenario, axis);
-    let (mut continuous, mut sampled) = (None, None);
+    let (mut continuous, mut sampled, mut pipelined) = (None, None, None);
+    let processing = scenario.latency.processing;
     match LoopModel::from_scenario(scenario, axis) {
         Ok(model) => {
             match model.open_loop().and_then(|g0| critical_delay(&g0)) {
@@ -72,6 +72,20 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
                 Err(e) => notes.push(format!("continuous margin: {e}")),
             }
             match sampled_delay_margin(&model, t) {
+                Ok(v) => pipelined = v,
+                Err(e) => notes.push(format!("pipelined sampled margin: {e}")),
+            }
+            let mode = match processing {
+                ProcessingKind::Pipelined => sampled_delay_margin(&model, t),
+                ProcessingKind::SingleWorker => single_worker_delay_margin(
+                    &model,
+                    t,
+                    Timing::Engine {
+                        dt: scenario.dt_s,
+                    },
+                ),
+            };
+            match mode {
                 Ok(Some(s)) => sampled = Some(s),
                 Ok(None) => notes.push(match sampled_scan_limit(&model, t) {
                     Ok(l) => format!("the sampled loop is stable for every delay up to {l:.3} s (the scanned range)"),
@@ -87,6 +101,8 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
         frame_period_s: t,
         continuous_delay_margin_s: continuous,
         sampled_delay_margin_s: sampled,
+        processing: processing_name(processing),
+        pipelined_sampled_delay_margin_s: pipelined,
         note: (!notes.is_empty()).then(|| notes.join("; ")),
     }
 }

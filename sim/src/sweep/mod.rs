@@ -171,6 +171,8 @@ pub struct Budget {
     /// the continuous one.
     pub limit_s: Option<f64>,
     pub limit_from: Option<&'static str>,
+    /// Processing mode of the limit when it comes from the sampled-data analysis.
+    pub limit_processing: Option<&'static str>,
     /// `limit - p50`, `limit - p99`, s: negative means over budget.
     pub margin_left_p50_s: Option<f64>,
     pub margin_left_p99_s: Option<f64>,
@@ -561,6 +563,8 @@ fn budget(
         (None, None, Some(c)) => (Some(c), Some("continuous_delay_margin_s")),
         _ => (None, None),
     };
+    let limit_processing =
+        (limit_from == Some("sampled_delay_margin_s")).then_some(margins.processing);
     let left = |p: Option<f64>| limit_s.zip(p).map(|(l, p)| l - p);
     Ok(Budget {
         scenario: si,
@@ -569,6 +573,7 @@ fn budget(
         latency_p99_s: p99,
         limit_s,
         limit_from,
+        limit_processing,
         margin_left_p50_s: left(p50),
         margin_left_p99_s: left(p99),
         within_budget: limit_s.zip(p99).map(|(l, p)| p < l),

@@ -261,7 +261,11 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<(), SweepError> {
                 marker_labels.push((format!("{who}continuous margin {c:.3} s"), c, 1));
             }
             if let Some(s) = l.margins.sampled_delay_margin_s {
-                marker_labels.push((format!("{who}sampled margin {s:.3} s"), s, 3));
+                marker_labels.push((
+                    format!("{who}sampled margin ({}) {s:.3} s", l.margins.processing),
+                    s,
+                    3,
+                ));
             }
             if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
                 marker_labels.push((format!("{who}simulated boundary {c:.3} s"), c, 4));

@@ -1,0 +1,227 @@
+//! The **jitter margin** (Kao & Lincoln 2004, "Simple stability criteria for systems with
+//! time-varying delays", Automatica 40; used for control co-design by Cervin et al. 2004):
+//! with the loop `L(s) = G0(s) e^{-s tau0}` stable, the loop stays stable for any
+//! time-varying extra delay `delta(t)` in `[0, J]` on top of `tau0` if
+//! `|T(jw)| < 1 / (J w)` for all `w > 0`, `T = L / (1 + L)`. The largest such `J`,
+//! `J = 1 / sup_w (w |T(jw)|)`, is [`jitter_margin`]. It is a sufficient condition (a small
+//! gain bound on the delay operator), so the loop may tolerate more.
+//!
+//! This is the continuous-time margin: the camera's sampling and hold are not in it (the
+//! sampled loop's random delays are covered by the mean-square analysis of
+//! [`super::random`]).
+//!
+//! The supremum is found on a grid (200 points per decade up to where `|G0| < 1e-8`, and
+//! spacing at most 1/60 of the delay's ripple period `2 pi / tau0` where `|G0| >= 1e-4`; above
+//! that the ripple of `|1 + L|` is below 1e-4 relative), its 40 largest local maxima refined
+//! by golden-section search to 1e-13 relative, and the high-frequency end bounded: above
+//! `w_top` (`|G0| < 1e-8`) `w |T| <= w |G0| / (1 - |G0|)`, whose limit is `|b_m / a_n|` for a
+//! loop of relative degree one and 0 above; a biproper loop has `J = 0`.
+
+use super::error::{check_delay, AnalysisError, Result};
+use super::freq::logspace;
+use super::margins::all_margins;
+use super::tf::Tf;
+use nalgebra::Complex;
+
+/// Largest grid the supremum search builds: a delay whose ripple needs more points (a loop
+/// whose `|G0|` stays above 1e-4 up to `w` with `w tau0 > ~2e5`) is refused (InvalidInput).
+pub const MAX_JITTER_GRID: usize = 2_000_000;
+
+/// A jitter margin and where it is set.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JitterMargin {
+    /// `J`, s (0 for a biproper loop).
+    pub j_s: f64,
+    /// Frequency of the supremum of `w |T|`, rad/s (`None`: the high-frequency limit).
+    pub w_rad_s: Option<f64>,
+}
+
+fn w_t(g0: &Tf, tau: f64, w: f64) -> f64 {
+    let l = g0.eval(Complex::new(0.0, w)) * Complex::from_polar(1.0, -w * tau);
+    w * (l / (l + 1.0)).norm()
+}
+
+fn golden_max(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64, f64) {
+    let r = 0.5 * (5f64.sqrt() - 1.0);
+    let mut c = b - r * (b - a);
+    let mut d = a + r * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..200 {
+        if (b - a).abs() <= 1e-13 * b.abs() {
+            break;
+        }
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - r * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + r * (b - a);
+            fd = f(d);
+        }
+    }
+    if fc > fd {
+        (c, fc)
+    } else {
+        (d, fd)
+    }
+}
+
+/// The continuous jitter margin of `G0 e^{-s tau0}`; `None` when the nominal loop is
+/// unstable (no margin exists).
+pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
+    check_delay(tau0)?;
+    if !all_margins(g0, tau0)?.stable {
+        return Ok(None);
+    }
+    if g0.num.is_zero() {
+        return Ok(Some(JitterMargin {
+            j_s: f64::INFINITY,
+            w_rad_s: None,
+        }));
+    }
+    let rel = g0.relative_degree().unwrap_or(1);
+    if rel < 1 {
+        return Ok(Some(JitterMargin {
+            j_s: 0.0,
+            w_rad_s: None,
+        }));
+    }
+    let tail_limit = if rel == 1 {
+        (g0.num.leading() / g0.den.leading()).abs()
+    } else {
+        0.0
+    };
+    let mag = |w: f64| g0.eval(Complex::new(0.0, w)).norm();
+    let f = super::freq::LoopFreq::new(g0, tau0)?;
+    let (lo, hi0) = f.default_range();
+    let coarse = logspace(lo, hi0 * 1e4, 200 * ((hi0 * 1e4 / lo).log10().ceil() as usize) + 2);
+    // w_r: above it |G0| < 1e-4 (the delay's ripple of |1 + L| is below 1e-4 relative);
+    // w_top: above it |G0| < 1e-8 (the tail, bounded)
+    let above = |thr: f64| {
+        coarse
+            .iter()
+            .rposition(|&w| mag(w) >= thr)
+            .map_or(0, |i| (i + 1).min(coarse.len() - 1))
+    };
+    let w_r = coarse[above(1e-4)];
+    let top_i = above(1e-8);
+    let w_top = coarse[top_i];
+    let mut grid: Vec<f64> = coarse[..=top_i].to_vec();
+    if tau0 > 0.0 {
+        let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
+        let n = (w_r / spacing).ceil();
+        if n > MAX_JITTER_GRID as f64 {
+            return Err(AnalysisError::InvalidInput(format!(
+                "jitter margin at {tau0} s: resolving the delay's ripple up to {w_r:.3e} rad/s \
+                 needs {n:.3e} frequencies (most {MAX_JITTER_GRID})"
+            )));
+        }
+        grid.extend((1..=n as usize).map(|i| i as f64 * spacing));
+        grid.sort_by(f64::total_cmp);
+    }
+    let val = |w: f64| w_t(g0, tau0, w);
+    let vals: Vec<f64> = grid.iter().map(|&w| val(w)).collect();
+    if vals.iter().any(|v| v.is_nan()) {
+        return Err(AnalysisError::Numerical(
+            "jitter margin: |T(jw)| is not a number".into(),
+        ));
+    }
+    // local maxima, the largest 40 refined
+    let mut peaks: Vec<usize> = (0..grid.len())
+        .filter(|&i| {
+            let l = if i == 0 { f64::NEG_INFINITY } else { vals[i - 1] };
+            let r = if i + 1 == grid.len() {
+                f64::NEG_INFINITY
+            } else {
+                vals[i + 1]
+            };
+            vals[i] >= l && vals[i] >= r
+        })
+        .collect();
+    peaks.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
+    peaks.truncate(40);
+    let mut best = (None, tail_limit);
+    for i in peaks {
+        let a = if i == 0 { grid[0] } else { grid[i - 1] };
+        let b = grid[(i + 1).min(grid.len() - 1)];
+        let (w, v) = if b > a {
+            golden_max(&val, a, b)
+        } else {
+            (grid[i], vals[i])
+        };
+        let (w, v) = if vals[i] > v { (grid[i], vals[i]) } else { (w, v) };
+        if v > best.1 {
+            best = (Some(w), v);
+        }
+    }
+    // the tail above w_top, bounded by w |G0| / (1 - |G0|)
+    for w in logspace(w_top, w_top * 1e6, 1201) {
+        let m = mag(w);
+        let b = if m < 1.0 {
+            w * m / (1.0 - m)
+        } else {
+            f64::INFINITY
+        };
+        if b > best.1 {
+            best = (Some(w), b);
+        }
+    }
+    if !best.1.is_finite() {
+        return Err(AnalysisError::Numerical(
+            "jitter margin: sup of w |T(jw)| is not finite".into(),
+        ));
+    }
+    Ok(Some(JitterMargin {
+        j_s: if best.1 > 0.0 {
+            1.0 / best.1
+        } else {
+            f64::INFINITY
+        },
+        w_rad_s: best.0,
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Tf {
+        Tf::from_descending(&[0.1, 0.5], &[0.2, 0.3, 0.5]).unwrap()
+    }
+
+    #[test]
+    fn the_margin_shrinks_with_the_nominal_delay_and_is_none_when_unstable() {
+        let g = paper();
+        let j: Vec<f64> = [0.0, 0.1, 0.3, 0.6, 0.9]
+            .iter()
+            .map(|&t| jitter_margin(&g, t).unwrap().unwrap().j_s)
+            .collect();
+        assert!(j.windows(2).all(|p| p[1] < p[0]), "{j:?}");
+        // a constant extra delay is a special case: J never exceeds the delay margin
+        for (&t, &jj) in [0.0, 0.1, 0.3, 0.6, 0.9].iter().zip(&j) {
+            assert!(jj < 0.98966 - t, "tau {t}: J {jj}");
+        }
+        assert!(jitter_margin(&g, 1.0).unwrap().is_none());
+        // tau = 0 by hand: sup of w |T| with T = (0.1 s + 0.5) / (0.2 s^2 + 0.4 s + 1)
+        let x_best = (1..200_000)
+            .map(|i| i as f64 * 1e-4)
+            .map(|x: f64| {
+                let x2 = x * x;
+                let v = ((0.01 * x2 * x2 + 0.25 * x2) / (0.04 * x2 * x2 - 0.24 * x2 + 1.0)).sqrt();
+                v
+            })
+            .fold(0.0, f64::max);
+        assert!((j[0] - 1.0 / x_best).abs() < 1e-6 * j[0], "{} {}", j[0], 1.0 / x_best);
+    }
+
+    #[test]
+    fn biproper_loops_have_no_margin() {
+        let g = Tf::from_descending(&[0.2, 0.1], &[1.0, 1.0]).unwrap();
+        assert_eq!(jitter_margin(&g, 0.1).unwrap().unwrap().j_s, 0.0);
+    }
+}
