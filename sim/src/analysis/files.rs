@@ -73,7 +73,12 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
             .flatten()
             .collect();
         let ws = bode_grid(&exact, &extra);
-        let mut csv = String::from("w_rad_s,mag_db,phase_exact_deg,phase_pade_deg\n");
+        // closed loop |T| = |L / (1 + L)| and the Kao-Lincoln bound 1 / (J w) it stays under
+        let mut csv = String::from(
+            "w_rad_s,mag_db,phase_exact_deg,phase_pade_deg,closed_loop_db,jitter_bound_db\n",
+        );
+        let mut t_db = Vec::new();
+        let mut bound_db = Vec::new();
         let mut mag = Vec::new();
         let mut ph_exact = Vec::new();
         let mut ph_pade = Vec::new();
@@ -81,7 +86,18 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
             let db = 20.0 * exact.mag(w).log10();
             let pe = exact.phase(w).to_degrees();
             let pp = approx.phase(w).to_degrees();
-            let _ = writeln!(csv, "{w},{db},{pe},{pp}");
+            let l = nalgebra::Complex::from_polar(exact.mag(w), exact.phase(w));
+            let tdb = 20.0 * (l / (l + 1.0)).norm().log10();
+            let bdb = p.jitter_margin_s.map(|j| -20.0 * (j * w).log10());
+            let _ = writeln!(
+                csv,
+                "{w},{db},{pe},{pp},{tdb},{}",
+                bdb.map_or(String::new(), |b| b.to_string())
+            );
+            t_db.push((w, tdb));
+            if let Some(b) = bdb {
+                bound_db.push((w, b));
+            }
             mag.push((w, db));
             ph_exact.push((w, pe));
             ph_pade.push((w, pp));
@@ -120,9 +136,15 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
         let flat = |y: f64| vec![(w0, y), (w1, y)];
         let grey = RGBColor(128, 128, 128);
         let mag_title = format!(
-            "{} {} loop, tau = {tau} s: |L(jw)| (exact delay and Pade-{r} coincide)",
-            report.scenario, report.axis
+            "{} {} loop, tau = {tau} s: |L(jw)| (exact delay and Pade-{r} coincide){}",
+            report.scenario,
+            report.axis,
+            p.jitter_margin_s
+                .map_or(String::new(), |j| format!(", jitter margin {j:.4} s"))
         );
+        let jitter_label = p
+            .jitter_margin_s
+            .map_or(String::new(), |j| format!("1/(J w), J = {j:.4} s"));
         let pade_label = format!("Pade order {r}");
         let dm_title = match p.delay_margin_s {
             Some(d) => format!("phase: exact delay vs Pade-{r} (delay margin {d:.4} s)"),
@@ -144,7 +166,7 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                 x_label: "w [rad/s]",
                 y_label: "|L| [dB]",
                 log_x: true,
-                series: vec![
+                series: [
                     Series {
                         label: "|L|",
                         points: mag,
@@ -155,7 +177,19 @@ pub fn write_outputs(report: &AnalysisReport, dir: &Path) -> Result<Vec<PathBuf>
                         points: flat(0.0),
                         color: grey,
                     },
-                ],
+                    Series {
+                        label: "|T| closed loop",
+                        points: t_db,
+                        color: PALETTE[4],
+                    },
+                ]
+                .into_iter()
+                .chain((!bound_db.is_empty()).then(|| Series {
+                    label: &jitter_label,
+                    points: bound_db.clone(),
+                    color: PALETTE[5],
+                }))
+                .collect(),
                 markers: markers(),
             },
             Panel {

@@ -1,0 +1,126 @@
+//! Mean-square stability with i.i.d. delays (`sim::analysis::random::mean_square`) against a
+//! Monte Carlo simulation of the same loop, written here independently of the analysis'
+//! transition matrices: the inner loop integrated with RK4 at 1 ms, a single vision worker
+//! (a frame at `k T` is processed only if the previous measurement has arrived), each
+//! processed frame drawing its delay, the setpoint `-kp y(capture)` applied at the arrival.
+//! The second moment of the state across realisations decays on the stable side of the
+//! boundary and grows on the unstable side.
+
+use nalgebra::DVector;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use sim::analysis::random::{mean_square, LatencyDistribution};
+use sim::analysis::LoopModel;
+use sim::scenario::ProcessingKind;
+
+const T: f64 = 0.04;
+const DT: f64 = 0.001;
+
+fn uniform(lo: f64, hi: f64) -> LatencyDistribution {
+    LatencyDistribution::Uniform {
+        min_s: lo,
+        max_s: hi,
+    }
+}
+
+fn ms_radius(m: &LoopModel, d: &LatencyDistribution) -> f64 {
+    mean_square(m, ProcessingKind::SingleWorker, T, DT, d)
+        .unwrap()
+        .unwrap()
+        .spectral_radius
+}
+
+/// Mean of `|x|^2 + u^2` over realisations after each of `frames` processed frames.
+fn monte_carlo(m: &LoopModel, lo: f64, hi: f64, runs: usize, frames: usize) -> Vec<f64> {
+    let ss = m.inner.state_space().unwrap();
+    let kp = match m.outer {
+        sim::analysis::OuterLaw::Paper { kp } => kp,
+        _ => unreachable!(),
+    };
+    let n = ss.order();
+    let steps_per_frame = (T / DT).round() as u64;
+    let per_run: Vec<Vec<f64>> = (0..runs)
+        .into_par_iter()
+        .map(|r| {
+            let mut rng = ChaCha8Rng::seed_from_u64(1000 + r as u64);
+            let deriv = |x: &DVector<f64>, u: f64| &ss.a * x + ss.b.column(0) * u;
+            let mut x = DVector::from_element(n, 0.0);
+            x[0] = 1.0;
+            let mut u = 0.0;
+            let mut out = Vec::with_capacity(frames);
+            let mut step: u64 = 0;
+            for _ in 0..frames {
+                // capture at `step` (a frame time), delay rounded up to the step as the
+                // simulator does
+                let tau: f64 = rng.random_range(lo..hi);
+                let d = (tau / DT - 1e-9).ceil() as u64;
+                let y = (0..n).map(|i| ss.c[i] * x[i]).sum::<f64>();
+                let u_new = -kp * y;
+                // next processed capture: first frame time at or after the arrival
+                let next = (step + d).div_ceil(steps_per_frame).max(step / steps_per_frame + 1)
+                    * steps_per_frame;
+                let arrival = step + d;
+                while step < next {
+                    if step == arrival {
+                        u = u_new;
+                    }
+                    let h = DT;
+                    let k1 = deriv(&x, u);
+                    let k2 = deriv(&(&x + &k1 * (h / 2.0)), u);
+                    let k3 = deriv(&(&x + &k2 * (h / 2.0)), u);
+                    let k4 = deriv(&(&x + &k3 * h), u);
+                    x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+                    step += 1;
+                }
+                if arrival == next {
+                    u = u_new;
+                }
+                out.push(x.norm_squared() + u * u);
+            }
+            out
+        })
+        .collect();
+    (0..frames)
+        .map(|k| per_run.iter().map(|v| v[k]).sum::<f64>() / runs as f64)
+        .collect()
+}
+
+#[test]
+fn mean_square_verdict_agrees_with_monte_carlo_on_both_sides_of_the_boundary() {
+    let m = LoopModel::paper_reference();
+    // the boundary in the upper end of a uniform delay on [0.3, b]
+    let lo = 0.3;
+    let (mut a, mut b) = (0.8, 1.5);
+    assert!(ms_radius(&m, &uniform(lo, a)) < 1.0 && ms_radius(&m, &uniform(lo, b)) > 1.0);
+    while b - a > 1e-4 {
+        let mid = 0.5 * (a + b);
+        if ms_radius(&m, &uniform(lo, mid)) < 1.0 {
+            a = mid;
+        } else {
+            b = mid;
+        }
+    }
+    let boundary = 0.5 * (a + b);
+    for (hi, want_stable) in [(boundary - 0.08, true), (boundary + 0.08, false)] {
+        let rho = ms_radius(&m, &uniform(lo, hi));
+        assert_eq!(rho < 1.0, want_stable, "hi {hi}: rho {rho}");
+        let frames = 200;
+        let mc = monte_carlo(&m, lo, hi, 300, frames);
+        // growth per frame of the mean square over the second half (transients gone)
+        let (k1, k2) = (frames / 2, frames - 1);
+        let growth = (mc[k2] / mc[k1]).ln() / (k2 - k1) as f64;
+        eprintln!(
+            "upper delay {hi:.4} s (boundary {boundary:.4}): rho {rho:.5} (ln {:.5}), \
+             Monte Carlo growth per frame {growth:.5}",
+            rho.ln()
+        );
+        assert_eq!(growth < 0.0, want_stable, "hi {hi}: MC growth {growth}, rho {rho}");
+        // and the rates agree roughly (finite sample, heavy tails on the unstable side)
+        assert!(
+            (growth - rho.ln()).abs() < 0.5 * rho.ln().abs() + 0.005,
+            "MC {growth} vs analysis {}",
+            rho.ln()
+        );
+    }
+}
