@@ -173,7 +173,7 @@ fn random_latency_report_from_the_scenario_and_from_a_frames_csv() {
         "--set",
         "latency.kind=lognormal",
         "--set",
-        "latency.median_s=0.3",
+        "latency.tau_s=0.3",
         "--set",
         "latency.sigma=0.2",
     ];
@@ -310,10 +310,13 @@ fn single_worker_limit_matches_the_independent_reference() {
         let kp = c["kp"].as_f64().unwrap();
         let m = LoopModel::new(inner, OuterLaw::Paper { kp }, 1.0).unwrap();
         let t = 1.0 / c["frame_rate_hz"].as_f64().unwrap();
-        let want = c["single_worker_ideal_limit_s"].as_f64().unwrap();
-        let ideal = single_worker_delay_margin(&m, t, Timing::Ideal)
-            .unwrap()
-            .unwrap();
+        let ideal = single_worker_delay_margin(&m, t, Timing::Ideal).unwrap();
+        let Some(want) = c["single_worker_ideal_limit_s"].as_f64() else {
+            // no crossover at this gain: stable over the whole scan on both sides
+            assert_eq!(ideal, None, "{}", c["name"]);
+            continue;
+        };
+        let ideal = ideal.unwrap();
         assert!((ideal - want).abs() < 1e-6, "{}: {ideal} vs {want}", c["name"]);
         let engine = single_worker_delay_margin(&m, t, Timing::Engine { dt: 0.001 })
             .unwrap()
