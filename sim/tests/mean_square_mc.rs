@@ -6,7 +6,6 @@
 //! The second moment of the state across realisations decays on the stable side of the
 //! boundary and grows on the unstable side.
 
-use nalgebra::DVector;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -39,13 +38,30 @@ fn monte_carlo(m: &LoopModel, lo: f64, hi: f64, runs: usize, frames: usize) -> V
         _ => unreachable!(),
     };
     let n = ss.order();
+    assert!(n <= 8);
     let steps_per_frame = (T / DT).round() as u64;
     let per_run: Vec<Vec<f64>> = (0..runs)
         .into_par_iter()
         .map(|r| {
             let mut rng = ChaCha8Rng::seed_from_u64(1000 + r as u64);
-            let deriv = |x: &DVector<f64>, u: f64| &ss.a * x + ss.b.column(0) * u;
-            let mut x = DVector::from_element(n, 0.0);
+            // plain arrays: no allocation per RK4 step
+            let a: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| ss.a[(i, j)]).collect()).collect();
+            let bv: Vec<f64> = (0..n).map(|i| ss.b[(i, 0)]).collect();
+            let deriv = |x: &[f64; 8], u: f64| {
+                let mut d = [0.0; 8];
+                for i in 0..n {
+                    d[i] = bv[i] * u + (0..n).map(|j| a[i][j] * x[j]).sum::<f64>();
+                }
+                d
+            };
+            let axpy = |x: &[f64; 8], k: &[f64; 8], h: f64| {
+                let mut y = *x;
+                for i in 0..n {
+                    y[i] += h * k[i];
+                }
+                y
+            };
+            let mut x = [0.0f64; 8];
             x[0] = 1.0;
             let mut u = 0.0;
             let mut out = Vec::with_capacity(frames);
@@ -67,16 +83,18 @@ fn monte_carlo(m: &LoopModel, lo: f64, hi: f64, runs: usize, frames: usize) -> V
                     }
                     let h = DT;
                     let k1 = deriv(&x, u);
-                    let k2 = deriv(&(&x + &k1 * (h / 2.0)), u);
-                    let k3 = deriv(&(&x + &k2 * (h / 2.0)), u);
-                    let k4 = deriv(&(&x + &k3 * h), u);
-                    x += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0);
+                    let k2 = deriv(&axpy(&x, &k1, h / 2.0), u);
+                    let k3 = deriv(&axpy(&x, &k2, h / 2.0), u);
+                    let k4 = deriv(&axpy(&x, &k3, h), u);
+                    for i in 0..n {
+                        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+                    }
                     step += 1;
                 }
                 if arrival == next {
                     u = u_new;
                 }
-                out.push(x.norm_squared() + u * u);
+                out.push(x.iter().map(|v| v * v).sum::<f64>() + u * u);
             }
             out
         })
