@@ -151,7 +151,10 @@ fn writes_plots_and_data() {
     let png = std::fs::read(dir.join("bode_tau0.3.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     let csv = std::fs::read_to_string(dir.join("bode_tau0.3.csv")).unwrap();
-    assert!(csv.starts_with("w_rad_s,mag_db,phase_exact_deg,phase_pade_deg\n"));
+    // the original columns first (a contract), the closed loop and jitter bound added after
+    assert!(csv.starts_with(
+        "w_rad_s,mag_db,phase_exact_deg,phase_pade_deg,closed_loop_db,jitter_bound_db\n"
+    ));
     assert!(csv.lines().count() > 500);
     let _ = std::fs::remove_dir_all(&dir);
 }

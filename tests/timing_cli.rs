@@ -34,9 +34,18 @@ fn limit_vs_boundary(name: &str, sets: &[&str], scan: &str) -> (f64, f64) {
     let out = out_dir(name);
     let mut s = vec!["sweep"];
     s.extend(&common_args);
-    s.extend(["--vary", scan, "--critical", "--json", "--out", out.to_str().unwrap()]);
+    s.extend([
+        "--vary",
+        scan,
+        "--critical",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     let sw = json_of(&s);
-    let critical = sw["critical_latency_s"].as_f64().expect("critical_latency_s");
+    let critical = sw["critical_latency_s"]
+        .as_f64()
+        .expect("critical_latency_s");
     // the sweep's own margins follow the processing mode too
     assert!((sw["sampled_delay_margin_s"].as_f64().unwrap() - limit).abs() < 1e-12);
     assert_eq!(sw["margins"]["processing"], "single_worker");
@@ -131,8 +140,9 @@ fn analyze_reports_jitter_margins_per_point_and_for_the_scenario() {
     // the scenario's own delay is 0.1 s
     assert_eq!(v["scenario_delay_s"].as_f64(), Some(0.1));
     assert!(
-        (v["jitter_margin_s"].as_f64().unwrap() - v["points"][0]["jitter_margin_s"].as_f64().unwrap())
-            .abs()
+        (v["jitter_margin_s"].as_f64().unwrap()
+            - v["points"][0]["jitter_margin_s"].as_f64().unwrap())
+        .abs()
             < 1e-15
     );
     assert_eq!(v["processing"], "pipelined");
@@ -150,7 +160,10 @@ fn analyze_reports_jitter_margins_per_point_and_for_the_scenario() {
     assert!(stdout(&o).contains("jitter s"));
     let csv = std::fs::read_to_string(out.join("bode_tau0.6.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    assert!(header.ends_with(",closed_loop_db,jitter_bound_db"), "{header}");
+    assert!(
+        header.ends_with(",closed_loop_db,jitter_bound_db"),
+        "{header}"
+    );
     // the bound touches |T| at the supremum and lies above it elsewhere
     let margin: f64 = csv
         .lines()
@@ -220,7 +233,11 @@ fn random_latency_report_from_the_scenario_and_from_a_frames_csv() {
         "no/such/frames.csv",
     ]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--latency no/such/frames.csv"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--latency no/such/frames.csv"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 #[test]
@@ -230,14 +247,23 @@ fn extreme_delays_give_a_result_or_exit_2_quickly() {
         let o = avsim(&["analyze", "scenarios/paper_step.toml", "--delay", d]);
         assert_eq!(o.status.code(), Some(2), "--delay {d}: {}", stderr(&o));
         let e = stderr(&o);
-        assert!(e.contains(&format!("--delay {d}")) && e.contains("limit of 10000 s"), "{e}");
+        assert!(
+            e.contains(&format!("--delay {d}")) && e.contains("limit of 10000 s"),
+            "{e}"
+        );
         assert!(!e.contains("panicked"), "{e}");
         assert!(t0.elapsed().as_secs() < 10);
     }
     // a tiny delay is a valid one: the margins of (almost) no delay, the step response
     // skipped with a note instead of 3e10 integration steps
     let t0 = std::time::Instant::now();
-    let v = json_of(&["analyze", "scenarios/paper_step.toml", "--delay", "1e-9", "--json"]);
+    let v = json_of(&[
+        "analyze",
+        "scenarios/paper_step.toml",
+        "--delay",
+        "1e-9",
+        "--json",
+    ]);
     assert!(t0.elapsed().as_secs() < 20, "{:?}", t0.elapsed());
     assert!((v["points"][0]["delay_margin_s"].as_f64().unwrap() - 0.98966).abs() < 1e-4);
     assert!(v["points"][0]["step"].is_null());
@@ -317,11 +343,19 @@ fn single_worker_limit_matches_the_independent_reference() {
             continue;
         };
         let ideal = ideal.unwrap();
-        assert!((ideal - want).abs() < 1e-6, "{}: {ideal} vs {want}", c["name"]);
+        assert!(
+            (ideal - want).abs() < 1e-6,
+            "{}: {ideal} vs {want}",
+            c["name"]
+        );
         let engine = single_worker_delay_margin(&m, t, Timing::Engine { dt: 0.001 })
             .unwrap()
             .unwrap();
-        assert!((engine - want).abs() <= 0.001 + 1e-9, "{}: engine {engine} vs {want}", c["name"]);
+        assert!(
+            (engine - want).abs() <= 0.001 + 1e-9,
+            "{}: engine {engine} vs {want}",
+            c["name"]
+        );
         let piped = sampled_delay_margin(&m, t).unwrap().unwrap();
         assert!(ideal < piped);
     }

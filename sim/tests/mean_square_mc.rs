@@ -45,7 +45,9 @@ fn monte_carlo(m: &LoopModel, lo: f64, hi: f64, runs: usize, frames: usize) -> V
         .map(|r| {
             let mut rng = ChaCha8Rng::seed_from_u64(1000 + r as u64);
             // plain arrays: no allocation per RK4 step
-            let a: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| ss.a[(i, j)]).collect()).collect();
+            let a: Vec<Vec<f64>> = (0..n)
+                .map(|i| (0..n).map(|j| ss.a[(i, j)]).collect())
+                .collect();
             let bv: Vec<f64> = (0..n).map(|i| ss.b[(i, 0)]).collect();
             let deriv = |x: &[f64; 8], u: f64| {
                 let mut d = [0.0; 8];
@@ -74,7 +76,9 @@ fn monte_carlo(m: &LoopModel, lo: f64, hi: f64, runs: usize, frames: usize) -> V
                 let y = (0..n).map(|i| ss.c[i] * x[i]).sum::<f64>();
                 let u_new = -kp * y;
                 // next processed capture: first frame time at or after the arrival
-                let next = (step + d).div_ceil(steps_per_frame).max(step / steps_per_frame + 1)
+                let next = (step + d)
+                    .div_ceil(steps_per_frame)
+                    .max(step / steps_per_frame + 1)
                     * steps_per_frame;
                 let arrival = step + d;
                 while step < next {
@@ -133,7 +137,11 @@ fn mean_square_verdict_agrees_with_monte_carlo_on_both_sides_of_the_boundary() {
              Monte Carlo growth per frame {growth:.5}",
             rho.ln()
         );
-        assert_eq!(growth < 0.0, want_stable, "hi {hi}: MC growth {growth}, rho {rho}");
+        assert_eq!(
+            growth < 0.0,
+            want_stable,
+            "hi {hi}: MC growth {growth}, rho {rho}"
+        );
         // and the rates agree roughly (finite sample, heavy tails on the unstable side)
         assert!(
             (growth - rho.ln()).abs() < 0.5 * rho.ln().abs() + 0.005,

@@ -56,7 +56,9 @@ fn failure_msg(e: &AnalysisError, message: String) -> Failure {
 const MAX_LATENCY_FILE_BYTES: u64 = 1 << 30;
 
 fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, String), Failure> {
-    let bad = |m: String| -> Failure { super::InputError(format!("--latency {}: {m}", path.display())).into() };
+    let bad = |m: String| -> Failure {
+        super::InputError(format!("--latency {}: {m}", path.display())).into()
+    };
     let meta = std::fs::metadata(path).map_err(|e| bad(e.to_string()))?;
     if !meta.is_file() {
         return Err(bad("not a regular file".into()));
@@ -91,7 +93,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
     sim::analysis::pade::check_order(pade_order).map_err(failure)?;
     for &d in &args.delays {
         check_analysis_delay(d).map_err(|e| {
-            failure_msg(&e, format!("--delay {}: {e}", sim::analysis::report::short(d)))
+            failure_msg(
+                &e,
+                format!("--delay {}: {e}", sim::analysis::report::short(d)),
+            )
         })?;
     }
     let latency = match &args.latency {
@@ -102,7 +107,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
     if args.delays.is_empty() {
         // the scenario's own delays: errors name the file's latency keys
         let (delays, _) = scenario_delays(&scenario).map_err(|e| {
-            failure_msg(&e, format!("{}: latency: {e}", args.scenario.scenario.display()))
+            failure_msg(
+                &e,
+                format!("{}: latency: {e}", args.scenario.scenario.display()),
+            )
         })?;
         for d in delays {
             check_analysis_delay(d).map_err(|e| {
@@ -193,7 +201,8 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
             rl.p50_s,
             rl.p90_s,
             rl.p99_s,
-            rl.max_s.map_or(String::new(), |m| format!(", max {m:.4} s"))
+            rl.max_s
+                .map_or(String::new(), |m| format!(", max {m:.4} s"))
         );
         if let (Some(l), Some(f)) = (rl.limit_s, rl.fraction_above_limit) {
             s += &format!(

@@ -24,8 +24,9 @@ use super::tf::Tf;
 use nalgebra::Complex;
 
 /// Largest grid the supremum search builds: a delay whose ripple needs more points (a loop
-/// whose `|G0|` stays above 1e-4 up to `w` with `w tau0 > ~2e5`) is refused (InvalidInput).
-pub const MAX_JITTER_GRID: usize = 2_000_000;
+/// whose `|G0|` stays above 1e-4 up to `w` with `w tau0 > ~5e6`) is refused (InvalidInput);
+/// the grid is streamed, not stored.
+pub const MAX_JITTER_GRID: usize = 50_000_000;
 
 /// A jitter margin and where it is set.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -99,7 +100,11 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     let mag = |w: f64| g0.eval(Complex::new(0.0, w)).norm();
     let f = super::freq::LoopFreq::new(g0, tau0)?;
     let (lo, hi0) = f.default_range();
-    let coarse = logspace(lo, hi0 * 1e4, 200 * ((hi0 * 1e4 / lo).log10().ceil() as usize) + 2);
+    let coarse = logspace(
+        lo,
+        hi0 * 1e4,
+        200 * ((hi0 * 1e4 / lo).log10().ceil() as usize) + 2,
+    );
     // w_r: above it |G0| < 1e-4 (the delay's ripple of |1 + L| is below 1e-4 relative);
     // w_top: above it |G0| < 1e-8 (the tail, bounded)
     let above = |thr: f64| {
@@ -111,7 +116,34 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     let w_r = coarse[above(1e-4)];
     let top_i = above(1e-8);
     let w_top = coarse[top_i];
-    let mut grid: Vec<f64> = coarse[..=top_i].to_vec();
+    let val = |w: f64| w_t(g0, tau0, w);
+    // candidate brackets (value, a, b) of grid maxima, streamed: the ripple grid is not stored
+    let mut cands: Vec<(f64, f64, f64)> = Vec::new();
+    let mut scan = |ws: &mut dyn Iterator<Item = f64>| -> Result<()> {
+        let (mut w0, mut v0) = (f64::NAN, f64::NEG_INFINITY);
+        let (mut w1, mut v1) = (f64::NAN, f64::NEG_INFINITY);
+        for w in ws {
+            let v = val(w);
+            if v.is_nan() {
+                return Err(AnalysisError::Numerical(
+                    "jitter margin: |T(jw)| is not a number".into(),
+                ));
+            }
+            if !w1.is_nan() && v1 >= v0 && v1 >= v {
+                cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w));
+                if cands.len() >= 400 {
+                    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+                    cands.truncate(40);
+                }
+            }
+            (w0, v0, w1, v1) = (w1, v1, w, v);
+        }
+        if !w1.is_nan() && v1 >= v0 {
+            cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w1));
+        }
+        Ok(())
+    };
+    scan(&mut coarse[..=top_i].iter().copied())?;
     if tau0 > 0.0 {
         let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
         let n = (w_r / spacing).ceil();
@@ -121,40 +153,18 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
                  needs {n:.3e} frequencies (most {MAX_JITTER_GRID})"
             )));
         }
-        grid.extend((1..=n as usize).map(|i| i as f64 * spacing));
-        grid.sort_by(f64::total_cmp);
+        scan(&mut (1..=n as usize).map(|i| i as f64 * spacing))?;
     }
-    let val = |w: f64| w_t(g0, tau0, w);
-    let vals: Vec<f64> = grid.iter().map(|&w| val(w)).collect();
-    if vals.iter().any(|v| v.is_nan()) {
-        return Err(AnalysisError::Numerical(
-            "jitter margin: |T(jw)| is not a number".into(),
-        ));
-    }
-    // local maxima, the largest 40 refined
-    let mut peaks: Vec<usize> = (0..grid.len())
-        .filter(|&i| {
-            let l = if i == 0 { f64::NEG_INFINITY } else { vals[i - 1] };
-            let r = if i + 1 == grid.len() {
-                f64::NEG_INFINITY
-            } else {
-                vals[i + 1]
-            };
-            vals[i] >= l && vals[i] >= r
-        })
-        .collect();
-    peaks.sort_by(|&a, &b| vals[b].total_cmp(&vals[a]));
-    peaks.truncate(40);
+    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+    cands.truncate(40);
     let mut best = (None, tail_limit);
-    for i in peaks {
-        let a = if i == 0 { grid[0] } else { grid[i - 1] };
-        let b = grid[(i + 1).min(grid.len() - 1)];
+    for (v0, a, b) in cands {
         let (w, v) = if b > a {
             golden_max(&val, a, b)
         } else {
-            (grid[i], vals[i])
+            (a, v0)
         };
-        let (w, v) = if vals[i] > v { (grid[i], vals[i]) } else { (w, v) };
+        let (w, v) = if v0 > v { (0.5 * (a + b), v0) } else { (w, v) };
         if v > best.1 {
             best = (Some(w), v);
         }
@@ -216,7 +226,12 @@ mod tests {
                 v
             })
             .fold(0.0, f64::max);
-        assert!((j[0] - 1.0 / x_best).abs() < 1e-6 * j[0], "{} {}", j[0], 1.0 / x_best);
+        assert!(
+            (j[0] - 1.0 / x_best).abs() < 1e-6 * j[0],
+            "{} {}",
+            j[0],
+            1.0 / x_best
+        );
     }
 
     #[test]

@@ -432,7 +432,12 @@ mod tests {
             )
             .unwrap()
             .spectral_radius;
-            assert!((ms.spectral_radius - r * r).abs() < 1e-9, "{tau}: {} {}", ms.spectral_radius, r * r);
+            assert!(
+                (ms.spectral_radius - r * r).abs() < 1e-9,
+                "{tau}: {} {}",
+                ms.spectral_radius,
+                r * r
+            );
         }
     }
 

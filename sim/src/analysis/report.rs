@@ -2,16 +2,16 @@
 //! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
 
 use super::error::{check_delay, AnalysisError, Result};
+use super::jitter::jitter_margin;
 use super::margins::{all_margins, pade_critical_delay, AllMargins};
 use super::model::{LoopModel, OuterLaw};
 use super::pade::{check_order, pade, pade_accurate_bandwidth};
-use super::jitter::jitter_margin;
 use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
 use super::sampled::sampled_delay_margin;
+use super::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
 use super::timing::{
     mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
 };
-use super::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
 use super::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
 use crate::scenario::{AxisName, LatencySource, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
@@ -373,7 +373,9 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
             match single_worker_delay_margin(&model, t_frame, Timing::Engine { dt }) {
                 Ok(v) => v,
                 Err(AnalysisError::InvalidInput(m)) => {
-                    notes.push(format!("single-worker sampled delay margin not computed: {m}"));
+                    notes.push(format!(
+                        "single-worker sampled delay margin not computed: {m}"
+                    ));
                     None
                 }
                 Err(e) => return Err(e),

@@ -32,8 +32,8 @@ use super::model::LoopModel;
 use super::sampled::{
     law_gains, sampled_delay_margin, sampled_stability, LawGains, SampledStability,
 };
-use crate::scenario::ProcessingKind;
 use super::ss::{spectral_radius, zoh, StateSpace};
+use crate::scenario::ProcessingKind;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 
@@ -342,9 +342,7 @@ pub fn mode_delay_margin(
 ) -> Result<Option<f64>> {
     match processing {
         ProcessingKind::Pipelined => sampled_delay_margin(model, t),
-        ProcessingKind::SingleWorker => {
-            single_worker_delay_margin(model, t, Timing::Engine { dt })
-        }
+        ProcessingKind::SingleWorker => single_worker_delay_margin(model, t, Timing::Engine { dt }),
     }
 }
 
@@ -406,7 +404,10 @@ mod tests {
         }
         let mean_cycle = cyc.iter().sum::<u64>() as f64 / cyc.len() as f64;
         let mean_replay = capture_step(frames, t, dt) as f64 / processed as f64;
-        assert!((mean_cycle - mean_replay).abs() < 0.05, "{mean_cycle} {mean_replay}");
+        assert!(
+            (mean_cycle - mean_replay).abs() < 0.05,
+            "{mean_cycle} {mean_replay}"
+        );
     }
 
     #[test]

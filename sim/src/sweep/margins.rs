@@ -77,13 +77,9 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
             }
             let mode = match processing {
                 ProcessingKind::Pipelined => sampled_delay_margin(&model, t),
-                ProcessingKind::SingleWorker => single_worker_delay_margin(
-                    &model,
-                    t,
-                    Timing::Engine {
-                        dt: scenario.dt_s,
-                    },
-                ),
+                ProcessingKind::SingleWorker => {
+                    single_worker_delay_margin(&model, t, Timing::Engine { dt: scenario.dt_s })
+                }
             };
             match mode {
                 Ok(Some(s)) => sampled = Some(s),
