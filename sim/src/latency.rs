@@ -72,52 +72,202 @@ impl LatencyModel {
     }
 }
 
+/// Largest latency trace file, bytes (a `frames.csv` of a million frames is ~150 MB).
+pub const MAX_TRACE_BYTES: u64 = 256 * 1024 * 1024;
+
+/// Longest line of a latency trace, bytes (a `frames.csv` row is ~200).
+pub const MAX_TRACE_LINE_BYTES: usize = 64 * 1024;
+
+/// Most values a latency trace may hold (80 MB of numbers).
+pub const MAX_TRACE_VALUES: usize = 10_000_000;
+
+/// A reader that fails, instead of growing a buffer without end, when the file passes
+/// [`MAX_TRACE_BYTES`] or a line passes [`MAX_TRACE_LINE_BYTES`] (`/dev/zero`, a binary file).
+struct Bounded<R> {
+    inner: R,
+    total: u64,
+    line: usize,
+    lines: usize,
+}
+
+impl<R: std::io::Read> std::io::Read for Bounded<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.total += n as u64;
+        if self.total > MAX_TRACE_BYTES {
+            return Err(std::io::Error::other(format!(
+                "is larger than {MAX_TRACE_BYTES} bytes, the limit for a latency trace"
+            )));
+        }
+        for b in &buf[..n] {
+            if *b == b'\n' {
+                self.line = 0;
+                self.lines += 1;
+            } else {
+                self.line += 1;
+                if self.line > MAX_TRACE_LINE_BYTES {
+                    return Err(std::io::Error::other(format!(
+                        "line {} is longer than {MAX_TRACE_LINE_BYTES} bytes, the limit for \
+                         a latency trace (is it a CSV?)",
+                        self.lines + 1
+                    )));
+                }
+            }
+        }
+        Ok(n)
+    }
+}
+
 /// Reads the `latency_s` column of a CSV (e.g. `frames.csv` of an earlier run); rows with an
 /// empty `latency_s` (dropped frames) are skipped. A file of bare numbers, one per line, is
-/// accepted too. Errors are messages for the scenario error that names `latency.path`.
+/// accepted too. The file is streamed with bounds: at most [`MAX_TRACE_BYTES`] bytes, lines of
+/// at most [`MAX_TRACE_LINE_BYTES`] and [`MAX_TRACE_VALUES`] values. Errors are messages for the
+/// scenario error that names `latency.path`.
 pub fn read_trace(path: &Path) -> Result<Vec<f64>, String> {
-    let text = std::fs::read_to_string(path)
+    let file = std::fs::File::open(path)
         .map_err(|e| format!("cannot read latency trace {}: {e}", path.display()))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, first)) = lines.next() else {
-        return Err(format!("latency trace {} is empty", path.display()));
-    };
-    let header: Vec<&str> = first.split(',').map(str::trim).collect();
-    let (column, mut values) = match header.iter().position(|h| *h == "latency_s") {
-        Some(c) => (c, Vec::new()),
-        None if header.len() == 1 => match header[0].parse::<f64>() {
-            Ok(v) => (0, vec![v]),
-            Err(_) => return Err(format!("{}: no `latency_s` column", path.display())),
+    read_trace_from(file, path)
+}
+
+/// [`read_trace`] from any reader; `path` names it in messages.
+pub fn read_trace_from(input: impl std::io::Read, path: &Path) -> Result<Vec<f64>, String> {
+    let shown = path.display();
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(Bounded {
+            inner: input,
+            total: 0,
+            line: 0,
+            lines: 0,
+        });
+    let csv_error = |e: csv::Error| match e.kind() {
+        csv::ErrorKind::Io(io) => format!("latency trace {shown} {io}"),
+        _ => match e.position() {
+            Some(p) => format!("{shown}:{}: {e}", p.line()),
+            None => format!("{shown}: {e}"),
         },
-        None => {
-            return Err(format!(
-                "{}: no `latency_s` column in the header",
-                path.display()
-            ))
+    };
+    let mut records = reader.records();
+    let first = loop {
+        match records.next() {
+            None => return Err(format!("latency trace {shown} is empty")),
+            Some(r) => {
+                let r = r.map_err(csv_error)?;
+                if !r.iter().all(str::is_empty) {
+                    break r;
+                }
+            }
         }
     };
-    for (i, line) in lines {
-        let cell = line.split(',').nth(column).map(str::trim).unwrap_or("");
+    let (column, mut values) = match first.iter().position(|h| h == "latency_s") {
+        Some(c) => (c, Vec::new()),
+        None if first.len() == 1 => match first[0].parse::<f64>() {
+            Ok(v) => (0, vec![check_latency(v, &shown, line_of(&first))?]),
+            Err(_) => return Err(format!("{shown}: no `latency_s` column")),
+        },
+        None => return Err(format!("{shown}: no `latency_s` column in the header")),
+    };
+    for r in records {
+        let r = r.map_err(csv_error)?;
+        let cell = r.get(column).unwrap_or("");
         if cell.is_empty() {
             continue;
         }
+        let line = line_of(&r);
         let v: f64 = cell
             .parse()
-            .map_err(|_| format!("{}:{}: `{cell}` is not a number", path.display(), i + 1))?;
-        if !(v >= 0.0 && v.is_finite()) {
+            .map_err(|_| format!("{shown}:{line}: `{cell}` is not a number"))?;
+        if values.len() == MAX_TRACE_VALUES {
             return Err(format!(
-                "{}:{}: latency must be >= 0, got {v}",
-                path.display(),
-                i + 1
+                "latency trace {shown} has more than {MAX_TRACE_VALUES} values, the limit"
             ));
         }
-        values.push(v);
+        values.push(check_latency(v, &shown, line)?);
     }
     if values.is_empty() {
-        return Err(format!("latency trace {} has no values", path.display()));
+        return Err(format!("latency trace {shown} has no values"));
     }
     Ok(values)
+}
+
+fn line_of(r: &csv::StringRecord) -> u64 {
+    r.position().map_or(0, |p| p.line())
+}
+
+fn check_latency(v: f64, shown: &impl std::fmt::Display, line: u64) -> Result<f64, String> {
+    if v >= 0.0 && v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{shown}:{line}: latency must be a finite number >= 0, got {v}"
+        ))
+    }
+}
+
+/// Step of frame `k`'s capture: the first physics step at or after `k / frame_rate` (the
+/// loop's rule, `engine::run`).
+pub fn frame_step(k: u64, frame_period_s: f64, dt_s: f64) -> u64 {
+    ((k as f64 * frame_period_s) / dt_s - 1e-9).ceil() as u64
+}
+
+/// How many latency values a run of `steps` physics steps draws from a trace: one per
+/// processed frame. Pipelined, every frame captured at a step `<= steps` is processed. With a
+/// single worker a frame captured while the previous one is in flight is dropped and draws
+/// none; which frames those are depends only on the trace, `dt_s` and the frame period, so
+/// the worker's schedule is replayed here (the same busy rule as `delay::DelayLine`: busy
+/// while `step < arrival step`). A run that stops early (divergence) draws fewer. Returns
+/// `Ok(needed)` when the trace is long enough, `Err(needed_at_least)` when it runs out, the
+/// count at which it ran out plus one.
+pub fn trace_values_needed(
+    values_s: &[f64],
+    steps: u64,
+    dt_s: f64,
+    frame_period_s: f64,
+    processing: crate::scenario::ProcessingKind,
+) -> Result<u64, u64> {
+    use crate::scenario::ProcessingKind;
+    // Frames captured at steps 0..=steps.
+    let frames = {
+        let guess = ((steps as f64 * dt_s) / frame_period_s).floor().max(0.0) as u64;
+        let mut f = guess.saturating_sub(2);
+        while f > 0 && frame_step(f - 1, frame_period_s, dt_s) > steps {
+            f -= 1;
+        }
+        while frame_step(f, frame_period_s, dt_s) <= steps {
+            f += 1;
+        }
+        f
+    };
+    match processing {
+        ProcessingKind::Pipelined => {
+            if frames <= values_s.len() as u64 {
+                Ok(frames)
+            } else {
+                Err(frames)
+            }
+        }
+        ProcessingKind::SingleWorker => {
+            let (mut k, mut used) = (0u64, 0u64);
+            while k < frames {
+                let Some(tau) = values_s.get(used as usize) else {
+                    return Err(used + 1);
+                };
+                used += 1;
+                let capture = frame_step(k, frame_period_s, dt_s);
+                let arrival = capture.saturating_add(crate::delay::latency_steps(*tau, dt_s));
+                // The next processed frame is the first one captured at or after `arrival`.
+                k += 1;
+                if frame_step(k, frame_period_s, dt_s) < arrival {
+                    let guess = ((arrival as f64 * dt_s) / frame_period_s).floor() as u64;
+                    k = k.max(guess.saturating_sub(2).min(frames));
+                    while k < frames && frame_step(k, frame_period_s, dt_s) < arrival {
+                        k += 1;
+                    }
+                }
+            }
+            Ok(used)
+        }
+    }
 }

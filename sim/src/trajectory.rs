@@ -8,6 +8,19 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 use std::f64::consts::TAU;
 
+/// Most knots a random walk may have over a run (`duration_s / knot_interval_s + 2`): 56 MB of
+/// knots, 1000 s at one knot per millisecond. Validation refuses more before building any.
+pub const MAX_KNOTS: usize = 1_000_000;
+
+/// Every trajectory stays within this distance of the world origin over the run, metres
+/// (1000 km: far beyond any scene a camera head resolves; with it every position, and the
+/// bearings computed from it, is a finite number).
+pub const WORLD_LIMIT_M: f64 = 1e6;
+
+/// Highest sinusoid frequency, Hz, and so the shortest circle period, `1 / MAX_FREQUENCY_HZ`
+/// s: angles `omega * t` stay finite and far from where `sin` loses all precision.
+pub const MAX_FREQUENCY_HZ: f64 = 1e6;
+
 /// A validated trajectory.
 #[derive(Debug, Clone, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -74,9 +87,63 @@ impl Trajectory {
         })
     }
 
+    /// Number of knots [`Self::random_walk`] places over `duration_s` (as a float, so that a
+    /// tiny `knot_s` gives a huge number rather than wrapping); check it against
+    /// [`MAX_KNOTS`] before building the walk.
+    pub fn random_walk_knots(duration_s: f64, knot_s: f64) -> f64 {
+        (duration_s / knot_s).ceil() + 2.0
+    }
+
+    /// An upper bound of the distance from the world origin over `[0, duration_s]`, metres
+    /// (infinite when a number in the trajectory is not finite). Exact for static, linear,
+    /// circle and sinusoid paths; for the Hermite segments of splines and walks it uses
+    /// `|p(s)| <= max(|p0|, |p1|) + 4/27 h (|v0| + |v1|)` (the basis functions `h00 + h01 = 1`
+    /// are in [0, 1], `|h10|, |h11| <= 4/27`), over every segment.
+    pub fn reach_bound_m(&self, duration_s: f64) -> f64 {
+        let b = match self {
+            Trajectory::Static { position } => position.coords.norm(),
+            Trajectory::Linear { start, velocity } => worst(
+                start.coords.norm(),
+                (start.coords + velocity * duration_s).norm(),
+            ),
+            Trajectory::Circle {
+                centre,
+                radius,
+                omega_rad_s,
+                phase_rad,
+            } => {
+                if omega_rad_s.is_finite() && phase_rad.is_finite() {
+                    centre.coords.norm() + radius
+                } else {
+                    f64::INFINITY
+                }
+            }
+            Trajectory::Sinusoid {
+                centre,
+                amplitude,
+                omega_rad_s,
+                phase_rad,
+            } => {
+                if omega_rad_s.is_finite() && phase_rad.is_finite() {
+                    centre.coords.norm() + amplitude.norm()
+                } else {
+                    f64::INFINITY
+                }
+            }
+            Trajectory::Spline(path) => path.reach_bound_m(),
+        };
+        if b.is_nan() {
+            f64::INFINITY
+        } else {
+            b
+        }
+    }
+
     /// Seeded random walk: the velocity diffuses with `sigma` m/s per sqrt(s), is clamped to
     /// `max_speed`, and moves only along the axes where `mask` is non-zero. Knots every
     /// `knot_s` seconds over `[0, duration]`, joined by cubic Hermite segments (C1 path).
+    /// The caller checks [`Self::random_walk_knots`] against [`MAX_KNOTS`] first (validation
+    /// does); a count beyond it is capped here rather than allocated.
     pub fn random_walk(
         start: Point3<f64>,
         sigma: f64,
@@ -87,7 +154,7 @@ impl Trajectory {
         seed: u64,
     ) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x7261_6e64_7761_6c6b);
-        let n = (duration_s / knot_s).ceil() as usize + 2;
+        let n = Self::random_walk_knots(duration_s, knot_s).min(MAX_KNOTS as f64) as usize;
         let mut times = Vec::with_capacity(n);
         let mut positions = Vec::with_capacity(n);
         let mut velocities = Vec::with_capacity(n);
@@ -125,6 +192,25 @@ pub struct HermitePath {
 }
 
 impl HermitePath {
+    /// See [`Trajectory::reach_bound_m`].
+    fn reach_bound_m(&self) -> f64 {
+        let mut b: f64 = 0.0;
+        for (i, p) in self.positions.iter().enumerate() {
+            let here = p.coords.norm();
+            b = worst(b, here);
+            if i + 1 < self.positions.len() {
+                let h = self.times[i + 1] - self.times[i];
+                let next = self.positions[i + 1].coords.norm();
+                let v = self.velocities[i].norm() + self.velocities[i + 1].norm();
+                b = worst(b, worst(here, next) + 4.0 / 27.0 * h * v);
+            }
+            if !b.is_finite() {
+                return f64::INFINITY;
+            }
+        }
+        b
+    }
+
     fn position(&self, t: f64) -> Point3<f64> {
         let n = self.times.len();
         if t <= self.times[0] {
@@ -147,6 +233,16 @@ impl HermitePath {
             + self.positions[i + 1].coords * h01
             + self.velocities[i + 1] * (h11 * h);
         Point3::from(p)
+    }
+}
+
+/// The larger of two bounds, infinite when either is not a number (`f64::max` would drop a
+/// NaN).
+fn worst(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::INFINITY
+    } else {
+        a.max(b)
     }
 }
 

@@ -120,3 +120,246 @@ fn with_on_failure_lost_failures_are_lost_frames_and_the_child_restarts() {
         Some(LostReason::External)
     );
 }
+
+// ---- Faults of a misbehaving child (issue 15): each has the behaviour documented in
+// docs/external_protocol.md. The children are small Python scripts written here.
+
+/// Writes a child program: `body` runs after the preamble, which has `header` (the parsed
+/// header line), `hello()`, `frame()` (reads one frame line and its bytes, returns the line
+/// or None at the end) and `answer(obj)`.
+fn child_script(name: &str, body: &str) -> String {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("external_children");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("{name}.py"));
+    let text = format!(
+        r#"import json, sys, time
+inp = sys.stdin.buffer
+out = sys.stdout
+def hello():
+    out.write(json.dumps({{"avsim_protocol": 1}}) + "\n"); out.flush()
+def frame():
+    line = inp.readline()
+    if not line:
+        return None
+    f = json.loads(line)
+    n = f["bytes"]
+    while n > 0:
+        c = inp.read(n)
+        if not c:
+            return None
+        n -= len(c)
+    return f
+def answer(obj):
+    out.write(json.dumps(obj) + "\n"); out.flush()
+header = json.loads(inp.readline())
+{body}
+"#
+    );
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+fn script_pipeline(name: &str, body: &str, extra: &str) -> Pipeline {
+    let cmd = vec!["python3".to_string(), child_script(name, body)];
+    let text = format!(
+        "[[stages]]\nkind = \"external\"\ncommand = {}\n{extra}\n",
+        serde_json::to_string(&cmd).unwrap()
+    );
+    Pipeline::build(&specs(&text), &Registry::builtin(), camera(W, H)).unwrap()
+}
+
+fn bad_answer(e: &ExternalError) -> (&str, &str) {
+    match e {
+        ExternalError::BadAnswer { line, message, .. } => (line, message),
+        other => panic!("not a bad answer: {other}"),
+    }
+}
+
+#[test]
+fn a_child_flooding_stdout_before_its_hello_is_refused_after_one_bounded_line() {
+    // 100 MB without a newline: read no further than the line limit, then killed.
+    let mut p = script_pipeline(
+        "flood_no_newline",
+        "out.write('x' * 100_000_000); out.flush(); time.sleep(30)",
+        "startup_timeout_s = 20",
+    );
+    let t = Instant::now();
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    let (line, message) = bad_answer(&e);
+    assert!(message.contains("longer than 65536 bytes"), "{e}");
+    assert!(line.len() <= 200 && line.starts_with("xxx"), "{line}");
+    assert!(e.to_string().contains("to the header"), "{e}");
+    assert!(t.elapsed().as_secs_f64() < 10.0, "{:?}", t.elapsed());
+}
+
+#[test]
+fn a_child_that_never_reads_its_input_is_stopped_within_two_frames_of_queue() {
+    // Answers every frame at once without reading a byte: its stdin pipe fills, and the
+    // stage refuses to queue more than one frame behind the one being written.
+    let mut p = script_pipeline(
+        "never_reads",
+        "hello()\nwhile True:\n    answer({'found': False})\n    time.sleep(0.001)",
+        "",
+    );
+    let mut error = None;
+    for _ in 0..40 {
+        match p.process(&ball(), None) {
+            Ok(rep) => assert_eq!(rep.lost, Some(LostReason::External)),
+            Err(e) => {
+                error = Some(external_error(e));
+                break;
+            }
+        }
+    }
+    let e = error.expect("a child that never reads is stopped");
+    assert!(matches!(e, ExternalError::NotReading { .. }), "{e}");
+    assert!(e.to_string().contains("not reading its input"), "{e}");
+}
+
+#[test]
+fn answers_outside_the_documented_ranges_are_errors_or_lost_frames() {
+    for (name, obj, what) in [
+        (
+            "far_left",
+            "{'found': True, 'left_px': [1e308, 20.0]}",
+            "`left_px`",
+        ),
+        (
+            "far_right",
+            "{'found': True, 'left_px': [30.0, 20.0], 'right_px': [30.0, -1e6]}",
+            "`right_px`",
+        ),
+        (
+            "huge_radius",
+            "{'found': True, 'left_px': [30.0, 20.0], 'radius_px': 1e300}",
+            "`radius_px`",
+        ),
+        (
+            "bad_confidence",
+            "{'found': True, 'left_px': [30.0, 20.0], 'confidence': 7}",
+            "`confidence`",
+        ),
+        ("no_left", "{'found': True}", "needs `left_px"),
+    ] {
+        let body = format!("hello()\nwhile frame() is not None:\n    answer({obj})");
+        let mut p = script_pipeline(name, &body, "");
+        let e = external_error(p.process(&ball(), None).unwrap_err());
+        let (_, message) = bad_answer(&e);
+        assert!(message.contains(what), "{name}: {e}");
+        // With on_failure = "lost" the same answer is a lost frame, every time.
+        let mut p = script_pipeline(name, &body, "on_failure = \"lost\"");
+        for _ in 0..2 {
+            assert_eq!(
+                p.process(&ball(), None).unwrap().lost,
+                Some(LostReason::External),
+                "{name}"
+            );
+        }
+    }
+    // The edge of the range is accepted: a centre one image width left of the image.
+    let body = "hello()\nwhile frame() is not None:\n    answer({'found': True, 'left_px': [-64.0, 96.0]})";
+    let mut p = script_pipeline("edge", body, "");
+    let m = p.process(&ball(), None).unwrap().measurement.unwrap();
+    assert_eq!((m.left_px.x, m.left_px.y), (-64.0, 96.0));
+}
+
+#[test]
+fn answers_that_lie_about_the_protocol_are_errors_quoting_the_line() {
+    let cases = [
+        (
+            "bad_json",
+            "hello()\nframe()\nout.write('{found: yes\\n'); out.flush()\ntime.sleep(5)",
+            "{found: yes",
+            "key must be a string",
+        ),
+        (
+            "unknown_key",
+            "hello()\nframe()\nanswer({'found': False, 'colour': 'red'})\ntime.sleep(5)",
+            "colour",
+            "unknown field `colour`",
+        ),
+        (
+            "bad_hello",
+            "out.write('hello avsim\\n'); out.flush()\ntime.sleep(5)",
+            "hello avsim",
+            "expected {\"avsim_protocol\": 1}",
+        ),
+    ];
+    for (name, body, quoted, why) in cases {
+        let mut p = script_pipeline(name, body, "");
+        let e = external_error(p.process(&ball(), None).unwrap_err());
+        let (line, message) = bad_answer(&e);
+        assert!(line.contains(quoted), "{name}: {e}");
+        assert!(message.contains(why), "{name}: {e}");
+    }
+}
+
+#[test]
+fn no_hello_in_time_is_a_timeout_and_the_child_is_killed() {
+    let mut p = script_pipeline("no_hello", "time.sleep(60)", "startup_timeout_s = 0.3");
+    let t = Instant::now();
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    assert!(t.elapsed().as_secs_f64() < 3.0, "{:?}", t.elapsed());
+    match &e {
+        ExternalError::Timeout { when, .. } => assert_eq!(when, "to the header"),
+        other => panic!("not a timeout: {other}"),
+    }
+    // With "lost": a lost frame, and the next frame starts a new child (which again fails).
+    let mut p = script_pipeline(
+        "no_hello",
+        "time.sleep(60)",
+        "startup_timeout_s = 0.2\non_failure = \"lost\"",
+    );
+    for _ in 0..2 {
+        assert_eq!(
+            p.process(&ball(), None).unwrap().lost,
+            Some(LostReason::External)
+        );
+    }
+}
+
+#[test]
+fn a_crash_with_on_failure_lost_loses_that_frame_and_the_restarted_child_answers() {
+    // Crashes at its first frame only when a marker file does not exist yet: the restarted
+    // child (a new process) finds the marker and measures normally.
+    let marker = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("crash_once.marker");
+    let _ = std::fs::remove_file(&marker);
+    let body = format!(
+        "import os\nhello()\nm = {:?}\nwhile frame() is not None:\n    if not os.path.exists(m):\n        open(m, 'w').close()\n        sys.stderr.write('boom\\n'); sys.exit(5)\n    answer({{'found': True, 'left_px': [30.25, 20.5], 'right_px': [25.25, 20.5]}})",
+        marker.to_string_lossy()
+    );
+    let mut p = script_pipeline("crash_once", &body, "on_failure = \"lost\"");
+    assert_eq!(
+        p.process(&ball(), None).unwrap().lost,
+        Some(LostReason::External)
+    );
+    let m = p
+        .process(&ball(), None)
+        .unwrap()
+        .measurement
+        .expect("restarted");
+    assert_eq!(m.left_px.x, 30.25);
+    assert_eq!(m.disparity_px, Some(5.0));
+    // With "error" the crash is an error naming the exit status and the stderr.
+    let _ = std::fs::remove_file(&marker);
+    let mut p = script_pipeline("crash_once", &body, "");
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    assert!(matches!(e, ExternalError::Exited { .. }), "{e}");
+    assert!(
+        e.to_string().contains("boom") && e.to_string().contains('5'),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_child_flooding_stderr_without_newlines_keeps_only_a_bounded_tail() {
+    let mut p = script_pipeline(
+        "stderr_flood",
+        "sys.stderr.write('e' * 50_000_000); sys.stderr.write('\\nlast words\\n'); sys.stderr.flush()\nsys.exit(4)",
+        "startup_timeout_s = 20",
+    );
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    let msg = e.to_string();
+    assert!(msg.contains("last words"), "{}", &msg[..msg.len().min(300)]);
+    assert!(msg.len() < 5_000, "{} bytes", msg.len());
+}

@@ -33,6 +33,32 @@ impl Override {
     }
 }
 
+/// Longest `--set` key, bytes. The deepest key of the schema
+/// (`monte_carlo.vary."axes.pan.dc_motor.r_ohm".max`) has 45.
+pub const MAX_KEY_BYTES: usize = 256;
+
+/// Most dotted segments in a `--set` key (the schema's deepest has 5; quoted segments count
+/// as one).
+pub const MAX_KEY_SEGMENTS: usize = 16;
+
+/// Checks an override key's length and depth, so that nothing downstream (the TOML edit, the
+/// document's text) grows with a user's key beyond a fixed size.
+fn check_key_size(key: &str) -> Result<(), String> {
+    if key.len() > MAX_KEY_BYTES {
+        return Err(format!(
+            "the key has {} bytes; at most {MAX_KEY_BYTES} are allowed",
+            key.len()
+        ));
+    }
+    let depth = segments(key).len();
+    if depth > MAX_KEY_SEGMENTS {
+        return Err(format!(
+            "the key has {depth} dotted parts; at most {MAX_KEY_SEGMENTS} are allowed"
+        ));
+    }
+    Ok(())
+}
+
 impl FromStr for Override {
     type Err = ScenarioError;
 
@@ -45,6 +71,7 @@ impl FromStr for Override {
             .split_once('=')
             .ok_or_else(|| bad("expected dotted.key=value"))?;
         let key = key.trim();
+        check_key_size(key).map_err(|m| bad(&m))?;
         if key.is_empty() || key.split('.').any(|s| s.trim().is_empty()) {
             return Err(bad("the key must be a dotted path like axes.pan.kc"));
         }
@@ -188,10 +215,18 @@ impl ScenarioSource {
         } else {
             key.to_string()
         };
+        // An unknown key an override introduced is reported at its parent table
+        // (`unknown field `x``): the override that names that parent's child `x` made it.
+        let unknown = message
+            .strip_prefix("unknown field `")
+            .and_then(|m| m.split_once('`'))
+            .map(|(name, _)| name);
         let from_override = overrides.iter().rev().find(|o| {
             key == o.key
                 || key.starts_with(&format!("{}.", o.key))
-                || o.key.starts_with(&format!("{key}."))
+                || key.starts_with(&format!("{}[", o.key))
+                || (!key.is_empty() && o.key.starts_with(&format!("{key}.")))
+                || unknown.is_some_and(|name| introduces(&o.key, &key, name))
         });
         let origin = match from_override {
             Some(o) => Origin::Override {
@@ -244,6 +279,18 @@ impl ScenarioSource {
         }
         best.map(|s| line_col(text, s.start).0)
     }
+}
+
+/// Whether the override key `o_key` names the child `name` of the table at `parent` (the
+/// top level when `parent` is empty).
+fn introduces(o_key: &str, parent: &str, name: &str) -> bool {
+    let o = segments(o_key);
+    let p = if parent.is_empty() {
+        Vec::new()
+    } else {
+        segments(parent)
+    };
+    o.len() > p.len() && o.iter().zip(&p).all(|(a, b)| a.0 == b.0) && o[p.len()].0 == name
 }
 
 /// A serde path as a dotted key, with map keys that hold dots quoted as TOML quotes them
@@ -324,11 +371,15 @@ fn set_path(doc: &mut DocumentMut, o: &Override) -> Result<(), ScenarioError> {
         text: o.text.clone(),
         message,
     };
+    // Overrides made in code (`Override::new`, sweeps, Monte Carlo) pass here too.
+    check_key_size(&o.key).map_err(bad)?;
     let segs = segments(&o.key);
-    let (last, parents) = segs.split_last().expect("override keys are non-empty");
+    let Some((last, parents)) = segs.split_last() else {
+        return Err(bad("the key must be a dotted path like axes.pan.kc".into()));
+    };
     let mut table: &mut dyn toml_edit::TableLike = doc.as_table_mut();
     for (i, (name, index)) in parents.iter().enumerate() {
-        let so_far = o.key.split('.').take(i + 1).collect::<Vec<_>>().join(".");
+        let so_far = || o.key.split('.').take(i + 1).collect::<Vec<_>>().join(".");
         let item = table
             .entry(name)
             .or_insert_with(|| Item::Table(toml_edit::Table::new()));
@@ -338,7 +389,8 @@ fn set_path(doc: &mut DocumentMut, o: &Override) -> Result<(), ScenarioError> {
                     let len = a.len();
                     a.get_mut(*n).ok_or_else(|| {
                         bad(format!(
-                            "`{so_far}` has {len} entries; index {n} is out of range"
+                            "`{}` has {len} entries; index {n} is out of range",
+                            so_far()
                         ))
                     })? as &mut dyn toml_edit::TableLike
                 }
@@ -346,7 +398,7 @@ fn set_path(doc: &mut DocumentMut, o: &Override) -> Result<(), ScenarioError> {
             },
             None => item
                 .as_table_like_mut()
-                .ok_or_else(|| bad(format!("`{so_far}` is a value, not a table")))?,
+                .ok_or_else(|| bad(format!("`{}` is a value, not a table", so_far())))?,
         };
         table = item;
     }

@@ -102,6 +102,7 @@ pub(super) fn validate(
     };
     let outer = outer(&c, &raw.outer)?;
     let latency = latency(&c, &raw.latency, source.path())?;
+    trace_length(&c, &latency, duration_s, dt_s, camera.frame_period_s())?;
     let head_position_m = c.point("head.position_m", raw.head.position_m)?;
     let object = Object {
         radius_m: c.positive("object.radius_m", raw.object.radius_m)?,
@@ -536,6 +537,55 @@ fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -
     })
 }
 
+/// A latency trace must hold a value for every frame the run processes, known before the
+/// run starts (`latency::trace_values_needed`): a short trace is bad input, reported before
+/// anything is written.
+fn trace_length(
+    c: &Checker,
+    latency: &Latency,
+    duration_s: f64,
+    dt_s: f64,
+    frame_period_s: f64,
+) -> Result<()> {
+    let LatencySource::Trace { path, values_s } = &latency.source else {
+        return Ok(());
+    };
+    let steps = (duration_s / dt_s).round() as u64;
+    match crate::latency::trace_values_needed(
+        values_s,
+        steps,
+        dt_s,
+        frame_period_s,
+        latency.processing,
+    ) {
+        Ok(_) => Ok(()),
+        Err(needed) => {
+            let how = match latency.processing {
+                ProcessingKind::Pipelined => "one per frame, pipelined".to_string(),
+                ProcessingKind::SingleWorker => format!(
+                    "one per processed frame of the single worker; it runs out at the \
+                     {needed}th"
+                ),
+            };
+            c.fail(
+                "latency.path",
+                format!(
+                    "latency trace {} has {} values; this run (duration_s = {duration_s} s at \
+                     {} frames/s) needs {}{needed} ({how})",
+                    path.display(),
+                    values_s.len(),
+                    1.0 / frame_period_s,
+                    if latency.processing == ProcessingKind::SingleWorker {
+                        "at least "
+                    } else {
+                        ""
+                    },
+                ),
+            )
+        }
+    }
+}
+
 fn trajectory(
     c: &Checker,
     f: &TrajectoryFile,
@@ -543,8 +593,15 @@ fn trajectory(
     duration_s: f64,
     seed: u64,
 ) -> Result<Trajectory> {
+    use crate::trajectory::{MAX_FREQUENCY_HZ, MAX_KNOTS, WORLD_LIMIT_M};
     let key = |field: &str| format!("object.trajectory.{field}");
-    Ok(match f {
+    if !(head.coords.norm() <= WORLD_LIMIT_M) {
+        return c.fail(
+            "head.position_m",
+            format!("must lie within {WORLD_LIMIT_M:e} m of the world origin, got {head}"),
+        );
+    }
+    let trajectory = match f {
         TrajectoryFile::Static {
             position_m,
             pan_deg,
@@ -588,7 +645,16 @@ fn trajectory(
         } => Trajectory::Circle {
             centre: c.point(&key("centre_m"), *centre_m)?,
             radius: c.positive(&key("radius_m"), *radius_m)?,
-            omega_rad_s: omega_from_period(c.positive(&key("period_s"), *period_s)?),
+            omega_rad_s: omega_from_period({
+                let p = c.positive(&key("period_s"), *period_s)?;
+                if p < 1.0 / MAX_FREQUENCY_HZ {
+                    return c.fail(
+                        &key("period_s"),
+                        format!("must be >= {} s, got {p}", 1.0 / MAX_FREQUENCY_HZ),
+                    );
+                }
+                p
+            }),
             phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
         },
         TrajectoryFile::Sinusoid {
@@ -599,8 +665,16 @@ fn trajectory(
         } => Trajectory::Sinusoid {
             centre: c.point(&key("position_m"), *position_m)?,
             amplitude: c.point(&key("amplitude_m"), *amplitude_m)?.coords,
-            omega_rad_s: std::f64::consts::TAU
-                * c.non_negative(&key("frequency_hz"), *frequency_hz)?,
+            omega_rad_s: std::f64::consts::TAU * {
+                let hz = c.non_negative(&key("frequency_hz"), *frequency_hz)?;
+                if hz > MAX_FREQUENCY_HZ {
+                    return c.fail(
+                        &key("frequency_hz"),
+                        format!("must be in [0, {MAX_FREQUENCY_HZ}] Hz, got {hz}"),
+                    );
+                }
+                hz
+            },
             phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
         },
         TrajectoryFile::Waypoints { points } => {
@@ -634,16 +708,43 @@ fn trajectory(
             knot_interval_s,
             max_speed_m_s,
             axes_mask,
-        } => Trajectory::random_walk(
-            c.point(&key("position_m"), *position_m)?,
-            c.non_negative(&key("sigma_m_s"), *sigma_m_s)?,
-            c.positive(&key("knot_interval_s"), *knot_interval_s)?,
-            c.positive_or_inf(&key("max_speed_m_s"), *max_speed_m_s)?,
-            c.point(&key("axes_mask"), *axes_mask)?.coords,
-            duration_s,
-            seed,
-        ),
-    })
+        } => {
+            let knot_s = c.positive(&key("knot_interval_s"), *knot_interval_s)?;
+            let knots = Trajectory::random_walk_knots(duration_s, knot_s);
+            if !(knots <= MAX_KNOTS as f64) {
+                return c.fail(
+                    &key("knot_interval_s"),
+                    format!(
+                        "gives {knots:e} knots over duration_s = {duration_s} s; at most \
+                         {MAX_KNOTS} are allowed (knot_interval_s >= {:e} s for this duration)",
+                        duration_s / (MAX_KNOTS - 2) as f64
+                    ),
+                );
+            }
+            Trajectory::random_walk(
+                c.point(&key("position_m"), *position_m)?,
+                c.non_negative(&key("sigma_m_s"), *sigma_m_s)?,
+                knot_s,
+                c.positive_or_inf(&key("max_speed_m_s"), *max_speed_m_s)?,
+                c.point(&key("axes_mask"), *axes_mask)?.coords,
+                duration_s,
+                seed,
+            )
+        }
+    };
+    // Every position the run can ask for is finite and within the world bound (a huge
+    // velocity, amplitude or walk diffusion would otherwise reach the loop as inf or NaN).
+    let reach = trajectory.reach_bound_m(duration_s);
+    if !(reach <= WORLD_LIMIT_M) {
+        return c.fail(
+            "object.trajectory",
+            format!(
+                "reaches {reach:e} m from the world origin within duration_s = {duration_s} s; \
+                 every position must stay within {WORLD_LIMIT_M:e} m"
+            ),
+        );
+    }
+    Ok(trajectory)
 }
 
 /// The `[monte_carlo]` table: distribution parameters checked here; each key, when asked,
@@ -755,7 +856,16 @@ fn monte_carlo(
                 }
             }
         };
-        if check_keys {
+        vary.push((trimmed.to_string(), dist));
+    }
+    // Probed only once every distribution's own parameters are checked: a probe builds the
+    // scenario, which checks the whole table again, and a bad `max` of one key must be
+    // reported at that key, not at the key whose probe happened to run first.
+    if check_keys {
+        // `vary` holds one entry per key of the table, in the table's order.
+        for (key, (trimmed, dist)) in f.vary.keys().zip(&vary) {
+            let k = |_: &str| format!("monte_carlo.vary.\"{key}\"");
+            let trimmed = trimmed.as_str();
             for probe in dist.probes() {
                 let mut o = c.overrides.to_vec();
                 o.push(Override::new(trimmed, probe.clone()));
@@ -776,7 +886,6 @@ fn monte_carlo(
                 }
             }
         }
-        vary.push((trimmed.to_string(), dist));
     }
     Ok(MonteCarlo {
         runs: f.runs,

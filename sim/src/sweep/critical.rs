@@ -21,6 +21,10 @@ use crate::point::PointOutcome;
 use crate::stability::VerdictKind;
 use serde::Serialize;
 
+/// Largest `max_s` (`--critical-max`), s: 11.6 days of dead-time, far beyond any loop's
+/// critical latency, and small enough that every scanned latency is a finite number.
+pub const MAX_CRITICAL_LATENCY_S: f64 = 1e6;
+
 /// How the boundary is searched.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CriticalSpec {

@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -38,6 +38,22 @@ pub const PROTOCOL_VERSION: u32 = 1;
 
 /// Lines of the child's stderr kept for error messages.
 const STDERR_TAIL: usize = 12;
+
+/// Longest line the child may write to stdout, bytes (a hello or an answer is ~100); a longer
+/// one is a bad answer, read no further.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// Lines read ahead of the stage: a child that writes more lines than it is asked for is
+/// blocked (its pipe fills) rather than queued in avsim's memory.
+const LINE_QUEUE: usize = 16;
+
+/// Longest stderr line kept, characters (the rest of the line is skipped).
+const STDERR_LINE_CHARS: usize = 1000;
+
+/// How far outside the image an answer's position may lie, in image sizes: `left_px` and
+/// `right_px` must be in `[-W, 2 W] x [-H, 2 H]` (a target partly out of view can have its
+/// centre outside the image; a position further out is a broken child).
+pub const POSITION_MARGIN_IMAGES: f64 = 1.0;
 
 /// What to do when the child fails.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -101,6 +117,11 @@ pub enum ExternalError {
     },
     #[error("`{command}` speaks avsim protocol {got}; this avsim speaks {PROTOCOL_VERSION}")]
     Protocol { command: String, got: String },
+    #[error(
+        "`{command}` is not reading its input: frame {frame} could not be queued while an \
+         earlier frame is still unwritten (a child must read each frame's bytes)"
+    )]
+    NotReading { command: String, frame: u64 },
 }
 
 fn stderr_note(lines: &[String]) -> String {
@@ -158,12 +179,16 @@ struct Hello {
 
 enum FromChild {
     Line(String),
+    /// A line longer than [`MAX_LINE_BYTES`]: its start, for the message.
+    TooLong(String),
     Eof,
 }
 
 struct Running {
     child: Child,
-    to_writer: Option<Sender<Vec<u8>>>,
+    /// Holds at most one frame besides the one being written: a child that does not read
+    /// cannot make avsim queue frames without end.
+    to_writer: Option<SyncSender<Vec<u8>>>,
     recycled: Receiver<Vec<u8>>,
     lines: Receiver<FromChild>,
     stderr: Arc<Mutex<VecDeque<String>>>,
@@ -285,12 +310,12 @@ impl ExternalStage {
                 source: std::io::Error::other("no pipes to the child"),
             });
         };
-        let (line_tx, lines) = mpsc::channel();
+        let (line_tx, lines) = mpsc::sync_channel(LINE_QUEUE);
         std::thread::spawn(move || read_lines(stdout, line_tx));
         let tail = Arc::new(Mutex::new(VecDeque::new()));
         let tail2 = Arc::clone(&tail);
         std::thread::spawn(move || read_stderr(stderr, tail2));
-        let (to_writer, writer_rx) = mpsc::channel::<Vec<u8>>();
+        let (to_writer, writer_rx) = mpsc::sync_channel::<Vec<u8>>(1);
         let (recycle_tx, recycled) = mpsc::channel();
         std::thread::spawn(move || write_frames(stdin, writer_rx, recycle_tx));
         let header = Header {
@@ -312,6 +337,7 @@ impl ExternalStage {
             stderr: tail,
         };
         if let Some(tx) = &running.to_writer {
+            // The queue is empty: this cannot block.
             let _ = tx.send(line);
         }
         let when = "to the header";
@@ -377,17 +403,33 @@ impl ExternalStage {
         buf.extend_from_slice(frame.right.as_raw());
         let when = format!("to frame {}", ctx.frame_index);
         if let Some(tx) = &running.to_writer {
-            // A send error means the writer ended (the child closed stdin); the read below
-            // then reports how the child ended.
-            let _ = tx.send(buf);
+            // Disconnected means the writer ended (the child closed stdin); the read below
+            // then reports how the child ended. Full means the previous frame is still not
+            // written: the child answered without reading it.
+            if let Err(TrySendError::Full(_)) = tx.try_send(buf) {
+                return Err(ExternalError::NotReading {
+                    command,
+                    frame: ctx.frame_index,
+                });
+            }
         }
         let reply = wait_line(running, timeout, &command, &when)?;
-        serde_json::from_str::<Answer>(&reply).map_err(|e| ExternalError::BadAnswer {
-            command,
-            when,
-            line: reply.chars().take(200).collect(),
-            message: e.to_string(),
-        })
+        let answer =
+            serde_json::from_str::<Answer>(&reply).map_err(|e| ExternalError::BadAnswer {
+                command: command.clone(),
+                when: when.clone(),
+                line: reply.chars().take(200).collect(),
+                message: e.to_string(),
+            })?;
+        check_answer(&answer, &ctx.camera.intrinsics).map_err(|message| {
+            ExternalError::BadAnswer {
+                command,
+                when,
+                line: reply.chars().take(200).collect(),
+                message,
+            }
+        })?;
+        Ok(answer)
     }
 
     fn fail(&mut self, e: ExternalError) -> Result<Flow, StageError> {
@@ -404,6 +446,47 @@ impl ExternalStage {
     }
 }
 
+/// The documented ranges of an answer (`docs/external_protocol.md`): with `found: true`,
+/// `left_px` is required; positions within [`POSITION_MARGIN_IMAGES`] image sizes around the
+/// image, `radius_px` in `[0, W + H]`, `confidence` in `[0, 1]`. JSON has no inf or NaN, so
+/// these are the only numbers to bound.
+fn check_answer(a: &Answer, k: &Intrinsics) -> Result<(), String> {
+    let (w, h) = (f64::from(k.width), f64::from(k.height));
+    let m = POSITION_MARGIN_IMAGES;
+    let position = |name: &str, p: Option<[f64; 2]>| match p {
+        Some([x, y])
+            if !((-m * w..=(1.0 + m) * w).contains(&x)
+                && (-m * h..=(1.0 + m) * h).contains(&y)) =>
+        {
+            Err(format!(
+                "`{name}` [{x}, {y}] is outside [{}, {}] x [{}, {}], the range around the \
+                 {w}x{h} image an answer may give",
+                -m * w,
+                (1.0 + m) * w,
+                -m * h,
+                (1.0 + m) * h
+            ))
+        }
+        _ => Ok(()),
+    };
+    if a.found && a.left_px.is_none() {
+        return Err("`found: true` needs `left_px: [x, y]`".into());
+    }
+    position("left_px", a.left_px)?;
+    position("right_px", a.right_px)?;
+    if let Some(r) = a.radius_px {
+        if !(0.0..=w + h).contains(&r) {
+            return Err(format!("`radius_px` must be in [0, {}], got {r}", w + h));
+        }
+    }
+    if let Some(c) = a.confidence {
+        if !(0.0..=1.0).contains(&c) {
+            return Err(format!("`confidence` must be in [0, 1], got {c}"));
+        }
+    }
+    Ok(())
+}
+
 /// Waits for one line; on timeout the child is killed, on end of output its status is read.
 fn wait_line(
     running: &mut Running,
@@ -413,6 +496,19 @@ fn wait_line(
 ) -> Result<String, ExternalError> {
     match running.lines.recv_timeout(timeout) {
         Ok(FromChild::Line(l)) => Ok(l),
+        Ok(FromChild::TooLong(start)) => {
+            let _ = running.child.kill();
+            let _ = running.child.wait();
+            Err(ExternalError::BadAnswer {
+                command: command.into(),
+                when: when.into(),
+                line: start,
+                message: format!(
+                    "a line longer than {MAX_LINE_BYTES} bytes (answers are one short JSON \
+                     line); killed it"
+                ),
+            })
+        }
         Ok(FromChild::Eof) | Err(RecvTimeoutError::Disconnected) => {
             let status = wait_bounded(&mut running.child, timeout);
             // Give the stderr reader a moment to collect the last words.
@@ -455,18 +551,53 @@ fn wait_bounded(child: &mut Child, timeout: Duration) -> String {
     }
 }
 
-fn read_lines(stdout: impl Read, tx: Sender<FromChild>) {
-    let mut r = BufReader::new(stdout);
-    let mut line = String::new();
+/// One line of at most `limit` bytes (without its `\n`). `Ok(None)`: end of input;
+/// `Err(start)`: the line is longer, `start` holds its first `limit` bytes and the reader is
+/// left inside the line.
+fn bounded_line(
+    r: &mut impl BufRead,
+    limit: usize,
+) -> std::io::Result<Option<Result<Vec<u8>, Vec<u8>>>> {
+    let mut line = Vec::new();
     loop {
-        line.clear();
-        match r.read_line(&mut line) {
-            Ok(0) | Err(_) => {
+        let room = limit + 1 - line.len();
+        let n = r.by_ref().take(room as u64).read_until(b'\n', &mut line)?;
+        if n == 0 {
+            return Ok(if line.is_empty() {
+                None
+            } else {
+                Some(Ok(line))
+            });
+        }
+        if line.last() == Some(&b'\n') {
+            line.pop();
+            return Ok(Some(Ok(line)));
+        }
+        if line.len() > limit {
+            line.truncate(limit);
+            return Ok(Some(Err(line)));
+        }
+    }
+}
+
+fn read_lines(stdout: impl Read, tx: SyncSender<FromChild>) {
+    let mut r = BufReader::new(stdout);
+    loop {
+        match bounded_line(&mut r, MAX_LINE_BYTES) {
+            Ok(None) | Err(_) => {
                 let _ = tx.send(FromChild::Eof);
                 return;
             }
-            Ok(_) => {
-                let l = line.trim_end_matches(['\n', '\r']).to_string();
+            Ok(Some(Err(start))) => {
+                let start = String::from_utf8_lossy(&start).chars().take(200).collect();
+                // Nothing after an over-long line is trusted; the stage kills the child.
+                let _ = tx.send(FromChild::TooLong(start));
+                return;
+            }
+            Ok(Some(Ok(bytes))) => {
+                let l = String::from_utf8_lossy(&bytes)
+                    .trim_end_matches('\r')
+                    .to_string();
                 if l.trim().is_empty() {
                     continue;
                 }
@@ -479,8 +610,17 @@ fn read_lines(stdout: impl Read, tx: Sender<FromChild>) {
 }
 
 fn read_stderr(stderr: impl Read, tail: Arc<Mutex<VecDeque<String>>>) {
-    for line in BufReader::new(stderr).lines() {
-        let Ok(line) = line else { return };
+    let mut r = BufReader::new(stderr);
+    loop {
+        let line = match bounded_line(&mut r, STDERR_LINE_CHARS) {
+            Ok(Some(Ok(l))) => String::from_utf8_lossy(&l).into_owned(),
+            Ok(Some(Err(start))) => {
+                // Keep the start, skip the rest of the over-long line.
+                while let Ok(Some(Err(_))) = bounded_line(&mut r, 64 * 1024) {}
+                format!("{}...", String::from_utf8_lossy(&start))
+            }
+            Ok(None) | Err(_) => return,
+        };
         let mut g = tail.lock().unwrap_or_else(|e| e.into_inner());
         if g.len() == STDERR_TAIL {
             g.pop_front();
@@ -512,17 +652,11 @@ impl Stage for ExternalStage {
         if !answer.found {
             return Ok(Flow::Lost(LostReason::External));
         }
-        let finite = |p: [f64; 2]| p[0].is_finite() && p[1].is_finite();
-        let Some(l) = answer.left_px.filter(|p| finite(*p)) else {
-            let e = ExternalError::BadAnswer {
-                command: self.command_text(),
-                when: format!("to frame {}", ctx.frame_index),
-                line: format!("{answer:?}"),
-                message: "`found: true` needs `left_px: [x, y]` with finite numbers".into(),
-            };
-            return self.fail(e);
+        // `exchange` checked the answer's ranges: `left_px` is there.
+        let Some(l) = answer.left_px else {
+            return Ok(Flow::Lost(LostReason::External));
         };
-        let right = answer.right_px.filter(|p| finite(*p));
+        let right = answer.right_px;
         let left_px = Point2::new(l[0], l[1]);
         state.target_px = Some(left_px);
         state.measurement = Some(Measurement::from_stereo(
@@ -531,16 +665,8 @@ impl Stage for ExternalStage {
             ctx.camera.baseline_m,
             left_px,
             right.map(|r| Point2::new(r[0], r[1])),
-            answer
-                .radius_px
-                .filter(|r| r.is_finite())
-                .unwrap_or(0.0)
-                .max(0.0),
-            answer
-                .confidence
-                .filter(|c| c.is_finite())
-                .unwrap_or(1.0)
-                .clamp(0.0, 1.0),
+            answer.radius_px.unwrap_or(0.0),
+            answer.confidence.unwrap_or(1.0),
         ));
         Ok(Flow::Continue)
     }
