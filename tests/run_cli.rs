@@ -218,19 +218,23 @@ fn a_latency_trace_replays_a_run_bit_for_bit() {
             == std::fs::read(b.join("timeseries.csv")).unwrap(),
         "replayed run differs"
     );
-    // A trace that is too short is a clear error, not a panic.
-    let short = out_dir("trace_short").join("short.csv");
+    // A trace that is too short is bad input, found before anything is written.
+    let short_dir = out_dir("trace_short");
+    let short = short_dir.join("short.csv");
     std::fs::write(&short, "latency_s\n0.05\n0.06\n").unwrap();
+    let out = short_dir.join("out");
     let o = avsim(&[
         "run",
         "scenarios/evi_d70_circle.toml",
         "--out",
-        b.to_str().unwrap(),
+        out.to_str().unwrap(),
         "--set",
         "latency.kind=trace",
         "--set",
         &format!("latency.path=\"{}\"", short.display()),
     ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("has 2 values"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("`latency.path`"), "{}", stderr(&o));
+    assert!(!out.exists(), "nothing is written for bad input");
 }

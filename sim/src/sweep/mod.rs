@@ -290,7 +290,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         }
         if !(c.max_s > 0.0 && c.max_s <= critical::MAX_CRITICAL_LATENCY_S) {
             return Err(SweepError::Input(format!(
-                "--critical-max must be a positive number of seconds up to {:e}, got {}",
+                "--critical-max must be a positive number of seconds up to {:e}, got {:e}",
                 critical::MAX_CRITICAL_LATENCY_S,
                 c.max_s
             )));
