@@ -414,22 +414,12 @@ impl ExternalStage {
             }
         }
         let reply = wait_line(running, timeout, &command, &when)?;
-        let answer =
-            serde_json::from_str::<Answer>(&reply).map_err(|e| ExternalError::BadAnswer {
-                command: command.clone(),
-                when: when.clone(),
-                line: reply.chars().take(200).collect(),
-                message: e.to_string(),
-            })?;
-        check_answer(&answer, &ctx.camera.intrinsics).map_err(|message| {
-            ExternalError::BadAnswer {
-                command,
-                when,
-                line: reply.chars().take(200).collect(),
-                message,
-            }
-        })?;
-        Ok(answer)
+        parse_answer(&reply, &ctx.camera.intrinsics).map_err(|message| ExternalError::BadAnswer {
+            command,
+            when,
+            line: reply.chars().take(200).collect(),
+            message,
+        })
     }
 
     fn fail(&mut self, e: ExternalError) -> Result<Flow, StageError> {
@@ -444,6 +434,15 @@ impl ExternalStage {
             }
         }
     }
+}
+
+/// Parses and checks one answer line of the child (the protocol's step 4): valid JSON, only
+/// the documented keys, every number in its range ([`check_answer`]). The error is the
+/// message of a [`ExternalError::BadAnswer`].
+pub fn parse_answer(line: &str, k: &Intrinsics) -> Result<Answer, String> {
+    let answer = serde_json::from_str::<Answer>(line).map_err(|e| e.to_string())?;
+    check_answer(&answer, k)?;
+    Ok(answer)
 }
 
 /// The documented ranges of an answer (`docs/external_protocol.md`): with `found: true`,
@@ -680,6 +679,113 @@ impl Drop for ExternalStage {
     fn drop(&mut self) {
         if let Some(r) = self.running.take() {
             r.shutdown();
+        }
+    }
+}
+
+/// Fuzz targets of the protocol's readers (issue 15): `AVSIM_FUZZ_CASES=1000000 cargo test
+/// --release -p vision --lib fuzz_` runs each for that many cases (default: a short budget).
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn config(default: u32) -> ProptestConfig {
+        let cases = std::env::var("AVSIM_FUZZ_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default);
+        ProptestConfig {
+            cases,
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        }
+    }
+
+    fn intrinsics() -> Intrinsics {
+        Intrinsics::from_hfov(64, 48, 48f64.to_radians())
+    }
+
+    /// JSON-ish answers built from the protocol's keys, other keys and odd values.
+    fn answer_text() -> impl Strategy<Value = String> {
+        let number = prop_oneof![
+            any::<f64>().prop_filter("JSON numbers are finite", |v| v.is_finite()),
+            -200.0..200.0f64,
+            Just(1e308),
+            Just(-0.0),
+        ]
+        .prop_map(|v| format!("{v:e}"));
+        let value = prop_oneof![
+            number.clone(),
+            (number.clone(), number.clone()).prop_map(|(a, b)| format!("[{a}, {b}]")),
+            Just("true".to_string()),
+            Just("false".to_string()),
+            Just("null".to_string()),
+            "\"[a-z]{0,5}\"",
+            Just("[1]".to_string()),
+        ];
+        let key = prop_oneof![
+            Just("found"),
+            Just("left_px"),
+            Just("right_px"),
+            Just("radius_px"),
+            Just("confidence"),
+            Just("avsim_protocol"),
+            Just("colour"),
+        ];
+        let object = prop::collection::vec((key, value), 0..6).prop_map(|kv| {
+            let body: Vec<String> = kv.iter().map(|(k, v)| format!("\"{k}\": {v}")).collect();
+            format!("{{{}}}", body.join(", "))
+        });
+        prop_oneof![4 => object, 1 => ".{0,40}"]
+    }
+
+    proptest! {
+        #![proptest_config(config(2000))]
+
+        #[test]
+        fn fuzz_external_answer(line in answer_text()) {
+            let k = intrinsics();
+            if let Ok(a) = parse_answer(&line, &k) {
+                // Whatever passes is within the documented ranges.
+                let inside = |p: [f64; 2]| (-64.0..=128.0).contains(&p[0]) && (-48.0..=96.0).contains(&p[1]);
+                prop_assert!(a.left_px.is_none_or(inside));
+                prop_assert!(a.right_px.is_none_or(inside));
+                prop_assert!(!a.found || a.left_px.is_some());
+                prop_assert!(a.radius_px.is_none_or(|r| (0.0..=112.0).contains(&r)));
+                prop_assert!(a.confidence.is_none_or(|c| (0.0..=1.0).contains(&c)));
+            }
+        }
+
+        #[test]
+        fn fuzz_external_line_reader(
+            chunks in prop::collection::vec(prop_oneof![
+                prop::collection::vec(any::<u8>(), 0..64),
+                Just(b"\n".to_vec()),
+                (0usize..3).prop_map(|n| vec![b'x'; 40 + n]),
+            ], 0..12),
+            limit in 1usize..48,
+        ) {
+            let bytes: Vec<u8> = chunks.concat();
+            let mut r = std::io::BufReader::with_capacity(7, &bytes[..]);
+            let mut read = 0usize;
+            loop {
+                match bounded_line(&mut r, limit).unwrap() {
+                    None => break,
+                    Some(Ok(line)) => {
+                        prop_assert!(line.len() <= limit && !line.contains(&b'\n'));
+                        prop_assert_eq!(&bytes[read..read + line.len()], &line[..]);
+                        read += line.len() + usize::from(read + line.len() < bytes.len());
+                    }
+                    Some(Err(start)) => {
+                        // An over-long line: its first `limit` bytes, no newline among them.
+                        prop_assert_eq!(start.len(), limit);
+                        prop_assert_eq!(&bytes[read..read + limit], &start[..]);
+                        prop_assert!(!start.contains(&b'\n'));
+                        break;
+                    }
+                }
+            }
         }
     }
 }
