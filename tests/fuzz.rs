@@ -32,8 +32,16 @@ fn runner(default: u32) -> TestRunner {
     })
 }
 
+/// A scratch path; in memory (`/dev/shm`) where there is one, since the journal and manifest
+/// targets write a file per case.
 fn tmp(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("fuzz");
+    let shm = Path::new("/dev/shm");
+    let root = if shm.is_dir() {
+        shm.to_path_buf()
+    } else {
+        PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+    };
+    let dir = root.join(format!("avsim-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
