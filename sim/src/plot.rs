@@ -14,6 +14,7 @@
 
 use crate::SimError;
 use plotters::coord::Shift;
+use image::ImageEncoder;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -513,10 +514,21 @@ pub fn draw(
     };
     let legend = legend_width(panels);
     let height = height_per_panel * panels.len().max(1) as u32;
+    // Drawn into memory and written by us, so that a write error reads as the OS says it.
+    let (w, h) = (width + legend, height);
+    let mut pixels = vec![0u8; w as usize * h as usize * 3];
     {
-        let root = BitMapBackend::new(path, (width + legend, height)).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
         render(&root, panels, width).map_err(|m| err(path, m))?;
     }
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(&pixels, w, h, image::ExtendedColorType::Rgb8)
+        .map_err(|e| err(path, e.to_string()))?;
+    std::fs::write(path, png).map_err(|source| SimError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let text = svg(panels, width, height_per_panel).map_err(|m| err(&svg_path, m))?;
     std::fs::write(&svg_path, &text).map_err(|source| SimError::Io {
         path: svg_path.clone(),

@@ -140,7 +140,10 @@ pub fn write(
     entries: &[Entry],
     plots: bool,
 ) -> Result<Option<Figure>, BatchError> {
-    crate::output::write_json(&dir.join("summary.json"), summary)?;
+    // (the bytes of output::write_json, but no summary.json.tmp is left when it fails)
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default() + "
+";
+    super::write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     if !plots || entries.is_empty() {
         return Ok(None);
     }

@@ -79,6 +79,10 @@ impl Checker<'_> {
     }
 }
 
+/// Most physics steps one run may take (`duration_s / dt_s`): 1e10, about half an hour of
+/// computing at the loop's speed. Memory does not depend on it (see `engine::history`).
+pub const MAX_STEPS: u64 = 10_000_000_000;
+
 pub(super) fn validate(
     raw: ScenarioFile,
     source: &ScenarioSource,
@@ -94,14 +98,25 @@ pub(super) fn validate(
             format!("must not exceed duration_s ({duration_s} s), got {dt_s}"),
         );
     }
+    let steps = (duration_s / dt_s).round();
+    if steps > MAX_STEPS as f64 {
+        return c.fail(
+            "duration_s",
+            format!(
+                "the run would take {steps:e} physics steps (duration_s / dt_s = {duration_s} s \
+                 / {dt_s} s); at most {MAX_STEPS:e} are allowed: shorten duration_s or raise dt_s"
+            ),
+        );
+    }
     let camera = camera(&c, &raw.camera, dt_s)?;
     let axes = Axes {
         pan: axis(&c, "axes.pan", &raw.axes.pan, AxisName::Pan)?,
         tilt: axis(&c, "axes.tilt", &raw.axes.tilt, AxisName::Tilt)?,
         zoom: axis(&c, "axes.zoom", &raw.axes.zoom, AxisName::Zoom)?,
     };
-    let outer = outer(&c, &raw.outer)?;
+    let outer = outer(&c, &raw.outer, &axes, &camera)?;
     let latency = latency(&c, &raw.latency, source.path())?;
+    trace_length(&c, &latency, duration_s, dt_s, camera.frame_period_s())?;
     let head_position_m = c.point("head.position_m", raw.head.position_m)?;
     let object = Object {
         radius_m: c.positive("object.radius_m", raw.object.radius_m)?,
@@ -163,6 +178,7 @@ pub(super) fn validate(
         scene,
         vision_stages,
         stage_registry: source.stage_registry().clone(),
+        law_registry: source.law_registry().clone(),
         object,
         log: raw.log.clone(),
         stability: raw.stability.clone(),
@@ -359,22 +375,22 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
                      ke_v_s_rad, j_kg_m2, b_nm_s_rad",
                 );
             };
-            let m_key = |field: &str| format!("{key}.dc_motor.{field}");
-            for (field, v) in [
-                ("r_ohm", m.r_ohm),
-                ("l_h", m.l_h),
-                ("kt_nm_a", m.kt_nm_a),
-                ("ke_v_s_rad", m.ke_v_s_rad),
-                ("j_kg_m2", m.j_kg_m2),
-                ("gear_ratio", m.gear_ratio),
-            ] {
-                c.positive(&m_key(field), v)?;
+            let motor = DcMotor {
+                r_ohm: m.r_ohm,
+                l_h: m.l_h,
+                kt_nm_a: m.kt_nm_a,
+                ke_v_s_rad: m.ke_v_s_rad,
+                j_kg_m2: m.j_kg_m2,
+                b_nm_s_rad: m.b_nm_s_rad,
+                gear_ratio: m.gear_ratio,
+                v_max: m.v_max,
+                i_max_a: m.i_max_a,
+                kv: m.kv,
+            };
+            if let Err(e) = motor.check() {
+                return c.fail(&format!("{key}.dc_motor.{}", e.field), e.message);
             }
-            c.non_negative(&m_key("b_nm_s_rad"), m.b_nm_s_rad)?;
-            c.non_negative(&m_key("kv"), m.kv)?;
-            c.positive_or_inf(&m_key("v_max"), m.v_max)?;
-            c.positive_or_inf(&m_key("i_max_a"), m.i_max_a)?;
-            Drive::DcMotor(*m)
+            Drive::DcMotor(motor)
         }
     };
     let u_max = c.positive_or_inf(&k("u_max"), f.u_max)?;
@@ -430,19 +446,23 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
     })
 }
 
-fn outer(c: &Checker, f: &raw::OuterFile) -> Result<Outer> {
-    let kp = c.positive("outer.kp", f.kp)?;
-    let ki_per_s = c.non_negative("outer.ki_per_s", f.ki_per_s)?;
-    if f.law != OuterLawKind::Pi && ki_per_s != 0.0 {
-        return c.fail(
-            "outer.ki_per_s",
-            "applies only to law = \"pi\"; remove it or set law = \"pi\"",
-        );
+fn outer(c: &Checker, f: &raw::OuterFile, axes: &Axes, camera: &Camera) -> Result<Outer> {
+    let law = crate::control::LawSpec {
+        kind: f.law.clone(),
+        kp: c.positive("outer.kp", f.kp)?,
+        ki_per_s: c.non_negative("outer.ki_per_s", f.ki_per_s)?,
+        params: f.params.clone().unwrap_or_default(),
+    };
+    // Built once here so that a bad law or parameter is reported against the file.
+    if let Err(e) = c
+        .source
+        .law_registry()
+        .build(&law, &law_context(axes, camera))
+    {
+        return c.fail(&format!("outer.{}", e.field), e.message);
     }
     Ok(Outer {
-        law: f.law,
-        kp,
-        ki_per_s,
+        law,
         pixel_to_angle: f.pixel_to_angle,
         calibration_zoom: c.positive("outer.calibration_zoom", f.calibration_zoom)?,
         zoom: ZoomLaw {
@@ -451,6 +471,15 @@ fn outer(c: &Checker, f: &raw::OuterFile) -> Result<Outer> {
             target_radius_px: c.positive("outer.zoom.target_radius_px", f.zoom.target_radius_px)?,
         },
     })
+}
+
+/// What the outer law of a scenario knows of its head.
+pub(super) fn law_context(axes: &Axes, camera: &Camera) -> crate::control::LawContext {
+    crate::control::LawContext {
+        limits: [(axes.pan.min, axes.pan.max), (axes.tilt.min, axes.tilt.max)],
+        initial: [axes.pan.initial, axes.tilt.initial],
+        frame_period_s: camera.frame_period_s(),
+    }
 }
 
 fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -> Result<Latency> {
@@ -536,6 +565,55 @@ fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -
     })
 }
 
+/// A latency trace must hold a value for every frame the run processes, known before the
+/// run starts (`latency::trace_values_needed`): a short trace is bad input, reported before
+/// anything is written.
+fn trace_length(
+    c: &Checker,
+    latency: &Latency,
+    duration_s: f64,
+    dt_s: f64,
+    frame_period_s: f64,
+) -> Result<()> {
+    let LatencySource::Trace { path, values_s } = &latency.source else {
+        return Ok(());
+    };
+    let steps = (duration_s / dt_s).round() as u64;
+    match crate::latency::trace_values_needed(
+        values_s,
+        steps,
+        dt_s,
+        frame_period_s,
+        latency.processing,
+    ) {
+        Ok(_) => Ok(()),
+        Err(needed) => {
+            let how = match latency.processing {
+                ProcessingKind::Pipelined => "one per frame, pipelined".to_string(),
+                ProcessingKind::SingleWorker => format!(
+                    "one per processed frame of the single worker; it runs out at the \
+                     {needed}th"
+                ),
+            };
+            c.fail(
+                "latency.path",
+                format!(
+                    "latency trace {} has {} values; this run (duration_s = {duration_s} s at \
+                     {} frames/s) needs {}{needed} ({how})",
+                    path.display(),
+                    values_s.len(),
+                    1.0 / frame_period_s,
+                    if latency.processing == ProcessingKind::SingleWorker {
+                        "at least "
+                    } else {
+                        ""
+                    },
+                ),
+            )
+        }
+    }
+}
+
 fn trajectory(
     c: &Checker,
     f: &TrajectoryFile,
@@ -543,8 +621,15 @@ fn trajectory(
     duration_s: f64,
     seed: u64,
 ) -> Result<Trajectory> {
+    use crate::trajectory::{MAX_FREQUENCY_HZ, MAX_KNOTS, WORLD_LIMIT_M};
     let key = |field: &str| format!("object.trajectory.{field}");
-    Ok(match f {
+    if !(head.coords.norm() <= WORLD_LIMIT_M) {
+        return c.fail(
+            "head.position_m",
+            format!("must lie within {WORLD_LIMIT_M:e} m of the world origin, got {head}"),
+        );
+    }
+    let trajectory = match f {
         TrajectoryFile::Static {
             position_m,
             pan_deg,
@@ -588,7 +673,16 @@ fn trajectory(
         } => Trajectory::Circle {
             centre: c.point(&key("centre_m"), *centre_m)?,
             radius: c.positive(&key("radius_m"), *radius_m)?,
-            omega_rad_s: omega_from_period(c.positive(&key("period_s"), *period_s)?),
+            omega_rad_s: omega_from_period({
+                let p = c.positive(&key("period_s"), *period_s)?;
+                if p < 1.0 / MAX_FREQUENCY_HZ {
+                    return c.fail(
+                        &key("period_s"),
+                        format!("must be >= {} s, got {p}", 1.0 / MAX_FREQUENCY_HZ),
+                    );
+                }
+                p
+            }),
             phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
         },
         TrajectoryFile::Sinusoid {
@@ -599,8 +693,16 @@ fn trajectory(
         } => Trajectory::Sinusoid {
             centre: c.point(&key("position_m"), *position_m)?,
             amplitude: c.point(&key("amplitude_m"), *amplitude_m)?.coords,
-            omega_rad_s: std::f64::consts::TAU
-                * c.non_negative(&key("frequency_hz"), *frequency_hz)?,
+            omega_rad_s: std::f64::consts::TAU * {
+                let hz = c.non_negative(&key("frequency_hz"), *frequency_hz)?;
+                if hz > MAX_FREQUENCY_HZ {
+                    return c.fail(
+                        &key("frequency_hz"),
+                        format!("must be in [0, {MAX_FREQUENCY_HZ}] Hz, got {hz}"),
+                    );
+                }
+                hz
+            },
             phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
         },
         TrajectoryFile::Waypoints { points } => {
@@ -634,16 +736,43 @@ fn trajectory(
             knot_interval_s,
             max_speed_m_s,
             axes_mask,
-        } => Trajectory::random_walk(
-            c.point(&key("position_m"), *position_m)?,
-            c.non_negative(&key("sigma_m_s"), *sigma_m_s)?,
-            c.positive(&key("knot_interval_s"), *knot_interval_s)?,
-            c.positive_or_inf(&key("max_speed_m_s"), *max_speed_m_s)?,
-            c.point(&key("axes_mask"), *axes_mask)?.coords,
-            duration_s,
-            seed,
-        ),
-    })
+        } => {
+            let knot_s = c.positive(&key("knot_interval_s"), *knot_interval_s)?;
+            let knots = Trajectory::random_walk_knots(duration_s, knot_s);
+            if !(knots <= MAX_KNOTS as f64) {
+                return c.fail(
+                    &key("knot_interval_s"),
+                    format!(
+                        "gives {knots:e} knots over duration_s = {duration_s} s; at most \
+                         {MAX_KNOTS} are allowed (knot_interval_s >= {:e} s for this duration)",
+                        duration_s / (MAX_KNOTS - 2) as f64
+                    ),
+                );
+            }
+            Trajectory::random_walk(
+                c.point(&key("position_m"), *position_m)?,
+                c.non_negative(&key("sigma_m_s"), *sigma_m_s)?,
+                knot_s,
+                c.positive_or_inf(&key("max_speed_m_s"), *max_speed_m_s)?,
+                c.point(&key("axes_mask"), *axes_mask)?.coords,
+                duration_s,
+                seed,
+            )
+        }
+    };
+    // Every position the run can ask for is finite and within the world bound (a huge
+    // velocity, amplitude or walk diffusion would otherwise reach the loop as inf or NaN).
+    let reach = trajectory.reach_bound_m(duration_s);
+    if !(reach <= WORLD_LIMIT_M) {
+        return c.fail(
+            "object.trajectory",
+            format!(
+                "reaches {reach:e} m from the world origin within duration_s = {duration_s} s; \
+                 every position must stay within {WORLD_LIMIT_M:e} m"
+            ),
+        );
+    }
+    Ok(trajectory)
 }
 
 /// The `[monte_carlo]` table: distribution parameters checked here; each key, when asked,
@@ -657,8 +786,14 @@ fn monte_carlo(
 ) -> Result<crate::batch::monte_carlo::MonteCarlo> {
     use crate::batch::monte_carlo::{Distribution, MonteCarlo};
     use raw::DistFile;
-    if f.runs == Some(0) {
-        return c.fail("monte_carlo.runs", "must be >= 1, got 0");
+    if let Some(runs) = f.runs {
+        let max = crate::batch::MAX_RUNS;
+        if runs == 0 || runs > max {
+            return c.fail(
+                "monte_carlo.runs",
+                format!("must be >= 1 and <= {max} (the limit of runs per batch), got {runs}"),
+            );
+        }
     }
     let mut vary = Vec::with_capacity(f.vary.len());
     for (key, d) in &f.vary {
@@ -693,16 +828,46 @@ fn monte_carlo(
                 if max < min {
                     return c.fail(&k("max"), format!("must be >= min ({min}), got {max}"));
                 }
+                // a draw is min + (max - min) u: the width must be a number too
+                if !(max - min).is_finite() {
+                    return c.fail(
+                        &k("max"),
+                        format!("max - min must be a finite number, got {max:e} - {min:e}"),
+                    );
+                }
                 Distribution::Uniform { min, max }
             }
-            DistFile::Normal { mean, std } => Distribution::Normal {
-                mean: c.finite(&k("mean"), *mean)?,
-                std: c.non_negative(&k("std"), *std)?,
-            },
-            DistFile::Lognormal { median, sigma } => Distribution::Lognormal {
-                median: c.positive(&k("median"), *median)?,
-                sigma: c.non_negative(&k("sigma"), *sigma)?,
-            },
+            // Draws beyond 10 standard deviations have a probability below 1e-23: the range
+            // up to there must hold finite values (and, for a lognormal, positive ones).
+            DistFile::Normal { mean, std } => {
+                let mean = c.finite(&k("mean"), *mean)?;
+                let std = c.non_negative(&k("std"), *std)?;
+                if !(mean.abs() + 10.0 * std).is_finite() {
+                    return c.fail(
+                        &k("std"),
+                        format!("is too large: mean +- 10 std must be finite, got std {std}"),
+                    );
+                }
+                Distribution::Normal { mean, std }
+            }
+            DistFile::Lognormal { median, sigma } => {
+                let median = c.positive(&k("median"), *median)?;
+                let sigma = c.non_negative(&k("sigma"), *sigma)?;
+                let (lo, hi) = (
+                    median * (-10.0 * sigma).exp(),
+                    median * (10.0 * sigma).exp(),
+                );
+                if !(hi.is_finite() && lo > 0.0) {
+                    return c.fail(
+                        &k("sigma"),
+                        format!(
+                            "is too large for median {median}: median * exp(+-10 sigma) must be \
+                             finite and > 0, got sigma {sigma}"
+                        ),
+                    );
+                }
+                Distribution::Lognormal { median, sigma }
+            }
             DistFile::Choice { values, weights } => {
                 if values.is_empty() {
                     return c.fail(&k("values"), "needs at least one value");
@@ -723,8 +888,16 @@ fn monte_carlo(
                         for (i, x) in w.iter().enumerate() {
                             c.non_negative(&format!("{}[{i}]", k("weights")), *x)?;
                         }
-                        if w.iter().sum::<f64>() <= 0.0 {
+                        let sum = w.iter().sum::<f64>();
+                        if sum == 0.0 {
                             return c.fail(&k("weights"), "must not all be zero");
+                        }
+                        // each weight is finite, their sum may not be (2 x 1.8e308)
+                        if !sum.is_finite() {
+                            return c.fail(
+                                &k("weights"),
+                                format!("must sum to a finite number, got {sum}"),
+                            );
                         }
                         w.clone()
                     }
@@ -755,7 +928,16 @@ fn monte_carlo(
                 }
             }
         };
-        if check_keys {
+        vary.push((trimmed.to_string(), dist));
+    }
+    // Probed only once every distribution's own parameters are checked: a probe builds the
+    // scenario, which checks the whole table again, and a bad `max` of one key must be
+    // reported at that key, not at the key whose probe happened to run first.
+    if check_keys {
+        // `vary` holds one entry per key of the table, in the table's order.
+        for (key, (trimmed, dist)) in f.vary.keys().zip(&vary) {
+            let k = |_: &str| format!("monte_carlo.vary.\"{key}\"");
+            let trimmed = trimmed.as_str();
             for probe in dist.probes() {
                 let mut o = c.overrides.to_vec();
                 o.push(Override::new(trimmed, probe.clone()));
@@ -776,7 +958,6 @@ fn monte_carlo(
                 }
             }
         }
-        vary.push((trimmed.to_string(), dist));
     }
     Ok(MonteCarlo {
         runs: f.runs,

@@ -171,6 +171,8 @@ pub struct Budget {
     /// the continuous one.
     pub limit_s: Option<f64>,
     pub limit_from: Option<&'static str>,
+    /// Processing mode of the limit when it comes from the sampled-data analysis.
+    pub limit_processing: Option<&'static str>,
     /// `limit - p50`, `limit - p99`, s: negative means over budget.
     pub margin_left_p50_s: Option<f64>,
     pub margin_left_p99_s: Option<f64>,
@@ -242,6 +244,7 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
     if threads == Some(0) {
         return Err(SweepError::Input("--threads must be at least 1".into()));
     }
+    crate::batch::check_threads(threads).map_err(SweepError::Input)?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);
@@ -288,9 +291,10 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
                 )));
             }
         }
-        if !(c.max_s > 0.0 && c.max_s.is_finite()) {
+        if !(c.max_s > 0.0 && c.max_s <= critical::MAX_CRITICAL_LATENCY_S) {
             return Err(SweepError::Input(format!(
-                "--critical-max must be a positive number of seconds, got {}",
+                "--critical-max must be a positive number of seconds up to {:e}, got {:e}",
+                critical::MAX_CRITICAL_LATENCY_S,
                 c.max_s
             )));
         }
@@ -561,6 +565,8 @@ fn budget(
         (None, None, Some(c)) => (Some(c), Some("continuous_delay_margin_s")),
         _ => (None, None),
     };
+    let limit_processing =
+        (limit_from == Some("sampled_delay_margin_s")).then_some(margins.processing);
     let left = |p: Option<f64>| limit_s.zip(p).map(|(l, p)| l - p);
     Ok(Budget {
         scenario: si,
@@ -569,6 +575,7 @@ fn budget(
         latency_p99_s: p99,
         limit_s,
         limit_from,
+        limit_processing,
         margin_left_p50_s: left(p50),
         margin_left_p99_s: left(p99),
         within_budget: limit_s.zip(p99).map(|(l, p)| p < l),

@@ -269,7 +269,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
             }
             if let Some(s) = l.margins.sampled_delay_margin_s {
                 marker_labels.push((
-                    format!("{who}sampled margin {s:.3} s"),
+                    format!("{who}sampled margin ({}) {s:.3} s", l.margins.processing),
                     s,
                     Quantity::SampledMargin.color(),
                 ));

@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
@@ -38,6 +38,22 @@ pub const PROTOCOL_VERSION: u32 = 1;
 
 /// Lines of the child's stderr kept for error messages.
 const STDERR_TAIL: usize = 12;
+
+/// Longest line the child may write to stdout, bytes (a hello or an answer is ~100); a longer
+/// one is a bad answer, read no further.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// Lines read ahead of the stage: a child that writes more lines than it is asked for is
+/// blocked (its pipe fills) rather than queued in avsim's memory.
+const LINE_QUEUE: usize = 16;
+
+/// Longest stderr line kept, characters (the rest of the line is skipped).
+const STDERR_LINE_CHARS: usize = 1000;
+
+/// How far outside the image an answer's position may lie, in image sizes: `left_px` and
+/// `right_px` must be in `[-W, 2 W] x [-H, 2 H]` (a target partly out of view can have its
+/// centre outside the image; a position further out is a broken child).
+pub const POSITION_MARGIN_IMAGES: f64 = 1.0;
 
 /// What to do when the child fails.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -101,6 +117,11 @@ pub enum ExternalError {
     },
     #[error("`{command}` speaks avsim protocol {got}; this avsim speaks {PROTOCOL_VERSION}")]
     Protocol { command: String, got: String },
+    #[error(
+        "`{command}` is not reading its input: frame {frame} could not be queued while an \
+         earlier frame is still unwritten (a child must read each frame's bytes)"
+    )]
+    NotReading { command: String, frame: u64 },
 }
 
 fn stderr_note(lines: &[String]) -> String {
@@ -158,12 +179,16 @@ struct Hello {
 
 enum FromChild {
     Line(String),
+    /// A line longer than [`MAX_LINE_BYTES`]: its start, for the message.
+    TooLong(String),
     Eof,
 }
 
 struct Running {
     child: Child,
-    to_writer: Option<Sender<Vec<u8>>>,
+    /// Holds at most one frame besides the one being written: a child that does not read
+    /// cannot make avsim queue frames without end.
+    to_writer: Option<SyncSender<Vec<u8>>>,
     recycled: Receiver<Vec<u8>>,
     lines: Receiver<FromChild>,
     stderr: Arc<Mutex<VecDeque<String>>>,
@@ -285,12 +310,12 @@ impl ExternalStage {
                 source: std::io::Error::other("no pipes to the child"),
             });
         };
-        let (line_tx, lines) = mpsc::channel();
+        let (line_tx, lines) = mpsc::sync_channel(LINE_QUEUE);
         std::thread::spawn(move || read_lines(stdout, line_tx));
         let tail = Arc::new(Mutex::new(VecDeque::new()));
         let tail2 = Arc::clone(&tail);
         std::thread::spawn(move || read_stderr(stderr, tail2));
-        let (to_writer, writer_rx) = mpsc::channel::<Vec<u8>>();
+        let (to_writer, writer_rx) = mpsc::sync_channel::<Vec<u8>>(1);
         let (recycle_tx, recycled) = mpsc::channel();
         std::thread::spawn(move || write_frames(stdin, writer_rx, recycle_tx));
         let header = Header {
@@ -312,6 +337,7 @@ impl ExternalStage {
             stderr: tail,
         };
         if let Some(tx) = &running.to_writer {
+            // The queue is empty: this cannot block.
             let _ = tx.send(line);
         }
         let when = "to the header";
@@ -377,16 +403,22 @@ impl ExternalStage {
         buf.extend_from_slice(frame.right.as_raw());
         let when = format!("to frame {}", ctx.frame_index);
         if let Some(tx) = &running.to_writer {
-            // A send error means the writer ended (the child closed stdin); the read below
-            // then reports how the child ended.
-            let _ = tx.send(buf);
+            // Disconnected means the writer ended (the child closed stdin); the read below
+            // then reports how the child ended. Full means the previous frame is still not
+            // written: the child answered without reading it.
+            if let Err(TrySendError::Full(_)) = tx.try_send(buf) {
+                return Err(ExternalError::NotReading {
+                    command,
+                    frame: ctx.frame_index,
+                });
+            }
         }
         let reply = wait_line(running, timeout, &command, &when)?;
-        serde_json::from_str::<Answer>(&reply).map_err(|e| ExternalError::BadAnswer {
+        parse_answer(&reply, &ctx.camera.intrinsics).map_err(|message| ExternalError::BadAnswer {
             command,
             when,
             line: reply.chars().take(200).collect(),
-            message: e.to_string(),
+            message,
         })
     }
 
@@ -404,6 +436,56 @@ impl ExternalStage {
     }
 }
 
+/// Parses and checks one answer line of the child (the protocol's step 4): valid JSON, only
+/// the documented keys, every number in its range ([`check_answer`]). The error is the
+/// message of a [`ExternalError::BadAnswer`].
+pub fn parse_answer(line: &str, k: &Intrinsics) -> Result<Answer, String> {
+    let answer = serde_json::from_str::<Answer>(line).map_err(|e| e.to_string())?;
+    check_answer(&answer, k)?;
+    Ok(answer)
+}
+
+/// The documented ranges of an answer (`docs/external_protocol.md`): with `found: true`,
+/// `left_px` is required; positions within [`POSITION_MARGIN_IMAGES`] image sizes around the
+/// image, `radius_px` in `[0, W + H]`, `confidence` in `[0, 1]`. JSON has no inf or NaN, so
+/// these are the only numbers to bound.
+fn check_answer(a: &Answer, k: &Intrinsics) -> Result<(), String> {
+    let (w, h) = (f64::from(k.width), f64::from(k.height));
+    let m = POSITION_MARGIN_IMAGES;
+    let position = |name: &str, p: Option<[f64; 2]>| match p {
+        Some([x, y])
+            if !((-m * w..=(1.0 + m) * w).contains(&x)
+                && (-m * h..=(1.0 + m) * h).contains(&y)) =>
+        {
+            Err(format!(
+                "`{name}` [{x}, {y}] is outside [{}, {}] x [{}, {}], the range around the \
+                 {w}x{h} image an answer may give",
+                -m * w,
+                (1.0 + m) * w,
+                -m * h,
+                (1.0 + m) * h
+            ))
+        }
+        _ => Ok(()),
+    };
+    if a.found && a.left_px.is_none() {
+        return Err("`found: true` needs `left_px: [x, y]`".into());
+    }
+    position("left_px", a.left_px)?;
+    position("right_px", a.right_px)?;
+    if let Some(r) = a.radius_px {
+        if !(0.0..=w + h).contains(&r) {
+            return Err(format!("`radius_px` must be in [0, {}], got {r}", w + h));
+        }
+    }
+    if let Some(c) = a.confidence {
+        if !(0.0..=1.0).contains(&c) {
+            return Err(format!("`confidence` must be in [0, 1], got {c}"));
+        }
+    }
+    Ok(())
+}
+
 /// Waits for one line; on timeout the child is killed, on end of output its status is read.
 fn wait_line(
     running: &mut Running,
@@ -413,6 +495,19 @@ fn wait_line(
 ) -> Result<String, ExternalError> {
     match running.lines.recv_timeout(timeout) {
         Ok(FromChild::Line(l)) => Ok(l),
+        Ok(FromChild::TooLong(start)) => {
+            let _ = running.child.kill();
+            let _ = running.child.wait();
+            Err(ExternalError::BadAnswer {
+                command: command.into(),
+                when: when.into(),
+                line: start,
+                message: format!(
+                    "a line longer than {MAX_LINE_BYTES} bytes (answers are one short JSON \
+                     line); killed it"
+                ),
+            })
+        }
         Ok(FromChild::Eof) | Err(RecvTimeoutError::Disconnected) => {
             let status = wait_bounded(&mut running.child, timeout);
             // Give the stderr reader a moment to collect the last words.
@@ -455,18 +550,53 @@ fn wait_bounded(child: &mut Child, timeout: Duration) -> String {
     }
 }
 
-fn read_lines(stdout: impl Read, tx: Sender<FromChild>) {
-    let mut r = BufReader::new(stdout);
-    let mut line = String::new();
+/// One line of at most `limit` bytes (without its `\n`). `Ok(None)`: end of input;
+/// `Err(start)`: the line is longer, `start` holds its first `limit` bytes and the reader is
+/// left inside the line.
+fn bounded_line(
+    r: &mut impl BufRead,
+    limit: usize,
+) -> std::io::Result<Option<Result<Vec<u8>, Vec<u8>>>> {
+    let mut line = Vec::new();
     loop {
-        line.clear();
-        match r.read_line(&mut line) {
-            Ok(0) | Err(_) => {
+        let room = limit + 1 - line.len();
+        let n = r.by_ref().take(room as u64).read_until(b'\n', &mut line)?;
+        if n == 0 {
+            return Ok(if line.is_empty() {
+                None
+            } else {
+                Some(Ok(line))
+            });
+        }
+        if line.last() == Some(&b'\n') {
+            line.pop();
+            return Ok(Some(Ok(line)));
+        }
+        if line.len() > limit {
+            line.truncate(limit);
+            return Ok(Some(Err(line)));
+        }
+    }
+}
+
+fn read_lines(stdout: impl Read, tx: SyncSender<FromChild>) {
+    let mut r = BufReader::new(stdout);
+    loop {
+        match bounded_line(&mut r, MAX_LINE_BYTES) {
+            Ok(None) | Err(_) => {
                 let _ = tx.send(FromChild::Eof);
                 return;
             }
-            Ok(_) => {
-                let l = line.trim_end_matches(['\n', '\r']).to_string();
+            Ok(Some(Err(start))) => {
+                let start = String::from_utf8_lossy(&start).chars().take(200).collect();
+                // Nothing after an over-long line is trusted; the stage kills the child.
+                let _ = tx.send(FromChild::TooLong(start));
+                return;
+            }
+            Ok(Some(Ok(bytes))) => {
+                let l = String::from_utf8_lossy(&bytes)
+                    .trim_end_matches('\r')
+                    .to_string();
                 if l.trim().is_empty() {
                     continue;
                 }
@@ -479,8 +609,17 @@ fn read_lines(stdout: impl Read, tx: Sender<FromChild>) {
 }
 
 fn read_stderr(stderr: impl Read, tail: Arc<Mutex<VecDeque<String>>>) {
-    for line in BufReader::new(stderr).lines() {
-        let Ok(line) = line else { return };
+    let mut r = BufReader::new(stderr);
+    loop {
+        let line = match bounded_line(&mut r, STDERR_LINE_CHARS) {
+            Ok(Some(Ok(l))) => String::from_utf8_lossy(&l).into_owned(),
+            Ok(Some(Err(start))) => {
+                // Keep the start, skip the rest of the over-long line.
+                while let Ok(Some(Err(_))) = bounded_line(&mut r, 64 * 1024) {}
+                format!("{}...", String::from_utf8_lossy(&start))
+            }
+            Ok(None) | Err(_) => return,
+        };
         let mut g = tail.lock().unwrap_or_else(|e| e.into_inner());
         if g.len() == STDERR_TAIL {
             g.pop_front();
@@ -512,17 +651,11 @@ impl Stage for ExternalStage {
         if !answer.found {
             return Ok(Flow::Lost(LostReason::External));
         }
-        let finite = |p: [f64; 2]| p[0].is_finite() && p[1].is_finite();
-        let Some(l) = answer.left_px.filter(|p| finite(*p)) else {
-            let e = ExternalError::BadAnswer {
-                command: self.command_text(),
-                when: format!("to frame {}", ctx.frame_index),
-                line: format!("{answer:?}"),
-                message: "`found: true` needs `left_px: [x, y]` with finite numbers".into(),
-            };
-            return self.fail(e);
+        // `exchange` checked the answer's ranges: `left_px` is there.
+        let Some(l) = answer.left_px else {
+            return Ok(Flow::Lost(LostReason::External));
         };
-        let right = answer.right_px.filter(|p| finite(*p));
+        let right = answer.right_px;
         let left_px = Point2::new(l[0], l[1]);
         state.target_px = Some(left_px);
         state.measurement = Some(Measurement::from_stereo(
@@ -531,16 +664,8 @@ impl Stage for ExternalStage {
             ctx.camera.baseline_m,
             left_px,
             right.map(|r| Point2::new(r[0], r[1])),
-            answer
-                .radius_px
-                .filter(|r| r.is_finite())
-                .unwrap_or(0.0)
-                .max(0.0),
-            answer
-                .confidence
-                .filter(|c| c.is_finite())
-                .unwrap_or(1.0)
-                .clamp(0.0, 1.0),
+            answer.radius_px.unwrap_or(0.0),
+            answer.confidence.unwrap_or(1.0),
         ));
         Ok(Flow::Continue)
     }
@@ -554,6 +679,113 @@ impl Drop for ExternalStage {
     fn drop(&mut self) {
         if let Some(r) = self.running.take() {
             r.shutdown();
+        }
+    }
+}
+
+/// Fuzz targets of the protocol's readers (issue 15): `AVSIM_FUZZ_CASES=1000000 cargo test
+/// --release -p vision --lib fuzz_` runs each for that many cases (default: a short budget).
+#[cfg(test)]
+mod fuzz {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn config(default: u32) -> ProptestConfig {
+        let cases = std::env::var("AVSIM_FUZZ_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default);
+        ProptestConfig {
+            cases,
+            failure_persistence: None,
+            ..ProptestConfig::default()
+        }
+    }
+
+    fn intrinsics() -> Intrinsics {
+        Intrinsics::from_hfov(64, 48, 48f64.to_radians())
+    }
+
+    /// JSON-ish answers built from the protocol's keys, other keys and odd values.
+    fn answer_text() -> impl Strategy<Value = String> {
+        let number = prop_oneof![
+            any::<f64>().prop_filter("JSON numbers are finite", |v| v.is_finite()),
+            -200.0..200.0f64,
+            Just(1e308),
+            Just(-0.0),
+        ]
+        .prop_map(|v| format!("{v:e}"));
+        let value = prop_oneof![
+            number.clone(),
+            (number.clone(), number.clone()).prop_map(|(a, b)| format!("[{a}, {b}]")),
+            Just("true".to_string()),
+            Just("false".to_string()),
+            Just("null".to_string()),
+            "\"[a-z]{0,5}\"",
+            Just("[1]".to_string()),
+        ];
+        let key = prop_oneof![
+            Just("found"),
+            Just("left_px"),
+            Just("right_px"),
+            Just("radius_px"),
+            Just("confidence"),
+            Just("avsim_protocol"),
+            Just("colour"),
+        ];
+        let object = prop::collection::vec((key, value), 0..6).prop_map(|kv| {
+            let body: Vec<String> = kv.iter().map(|(k, v)| format!("\"{k}\": {v}")).collect();
+            format!("{{{}}}", body.join(", "))
+        });
+        prop_oneof![4 => object, 1 => ".{0,40}"]
+    }
+
+    proptest! {
+        #![proptest_config(config(2000))]
+
+        #[test]
+        fn fuzz_external_answer(line in answer_text()) {
+            let k = intrinsics();
+            if let Ok(a) = parse_answer(&line, &k) {
+                // Whatever passes is within the documented ranges.
+                let inside = |p: [f64; 2]| (-64.0..=128.0).contains(&p[0]) && (-48.0..=96.0).contains(&p[1]);
+                prop_assert!(a.left_px.is_none_or(inside));
+                prop_assert!(a.right_px.is_none_or(inside));
+                prop_assert!(!a.found || a.left_px.is_some());
+                prop_assert!(a.radius_px.is_none_or(|r| (0.0..=112.0).contains(&r)));
+                prop_assert!(a.confidence.is_none_or(|c| (0.0..=1.0).contains(&c)));
+            }
+        }
+
+        #[test]
+        fn fuzz_external_line_reader(
+            chunks in prop::collection::vec(prop_oneof![
+                prop::collection::vec(any::<u8>(), 0..64),
+                Just(b"\n".to_vec()),
+                (0usize..3).prop_map(|n| vec![b'x'; 40 + n]),
+            ], 0..12),
+            limit in 1usize..48,
+        ) {
+            let bytes: Vec<u8> = chunks.concat();
+            let mut r = std::io::BufReader::with_capacity(7, &bytes[..]);
+            let mut read = 0usize;
+            loop {
+                match bounded_line(&mut r, limit).unwrap() {
+                    None => break,
+                    Some(Ok(line)) => {
+                        prop_assert!(line.len() <= limit && !line.contains(&b'\n'));
+                        prop_assert_eq!(&bytes[read..read + line.len()], &line[..]);
+                        read += line.len() + usize::from(read + line.len() < bytes.len());
+                    }
+                    Some(Err(start)) => {
+                        // An over-long line: its first `limit` bytes, no newline among them.
+                        prop_assert_eq!(start.len(), limit);
+                        prop_assert_eq!(&bytes[read..read + limit], &start[..]);
+                        prop_assert!(!start.contains(&b'\n'));
+                        break;
+                    }
+                }
+            }
         }
     }
 }
