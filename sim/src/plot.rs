@@ -100,11 +100,15 @@ pub enum Quantity {
     Mean,
     /// Shading of unstable regions.
     Unstable,
+    /// The closed loop `|T|` (jitter-margin check).
+    ClosedLoop,
+    /// The jitter-margin bound `1 / (J w)`.
+    JitterBound,
 }
 
 impl Quantity {
     /// Every quantity, in the order of the docs' table.
-    pub const ALL: [Quantity; 14] = [
+    pub const ALL: [Quantity; 16] = [
         Quantity::Response,
         Quantity::Target,
         Quantity::TrackingError,
@@ -119,6 +123,8 @@ impl Quantity {
         Quantity::LatencyP99,
         Quantity::Mean,
         Quantity::Unstable,
+        Quantity::ClosedLoop,
+        Quantity::JitterBound,
     ];
 
     /// The quantity's colour.
@@ -138,6 +144,8 @@ impl Quantity {
             Quantity::LatencyP99 => RGBColor(110, 110, 0),
             Quantity::Mean => RGBColor(184, 134, 11),
             Quantity::Unstable => RGBColor(230, 60, 60),
+            Quantity::ClosedLoop => RGBColor(0, 128, 128),
+            Quantity::JitterBound => RGBColor(90, 60, 160),
         }
     }
 
@@ -158,6 +166,8 @@ impl Quantity {
             Quantity::LatencyP99 => "pipeline latency p99",
             Quantity::Mean => "mean and its 95 % confidence interval",
             Quantity::Unstable => "unstable region (shaded)",
+            Quantity::ClosedLoop => "closed loop |T|",
+            Quantity::JitterBound => "jitter-margin bound 1/(J w)",
         }
     }
 }

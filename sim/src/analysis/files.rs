@@ -189,14 +189,14 @@ pub fn write_outputs_with_figures(
                     Series {
                         label: "|T| closed loop",
                         points: t_db,
-                        color: PALETTE[4],
+                        color: Quantity::ClosedLoop.color(),
                     },
                 ]
                 .into_iter()
                 .chain((!bound_db.is_empty()).then(|| Series {
                     label: &jitter_label,
                     points: bound_db.clone(),
-                    color: PALETTE[5],
+                    color: Quantity::JitterBound.color(),
                 }))
                 .collect(),
                 markers: markers(),
