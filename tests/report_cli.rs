@@ -254,7 +254,7 @@ fn sweep_report_shades_the_unstable_points_and_marks_the_limits() {
         .collect();
     for want in [
         "continuous margin 0.990 s",
-        "sampled margin 0.970 s",
+        "sampled margin (pipelined) 0.970 s",
         "unstable (simulated verdict)",
         "latency tau [s]",
     ] {

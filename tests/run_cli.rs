@@ -248,11 +248,13 @@ fn durations_and_steps_beyond_the_limit_are_refused_up_front() {
 
 #[test]
 fn a_batch_draw_beyond_the_step_limit_is_an_invalid_run_and_the_batch_goes_on() {
+    // A duration drawn from N(5 s, 1e9 s): the mean passes the up-front probe, the draws do not
+    // (negative ones are refused as such, positive ones exceed the step limit).
     let dir = out_dir("batch_step_limit");
     let scenario = dir.join("mc.toml");
     let text = std::fs::read_to_string(repo("scenarios/paper_step.toml")).unwrap()
-        + "\n[monte_carlo]\nruns = 4\n\n[monte_carlo.vary.duration_s]\ndist = \"choice\"\n\
-           values = [2.0, 1e12]\n";
+        + "\n[monte_carlo]\nruns = 8\n\n[monte_carlo.vary.duration_s]\ndist = \"normal\"\n\
+           mean = 5.0\nstd = 1e9\n";
     std::fs::write(&scenario, text).unwrap();
     let out = dir.join("batch");
     let o = avsim(&[
@@ -265,23 +267,18 @@ fn a_batch_draw_beyond_the_step_limit_is_an_invalid_run_and_the_batch_goes_on() 
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let runs = std::fs::read_to_string(out.join("runs.jsonl")).unwrap();
-    let verdicts: Vec<serde_json::Value> = runs
+    let records: Vec<serde_json::Value> = runs
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(verdicts.len(), 4);
-    let invalid: Vec<_> = verdicts
-        .iter()
-        .filter(|v| v["verdict"] == "invalid")
-        .collect();
-    assert!(!invalid.is_empty(), "some draw takes 1e12 s: {runs}");
+    assert_eq!(records.len(), 8, "every run is recorded: {runs}");
+    assert!(records.iter().all(|v| v["verdict"] == "invalid"), "{runs}");
     assert!(
-        invalid
+        records
             .iter()
-            .all(|v| v["error"].as_str().unwrap().contains("physics steps")),
+            .any(|v| v["error"].as_str().unwrap().contains("physics steps")),
         "{runs}"
     );
-    assert!(invalid.len() < 4, "the 2 s draws run: {runs}");
 }
 
 #[test]

@@ -13,8 +13,8 @@
 //!   parameter (one per delay, per kp, per sweep combination) take [`family`] colours.
 
 use crate::SimError;
-use plotters::coord::Shift;
 use image::ImageEncoder;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::Once;

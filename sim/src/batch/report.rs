@@ -141,7 +141,8 @@ pub fn write(
     plots: bool,
 ) -> Result<Option<Figure>, BatchError> {
     // (the bytes of output::write_json, but no summary.json.tmp is left when it fails)
-    let text = serde_json::to_string_pretty(summary).unwrap_or_default() + "
+    let text = serde_json::to_string_pretty(summary).unwrap_or_default()
+        + "
 ";
     super::write_atomic(&dir.join("summary.json"), text.as_bytes())?;
     if !plots || entries.is_empty() {
