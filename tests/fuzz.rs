@@ -592,3 +592,27 @@ fn fuzz_loop_on_random_valid_scenarios() {
     })
     .unwrap();
 }
+
+/// Failures the fuzz targets found, kept as regression cases (each was fixed).
+#[test]
+fn regressions() {
+    // fuzz_scenario_parser_and_validator: duration_s = 1e308 with a circle made
+    // omega * t infinite and the position NaN; now the angle over the run is bounded.
+    let i = |name: &str| KEYS.iter().position(|k| k.0 == name).unwrap();
+    let text = scenario_text(&[
+        (
+            i("object.trajectory.period_s"),
+            Some("1.979284388197553".into()),
+        ),
+        (i("duration_s"), Some("1e308".into())),
+    ]);
+    let e = ScenarioSource::parse(Path::new("fuzz.toml"), text)
+        .unwrap()
+        .build(&[])
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("object.trajectory.period_s") && e.contains("the angle reaches"),
+        "{e}"
+    );
+}

@@ -17,6 +17,10 @@ pub const MAX_KNOTS: usize = 1_000_000;
 /// bearings computed from it, is a finite number).
 pub const WORLD_LIMIT_M: f64 = 1e6;
 
+/// Largest angle `|omega| * duration_s + |phase|` a circle or sinusoid reaches over a run,
+/// radians (`sin` of it is still good to 1e-4 rad; beyond, and at inf, it is noise or NaN).
+pub const MAX_ANGLE_RAD: f64 = 1e12;
+
 /// Highest sinusoid frequency, Hz, and so the shortest circle period, `1 / MAX_FREQUENCY_HZ`
 /// s: angles `omega * t` stay finite and far from where `sin` loses all precision.
 pub const MAX_FREQUENCY_HZ: f64 = 1e6;
@@ -112,7 +116,7 @@ impl Trajectory {
                 omega_rad_s,
                 phase_rad,
             } => {
-                if omega_rad_s.is_finite() && phase_rad.is_finite() {
+                if angle_ok(*omega_rad_s, *phase_rad, duration_s) {
                     centre.coords.norm() + radius
                 } else {
                     f64::INFINITY
@@ -124,7 +128,7 @@ impl Trajectory {
                 omega_rad_s,
                 phase_rad,
             } => {
-                if omega_rad_s.is_finite() && phase_rad.is_finite() {
+                if angle_ok(*omega_rad_s, *phase_rad, duration_s) {
                     centre.coords.norm() + amplitude.norm()
                 } else {
                     f64::INFINITY
@@ -234,6 +238,11 @@ impl HermitePath {
             + self.velocities[i + 1] * (h11 * h);
         Point3::from(p)
     }
+}
+
+/// Whether a circle's or sinusoid's angle stays within [`MAX_ANGLE_RAD`] over the run.
+pub fn angle_ok(omega_rad_s: f64, phase_rad: f64, duration_s: f64) -> bool {
+    omega_rad_s.abs() * duration_s + phase_rad.abs() <= MAX_ANGLE_RAD
 }
 
 /// The larger of two bounds, infinite when either is not a number (`f64::max` would drop a

@@ -732,6 +732,35 @@ fn trajectory(
             )
         }
     };
+    // A circle's or sinusoid's angle over the run, reported at the key that sets its rate.
+    if let Trajectory::Circle {
+        omega_rad_s,
+        phase_rad,
+        ..
+    }
+    | Trajectory::Sinusoid {
+        omega_rad_s,
+        phase_rad,
+        ..
+    } = &trajectory
+    {
+        if !crate::trajectory::angle_ok(*omega_rad_s, *phase_rad, duration_s) {
+            let rate = if matches!(trajectory, Trajectory::Circle { .. }) {
+                "period_s"
+            } else {
+                "frequency_hz"
+            };
+            return c.fail(
+                &key(rate),
+                format!(
+                    "with duration_s = {duration_s} s the angle reaches {:e} rad; at most {:e} \
+                     (omega * duration_s + |phase|)",
+                    omega_rad_s.abs() * duration_s + phase_rad.abs(),
+                    crate::trajectory::MAX_ANGLE_RAD
+                ),
+            );
+        }
+    }
     // Every position the run can ask for is finite and within the world bound (a huge
     // velocity, amplitude or walk diffusion would otherwise reach the loop as inf or NaN).
     let reach = trajectory.reach_bound_m(duration_s);
