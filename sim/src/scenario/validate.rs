@@ -595,7 +595,8 @@ fn trajectory(
 ) -> Result<Trajectory> {
     use crate::trajectory::{MAX_FREQUENCY_HZ, MAX_KNOTS, WORLD_LIMIT_M};
     let key = |field: &str| format!("object.trajectory.{field}");
-    if !(head.coords.norm() <= WORLD_LIMIT_M) {
+    // Finite coordinates (checked above): the norm is a number, at worst inf.
+    if head.coords.norm() > WORLD_LIMIT_M {
         return c.fail(
             "head.position_m",
             format!("must lie within {WORLD_LIMIT_M:e} m of the world origin, got {head}"),
@@ -711,7 +712,8 @@ fn trajectory(
         } => {
             let knot_s = c.positive(&key("knot_interval_s"), *knot_interval_s)?;
             let knots = Trajectory::random_walk_knots(duration_s, knot_s);
-            if !(knots <= MAX_KNOTS as f64) {
+            // Positive over positive: a number, at worst inf.
+            if knots > MAX_KNOTS as f64 {
                 return c.fail(
                     &key("knot_interval_s"),
                     format!(
@@ -764,7 +766,8 @@ fn trajectory(
     // Every position the run can ask for is finite and within the world bound (a huge
     // velocity, amplitude or walk diffusion would otherwise reach the loop as inf or NaN).
     let reach = trajectory.reach_bound_m(duration_s);
-    if !(reach <= WORLD_LIMIT_M) {
+    // `reach_bound_m` is never NaN (inf when anything is not a number).
+    if reach > WORLD_LIMIT_M {
         return c.fail(
             "object.trajectory",
             format!(
