@@ -623,7 +623,8 @@ fn trajectory(
 ) -> Result<Trajectory> {
     use crate::trajectory::{MAX_FREQUENCY_HZ, MAX_KNOTS, WORLD_LIMIT_M};
     let key = |field: &str| format!("object.trajectory.{field}");
-    if !(head.coords.norm() <= WORLD_LIMIT_M) {
+    // Finite coordinates (checked above): the norm is a number, at worst inf.
+    if head.coords.norm() > WORLD_LIMIT_M {
         return c.fail(
             "head.position_m",
             format!("must lie within {WORLD_LIMIT_M:e} m of the world origin, got {head}"),
@@ -739,7 +740,8 @@ fn trajectory(
         } => {
             let knot_s = c.positive(&key("knot_interval_s"), *knot_interval_s)?;
             let knots = Trajectory::random_walk_knots(duration_s, knot_s);
-            if !(knots <= MAX_KNOTS as f64) {
+            // Positive over positive: a number, at worst inf.
+            if knots > MAX_KNOTS as f64 {
                 return c.fail(
                     &key("knot_interval_s"),
                     format!(
@@ -760,10 +762,40 @@ fn trajectory(
             )
         }
     };
+    // A circle's or sinusoid's angle over the run, reported at the key that sets its rate.
+    if let Trajectory::Circle {
+        omega_rad_s,
+        phase_rad,
+        ..
+    }
+    | Trajectory::Sinusoid {
+        omega_rad_s,
+        phase_rad,
+        ..
+    } = &trajectory
+    {
+        if !crate::trajectory::angle_ok(*omega_rad_s, *phase_rad, duration_s) {
+            let rate = if matches!(trajectory, Trajectory::Circle { .. }) {
+                "period_s"
+            } else {
+                "frequency_hz"
+            };
+            return c.fail(
+                &key(rate),
+                format!(
+                    "with duration_s = {duration_s} s the angle reaches {:e} rad; at most {:e} \
+                     (omega * duration_s + |phase|)",
+                    omega_rad_s.abs() * duration_s + phase_rad.abs(),
+                    crate::trajectory::MAX_ANGLE_RAD
+                ),
+            );
+        }
+    }
     // Every position the run can ask for is finite and within the world bound (a huge
     // velocity, amplitude or walk diffusion would otherwise reach the loop as inf or NaN).
     let reach = trajectory.reach_bound_m(duration_s);
-    if !(reach <= WORLD_LIMIT_M) {
+    // `reach_bound_m` is never NaN (inf when anything is not a number).
+    if reach > WORLD_LIMIT_M {
         return c.fail(
             "object.trajectory",
             format!(
