@@ -109,6 +109,7 @@ impl MeasurementSource for RenderedPipelineSource {
         Some(crate::source::SourceView {
             frame: &self.frame,
             pipeline: &self.pipeline,
+            truth: Some(&self.last_truth),
         })
     }
 

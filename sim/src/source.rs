@@ -92,6 +92,8 @@ pub trait MeasurementSource: Send {
 pub struct SourceView<'a> {
     pub frame: &'a vision::frame::StereoFrame,
     pub pipeline: &'a vision::pipeline::Pipeline,
+    /// The renderer's ground truth of that frame (per eye), when the source knows it.
+    pub truth: Option<&'a crate::render::GroundTruth>,
 }
 
 /// Analytic pinhole projection of the object centre into both cameras, with optional

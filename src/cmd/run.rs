@@ -16,14 +16,30 @@ pub struct Args {
     /// Print the summary as JSON on stdout instead of a short report.
     #[arg(long)]
     pub json: bool,
+    /// Also write `animation.gif` (both eyes with overlays); the same as
+    /// `--set log.animation=true`.
+    #[arg(long)]
+    pub animate: bool,
 }
 
-pub fn main(args: Args) -> Result<(), Failure> {
+pub fn main(mut args: Args) -> Result<(), Failure> {
+    if args.animate {
+        args.scenario.set.push("log.animation=true".into());
+    }
     let scenario = args.scenario.load()?;
     let source = sim::make_source(&scenario)?;
     let source_name = source.name().to_string();
     let writer = sim::output::RunWriter::create(&args.out)?;
-    let mut lp = Loop::with_observer(scenario.clone(), source, writer)?;
+    let animation = if scenario.log.animation {
+        let path = writer.staging_dir().join(sim::animation::FILE_NAME);
+        match sim::animation::Animation::create(&path, &scenario) {
+            Ok(a) => Some(a),
+            Err(e) => return Err(super::abandoned(writer.abandon(), e)),
+        }
+    } else {
+        None
+    };
+    let mut lp = Loop::with_observer(scenario.clone(), source, (writer, animation))?;
     let mut progress = super::Progress::for_steps(lp.total_steps());
     let ran = loop {
         match lp.step() {
@@ -33,17 +49,32 @@ pub fn main(args: Args) -> Result<(), Failure> {
         }
     };
     progress.done();
-    let (outcome, writer) = lp.into_outcome();
-    if let Err(e) = ran {
-        return Err(super::abandoned(writer.abandon(), e));
-    }
+    let (outcome, (writer, animation)) = lp.into_outcome();
+    let ran = ran.and_then(|()| match animation {
+        Some(a) => {
+            let frames = a.frames_written();
+            a.finish().map(|_| Some(frames))
+        }
+        None => Ok(None),
+    });
+    let animated = match ran {
+        Ok(frames) => frames,
+        Err(e) => return Err(super::abandoned(writer.abandon(), e)),
+    };
     let summary = sim::metrics::summarize(&scenario, &outcome);
     writer.finish(&scenario, &outcome, &summary)?;
     if args.json {
         let json = sim::output::summary_json(&scenario, &summary);
         super::print_json(&json)
     } else {
-        super::print_report(&report(&scenario, &source_name, &summary, &args.out))
+        let mut text = report(&scenario, &source_name, &summary, &args.out);
+        if let Some(frames) = animated {
+            text.push_str(&format!(
+                "animation       {frames} frames in {}\n",
+                args.out.join(sim::animation::FILE_NAME).display()
+            ));
+        }
+        super::print_report(&text)
     }
 }
 

@@ -358,6 +358,7 @@ impl<O: Observer> Loop<O> {
             depth_m: f64::NAN,
             truth: FrameTruth::of(&self.rig, &pose, &object),
             stage_times_s: Vec::new(),
+            pose,
         };
         if self.delay.busy(n) {
             self.stats.dropped += 1;

@@ -4,6 +4,7 @@
 
 use crate::source::{FrameTruth, MeasurementSource};
 use crate::SimError;
+use vision::camera::HeadPose;
 
 /// One physics step as logged (`timeseries.csv`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +51,8 @@ pub struct FrameRecord {
     pub depth_m: f64,
     pub truth: FrameTruth,
     pub stage_times_s: Vec<(String, f64)>,
+    /// Head pose at the capture (for observers that draw what the head saw).
+    pub pose: HeadPose,
 }
 
 /// Receives the run as it happens: the CLI writes files, batches keep nothing, an animation
@@ -110,5 +113,25 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     ) -> Result<(), SimError> {
         self.0.frame(record, source)?;
         self.1.frame(record, source)
+    }
+}
+
+/// An optional observer (`None` keeps nothing).
+impl<O: Observer> Observer for Option<O> {
+    fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
+        match self {
+            Some(o) => o.step(record),
+            None => Ok(()),
+        }
+    }
+    fn frame(
+        &mut self,
+        record: &FrameRecord,
+        source: &dyn MeasurementSource,
+    ) -> Result<(), SimError> {
+        match self {
+            Some(o) => o.frame(record, source),
+            None => Ok(()),
+        }
     }
 }

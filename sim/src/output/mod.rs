@@ -40,6 +40,7 @@ pub const RUN_FILES: &[&str] = &[
     "summary.json",
     "angles.png",
     "tracking_error.png",
+    crate::animation::FILE_NAME,
 ];
 
 /// One CSV cell.
@@ -235,6 +236,12 @@ impl RunWriter {
     /// The directory the results go to.
     pub fn target(&self) -> &Path {
         self.dir.target()
+    }
+
+    /// The staging directory the files are written into until [`Self::finish`] (other
+    /// observers put their files here, finished before `finish`, to be moved with the run).
+    pub fn staging_dir(&self) -> &Path {
+        self.dir.path()
     }
 
     /// Flushes the CSVs, writes `summary.json` and the plots, and moves the whole run into

@@ -414,6 +414,22 @@ pub struct LogFile {
     /// Write PNG plots next to the CSV.
     #[serde(default = "defaults::true_")]
     pub plots: bool,
+    /// `avsim run` writes `animation.gif` (both eyes with the project's overlays).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub animation: bool,
+    /// One animation frame every this many camera frames.
+    #[serde(
+        default = "default_animation_every_n_frames",
+        skip_serializing_if = "is_default_animation_every_n_frames"
+    )]
+    pub animation_every_n_frames: u32,
+    /// Width of each eye's image in the animation, pixels (the height follows the camera's
+    /// aspect ratio).
+    #[serde(
+        default = "default_animation_width_px",
+        skip_serializing_if = "is_default_animation_width_px"
+    )]
+    pub animation_width_px: u32,
 }
 
 impl Default for LogFile {
@@ -421,8 +437,35 @@ impl Default for LogFile {
         Self {
             every_n_steps: 1,
             plots: true,
+            animation: false,
+            animation_every_n_frames: default_animation_every_n_frames(),
+            animation_width_px: default_animation_width_px(),
         }
     }
+}
+
+// The animation keys are left out of the resolved scenario (and so of its hash) while they
+// have their defaults: scenarios written before them keep their hashes.
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
+fn is_default_animation_every_n_frames(v: &u32) -> bool {
+    *v == default_animation_every_n_frames()
+}
+
+fn is_default_animation_width_px(v: &u32) -> bool {
+    *v == default_animation_width_px()
+}
+
+/// Default of `log.animation_every_n_frames`.
+pub fn default_animation_every_n_frames() -> u32 {
+    1
+}
+
+/// Default of `log.animation_width_px`.
+pub fn default_animation_width_px() -> u32 {
+    320
 }
 
 fn one_u32() -> u32 {

@@ -138,6 +138,20 @@ pub(super) fn validate(
     if raw.log.every_n_steps == 0 {
         return c.fail("log.every_n_steps", "must be >= 1, got 0");
     }
+    if raw.log.animation_every_n_frames == 0 {
+        return c.fail("log.animation_every_n_frames", "must be >= 1, got 0");
+    }
+    let w = raw.log.animation_width_px;
+    if !(crate::animation::MIN_EYE_WIDTH_PX..=crate::animation::MAX_EYE_WIDTH_PX).contains(&w) {
+        return c.fail(
+            "log.animation_width_px",
+            format!(
+                "must be in {}..={}, got {w}",
+                crate::animation::MIN_EYE_WIDTH_PX,
+                crate::animation::MAX_EYE_WIDTH_PX
+            ),
+        );
+    }
     let s = &raw.stability;
     c.positive("stability.growth_per_s", s.growth_per_s)?;
     c.positive("stability.settle_tol_deg", s.settle_tol_deg)?;
