@@ -269,19 +269,17 @@ impl<W: Write> Animation<W> {
     fn draw(&mut self, record: &FrameRecord, view: Option<SourceView<'_>>) {
         let layout = self.layout;
         self.canvas.fill(colour::GAP);
+        // Back to front: the images, the crosshair, the pipeline's boxes, the truth, the
+        // measurement.
         match &view {
             Some(v) => {
                 // A dropped frame was not rendered: the source still holds the last one.
-                let dim = record.dropped;
                 for eye in [Eye::Left, Eye::Right] {
                     let img = match eye {
                         Eye::Left => &v.frame.left,
                         Eye::Right => &v.frame.right,
                     };
-                    self.downscale(img, eye, dim);
-                }
-                if !record.dropped {
-                    self.pipeline_overlays(v);
+                    self.downscale(img, eye, record.dropped);
                 }
             }
             None => self.synthetic(record),
@@ -290,22 +288,29 @@ impl<W: Write> Animation<W> {
         let centre = Point2::new(k.cx, k.cy);
         for eye in [Eye::Left, Eye::Right] {
             let (x, y) = layout.to_frame(eye, &centre);
-            let mut p = self.painter(eye);
-            p.crosshair(x, y, 6, colour::CROSSHAIR);
+            self.painter(eye).crosshair(x, y, 6, colour::CROSSHAIR);
         }
-        if let Some(truth) = view.as_ref().and_then(|v| v.truth).filter(|_| !record.dropped) {
-            for (eye, t) in [(Eye::Left, &truth.left), (Eye::Right, &truth.right)] {
-                if let Some(c) = t.centroid_px.or(t.centre_px).filter(finite) {
-                    let (x, y) = layout.to_frame(eye, &c);
-                    self.painter(eye).ring(x, y, 4, colour::TRUTH);
-                }
+        let processed = view.as_ref().filter(|_| !record.dropped);
+        if let Some(v) = processed {
+            self.pipeline_overlays(v);
+        }
+        let truth = match &view {
+            Some(v) => v
+                .truth
+                .filter(|_| !record.dropped)
+                .map(|t| [t.left.centroid_px.or(t.left.centre_px), t.right.centroid_px.or(t.right.centre_px)]),
+            None => {
+                let object = self.object.trajectory.position(record.t_capture_s);
+                Some([Eye::Left, Eye::Right].map(|eye| self.rig.project(&record.pose, eye, &object)))
+            }
+        };
+        for (eye, t) in [Eye::Left, Eye::Right].into_iter().zip(truth.unwrap_or_default()) {
+            if let Some(c) = t.filter(finite) {
+                let (x, y) = layout.to_frame(eye, &c);
+                self.painter(eye).ring(x, y, 4, colour::TRUTH);
             }
         }
-        if let Some(m) = view
-            .as_ref()
-            .filter(|_| !record.dropped)
-            .and_then(|v| v.pipeline.state().measurement)
-        {
+        if let Some(m) = processed.and_then(|v| v.pipeline.state().measurement) {
             let l = layout.to_frame(Eye::Left, &m.left_px);
             self.painter(Eye::Left).x_cross(l.0, l.1, 3, colour::MEASURED);
             if let Some(r) = m.right_px {
@@ -405,8 +410,6 @@ impl<W: Write> Animation<W> {
                 let radius_px = f * r_m / (range * range - r_m * r_m).max(1e-12).sqrt();
                 let centre = (c.x * s, c.y * f64::from(l.eye_height) / f64::from(l.camera_height));
                 p.disk(centre, radius_px * s, target);
-                let (x, y) = l.to_frame(eye, &c);
-                p.ring(x, y, 4, colour::TRUTH);
             }
         }
     }
