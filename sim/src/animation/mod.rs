@@ -722,17 +722,11 @@ mod tests {
         assert_eq!(canvas[y0 as usize * l.width as usize + x0 as usize], 7);
     }
 
-    /// A scenario from TOML text (defaults for everything else).
-    pub(crate) fn scenario(text: &str) -> Scenario {
-        crate::scenario::ScenarioSource::parse(Path::new("test.toml"), text.to_string())
-            .unwrap()
-            .build(&[])
-            .unwrap()
-    }
-
     #[test]
     fn delays_keep_the_run_clock() {
-        let scenario = scenario("duration_s = 0.1\n[camera]\nframe_rate_hz = 30.0\n");
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper_step.toml");
+        let sets = ["camera.frame_rate_hz=30".parse().unwrap()];
+        let scenario = Scenario::load(&path, &sets).unwrap();
         let a = Animation::new(Vec::new(), Path::new("mem.gif"), &scenario).unwrap();
         let total: u32 = (0..30).map(|i| u32::from(a.delay_cs(i))).sum();
         assert_eq!(total, 100, "30 frames at 30 fps last one second");

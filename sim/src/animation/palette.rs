@@ -46,10 +46,17 @@ pub fn index(rgb: [u8; 3]) -> u8 {
     let d = |c: u32, v: u32| (c as i32 - v as i32).pow(2) as u32;
     let cube_err = d(r, lr * 51) + d(g, lg * 51) + d(b, lb * 51);
     let cube_index = (36 * lr + 6 * lg + lb) as u8;
-    // The grey nearest the mean (the best grey for a squared distance).
-    let k = (((r + g + b) * 40 + 382) / 765).clamp(1, GREYS as u32);
-    let v = grey_level(k);
-    let grey_err = d(r, v) + d(g, v) + d(b, v);
+    // The grey nearest the mean is the best grey for a squared distance; the levels are
+    // rounded to integers, so both neighbours of the mean are tried.
+    let below = ((r + g + b) * 40 / 765).clamp(1, GREYS as u32);
+    let (k, grey_err) = [below, (below + 1).min(GREYS as u32)]
+        .map(|k| {
+            let v = grey_level(k);
+            (k, d(r, v) + d(g, v) + d(b, v))
+        })
+        .into_iter()
+        .min_by_key(|&(_, e)| e)
+        .expect("two candidates");
     if grey_err < cube_err {
         (CUBE as u32 + k - 1) as u8
     } else {
@@ -84,14 +91,14 @@ mod tests {
                 .sum()
         };
         // A coarse sweep of the RGB cube: the chosen entry is as near as any (the cube's
-        // per-axis rounding is exact for a separable distance; the grey is the best grey).
+        // per-axis rounding is exact for a separable distance, the grey is the best grey).
         for r in (0..=255u8).step_by(17) {
             for g in (0..=255u8).step_by(15) {
                 for b in (0..=255u8).step_by(13) {
                     let c = [r, g, b];
                     let best = (0..CUBE + GREYS).map(|i| dist(i, c)).min().unwrap();
                     let got = dist(index(c) as usize, c);
-                    assert!(got <= best + 2, "{c:?}: {got} vs best {best}");
+                    assert!(got <= best, "{c:?}: {got} vs best {best}");
                 }
             }
         }
