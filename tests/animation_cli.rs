@@ -15,8 +15,16 @@ fn decode(bytes: &[u8]) -> (usize, (u32, u32), Vec<u8>) {
     let mut n = 0;
     while let Some(f) = d.read_next_frame().expect("frames decode") {
         if n == 0 {
-            assert_eq!((u32::from(f.width), u32::from(f.height)), size, "first frame is whole");
-            first = f.buffer.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+            assert_eq!(
+                (u32::from(f.width), u32::from(f.height)),
+                size,
+                "first frame is whole"
+            );
+            first = f
+                .buffer
+                .chunks_exact(4)
+                .flat_map(|p| [p[0], p[1], p[2]])
+                .collect();
         }
         n += 1;
     }
@@ -44,7 +52,10 @@ fn a_seeded_rendered_run_gives_the_same_animation_twice() {
         std::fs::read(a.join("animation.gif")).unwrap(),
         std::fs::read(b.join("animation.gif")).unwrap(),
     );
-    assert!(ga == gb, "animation.gif differs between two runs of the same seed");
+    assert!(
+        ga == gb,
+        "animation.gif differs between two runs of the same seed"
+    );
     assert!(ga.len() < 10 << 20, "{} bytes", ga.len());
     let (frames, (w, h), first) = decode(&ga);
     // 25 fps for 1 s: frames at 0, 0.04, ..., 1.0; each eye 320 px wide (640 / 2).
@@ -62,7 +73,10 @@ fn a_seeded_rendered_run_gives_the_same_animation_twice() {
     for x0 in [0, 324] {
         let (cx, cy) = (x0 + 160, bar + 120);
         let arms = [(cx - 5, cy), (cx + 5, cy), (cx, cy - 5), (cx, cy + 5)];
-        let green = arms.iter().filter(|&&(x, y)| px(x, y) == [0, 255, 0]).count();
+        let green = arms
+            .iter()
+            .filter(|&&(x, y)| px(x, y) == [0, 255, 0])
+            .count();
         assert!(green >= 2, "crosshair of the eye at x = {x0}: {green} arms");
     }
     // Text in the bar.
@@ -115,13 +129,20 @@ fn every_kth_frame_and_bad_animation_keys() {
     run(
         "scenarios/paper_step.toml",
         &out,
-        &["duration_s=1.0", "log.animation_every_n_frames=5", "log.animation_width_px=100"],
+        &[
+            "duration_s=1.0",
+            "log.animation_every_n_frames=5",
+            "log.animation_width_px=100",
+        ],
     );
     let (frames, (w, _), _) = decode(&std::fs::read(out.join("animation.gif")).unwrap());
     assert_eq!(frames, 6, "frames 0, 5, ..., 25");
     assert_eq!(w, 2 * 100 + 4);
     for (set, key) in [
-        ("log.animation_every_n_frames=0", "log.animation_every_n_frames"),
+        (
+            "log.animation_every_n_frames=0",
+            "log.animation_every_n_frames",
+        ),
         ("log.animation_width_px=8", "log.animation_width_px"),
         ("log.animation_width_px=5000", "log.animation_width_px"),
         ("log.animation=3", "log.animation"),

@@ -42,7 +42,7 @@ struct Notes {
 
 impl Observer for Notes {
     fn frame(&mut self, r: &FrameRecord, source: &dyn MeasurementSource) -> Result<(), SimError> {
-        if r.frame % self.every != 0 {
+        if !r.frame.is_multiple_of(self.every) {
             return Ok(());
         }
         let mut e = Expected {
@@ -118,10 +118,7 @@ impl Frame<'_> {
 /// first and last covered animation pixel).
 fn outline(l: &Layout, eye: Eye, r: &Rect) -> Vec<(i64, i64)> {
     let s = l.scale();
-    let (x0, y0) = l.to_frame(
-        eye,
-        &nalgebra::Point2::new(f64::from(r.x), f64::from(r.y)),
-    );
+    let (x0, y0) = l.to_frame(eye, &nalgebra::Point2::new(f64::from(r.x), f64::from(r.y)));
     let back = 0.5 / s.max(1.0);
     let (x1, y1) = l.to_frame(
         eye,
@@ -198,7 +195,11 @@ fn rendered_overlays_sit_on_the_pipeline_state_and_the_truth() {
     let (bytes, l, shown) = run(&sc, 1);
     let (w, h, frames) = decode(&bytes);
     assert_eq!((w, h), (l.width, l.height));
-    assert_eq!(frames.len(), shown.len(), "one animation frame per camera frame");
+    assert_eq!(
+        frames.len(),
+        shown.len(),
+        "one animation frame per camera frame"
+    );
     assert_eq!(frames.len(), 31);
     let k = sc.camera.rig.intrinsics;
     let (mut rois, mut dropped, mut targets) = (0, 0, 0);
@@ -207,7 +208,12 @@ fn rendered_overlays_sit_on_the_pipeline_state_and_the_truth() {
         for eye in [Eye::Left, Eye::Right] {
             // Drawn under the boxes, the ring and the X (the target is near the centre).
             let arms = crosshair(&l, eye, k.cx, k.cy);
-            let on_top = [colour::CANDIDATE, colour::ROI, colour::TARGET, colour::TRUTH];
+            let on_top = [
+                colour::CANDIDATE,
+                colour::ROI,
+                colour::TARGET,
+                colour::TRUTH,
+            ];
             assert!(
                 arms.iter().all(|&p| f.at(p) == rgb(colour::CROSSHAIR)
                     || on_top.iter().any(|&c| f.at(p) == rgb(c))),
@@ -224,12 +230,18 @@ fn rendered_overlays_sit_on_the_pipeline_state_and_the_truth() {
         if e.record.dropped {
             dropped += 1;
             for eye in [Eye::Left, Eye::Right] {
-                assert!(f.share(&border(&l, eye), colour::DROPPED) > 0.99, "frame {i}");
+                assert!(
+                    f.share(&border(&l, eye), colour::DROPPED) > 0.99,
+                    "frame {i}"
+                );
             }
             continue;
         }
         for eye in [Eye::Left, Eye::Right] {
-            assert!(f.share(&border(&l, eye), colour::DROPPED) < 0.2, "frame {i}");
+            assert!(
+                f.share(&border(&l, eye), colour::DROPPED) < 0.2,
+                "frame {i}"
+            );
         }
         for (eye, win) in [(Eye::Left, e.windows[0]), (Eye::Right, e.windows[1])] {
             if (win.width, win.height) != (k.width, k.height) {
@@ -249,7 +261,11 @@ fn rendered_overlays_sit_on_the_pipeline_state_and_the_truth() {
             assert!(share > 0.5, "frame {i}: matched blob box {share}");
         }
         if let Some((lp, rp)) = e.measured {
-            assert_eq!(f.at(l.to_frame(Eye::Left, &lp)), rgb(colour::MEASURED), "frame {i}");
+            assert_eq!(
+                f.at(l.to_frame(Eye::Left, &lp)),
+                rgb(colour::MEASURED),
+                "frame {i}"
+            );
             if let Some(rp) = rp {
                 let at = l.to_frame(Eye::Right, &rp);
                 assert_eq!(f.at(at), rgb(colour::MEASURED), "frame {i}");
@@ -265,7 +281,10 @@ fn rendered_overlays_sit_on_the_pipeline_state_and_the_truth() {
         }
     }
     assert!(dropped > 0, "a 60 ms latency drops frames at 25 fps");
-    assert!(rois > 0, "the roi stage narrows the window once it has a prediction");
+    assert!(
+        rois > 0,
+        "the roi stage narrows the window once it has a prediction"
+    );
     assert!(targets > 10, "{targets} frames with a selected blob");
 }
 
@@ -307,7 +326,11 @@ fn every_kth_frame_is_shown_and_the_ideal_camera_draws_the_projected_target() {
             } else {
                 x + 60
             };
-            assert_eq!(f.at((far, y)), rgb(colour::SYNTHETIC_BACKGROUND), "frame {i}");
+            assert_eq!(
+                f.at((far, y)),
+                rgb(colour::SYNTHETIC_BACKGROUND),
+                "frame {i}"
+            );
         }
     }
     assert!(seen >= 10, "target in view in {seen} eye images");

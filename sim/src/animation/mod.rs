@@ -295,16 +295,23 @@ impl<W: Write> Animation<W> {
             self.pipeline_overlays(v);
         }
         let truth = match &view {
-            Some(v) => v
-                .truth
-                .filter(|_| !record.dropped)
-                .map(|t| [t.left.centroid_px.or(t.left.centre_px), t.right.centroid_px.or(t.right.centre_px)]),
+            Some(v) => v.truth.filter(|_| !record.dropped).map(|t| {
+                [
+                    t.left.centroid_px.or(t.left.centre_px),
+                    t.right.centroid_px.or(t.right.centre_px),
+                ]
+            }),
             None => {
                 let object = self.object.trajectory.position(record.t_capture_s);
-                Some([Eye::Left, Eye::Right].map(|eye| self.rig.project(&record.pose, eye, &object)))
+                Some(
+                    [Eye::Left, Eye::Right].map(|eye| self.rig.project(&record.pose, eye, &object)),
+                )
             }
         };
-        for (eye, t) in [Eye::Left, Eye::Right].into_iter().zip(truth.unwrap_or_default()) {
+        for (eye, t) in [Eye::Left, Eye::Right]
+            .into_iter()
+            .zip(truth.unwrap_or_default())
+        {
             if let Some(c) = t.filter(finite) {
                 let (x, y) = layout.to_frame(eye, &c);
                 self.painter(eye).ring(x, y, 4, colour::TRUTH);
@@ -312,10 +319,12 @@ impl<W: Write> Animation<W> {
         }
         if let Some(m) = processed.and_then(|v| v.pipeline.state().measurement) {
             let l = layout.to_frame(Eye::Left, &m.left_px);
-            self.painter(Eye::Left).x_cross(l.0, l.1, 3, colour::MEASURED);
+            self.painter(Eye::Left)
+                .x_cross(l.0, l.1, 3, colour::MEASURED);
             if let Some(r) = m.right_px {
                 let r = layout.to_frame(Eye::Right, &r);
-                self.painter(Eye::Right).x_cross(r.0, r.1, 3, colour::MEASURED);
+                self.painter(Eye::Right)
+                    .x_cross(r.0, r.1, 3, colour::MEASURED);
             }
         }
         let border = if record.dropped {
@@ -343,7 +352,8 @@ impl<W: Write> Animation<W> {
             for (i, &(x0, x1)) in self.box_x.iter().enumerate() {
                 let mut sum = [0u32; 3];
                 for y in y0..y1 {
-                    let line = &raw[(y as usize * w + x0 as usize) * 3..(y as usize * w + x1 as usize) * 3];
+                    let line = &raw
+                        [(y as usize * w + x0 as usize) * 3..(y as usize * w + x1 as usize) * 3];
                     for px in line.chunks_exact(3) {
                         sum[0] += u32::from(px[0]);
                         sum[1] += u32::from(px[1]);
@@ -408,7 +418,10 @@ impl<W: Write> Animation<W> {
             p.fill(colour::SYNTHETIC_BACKGROUND);
             if let Some(c) = projected.filter(finite) {
                 let radius_px = f * r_m / (range * range - r_m * r_m).max(1e-12).sqrt();
-                let centre = (c.x * s, c.y * f64::from(l.eye_height) / f64::from(l.camera_height));
+                let centre = (
+                    c.x * s,
+                    c.y * f64::from(l.eye_height) / f64::from(l.camera_height),
+                );
                 p.disk(centre, radius_px * s, target);
             }
         }
@@ -449,13 +462,18 @@ impl<W: Write> Animation<W> {
                 canvas[py as usize * stride + px as usize] = c;
             }
         };
-        font::for_each_pixel(&left, x, y, l.text_scale, |px, py| put(px, py, colour::TEXT));
-        let sx = x + i64::from(font::text_width(&left, l.text_scale) + font::ADVANCE * l.text_scale);
+        font::for_each_pixel(&left, x, y, l.text_scale, |px, py| {
+            put(px, py, colour::TEXT)
+        });
+        let sx =
+            x + i64::from(font::text_width(&left, l.text_scale) + font::ADVANCE * l.text_scale);
         font::for_each_pixel(&state, sx, y, l.text_scale, |px, py| {
             put(px, py, state_colour)
         });
         let rx = w - x - i64::from(font::text_width(&right, l.text_scale));
-        font::for_each_pixel(&right, rx, y, l.text_scale, |px, py| put(px, py, colour::TEXT));
+        font::for_each_pixel(&right, rx, y, l.text_scale, |px, py| {
+            put(px, py, colour::TEXT)
+        });
     }
 
     fn painter(&mut self, eye: Eye) -> Painter<'_> {
@@ -553,7 +571,10 @@ impl<W: Write> Observer for Animation<W> {
         } else if !record.found {
             self.lost += 1;
         }
-        if record.frame % u64::from(self.settings.every_n_frames) != 0 {
+        if !record
+            .frame
+            .is_multiple_of(u64::from(self.settings.every_n_frames))
+        {
             return Ok(());
         }
         self.draw(record, source.last_view());
@@ -715,7 +736,10 @@ mod tests {
             for x in 0..l.width as usize {
                 let v = canvas[y * l.width as usize + x];
                 if v != 0 {
-                    assert!(x >= x0 as usize && y >= y0 as usize, "({x}, {y}) outside the eye");
+                    assert!(
+                        x >= x0 as usize && y >= y0 as usize,
+                        "({x}, {y}) outside the eye"
+                    );
                 }
             }
         }
