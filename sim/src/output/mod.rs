@@ -43,7 +43,7 @@ pub const RUN_FILES: &[&str] = &[
     "angles.svg",
     "tracking_error.svg",
     "report.html",
-    "animation.gif",
+    crate::animation::FILE_NAME,
 ];
 
 /// One CSV cell.
@@ -248,6 +248,12 @@ impl RunWriter {
     /// The directory the results go to.
     pub fn target(&self) -> &Path {
         self.dir.target()
+    }
+
+    /// The staging directory the files are written into until [`Self::finish`] (other
+    /// observers put their files here, finished before `finish`, to be moved with the run).
+    pub fn staging_dir(&self) -> &Path {
+        self.dir.path()
     }
 
     /// Flushes the CSVs, writes `summary.json`, the plots and `report.html`, and moves the

@@ -345,27 +345,27 @@ pub fn figure_blocks(figures: &[(String, &Figure)]) -> Vec<Block> {
         .collect()
 }
 
-/// The animation block if `dir/animation.gif` exists: embedded when small enough, else
-/// named (see the module docs).
+/// The animation block if the run drew one into `dir` ([`crate::animation::written_in`]):
+/// embedded when small enough, else named (see the module docs).
 pub fn animation_block(dir: &Path) -> Option<Block> {
-    let path = dir.join("animation.gif");
+    let name = crate::animation::written_in(dir)?;
+    let path = dir.join(name);
     let len = std::fs::metadata(&path).ok()?.len();
     if len > ANIMATION_EMBED_MAX {
         return Some(Block::Text(format!(
-            "animation.gif ({:.1} MB) is beside this page; it is larger than the {} MB \
-             embedded here.",
+            "{name} ({:.1} MB) is beside this page; it is larger than the {} MB embedded here.",
             len as f64 / 1e6,
             ANIMATION_EMBED_MAX / (1024 * 1024)
         )));
     }
     let data = std::fs::read(&path).ok()?;
     if !data.starts_with(b"GIF8") {
-        return Some(Block::Text(
-            "animation.gif is beside this page but is not a GIF; not embedded.".into(),
-        ));
+        return Some(Block::Text(format!(
+            "{name} is beside this page but is not a GIF; not embedded."
+        )));
     }
     Some(Block::Image {
-        alt: "animation of the run (animation.gif)".into(),
+        alt: format!("animation of the run ({name})"),
         mime: "image/gif",
         data,
     })
