@@ -163,7 +163,7 @@ impl Progress {
     /// The run is at step `n`.
     pub fn at(&mut self, n: u64) {
         if let Some(bar) = &self.0 {
-            if n % (1 << 16) == 0 {
+            if n.is_multiple_of(1 << 16) {
                 bar.set_position(n);
             }
         }

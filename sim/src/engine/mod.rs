@@ -134,7 +134,8 @@ impl<O: Observer> Loop<O> {
             scenario.object.radius_m,
         );
         let lookback_steps = (source.lookback_s() / dt).ceil() + 2.0;
-        if !(lookback_steps <= MAX_POSE_HISTORY as f64) {
+        // NaN (an unreadable exposure) is refused as well.
+        if lookback_steps.is_nan() || lookback_steps > MAX_POSE_HISTORY as f64 {
             return Err(SimError::Limit(format!(
                 "the camera's exposure looks back {} s, {lookback_steps} physics steps of \
                  {dt} s; at most {MAX_POSE_HISTORY} are kept (shorten the exposure or lengthen \

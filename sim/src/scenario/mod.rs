@@ -230,7 +230,7 @@ impl DcMotor {
             }
         }
         for (field, v) in [("v_max", self.v_max), ("i_max_a", self.i_max_a)] {
-            if !(v > 0.0) {
+            if v.is_nan() || v <= 0.0 {
                 return fail(field, "> 0 (or left out for no limit)", v);
             }
         }
