@@ -472,7 +472,10 @@ fn fuzz_trace_reader() {
                     prop_assert!(!v.is_empty());
                     prop_assert!(v.iter().all(|x| x.is_finite() && *x >= 0.0));
                 }
-                Err(m) => prop_assert!(m.contains("t.csv"), "{m}"),
+                Err(e) => {
+                    let m = e.to_string();
+                    prop_assert!(m.contains("t.csv"), "{m}")
+                }
             }
             Ok(())
         },
@@ -597,20 +600,26 @@ fn fuzz_loop_on_random_valid_scenarios() {
 #[test]
 fn regressions() {
     // fuzz_scenario_parser_and_validator: duration_s = 1e308 with a circle made
-    // omega * t infinite and the position NaN; now the angle over the run is bounded.
+    // omega * t infinite and the position NaN; now such a run is refused by its step count,
+    // and a circle whose angle over the run passes the bound by its period.
     let i = |name: &str| KEYS.iter().position(|k| k.0 == name).unwrap();
-    let text = scenario_text(&[
-        (
-            i("object.trajectory.period_s"),
-            Some("1.979284388197553".into()),
-        ),
-        (i("duration_s"), Some("1e308".into())),
-    ]);
-    let e = ScenarioSource::parse(Path::new("fuzz.toml"), text)
-        .unwrap()
-        .build(&[])
-        .unwrap_err()
-        .to_string();
+    let refused = |period: &str, duration: &str| {
+        let text = scenario_text(&[
+            (i("object.trajectory.period_s"), Some(period.into())),
+            (i("duration_s"), Some(duration.into())),
+        ]);
+        ScenarioSource::parse(Path::new("fuzz.toml"), text)
+            .unwrap()
+            .build(&[])
+            .unwrap_err()
+            .to_string()
+    };
+    let e = refused("1.979284388197553", "1e308");
+    assert!(
+        e.contains("duration_s") && e.contains("at most 1e10"),
+        "{e}"
+    );
+    let e = refused("1e-6", "1e6");
     assert!(
         e.contains("object.trajectory.period_s") && e.contains("the angle reaches"),
         "{e}"

@@ -450,7 +450,13 @@ fn construction_errors_name_what_is_wrong() {
     let mut distorted = rig(64, 48);
     distorted.intrinsics.k1 = -0.1;
     let err = Renderer::new(&SceneConfig::default(), distorted, 1).unwrap_err();
-    assert!(matches!(err, RenderError::UnsupportedCamera(_)), "{err}");
+    assert!(
+        matches!(
+            err,
+            RenderError::Scene(sim::scenario::SceneError::UnsupportedCamera(_))
+        ),
+        "{err}"
+    );
     assert!(Renderer::new(&SceneConfig::default(), rig(0, 48), 1).is_err());
 
     let mut bad = SceneConfig::default();

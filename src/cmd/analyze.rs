@@ -69,7 +69,7 @@ fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, Str
             meta.len()
         )));
     }
-    let values = sim::latency::read_trace(path).map_err(bad)?;
+    let values = sim::latency::read_trace(path).map_err(|e| bad(e.to_string()))?;
     if values.len() > MAX_LATENCY_SAMPLES {
         return Err(bad(format!(
             "{} latencies, more than {MAX_LATENCY_SAMPLES}",
@@ -109,7 +109,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
         let (delays, _) = scenario_delays(&scenario).map_err(|e| {
             failure_msg(
                 &e,
-                format!("{}: latency: {e}", args.scenario.scenario.display()),
+                format!(
+                    "{}: latency: {e}; give --delay",
+                    args.scenario.scenario.display()
+                ),
             )
         })?;
         for d in delays {

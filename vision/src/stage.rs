@@ -159,9 +159,10 @@ pub enum StageError {
     /// A stage could not do its work (the message says why).
     #[error("{0}")]
     Failed(String),
-    /// The external program failed.
+    /// A stage's own typed error (e.g. [`crate::stages::external::ExternalError`]), kept
+    /// whole so a caller can downcast it.
     #[error(transparent)]
-    External(#[from] crate::stages::external::ExternalError),
+    Plugin(Box<dyn std::error::Error + Send + Sync + 'static>),
 }
 
 /// One step of a vision pipeline.

@@ -66,7 +66,10 @@ fn the_example_child_measures_the_ball_and_its_time_is_the_stage_time() {
 fn external_error(e: PipelineError) -> ExternalError {
     match e {
         PipelineError::Stage { source, .. } => match *source {
-            StageError::External(e) => e,
+            StageError::Plugin(e) => match e.downcast::<ExternalError>() {
+                Ok(e) => *e,
+                Err(other) => panic!("not an external error: {other}"),
+            },
             other => panic!("not an external error: {other}"),
         },
         other => panic!("not a stage error: {other}"),

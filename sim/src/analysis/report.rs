@@ -289,7 +289,7 @@ pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>)> {
             let max = values_s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if !max.is_finite() {
                 return Err(AnalysisError::InvalidInput(
-                    "latency trace is empty: give --delay".into(),
+                    "latency trace is empty: there is no delay to analyse".into(),
                 ));
             }
             (
@@ -299,7 +299,7 @@ pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>)> {
         }
         LatencySource::Measured => {
             return Err(AnalysisError::InvalidInput(
-                "latency.kind = \"measured\" has no delay before a run: give --delay".into(),
+                "latency.kind = \"measured\" has no delay before a run".into(),
             ))
         }
     })

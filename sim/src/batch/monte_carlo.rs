@@ -1,35 +1,5 @@
-//! Monte Carlo draws: the `[monte_carlo]` table of a scenario, validated, and the values and
-//! seed of each run.
-//!
-//! ```toml
-//! [monte_carlo]
-//! runs = 200            # default for `avsim batch --runs`
-//! vary_seed = true      # each run gets its own `seed` (default)
-//!
-//! [monte_carlo.vary."axes.pan.km"]
-//! dist = "normal"       # mean, std
-//! mean = 1.0
-//! std = 0.1
-//!
-//! [monte_carlo.vary."latency.tau_s"]
-//! dist = "lognormal"    # median, sigma (std of the log)
-//! median = 0.1
-//! sigma = 0.3
-//!
-//! [monte_carlo.vary."object.trajectory.radius_m"]
-//! dist = "uniform"      # min, max
-//! min = 0.5
-//! max = 1.5
-//!
-//! [monte_carlo.vary."outer.law"]
-//! dist = "choice"       # values, optional weights
-//! values = ["paper", "look_at"]
-//! weights = [3, 1]
-//! ```
-//!
-//! Keys are the dotted paths of `--set`; a value is applied exactly as `--set key=value` would
-//! be, after the command line's own `--set` overrides. `uniform`, `normal` and `lognormal`
-//! draw floats; a key that takes an integer or a word needs `choice`.
+//! Monte Carlo draws: the values and seed of each run of a batch, from the scenario's validated
+//! `[monte_carlo]` table ([`crate::scenario::monte_carlo`], where the table is documented).
 //!
 //! Every draw comes from a ChaCha8 stream keyed by the scenario's `seed`, the run index and
 //! the key (its FNV-1a hash), nothing else. So a run's values do not depend on the thread
@@ -37,42 +7,11 @@
 //! distribution leaves the others' draws as they were: common random numbers across
 //! variants). The run's own `seed` comes from the same construction with a reserved key.
 
+pub use crate::scenario::monte_carlo::{Distribution, MonteCarlo};
 use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution as _, StandardNormal};
 use toml_edit::Value;
-
-/// One validated distribution.
-#[derive(Debug, Clone)]
-pub enum Distribution {
-    Uniform {
-        min: f64,
-        max: f64,
-    },
-    Normal {
-        mean: f64,
-        std: f64,
-    },
-    Lognormal {
-        median: f64,
-        sigma: f64,
-    },
-    /// `cumulative[i]` is the sum of the first `i + 1` weights.
-    Choice {
-        values: Vec<Value>,
-        cumulative: Vec<f64>,
-    },
-}
-
-/// The validated `[monte_carlo]` table.
-#[derive(Debug, Clone)]
-pub struct MonteCarlo {
-    /// Default run count.
-    pub runs: Option<u64>,
-    pub vary_seed: bool,
-    /// Distributions by key, in key order.
-    pub vary: Vec<(String, Distribution)>,
-}
 
 /// Stream key reserved for a run's own seed (no scenario key starts with a NUL byte).
 const SEED_KEY: &str = "\0seed";

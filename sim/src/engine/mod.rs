@@ -424,7 +424,7 @@ impl<O: Observer> Loop<O> {
         self.observer.frame(&record, self.source.as_ref())?;
         self.frame += 1;
         let period = self.scenario.camera.frame_period_s();
-        self.next_frame_step = ((self.frame as f64 * period) / dt - 1e-9).ceil() as u64;
+        self.next_frame_step = crate::scenario::schedule::frame_step(self.frame, period, dt);
         Ok(())
     }
 

@@ -6,18 +6,9 @@ use std::path::PathBuf;
 /// What can go wrong when building a [`super::Renderer`]. Rendering a frame itself cannot fail.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    /// A field of the `[scene]` table is out of range; `field` is its full path, e.g.
-    /// `scene.target.radius_m`.
-    #[error("{field} {message}")]
-    InvalidScene {
-        /// Dotted path of the offending field.
-        field: String,
-        /// What is wrong with it, including the value found.
-        message: String,
-    },
-    /// The camera cannot be rendered with this renderer.
-    #[error("camera: {0}")]
-    UnsupportedCamera(String),
+    /// The `[scene]` table or the camera cannot be rendered.
+    #[error(transparent)]
+    Scene(#[from] crate::scenario::SceneError),
     /// The backdrop image could not be read or decoded.
     #[error("scene.background.path: cannot load backdrop image {path}")]
     BackdropImage {
@@ -27,14 +18,4 @@ pub enum RenderError {
         #[source]
         source: image::ImageError,
     },
-}
-
-impl RenderError {
-    /// Error for the field at `field`: `message` should read after the field name.
-    pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self::InvalidScene {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
 }

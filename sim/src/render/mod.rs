@@ -21,7 +21,6 @@
 
 pub mod annotate;
 mod backdrop;
-mod config;
 mod conic;
 mod error;
 mod noise;
@@ -32,12 +31,12 @@ mod sampler;
 mod texture;
 mod truth;
 
-pub use config::{
+pub use crate::scenario::scene::{
     BackgroundConfig, BoxDistractor, Distractor, ImageBackdropConfig, LightConfig, PlainConfig,
     Rgb8, RoomConfig, SceneConfig, SensorConfig, SphereDistractor, TargetConfig,
-    DEFAULT_TARGET_RADIUS_M, MAX_BLUR_SAMPLES,
+    DEFAULT_TARGET_RADIUS_M, MAX_BLUR_SAMPLES, MAX_DISTRACTORS,
 };
 pub use conic::{Ellipse, SphereImage};
 pub use error::RenderError;
-pub use renderer::{ExposureSample, Renderer, MAX_DISTRACTORS};
+pub use renderer::{ExposureSample, Renderer};
 pub use truth::{EyeTruth, GroundTruth};

@@ -7,7 +7,6 @@
 //! number of exposure samples.
 
 use super::backdrop::{Backdrop, Background};
-use super::config::{BackgroundConfig, Distractor, SceneConfig};
 use super::conic::SphereImage;
 use super::noise::GaussianNoise;
 use super::objects::{BlendSpan, CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
@@ -15,6 +14,9 @@ use super::room::{Room, RowRays};
 use super::texture::{pack, unpack, Texture, MAX_SIDE};
 use super::truth::{EyeTruthAcc, GroundTruth};
 use super::RenderError;
+use crate::scenario::scene::{
+    BackgroundConfig, Distractor, SceneConfig, SceneError, MAX_DISTRACTORS,
+};
 use nalgebra::{Point3, Rotation3, Vector3};
 use rayon::prelude::*;
 use std::path::Path;
@@ -34,7 +36,6 @@ pub struct ExposureSample {
 const BAND_ROWS: usize = 16;
 
 /// Most distractors a scene may have (plus the target: the per-pixel hit list is on the stack).
-pub const MAX_DISTRACTORS: usize = 32;
 const MAX_OBJECTS: usize = MAX_DISTRACTORS + 1;
 
 /// One camera at one exposure sample.
@@ -132,13 +133,14 @@ impl Renderer {
                     .to_rgb8();
                 let (w, h) = img.dimensions();
                 if w.max(h) as usize > MAX_SIDE {
-                    return Err(RenderError::field(
+                    return Err(SceneError::field(
                         "scene.background.path",
                         format!(
                             "{} is {w} x {h} pixels, more than {MAX_SIDE} on a side: scale it down",
                             path.display()
                         ),
-                    ));
+                    )
+                    .into());
                 }
                 Background::Backdrop(Backdrop::new(
                     Texture::from_image(&img),

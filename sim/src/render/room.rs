@@ -6,9 +6,9 @@
 //! once per row. Inside a segment the texture coordinates are a ratio of linear functions of `u`
 //! (one division per pixel) and the texel already holds the lit colour.
 
-use super::config::{LightConfig, RoomConfig};
 use super::sampler::Projective;
 use super::texture::{fbm, floor, hash01, value_noise, wrap, Texture};
+use crate::scenario::scene::{LightConfig, RoomConfig};
 use nalgebra::Vector3;
 
 /// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.

@@ -40,8 +40,9 @@ pub(crate) struct Level {
 /// Most levels per axis (level 7 is 128 x coarser than level 0).
 pub(crate) const MAX_LEVELS: usize = 8;
 
-/// Largest texture side, texels: the sampler's 16.16 fixed-point coordinates must fit an `i32`.
-pub(crate) const MAX_SIDE: usize = 16_384;
+/// Largest texture side, texels: the sampler's 16.16 fixed-point coordinates must fit an `i32`
+/// (defined with the scene, whose checks refuse larger images).
+pub(crate) use crate::scenario::scene::MAX_SIDE;
 
 /// Packs an 8-bit RGB triple.
 #[inline]

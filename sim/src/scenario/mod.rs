@@ -6,11 +6,16 @@
 
 mod error;
 mod load;
+pub mod monte_carlo;
 pub mod raw;
+pub mod scene;
+pub mod schedule;
+pub mod trace;
 mod validate;
 
 pub use error::ScenarioError;
 pub use load::{Override, ScenarioSource};
+pub use scene::{SceneConfig, SceneError};
 pub use validate::MAX_STEPS;
 
 use nalgebra::Point3;
@@ -36,7 +41,7 @@ pub struct Scenario {
     pub latency: Latency,
     pub camera: Camera,
     /// Scene of the renderer (target radius = `object.radius_m`).
-    pub scene: crate::render::SceneConfig,
+    pub scene: SceneConfig,
     /// Stage list of the vision pipeline (the default one when the file has none); checked by
     /// building it once during validation.
     pub vision_stages: Vec<vision::pipeline::StageSpec>,
@@ -52,7 +57,7 @@ pub struct Scenario {
     pub stability: raw::StabilityFile,
     /// The `[monte_carlo]` table, validated (used by `avsim batch`).
     #[serde(skip)]
-    pub monte_carlo: Option<crate::batch::monte_carlo::MonteCarlo>,
+    pub monte_carlo: Option<monte_carlo::MonteCarlo>,
     /// Stable hash of the resolved scenario (file plus overrides), hex.
     pub hash: String,
     /// The resolved scenario in the file's units, defaults filled in, for the record.

@@ -26,9 +26,9 @@ pub struct ScenarioFile {
     pub latency: LatencyFile,
     #[serde(default)]
     pub camera: CameraFile,
-    /// What rendered cameras see (`camera.model = "rendered"`); see [`crate::render::SceneConfig`].
+    /// What rendered cameras see (`camera.model = "rendered"`); see [`super::SceneConfig`].
     #[serde(default)]
-    pub scene: crate::render::SceneConfig,
+    pub scene: super::SceneConfig,
     /// The vision pipeline of rendered cameras: `[[vision.stages]]` tables, each with a `kind`
     /// and that kind's parameters (see `vision::stages`). Empty: the default ROI pipeline.
     #[serde(default)]

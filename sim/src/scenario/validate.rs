@@ -103,8 +103,9 @@ pub(super) fn validate(
         return c.fail(
             "duration_s",
             format!(
-                "the run would take {steps:e} physics steps (duration_s / dt_s = {duration_s} s \
-                 / {dt_s} s); at most {MAX_STEPS:e} are allowed: shorten duration_s or raise dt_s"
+                "the run would take {steps:e} physics steps (duration_s / dt_s = {duration_s:e} \
+                 s / {dt_s:e} s); at most {MAX_STEPS:e} are allowed: shorten duration_s or raise \
+                 dt_s"
             ),
         );
     }
@@ -261,7 +262,7 @@ fn rendering(
     latency: &Latency,
     object_radius_m: f64,
     head_position_m: Point3<f64>,
-) -> Result<(crate::render::SceneConfig, Vec<vision::pipeline::StageSpec>)> {
+) -> Result<(SceneConfig, Vec<vision::pipeline::StageSpec>)> {
     use vision::pipeline::{default_specs, Pipeline};
     use vision::registry::ConfigError;
     let rendered = camera.model == CameraModelKind::Rendered;
@@ -314,9 +315,8 @@ fn rendering(
     };
     if let Err(e) = checked {
         return match e {
-            crate::render::RenderError::InvalidScene { field, message } => c.fail(&field, message),
-            crate::render::RenderError::UnsupportedCamera(message) => c.fail("camera", message),
-            other => c.fail("scene", other.to_string()),
+            SceneError::InvalidScene { field, message } => c.fail(&field, message),
+            SceneError::UnsupportedCamera(message) => c.fail("camera", message),
         };
     }
     let stages = if raw.vision.stages.is_empty() {
@@ -565,8 +565,8 @@ fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -
                 .parent()
                 .unwrap_or(std::path::Path::new("."))
                 .join(p);
-            let values_s = crate::latency::read_trace(&path)
-                .or_else(|message| c.fail("latency.path", message))?;
+            let values_s = super::trace::read_trace(&path)
+                .or_else(|e| c.fail("latency.path", e.to_string()))?;
             LatencySource::Trace { path, values_s }
         }
         LatencyKind::Measured => LatencySource::Measured,
@@ -580,7 +580,7 @@ fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -
 }
 
 /// A latency trace must hold a value for every frame the run processes, known before the
-/// run starts (`latency::trace_values_needed`): a short trace is bad input, reported before
+/// run starts (`schedule::trace_values_needed`): a short trace is bad input, reported before
 /// anything is written.
 fn trace_length(
     c: &Checker,
@@ -593,7 +593,7 @@ fn trace_length(
         return Ok(());
     };
     let steps = (duration_s / dt_s).round() as u64;
-    match crate::latency::trace_values_needed(
+    match super::schedule::trace_values_needed(
         values_s,
         steps,
         dt_s,
@@ -829,11 +829,11 @@ fn monte_carlo(
     c: &Checker,
     f: &raw::MonteCarloFile,
     check_keys: bool,
-) -> Result<crate::batch::monte_carlo::MonteCarlo> {
-    use crate::batch::monte_carlo::{Distribution, MonteCarlo};
+) -> Result<super::monte_carlo::MonteCarlo> {
+    use super::monte_carlo::{Distribution, MonteCarlo};
     use raw::DistFile;
     if let Some(runs) = f.runs {
-        let max = crate::batch::MAX_RUNS;
+        let max = super::monte_carlo::MAX_RUNS;
         if runs == 0 || runs > max {
             return c.fail(
                 "monte_carlo.runs",

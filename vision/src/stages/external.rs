@@ -124,6 +124,12 @@ pub enum ExternalError {
     NotReading { command: String, frame: u64 },
 }
 
+impl From<ExternalError> for StageError {
+    fn from(e: ExternalError) -> Self {
+        StageError::Plugin(Box::new(e))
+    }
+}
+
 fn stderr_note(lines: &[String]) -> String {
     if lines.is_empty() {
         String::new()

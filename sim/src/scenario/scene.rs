@@ -5,10 +5,46 @@
 //! degrees (suffix `_deg`), colours are 8-bit sRGB triples as they should appear at full light.
 //! World frame as in [`vision::camera`]: `+X` right, `+Y` forward, `+Z` up.
 
-use super::texture::MAX_SIDE;
-use super::RenderError;
+//!
+//! The table is part of the scenario; [`crate::render`] draws what it describes. Its checks live
+//! here so that a scenario is validated without the renderer.
+
 use serde::{Deserialize, Serialize};
 use vision::camera::StereoRig;
+
+/// Largest side of a texture or backdrop image, pixels (the renderer's fixed-point sampler
+/// is exact up to this size).
+pub const MAX_SIDE: usize = 16_384;
+
+/// Most distractors a scene may hold (the renderer keeps its objects in a fixed array).
+pub const MAX_DISTRACTORS: usize = 32;
+
+/// A `[scene]` table the renderer cannot draw.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SceneError {
+    /// A field of the `[scene]` table is out of range; `field` is its full path, e.g.
+    /// `scene.target.radius_m`.
+    #[error("{field} {message}")]
+    InvalidScene {
+        /// Dotted path of the offending field.
+        field: String,
+        /// What is wrong with it, including the value found.
+        message: String,
+    },
+    /// The camera cannot be rendered with this renderer.
+    #[error("camera: {0}")]
+    UnsupportedCamera(String),
+}
+
+impl SceneError {
+    /// Error for the field at `field`: `message` should read after the field name.
+    pub(crate) fn field(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::InvalidScene {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
 
 /// An 8-bit RGB colour, `[r, g, b]`.
 pub type Rgb8 = [u8; 3];
@@ -286,38 +322,38 @@ impl SensorConfig {
 /// Largest number of motion-blur sub-frames accepted.
 pub const MAX_BLUR_SAMPLES: u32 = 64;
 
-fn positive(field: &str, v: f64) -> Result<(), RenderError> {
+fn positive(field: &str, v: f64) -> Result<(), SceneError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(RenderError::field(field, format!("must be > 0, got {v}")))
+        Err(SceneError::field(field, format!("must be > 0, got {v}")))
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), RenderError> {
+fn non_negative(field: &str, v: f64) -> Result<(), SceneError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(RenderError::field(field, format!("must be >= 0, got {v}")))
+        Err(SceneError::field(field, format!("must be >= 0, got {v}")))
     }
 }
 
-fn finite3(field: &str, v: &[f64; 3]) -> Result<(), RenderError> {
+fn finite3(field: &str, v: &[f64; 3]) -> Result<(), SceneError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
-        Err(RenderError::field(
+        Err(SceneError::field(
             field,
             format!("must be finite, got {v:?}"),
         ))
     }
 }
 
-fn positive3(field: &str, v: &[f64; 3]) -> Result<(), RenderError> {
+fn positive3(field: &str, v: &[f64; 3]) -> Result<(), SceneError> {
     if v.iter().all(|x| x.is_finite() && *x > 0.0) {
         Ok(())
     } else {
-        Err(RenderError::field(
+        Err(SceneError::field(
             field,
             format!("must have 3 entries > 0, got {v:?}"),
         ))
@@ -327,14 +363,14 @@ fn positive3(field: &str, v: &[f64; 3]) -> Result<(), RenderError> {
 impl SceneConfig {
     /// Checks every range the renderer relies on; the error names the field, e.g.
     /// `scene.target.radius_m must be > 0, got -1`. Checks that need the camera (cameras inside
-    /// the room) happen in [`super::Renderer::new`].
-    pub fn validate(&self) -> Result<(), RenderError> {
+    /// the room) happen in [`Self::validate_for`].
+    pub fn validate(&self) -> Result<(), SceneError> {
         positive("scene.target.radius_m", self.target.radius())?;
 
         let l = &self.light;
         finite3("scene.light.direction", &l.direction)?;
         if l.direction.iter().map(|x| x * x).sum::<f64>() < 1e-18 {
-            return Err(RenderError::field(
+            return Err(SceneError::field(
                 "scene.light.direction",
                 format!("must not be zero, got {:?}", l.direction),
             ));
@@ -348,14 +384,14 @@ impl SceneConfig {
                 finite3("scene.background.centre_m", &r.centre_m)?;
                 let tpm = r.texels_per_m;
                 if !(tpm.is_finite() && (4.0..=512.0).contains(&tpm)) {
-                    return Err(RenderError::field(
+                    return Err(SceneError::field(
                         "scene.background.texels_per_m",
                         format!("must be in [4, 512], got {tpm}"),
                     ));
                 }
                 let side = r.size_m.iter().fold(0f64, |a, &b| a.max(b)) * tpm;
                 if side > MAX_SIDE as f64 {
-                    return Err(RenderError::field(
+                    return Err(SceneError::field(
                         "scene.background.texels_per_m",
                         format!(
                             "gives {side:.0} texels along the longest side (size_m {:?}), more \
@@ -367,7 +403,7 @@ impl SceneConfig {
                 let texels = (r.size_m[0] * r.size_m[1] * tpm * tpm)
                     .max((r.size_m[0].max(r.size_m[1])) * r.size_m[2] * tpm * tpm);
                 if texels > MAX_FACE_TEXELS {
-                    return Err(RenderError::field(
+                    return Err(SceneError::field(
                         "scene.background.texels_per_m",
                         format!(
                             "gives {texels:.0} texels on the largest face (size_m {:?}), more \
@@ -381,7 +417,7 @@ impl SceneConfig {
                 validate_asset_path("scene.background.path", &im.path)?;
                 let h = im.hfov_deg;
                 if !(h.is_finite() && h > 0.0 && h < 180.0) {
-                    return Err(RenderError::field(
+                    return Err(SceneError::field(
                         "scene.background.hfov_deg",
                         format!("must be in (0, 180), got {h}"),
                     ));
@@ -390,12 +426,12 @@ impl SceneConfig {
             BackgroundConfig::Plain(_) => {}
         }
 
-        if self.distractors.len() > super::MAX_DISTRACTORS {
-            return Err(RenderError::field(
+        if self.distractors.len() > MAX_DISTRACTORS {
+            return Err(SceneError::field(
                 "scene.distractors",
                 format!(
                     "may hold at most {} objects, got {}",
-                    super::MAX_DISTRACTORS,
+                    MAX_DISTRACTORS,
                     self.distractors.len()
                 ),
             ));
@@ -411,7 +447,7 @@ impl SceneConfig {
                     finite3(&format!("{p}.position_m"), &b.position_m)?;
                     positive3(&format!("{p}.size_m"), &b.size_m)?;
                     if !b.yaw_deg.is_finite() {
-                        return Err(RenderError::field(
+                        return Err(SceneError::field(
                             format!("{p}.yaw_deg"),
                             format!("must be finite, got {}", b.yaw_deg),
                         ));
@@ -423,14 +459,14 @@ impl SceneConfig {
         let s = &self.sensor;
         non_negative("scene.sensor.noise_sigma", s.noise_sigma)?;
         if s.noise_sigma > 50.0 {
-            return Err(RenderError::field(
+            return Err(SceneError::field(
                 "scene.sensor.noise_sigma",
                 format!("must be <= 50, got {}", s.noise_sigma),
             ));
         }
         non_negative("scene.sensor.exposure_s", s.exposure_s)?;
         if !(1..=MAX_BLUR_SAMPLES).contains(&s.blur_samples) {
-            return Err(RenderError::field(
+            return Err(SceneError::field(
                 "scene.sensor.blur_samples",
                 format!("must be in [1, {MAX_BLUR_SAMPLES}], got {}", s.blur_samples),
             ));
@@ -443,17 +479,17 @@ impl SceneConfig {
     /// [`Self::validate`] plus what the renderer needs of the camera: an image of at least one
     /// pixel, no lens distortion (not rendered yet), finite parameters, and both optical centres
     /// inside the room (at least 1 cm from every face).
-    pub fn validate_for(&self, rig: &StereoRig) -> Result<(), RenderError> {
+    pub fn validate_for(&self, rig: &StereoRig) -> Result<(), SceneError> {
         self.validate()?;
         let k = &rig.intrinsics;
         if k.width == 0 || k.height == 0 {
-            return Err(RenderError::UnsupportedCamera(format!(
+            return Err(SceneError::UnsupportedCamera(format!(
                 "image size must be at least 1x1, got {}x{}",
                 k.width, k.height
             )));
         }
         if k.k1 != 0.0 || k.k2 != 0.0 {
-            return Err(RenderError::UnsupportedCamera(format!(
+            return Err(SceneError::UnsupportedCamera(format!(
                 "lens distortion is not rendered yet (k1 = {}, k2 = {}); use k1 = k2 = 0",
                 k.k1, k.k2
             )));
@@ -463,7 +499,7 @@ impl SceneConfig {
             .chain(rig.head_position.iter())
             .all(|x| x.is_finite());
         if !finite || k.focal_wide_px <= 0.0 || rig.baseline_m < 0.0 {
-            return Err(RenderError::UnsupportedCamera(format!(
+            return Err(SceneError::UnsupportedCamera(format!(
                 "focal length must be > 0 and all parameters finite, got {rig:?}"
             )));
         }
@@ -476,7 +512,7 @@ impl SceneConfig {
                 p > c - h + margin && p < c + h - margin
             });
             if !inside {
-                return Err(RenderError::field(
+                return Err(SceneError::field(
                     "scene.background.centre_m",
                     format!(
                         "puts the cameras outside the room: the head at {:?} must be at least \
@@ -497,14 +533,14 @@ impl SceneConfig {
 const MAX_FACE_TEXELS: f64 = 16.0 * 1024.0 * 1024.0;
 
 /// Backdrop paths stay inside the project's `assets/` folder: relative, no `..`.
-fn validate_asset_path(field: &str, path: &str) -> Result<(), RenderError> {
+fn validate_asset_path(field: &str, path: &str) -> Result<(), SceneError> {
     use std::path::{Component, Path};
     let p = Path::new(path);
     let mut comps = p.components();
     let under_assets = matches!(comps.next(), Some(Component::Normal(c)) if c == "assets");
     let clean = p.components().all(|c| matches!(c, Component::Normal(_)));
     if !under_assets || !clean || p.components().count() < 2 {
-        return Err(RenderError::field(
+        return Err(SceneError::field(
             field,
             format!("must be a relative path under assets/ without `..`, got {path:?}"),
         ));

@@ -1,0 +1,69 @@
+//! The frame schedule a scenario implies: when frames are captured, and how many latency
+//! values a run draws (to check a trace's length before the run starts).
+
+use super::ProcessingKind;
+
+/// Step of frame `k`'s capture: the first physics step at or after `k / frame_rate` (the
+/// loop's rule, [`crate::engine::Loop`]).
+pub fn frame_step(k: u64, frame_period_s: f64, dt_s: f64) -> u64 {
+    ((k as f64 * frame_period_s) / dt_s - 1e-9).ceil() as u64
+}
+
+/// How many latency values a run of `steps` physics steps draws from a trace: one per
+/// processed frame. Pipelined, every frame captured at a step `<= steps` is processed. With a
+/// single worker a frame captured while the previous one is in flight is dropped and draws
+/// none; which frames those are depends only on the trace, `dt_s` and the frame period, so
+/// the worker's schedule is replayed here (the same busy rule as `delay::DelayLine`: busy
+/// while `step < arrival step`). A run that stops early (divergence) draws fewer. Returns
+/// `Ok(needed)` when the trace is long enough, `Err(needed_at_least)` when it runs out, the
+/// count at which it ran out plus one.
+pub fn trace_values_needed(
+    values_s: &[f64],
+    steps: u64,
+    dt_s: f64,
+    frame_period_s: f64,
+    processing: ProcessingKind,
+) -> Result<u64, u64> {
+    // Frames captured at steps 0..=steps.
+    let frames = {
+        let guess = ((steps as f64 * dt_s) / frame_period_s).floor().max(0.0) as u64;
+        let mut f = guess.saturating_sub(2);
+        while f > 0 && frame_step(f - 1, frame_period_s, dt_s) > steps {
+            f -= 1;
+        }
+        while frame_step(f, frame_period_s, dt_s) <= steps {
+            f += 1;
+        }
+        f
+    };
+    match processing {
+        ProcessingKind::Pipelined => {
+            if frames <= values_s.len() as u64 {
+                Ok(frames)
+            } else {
+                Err(frames)
+            }
+        }
+        ProcessingKind::SingleWorker => {
+            let (mut k, mut used) = (0u64, 0u64);
+            while k < frames {
+                let Some(tau) = values_s.get(used as usize) else {
+                    return Err(used + 1);
+                };
+                used += 1;
+                let capture = frame_step(k, frame_period_s, dt_s);
+                let arrival = capture.saturating_add(crate::delay::latency_steps(*tau, dt_s));
+                // The next processed frame is the first one captured at or after `arrival`.
+                k += 1;
+                if frame_step(k, frame_period_s, dt_s) < arrival {
+                    let guess = ((arrival as f64 * dt_s) / frame_period_s).floor() as u64;
+                    k = k.max(guess.saturating_sub(2).min(frames));
+                    while k < frames && frame_step(k, frame_period_s, dt_s) < arrival {
+                        k += 1;
+                    }
+                }
+            }
+            Ok(used)
+        }
+    }
+}
