@@ -71,6 +71,19 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
             || error
                 .downcast_ref::<sim::batch::BatchError>()
                 .is_some_and(sim::batch::BatchError::is_input_error);
+        // A library error about a request parameter names the parameter; say the flag.
+        let param = error
+            .downcast_ref::<sim::sweep::SweepError>()
+            .and_then(sim::sweep::SweepError::param)
+            .or_else(|| {
+                error
+                    .downcast_ref::<sim::batch::BatchError>()
+                    .and_then(sim::batch::BatchError::param)
+            });
+        let error = match param {
+            Some(p) => anyhow::anyhow!(p.shown_as(cmd::flag(p.param))),
+            None => error,
+        };
         Failure {
             code: if input { 2 } else { 1 },
             error,

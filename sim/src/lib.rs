@@ -11,6 +11,7 @@ pub mod engine;
 pub mod latency;
 pub mod metrics;
 pub mod output;
+pub mod param;
 pub mod plot;
 pub mod point;
 pub mod render;

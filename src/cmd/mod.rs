@@ -27,6 +27,21 @@ pub fn threads_arg(text: &str) -> Result<usize, String> {
     }
 }
 
+/// The flag that gives a library request's parameter.
+pub fn flag(param: sim::param::Param) -> &'static str {
+    use sim::param::Param;
+    match param {
+        Param::Threads => "--threads",
+        Param::Runs => "--runs",
+        Param::Vary => "--vary",
+        Param::Critical => "--critical",
+        Param::CriticalTolerance => "--tol",
+        Param::CriticalMax => "--critical-max",
+        Param::GrowthThreshold => "--growth-threshold",
+        Param::Shard => "--shard",
+    }
+}
+
 /// `--runs N`: a whole number in `1..=sim::batch::MAX_RUNS`.
 pub fn runs_arg(text: &str) -> Result<u64, String> {
     let max = sim::batch::MAX_RUNS;

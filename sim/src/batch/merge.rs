@@ -146,7 +146,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
     for dir in inputs {
         if same_dir(dir, out) {
             return Err(BatchError::Merge(format!(
-                "--out {} is one of the inputs; merge into a new directory",
+                "the output {} is one of the inputs; merge into a new directory",
                 out.display()
             )));
         }

@@ -28,6 +28,7 @@ pub mod report;
 pub mod shard;
 pub mod stats;
 
+use crate::param::{Param, ParamError};
 use crate::point::evaluate;
 use crate::scenario::{Override, Scenario, ScenarioError, ScenarioSource};
 use crate::SimError;
@@ -44,12 +45,12 @@ use toml_edit::Value;
 pub enum BatchError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("--shard {text}: {message}")]
-    BadShard { text: String, message: String },
     #[error("{0}")]
     Input(String),
+    #[error(transparent)]
+    Param(#[from] crate::param::ParamError),
     /// The directory holds a batch that is not this one.
-    #[error("{}: {message}; nothing was changed (use another --out, or remove the directory to start over)", dir.display())]
+    #[error("{}: {message}; nothing was changed (use another output directory, or remove this one to start over)", dir.display())]
     Mismatch { dir: PathBuf, message: String },
     #[error("{}:{line}: {message}; nothing was changed (move the file away to start over)", path.display())]
     Corrupt {
@@ -91,6 +92,14 @@ pub enum BatchError {
 }
 
 impl BatchError {
+    /// The request parameter the error is about, if it is one.
+    pub fn param(&self) -> Option<&ParamError> {
+        match self {
+            BatchError::Param(p) => Some(p),
+            _ => None,
+        }
+    }
+
     /// Whether the error is the user's input (exit code 2).
     pub fn is_input_error(&self) -> bool {
         match self {
@@ -140,22 +149,19 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BatchError> 
     std::fs::rename(&tmp, path).map_err(io(path))
 }
 
-/// Most runs one batch may have (all its shards together). A merge, and the summary of a
-/// batch in one piece, hold every run's record in memory (about 1.5 KB each, estimated from a
-/// run's ~0.8 KB line), so the limit keeps that near 1.5 GB; a larger study is several
-/// batches (e.g. with different `seed`s).
-pub const MAX_RUNS: u64 = 1_000_000;
+pub use crate::scenario::monte_carlo::MAX_RUNS;
 
 /// Most worker threads a batch or a sweep may be given (more than the cores only adds
 /// threads that wait).
 pub const MAX_THREADS: usize = 1024;
 
 /// Refuses a thread count outside `1..=MAX_THREADS`.
-pub fn check_threads(threads: Option<usize>) -> Result<(), String> {
+pub fn check_threads(threads: Option<usize>) -> Result<(), ParamError> {
     match threads {
-        Some(0) => Err("the worker thread count must be at least 1".into()),
-        Some(n) if n > MAX_THREADS => Err(format!(
-            "{n} worker threads is more than the limit of {MAX_THREADS}"
+        Some(0) => Err(ParamError::new(Param::Threads, "must be at least 1")),
+        Some(n) if n > MAX_THREADS => Err(ParamError::new(
+            Param::Threads,
+            format!("{n} is more than the limit of {MAX_THREADS} worker threads"),
         )),
         _ => Ok(()),
     }
@@ -309,21 +315,28 @@ impl Plan {
             vary: Vec::new(),
         });
         let runs = spec.runs.or(mc.runs).ok_or_else(|| {
-            BatchError::Input(format!(
-                "give --runs N (or monte_carlo.runs in {})",
-                spec.source.path().display()
-            ))
+            ParamError::new(
+                Param::Runs,
+                format!(
+                    "not given, and {} has no monte_carlo.runs",
+                    spec.source.path().display()
+                ),
+            )
         })?;
         if runs == 0 {
-            return Err(BatchError::Input("--runs must be at least 1".into()));
+            return Err(ParamError::new(Param::Runs, "must be at least 1").into());
         }
         if runs > MAX_RUNS {
-            return Err(BatchError::Input(format!(
-                "a batch of {runs} runs is more than the limit of {MAX_RUNS} runs per batch \
-                 (a larger study is several batches, e.g. with different seeds)"
-            )));
+            return Err(ParamError::new(
+                Param::Runs,
+                format!(
+                    "{runs} is more than the limit of {MAX_RUNS} runs per batch (a larger \
+                     study is several batches, e.g. with different seeds)"
+                ),
+            )
+            .into());
         }
-        check_threads(spec.threads).map_err(BatchError::Input)?;
+        check_threads(spec.threads)?;
         check_set_not_drawn(&spec, &mc)?;
         let range = spec.shard.range(runs);
         let manifest = Manifest {
@@ -498,7 +511,7 @@ fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
-    check_threads(threads).map_err(BatchError::Input)?;
+    check_threads(threads)?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);

@@ -47,9 +47,8 @@ impl Shard {
     /// Parses `I/N`, `auto/N` or `auto`; `env` looks up an environment variable (the CLI
     /// passes `std::env::var`, tests a map).
     pub fn parse(text: &str, env: impl Fn(&str) -> Option<String>) -> Result<Self, BatchError> {
-        let bad = |message: String| BatchError::BadShard {
-            text: text.to_string(),
-            message,
+        let bad = |message: String| -> BatchError {
+            crate::param::ParamError::given(crate::param::Param::Shard, text, message).into()
         };
         let num = |what: &str, s: &str| -> Result<u64, BatchError> {
             s.trim()
@@ -67,7 +66,7 @@ impl Shard {
         let (index, count) = if index_text == "auto" {
             if let Some(i) = env("JOB_COMPLETION_INDEX") {
                 let count = count.ok_or_else(|| {
-                    bad("under Kubernetes give the count: --shard auto/N, N = completions".into())
+                    bad("under Kubernetes give the count: auto/N, N = completions".into())
                 })?;
                 (num("JOB_COMPLETION_INDEX", &i)?, count)
             } else if let Some(i) = env("SLURM_ARRAY_TASK_ID") {
@@ -81,7 +80,7 @@ impl Shard {
                     (None, Some(n)) => num("SLURM_ARRAY_TASK_COUNT", &n)?,
                     (None, None) => {
                         return Err(bad(
-                            "SLURM_ARRAY_TASK_COUNT is not set; give --shard auto/N".into(),
+                            "SLURM_ARRAY_TASK_COUNT is not set; give the count: auto/N".into(),
                         ))
                     }
                 };

@@ -19,6 +19,7 @@ pub mod margins;
 pub mod report;
 pub mod vary;
 
+use crate::param::{Param, ParamError};
 use crate::point::{evaluate, PointOutcome};
 use crate::scenario::{AxisName, LatencySource, Override, Scenario, ScenarioError, ScenarioSource};
 use crate::SimError;
@@ -36,8 +37,8 @@ pub const LATENCY_KEY: &str = "latency.tau_s";
 /// Errors of a sweep.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
-    #[error("--vary {text}: {message}")]
-    BadVary { text: String, message: String },
+    #[error(transparent)]
+    Param(#[from] crate::param::ParamError),
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
     #[error("sweep point {point} ({values}): {source}")]
@@ -62,13 +63,21 @@ pub enum SweepError {
 }
 
 impl SweepError {
+    /// The request parameter the error is about, if it is one.
+    pub fn param(&self) -> Option<&ParamError> {
+        match self {
+            SweepError::Param(p) => Some(p),
+            _ => None,
+        }
+    }
+
     /// Whether the error is the user's input (exit code 2).
     pub fn is_input_error(&self) -> bool {
         match self {
-            SweepError::BadVary { .. }
-            | SweepError::Scenario(_)
+            SweepError::Scenario(_)
             | SweepError::Point { .. }
             | SweepError::Input(_)
+            | SweepError::Param(_)
             | SweepError::Budget { .. } => true,
             SweepError::Sim(e) => e.is_input_error(),
             SweepError::Io { .. } => false,
@@ -241,10 +250,7 @@ fn overrides(set: &[Override], vary: &[Vary], values: &[Value]) -> Vec<Override>
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
-    if threads == Some(0) {
-        return Err(SweepError::Input("--threads must be at least 1".into()));
-    }
-    crate::batch::check_threads(threads).map_err(SweepError::Input)?;
+    crate::batch::check_threads(threads)?;
     let mut b = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         b = b.num_threads(n);
@@ -277,31 +283,36 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
     }
     for (i, v) in spec.vary.iter().enumerate() {
         if spec.vary[..i].iter().any(|w| w.key == v.key) {
-            return Err(SweepError::Input(format!(
-                "--vary {} is given twice; give all its values in one --vary",
-                v.key
-            )));
+            return Err(ParamError::new(
+                Param::Vary,
+                format!("{}: given twice; give all its values at once", v.key),
+            )
+            .into());
         }
     }
     if let Some(c) = &spec.critical {
         if let Some(t) = c.tol_s {
             if !(t > 0.0 && t.is_finite()) {
-                return Err(SweepError::Input(format!(
-                    "--tol must be a positive number of seconds, got {t}"
-                )));
+                return Err(ParamError::new(
+                    Param::CriticalTolerance,
+                    format!("must be a positive number of seconds, got {t}"),
+                )
+                .into());
             }
         }
         if !(c.max_s > 0.0 && c.max_s <= critical::MAX_CRITICAL_LATENCY_S) {
-            return Err(SweepError::Input(format!(
-                "--critical-max must be a positive number of seconds up to {:e}, got {:e}",
-                critical::MAX_CRITICAL_LATENCY_S,
-                c.max_s
-            )));
+            return Err(ParamError::new(
+                Param::CriticalMax,
+                format!(
+                    "must be a positive number of seconds up to {:e}, got {:e}",
+                    critical::MAX_CRITICAL_LATENCY_S,
+                    c.max_s
+                ),
+            )
+            .into());
         }
         if !c.growth_threshold_per_s.is_finite() {
-            return Err(SweepError::Input(
-                "--growth-threshold must be finite".into(),
-            ));
+            return Err(ParamError::new(Param::GrowthThreshold, "must be finite").into());
         }
     }
     let pool = pool(spec.threads)?;
@@ -371,11 +382,15 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
         );
         let base = spec.sources[*si].build(&o)?;
         if spec.critical.is_some() && !matches!(base.latency.source, LatencySource::Fixed { .. }) {
-            return Err(SweepError::Input(format!(
-                "--critical searches the boundary in fixed latency (latency.tau_s), but {} has \
-                 another latency.kind; use a scenario with latency.kind = \"fixed\"",
-                spec.sources[*si].path().display()
-            )));
+            return Err(ParamError::new(
+                Param::Critical,
+                format!(
+                    "searches the boundary in fixed latency (latency.tau_s), but {} has another \
+                     latency.kind; use a scenario with latency.kind = \"fixed\"",
+                    spec.sources[*si].path().display()
+                ),
+            )
+            .into());
         }
         line_bases.push((o, base));
     }

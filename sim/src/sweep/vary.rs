@@ -86,9 +86,8 @@ impl std::str::FromStr for Vary {
     type Err = SweepError;
 
     fn from_str(text: &str) -> Result<Self, SweepError> {
-        let bad = |message: String| SweepError::BadVary {
-            text: text.to_string(),
-            message,
+        let bad = |message: String| -> SweepError {
+            crate::param::ParamError::given(crate::param::Param::Vary, text, message).into()
         };
         let (key, spec) = text
             .split_once('=')
