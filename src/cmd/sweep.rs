@@ -141,6 +141,12 @@ pub fn main(args: Args) -> Result<(), Failure> {
             },
             m.axis
         ));
+        if let Some(j) = m.jitter_limit_s {
+            lines.push(format!(
+                "{label}: jitter limit {j:.4} s (largest median whose 1-99 % range the jitter \
+                 margin covers)"
+            ));
+        }
         if let Some(c) = &l.critical {
             lines.push(match c.status {
                 CriticalStatus::Found => format!(

@@ -196,6 +196,56 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     }))
 }
 
+/// The largest nominal delay `m` whose spread `[a m, b m]` (`0 < a <= 1 <= b`: a delay
+/// distribution that scales with its nominal, as a lognormal's quantiles with the median) the
+/// jitter margin covers: `J(a m) >= (b - a) m`, so that any time-varying delay in the spread
+/// keeps the loop stable (Kao-Lincoln, sufficient). `None` when the loop is stable for every
+/// delay (no limit) or unstable without delay.
+///
+/// Found by a scan of 64 points up to `c / a` (`c` the continuous delay margin) and bisection
+/// of the first sign change of `J(a m) - (b - a) m` to 1e-9 s.
+pub fn jitter_limit(g0: &Tf, a: f64, b: f64) -> Result<Option<f64>> {
+    if !(a > 0.0 && a <= 1.0 && b >= 1.0 && b.is_finite()) {
+        return Err(AnalysisError::InvalidInput(format!(
+            "jitter limit: the spread must be 0 < a <= 1 <= b, got a = {a}, b = {b}"
+        )));
+    }
+    let Some(c) = super::margins::critical_delay(g0)? else {
+        return Ok(None);
+    };
+    let covered = |m: f64| -> Result<bool> {
+        Ok(jitter_margin(g0, a * m)?.is_some_and(|j| j.j_s >= (b - a) * m))
+    };
+    if !covered(0.0)? {
+        return Ok(None);
+    }
+    let top = c / a;
+    let n = 64;
+    let mut lo = 0.0;
+    let mut hi = None;
+    for k in 1..=n {
+        let m = top * k as f64 / n as f64;
+        if covered(m)? {
+            lo = m;
+        } else {
+            hi = Some(m);
+            break;
+        }
+    }
+    let Some(mut hi) = hi else {
+        return Ok(Some(lo));
+    };
+    while hi - lo > 1e-9 {
+        let mid = 0.5 * (lo + hi);
+        if covered(mid)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(Some(lo))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -232,6 +282,32 @@ mod tests {
             j[0],
             1.0 / x_best
         );
+    }
+
+    #[test]
+    fn the_jitter_limit_is_where_the_margin_meets_the_spread() {
+        let g = paper();
+        // no spread: the limit is the continuous delay margin (J -> 0 there)
+        let c = crate::analysis::margins::critical_delay(&g)
+            .unwrap()
+            .unwrap();
+        let l = jitter_limit(&g, 1.0, 1.0).unwrap().unwrap();
+        assert!((l - c).abs() < 1e-6, "{l} vs {c}");
+        // a lognormal's 1 %..99 % range at sigma 0.2: the margin at the low end equals the
+        // spread at the limit, and the limit is below the constant-delay margin
+        let z = 2.326_347_874_040_841;
+        let (a, b) = ((-z * 0.2f64).exp(), (z * 0.2f64).exp());
+        let m = jitter_limit(&g, a, b).unwrap().unwrap();
+        let j = jitter_margin(&g, a * m).unwrap().unwrap().j_s;
+        assert!(
+            (j - (b - a) * m).abs() < 1e-6,
+            "J {j} spread {}",
+            (b - a) * m
+        );
+        assert!(m < c && b * m < c, "{m}");
+        let wider = jitter_limit(&g, a * a, b * b).unwrap().unwrap();
+        assert!(wider < m, "{wider} {m}");
+        assert!(jitter_limit(&g, 1.5, 2.0).is_err());
     }
 
     #[test]

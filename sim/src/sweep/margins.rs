@@ -8,6 +8,7 @@
 //! follows the scenario's processing mode: with a single worker it is the frame-drop-aware
 //! limit of [`crate::analysis::timing`] (the simulator's timing at its `dt`).
 
+use crate::analysis::jitter::jitter_limit;
 use crate::analysis::margins::critical_delay;
 use crate::analysis::sampled::{sampled_delay_margin, sampled_scan_limit};
 use crate::analysis::timing::{processing_name, single_worker_delay_margin, Timing};
@@ -15,7 +16,11 @@ use crate::analysis::LoopModel;
 use crate::scenario::{self, AxisName, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
 
-/// The two delay margins of one axis loop.
+/// The standard normal's 99 % quantile: a lognormal's 1 %..99 % range is
+/// `median * e^{-+ z sigma}`.
+const LOGNORMAL_SPREAD_Z: f64 = 2.326_347_874_040_841;
+
+/// The delay margins of one axis loop.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DelayMargins {
     pub axis: &'static str,
@@ -31,6 +36,10 @@ pub struct DelayMargins {
     pub processing: &'static str,
     /// The sampled-data margin with every frame processed (`pipelined`), s.
     pub pipelined_sampled_delay_margin_s: Option<f64>,
+    /// For a lognormal latency: the largest median whose 1 %..99 % range the jitter margin
+    /// covers (continuous loop, Kao-Lincoln: any delay varying inside that range keeps the
+    /// loop stable; the 2 % outside it are not covered), s. `None` for other latencies.
+    pub jitter_limit_s: Option<f64>,
     /// What the linear model leaves out of this scenario, or why a margin is missing.
     pub note: Option<String>,
 }
@@ -61,7 +70,7 @@ fn caveats(scenario: &Scenario, axis: AxisName) -> Vec<String> {
 pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
     let t = scenario.camera.frame_period_s();
     let mut notes = caveats(scenario, axis);
-    let (mut continuous, mut sampled, mut pipelined) = (None, None, None);
+    let (mut continuous, mut sampled, mut pipelined, mut jitter) = (None, None, None, None);
     let processing = scenario.latency.processing;
     match LoopModel::from_scenario(scenario, axis) {
         Ok(model) => {
@@ -70,6 +79,16 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
                 Ok(None) => notes
                     .push("no gain crossover: the continuous loop is stable for any delay".into()),
                 Err(e) => notes.push(format!("continuous margin: {e}")),
+            }
+            if let scenario::LatencySource::Lognormal { sigma, .. } = scenario.latency.source {
+                let z = LOGNORMAL_SPREAD_Z * sigma;
+                match model
+                    .open_loop()
+                    .and_then(|g0| jitter_limit(&g0, (-z).exp(), z.exp()))
+                {
+                    Ok(v) => jitter = v,
+                    Err(e) => notes.push(format!("jitter limit: {e}")),
+                }
             }
             match sampled_delay_margin(&model, t) {
                 Ok(v) => pipelined = v,
@@ -99,6 +118,7 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
         sampled_delay_margin_s: sampled,
         processing: processing_name(processing),
         pipelined_sampled_delay_margin_s: pipelined,
+        jitter_limit_s: jitter,
         note: (!notes.is_empty()).then(|| notes.join("; ")),
     }
 }

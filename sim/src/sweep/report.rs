@@ -139,6 +139,7 @@ pub fn json(result: &SweepResult) -> Json {
         doc["margins"] = serde_json::to_value(m).unwrap_or_default();
         doc["continuous_delay_margin_s"] = m.continuous_delay_margin_s.into();
         doc["sampled_delay_margin_s"] = m.sampled_delay_margin_s.into();
+        doc["jitter_limit_s"] = m.jitter_limit_s.into();
         if let Some(c) = &line.critical {
             doc["critical"] = serde_json::to_value(c).unwrap_or_default();
             doc["critical_latency_s"] = c.critical_latency_s.into();
@@ -272,6 +273,13 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
                     format!("{who}sampled margin ({}) {s:.3} s", l.margins.processing),
                     s,
                     Quantity::SampledMargin.color(),
+                ));
+            }
+            if let Some(j) = l.margins.jitter_limit_s {
+                marker_labels.push((
+                    format!("{who}jitter limit (lognormal 1-99 %) {j:.3} s"),
+                    j,
+                    Quantity::JitterBound.color(),
                 ));
             }
             if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
