@@ -41,12 +41,13 @@ pub enum SweepError {
     Param(#[from] crate::param::ParamError),
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("sweep point {point} ({values}): {source}")]
+    /// A point's scenario is bad; the message holds the scenario error whole (not chained,
+    /// so that it is said once).
+    #[error("sweep point {point} ({values}): {error}")]
     Point {
         point: usize,
         values: String,
-        #[source]
-        source: ScenarioError,
+        error: ScenarioError,
     },
     #[error("{0}")]
     Input(String),
@@ -355,10 +356,10 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
             let point = planned.len();
             let scenario = source
                 .build(&overrides(&spec.set, &spec.vary, values))
-                .map_err(|source| SweepError::Point {
+                .map_err(|error| SweepError::Point {
                     point,
                     values: describe(&spec.vary, values),
-                    source,
+                    error,
                 })?;
             planned.push((point, si, line, values.clone(), scenario));
         }
