@@ -5,6 +5,7 @@ pub mod analysis;
 pub mod animation;
 pub mod axis;
 pub mod batch;
+pub mod commands;
 pub mod control;
 pub mod delay;
 pub mod engine;

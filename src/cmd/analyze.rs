@@ -133,15 +133,8 @@ pub fn main(args: Args) -> Result<(), Failure> {
     let report = analyze(&scenario, &opts).map_err(failure)?;
     let mut written = Vec::new();
     if let Some(dir) = &args.out {
-        let (files, figures) = sim::analysis::files::write_outputs_with_figures(&report, dir)?;
-        written = files;
-        written.push(sim::report::analyze::write(
-            dir,
-            &report,
-            &scenario,
-            &figures,
-            &super::invocation(),
-        )?);
+        written =
+            sim::commands::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;
     }
     let text = if args.json {
         serde_json::to_string_pretty(&report)? + "\n"

@@ -96,18 +96,7 @@ pub fn main(args: Args) -> Result<(), Failure> {
     };
     let bar = Bar::new("batch");
     let r = batch::run(spec, &bar)?;
-    let resolved = source
-        .build(&set)
-        .ok()
-        .map(|s| sim::report::scenario_text(&s.resolved));
-    sim::report::batch::write(
-        &args.out,
-        &r.manifest,
-        &r.summary,
-        resolved.as_deref(),
-        r.figures.first(),
-        &super::invocation(),
-    )?;
+    sim::commands::write_batch_report(&args.out, &source, &set, &r, &super::invocation())?;
     let mut out = std::io::stdout().lock();
     if args.json {
         let text = serde_json::to_string_pretty(&r.summary)?;

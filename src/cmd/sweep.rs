@@ -95,20 +95,11 @@ pub fn main(args: Args) -> Result<(), Failure> {
         budget_from: args.budget.clone(),
     };
     let result = sweep::run(&spec)?;
-    let figure = report::write(&args.out, &result)?;
-    let resolved: Vec<String> = spec
-        .sources
-        .iter()
-        .map(|s| match s.build(&spec.set) {
-            Ok(sc) => sim::report::scenario_text(&sc.resolved),
-            Err(e) => format!("(not resolved: {e})"),
-        })
-        .collect();
-    sim::report::sweep::write(
+    sim::commands::write_sweep_dir(
         &args.out,
+        &spec.sources,
+        &spec.set,
         &result,
-        &resolved,
-        figure.as_ref(),
         &super::invocation(),
     )?;
     let mut out = std::io::stdout().lock();

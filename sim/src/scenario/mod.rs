@@ -9,7 +9,7 @@ mod load;
 pub mod raw;
 mod validate;
 
-pub use error::ScenarioError;
+pub use error::{Origin, ScenarioError};
 pub use load::{Override, ScenarioSource};
 pub use validate::MAX_STEPS;
 
