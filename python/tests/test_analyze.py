@@ -1,0 +1,62 @@
+"""avsim.analyze against python-control: the margins of the paper's loop, computed here from
+the scenario's parameters with a high-order Pade approximant of the dead-time."""
+
+import control
+import numpy as np
+import pytest
+
+import avsim
+from conftest import SCENARIOS
+
+# Pade order of the reference. The approximant's phase error at the crossovers (w tau ~ 1.3)
+# falls like (w tau)^(2n+1) / (2n)!^2, far below 1e-9 at n = 8; higher orders only add
+# ill-conditioned coefficients (tau^n).
+PADE_ORDER = 8
+# The issue's tolerance: python-control works on the rational approximant, avsim on the exact
+# delay; both refine the crossovers (Brent / python-control's root polishing) far below it.
+TOL = 1e-4
+
+
+def reference_margins(sc, tau):
+    d = sc.to_dict()
+    pan = d["axes"]["pan"]
+    kc, tc, km, tm = pan["kc"], pan["tc_s"], pan["km"], pan["tm_s"]
+    kp = d["outer"]["kp"]
+    s = control.tf("s")
+    r = kc * (1 + tc * s) / (tc * s)
+    p = km / (1 + tm * s)
+    gcl = control.feedback(r * p, 1)
+    num, den = control.pade(tau, PADE_ORDER)
+    loop = kp * gcl * control.tf(num, den)
+    gm, pm, sm, wpc, wgc, wms = control.stability_margins(loop, returnall=False)
+    return 20 * np.log10(gm), pm, wpc, wgc
+
+
+@pytest.mark.parametrize("tau", [0.1, 0.6])
+def test_margins_equal_python_control(tau):
+    sc = avsim.load(SCENARIOS / "paper_step.toml")
+    report = avsim.analyze(sc, delays=[tau])
+    (point,) = report["points"]
+    gm_db, pm_deg, wpc, wgc = reference_margins(sc, tau)
+    assert point["delay_s"] == tau
+    assert abs(point["gain_margin_db"] - gm_db) < TOL
+    assert abs(point["phase_margin_deg"] - pm_deg) < TOL
+    assert abs(point["phase_crossover_rad_s"] - wpc) < TOL
+    assert abs(point["gain_crossover_rad_s"] - wgc) < TOL
+    # the delay margin: PM / w_gc, both from the reference
+    assert abs(point["delay_margin_s"] - np.radians(pm_deg) / wgc) < TOL
+
+
+def test_analyze_json_shape_and_numpy_columns(tmp_path):
+    report = avsim.analyze(SCENARIOS / "paper_step.toml", delays=[0.1, 0.6], out=tmp_path / "a")
+    assert report["axis"] == "pan"
+    assert isinstance(report["open_loop_den"], np.ndarray)
+    assert report["open_loop_den"].dtype == np.float64
+    assert abs(report["delay_margin_s"] - 0.9897) < 1e-4
+    assert [p["delay_s"] for p in report["points"]] == [0.1, 0.6]
+    assert (tmp_path / "a" / "report.html").is_file()
+
+
+def test_analyze_bad_axis_is_input_error():
+    with pytest.raises(avsim.InputError, match="axis"):
+        avsim.analyze(SCENARIOS / "paper_step.toml", axis="roll")

@@ -1,0 +1,58 @@
+"""Scenarios, render, sweep, help texts."""
+
+import numpy as np
+import pytest
+
+import avsim
+from conftest import SCENARIOS
+
+
+def test_scenario_to_dict_and_with_set():
+    sc = avsim.load(SCENARIOS / "paper_step.toml")
+    d = sc.to_dict()
+    assert d["name"] == "paper_step"
+    assert d["latency"]["tau_s"] == 0.1
+    s2 = sc.with_set({"latency.tau_s": 0.3, "axes.pan.kc": 0.8})
+    assert s2.to_dict()["latency"]["tau_s"] == 0.3
+    assert s2.to_dict()["axes"]["pan"]["kc"] == 0.8
+    assert s2.hash != sc.hash
+    assert sc.to_dict()["latency"]["tau_s"] == 0.1
+    # a list of --set texts means the same
+    s3 = sc.with_set(["latency.tau_s=0.3", "axes.pan.kc=0.8"])
+    assert s3.hash == s2.hash
+    assert "python" in avsim.laws() and "look_at" in avsim.laws()
+
+
+def test_render_gives_uint8_pairs():
+    left, right = avsim.render(SCENARIOS / "rendered_track.toml", at=0.2)
+    d = avsim.load(SCENARIOS / "rendered_track.toml").to_dict()
+    h, w = d["camera"]["height_px"], d["camera"]["width_px"]
+    assert left.shape == right.shape == (h, w, 3)
+    assert left.dtype == np.uint8
+    assert left.std() > 1.0
+    assert not np.array_equal(left, right)
+
+
+def test_sweep_returns_sweep_json_with_arrays(tmp_path):
+    res = avsim.sweep(
+        SCENARIOS / "paper_step.toml",
+        vary={"latency.tau_s": [0.1, 0.5, 1.2]},
+        set={"duration_s": 10.0},
+        threads=2,
+        out=tmp_path / "sw",
+    )
+    assert len(res["points"]) == 3
+    stable = [p["stable"] for p in res["points"]]
+    assert stable[0] and not stable[-1]
+    assert (tmp_path / "sw" / "sweep.json").is_file()
+
+
+def test_help_texts():
+    for f in [avsim.load, avsim.run, avsim.analyze, avsim.sweep, avsim.batch, avsim.render, avsim.Loop]:
+        assert f.__doc__ and len(f.__doc__) > 40, f
+    assert "Python outer law" in avsim.__doc__
+
+
+def test_bad_threads_is_input_error():
+    with pytest.raises(avsim.InputError, match="thread"):
+        avsim.batch(SCENARIOS / "paper_step.toml", runs=1, threads=0)
