@@ -166,10 +166,17 @@ def load(path: PathLike, set: Overrides = None) -> Scenario:
     return Scenario(_avsim.load(os.fspath(path), set))
 
 
-def _scenario(scenario: Union[Scenario, PathLike], set: Overrides) -> Scenario:
+def _scenario(
+    scenario: Union[Scenario, PathLike], set: Overrides, law: Optional[LawLike] = None
+) -> Scenario:
     if isinstance(scenario, Scenario):
-        return scenario.with_set(set) if set else scenario
-    return load(scenario, set)
+        sc = scenario.with_set(set) if set else scenario
+    else:
+        sc = load(scenario, set)
+    if law is not None and sc.law != LAW_KIND:
+        # a Python law given: the scenario runs with outer.law = "python"
+        sc = sc.with_set({"outer.law": LAW_KIND})
+    return sc
 
 
 def laws() -> Dict[str, str]:
@@ -241,7 +248,7 @@ def run(
     class in its :class:`LawContext`. An exception raised by the law stops the run after that
     step and is raised here. ``out``: also write the run's files there (:meth:`Run.save`).
     """
-    sc = _scenario(scenario, set)
+    sc = _scenario(scenario, set, law)
     r = Run(_avsim.run(sc._inner, law), sc)
     if out is not None:
         r.save(out)
@@ -263,7 +270,7 @@ class Loop:
         set: Overrides = None,
         law: Optional[LawLike] = None,
     ) -> None:
-        self.scenario = _scenario(scenario, set)
+        self.scenario = _scenario(scenario, set, law)
         self._inner = _avsim._Loop(self.scenario._inner, law)
 
     def step(self) -> bool:
@@ -352,7 +359,7 @@ def render(
 ) -> Tuple[np.ndarray, np.ndarray]:
     """Runs the closed loop to ``at`` seconds and renders the stereo pair the head sees there
     (as ``avsim render --at T --no-marks``): ``(left, right)``, each ``(H, W, 3)`` uint8."""
-    sc = _scenario(scenario, set)
+    sc = _scenario(scenario, set, law)
     left, right = _avsim.render(sc._inner, float(at), law)
     return left, right
 

@@ -73,11 +73,17 @@ impl LawKind for PythonKind {
             // validation: any [outer.params] and ki_per_s are the Python law's business
             return Ok(Box::new(Unbound));
         };
-        Python::attach(|py| PyLaw::new(py, obj.bind(py), spec, ctx, slot.clone())).map_err(|e| {
-            let message = e.to_string();
-            slot.set(e);
-            LawError::new("law", format!("the Python law could not be built: {message}"))
-        })
+        match Python::attach(|py| PyLaw::new(py, obj.bind(py), spec, ctx, slot.clone())) {
+            Ok(law) => Ok(Box::new(law)),
+            Err(e) => {
+                let message = e.to_string();
+                slot.set(e);
+                Err(LawError::new(
+                    "law",
+                    format!("the Python law could not be built: {message}"),
+                ))
+            }
+        }
     }
 }
 

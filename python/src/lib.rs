@@ -18,7 +18,7 @@ mod law;
 
 use convert::{chain, gray_or_rgb, overrides_from, sim_err};
 use law::{python_registry, ErrorSlot};
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};

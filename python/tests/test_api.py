@@ -36,8 +36,8 @@ def test_render_gives_uint8_pairs():
 def test_sweep_returns_sweep_json_with_arrays(tmp_path):
     res = avsim.sweep(
         SCENARIOS / "paper_step.toml",
-        vary={"latency.tau_s": [0.1, 0.5, 1.2]},
-        set={"duration_s": 10.0},
+        vary={"latency.tau_s": [0.1, 0.5, 1.5]},
+        set={"duration_s": 30.0},
         threads=2,
         out=tmp_path / "sw",
     )

@@ -8,10 +8,13 @@ from conftest import SCENARIOS
 
 
 def same_run(a, b):
+    """Every column equal, but the pipeline's wall-clock time per frame (`processing_s`)."""
     for name in avsim.TIMESERIES_COLUMNS:
         x, y = a.timeseries[name], b.timeseries[name]
         assert np.array_equal(x, y, equal_nan=x.dtype == np.float64), name
     for name in avsim.FRAMES_COLUMNS:
+        if name == "processing_s":
+            continue
         x, y = a.frames[name], b.frames[name]
         assert np.array_equal(x, y, equal_nan=x.dtype == np.float64), name
 
