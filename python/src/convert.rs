@@ -103,7 +103,9 @@ pub fn py_to_toml(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
     }
     // os.PathLike
     if obj.hasattr("__fspath__")? {
-        return Ok(Value::from(obj.call_method0("__fspath__")?.extract::<String>()?));
+        return Ok(Value::from(
+            obj.call_method0("__fspath__")?.extract::<String>()?,
+        ));
     }
     // numpy scalars and arrays, other numbers
     if obj.hasattr("tolist")? {
@@ -131,9 +133,12 @@ pub fn overrides_from(set: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Override>>
     let mut out = Vec::new();
     if let Ok(d) = set.cast::<PyDict>() {
         for (k, v) in d.iter() {
-            let key: String = k
-                .extract()
-                .map_err(|_| InputError::new_err(format!("set: key {} is not a str", k.repr().map(|r| r.to_string()).unwrap_or_default())))?;
+            let key: String = k.extract().map_err(|_| {
+                InputError::new_err(format!(
+                    "set: key {} is not a str",
+                    k.repr().map(|r| r.to_string()).unwrap_or_default()
+                ))
+            })?;
             out.push(Override::new(key.trim(), py_to_toml(&v)?));
         }
         return Ok(out);
@@ -146,12 +151,11 @@ pub fn overrides_from(set: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Override>>
     for item in set.try_iter()? {
         let item = item?;
         let text: String = item.extract().map_err(|_| {
-            InputError::new_err("set: give a dict {\"dotted.key\": value} or a list of \"key=value\" texts")
+            InputError::new_err(
+                "set: give a dict {\"dotted.key\": value} or a list of \"key=value\" texts",
+            )
         })?;
-        out.push(
-            text.parse::<Override>()
-                .map_err(|e| scenario_err(py, &e))?,
-        );
+        out.push(text.parse::<Override>().map_err(|e| scenario_err(py, &e))?);
     }
     Ok(out)
 }

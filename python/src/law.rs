@@ -149,7 +149,11 @@ impl PyLaw {
         })
     }
 
-    fn call(&self, f: &Py<PyAny>, args: impl FnOnce(Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyTuple>>) -> Option<[f64; 2]> {
+    fn call(
+        &self,
+        f: &Py<PyAny>,
+        args: impl FnOnce(Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyTuple>>,
+    ) -> Option<[f64; 2]> {
         if self.slot.failed() {
             return None;
         }
@@ -189,7 +193,9 @@ fn setpoints(v: &Bound<'_, PyAny>) -> PyResult<Option<[f64; 2]>> {
 impl Law for PyLaw {
     fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
         let arrival = PyArrival::from(a);
-        self.call(&self.update, |py| pyo3::types::PyTuple::new(py, [Bound::new(py, arrival)?]))
+        self.call(&self.update, |py| {
+            pyo3::types::PyTuple::new(py, [Bound::new(py, arrival)?])
+        })
     }
 
     fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
@@ -198,7 +204,10 @@ impl Law for PyLaw {
         self.call(tick, |py| {
             Ok(pyo3::types::PyTuple::new(
                 py,
-                [t_s.into_pyobject(py)?.into_any(), Bound::new(py, pose)?.into_any()],
+                [
+                    t_s.into_pyobject(py)?.into_any(),
+                    Bound::new(py, pose)?.into_any(),
+                ],
             )?)
         })
     }
@@ -343,7 +352,8 @@ impl PyLawContext {
     /// `[outer.params]` as a dict.
     #[getter]
     fn params<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        py.import("json")?.call_method1("loads", (self.params_json.as_str(),))
+        py.import("json")?
+            .call_method1("loads", (self.params_json.as_str(),))
     }
     /// Position ranges ((pan_min, pan_max), (tilt_min, tilt_max)), rad.
     #[getter]

@@ -102,7 +102,10 @@ impl PyScenario {
             });
         }
         let mut set = self.set.clone();
-        set.push(Override::new("outer.law", toml_edit::Value::from(law::KIND)));
+        set.push(Override::new(
+            "outer.law",
+            toml_edit::Value::from(law::KIND),
+        ));
         Self::build(py, self.source.clone(), set)
     }
 }
@@ -150,7 +153,8 @@ impl PyScenario {
     }
     /// The resolved scenario (file units, defaults filled in) as JSON text.
     fn resolved_json(&self) -> PyResult<String> {
-        serde_json::to_string(&self.scenario.resolved).map_err(|e| InputError::new_err(e.to_string()))
+        serde_json::to_string(&self.scenario.resolved)
+            .map_err(|e| InputError::new_err(e.to_string()))
     }
     /// The resolved scenario as TOML text (what `report.html` shows).
     fn resolved_toml(&self) -> String {
@@ -197,7 +201,11 @@ impl Observer for Recorder {
         self.steps.push(*record);
         Ok(())
     }
-    fn frame(&mut self, record: &FrameRecord, _source: &dyn MeasurementSource) -> Result<(), SimError> {
+    fn frame(
+        &mut self,
+        record: &FrameRecord,
+        _source: &dyn MeasurementSource,
+    ) -> Result<(), SimError> {
         self.frames.push(record.clone());
         Ok(())
     }
@@ -210,7 +218,10 @@ impl MeasurementSource for Replay {
     fn name(&self) -> &str {
         "replay"
     }
-    fn observe(&mut self, _capture: &sim::source::Capture) -> Result<sim::source::Observation, SimError> {
+    fn observe(
+        &mut self,
+        _capture: &sim::source::Capture,
+    ) -> Result<sim::source::Observation, SimError> {
         Err(SimError::Config("a replayed run measures nothing".into()))
     }
 }
@@ -256,7 +267,12 @@ fn make_loop(
 
 /// Steps `lp` without the GIL until it finishes or reaches step `until` (None: the end).
 /// A Python law's exception or a Ctrl-C stops it and is raised.
-fn drive(py: Python<'_>, lp: &mut Loop<Recorder>, slot: &ErrorSlot, until: Option<u64>) -> PyResult<()> {
+fn drive(
+    py: Python<'_>,
+    lp: &mut Loop<Recorder>,
+    slot: &ErrorSlot,
+    until: Option<u64>,
+) -> PyResult<()> {
     let result: Result<(), Option<SimError>> = py.detach(|| {
         let mut k = 0u64;
         loop {
@@ -316,7 +332,11 @@ impl PyRun {
     }
 }
 
-fn column<'py, T: numpy::Element, R>(py: Python<'py>, rows: &[R], f: impl Fn(&R) -> T) -> Bound<'py, PyArray1<T>> {
+fn column<'py, T: numpy::Element, R>(
+    py: Python<'py>,
+    rows: &[R],
+    f: impl Fn(&R) -> T,
+) -> Bound<'py, PyArray1<T>> {
     PyArray1::from_vec(py, rows.iter().map(f).collect())
 }
 
@@ -484,7 +504,9 @@ impl PyLoop {
     fn step(&self, py: Python<'_>) -> PyResult<bool> {
         let slot = self.slot.clone();
         self.with(|lp| {
-            let more = lp.step().map_err(|e| slot.take().unwrap_or_else(|| sim_err(py, e)))?;
+            let more = lp
+                .step()
+                .map_err(|e| slot.take().unwrap_or_else(|| sim_err(py, e)))?;
             match slot.take() {
                 Some(e) => Err(e),
                 None => Ok(more),
@@ -495,7 +517,9 @@ impl PyLoop {
     /// Steps (without the GIL) until the step nearest `t_s`, or the end.
     fn run_until(&self, py: Python<'_>, t_s: f64) -> PyResult<()> {
         if !t_s.is_finite() {
-            return Err(InputError::new_err(format!("t_s must be finite, got {t_s}")));
+            return Err(InputError::new_err(format!(
+                "t_s must be finite, got {t_s}"
+            )));
         }
         let slot = self.slot.clone();
         self.with(|lp| {
@@ -690,8 +714,9 @@ fn analyze(
         }
     };
     let axis = sim::analysis::parse_axis(axis).map_err(|e| input(e, "axis: ".into()))?;
-    let pade_order = usize::try_from(pade_order)
-        .map_err(|_| InputError::new_err(format!("pade_order must be in 1..=20, got {pade_order}")))?;
+    let pade_order = usize::try_from(pade_order).map_err(|_| {
+        InputError::new_err(format!("pade_order must be in 1..=20, got {pade_order}"))
+    })?;
     sim::analysis::pade::check_order(pade_order).map_err(|e| input(e, "pade_order: ".into()))?;
     let delays = delays.unwrap_or_default();
     for (i, &d) in delays.iter().enumerate() {
@@ -703,7 +728,10 @@ fn analyze(
         let (own, _) = scenario_delays(sc).map_err(|e| input(e, format!("{file}: latency: ")))?;
         for d in own {
             check_analysis_delay(d).map_err(|e| {
-                input(e, format!("{file}: the scenario's latency ([latency]): give delays=[...]: "))
+                input(
+                    e,
+                    format!("{file}: the scenario's latency ([latency]): give delays=[...]: "),
+                )
             })?;
         }
     }
@@ -728,7 +756,12 @@ fn analyze(
         .map_err(|e| input(e, String::new()))?;
     if let Some(dir) = out {
         py.detach(|| {
-            sim::commands::write_analysis_dir(&dir, &report, sc, &sim::report::Invocation::default())
+            sim::commands::write_analysis_dir(
+                &dir,
+                &report,
+                sc,
+                &sim::report::Invocation::default(),
+            )
         })
         .map_err(|e| sim_err(py, e))?;
     }
@@ -794,7 +827,9 @@ fn sweep(
         threads,
         budget_from: budget,
     };
-    let result = py.detach(|| sim::sweep::run(&spec)).map_err(|e| sweep_err(py, e))?;
+    let result = py
+        .detach(|| sim::sweep::run(&spec))
+        .map_err(|e| sweep_err(py, e))?;
     if let Some(dir) = out {
         py.detach(|| {
             sim::commands::write_sweep_dir(
@@ -863,7 +898,13 @@ fn batch(
         .detach(|| sim::batch::run(spec, &()))
         .map_err(|e| batch_err(py, e))?;
     py.detach(|| {
-        sim::commands::write_batch_report(&out, &source, &set, &report, &sim::report::Invocation::default())
+        sim::commands::write_batch_report(
+            &out,
+            &source,
+            &set,
+            &report,
+            &sim::report::Invocation::default(),
+        )
     })
     .map_err(|e| sim_err(py, e))?;
     Ok(report.summary.to_string())

@@ -133,8 +133,7 @@ pub fn main(args: Args) -> Result<(), Failure> {
     let report = analyze(&scenario, &opts).map_err(failure)?;
     let mut written = Vec::new();
     if let Some(dir) = &args.out {
-        written =
-            sim::commands::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;
+        written = sim::commands::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;
     }
     let text = if args.json {
         serde_json::to_string_pretty(&report)? + "\n"
