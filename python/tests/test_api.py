@@ -56,3 +56,8 @@ def test_help_texts():
 def test_bad_threads_is_input_error():
     with pytest.raises(avsim.InputError, match="thread"):
         avsim.batch(SCENARIOS / "paper_step.toml", runs=1, threads=0)
+
+
+def test_analyze_of_a_python_law_says_it_has_no_linear_form():
+    with pytest.raises(avsim.InputError, match="law `python` has no linear model"):
+        avsim.analyze(SCENARIOS / "paper_step.toml", set={"outer.law": "python"}, delays=[0.1])
