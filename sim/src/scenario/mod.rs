@@ -13,7 +13,7 @@ pub mod schedule;
 pub mod trace;
 mod validate;
 
-pub use error::ScenarioError;
+pub use error::{Origin, ScenarioError};
 pub use load::{Override, ScenarioSource};
 pub use scene::{SceneConfig, SceneError};
 pub use validate::MAX_STEPS;
