@@ -1,7 +1,7 @@
 //! The linear model of one axis loop: inner PI + drive (PT1 or DC motor) closed into Gcl,
 //! and the outer law acting on the delayed camera measurement.
 
-use super::error::{finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, Result};
 use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
@@ -51,6 +51,19 @@ pub enum OuterLaw {
         kp: f64,
         /// Integral gain, 1/s.
         ki_per_s: f64,
+    },
+    /// Smith predictor around `C(s) = kp + ki/s` with the internal model `k Gcl(s)
+    /// e^{-s tau_m}`: characteristic `1 + k C Gcl (1 - e^{-s tau_m}) + C Gcl e^{-s tau}`.
+    Smith {
+        /// Proportional gain.
+        kp: f64,
+        /// Integral gain, 1/s (0: proportional).
+        ki_per_s: f64,
+        /// `k`: the model's gain relative to the axis loop.
+        model_gain_factor: f64,
+        /// `tau_m`, s; `None`: the measurement's own dead-time (the model delay follows the
+        /// loop's delay).
+        assumed_delay_s: Option<f64>,
     },
 }
 
@@ -223,6 +236,19 @@ impl OuterLaw {
                 finite("outer kp", kp)?;
                 finite("outer ki_per_s", ki_per_s)?;
             }
+            OuterLaw::Smith {
+                kp,
+                ki_per_s,
+                model_gain_factor,
+                assumed_delay_s,
+            } => {
+                finite("outer kp", kp)?;
+                finite("outer ki_per_s", ki_per_s)?;
+                positive("smith model_gain_factor", model_gain_factor)?;
+                if let Some(d) = assumed_delay_s {
+                    check_delay(d)?;
+                }
+            }
         }
         Ok(())
     }
@@ -233,6 +259,17 @@ impl OuterLaw {
             OuterLaw::Paper { .. } => "paper",
             OuterLaw::LookAt { .. } => "look_at",
             OuterLaw::Pi { .. } => "pi",
+            OuterLaw::Smith { .. } => "smith",
+        }
+    }
+
+    /// The outer gain `kp`.
+    pub fn kp(&self) -> f64 {
+        match *self {
+            OuterLaw::Paper { kp }
+            | OuterLaw::LookAt { kp }
+            | OuterLaw::Pi { kp, .. }
+            | OuterLaw::Smith { kp, .. } => kp,
         }
     }
 }
@@ -315,6 +352,17 @@ impl LoopModel {
             OuterLaw::Paper { .. } => OuterLaw::Paper { kp },
             OuterLaw::LookAt { .. } => OuterLaw::LookAt { kp },
             OuterLaw::Pi { ki_per_s, .. } => OuterLaw::Pi { kp, ki_per_s },
+            OuterLaw::Smith {
+                ki_per_s,
+                model_gain_factor,
+                assumed_delay_s,
+                ..
+            } => OuterLaw::Smith {
+                kp,
+                ki_per_s,
+                model_gain_factor,
+                assumed_delay_s,
+            },
         };
         m
     }
@@ -330,6 +378,19 @@ impl LoopModel {
                 num: Poly::from_trusted(vec![ki_per_s * s, kp * s]),
                 den: Poly::from_trusted(vec![0.0, 1.0]),
             },
+            OuterLaw::Smith { .. } => self.smith_primary().scale(s),
+        }
+    }
+
+    /// The Smith predictor's controller `C(s) = kp + ki/s` (unscaled); for other laws
+    /// their proportional gain.
+    pub fn smith_primary(&self) -> Tf {
+        match self.outer {
+            OuterLaw::Smith { kp, ki_per_s, .. } if ki_per_s != 0.0 => Tf {
+                num: Poly::from_trusted(vec![ki_per_s, kp]),
+                den: Poly::from_trusted(vec![0.0, 1.0]),
+            },
+            o => Tf::gain(o.kp()),
         }
     }
 
@@ -339,15 +400,31 @@ impl LoopModel {
         let s = self.error_scale;
         match self.outer {
             OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } => Tf::gain(kp * s),
-            OuterLaw::Pi { .. } => self.feedback_controller(),
+            OuterLaw::Pi { .. } | OuterLaw::Smith { .. } => self.feedback_controller(),
         }
     }
 
     /// Delay-free part `G0 = Cf Gcl` of the open loop `L = G0 e^{-s tau}`.
+    ///
+    /// For the Smith predictor with its model delay following the loop's (`tau_m = tau`),
+    /// the characteristic `1 + k C Gcl + (s_e - k) C Gcl e^{-s tau}` is again of this form
+    /// with `G0 = (s_e - k) C Gcl / (1 + k C Gcl)` (`s_e`: the error scale); it is zero for a
+    /// matched model (`k = s_e`), whose characteristic has no delay. A fixed model delay is
+    /// in [`super::smith`].
     pub fn open_loop(&self) -> Result<Tf> {
-        Ok(self
-            .feedback_controller()
-            .series(&self.inner.closed_loop()?))
+        let gcl = self.inner.closed_loop()?;
+        if let OuterLaw::Smith {
+            model_gain_factor: k,
+            ..
+        } = self.outer
+        {
+            // (s_e - k) Nc Ng / (Dc Dg + k Nc Ng), no common factor introduced
+            let cg = self.smith_primary().series(&gcl);
+            let num = cg.num.scale(self.error_scale - k);
+            let den = cg.den.add(&cg.num.scale(k));
+            return Tf::new(num, den);
+        }
+        Ok(self.feedback_controller().series(&gcl))
     }
 
     /// DC gain from reference to output of the closed loop (the step's final value):
@@ -355,7 +432,16 @@ impl LoopModel {
     pub fn closed_loop_dc_gain(&self) -> Result<f64> {
         let gcl0 = self.inner.closed_loop()?.dc_gain();
         Ok(match self.outer {
-            OuterLaw::Pi { ki_per_s, .. } if ki_per_s != 0.0 => 1.0,
+            OuterLaw::Pi { ki_per_s, .. } | OuterLaw::Smith { ki_per_s, .. }
+                if ki_per_s != 0.0 =>
+            {
+                1.0
+            }
+            OuterLaw::Smith { .. } => {
+                // y/r = s C Gcl e^{-s tau} / (1 + k C Gcl + (s - k) C Gcl e^{-s tau}) at s = 0
+                let c = self.smith_primary().dc_gain() * self.error_scale * gcl0;
+                c / (1.0 + c)
+            }
             _ => {
                 let cr = self.reference_controller().dc_gain();
                 let cf = self.feedback_controller().dc_gain();

@@ -507,9 +507,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
             } else {
                 vec![z.min]
             };
-            let kp = match model.outer {
-                OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } | OuterLaw::Pi { kp, .. } => kp,
-            };
+            let kp = model.outer.kp();
             let kps: Vec<f64> = [0.5, 1.0, 1.5, 2.0].iter().map(|f| f * kp).collect();
             let mode = match sc.outer.pixel_to_angle {
                 PixelToAngleKind::CurrentFocal => PixelToAngle::CurrentFocal,
@@ -558,6 +556,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         OuterLaw::Paper { kp } => ("paper", kp, None),
         OuterLaw::LookAt { kp } => ("look_at", kp, None),
         OuterLaw::Pi { kp, ki_per_s } => ("pi", kp, Some(ki_per_s)),
+        OuterLaw::Smith { kp, ki_per_s, .. } => ("smith", kp, Some(ki_per_s)),
     };
     Ok(AnalysisReport {
         scenario: sc.name.clone(),

@@ -75,14 +75,21 @@ pub struct LawGains {
 
 /// [`LawGains`] of a model; the PI integral accumulates `T e_k` per arrival, as the
 /// simulator's law does.
-pub fn law_gains(model: &LoopModel, t: f64) -> LawGains {
+pub fn law_gains(model: &LoopModel, t: f64) -> Result<LawGains> {
     let s = model.error_scale;
     let (g, nc, cc, bc) = match model.outer {
+        OuterLaw::Smith { .. } => {
+            return Err(AnalysisError::InvalidInput(
+                "the sampled-data analysis does not cover law `smith` (its controller holds \
+                 a model delay)"
+                    .into(),
+            ))
+        }
         OuterLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
         OuterLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
         OuterLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
     };
-    LawGains { g, nc, cc, bc }
+    Ok(LawGains { g, nc, cc, bc })
 }
 
 /// Closed-loop transition matrix of the state `[x_j, xi_{j-1}, u_{j-1}, ..., u_{j-m-1}]`
@@ -93,7 +100,7 @@ pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result
     let ss = model.inner.state_space()?;
     let n = ss.order();
     let (m, delta) = split_delay(tau, t);
-    let LawGains { g, nc, cc, bc } = law_gains(model, t);
+    let LawGains { g, nc, cc, bc } = law_gains(model, t)?;
     let dim = n.saturating_add(nc).saturating_add(m).saturating_add(1);
     if dim > MAX_SAMPLED_STATES {
         return Err(AnalysisError::InvalidInput(format!(

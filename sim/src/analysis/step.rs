@@ -39,6 +39,13 @@ fn augmented(model: &LoopModel) -> Result<(DMatrix<f64>, DMatrix<f64>, DVector<f
     let s = model.error_scale;
     // u = kr r_d - kf y_d + ki xi ;  xi' = s (r_d - y_d)
     let (kr, kf, ki) = match model.outer {
+        OuterLaw::Smith { .. } => {
+            return Err(AnalysisError::InvalidInput(
+                "the step response of law `smith` is not computed by the analysis (its \
+                 controller holds a model delay); run the scenario instead"
+                    .into(),
+            ))
+        }
         OuterLaw::Paper { kp } => (kp * s, kp * s, None),
         OuterLaw::LookAt { kp } => (kp * s, kp * s - 1.0, None),
         OuterLaw::Pi { kp, ki_per_s } => (kp * s, kp * s, Some(ki_per_s)),

@@ -225,7 +225,7 @@ pub fn single_worker_interval_matrix(
     iv: Interval,
 ) -> Result<DMatrix<f64>> {
     let ss = model.inner.state_space()?;
-    let lg = law_gains(model, t);
+    let lg = law_gains(model, t)?;
     interval_matrix(&ss, &lg, iv)
 }
 
@@ -238,7 +238,7 @@ pub fn single_worker_stability(
 ) -> Result<SampledStability> {
     let cycle = single_worker_cycle(t, tau, timing)?;
     let ss = model.inner.state_space()?;
-    let lg = law_gains(model, t);
+    let lg = law_gains(model, t)?;
     let mut m: Option<DMatrix<f64>> = None;
     for &iv in &cycle {
         let f = interval_matrix(&ss, &lg, iv)?;

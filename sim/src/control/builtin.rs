@@ -8,7 +8,50 @@ use crate::analysis::OuterLaw as LinearLaw;
 use crate::scenario::AxisName;
 
 /// The built-in kinds in registration order.
-pub(super) const BUILTIN: &[&dyn LawKind] = &[&PaperKind, &LookAtKind, &PiKind];
+pub(super) const BUILTIN: &[&dyn LawKind] = &[
+    &PaperKind,
+    &LookAtKind,
+    &PiKind,
+    &super::smith::SmithKind,
+];
+
+/// The velocity lag `T` of each axis loop, `Gcl(s) = 1 - T s + ...`: a ramp of rate `v` is
+/// followed `v T` behind; a setpoint led by `v T` removes it.
+pub fn velocity_lag_s(ctx: &LawContext) -> Result<[f64; 2], LawError> {
+    let mut out = [0.0; 2];
+    for (o, inner) in out.iter_mut().zip(&ctx.axes) {
+        let g = inner
+            .closed_loop()
+            .map_err(|e| LawError::new("predictor", format!("axis model: {e}")))?;
+        let (n, d) = (g.num.coeffs(), g.den.coeffs());
+        let c = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+        if c(n, 0) == 0.0 || c(d, 0) == 0.0 {
+            return Err(LawError::new(
+                "predictor",
+                "the axis loop has no finite DC gain; give lead_s",
+            ));
+        }
+        *o = c(d, 1) / c(d, 0) - c(n, 1) / c(n, 0);
+    }
+    Ok(out)
+}
+
+/// Wraps a law in its predictor when `[outer.predictor]` names one.
+fn predicted<L: Law + 'static>(
+    law: L,
+    spec: &LawSpec,
+    ctx: &LawContext,
+    mode: super::predictor::Feedforward,
+) -> Result<Box<dyn Law>, LawError> {
+    if !spec.predictor.is_active() {
+        return Ok(Box::new(law));
+    }
+    let lead = match spec.predictor.lead_s {
+        Some(l) => [l, l],
+        None => velocity_lag_s(ctx)?,
+    };
+    Ok(Box::new(super::Predicted::new(law, spec.predictor, mode, lead)))
+}
 
 /// Refuses `[outer.params]` and `ki_per_s` for laws that take neither.
 fn plain(spec: &LawSpec) -> Result<(), LawError> {
@@ -119,9 +162,14 @@ impl LawKind for LookAtKind {
     fn summary(&self) -> &'static str {
         "setpoint = head angle at capture + kp * delayed error"
     }
-    fn build(&self, spec: &LawSpec, _ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
         plain(spec)?;
-        Ok(Box::new(LookAt { kp: spec.kp }))
+        predicted(
+            LookAt { kp: spec.kp },
+            spec,
+            ctx,
+            super::predictor::Feedforward::SinceCapture,
+        )
     }
 }
 
@@ -139,12 +187,17 @@ impl LawKind for PiKind {
                 "law `pi` takes no parameters beyond kp and ki_per_s; remove it",
             ));
         }
-        Ok(Box::new(Pi {
-            kp: spec.kp,
-            ki_per_s: spec.ki_per_s,
-            period_s: ctx.frame_period_s,
-            limits: ctx.limits,
-            integral: [0.0; 2],
-        }))
+        predicted(
+            Pi {
+                kp: spec.kp,
+                ki_per_s: spec.ki_per_s,
+                period_s: ctx.frame_period_s,
+                limits: ctx.limits,
+                integral: [0.0; 2],
+            },
+            spec,
+            ctx,
+            super::predictor::Feedforward::Integrated,
+        )
     }
 }

@@ -9,10 +9,14 @@
 //! (zoom keeps the target's image size, from stereo depth or apparent radius).
 
 mod builtin;
+pub mod predictor;
 mod registry;
+pub mod smith;
 
-pub use builtin::{LookAt, Paper, Pi};
+pub use builtin::{velocity_lag_s, LookAt, Paper, Pi};
+pub use predictor::{Horizon, Predicted, PredictorKind, PredictorSpec};
 pub use registry::{LawKind, LawRegistry, LawSpec};
+pub use smith::{Smith, SmithParams};
 
 use crate::analysis::OuterLaw as LinearLaw;
 use crate::scenario::{AxisName, Outer, PixelToAngleKind, ZoomModeKind};
@@ -66,6 +70,11 @@ pub struct LawContext {
     pub initial: [f64; 2],
     /// Camera frame period, s.
     pub frame_period_s: f64,
+    /// Physics step, s.
+    pub dt_s: f64,
+    /// Linear models of the pan and tilt loops (inner PI and drive), for laws that run an
+    /// internal model or compensate the axes' own lag.
+    pub axes: [crate::analysis::InnerLoop; 2],
 }
 
 /// One measurement as it reaches the outer loop, after its dead-time.

@@ -18,6 +18,8 @@ pub struct LawSpec {
     pub ki_per_s: f64,
     /// `[outer.params]`: the law's own parameters.
     pub params: toml::Table,
+    /// `[outer.predictor]`: target-motion prediction (`look_at` and `pi` only).
+    pub predictor: super::PredictorSpec,
 }
 
 impl LawSpec {
@@ -28,6 +30,7 @@ impl LawSpec {
             kp,
             ki_per_s: 0.0,
             params: toml::Table::new(),
+            predictor: super::PredictorSpec::default(),
         }
     }
 }

@@ -365,7 +365,7 @@ impl Scenario {
     pub fn build_law(&self) -> Result<Box<dyn crate::control::Law>, crate::control::LawError> {
         self.law_registry.build(
             &self.outer.law,
-            &validate::law_context(&self.axes, &self.camera),
+            &validate::law_context(&self.axes, &self.camera, self.dt_s),
         )
     }
 

@@ -195,12 +195,58 @@ pub struct OuterFile {
     /// The law's own parameters (`[outer.params]`), checked by the law's kind.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub params: Option<toml::Table>,
+    /// Target-motion prediction with velocity feedforward (`look_at` and `pi`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predictor: Option<PredictorFile>,
     #[serde(default = "current_focal")]
     pub pixel_to_angle: PixelToAngleKind,
     #[serde(default = "defaults::one")]
     pub calibration_zoom: f64,
     #[serde(default)]
     pub zoom: ZoomLawFile,
+}
+
+/// `[outer.predictor]`.
+#[derive(Debug, Clone, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PredictorFile {
+    #[serde(default)]
+    pub kind: PredictorKindFile,
+    /// alpha_beta: position gain, (0, 1].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<f64>,
+    /// alpha_beta: rate gain, (0, 4 - 2 alpha).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub beta: Option<f64>,
+    /// kalman: standard deviation of the target's (white) angular acceleration, deg/s^2.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub accel_sigma_deg_s2: Option<f64>,
+    /// kalman: standard deviation of a measured angle, deg.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub meas_sigma_deg: Option<f64>,
+    /// `"latency"` (each measurement's own dead-time) or a fixed time in s.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizon: Option<HorizonFile>,
+    /// Velocity lead, s (default: the axis loop's own velocity lag).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lead_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PredictorKindFile {
+    #[default]
+    None,
+    AlphaBeta,
+    Kalman,
+}
+
+/// `horizon = "latency"` or a number of seconds.
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(untagged)]
+pub enum HorizonFile {
+    Seconds(f64),
+    Word(String),
 }
 
 fn current_focal() -> PixelToAngleKind {

@@ -114,7 +114,7 @@ pub(super) fn validate(
         tilt: axis(&c, "axes.tilt", &raw.axes.tilt, AxisName::Tilt)?,
         zoom: axis(&c, "axes.zoom", &raw.axes.zoom, AxisName::Zoom)?,
     };
-    let outer = outer(&c, &raw.outer, &axes, &camera)?;
+    let outer = outer(&c, &raw.outer, &axes, &camera, dt_s)?;
     let latency = latency(&c, &raw.latency, source.path())?;
     trace_length(&c, &latency, duration_s, dt_s, camera.frame_period_s())?;
     let head_position_m = c.point("head.position_m", raw.head.position_m)?;
@@ -460,18 +460,137 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
     })
 }
 
-fn outer(c: &Checker, f: &raw::OuterFile, axes: &Axes, camera: &Camera) -> Result<Outer> {
+fn predictor(
+    c: &Checker,
+    f: Option<&raw::PredictorFile>,
+    law: &str,
+) -> Result<crate::control::PredictorSpec> {
+    use crate::control::{Horizon, PredictorKind, PredictorSpec};
+    use raw::PredictorKindFile as K;
+    let Some(f) = f else {
+        return Ok(PredictorSpec::default());
+    };
+    let why = format!(
+        "to kind = {}",
+        serde_json::to_string(&f.kind).unwrap_or_default()
+    );
+    let only = |key: &str, v: &Option<f64>, applies: bool| -> Result<()> {
+        if applies {
+            Ok(())
+        } else {
+            c.absent(&format!("outer.predictor.{key}"), v, &why)
+        }
+    };
+    only("alpha", &f.alpha, f.kind == K::AlphaBeta)?;
+    only("beta", &f.beta, f.kind == K::AlphaBeta)?;
+    only("accel_sigma_deg_s2", &f.accel_sigma_deg_s2, f.kind == K::Kalman)?;
+    only("meas_sigma_deg", &f.meas_sigma_deg, f.kind == K::Kalman)?;
+    let kind = match f.kind {
+        K::None => PredictorKind::None,
+        K::AlphaBeta => {
+            let alpha = f.alpha.unwrap_or(0.5);
+            if !(alpha > 0.0 && alpha <= 1.0) {
+                return c.fail(
+                    "outer.predictor.alpha",
+                    format!("must lie in (0, 1], got {alpha}"),
+                );
+            }
+            let beta = f.beta.unwrap_or(0.2);
+            let hi = 4.0 - 2.0 * alpha;
+            if !(beta > 0.0 && beta < hi) {
+                return c.fail(
+                    "outer.predictor.beta",
+                    format!(
+                        "must lie in (0, 4 - 2 alpha) = (0, {hi}) for a stable filter, got {beta}"
+                    ),
+                );
+            }
+            PredictorKind::AlphaBeta { alpha, beta }
+        }
+        K::Kalman => PredictorKind::Kalman {
+            accel_sigma_rad_s2: c
+                .non_negative(
+                    "outer.predictor.accel_sigma_deg_s2",
+                    f.accel_sigma_deg_s2.unwrap_or(20.0),
+                )?
+                .to_radians(),
+            meas_sigma_rad: c
+                .positive(
+                    "outer.predictor.meas_sigma_deg",
+                    f.meas_sigma_deg.unwrap_or(0.05),
+                )?
+                .to_radians(),
+        },
+    };
+    let horizon = match &f.horizon {
+        None => Horizon::Latency,
+        Some(raw::HorizonFile::Word(w)) if w == "latency" => Horizon::Latency,
+        Some(raw::HorizonFile::Word(w)) => {
+            return c.fail(
+                "outer.predictor.horizon",
+                format!("must be \"latency\" or a time in s >= 0, got \"{w}\""),
+            )
+        }
+        Some(raw::HorizonFile::Seconds(h)) => {
+            if !(*h >= 0.0 && *h <= 1e4) {
+                return c.fail(
+                    "outer.predictor.horizon",
+                    format!("must be \"latency\" or a time in [0, 1e4] s, got {h}"),
+                );
+            }
+            Horizon::Fixed(*h)
+        }
+    };
+    let lead_s = match f.lead_s {
+        Some(l) => {
+            if !(l.is_finite() && l.abs() <= 1e4) {
+                return c.fail(
+                    "outer.predictor.lead_s",
+                    format!("must be a finite time in [-1e4, 1e4] s, got {l}"),
+                );
+            }
+            Some(l)
+        }
+        None => None,
+    };
+    if f.kind == K::None {
+        only("horizon", &f.horizon.as_ref().map(|_| 0.0), false)?;
+        only("lead_s", &f.lead_s, false)?;
+    } else if !matches!(law, "look_at" | "pi") {
+        return c.fail(
+            "outer.predictor.kind",
+            format!(
+                "a predictor works with law = \"look_at\" or \"pi\", not \"{law}\"; remove \
+                 [outer.predictor] or set kind = \"none\""
+            ),
+        );
+    }
+    Ok(PredictorSpec {
+        kind,
+        horizon,
+        lead_s,
+    })
+}
+
+fn outer(
+    c: &Checker,
+    f: &raw::OuterFile,
+    axes: &Axes,
+    camera: &Camera,
+    dt_s: f64,
+) -> Result<Outer> {
     let law = crate::control::LawSpec {
         kind: f.law.clone(),
         kp: c.positive("outer.kp", f.kp)?,
         ki_per_s: c.non_negative("outer.ki_per_s", f.ki_per_s)?,
         params: f.params.clone().unwrap_or_default(),
+        predictor: predictor(c, f.predictor.as_ref(), &f.law)?,
     };
     // Built once here so that a bad law or parameter is reported against the file.
     if let Err(e) = c
         .source
         .law_registry()
-        .build(&law, &law_context(axes, camera))
+        .build(&law, &law_context(axes, camera, dt_s))
     {
         return c.fail(&format!("outer.{}", e.field), e.message);
     }
@@ -488,11 +607,22 @@ fn outer(c: &Checker, f: &raw::OuterFile, axes: &Axes, camera: &Camera) -> Resul
 }
 
 /// What the outer law of a scenario knows of its head.
-pub(super) fn law_context(axes: &Axes, camera: &Camera) -> crate::control::LawContext {
+pub(super) fn law_context(
+    axes: &Axes,
+    camera: &Camera,
+    dt_s: f64,
+) -> crate::control::LawContext {
+    let inner = |a: &Axis| crate::analysis::InnerLoop {
+        kc: a.kc,
+        tc_s: a.tc_s,
+        drive: a.drive,
+    };
     crate::control::LawContext {
         limits: [(axes.pan.min, axes.pan.max), (axes.tilt.min, axes.tilt.max)],
         initial: [axes.pan.initial, axes.tilt.initial],
         frame_period_s: camera.frame_period_s(),
+        dt_s,
+        axes: [inner(&axes.pan), inner(&axes.tilt)],
     }
 }
 

@@ -1,0 +1,363 @@
+//! Target-motion prediction with velocity feedforward (`[outer.predictor]`, Corke & Good
+//! 1996), for the `look_at` and `pi` laws.
+//!
+//! Per axis the target's angle at capture is the head's angle at capture plus the measured
+//! angular error (the head's own motion taken out), `z_k = y(t_k) + e_k`. A filter with a
+//! constant-velocity model (an alpha-beta filter, or a Kalman filter with white acceleration
+//! noise) estimates the target's angle `x_k` and rate `v_k` at the capture times `t_k`, which
+//! are irregular (dropped and lost frames). The law then sees the filtered error at capture
+//! `x_k - y(t_k)` instead of the raw one, and the setpoint gets the velocity feedforward
+//!
+//! * `look_at`: `u(t) = law(x_k - y(t_k)) + v_k (h + (t - t_a) + T_lead)`, where `t_a` is the
+//!   arrival, `h` the prediction horizon (`horizon = "latency"`: the measurement's own
+//!   dead-time `t_a - t_k`, so `h + (t - t_a)` is the time since capture; or a fixed time), and
+//!   `T_lead` the velocity lag of the axis loop (`Gcl(s) ~ 1 - T_lead s`, from the axis model):
+//!   a constant-velocity target is followed with zero steady lag;
+//! * `pi`: `u(t) = law(x_k - y(t_k)) + integral of v dt + v_k (h + T_lead)`: the law's integrator holds
+//!   the position, the feedforward integrates the estimated rate (its own integral would
+//!   otherwise have to ramp on a steady error).
+//!
+//! Between arrivals the feedforward is updated every physics step (`Law::tick`). While the
+//! target is lost the estimate coasts at its last rate for at most `max(1 s, 4 x the last
+//! interval between arrivals)` past the last arrival, then holds.
+//!
+//! In the linear analysis the measured target angle is `y + (r - y) = r` (when the pixel error
+//! is converted at the current focal length), so the predictor and the feedforward act on the
+//! reference only, outside the feedback loop: the closed loop's margins are those of the law
+//! without predictor.
+
+use super::{Arrival, Law};
+use crate::analysis::OuterLaw as LinearLaw;
+use crate::scenario::AxisName;
+use serde::Serialize;
+use vision::camera::HeadPose;
+
+/// Which filter estimates the target's motion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PredictorKind {
+    /// No prediction (the law as it is).
+    None,
+    /// `x += alpha r`, `v += beta r / h` with the residual `r` of the constant-velocity
+    /// prediction over the interval `h` between captures.
+    AlphaBeta { alpha: f64, beta: f64 },
+    /// Constant-velocity Kalman filter: white (piecewise constant) acceleration of standard
+    /// deviation `accel_sigma_rad_s2`, measurement noise `meas_sigma_rad`.
+    Kalman {
+        accel_sigma_rad_s2: f64,
+        meas_sigma_rad: f64,
+    },
+}
+
+/// How far ahead the estimate at capture is carried at the arrival.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Horizon {
+    /// Each measurement's own dead-time (arrival minus capture).
+    Latency,
+    /// A fixed time, s.
+    Fixed(f64),
+}
+
+/// A validated `[outer.predictor]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PredictorSpec {
+    pub kind: PredictorKind,
+    pub horizon: Horizon,
+    /// Velocity lead, s; `None`: the axis loop's own velocity lag (from its model).
+    pub lead_s: Option<f64>,
+}
+
+impl Default for PredictorSpec {
+    fn default() -> Self {
+        Self {
+            kind: PredictorKind::None,
+            horizon: Horizon::Latency,
+            lead_s: None,
+        }
+    }
+}
+
+impl PredictorSpec {
+    /// True when a filter is configured.
+    pub fn is_active(&self) -> bool {
+        !matches!(self.kind, PredictorKind::None)
+    }
+}
+
+/// One axis' constant-velocity estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Filter {
+    kind: PredictorKind,
+    /// Angle, rate.
+    x: [f64; 2],
+    /// Covariance (Kalman only).
+    p: [[f64; 2]; 2],
+    t_last: f64,
+    n: u32,
+}
+
+/// Prior standard deviation of the rate before the second measurement, rad/s (large: the
+/// second measurement sets the rate, as a two-point start).
+const RATE_PRIOR_SIGMA: f64 = 100.0;
+
+impl Filter {
+    pub fn new(kind: PredictorKind) -> Self {
+        Self {
+            kind,
+            x: [0.0; 2],
+            p: [[0.0; 2]; 2],
+            t_last: 0.0,
+            n: 0,
+        }
+    }
+
+    /// Estimated angle and rate at the last measurement, `None` before the first.
+    pub fn estimate(&self) -> Option<[f64; 2]> {
+        (self.n > 0).then_some(self.x)
+    }
+
+    /// Time of the last measurement taken in.
+    pub fn last_time(&self) -> Option<f64> {
+        (self.n > 0).then_some(self.t_last)
+    }
+
+    /// Takes in the target angle `z` seen at time `t`; a measurement not after the last one
+    /// is ignored.
+    pub fn update(&mut self, t: f64, z: f64) {
+        if self.n > 0 && t <= self.t_last {
+            return;
+        }
+        match self.kind {
+            PredictorKind::None => {
+                self.x = [z, 0.0];
+            }
+            PredictorKind::AlphaBeta { alpha, beta } => {
+                if self.n == 0 {
+                    self.x = [z, 0.0];
+                } else if self.n == 1 {
+                    let h = t - self.t_last;
+                    self.x = [z, (z - self.x[0]) / h];
+                } else {
+                    let h = t - self.t_last;
+                    let pred = self.x[0] + self.x[1] * h;
+                    let r = z - pred;
+                    self.x = [pred + alpha * r, self.x[1] + beta * r / h];
+                }
+            }
+            PredictorKind::Kalman {
+                accel_sigma_rad_s2: q,
+                meas_sigma_rad: rs,
+            } => {
+                let r = rs * rs;
+                if self.n == 0 {
+                    self.x = [z, 0.0];
+                    self.p = [[r, 0.0], [0.0, RATE_PRIOR_SIGMA * RATE_PRIOR_SIGMA]];
+                } else {
+                    let h = t - self.t_last;
+                    // predict: F = [[1, h], [0, 1]], Q = q^2 [[h^4/4, h^3/2], [h^3/2, h^2]]
+                    let [x0, x1] = self.x;
+                    let xp = [x0 + h * x1, x1];
+                    let p = self.p;
+                    let q2 = q * q;
+                    let p00 = p[0][0] + h * (p[1][0] + p[0][1]) + h * h * p[1][1]
+                        + q2 * h.powi(4) / 4.0;
+                    let p01 = p[0][1] + h * p[1][1] + q2 * h.powi(3) / 2.0;
+                    let p11 = p[1][1] + q2 * h * h;
+                    // update with H = [1, 0]
+                    let s = p00 + r;
+                    let k = [p00 / s, p01 / s];
+                    let res = z - xp[0];
+                    self.x = [xp[0] + k[0] * res, xp[1] + k[1] * res];
+                    self.p = [
+                        [(1.0 - k[0]) * p00, (1.0 - k[0]) * p01],
+                        [(1.0 - k[0]) * p01, p11 - k[1] * p01],
+                    ];
+                }
+            }
+        }
+        self.t_last = t;
+        self.n = self.n.saturating_add(1);
+    }
+}
+
+/// How the base law's output is combined with the feedforward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feedforward {
+    /// The law's output is an absolute angle that follows the head (`look_at`): add the
+    /// predicted motion since capture.
+    SinceCapture,
+    /// The law's output holds the position through its integrator (`pi`): add the integral
+    /// of the estimated rate.
+    Integrated,
+}
+
+/// A law (`look_at`, `pi`) behind a predictor.
+pub struct Predicted<L: Law> {
+    base: L,
+    spec: PredictorSpec,
+    mode: Feedforward,
+    filters: [Filter; 2],
+    lead_s: [f64; 2],
+    /// Arrival time, base output, estimated rate, horizon at the last arrival that had a target.
+    last: Option<(f64, [f64; 2], [f64; 2], f64)>,
+    /// Interval between the last two arrivals with a target, s.
+    interval_s: f64,
+    /// Integral of the estimated rate (`Integrated`), and the time it is taken at.
+    integrated: [f64; 2],
+    t_integrated: Option<f64>,
+}
+
+impl<L: Law> Predicted<L> {
+    /// `lead_s`: the velocity lead per axis (the axis loops' velocity lag unless the spec
+    /// gives one).
+    pub fn new(base: L, spec: PredictorSpec, mode: Feedforward, lead_s: [f64; 2]) -> Self {
+        Self {
+            base,
+            spec,
+            mode,
+            filters: [Filter::new(spec.kind), Filter::new(spec.kind)],
+            lead_s: spec.lead_s.map_or(lead_s, |l| [l, l]),
+            last: None,
+            interval_s: 0.0,
+            integrated: [0.0; 2],
+            t_integrated: None,
+        }
+    }
+
+    /// The per-axis filters.
+    pub fn filters(&self) -> &[Filter; 2] {
+        &self.filters
+    }
+
+    /// How long past the last arrival the estimate keeps coasting, s.
+    fn coast_s(&self) -> f64 {
+        (4.0 * self.interval_s).max(1.0)
+    }
+
+    fn output(&self, t: f64) -> Option<[f64; 2]> {
+        let (t_a, out, v, h) = self.last?;
+        let since = (t - t_a).clamp(0.0, self.coast_s());
+        Some(std::array::from_fn(|i| match self.mode {
+            Feedforward::SinceCapture => out[i] + v[i] * (h + since + self.lead_s[i]),
+            Feedforward::Integrated => out[i] + self.integrated[i] + v[i] * (h + self.lead_s[i]),
+        }))
+    }
+
+    fn integrate_to(&mut self, t: f64) {
+        if let (Some(t0), Some((t_a, _, v, _))) = (self.t_integrated, self.last) {
+            // the rate acts only while the estimate coasts
+            let end = t.min(t_a + self.coast_s());
+            if end > t0 {
+                for (acc, v) in self.integrated.iter_mut().zip(v) {
+                    *acc += v * (end - t0);
+                }
+            }
+        }
+        self.t_integrated = Some(t);
+    }
+}
+
+impl<L: Law> Law for Predicted<L> {
+    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+        let Some(e) = a.error_rad else {
+            return self.base.update(a).or(self.output(a.t_s));
+        };
+        self.integrate_to(a.t_s);
+        let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
+        let mut est = [[0.0; 2]; 2];
+        for i in 0..2 {
+            self.filters[i].update(a.t_capture_s, at[i] + e[i]);
+            est[i] = self.filters[i].estimate().unwrap_or([at[i] + e[i], 0.0]);
+        }
+        let filtered = Arrival {
+            error_rad: Some([est[0][0] - at[0], est[1][0] - at[1]]),
+            ..*a
+        };
+        let out = self.base.update(&filtered)?;
+        let h = match self.spec.horizon {
+            Horizon::Latency => (a.t_s - a.t_capture_s).max(0.0),
+            Horizon::Fixed(h) => h,
+        };
+        if let Some((t_prev, ..)) = self.last {
+            self.interval_s = a.t_s - t_prev;
+        }
+        self.last = Some((a.t_s, out, [est[0][1], est[1][1]], h));
+        self.output(a.t_s)
+    }
+
+    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
+        let base = self.base.tick(t_s, pose);
+        if self.last.is_none() {
+            return base;
+        }
+        self.integrate_to(t_s);
+        self.output(t_s)
+    }
+
+    fn linear_model(&self, axis: AxisName) -> Option<LinearLaw> {
+        // outside the feedback loop (module docs)
+        self.base.linear_model(axis)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(kind: PredictorKind, times: &[f64], f: impl Fn(f64) -> f64) -> [f64; 2] {
+        let mut flt = Filter::new(kind);
+        for &t in times {
+            flt.update(t, f(t));
+        }
+        flt.estimate().unwrap()
+    }
+
+    #[test]
+    fn constant_velocity_is_estimated_exactly() {
+        // irregular capture times (dropped frames)
+        let times: Vec<f64> = (0..200)
+            .filter(|k| k % 7 != 3)
+            .map(|k| k as f64 * 0.04)
+            .collect();
+        let target = |t: f64| 0.3 + 0.5 * t;
+        let t_end = *times.last().unwrap();
+        for kind in [
+            PredictorKind::AlphaBeta {
+                alpha: 0.5,
+                beta: 0.2,
+            },
+            PredictorKind::Kalman {
+                accel_sigma_rad_s2: 0.5,
+                meas_sigma_rad: 1e-3,
+            },
+        ] {
+            let [x, v] = run(kind, &times, target);
+            assert!((x - target(t_end)).abs() < 1e-9, "{kind:?}: x {x}");
+            assert!((v - 0.5).abs() < 1e-9, "{kind:?}: v {v}");
+        }
+    }
+
+    #[test]
+    fn kalman_steady_gain_matches_riccati() {
+        // regular sampling: the gain converges to the discrete algebraic Riccati solution
+        // (scalar check: the steady position variance p satisfies the filter's fixed point)
+        let (q, r, h) = (2.0, 0.01, 0.04);
+        let mut f = Filter::new(PredictorKind::Kalman {
+            accel_sigma_rad_s2: q,
+            meas_sigma_rad: r,
+        });
+        for k in 0..2000 {
+            f.update(k as f64 * h, 0.0);
+        }
+        let p1 = f.p;
+        f.update(2000.0 * h, 0.0);
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((p1[i][j] - f.p[i][j]).abs() < 1e-12 * (1.0 + p1[i][j].abs()));
+            }
+        }
+        // the filtered position variance is below the measurement's
+        assert!(f.p[0][0] < r * r);
+    }
+}

@@ -1,0 +1,248 @@
+//! `law = "smith"`: a Smith predictor around the outer controller `C(s) = kp + ki/s`
+//! (`ki = outer.ki_per_s`, 0 by default: the paper's proportional law).
+//!
+//! The law runs an internal model of each axis loop, `ym = k Gcl(s) u` (the scenario's own
+//! inner PI loop and drive, discretised exactly with a zero-order hold over the physics step,
+//! driven by the setpoint the law commands), and feeds the controller the corrected error
+//!
+//! ```text
+//! e'(t) = e(t_capture) + ym(t - tau_m) - ym(t)
+//! ```
+//!
+//! With a matched model (`k = 1`, `tau_m` = the measurement's dead-time) `e(t_capture) =
+//! r - y(t - tau)` and `ym(t - tau_m) = y(t - tau)`, so `e' = r - ym(t) = r - y(t)`: the delay
+//! leaves the characteristic equation `1 + k C Gcl (1 - e^{-s tau_m}) + C Gcl e^{-s tau} = 0`.
+//!
+//! Parameters (`[outer.params]`):
+//! * `model_gain_factor` (default 1, > 0): `k`, the model's gain relative to the axis loop;
+//! * `assumed_delay_s` (default: none, i.e. each measurement's own dead-time, known exactly
+//!   in the simulator; a number: a fixed model delay `tau_m`, rounded up to whole physics
+//!   steps as the delay line does).
+//!
+//! Simplifications: the model is linear (the axes' rate and position limits are not in it);
+//! the setpoints it is driven with are clamped into the axis ranges exactly as the outer loop
+//! clamps them.
+
+use super::{parse_params, Arrival, Law, LawContext, LawError, LawKind, LawSpec};
+use crate::analysis::{InnerLoop, OuterLaw as LinearLaw};
+use crate::scenario::AxisName;
+use nalgebra::{DMatrix, DVector, RowDVector};
+use serde::Deserialize;
+use std::collections::VecDeque;
+use vision::camera::HeadPose;
+
+/// `[outer.params]` of `law = "smith"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmithParams {
+    #[serde(default = "one")]
+    pub model_gain_factor: f64,
+    #[serde(default)]
+    pub assumed_delay_s: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Most model outputs kept per axis for the delayed look-up (a dead-time longer than this
+/// many physics steps reads the oldest one kept).
+pub const MAX_MODEL_HISTORY: usize = 1 << 22;
+
+/// One axis' internal model: `x+ = Phi x + Gamma u`, `ym = k C x`.
+#[derive(Debug, Clone)]
+struct AxisModel {
+    phi: DMatrix<f64>,
+    gamma: DVector<f64>,
+    c: RowDVector<f64>,
+    x: DVector<f64>,
+    gain: f64,
+    /// `ym` at steps `first..first + len`.
+    history: VecDeque<f64>,
+    first: u64,
+}
+
+impl AxisModel {
+    fn new(inner: &InnerLoop, dt: f64, gain: f64, u0: f64) -> Result<Self, String> {
+        let ss = inner.state_space().map_err(|e| e.to_string())?;
+        let (phi, gamma) = ss.zoh(dt).map_err(|e| e.to_string())?;
+        // at rest at u0: x = -A^-1 B u0
+        let x = ss
+            .a
+            .clone()
+            .lu()
+            .solve(&(-&ss.b * u0))
+            .ok_or("the axis loop has a pole at the origin")?
+            .column(0)
+            .into_owned();
+        let mut me = Self {
+            phi,
+            gamma: gamma.column(0).into_owned(),
+            c: ss.c.clone(),
+            x,
+            gain,
+            history: VecDeque::new(),
+            first: 0,
+        };
+        let y = me.output();
+        me.history.push_back(y);
+        Ok(me)
+    }
+
+    fn output(&self) -> f64 {
+        self.gain * (&self.c * &self.x)[0]
+    }
+
+    /// Output at step `n` (the oldest kept before it: the model rests before the run).
+    fn at(&self, n: u64) -> f64 {
+        let i = n.saturating_sub(self.first) as usize;
+        self.history
+            .get(i.min(self.history.len() - 1))
+            .copied()
+            .unwrap_or(0.0)
+    }
+
+    fn step(&mut self, u: f64) {
+        self.x = &self.phi * &self.x + &self.gamma * u;
+        let y = self.output();
+        self.history.push_back(y);
+        if self.history.len() > MAX_MODEL_HISTORY {
+            self.history.pop_front();
+            self.first += 1;
+        }
+    }
+
+    /// Forgets outputs before step `n`.
+    fn forget_before(&mut self, n: u64) {
+        while self.first < n && self.history.len() > 1 {
+            self.history.pop_front();
+            self.first += 1;
+        }
+    }
+}
+
+/// The Smith predictor law.
+pub struct Smith {
+    pub kp: f64,
+    pub ki_per_s: f64,
+    pub params: SmithParams,
+    period_s: f64,
+    dt_s: f64,
+    limits: [(f64, f64); 2],
+    integral: [f64; 2],
+    models: [AxisModel; 2],
+    /// Setpoints commanded (held over the physics step).
+    out: [f64; 2],
+    /// Physics steps the model has been advanced.
+    steps: u64,
+}
+
+impl Smith {
+    pub fn new(spec: &LawSpec, ctx: &LawContext) -> Result<Self, LawError> {
+        let params: SmithParams = parse_params(&spec.params)?;
+        let k = params.model_gain_factor;
+        if !(k > 0.0 && k.is_finite()) {
+            return Err(LawError::new(
+                "params.model_gain_factor",
+                format!("must be a finite number > 0, got {k}"),
+            ));
+        }
+        if let Some(d) = params.assumed_delay_s {
+            if !(d >= 0.0 && d <= 1e4) {
+                return Err(LawError::new(
+                    "params.assumed_delay_s",
+                    format!("must be a number in [0, 1e4] s, got {d}"),
+                ));
+            }
+        }
+        let model = |i: usize| {
+            AxisModel::new(&ctx.axes[i], ctx.dt_s, k, ctx.initial[i]).map_err(|m| {
+                LawError::new(
+                    "law",
+                    format!("the Smith predictor cannot model the axis loop: {m}"),
+                )
+            })
+        };
+        Ok(Self {
+            kp: spec.kp,
+            ki_per_s: spec.ki_per_s,
+            params,
+            period_s: ctx.frame_period_s,
+            dt_s: ctx.dt_s,
+            limits: ctx.limits,
+            integral: [0.0; 2],
+            models: [model(0)?, model(1)?],
+            out: ctx.initial,
+            steps: 0,
+        })
+    }
+
+    /// The model's output now, per axis.
+    pub fn model_output(&self) -> [f64; 2] {
+        [self.models[0].output(), self.models[1].output()]
+    }
+}
+
+impl Law for Smith {
+    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+        let e = a.error_rad?;
+        let now = self.steps;
+        let back = match self.params.assumed_delay_s {
+            None => ((a.t_s - a.t_capture_s) / self.dt_s).round().max(0.0) as u64,
+            Some(d) => (d / self.dt_s - 1e-9).ceil().max(0.0) as u64,
+        };
+        let then = now.saturating_sub(back);
+        for axis in 0..2 {
+            let m = &mut self.models[axis];
+            let corrected = e[axis] + m.at(then) - m.output();
+            // a later arrival never looks further back than this capture (stale ones are
+            // dropped before the law) when the delay is the measurement's own
+            if self.params.assumed_delay_s.is_none() {
+                m.forget_before(then);
+            } else {
+                m.forget_before(then.saturating_sub(1));
+            }
+            let trial = self.integral[axis] + corrected * self.period_s;
+            let free = self.kp * corrected + self.ki_per_s * trial;
+            let (lo, hi) = self.limits[axis];
+            let held = free.clamp(lo, hi);
+            if held == free {
+                self.integral[axis] = trial;
+            }
+            self.out[axis] = held;
+        }
+        Some(self.out)
+    }
+
+    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> Option<[f64; 2]> {
+        // the setpoints in force over [t, t + dt] drive the model to t + dt
+        for axis in 0..2 {
+            self.models[axis].step(self.out[axis]);
+        }
+        self.steps += 1;
+        None
+    }
+
+    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
+        Some(LinearLaw::Smith {
+            kp: self.kp,
+            ki_per_s: self.ki_per_s,
+            model_gain_factor: self.params.model_gain_factor,
+            assumed_delay_s: self.params.assumed_delay_s,
+        })
+    }
+}
+
+pub(super) struct SmithKind;
+
+impl LawKind for SmithKind {
+    fn name(&self) -> &'static str {
+        "smith"
+    }
+    fn summary(&self) -> &'static str {
+        "Smith predictor: kp * error + ki * sum, corrected by an internal model of the axis loop"
+    }
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        Ok(Box::new(Smith::new(spec, ctx)?))
+    }
+}
