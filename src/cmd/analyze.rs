@@ -272,6 +272,19 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
             );
         }
     }
+    if let Some(sm) = &r.smith {
+        s += &smith_table(sm);
+    }
+    if let Some(p) = &r.predictor {
+        s += &format!(
+            "predictor: {} (horizon {}), outside the feedback loop\n",
+            serde_json::to_string(&p.kind).unwrap_or_default(),
+            match p.horizon {
+                sim::control::Horizon::Latency => "each measurement's latency".to_string(),
+                sim::control::Horizon::Fixed(h) => format!("{h} s"),
+            }
+        );
+    }
     for n in &r.notes {
         s += &format!("note: {n}\n");
     }
@@ -292,4 +305,57 @@ fn join(v: &[f64]) -> String {
         })
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// The Smith predictor's fixed-model-delay lines and its mismatch region.
+fn smith_table(sm: &sim::analysis::report::SmithReport) -> String {
+    let fd = &sm.fixed_model_delay;
+    let mut s = format!(
+        "smith: model gain factor {}, model delay {} s ({})\n",
+        sm.model_gain_factor,
+        fd.model_delay_s,
+        if sm.assumed_delay_s.is_some() {
+            "assumed_delay_s"
+        } else {
+            "fixed at the first delay for this section; the law uses each measurement's own"
+        }
+    );
+    match fd.stable_interval_s {
+        Some((lo, hi)) => {
+            s += &format!(
+                "  plant delays kept stable with the model delay fixed: ({lo:.4}, {}) s\n",
+                hi.map_or("inf".to_string(), |h| format!("{h:.4}"))
+            )
+        }
+        None => s += "  unstable with the plant delay equal to the model delay\n",
+    }
+    for p in &sm.points {
+        s += &format!(
+            "  delay {:.4} s: {}  PM {} deg  DM {} s\n",
+            p.delay_s,
+            if p.stable { "stable" } else { "unstable" },
+            o(p.phase_margin_deg, 2),
+            o(p.delay_margin_s, 4)
+        );
+    }
+    s += &format!(
+        "  mismatch region at plant delay {} s (rows: model gain factor, columns: model delay / plant delay; + stable, x unstable)\n",
+        sm.mismatch_delay_s
+    );
+    let mut ratios: Vec<f64> = sm.mismatch.iter().map(|c| c.delay_ratio).collect();
+    ratios.dedup();
+    ratios.truncate(sm.mismatch.iter().filter(|c| c.model_gain_factor == sm.mismatch[0].model_gain_factor).count());
+    s += "     k \\ ratio";
+    for r in &ratios {
+        s += &format!(" {r:>5}");
+    }
+    s += "\n";
+    for row in sm.mismatch.chunks(ratios.len().max(1)) {
+        s += &format!("  {:>11}", row[0].model_gain_factor);
+        for c in row {
+            s += &format!(" {:>5}", if c.stable { "+" } else { "x" });
+        }
+        s += "\n";
+    }
+    s
 }

@@ -17,6 +17,7 @@ pub mod report;
 pub mod roots1d;
 pub mod sampled;
 pub mod ss;
+pub mod smith;
 pub mod step;
 pub mod tf;
 pub mod timing;

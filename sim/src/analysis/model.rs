@@ -339,7 +339,17 @@ impl LoopModel {
                         o.law.kind
                     ))
                 })?;
-                (outer, pixel_error_scale(sc, zoom)?)
+                let scale = pixel_error_scale(sc, zoom)?;
+                if sc.outer.law.predictor.is_active() && scale != 1.0 {
+                    return Err(AnalysisError::LoopNotCovered(
+                        "with a predictor and pixel_to_angle = \"calibrated\" away from the \
+                         calibration zoom the measured target angle depends on the head's, \
+                         which puts the predictor inside the feedback loop; analyse at \
+                         pixel_to_angle = \"current_focal\""
+                            .into(),
+                    ));
+                }
+                (outer, scale)
             }
         };
         Self::new(inner, outer, scale)

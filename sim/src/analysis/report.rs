@@ -8,6 +8,10 @@ use super::model::{LoopModel, OuterLaw};
 use super::pade::{check_order, pade, pade_accurate_bandwidth};
 use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
 use super::sampled::sampled_delay_margin;
+use super::smith::{
+    fixed_model_delay, mismatch_region, FixedDelayPoint, FixedModelDelay, MismatchCell,
+    MISMATCH_DELAY_RATIOS, MISMATCH_GAINS,
+};
 use super::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
 use super::timing::{
     mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
@@ -221,6 +225,30 @@ pub struct AnalysisReport {
     /// The model analysed.
     #[serde(skip)]
     pub model: Option<LoopModel>,
+    /// Law `smith`: the loop with its model delay fixed, and the mismatch region.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub smith: Option<SmithReport>,
+    /// `[outer.predictor]` of the scenario, when one is active.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub predictor: Option<crate::control::PredictorSpec>,
+}
+
+/// The Smith predictor's own section of `avsim analyze`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SmithReport {
+    /// `[outer.params] model_gain_factor`.
+    pub model_gain_factor: f64,
+    /// `[outer.params] assumed_delay_s` (`None`: each measurement's own dead-time).
+    pub assumed_delay_s: Option<f64>,
+    /// The loop with the model delay fixed at `assumed_delay_s` (or, without one, at the
+    /// first analysed delay), and plant delays around it.
+    pub fixed_model_delay: FixedModelDelay,
+    /// `fixed_model_delay` at each analysed delay.
+    pub points: Vec<FixedDelayPoint>,
+    /// Plant delay of the mismatch region, s (the first analysed delay).
+    pub mismatch_delay_s: f64,
+    /// Stability over model gain factor x model delay / plant delay at `mismatch_delay_s`.
+    pub mismatch: Vec<MismatchCell>,
 }
 
 /// Serialisable zoom x kp table.
@@ -389,7 +417,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
             "delay_margin_s = null: unstable without delay".into()
         });
     }
-    if sampled.is_none() {
+    if sampled.is_none() && !matches!(model.outer, OuterLaw::Smith { .. }) {
         let scanned = match processing {
             ProcessingKind::Pipelined => super::sampled::sampled_scan_limit(&model, t_frame)?,
             ProcessingKind::SingleWorker => single_worker_scan_limit(&model, t_frame)?,
@@ -546,12 +574,71 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
                 .into(),
         );
     }
+    let is_smith = matches!(model.outer, OuterLaw::Smith { .. });
     let random_latency = match dist {
+        Some(_) if is_smith => {
+            notes.push(
+                "law smith: the random-latency (mean-square) analysis is not computed: it \
+                 is built on the sampled loop, which does not cover a controller holding a \
+                 model delay"
+                    .into(),
+            );
+            None
+        }
         Some((d, src)) => Some(random_latency_report(
             &model, processing, t_frame, dt, &d, src, sampled,
         )?),
         None => None,
     };
+    let smith = match model.outer {
+        OuterLaw::Smith {
+            model_gain_factor,
+            assumed_delay_s,
+            ..
+        } => {
+            notes.push(match assumed_delay_s {
+                None => format!(
+                    "law smith: the model delay follows each measurement's dead-time, so the \
+                     margins above are of 1 + k C Gcl + (s_e - k) C Gcl e^{{-s tau}} (k = \
+                     {model_gain_factor}); a matched model (k = s_e) has no delay in its \
+                     characteristic equation; smith.fixed_model_delay holds the model delay \
+                     at {} s while the plant's varies",
+                    delays[0]
+                ),
+                Some(d) => format!(
+                    "law smith with assumed_delay_s = {d} s: the margins above assume a model \
+                     delay equal to each analysed delay; with the model delay fixed at {d} s \
+                     see smith.points and smith.fixed_model_delay.stable_interval_s"
+                ),
+            });
+            let tau_m = assumed_delay_s.unwrap_or(delays[0]);
+            let fd = fixed_model_delay(&model, tau_m)?;
+            let points = delays.iter().map(|&d| fd.at(d)).collect();
+            Some(SmithReport {
+                model_gain_factor,
+                assumed_delay_s,
+                fixed_model_delay: fd,
+                points,
+                mismatch_delay_s: delays[0],
+                mismatch: mismatch_region(
+                    &model,
+                    delays[0],
+                    &MISMATCH_GAINS,
+                    &MISMATCH_DELAY_RATIOS,
+                )?,
+            })
+        }
+        _ => None,
+    };
+    let predictor = Some(sc.outer.law.predictor).filter(|p| p.is_active());
+    if predictor.is_some() {
+        notes.push(
+            "predictor: the target's angle is estimated from head angle at capture + error, so \
+             the predictor and its velocity feedforward act on the reference only: the \
+             margins above are those of the law's feedback loop, unchanged by the predictor"
+                .into(),
+        );
+    }
     let (law, kp, ki) = match model.outer {
         OuterLaw::Paper { kp } => ("paper", kp, None),
         OuterLaw::LookAt { kp } => ("look_at", kp, None),
@@ -585,5 +672,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         steps,
         margins,
         model: Some(model),
+        smith,
+        predictor,
     })
 }
