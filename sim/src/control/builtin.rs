@@ -50,7 +50,11 @@ fn predicted<L: Law + 'static>(
         Some(l) => [l, l],
         None => velocity_lag_s(ctx)?,
     };
-    Ok(Box::new(super::Predicted::new(law, spec.predictor, mode, lead)))
+    // plus half a physics step: the setpoint is held over each step, which lags a ramp by dt/2
+    let lead = lead.map(|l| l + 0.5 * ctx.dt_s);
+    let mut spec_lead = spec.predictor;
+    spec_lead.lead_s = None;
+    Ok(Box::new(super::Predicted::new(law, spec_lead, mode, lead)))
 }
 
 /// Refuses `[outer.params]` and `ki_per_s` for laws that take neither.

@@ -11,8 +11,9 @@
 //! * `look_at`: `u(t) = law(x_k - y(t_k)) + v_k (h + (t - t_a) + T_lead)`, where `t_a` is the
 //!   arrival, `h` the prediction horizon (`horizon = "latency"`: the measurement's own
 //!   dead-time `t_a - t_k`, so `h + (t - t_a)` is the time since capture; or a fixed time), and
-//!   `T_lead` the velocity lag of the axis loop (`Gcl(s) ~ 1 - T_lead s`, from the axis model):
-//!   a constant-velocity target is followed with zero steady lag;
+//!   `T_lead` the velocity lag of the axis loop (`Gcl(s) ~ 1 - T_lead s`, from the axis model,
+//!   or `lead_s`) plus half a physics step (the setpoint is held over each step): a
+//!   constant-velocity target is followed with zero steady lag;
 //! * `pi`: `u(t) = law(x_k - y(t_k)) + integral of v dt + v_k (h + T_lead)`: the law's integrator holds
 //!   the position, the feedforward integrates the estimated rate (its own integral would
 //!   otherwise have to ramp on a steady error).
