@@ -124,12 +124,19 @@ fn constant_velocity_target_is_followed_with_zero_steady_lag() {
     for kind in [
         &["outer.predictor.kind=kalman"][..],
         &["outer.predictor.kind=alpha_beta"][..],
-        &["outer.predictor.kind=kalman", "outer.law=pi", "outer.ki_per_s=2"][..],
+        &[
+            "outer.predictor.kind=kalman",
+            "outer.law=pi",
+            "outer.ki_per_s=2",
+        ][..],
     ] {
         let lag = steady_lag(kind);
         // exact in the linear loop; what is left is the estimate's convergence and the
         // axis integration (RK4 at 1 ms)
-        assert!(lag < 1e-5, "{kind:?}: steady gaze error {lag} rad (without {none})");
+        assert!(
+            lag < 1e-5,
+            "{kind:?}: steady gaze error {lag} rad (without {none})"
+        );
     }
     // without the velocity lead the head lags v T / kp: the axis loop's ramp lag v T
     // (T = Tc / (Kc Km) = 0.075 s) seen through look_at's gain kp = 0.6

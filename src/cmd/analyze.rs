@@ -344,7 +344,12 @@ fn smith_table(sm: &sim::analysis::report::SmithReport) -> String {
     );
     let mut ratios: Vec<f64> = sm.mismatch.iter().map(|c| c.delay_ratio).collect();
     ratios.dedup();
-    ratios.truncate(sm.mismatch.iter().filter(|c| c.model_gain_factor == sm.mismatch[0].model_gain_factor).count());
+    ratios.truncate(
+        sm.mismatch
+            .iter()
+            .filter(|c| c.model_gain_factor == sm.mismatch[0].model_gain_factor)
+            .count(),
+    );
     s += "     k \\ ratio";
     for r in &ratios {
         s += &format!(" {r:>5}");

@@ -442,9 +442,7 @@ impl LoopModel {
     pub fn closed_loop_dc_gain(&self) -> Result<f64> {
         let gcl0 = self.inner.closed_loop()?.dc_gain();
         Ok(match self.outer {
-            OuterLaw::Pi { ki_per_s, .. } | OuterLaw::Smith { ki_per_s, .. }
-                if ki_per_s != 0.0 =>
-            {
+            OuterLaw::Pi { ki_per_s, .. } | OuterLaw::Smith { ki_per_s, .. } if ki_per_s != 0.0 => {
                 1.0
             }
             OuterLaw::Smith { .. } => {

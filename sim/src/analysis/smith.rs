@@ -209,9 +209,9 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
 impl FixedModelDelay {
     /// Margins at plant delay `tau`.
     pub fn at(&self, tau: f64) -> FixedDelayPoint {
-        let stable = self
-            .stable_interval_s
-            .is_some_and(|(lo, hi)| tau >= lo && (tau > lo || lo == 0.0) && hi.is_none_or(|h| tau < h));
+        let stable = self.stable_interval_s.is_some_and(|(lo, hi)| {
+            tau >= lo && (tau > lo || lo == 0.0) && hi.is_none_or(|h| tau < h)
+        });
         let mut pm: Option<(f64, f64)> = None;
         for c in &self.crossovers {
             let ph = c.phase_rad - c.w_rad_s * tau;
@@ -352,7 +352,10 @@ mod tests {
             let tau_m = c["tau_m"].as_f64().unwrap();
             let fd = fixed_model_delay(&paper_smith(k), tau_m).unwrap();
             let (lo, hi) = fd.stable_interval_s.unwrap();
-            assert!((lo - c["lo"].as_f64().unwrap()).abs() < 1e-6, "{c}: lo {lo}");
+            assert!(
+                (lo - c["lo"].as_f64().unwrap()).abs() < 1e-6,
+                "{c}: lo {lo}"
+            );
             match c["hi"].as_f64() {
                 // the reference scans up to 3 tau_m + 2 s
                 None => assert!(hi.is_none_or(|h| h > 3.0 * tau_m + 2.0), "{c}: hi {hi:?}"),

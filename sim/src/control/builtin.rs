@@ -8,12 +8,8 @@ use crate::analysis::OuterLaw as LinearLaw;
 use crate::scenario::AxisName;
 
 /// The built-in kinds in registration order.
-pub(super) const BUILTIN: &[&dyn LawKind] = &[
-    &PaperKind,
-    &LookAtKind,
-    &PiKind,
-    &super::smith::SmithKind,
-];
+pub(super) const BUILTIN: &[&dyn LawKind] =
+    &[&PaperKind, &LookAtKind, &PiKind, &super::smith::SmithKind];
 
 /// The velocity lag `T` of each axis loop, `Gcl(s) = 1 - T s + ...`: a ramp of rate `v` is
 /// followed `v T` behind; a setpoint led by `v T` removes it.

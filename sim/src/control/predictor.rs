@@ -161,8 +161,8 @@ impl Filter {
                     let xp = [x0 + h * x1, x1];
                     let p = self.p;
                     let q2 = q * q;
-                    let p00 = p[0][0] + h * (p[1][0] + p[0][1]) + h * h * p[1][1]
-                        + q2 * h.powi(4) / 4.0;
+                    let p00 =
+                        p[0][0] + h * (p[1][0] + p[0][1]) + h * h * p[1][1] + q2 * h.powi(4) / 4.0;
                     let p01 = p[0][1] + h * p[1][1] + q2 * h.powi(3) / 2.0;
                     let p11 = p[1][1] + q2 * h * h;
                     // update with H = [1, 0]

@@ -67,14 +67,13 @@ impl AxisModel {
         let ss = inner.state_space().map_err(|e| e.to_string())?;
         let (phi, gamma) = ss.zoh(dt).map_err(|e| e.to_string())?;
         // at rest at u0: x = -A^-1 B u0
-        let x = ss
-            .a
-            .clone()
-            .lu()
-            .solve(&(-&ss.b * u0))
-            .ok_or("the axis loop has a pole at the origin")?
-            .column(0)
-            .into_owned();
+        let x =
+            ss.a.clone()
+                .lu()
+                .solve(&(-&ss.b * u0))
+                .ok_or("the axis loop has a pole at the origin")?
+                .column(0)
+                .into_owned();
         let mut me = Self {
             phi,
             gamma: gamma.column(0).into_owned(),
@@ -148,7 +147,7 @@ impl Smith {
             ));
         }
         if let Some(d) = params.assumed_delay_s {
-            if !(d >= 0.0 && d <= 1e4) {
+            if !(0.0..=1e4).contains(&d) {
                 return Err(LawError::new(
                     "params.assumed_delay_s",
                     format!("must be a number in [0, 1e4] s, got {d}"),
@@ -192,9 +191,9 @@ impl Law for Smith {
             Some(d) => (d / self.dt_s - 1e-9).ceil().max(0.0) as u64,
         };
         let then = now.saturating_sub(back);
-        for axis in 0..2 {
+        for (axis, e) in e.into_iter().enumerate() {
             let m = &mut self.models[axis];
-            let corrected = e[axis] + m.at(then) - m.output();
+            let corrected = e + m.at(then) - m.output();
             // a later arrival never looks further back than this capture (stale ones are
             // dropped before the law) when the delay is the measurement's own
             if self.params.assumed_delay_s.is_none() {

@@ -483,7 +483,11 @@ fn predictor(
     };
     only("alpha", &f.alpha, f.kind == K::AlphaBeta)?;
     only("beta", &f.beta, f.kind == K::AlphaBeta)?;
-    only("accel_sigma_deg_s2", &f.accel_sigma_deg_s2, f.kind == K::Kalman)?;
+    only(
+        "accel_sigma_deg_s2",
+        &f.accel_sigma_deg_s2,
+        f.kind == K::Kalman,
+    )?;
     only("meas_sigma_deg", &f.meas_sigma_deg, f.kind == K::Kalman)?;
     let kind = match f.kind {
         K::None => PredictorKind::None,
@@ -607,11 +611,7 @@ fn outer(
 }
 
 /// What the outer law of a scenario knows of its head.
-pub(super) fn law_context(
-    axes: &Axes,
-    camera: &Camera,
-    dt_s: f64,
-) -> crate::control::LawContext {
+pub(super) fn law_context(axes: &Axes, camera: &Camera, dt_s: f64) -> crate::control::LawContext {
     let inner = |a: &Axis| crate::analysis::InnerLoop {
         kc: a.kc,
         tc_s: a.tc_s,
