@@ -144,3 +144,50 @@ fn constant_velocity_target_is_followed_with_zero_steady_lag() {
     let want = 2.0 * std::f64::consts::PI / 30.0 * 0.3 / 4.0 / 0.6;
     assert!((no_lead - want).abs() < 0.02 * want, "{no_lead} vs {want}");
 }
+
+#[test]
+fn predictor_and_smith_keys_are_validated_with_the_file_and_line() {
+    use sim::scenario::ScenarioSource;
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/evi_d70_circle_predict.toml"),
+    )
+    .unwrap();
+    let path = Path::new("x.toml");
+    let check = |text: String, key: &str, words: &str| {
+        let e = ScenarioSource::parse(path, text)
+            .and_then(|s| s.build(&[]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key) && e.contains(words), "{e}");
+        assert!(e.contains("x.toml:"), "no line: {e}");
+    };
+    check(
+        base.replace("kind = \"kalman\"", "kind = \"kalman\"\nalpha = 0.3"),
+        "outer.predictor.alpha",
+        "does not apply",
+    );
+    check(
+        base.replace("horizon = \"latency\"", "horizon = \"soon\""),
+        "outer.predictor.horizon",
+        "latency",
+    );
+    check(
+        base.replace("law = \"look_at\"", "law = \"paper\""),
+        "outer.predictor.kind",
+        "look_at",
+    );
+    let smith = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper_smith.toml"),
+    )
+    .unwrap();
+    check(
+        smith.replace("model_gain_factor = 1.0", "model_gain_factor = -1.0"),
+        "outer.params.model_gain_factor",
+        "> 0",
+    );
+    check(
+        smith.replace("model_gain_factor = 1.0", "model_gain = 1.0"),
+        "outer.params",
+        "model_gain",
+    );
+}
