@@ -808,7 +808,7 @@ fn sweep(
     let axis: sim::scenario::AxisName = axis
         .parse()
         .map_err(|e: String| InputError::new_err(format!("axis: {e}")))?;
-    sim::batch::check_threads(threads).map_err(|e| InputError::new_err(format!("threads: {e}")))?;
+    sim::batch::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
     let sources = paths
         .iter()
         .map(|p| ScenarioSource::read(p))
@@ -878,7 +878,7 @@ fn batch(
             )));
         }
     }
-    sim::batch::check_threads(threads).map_err(|e| InputError::new_err(format!("threads: {e}")))?;
+    sim::batch::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
     let shard = match shard {
         None => sim::batch::shard::Shard::default(),
         Some(t) => sim::batch::shard::Shard::parse(&t, |k| std::env::var(k).ok())
