@@ -57,6 +57,12 @@ fn a_seeded_rendered_run_gives_the_same_animation_twice() {
         "animation.gif differs between two runs of the same seed"
     );
     assert!(ga.len() < 10 << 20, "{} bytes", ga.len());
+    // report.html embeds it (a data: URI of these very bytes).
+    let page = std::fs::read_to_string(a.join("report.html")).unwrap();
+    assert!(
+        page.contains("data:image/gif;base64,") && page.contains("animation of the run"),
+        "report.html does not embed the animation"
+    );
     let (frames, (w, h), first) = decode(&ga);
     // 25 fps for 1 s: frames at 0, 0.04, ..., 1.0; each eye 320 px wide (640 / 2).
     assert_eq!(frames, 26);
@@ -93,6 +99,8 @@ fn a_seeded_rendered_run_gives_the_same_animation_twice() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!a.join("animation.gif").exists());
+    let page = std::fs::read_to_string(a.join("report.html")).unwrap();
+    assert!(!page.contains("data:image/gif"));
 }
 
 #[test]

@@ -115,6 +115,7 @@ fn growth(model: &LoopModel, t_frame: f64, tau: f64, t_end: f64, hmax: f64) -> f
                     integral += t_frame * e;
                     kp * e + ki_per_s * integral
                 }
+                OuterLaw::Smith { .. } => unreachable!("this simulation covers the plain laws"),
             };
         }
         if (t - next_cap).abs() < 1e-12 {

@@ -52,6 +52,17 @@ pub fn finite(what: &'static str, value: f64) -> Result<f64> {
     }
 }
 
+/// Validates a time that must be finite and positive (a frame period, a physics step).
+pub fn positive_time(what: &'static str, value: f64) -> Result<f64> {
+    finite(what, value)?;
+    if value <= 0.0 {
+        return Err(AnalysisError::InvalidInput(format!(
+            "{what} must be > 0 s, got {value}"
+        )));
+    }
+    Ok(value)
+}
+
 /// Validates a dead time: finite and non-negative.
 pub fn check_delay(tau: f64) -> Result<f64> {
     finite("delay", tau)?;

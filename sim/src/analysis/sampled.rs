@@ -12,7 +12,7 @@
 //! The PI law's integral accumulates `T e_k` at each arrival (`u_k = kp e_k + ki I_k`,
 //! `I_k = I_{k-1} + T e_k`).
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, AnalysisError, Result};
 use super::margins::critical_delay;
 use super::model::{LoopModel, OuterLaw};
 use super::ss::{spectral_radius, zoh};
@@ -38,13 +38,7 @@ pub struct SampledStability {
 }
 
 fn check_period(t: f64) -> Result<f64> {
-    finite("frame period", t)?;
-    if t <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "frame period must be > 0 s, got {t}"
-        )));
-    }
-    Ok(t)
+    super::error::positive_time("frame period", t)
 }
 
 /// Splits `tau = m T + delta`, snapping `delta` within 1e-12 T of a frame boundary to it.

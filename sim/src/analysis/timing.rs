@@ -115,13 +115,7 @@ pub fn delay_steps(tau: f64, dt: f64) -> Result<u64> {
 }
 
 fn check_dt(dt: f64) -> Result<f64> {
-    finite("physics step", dt)?;
-    if dt <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "physics step must be > 0 s, got {dt}"
-        )));
-    }
-    Ok(dt)
+    super::error::positive_time("physics step", dt)
 }
 
 /// Capture step of frame `k`, exactly as `sim::engine` computes it.

@@ -3,8 +3,8 @@
 //! with the crossovers marked, the step responses, the scenario and the commands.
 
 use super::{
-    commands_section, figure_blocks, fmt_opt, key_values, scenario_text, Block, Cell, Invocation,
-    Page, Section, Table,
+    commands_section, figure_blocks, fmt_opt, key_values, resolved_scenario_section, Block, Cell,
+    Invocation, Page, Section, Table,
 };
 use crate::analysis::report::AnalysisReport;
 use crate::plot::Figure;
@@ -226,20 +226,7 @@ pub fn page(
             figure_blocks(&captioned)
         },
     });
-    sections.push(Section {
-        id: "scenario".into(),
-        heading: "Scenario".into(),
-        blocks: vec![
-            Block::Text(format!(
-                "From {}, with the --set overrides applied and every default filled in.",
-                scenario.source_path.display()
-            )),
-            Block::Details {
-                summary: "resolved scenario (TOML)".into(),
-                body: vec![Block::Code(scenario_text(&scenario.resolved))],
-            },
-        ],
-    });
+    sections.push(resolved_scenario_section(scenario));
     sections.push(commands_section(inv, Vec::new()));
     Page {
         title: format!("avsim analyze: {} ({} axis)", r.scenario, r.axis),

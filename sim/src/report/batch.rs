@@ -190,11 +190,7 @@ pub fn page(
             body: vec![Block::Code(text.to_string())],
         });
     }
-    sections.push(Section {
-        id: "scenario".into(),
-        heading: "Scenario".into(),
-        blocks: scen,
-    });
+    sections.push(Section::new("scenario", "Scenario", scen));
     sections.push(Section {
         id: "files".into(),
         heading: "Files".into(),

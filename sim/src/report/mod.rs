@@ -48,6 +48,16 @@ pub struct Section {
     pub blocks: Vec<Block>,
 }
 
+impl Section {
+    pub fn new(id: &str, heading: &str, blocks: Vec<Block>) -> Self {
+        Self {
+            id: id.into(),
+            heading: heading.into(),
+            blocks,
+        }
+    }
+}
+
 /// The content of a section.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Block {
@@ -300,6 +310,25 @@ impl Invocation {
 
 /// The "Reproduce" section: the command given, re-quoted, and further commands with what
 /// they do.
+/// The "Scenario" section of a single-scenario page: where it came from and the resolved
+/// scenario, collapsed.
+pub fn resolved_scenario_section(scenario: &crate::scenario::Scenario) -> Section {
+    Section::new(
+        "scenario",
+        "Scenario",
+        vec![
+            Block::Text(format!(
+                "From {}, with the --set overrides applied and every default filled in.",
+                scenario.source_path.display()
+            )),
+            Block::Details {
+                summary: "resolved scenario (TOML)".into(),
+                body: vec![Block::Code(scenario_text(&scenario.resolved))],
+            },
+        ],
+    )
+}
+
 pub fn commands_section(inv: &Invocation, extra: Vec<(String, String)>) -> Section {
     let mut blocks = Vec::new();
     match inv.shell_in_dir() {

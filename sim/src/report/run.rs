@@ -2,8 +2,8 @@
 //! animation when there is one, the resolved scenario and the commands.
 
 use super::{
-    animation_block, commands_section, figure_blocks, fmt_opt, key_values, scenario_text,
-    shell_quote, Block, Cell, Invocation, Page, Section,
+    animation_block, commands_section, figure_blocks, fmt_opt, key_values,
+    resolved_scenario_section, shell_quote, Block, Cell, Invocation, Page, Section,
 };
 use crate::metrics::Summary;
 use crate::plot::Figure;
@@ -138,20 +138,7 @@ pub fn page(
             blocks: vec![b],
         });
     }
-    sections.push(Section {
-        id: "scenario".into(),
-        heading: "Scenario".into(),
-        blocks: vec![
-            Block::Text(format!(
-                "From {}, with the --set overrides applied and every default filled in.",
-                scenario.source_path.display()
-            )),
-            Block::Details {
-                summary: "resolved scenario (TOML)".into(),
-                body: vec![Block::Code(scenario_text(&scenario.resolved))],
-            },
-        ],
-    });
+    sections.push(resolved_scenario_section(scenario));
     sections.push(Section {
         id: "files".into(),
         heading: "Files".into(),

@@ -182,11 +182,7 @@ pub fn page(
             body: vec![Block::Code(resolved.get(i).cloned().unwrap_or_default())],
         });
     }
-    sections.push(Section {
-        id: "scenario".into(),
-        heading: "Scenario".into(),
-        blocks: scen,
-    });
+    sections.push(Section::new("scenario", "Scenario", scen));
     sections.push(Section {
         id: "files".into(),
         heading: "Files".into(),
