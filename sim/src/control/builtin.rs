@@ -148,3 +148,92 @@ impl LawKind for PiKind {
         }))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vision::camera::HeadPose;
+
+    fn arrival(e: Option<[f64; 2]>, at_capture: HeadPose, now: HeadPose) -> Arrival<'static> {
+        Arrival {
+            t_s: 1.0,
+            t_capture_s: 0.9,
+            latency_s: 0.1,
+            pose_at_capture: at_capture,
+            pose_now: now,
+            measurement: None,
+            error_rad: e,
+        }
+    }
+
+    fn still() -> HeadPose {
+        HeadPose {
+            pan: 0.0,
+            tilt: 0.0,
+            zoom: 1.0,
+        }
+    }
+
+    #[test]
+    fn pi_integrates_the_error_over_frame_periods() {
+        let mut pi = Pi {
+            kp: 0.5,
+            ki_per_s: 2.0,
+            period_s: 0.04,
+            limits: [(-10.0, 10.0); 2],
+            integral: [0.0; 2],
+        };
+        // A constant error e: after n arrivals u = kp e + ki n T e.
+        let e = [0.1, -0.2];
+        for n in 1..=10 {
+            let u = pi.update(&arrival(Some(e), still(), still())).unwrap();
+            for axis in 0..2 {
+                let want = 0.5 * e[axis] + 2.0 * n as f64 * 0.04 * e[axis];
+                assert!((u[axis] - want).abs() < 1e-12, "n {n}: {u:?}");
+            }
+        }
+        // A lost frame changes nothing.
+        assert_eq!(pi.update(&arrival(None, still(), still())), None);
+        assert!((pi.integral[0] - 10.0 * 0.04 * 0.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pi_stops_integrating_while_the_output_is_held_at_a_limit() {
+        let mut pi = Pi {
+            kp: 1.0,
+            ki_per_s: 10.0,
+            period_s: 0.1,
+            limits: [(-1.0, 1.0); 2],
+            integral: [0.0; 2],
+        };
+        // e = 0.5: u_free = 0.5 + 10 * 0.1 n 0.5 = 0.5 (1 + n): passes 1 at n = 2, is held
+        // there, and the integral stays at its n = 1 value 0.05.
+        for _ in 0..5 {
+            pi.update(&arrival(Some([0.5, 0.0]), still(), still()));
+        }
+        assert!((pi.integral[0] - 0.05).abs() < 1e-12, "{:?}", pi.integral);
+        let u = pi.update(&arrival(Some([-0.5, 0.0]), still(), still())).unwrap();
+        // back inside: -0.5 + 10 (0.05 - 0.05) = -0.5, no wound-up integral to unwind.
+        assert!((u[0] + 0.5).abs() < 1e-12, "{u:?}");
+    }
+
+    #[test]
+    fn paper_and_look_at_are_proportional_and_look_at_starts_from_the_capture_pose() {
+        let at_capture = HeadPose {
+            pan: 0.3,
+            tilt: -0.2,
+            zoom: 1.0,
+        };
+        let now = HeadPose {
+            pan: -0.4,
+            tilt: 0.6,
+            zoom: 1.0,
+        };
+        let a = arrival(Some([0.1, 0.05]), at_capture, now);
+        let u = Paper { kp: 2.0 }.update(&a).unwrap();
+        assert_eq!(u, [0.2, 0.1]);
+        let u = LookAt { kp: 2.0 }.update(&a).unwrap();
+        assert!((u[0] - 0.5).abs() < 1e-12 && (u[1] + 0.1).abs() < 1e-12, "{u:?}");
+        assert_eq!(LookAt { kp: 2.0 }.update(&arrival(None, at_capture, now)), None);
+    }
+}

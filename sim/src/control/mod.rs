@@ -233,3 +233,142 @@ impl OuterController {
         }
     }
 }
+
+/// Each expectation is written from the formula in the docs (`docs`, the module comments),
+/// not from the code's own output.
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::ZoomLaw;
+    use nalgebra::Point2;
+
+    fn intrinsics() -> Intrinsics {
+        Intrinsics::from_hfov(640, 480, 48f64.to_radians())
+    }
+
+    fn seen(err_x_px: f64, err_y_px: f64, radius_px: f64) -> Measurement {
+        Measurement {
+            left_px: Point2::new(320.0 + err_x_px, 240.0 + err_y_px),
+            right_px: None,
+            err_x_px,
+            err_y_px,
+            disparity_px: None,
+            position_m: None,
+            radius_px,
+            confidence: 1.0,
+        }
+    }
+
+    fn pose(pan: f64, tilt: f64, zoom: f64) -> HeadPose {
+        HeadPose { pan, tilt, zoom }
+    }
+
+    #[test]
+    fn calibrated_pixel_to_angle_uses_the_calibration_zoom_not_the_current_one() {
+        let k = intrinsics();
+        let outer = Outer {
+            pixel_to_angle: PixelToAngleKind::Calibrated,
+            calibration_zoom: 2.0,
+            ..Outer::default()
+        };
+        let m = seen(50.0, -30.0, 10.0);
+        // f = focal_wide * calibration_zoom whatever the zoom at capture (here 5).
+        let f = k.focal_wide_px * 2.0;
+        let want = [(50.0 / f).atan(), (30.0 / f).atan()];
+        let got = angular_error(&outer, &k, 5.0, &m);
+        assert!((got[0] - want[0]).abs() < 1e-12 && (got[1] - want[1]).abs() < 1e-12);
+        // current_focal: f = focal_wide * zoom at capture.
+        let current = Outer::default();
+        let f5 = k.focal_wide_px * 5.0;
+        let got = angular_error(&current, &k, 5.0, &m);
+        assert!((got[0] - (50.0 / f5).atan()).abs() < 1e-12);
+        assert!((got[1] - (30.0 / f5).atan()).abs() < 1e-12);
+    }
+
+    fn controller(outer: Outer, law: Box<dyn Law>) -> OuterController {
+        OuterController::new(
+            &outer,
+            law,
+            [(-3.0, 3.0), (-1.5, 1.5), (1.0, 18.0)],
+            Setpoints {
+                pan: 0.0,
+                tilt: 0.0,
+                zoom: 1.0,
+            },
+            intrinsics(),
+            0.1,
+        )
+    }
+
+    #[test]
+    fn zoom_size_mode_scales_the_zoom_at_capture_by_the_radius_ratio() {
+        let outer = Outer {
+            zoom: ZoomLaw {
+                mode: ZoomModeKind::Size,
+                kp: 0.5,
+                target_radius_px: 40.0,
+            },
+            ..Outer::default()
+        };
+        let mut c = controller(outer, Box::new(Paper { kp: 1.0 }));
+        // At zoom 2 the target is 10 px: the zoom giving 40 px is 2 * 40 / 10 = 8; the
+        // setpoint moves kp = 0.5 of the way from the zoom at capture: 2 + 0.5 (8 - 2) = 5.
+        let m = seen(0.0, 0.0, 10.0);
+        c.arrive(1.0, 0.5, 0.5, &pose(0.0, 0.0, 2.0), &pose(0.0, 0.0, 3.0), Some(&m));
+        assert!((c.setpoints().zoom - 5.0).abs() < 1e-12, "{:?}", c.setpoints());
+        // 80 px at zoom 4: desired 2, setpoint 4 + 0.5 (2 - 4) = 3.
+        let m = seen(0.0, 0.0, 80.0);
+        c.arrive(2.0, 1.5, 0.5, &pose(0.0, 0.0, 4.0), &pose(0.0, 0.0, 1.0), Some(&m));
+        assert!((c.setpoints().zoom - 3.0).abs() < 1e-12, "{:?}", c.setpoints());
+    }
+
+    #[test]
+    fn zoom_depth_mode_gives_the_target_its_reference_radius() {
+        let outer = Outer {
+            zoom: ZoomLaw {
+                mode: ZoomModeKind::Depth,
+                kp: 1.0,
+                target_radius_px: 40.0,
+            },
+            ..Outer::default()
+        };
+        let mut c = controller(outer, Box::new(Paper { kp: 1.0 }));
+        let mut m = seen(0.0, 0.0, 10.0);
+        m.position_m = Some(nalgebra::Point3::new(0.0, 0.0, 6.0));
+        // r = f_wide zoom R / Z = 40 px  =>  zoom = 40 Z / (R f_wide), here R = 0.1 m, Z = 6 m.
+        let want = 40.0 * 6.0 / (0.1 * intrinsics().focal_wide_px);
+        c.arrive(1.0, 0.5, 0.5, &pose(0.0, 0.0, 2.0), &pose(0.0, 0.0, 3.0), Some(&m));
+        assert!((c.setpoints().zoom - want).abs() < 1e-9, "{:?} vs {want}", c.setpoints());
+    }
+
+    #[test]
+    fn look_at_aims_at_the_pose_at_capture_plus_the_error() {
+        let mut c = controller(Outer::default(), Box::new(LookAt { kp: 0.5 }));
+        let k = intrinsics();
+        let m = seen(40.0, 20.0, 10.0);
+        let (at_capture, now) = (pose(0.2, -0.1, 1.0), pose(0.7, 0.3, 1.0));
+        c.arrive(1.0, 0.6, 0.4, &at_capture, &now, Some(&m));
+        let f = k.focal_wide_px;
+        let want_pan = 0.2 + 0.5 * (40.0 / f).atan();
+        let want_tilt = -0.1 - 0.5 * (20.0 / f).atan();
+        let sp = c.setpoints();
+        assert!((sp.pan - want_pan).abs() < 1e-12, "{sp:?} vs {want_pan}");
+        assert!((sp.tilt - want_tilt).abs() < 1e-12, "{sp:?} vs {want_tilt}");
+        // A lost frame keeps the setpoints.
+        c.arrive(2.0, 1.6, 0.4, &now, &now, None);
+        assert_eq!(c.setpoints(), sp);
+    }
+
+    #[test]
+    fn setpoints_are_clamped_into_the_axis_ranges() {
+        let mut c = controller(Outer::default(), Box::new(Paper { kp: 100.0 }));
+        let m = seen(300.0, -200.0, 10.0);
+        c.arrive(1.0, 0.5, 0.5, &pose(0.0, 0.0, 1.0), &pose(0.0, 0.0, 1.0), Some(&m));
+        let sp = c.setpoints();
+        assert_eq!((sp.pan, sp.tilt), (3.0, 1.5));
+        let m = seen(-300.0, 200.0, 10.0);
+        c.arrive(2.0, 1.5, 0.5, &pose(0.0, 0.0, 1.0), &pose(0.0, 0.0, 1.0), Some(&m));
+        let sp = c.setpoints();
+        assert_eq!((sp.pan, sp.tilt), (-3.0, -1.5));
+    }
+}
