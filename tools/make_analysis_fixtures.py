@@ -387,6 +387,10 @@ def step_fixture():
         yc = y[::50]
         ye = exact_step(tau, t_coarse)
         ye_fine_info = ct.step_info(exact_step(tau, t_fine), t_fine, final_output=0.5)
+        # The simulator samples the camera every physics step (1 ms) and holds the setpoint
+        # until the next arrival: between 0 and one step of extra delay. Its metrics must lie
+        # between the exact-delay references at tau and tau + 1 ms.
+        late_info = ct.step_info(exact_step(tau + 1e-3, t_fine), t_fine, final_output=0.5)
         cases.append({
             "tau_s": tau,
             "t": [sig(v, 12) for v in t_coarse],
@@ -415,12 +419,17 @@ def step_fixture():
                 "peak": sig(ye_fine_info["Peak"], 6),
                 "peak_time_s": sig(ye_fine_info["PeakTime"], 6),
             },
+            "exact_delay_plus_1ms": {
+                "overshoot_pct": sig(late_info["Overshoot"], 6),
+                "settling_time_s": sig(late_info["SettlingTime"], 6),
+            },
         })
     paper = {
         "source": "tools/make_analysis_fixtures.py: python-control step_info of the closed loop "
                   "with an order-10 Pade delay on a 1 ms grid, 2 % settling band, 10-90 % rise, "
                   "final value = DC gain 0.5; exact_delay: same metrics of the exact-delay "
-                  "response (scipy method of steps)",
+                  "response (scipy method of steps); exact_delay_plus_1ms: the exact-delay "
+                  "response with tau + 1 ms (one physics step of extra delay)",
         "kc_km": KC_KM, "tc_s": TC, "tm_s": TM, "kp": KP, "step": 1.0,
         "cases": paper_cases,
     }

@@ -373,3 +373,178 @@ mod oscillation_tests {
         assert_eq!(turning_points(&x, 0.2), vec![3, 7]);
     }
 }
+
+/// `judge` on synthetic runs whose verdict follows from the rules in the module docs: 20 s
+/// at 10 ms, first arrival at 0 (judged window 10-20 s), 25 frames/s, default thresholds
+/// (growth 0.02/s, settle 0.05 deg, saturation 25 %, lost 50 %).
+#[cfg(test)]
+mod judge_tests {
+    use super::*;
+    use crate::engine::history::{ProcessedFrame, TraceSample};
+    use crate::engine::{ErrorStats, FrameStats, Trace};
+
+    /// A run whose pan error is `e(t)` (tilt error 0), saturated where `sat(t)`, frame `k`
+    /// lost where `lost(k)`.
+    fn run(
+        e: impl Fn(f64) -> f64,
+        sat: impl Fn(f64) -> bool,
+        lost: impl Fn(u64) -> bool,
+    ) -> RunOutcome {
+        let mut trace = Trace::default();
+        for i in 0..=2000 {
+            let t = i as f64 * 0.01;
+            trace.push(TraceSample {
+                t_s: t,
+                pan_rad: 0.2 - e(t),
+                tilt_rad: 0.0,
+                target_pan_rad: 0.2,
+                target_tilt_rad: 0.0,
+                gaze_error_rad: e(t).abs(),
+                saturated: sat(t),
+            });
+        }
+        trace.finish();
+        let mut frames = FrameStats::default();
+        frames.first_arrival_s = Some(0.0);
+        for k in 0..=500 {
+            frames.push_processed(ProcessedFrame {
+                t_capture_s: k as f64 * 0.04,
+                lost: lost(k),
+            });
+        }
+        RunOutcome {
+            trace,
+            frames,
+            errors: ErrorStats::default(),
+            diverged_at_s: None,
+        }
+    }
+
+    fn judged(outcome: &RunOutcome) -> Verdict {
+        judge(outcome, &StabilityFile::default())
+    }
+
+    const A: f64 = 0.01; // rad, 0.57 deg: above the settle tolerance
+
+    #[test]
+    fn a_decayed_oscillation_is_settled() {
+        let v = judged(&run(
+            |t| 0.1 * (-t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        ));
+        assert_eq!(v.verdict, VerdictKind::Settled);
+        assert!(v.stable);
+        assert!(v.final_amplitude_deg < 0.05);
+        // serialised names are the contract of summary.json
+        assert_eq!(serde_json::to_value(v.verdict).unwrap(), "settled");
+    }
+
+    #[test]
+    fn a_sustained_unsaturated_oscillation_is_tracking() {
+        // Five whole periods of a cosine in the window 10-20 s: its least-squares line is 0
+        // (mean 0, and (t - 15) cos is odd about the middle), so the peak deviation from the
+        // line is the amplitude itself (sampled at its peaks every 2 s exactly).
+        let v = judged(&run(
+            |t| A * (std::f64::consts::PI * (t - 10.0)).cos(),
+            |_| false,
+            |_| false,
+        ));
+        assert_eq!(v.verdict, VerdictKind::Tracking);
+        assert!(v.stable);
+        let want = A.to_degrees();
+        assert!((v.final_amplitude_deg / want - 1.0).abs() < 1e-3, "{v:?}");
+        assert!(v.growth_rate_per_s.abs() < 0.01, "{v:?}");
+        assert_eq!(v.saturated_fraction, 0.0);
+        assert_eq!(v.lost_fraction, 0.0);
+        assert_eq!(serde_json::to_value(v.verdict).unwrap(), "tracking");
+    }
+
+    #[test]
+    fn a_sustained_oscillation_at_a_limit_or_out_of_view_is_a_limit_cycle() {
+        let v = judged(&run(|t| A * (2.0 * t).sin(), |t| t > 5.0, |_| false));
+        assert_eq!(v.verdict, VerdictKind::LimitCycle);
+        assert!(!v.stable);
+        assert_eq!(v.saturated_fraction, 1.0);
+        assert_eq!(serde_json::to_value(v.verdict).unwrap(), "limit_cycle");
+        // saturated in 20 % of the window (< 25 %): not a limit cycle
+        let v = judged(&run(|t| A * (2.0 * t).sin(), |t| t >= 18.0, |_| false));
+        assert_eq!(v.verdict, VerdictKind::Tracking, "{v:?}");
+        assert!((v.saturated_fraction - 0.2).abs() < 0.01, "{v:?}");
+        // every 10th frame lost: 10 % > 5 % of the frames, bounded by the field of view
+        let v = judged(&run(|t| A * (2.0 * t).sin(), |_| false, |k| k % 10 == 0));
+        assert_eq!(v.verdict, VerdictKind::LimitCycle, "{v:?}");
+        assert!((v.lost_fraction - 0.1).abs() < 0.01, "{v:?}");
+        // a decaying one at a limit is not
+        let v = judged(&run(
+            |t| 0.5 * (-0.3 * t).exp() * (2.0 * t).sin(),
+            |_| true,
+            |_| false,
+        ));
+        assert_ne!(v.verdict, VerdictKind::LimitCycle, "{v:?}");
+    }
+
+    #[test]
+    fn a_growing_oscillation_is_growing_at_its_envelope_rate() {
+        let v = judged(&run(
+            |t| 1e-3 * (0.2 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        ));
+        assert_eq!(v.verdict, VerdictKind::GrowingOscillation);
+        assert!(!v.stable);
+        // swing fit of e^{0.2 t} sin 2t: the envelope rate 0.2/s
+        assert!((v.growth_rate_per_s - 0.2).abs() < 0.01, "{v:?}");
+        assert_eq!(
+            serde_json::to_value(v.verdict).unwrap(),
+            "growing_oscillation"
+        );
+        // the same growth below the settle tolerance is settled
+        let v = judged(&run(
+            |t| 1e-8 * (0.2 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        ));
+        assert_eq!(v.verdict, VerdictKind::Settled, "{v:?}");
+    }
+
+    #[test]
+    fn growth_without_swings_needs_the_envelope_to_double() {
+        // A monotonic exponential: no turning points. Halves of the window (5 s each): the
+        // peak deviation from the line grows by far more than 2x.
+        let v = judged(&run(|t| 1e-4 * (0.5 * t).exp(), |_| false, |_| false));
+        assert_eq!(v.verdict, VerdictKind::GrowingOscillation, "{v:?}");
+        // a slow drift whose deviation from the line is only curvature, not doubling
+        let v = judged(&run(|t| A * (0.05 * t).sin(), |_| false, |_| false));
+        assert_ne!(v.verdict, VerdictKind::GrowingOscillation, "{v:?}");
+    }
+
+    #[test]
+    fn mostly_lost_frames_or_no_arrival_is_a_lost_target() {
+        let v = judged(&run(|_| 0.0, |_| false, |k| k % 10 < 6));
+        assert_eq!(v.verdict, VerdictKind::LostTarget);
+        assert!(!v.stable);
+        assert!((v.lost_fraction - 0.6).abs() < 0.01, "{v:?}");
+        assert_eq!(serde_json::to_value(v.verdict).unwrap(), "lost_target");
+        // it outranks growth
+        let v = judged(&run(
+            |t| 1e-3 * (0.2 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| true,
+        ));
+        assert_eq!(v.verdict, VerdictKind::LostTarget);
+        let mut never = run(|_| 0.0, |_| false, |_| false);
+        never.frames.first_arrival_s = None;
+        assert_eq!(judged(&never).verdict, VerdictKind::LostTarget);
+    }
+
+    #[test]
+    fn a_divergence_outranks_everything() {
+        let mut out = run(|_| 0.0, |_| false, |_| true);
+        out.diverged_at_s = Some(12.0);
+        let v = judged(&out);
+        assert_eq!(v.verdict, VerdictKind::Diverged);
+        assert!(!v.stable);
+        assert_eq!(serde_json::to_value(v.verdict).unwrap(), "diverged");
+    }
+}

@@ -316,59 +316,65 @@ fn paper_delay_margin(kc_km: f64, tc: f64, tm: f64, kp: f64) -> f64 {
 #[test]
 fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
     // The paper's loop (Kc Km = 0.5, Tc = 0.2 s, Tm = 1 s, kp = 1): PM 98 deg at 1.73 rad/s,
-    // tau_max ~ 0.99 s. Rendered 320x240 frames, the default pipeline, every frame processed.
-    // Bracketed at 0.3x and 2x: L_k jitters with machine load (other tests run beside this one),
-    // so tau does too; the boundary itself is located deterministically by `avsim sweep
-    // --critical` on fixed latency (tests/sweep_cli.rs).
+    // tau_max = 0.9897 s (python-control/scipy: tests/fixtures/analysis/margins.json,
+    // `paper_tau0.0` delay_margin_s). Rendered 320x240 frames through the default pipeline,
+    // every frame processed (pipelined), each frame's latency from a recorded trace, not the
+    // wall clock: the run is deterministic.
+    let margins: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repo("tests/fixtures/analysis/margins.json")).unwrap(),
+    )
+    .unwrap();
+    let fixture_margin = margins["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "paper_tau0.0")
+        .unwrap()["exact"]["delay_margin_s"]
+        .as_f64()
+        .unwrap();
     let tau_max = paper_delay_margin(0.5, 0.2, 1.0, 1.0);
-    assert!((tau_max - 0.99).abs() < 0.02, "tau_max {tau_max}");
-    let base = [
-        "camera.model=rendered",
-        "camera.width_px=320",
-        "camera.height_px=240",
-        "latency.kind=measured",
-        "log.plots=false",
-    ];
-    let scenario = |extra: &[String]| {
-        let mut o: Vec<Override> = sets(&base);
-        o.extend(extra.iter().map(|s| s.parse().unwrap()));
-        Scenario::load(&repo("scenarios/paper_step.toml"), &o).unwrap()
-    };
-    // L_k of this pipeline on this machine, to aim tau = scale * L at a multiple of tau_max.
-    let calib = scenario(&["duration_s=1.0".into()]);
-    let out = run_to(&calib, &tmp("calibrate"));
-    let mut l = out.frames.processing_s.kept.clone();
-    l.sort_by(f64::total_cmp);
-    let l_med = l[l.len() / 2];
-    // L_k is wall-clock time and moves with the machine's load, so the achieved median tau is
-    // checked and the scale corrected until it lands within 20 % of the aim.
-    let verdict = |factor: f64, name: &str| {
+    assert!((tau_max - fixture_margin).abs() < 1e-3, "tau_max {tau_max}");
+    // What the analysis justifies: at 25 frames/s the measurement is sampled and held, which
+    // adds between 0 and one frame period T = 0.04 s of delay (T/2 on average; the crossover
+    // 1.73 rad/s is far below the Nyquist 78 rad/s), so the sampled loop's limit lies in
+    // [tau_max - T, tau_max] = [0.95, 0.99] s. The trace jitters +-5 % around its mean. At
+    // 0.9 tau_max (0.89 s, >= 6 % inside the limit) the swings must decay (rate < 0) and the
+    // verdict be stable; at 1.1 tau_max (1.09 s, >= 10 % beyond) they must grow (rate > 0)
+    // and the verdict be unstable. (The 60 s verdict calls growth only past 0.02/s, reached
+    // near 1.05 tau_max; the boundary itself is located by `avsim sweep --critical`,
+    // tests/sweep_cli.rs.)
+    let dir = tmp("traces");
+    let run_at = |factor: f64| {
         let aim = factor * tau_max;
-        let mut scale = aim / l_med;
-        for _ in 0..4 {
-            let s = scenario(&["duration_s=60.0".into(), format!("latency.scale={scale}")]);
-            let out = run_to(&s, &tmp(name));
-            let summary = sim::metrics::summarize(&s, &out);
-            let mut taus = out.frames.latencies_s.kept.clone();
-            taus.sort_by(f64::total_cmp);
-            let got = taus[taus.len() / 2];
-            eprintln!(
-                "aim tau = {factor} tau_max: median tau {got:.3} s (scale {scale:.0}), stable {} ({:?})",
-                summary.stable, summary.stability.verdict
-            );
-            if (got / aim - 1.0).abs() <= 0.2 {
-                return summary.stable;
-            }
-            scale *= aim / got;
-        }
-        panic!("could not aim the measured latency at {aim} s: the machine is too noisy");
+        // A deterministic stand-in for a measured trace: an equidistributed +-5 % jitter.
+        let text: String = (0..1600)
+            .map(|k| {
+                let u = (k as f64 * 0.618_033_988_749_895).fract();
+                format!("{}\n", aim * (1.0 + 0.1 * (u - 0.5)))
+            })
+            .collect();
+        let trace = dir.join(format!("trace_{factor}.csv"));
+        std::fs::write(&trace, text).unwrap();
+        let o = sets(&[
+            "camera.model=rendered",
+            "camera.width_px=320",
+            "camera.height_px=240",
+            "latency.kind=trace",
+            &format!("latency.path={}", trace.display()),
+            "duration_s=60.0",
+            "log.plots=false",
+        ]);
+        let s = Scenario::load(&repo("scenarios/paper_step.toml"), &o).unwrap();
+        let out = run_to(&s, &tmp(&format!("run_{factor}")));
+        let summary = sim::metrics::summarize(&s, &out);
+        eprintln!(
+            "tau = {factor} tau_max: stable {} ({:?}), growth {:.4}/s",
+            summary.stable, summary.stability.verdict, summary.stability.growth_rate_per_s
+        );
+        (summary.stable, summary.stability.growth_rate_per_s)
     };
-    assert!(
-        verdict(0.3, "low"),
-        "stable at 0.3 of the predicted delay margin"
-    );
-    assert!(
-        !verdict(2.0, "beyond"),
-        "unstable beyond the predicted delay margin"
-    );
+    let (stable, growth) = run_at(0.9);
+    assert!(stable && growth < 0.0, "0.9 tau_max: stable {stable}, growth {growth}");
+    let (stable, growth) = run_at(1.1);
+    assert!(!stable && growth > 0.0, "1.1 tau_max: stable {stable}, growth {growth}");
 }
