@@ -326,14 +326,20 @@ mod tests {
         let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         assert!(lo >= a && hi <= b, "[{lo}, {hi}]");
-        assert!(lo - a < 1e-3 * (b - a) && b - hi < 1e-3 * (b - a), "[{lo}, {hi}]");
+        assert!(
+            lo - a < 1e-3 * (b - a) && b - hi < 1e-3 * (b - a),
+            "[{lo}, {hi}]"
+        );
         let mean = v.iter().sum::<f64>() / n as f64;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
         // sd of the mean: (b - a) / sqrt(12 N) = 1.1e-4
         assert!((mean - 0.5 * (a + b)).abs() < 7e-4, "mean {mean}");
         let want_var = (b - a).powi(2) / 12.0;
         // sd of the variance: sqrt((mu4 - sigma^4) / N), mu4 = (b - a)^4 / 80: 0.28 % relative
-        assert!((var / want_var - 1.0).abs() < 0.03, "variance {var} vs {want_var}");
+        assert!(
+            (var / want_var - 1.0).abs() < 0.03,
+            "variance {var} vs {want_var}"
+        );
         // A degenerate range is its one value.
         let mut one = model(LatencySource::Uniform { min_s: a, max_s: a });
         assert_eq!(draws(&mut one, 3), vec![a; 3]);
@@ -352,7 +358,11 @@ mod tests {
         assert_eq!(draws(&mut t, 2), vec![0.1, 0.2]);
         assert!(matches!(
             t.next(2, None),
-            Err(SimError::TraceExhausted { len: 2, frame: 2, .. })
+            Err(SimError::TraceExhausted {
+                len: 2,
+                frame: 2,
+                ..
+            })
         ));
         let mut m = LatencyModel::new(
             &Latency {

@@ -80,7 +80,10 @@ fn look_at_setpoints_start_from_the_pose_at_capture_of_each_arriving_frame() {
     }
     assert!(checked > 30, "only {checked} arrivals checked");
     // The test means something only if the head moved between capture and arrival.
-    assert!(moved > 1e-3, "the head moved at most {moved} rad during a latency");
+    assert!(
+        moved > 1e-3,
+        "the head moved at most {moved} rad during a latency"
+    );
 }
 
 /// Pipelined frames at 25 Hz (every 40 ms, dt 1 ms) with latencies alternating 0.5 s and
@@ -92,7 +95,9 @@ fn look_at_setpoints_start_from_the_pose_at_capture_of_each_arriving_frame() {
 fn an_arrival_older_than_the_measurement_in_use_is_ignored() {
     let dir = tmp("stale");
     let trace = dir.join("trace.csv");
-    let taus: Vec<f64> = (0..60).map(|i| if i % 2 == 0 { 0.5 } else { 0.1 }).collect();
+    let taus: Vec<f64> = (0..60)
+        .map(|i| if i % 2 == 0 { 0.5 } else { 0.1 })
+        .collect();
     let text: String = taus.iter().map(|t| format!("{t}\n")).collect();
     std::fs::write(&trace, text).unwrap();
     let sc = load(
@@ -124,14 +129,17 @@ fn an_arrival_older_than_the_measurement_in_use_is_ignored() {
         }
     }
     assert_eq!(lp.frame_stats().stale, stale_want);
-    // The measurement in use never goes back to an older frame: frame 0 (the first to
-    // arrive? no: frame 1 arrives first, at step 140) is never applied.
+    // The measurement in use never goes back to an older frame: frame 1 arrives first (step
+    // 140), so frame 0 (step 500) and every later even frame are never applied.
     assert!(
         in_use_frames.windows(2).all(|w| w[0] < w[1]),
         "{in_use_frames:?}"
     );
     assert_eq!(in_use_frames[0], 1);
-    assert!(in_use_frames.iter().all(|f| f % 2 == 1), "{in_use_frames:?}");
+    assert!(
+        in_use_frames.iter().all(|f| f % 2 == 1),
+        "{in_use_frames:?}"
+    );
 }
 
 /// Routh-Hurwitz: whether the polynomial (highest power first) has a root in the right half
@@ -155,7 +163,8 @@ fn routh_unstable(p: &[f64]) -> bool {
         }
         rows.push(next);
     }
-    rows.windows(2).any(|w| w[0][0].signum() != w[1][0].signum())
+    rows.windows(2)
+        .any(|w| w[0][0].signum() != w[1][0].signum())
 }
 
 /// A pan axis whose inner loop is unstable by itself: DC motor (R 1, L 0.1, Kt = Ke = 1,
@@ -168,7 +177,10 @@ fn routh_unstable(p: &[f64]) -> bool {
 fn a_diverging_axis_stops_the_run_just_past_the_divergence_limit() {
     let (kc, tc) = (50.0, 0.05);
     assert!(routh_unstable(&[0.1 * tc, tc, tc, kc * tc, kc]));
-    assert!(!routh_unstable(&[1.0, 3.0, 3.0, 1.0]), "(s + 1)^3 is stable");
+    assert!(
+        !routh_unstable(&[1.0, 3.0, 3.0, 1.0]),
+        "(s + 1)^3 is stable"
+    );
     let sc = load(
         "scenarios/paper_step.toml",
         &[

@@ -374,7 +374,13 @@ fn a_rendered_run_becomes_unstable_near_the_predicted_latency() {
         (summary.stable, summary.stability.growth_rate_per_s)
     };
     let (stable, growth) = run_at(0.9);
-    assert!(stable && growth < 0.0, "0.9 tau_max: stable {stable}, growth {growth}");
+    assert!(
+        stable && growth < 0.0,
+        "0.9 tau_max: stable {stable}, growth {growth}"
+    );
     let (stable, growth) = run_at(1.1);
-    assert!(!stable && growth > 0.0, "1.1 tau_max: stable {stable}, growth {growth}");
+    assert!(
+        !stable && growth > 0.0,
+        "1.1 tau_max: stable {stable}, growth {growth}"
+    );
 }

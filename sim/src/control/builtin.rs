@@ -212,7 +212,9 @@ mod tests {
             pi.update(&arrival(Some([0.5, 0.0]), still(), still()));
         }
         assert!((pi.integral[0] - 0.05).abs() < 1e-12, "{:?}", pi.integral);
-        let u = pi.update(&arrival(Some([-0.5, 0.0]), still(), still())).unwrap();
+        let u = pi
+            .update(&arrival(Some([-0.5, 0.0]), still(), still()))
+            .unwrap();
         // back inside: -0.5 + 10 (0.05 - 0.05) = -0.5, no wound-up integral to unwind.
         assert!((u[0] + 0.5).abs() < 1e-12, "{u:?}");
     }
@@ -233,7 +235,13 @@ mod tests {
         let u = Paper { kp: 2.0 }.update(&a).unwrap();
         assert_eq!(u, [0.2, 0.1]);
         let u = LookAt { kp: 2.0 }.update(&a).unwrap();
-        assert!((u[0] - 0.5).abs() < 1e-12 && (u[1] + 0.1).abs() < 1e-12, "{u:?}");
-        assert_eq!(LookAt { kp: 2.0 }.update(&arrival(None, at_capture, now)), None);
+        assert!(
+            (u[0] - 0.5).abs() < 1e-12 && (u[1] + 0.1).abs() < 1e-12,
+            "{u:?}"
+        );
+        assert_eq!(
+            LookAt { kp: 2.0 }.update(&arrival(None, at_capture, now)),
+            None
+        );
     }
 }

@@ -314,12 +314,34 @@ mod tests {
         // At zoom 2 the target is 10 px: the zoom giving 40 px is 2 * 40 / 10 = 8; the
         // setpoint moves kp = 0.5 of the way from the zoom at capture: 2 + 0.5 (8 - 2) = 5.
         let m = seen(0.0, 0.0, 10.0);
-        c.arrive(1.0, 0.5, 0.5, &pose(0.0, 0.0, 2.0), &pose(0.0, 0.0, 3.0), Some(&m));
-        assert!((c.setpoints().zoom - 5.0).abs() < 1e-12, "{:?}", c.setpoints());
+        c.arrive(
+            1.0,
+            0.5,
+            0.5,
+            &pose(0.0, 0.0, 2.0),
+            &pose(0.0, 0.0, 3.0),
+            Some(&m),
+        );
+        assert!(
+            (c.setpoints().zoom - 5.0).abs() < 1e-12,
+            "{:?}",
+            c.setpoints()
+        );
         // 80 px at zoom 4: desired 2, setpoint 4 + 0.5 (2 - 4) = 3.
         let m = seen(0.0, 0.0, 80.0);
-        c.arrive(2.0, 1.5, 0.5, &pose(0.0, 0.0, 4.0), &pose(0.0, 0.0, 1.0), Some(&m));
-        assert!((c.setpoints().zoom - 3.0).abs() < 1e-12, "{:?}", c.setpoints());
+        c.arrive(
+            2.0,
+            1.5,
+            0.5,
+            &pose(0.0, 0.0, 4.0),
+            &pose(0.0, 0.0, 1.0),
+            Some(&m),
+        );
+        assert!(
+            (c.setpoints().zoom - 3.0).abs() < 1e-12,
+            "{:?}",
+            c.setpoints()
+        );
     }
 
     #[test]
@@ -337,8 +359,19 @@ mod tests {
         m.position_m = Some(nalgebra::Point3::new(0.0, 0.0, 6.0));
         // r = f_wide zoom R / Z = 40 px  =>  zoom = 40 Z / (R f_wide), here R = 0.1 m, Z = 6 m.
         let want = 40.0 * 6.0 / (0.1 * intrinsics().focal_wide_px);
-        c.arrive(1.0, 0.5, 0.5, &pose(0.0, 0.0, 2.0), &pose(0.0, 0.0, 3.0), Some(&m));
-        assert!((c.setpoints().zoom - want).abs() < 1e-9, "{:?} vs {want}", c.setpoints());
+        c.arrive(
+            1.0,
+            0.5,
+            0.5,
+            &pose(0.0, 0.0, 2.0),
+            &pose(0.0, 0.0, 3.0),
+            Some(&m),
+        );
+        assert!(
+            (c.setpoints().zoom - want).abs() < 1e-9,
+            "{:?} vs {want}",
+            c.setpoints()
+        );
     }
 
     #[test]
@@ -363,11 +396,25 @@ mod tests {
     fn setpoints_are_clamped_into_the_axis_ranges() {
         let mut c = controller(Outer::default(), Box::new(Paper { kp: 100.0 }));
         let m = seen(300.0, -200.0, 10.0);
-        c.arrive(1.0, 0.5, 0.5, &pose(0.0, 0.0, 1.0), &pose(0.0, 0.0, 1.0), Some(&m));
+        c.arrive(
+            1.0,
+            0.5,
+            0.5,
+            &pose(0.0, 0.0, 1.0),
+            &pose(0.0, 0.0, 1.0),
+            Some(&m),
+        );
         let sp = c.setpoints();
         assert_eq!((sp.pan, sp.tilt), (3.0, 1.5));
         let m = seen(-300.0, 200.0, 10.0);
-        c.arrive(2.0, 1.5, 0.5, &pose(0.0, 0.0, 1.0), &pose(0.0, 0.0, 1.0), Some(&m));
+        c.arrive(
+            2.0,
+            1.5,
+            0.5,
+            &pose(0.0, 0.0, 1.0),
+            &pose(0.0, 0.0, 1.0),
+            Some(&m),
+        );
         let sp = c.setpoints();
         assert_eq!((sp.pan, sp.tilt), (-3.0, -1.5));
     }
