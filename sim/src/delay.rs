@@ -133,6 +133,19 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_arriving_at_the_last_step_is_kept_and_one_after_it_is_not() {
+        let mut line = DelayLine::new(ProcessingKind::Pipelined);
+        line.push(item(0, 1000), 1000).unwrap();
+        line.push(item(40, 1001), 1000).unwrap();
+        assert_eq!(line.in_flight().count(), 1, "the frame after the end is not kept");
+        assert_eq!(line.pop_arrived(1000).map(|i| i.capture_step), Some(0));
+        // a frame that is not kept still keeps a single worker busy until its arrival
+        let mut single = DelayLine::new(ProcessingKind::SingleWorker);
+        single.push(item(0, 1500), 1000).unwrap();
+        assert!(single.busy(1000) && single.in_flight().next().is_none());
+    }
+
+    #[test]
     fn latency_in_steps_rounds_up_but_not_exact_multiples() {
         assert_eq!(latency_steps(0.1, 0.001), 100);
         assert_eq!(latency_steps(0.1004, 0.001), 101);
