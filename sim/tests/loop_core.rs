@@ -81,14 +81,14 @@ fn stepping_by_hand_and_stopping_at_times_gives_the_same_run() {
 fn every_built_in_law_is_a_registered_plugin() {
     assert_eq!(
         LawRegistry::builtin().names(),
-        vec!["paper", "look_at", "pi"]
+        vec!["paper", "look_at", "pi", "smith"]
     );
     let o: Vec<Override> = vec!["outer.law=chase".parse().unwrap()];
     let err = Scenario::load(&repo("scenarios/paper_step.toml"), &o)
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("--set outer.law") && err.contains("known laws: paper, look_at, pi"),
+        err.contains("--set outer.law") && err.contains("known laws: paper, look_at, pi, smith"),
         "{err}"
     );
 }
