@@ -137,7 +137,11 @@ mod tests {
         let mut line = DelayLine::new(ProcessingKind::Pipelined);
         line.push(item(0, 1000), 1000).unwrap();
         line.push(item(40, 1001), 1000).unwrap();
-        assert_eq!(line.in_flight().count(), 1, "the frame after the end is not kept");
+        assert_eq!(
+            line.in_flight().count(),
+            1,
+            "the frame after the end is not kept"
+        );
         assert_eq!(line.pop_arrived(1000).map(|i| i.capture_step), Some(0));
         // a frame that is not kept still keeps a single worker busy until its arrival
         let mut single = DelayLine::new(ProcessingKind::SingleWorker);
