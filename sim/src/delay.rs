@@ -150,5 +150,10 @@ mod tests {
         assert_eq!(latency_steps(0.1, 0.001), 100);
         assert_eq!(latency_steps(0.1004, 0.001), 101);
         assert_eq!(latency_steps(0.0, 0.001), 0);
+        // a latency of more steps than any run has (1e16 here) never arrives: far beyond
+        // any step, and still safe to add to a capture step
+        let never = latency_steps(1e13, 0.001);
+        assert!(never > 1_000_000_000_000_000, "{never}");
+        assert!(never.checked_add(u64::MAX / 2).is_some());
     }
 }
