@@ -41,7 +41,7 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
         .collect();
     let values: serde_json::Map<String, Json> = drawn_values(entries)
         .into_iter()
-        .filter_map(|(k, xs)| {
+        .filter_map(|(k, (xs, _))| {
             let s = MetricStats::of(xs)?;
             Some((k.clone(), serde_json::to_value(s).unwrap_or_default()))
         })
@@ -89,36 +89,50 @@ fn metric_values<'a, I: IntoIterator<Item = &'a Entry>>(
         .filter_map(move |e| e.record.metrics.as_ref().and_then(|m| m.values()[i]))
 }
 
-/// Each drawn key of any run (sorted), with its numeric values over the runs.
-fn drawn_values(entries: &[Entry]) -> BTreeMap<&String, Vec<f64>> {
-    let mut out: BTreeMap<&String, Vec<f64>> = BTreeMap::new();
-    for (k, v) in entries.iter().flat_map(|e| &e.record.values) {
-        let xs = out.entry(k).or_default();
-        xs.extend(v.as_f64());
+/// Each drawn key of any run (sorted), with its numeric values over the runs and the values
+/// of the runs that were not stable.
+fn drawn_values(entries: &[Entry]) -> BTreeMap<&String, (Vec<f64>, Vec<f64>)> {
+    let mut out: BTreeMap<&String, (Vec<f64>, Vec<f64>)> = BTreeMap::new();
+    for e in entries {
+        for (k, v) in &e.record.values {
+            let (all, unstable) = out.entry(k).or_default();
+            if let Some(x) = v.as_f64() {
+                all.push(x);
+                if !e.record.stable {
+                    unstable.push(x);
+                }
+            }
+        }
     }
     out
 }
 
-/// Histogram of `xs` as a staircase outline (plots draw lines).
-fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
-    let xs: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
-    if xs.is_empty() {
-        return Vec::new();
+/// The bins of a histogram of `xs`: `(lo, width, count)`; `None` without a finite value.
+fn bins_of(xs: &[f64]) -> Option<(f64, f64, usize)> {
+    let finite: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    if finite.is_empty() {
+        return None;
     }
-    let (lo, hi) = xs
+    let (lo, hi) = finite
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(*x), b.max(*x))
         });
-    let bins = ((xs.len() as f64).sqrt().ceil() as usize).clamp(5, 40);
+    let bins = ((finite.len() as f64).sqrt().ceil() as usize).clamp(5, 40);
     let width = if hi > lo {
         (hi - lo) / bins as f64
     } else {
         lo.abs().max(1.0) * 1e-3
     };
+    Some((lo, width, bins))
+}
+
+/// Histogram of `xs` on the given bins as a staircase outline (plots draw lines); values
+/// outside the bins go to the end bins.
+fn staircase(xs: &[f64], (lo, width, bins): (f64, f64, usize)) -> Vec<(f64, f64)> {
     let mut counts = vec![0u32; bins];
-    for x in &xs {
-        let i = (((x - lo) / width) as usize).min(bins - 1);
+    for x in xs.iter().filter(|x| x.is_finite()) {
+        let i = (((x - lo) / width).max(0.0) as usize).min(bins - 1);
         counts[i] += 1;
     }
     let mut pts = vec![(lo, 0.0)];
@@ -129,6 +143,11 @@ fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
     }
     pts.push((lo + bins as f64 * width, 0.0));
     pts
+}
+
+/// Histogram of `xs` as a staircase outline, on bins of its own.
+fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
+    bins_of(xs).map_or_else(Vec::new, |b| staircase(xs, b))
 }
 
 /// Writes `summary.json` and, when asked, `histograms.png` and `histograms.svg` (key metrics,
@@ -152,28 +171,31 @@ pub fn write(
         let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
         metric_values(entries, i).collect()
     };
-    let mut data: Vec<(String, String, Vec<f64>)> = [
+    // (key, axis label, values, values of the runs that were not stable: drawn keys only,
+    // so that the plot shows where along a drawn value the loop breaks)
+    let mut data: Vec<(String, String, Vec<f64>, Option<Vec<f64>>)> = [
         ("rms_error_deg", "RMS tracking error [deg]"),
         ("max_error_deg", "max tracking error [deg]"),
         ("overshoot_pct", "overshoot [%]"),
         ("settling_time_s", "settling time [s]"),
     ]
     .iter()
-    .map(|(k, label)| (k.to_string(), label.to_string(), metric(k)))
+    .map(|(k, label)| (k.to_string(), label.to_string(), metric(k), None))
     .collect();
-    for (k, xs) in drawn_values(entries).into_iter().take(6) {
+    for (k, (xs, unstable)) in drawn_values(entries).into_iter().take(6) {
         if !xs.is_empty() {
-            data.push((k.clone(), format!("drawn {}", plot::key_axis_label(k)), xs));
+            let label = format!("drawn {}", plot::key_axis_label(k));
+            data.push((k.clone(), label, xs, Some(unstable)));
         }
     }
     let titles: Vec<String> = data
         .iter()
-        .map(|(k, _, xs)| format!("{k} ({} runs)", xs.len()))
+        .map(|(k, _, xs, _)| format!("{k} ({} runs)", xs.len()))
         .collect();
     // the mean and its interval, as summary.json has them
     let stats: Vec<Option<MetricStats>> = data
         .iter()
-        .map(|(_, _, xs)| MetricStats::of(xs.iter().copied()))
+        .map(|(_, _, xs, _)| MetricStats::of(xs.iter().copied()))
         .collect();
     let mean_labels: Vec<(String, String)> = stats
         .iter()
@@ -192,36 +214,51 @@ pub fn write(
         .iter()
         .zip(&titles)
         .zip(stats.iter().zip(&mean_labels))
-        .map(|(((_, label, xs), title), (st, (mean_l, ci_l)))| Panel {
-            title,
-            x_label: label,
-            y_label: "runs [count]",
-            log_x: false,
-            series: vec![Series {
-                label: "runs per bin",
-                points: histogram(xs),
-                color: Quantity::Response.color(),
-            }],
-            markers: st
-                .iter()
-                .map(|s| Marker {
-                    label: mean_l,
-                    x: s.mean,
-                    color: Quantity::Mean.color(),
-                })
-                .collect(),
-            bands: st
-                .iter()
-                .filter_map(|s| s.mean_ci95)
-                .map(|[lo, hi]| Band {
-                    label: ci_l,
-                    x0: lo,
-                    x1: hi,
-                    color: Quantity::Mean.color(),
-                    opacity: 0.25,
-                })
-                .collect(),
-        })
+        .map(
+            |(((_, label, xs, unstable), title), (st, (mean_l, ci_l)))| Panel {
+                title,
+                x_label: label,
+                y_label: "runs [count]",
+                log_x: false,
+                series: {
+                    let bins = bins_of(xs);
+                    let mut series = vec![Series {
+                        label: "runs per bin",
+                        points: bins.map_or_else(Vec::new, |b| staircase(xs, b)),
+                        color: Quantity::Response.color(),
+                    }];
+                    if let (Some(u), Some(b)) = (unstable, bins) {
+                        if !u.is_empty() {
+                            series.push(Series {
+                                label: "not stable",
+                                points: staircase(u, b),
+                                color: Quantity::Unstable.color(),
+                            });
+                        }
+                    }
+                    series
+                },
+                markers: st
+                    .iter()
+                    .map(|s| Marker {
+                        label: mean_l,
+                        x: s.mean,
+                        color: Quantity::Mean.color(),
+                    })
+                    .collect(),
+                bands: st
+                    .iter()
+                    .filter_map(|s| s.mean_ci95)
+                    .map(|[lo, hi]| Band {
+                        label: ci_l,
+                        x0: lo,
+                        x1: hi,
+                        color: Quantity::Mean.color(),
+                        opacity: 0.25,
+                    })
+                    .collect(),
+            },
+        )
         .collect();
     Ok(Some(plot::draw(
         &dir.join("histograms.png"),
@@ -243,6 +280,29 @@ fn short(v: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_not_stable_runs_are_counted_on_the_bins_of_all_runs() {
+        let all: Vec<f64> = (0..100).map(|i| f64::from(i) * 0.02 + 0.5).collect();
+        // the loop breaks above 1.6 (a gain factor, say)
+        let unstable: Vec<f64> = all.iter().copied().filter(|x| *x > 1.6).collect();
+        let b = bins_of(&all).unwrap();
+        let (h_all, h_bad) = (staircase(&all, b), staircase(&unstable, b));
+        assert_eq!(h_all.len(), h_bad.len());
+        let plateaus = |h: &[(f64, f64)]| -> Vec<(f64, f64)> {
+            h.iter().skip(1).step_by(2).copied().collect()
+        };
+        let total: f64 = plateaus(&h_bad).iter().map(|p| p.1).sum();
+        assert_eq!(total, unstable.len() as f64);
+        for (a, u) in plateaus(&h_all).iter().zip(plateaus(&h_bad)) {
+            assert_eq!(a.0, u.0, "the same bin edges");
+            assert!(u.1 <= a.1);
+            // bins wholly below the break hold no unstable run
+            if a.0 + b.1 <= 1.6 {
+                assert_eq!(u.1, 0.0, "bin at {}", a.0);
+            }
+        }
+    }
 
     #[test]
     fn histogram_counts_every_value() {
