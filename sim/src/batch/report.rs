@@ -146,9 +146,14 @@ fn staircase(xs: &[f64], (lo, width, bins): (f64, f64, usize)) -> Vec<(f64, f64)
 }
 
 /// Histogram of `xs` as a staircase outline, on bins of its own.
+#[cfg(test)]
 fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
     bins_of(xs).map_or_else(Vec::new, |b| staircase(xs, b))
 }
+
+/// One histogram panel: key, axis label, values, and the values of the runs that were not
+/// stable (drawn keys only, so that the plot shows where along a drawn value the loop breaks).
+type Histogram = (String, String, Vec<f64>, Option<Vec<f64>>);
 
 /// Writes `summary.json` and, when asked, `histograms.png` and `histograms.svg` (key metrics,
 /// then each numeric drawn value; each with its mean and the mean's Student-t 95 % interval
@@ -171,9 +176,7 @@ pub fn write(
         let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
         metric_values(entries, i).collect()
     };
-    // (key, axis label, values, values of the runs that were not stable: drawn keys only,
-    // so that the plot shows where along a drawn value the loop breaks)
-    let mut data: Vec<(String, String, Vec<f64>, Option<Vec<f64>>)> = [
+    let mut data: Vec<Histogram> = [
         ("rms_error_deg", "RMS tracking error [deg]"),
         ("max_error_deg", "max tracking error [deg]"),
         ("overshoot_pct", "overshoot [%]"),
