@@ -8,17 +8,7 @@ use sim::scenario::{Origin, Override};
 use sim::SimError;
 use toml_edit::Value;
 
-/// An error with its causes, `a: b: c` (as the CLI prints it).
-pub fn chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        text.push_str(": ");
-        text.push_str(&s.to_string());
-        source = s.source();
-    }
-    text
-}
+pub use sim::error_chain as chain;
 
 /// A scenario error as `ScenarioError` with `file`, `line`, `column`, `key`, `override`.
 pub fn scenario_err(py: Python<'_>, e: &sim::scenario::ScenarioError) -> PyErr {

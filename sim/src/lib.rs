@@ -77,6 +77,18 @@ impl SimError {
     }
 }
 
+/// An error with its causes, `a: b: c`, as one line (as the CLI prints it).
+pub fn error_chain(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut source = e.source();
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}
+
 /// Builds the measurement source a scenario asks for.
 pub fn make_source(
     scenario: &scenario::Scenario,

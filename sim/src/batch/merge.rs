@@ -68,7 +68,7 @@ fn stage(
 ) -> Result<Staged, BatchError> {
     let dir = staging_dir(out)?;
     let unfinished = |e: BatchError| BatchError::Unfinished {
-        cause: super::chain(&e),
+        cause: crate::error_chain(&e),
         advice: format!(
             "nothing was changed: the inputs are as they were and {} was not touched; free \
              space (or fix the cause) and merge again",

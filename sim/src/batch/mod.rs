@@ -120,18 +120,6 @@ fn runs_text(n: usize) -> String {
     }
 }
 
-/// An error with its causes, `a: b: c`, as one line (for the `Unfinished` messages).
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        text.push_str(": ");
-        text.push_str(&s.to_string());
-        source = s.source();
-    }
-    text
-}
-
 /// Writes `bytes` to `path` through `path.tmp` and a rename. When the write fails (a full
 /// disk) the temporary file is removed again: `path` stays as it was and nothing is left over.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BatchError> {
@@ -591,7 +579,7 @@ pub fn run_plan(plan: &Plan, progress: &dyn Progress) -> Result<BatchReport, Bat
     drop(journal);
     // Every run is in the journal now: what fails from here on costs no run.
     let finish = |e: BatchError| BatchError::Unfinished {
-        cause: chain(&e),
+        cause: crate::error_chain(&e),
         advice: format!(
             "every run is kept in {}; free space (or fix the cause) and run the same batch \
              again: it runs nothing again and writes the sorted runs.jsonl and the summary",
