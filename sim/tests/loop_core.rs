@@ -279,3 +279,91 @@ fn every_nth_step_is_logged_and_the_last_one_always() {
         assert!((t - *k as f64 * 1e-3).abs() < 1e-12, "{t} vs step {k}");
     }
 }
+
+/// What a source saw of each capture: the frame, the pose `pose_at` gave for a time before
+/// it, and whether it reported the target found.
+#[derive(Default)]
+struct Seen {
+    looked_back: Vec<(f64, f64)>,
+    found: Vec<(u64, bool)>,
+}
+
+/// The scenario's camera, asking `Capture::pose_at` for the pose `back_s` before each
+/// capture and losing every second frame it processes.
+struct Probing {
+    inner: Box<dyn MeasurementSource>,
+    back_s: f64,
+    seen: std::sync::Arc<std::sync::Mutex<Seen>>,
+}
+
+impl MeasurementSource for Probing {
+    fn name(&self) -> &str {
+        "probing"
+    }
+    fn observe(
+        &mut self,
+        capture: &sim::source::Capture,
+    ) -> Result<sim::source::Observation, SimError> {
+        let mut obs = self.inner.observe(capture)?;
+        let mut seen = self.seen.lock().unwrap();
+        let back = capture.t_s - self.back_s;
+        seen.looked_back.push((back, (capture.pose_at)(back).pan));
+        if seen.found.len() % 2 == 1 {
+            obs.measurement = None;
+        }
+        let found = obs.measurement.is_some();
+        seen.found.push((capture.frame, found));
+        Ok(obs)
+    }
+    fn lookback_s(&self) -> f64 {
+        self.back_s
+    }
+}
+
+#[test]
+fn frame_counts_records_and_looked_back_poses_are_what_the_source_saw() {
+    // One worker, 0.1 s latency at 25 frames/s: two of every three frames are dropped.
+    let sc = load(
+        "scenarios/paper_step.toml",
+        &[
+            "duration_s=2",
+            "log.every_n_steps=1",
+            "latency.processing=\"single_worker\"",
+        ],
+    );
+    let seen = std::sync::Arc::new(std::sync::Mutex::new(Seen::default()));
+    // 10.5 steps back: the step the pose belongs to is unambiguous
+    let source = Probing {
+        inner: sim::make_source(&sc).unwrap(),
+        back_s: 0.0105,
+        seen: seen.clone(),
+    };
+    let lp = Loop::with_observer(sc.clone(), Box::new(source), Keep::default()).unwrap();
+    let (outcome, kept) = lp.run().unwrap();
+    let seen = seen.lock().unwrap();
+    let stats = &outcome.frames;
+    let dropped = kept.frames.iter().filter(|r| r.dropped).count() as u64;
+    let lost = seen.found.iter().filter(|(_, f)| !f).count() as u64;
+    assert_eq!(stats.frames, kept.frames.len() as u64);
+    assert_eq!(stats.frames, 51); // 0, 0.04, ..., 2.0 s
+    assert_eq!(dropped, 34);
+    assert_eq!(stats.dropped, dropped);
+    assert_eq!(seen.found.len() as u64, stats.frames - dropped);
+    assert_eq!(lost, 8);
+    assert_eq!(stats.lost, lost);
+    // each processed frame's record says what the source reported
+    let processed: Vec<(u64, bool)> = kept
+        .frames
+        .iter()
+        .filter(|r| !r.dropped)
+        .map(|r| (r.frame, r.found))
+        .collect();
+    assert_eq!(processed, seen.found);
+    // and the pose it was given for 10.5 steps before the capture is the one logged at step
+    // capture - 11 (captures before 0.0105 s get the first pose)
+    for (t, pan) in &seen.looked_back {
+        let k = (t / sc.dt_s).floor().max(0.0) as usize;
+        assert_eq!(pan.to_bits(), kept.steps[k].pan_rad.to_bits(), "pose at {t}");
+    }
+    assert!(seen.looked_back.iter().any(|(_, pan)| *pan != 0.0));
+}
