@@ -28,7 +28,7 @@
 //! (`avsim sweep --critical`) needs the sign of the swing growth rate itself; every swing
 //! enters that fit, not just two peaks.
 
-use crate::engine::RunOutcome;
+use crate::engine::{RunOutcome, Trace};
 use crate::scenario::raw::StabilityFile;
 use serde::Serialize;
 
@@ -81,26 +81,13 @@ pub const INTERMITTENT_LOSS: f64 = 0.05;
 
 pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     let tr = &outcome.trace;
-    let n = tr.t_s.len();
-    let start_t = outcome.frames.first_arrival_s.unwrap_or(0.0);
-    let end_t = tr.t_s.last().copied().unwrap_or(0.0);
-    let window_start_t = start_t + 0.5 * (end_t - start_t);
-    let a = tr
-        .t_s
-        .partition_point(|t| *t < window_start_t)
-        .min(n.saturating_sub(2));
-    let half_span = 0.5 * (end_t - window_start_t).max(1e-12);
+    let window = JudgedWindow::of(outcome);
+    // at least two samples, so a slope can be fitted
+    let a = window.first.min(tr.t_s.len().saturating_sub(2));
+    let half_span = 0.5 * (window.end_t - window.start_t).max(1e-12);
     let mut growth = f64::NEG_INFINITY;
     let mut final_amp: f64 = 0.0;
-    for (head, target) in [
-        (&tr.pan_rad, &tr.target_pan_rad),
-        (&tr.tilt_rad, &tr.target_tilt_rad),
-    ] {
-        let e: Vec<f64> = head[a..]
-            .iter()
-            .zip(&target[a..])
-            .map(|(h, t)| t - h)
-            .collect();
+    for e in gaze_errors(tr, a) {
         if e.len() < 4 {
             continue;
         }
@@ -142,10 +129,10 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         }
         None => growth > rules.growth_per_s.max(std::f64::consts::LN_2 / half_span),
     };
-    let window = &tr.saturated[a..];
+    let saturated = &tr.saturated[a..];
     let saturated_fraction =
-        window.iter().filter(|s| **s).count() as f64 / window.len().max(1) as f64;
-    let (processed, lost) = outcome.frames.processed_since(window_start_t);
+        saturated.iter().filter(|s| **s).count() as f64 / saturated.len().max(1) as f64;
+    let (processed, lost) = outcome.frames.processed_since(window.start_t);
     let lost_fraction = if processed == 0 {
         1.0
     } else {
@@ -206,24 +193,45 @@ pub struct SwingFit {
 /// oscillation are left out).
 fn oscillation_fits(outcome: &RunOutcome) -> impl Iterator<Item = SwingFit> + '_ {
     let tr = &outcome.trace;
-    let n = tr.t_s.len();
-    let start_t = outcome.frames.first_arrival_s.unwrap_or(0.0);
-    let end_t = tr.t_s.last().copied().unwrap_or(0.0);
-    let window_start_t = start_t + 0.5 * (end_t - start_t);
-    let a = tr.t_s.partition_point(|t| *t < window_start_t).min(n);
-    let t = &tr.t_s[a..];
+    let a = JudgedWindow::of(outcome).first;
+    gaze_errors(tr, a).filter_map(move |e| swing_fit(&tr.t_s[a..], &e))
+}
+
+/// The judged window of a run: the second half of the time after the first arrival.
+struct JudgedWindow {
+    /// Index of its first trace sample.
+    first: usize,
+    start_t: f64,
+    end_t: f64,
+}
+
+impl JudgedWindow {
+    fn of(outcome: &RunOutcome) -> Self {
+        let t = &outcome.trace.t_s;
+        let first_arrival = outcome.frames.first_arrival_s.unwrap_or(0.0);
+        let end_t = t.last().copied().unwrap_or(0.0);
+        let start_t = first_arrival + 0.5 * (end_t - first_arrival);
+        Self {
+            first: t.partition_point(|t| *t < start_t),
+            start_t,
+            end_t,
+        }
+    }
+}
+
+/// The pan and tilt gaze errors `target - head` from trace sample `a` on.
+fn gaze_errors(tr: &Trace, a: usize) -> impl Iterator<Item = Vec<f64>> + '_ {
     [
         (&tr.pan_rad, &tr.target_pan_rad),
         (&tr.tilt_rad, &tr.target_tilt_rad),
     ]
     .into_iter()
-    .filter_map(move |(head, target)| {
-        let e: Vec<f64> = head[a..]
+    .map(move |(head, target)| {
+        head[a..]
             .iter()
             .zip(&target[a..])
             .map(|(h, t)| t - h)
-            .collect();
-        swing_fit(t, &e)
+            .collect()
     })
 }
 
@@ -597,6 +605,7 @@ mod judge_tests {
         let v = judged(&out);
         assert_eq!(v.verdict, VerdictKind::Settled, "{v:?}");
         assert_eq!(v.final_amplitude_deg, 0.0);
+        assert_eq!(oscillation_growth_rate(&out), None);
     }
 
     #[test]
@@ -612,18 +621,13 @@ mod judge_tests {
         assert_eq!(v.verdict, VerdictKind::Tracking, "{v:?}");
     }
 
-    #[test]
-    fn the_axis_that_grows_decides_over_one_that_decays() {
-        let mut out = run(
-            |t| 1e-3 * (0.3 * t).exp() * (2.0 * t).sin(),
-            |_| false,
-            |_| false,
-        );
+    /// [`run`] with a pan error `pan(t)` and a tilt error `tilt(t)`.
+    fn two_axes(pan: impl Fn(f64) -> f64, tilt: impl Fn(f64) -> f64) -> RunOutcome {
+        let mut out = run(|_| 0.0, |_| false, |_| false);
         let mut trace = Trace::default();
         for i in 0..=2000 {
             let t = i as f64 * 0.01;
-            let pan_e = 1e-3 * (0.3 * t).exp() * (2.0 * t).sin();
-            let tilt_e = 0.05 * (-0.3 * t).exp() * (2.5 * t).sin();
+            let (pan_e, tilt_e) = (pan(t), tilt(t));
             trace.push(TraceSample {
                 t_s: t,
                 pan_rad: 0.2 - pan_e,
@@ -636,9 +640,93 @@ mod judge_tests {
         }
         trace.finish();
         out.trace = trace;
-        let v = judged(&out);
-        assert_eq!(v.verdict, VerdictKind::GrowingOscillation, "{v:?}");
-        assert!((v.growth_rate_per_s - 0.3).abs() < 0.03, "{v:?}");
+        out
+    }
+
+    #[test]
+    fn the_axis_that_grows_decides_over_one_that_decays() {
+        let grows = |t: f64| 1e-3 * (0.3 * t).exp() * (2.0 * t).sin();
+        let decays = |t: f64| 0.05 * (-0.3 * t).exp() * (2.5 * t).sin();
+        // whichever axis it is
+        for out in [two_axes(grows, decays), two_axes(decays, grows)] {
+            let v = judged(&out);
+            assert_eq!(v.verdict, VerdictKind::GrowingOscillation, "{v:?}");
+            assert!((v.growth_rate_per_s - 0.3).abs() < 0.03, "{v:?}");
+            let rate = oscillation_growth_rate(&out).unwrap();
+            assert!((rate - 0.3).abs() < 0.03, "{rate}");
+        }
+    }
+
+    #[test]
+    fn the_oscillation_growth_rate_is_the_swing_rate_of_the_worse_axis() {
+        // e^{-0.1 t} sin 2t on pan, e^{-0.2 t} sin 2.5t on tilt: the slower decay
+        let out = two_axes(
+            |t| 0.05 * (-0.1 * t).exp() * (2.0 * t).sin(),
+            |t| 0.05 * (-0.2 * t).exp() * (2.5 * t).sin(),
+        );
+        let rate = oscillation_growth_rate(&out).unwrap();
+        assert!((rate + 0.1).abs() < 2e-3, "{rate}");
+        // the window is the second half after the first arrival: a decay that stops before
+        // it (here at 10 s, then a steady swing) is not in it
+        let mut out = two_axes(
+            |t| 0.05 * (-0.3 * t.min(10.0)).exp() * (2.0 * t).sin(),
+            |_| 0.0,
+        );
+        let rate = oscillation_growth_rate(&out).unwrap();
+        assert!(rate.abs() < 2e-3, "{rate}");
+        // ... but it is when the first measurement arrived early enough (window 0-20 s)
+        out.frames.first_arrival_s = Some(-20.0);
+        let rate = oscillation_growth_rate(&out).unwrap();
+        assert!(rate < -0.05, "{rate}");
+        // no swings: none
+        assert_eq!(
+            oscillation_growth_rate(&two_axes(|t| 1e-3 * t, |_| 0.0)),
+            None
+        );
+    }
+
+    /// Swings of irregular size but no trend: peaks of alternating sign at every whole second,
+    /// their sizes in the judged window (11-19 s) a palindrome about 15 s, so the fitted rate
+    /// is 0 and its standard error ~0.03/s (more than the 0.02/s band).
+    fn irregular(t: f64) -> f64 {
+        const SIZES: [f64; 9] = [1.0, 2.0, 0.5, 1.5, 0.4, 1.5, 0.5, 2.0, 1.0];
+        let peak = |k: i64| {
+            let size = if (11..=19).contains(&k) {
+                SIZES[(k - 11) as usize]
+            } else {
+                1.0
+            };
+            if k % 2 == 0 {
+                size
+            } else {
+                -size
+            }
+        };
+        let k = t.floor() as i64;
+        let (p, q) = (peak(k), peak(k + 1));
+        A * (0.5 * (p + q) + 0.5 * (p - q) * (std::f64::consts::PI * (t - k as f64)).cos())
+    }
+
+    #[test]
+    fn irregular_swings_are_neither_growth_nor_decay() {
+        let out = run(irregular, |_| false, |_| false);
+        let fit = oscillation_fits(&out).next().unwrap();
+        assert!(fit.rate.abs() < 1e-9, "{fit:?}");
+        assert!(fit.std_err > 0.025, "{fit:?}");
+        // growth needs the lower bound past the band, so it is bounded tracking ...
+        assert_eq!(judged(&out).verdict, VerdictKind::Tracking);
+        // ... and decay needs the upper bound below it, so at a limit it is a limit cycle
+        let v = judged(&run(irregular, |_| true, |_| false));
+        assert_eq!(v.verdict, VerdictKind::LimitCycle, "{v:?}");
+    }
+
+    #[test]
+    fn a_saturated_deviation_that_does_not_decay_is_a_limit_cycle() {
+        // One excursion and back (a V in the window): no swings, halves of equal peak
+        // deviation, a rate of 0: not decaying, so at a limit it is a limit cycle.
+        let v = judged(&run(|t| A * (t - 15.0).abs() / 5.0, |_| true, |_| false));
+        assert!(v.growth_rate_per_s.abs() < 1e-3, "{v:?}");
+        assert_eq!(v.verdict, VerdictKind::LimitCycle, "{v:?}");
     }
 
     #[test]
