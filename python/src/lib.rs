@@ -179,10 +179,9 @@ fn load(py: Python<'_>, path: PathBuf, set: Option<&Bound<'_, PyAny>>) -> PyResu
 /// Names of the outer laws a scenario may use, with a line on each.
 #[pyfunction]
 fn laws() -> Vec<(String, String)> {
-    let r = python_registry(None);
-    r.names()
-        .into_iter()
-        .filter_map(|n| r.get(n).map(|k| (n.to_string(), k.summary().to_string())))
+    python_registry(None)
+        .list()
+        .map(|(name, summary)| (name.to_string(), summary.to_string()))
         .collect()
 }
 

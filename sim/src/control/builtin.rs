@@ -297,4 +297,73 @@ mod tests {
             None
         );
     }
+
+    /// The paper's axes, 25 frames/s, 1 ms steps, +-1 rad.
+    fn context() -> LawContext {
+        let axis = crate::analysis::InnerLoop {
+            kc: 0.5,
+            tc_s: 0.2,
+            drive: crate::analysis::Drive::Pt1 { km: 1.0, tm_s: 1.0 },
+        };
+        LawContext {
+            limits: [(-1.0, 1.0); 2],
+            initial: [0.0; 2],
+            frame_period_s: 0.04,
+            dt_s: 1e-3,
+            axes: [axis, axis],
+        }
+    }
+
+    #[test]
+    fn each_built_in_law_gives_the_analysis_its_own_linear_model() {
+        let (mut spec, ctx) = (LawSpec::new("pi", 0.8), context());
+        spec.ki_per_s = 0.3;
+        let pi = PiKind.build(&spec, &ctx).unwrap();
+        assert_eq!(
+            pi.linear_model(AxisName::Tilt),
+            Some(LinearLaw::Pi {
+                kp: 0.8,
+                ki_per_s: 0.3
+            })
+        );
+        let paper = PaperKind.build(&LawSpec::new("paper", 0.8), &ctx).unwrap();
+        assert_eq!(
+            paper.linear_model(AxisName::Pan),
+            Some(LinearLaw::Paper { kp: 0.8 })
+        );
+        let look_at = LookAtKind
+            .build(&LawSpec::new("look_at", 0.8), &ctx)
+            .unwrap();
+        assert_eq!(
+            look_at.linear_model(AxisName::Pan),
+            Some(LinearLaw::LookAt { kp: 0.8 })
+        );
+    }
+
+    #[test]
+    fn laws_without_parameters_refuse_params_and_an_integral_gain() {
+        let ctx = context();
+        for kind in [&PaperKind as &dyn LawKind, &LookAtKind] {
+            let mut spec = LawSpec::new(kind.name(), 1.0);
+            spec.params.insert("gain".into(), toml::Value::Float(2.0));
+            let e = kind.build(&spec, &ctx).err().unwrap();
+            assert_eq!(e.field, "params.gain");
+            assert!(e.message.contains("takes no parameters"), "{}", e.message);
+            let mut spec = LawSpec::new(kind.name(), 1.0);
+            spec.ki_per_s = 0.5;
+            let e = kind.build(&spec, &ctx).err().unwrap();
+            assert_eq!(e.field, "ki_per_s");
+            assert!(e.message.contains("law = \"pi\""), "{}", e.message);
+        }
+    }
+
+    #[test]
+    fn the_velocity_lag_of_the_paper_axis_is_its_integral_time_over_the_loop_gain() {
+        // Gcl = (1 + Tc s) / (1 + (Tc + Tc/(Kc Km)) s + Tc Tm/(Kc Km) s^2): the lag is
+        // d1 - n1 = Tc / (Kc Km) = 0.4 s
+        let lag = velocity_lag_s(&context()).unwrap();
+        for l in lag {
+            assert!((l - 0.4).abs() < 1e-12, "{lag:?}");
+        }
+    }
 }

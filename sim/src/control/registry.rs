@@ -97,6 +97,11 @@ impl LawRegistry {
         self.kinds.iter().map(|k| k.name()).collect()
     }
 
+    /// `(name, summary)` in registration order.
+    pub fn list(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
+        self.kinds.iter().map(|k| (k.name(), k.summary()))
+    }
+
     pub fn get(&self, name: &str) -> Option<&dyn LawKind> {
         self.kinds
             .iter()
@@ -117,5 +122,35 @@ impl LawRegistry {
                 ),
             )),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_built_in_laws_are_listed_in_order_each_with_its_setpoint_rule() {
+        let r = LawRegistry::builtin();
+        let names: Vec<&str> = r.list().map(|(n, _)| n).collect();
+        assert_eq!(names, ["paper", "look_at", "pi", "smith"]);
+        assert_eq!(format!("{r:?}"), r#"["paper", "look_at", "pi", "smith"]"#);
+        // a listing line says what the law does with the error: its gain and, for the
+        // integrating ones, the sum
+        for (name, summary) in r.list() {
+            assert!(
+                summary.contains("kp * ") && !summary.contains('\n'),
+                "{name}: {summary}"
+            );
+            assert_eq!(
+                summary.contains("sum"),
+                name == "pi" || name == "smith",
+                "{name}"
+            );
+            assert_eq!(r.get(name).unwrap().summary(), summary);
+        }
+        assert!(r.list().any(|(_, s)| s.contains("paper's Fig. 2")));
+        assert!(r.list().any(|(_, s)| s.contains("head angle at capture")));
+        assert!(r.list().any(|(_, s)| s.starts_with("Smith predictor")));
     }
 }
