@@ -335,4 +335,139 @@ mod tests {
         );
         assert_eq!(h.at_step(20).pan, 9.0);
     }
+
+    /// A trace sample whose every field is a different function of `i`.
+    fn numbered(i: usize) -> TraceSample {
+        let x = i as f64;
+        TraceSample {
+            t_s: x,
+            pan_rad: 2.0 * x,
+            tilt_rad: -x,
+            target_pan_rad: x + 0.5,
+            target_tilt_rad: x - 0.25,
+            gaze_error_rad: 3.0 * x,
+            saturated: i % 3 == 0,
+        }
+    }
+
+    #[test]
+    fn a_decimated_trace_keeps_whole_samples_every_field_from_the_same_step() {
+        let mut tr = Trace::default();
+        let n = 3 * TRACE_CAPACITY + 6;
+        for i in 0..n {
+            tr.push(numbered(i));
+        }
+        tr.finish();
+        // every 4th step, from 0, then the last one
+        let k = tr.t_s.len();
+        assert_eq!(k, (n - 1) / 4 + 2);
+        for j in 0..k {
+            let i = if j == k - 1 { n - 1 } else { 4 * j };
+            let s = numbered(i);
+            let got = TraceSample {
+                t_s: tr.t_s[j],
+                pan_rad: tr.pan_rad[j],
+                tilt_rad: tr.tilt_rad[j],
+                target_pan_rad: tr.target_pan_rad[j],
+                target_tilt_rad: tr.target_tilt_rad[j],
+                gaze_error_rad: tr.gaze_error_rad[j],
+                saturated: tr.saturated[j],
+            };
+            assert_eq!(got, s, "kept sample {j}");
+        }
+        // a trace that ended on a kept step does not repeat it
+        let mut even = Trace::default();
+        for i in 0..=4 * TRACE_CAPACITY {
+            even.push(numbered(i));
+        }
+        even.finish();
+        assert_eq!(even.t_s.last(), Some(&((4 * TRACE_CAPACITY) as f64)));
+        assert_ne!(even.t_s[even.t_s.len() - 2], even.t_s[even.t_s.len() - 1]);
+    }
+
+    #[test]
+    fn error_statistics_are_exact_over_every_step() {
+        let mut e = ErrorStats::default();
+        assert_eq!(e.rms_deg(), 0.0, "no steps: no error");
+        assert_eq!(e.last_deg, None);
+        for d in [3.0f64, -4.0, 1.0, 0.0] {
+            e.push(d.to_radians());
+        }
+        assert_eq!(e.steps, 4);
+        // sqrt((9 + 16 + 1 + 0) / 4)
+        assert!(
+            (e.rms_deg() - 6.5f64.sqrt()).abs() < 1e-12,
+            "{}",
+            e.rms_deg()
+        );
+        assert!((e.max_deg - 3.0).abs() < 1e-12);
+        assert_eq!(e.last_deg, Some(0.0));
+    }
+
+    #[test]
+    fn a_sample_of_negative_values_has_a_negative_maximum() {
+        let mut s = Sample::default();
+        for v in [-3.0, -1.0, -2.0] {
+            s.push(v);
+        }
+        assert_eq!((s.count, s.sum, s.max), (3, -6.0, -1.0));
+        assert_eq!(s.kept, [-3.0, -1.0, -2.0]);
+        assert!(s.is_exact());
+    }
+
+    #[test]
+    fn processed_frames_count_from_a_capture_time_on_and_thin_like_the_trace() {
+        let mut f = FrameStats::default();
+        for k in 0..10 {
+            f.push_processed(ProcessedFrame {
+                t_capture_s: 0.1 * k as f64,
+                lost: k % 4 == 1,
+            });
+        }
+        // captured at or after 0.5 s: frames 5..9, of which 5 and 9 lost
+        assert_eq!(f.processed_since(0.5), (5, 2));
+        assert_eq!(f.processed_since(0.0), (10, 3));
+        assert_eq!(f.processed_since(1.0), (0, 0));
+        let mut long = FrameStats::default();
+        for k in 0..2 * TRACE_CAPACITY - 1 {
+            long.push_processed(ProcessedFrame {
+                t_capture_s: k as f64,
+                lost: k % 2 == 0,
+            });
+        }
+        assert_eq!(long.processed.len(), TRACE_CAPACITY);
+        // every other frame kept, from 0: each of them lost
+        assert!(long
+            .processed
+            .iter()
+            .enumerate()
+            .all(|(j, p)| p.t_capture_s == (2 * j) as f64 && p.lost));
+    }
+
+    #[test]
+    fn a_pose_history_holds_at_least_one_pose() {
+        let mut h = PoseHistory::new(0);
+        h.push(HeadPose {
+            pan: 1.0,
+            ..HeadPose::default()
+        });
+        h.push(HeadPose {
+            pan: 2.0,
+            ..HeadPose::default()
+        });
+        assert_eq!(h.at_step(0).pan, 2.0);
+        assert_eq!(h.at_step(1).pan, 2.0);
+        let mut h = PoseHistory::new(2);
+        for i in 0..3 {
+            h.push(HeadPose {
+                pan: i as f64,
+                ..HeadPose::default()
+            });
+        }
+        // steps 1 and 2 kept
+        assert_eq!(
+            [h.at_step(0).pan, h.at_step(1).pan, h.at_step(2).pan],
+            [1.0, 1.0, 2.0]
+        );
+    }
 }
