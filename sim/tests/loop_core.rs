@@ -363,7 +363,11 @@ fn frame_counts_records_and_looked_back_poses_are_what_the_source_saw() {
     // capture - 11 (captures before 0.0105 s get the first pose)
     for (t, pan) in &seen.looked_back {
         let k = (t / sc.dt_s).floor().max(0.0) as usize;
-        assert_eq!(pan.to_bits(), kept.steps[k].pan_rad.to_bits(), "pose at {t}");
+        assert_eq!(
+            pan.to_bits(),
+            kept.steps[k].pan_rad.to_bits(),
+            "pose at {t}"
+        );
     }
     assert!(seen.looked_back.iter().any(|(_, pan)| *pan != 0.0));
 }
