@@ -210,3 +210,30 @@ impl Registry {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_built_in_stage_is_listed_with_a_line_that_says_what_it_does() {
+        let r = Registry::builtin();
+        let listed: Vec<(&str, &str)> = r.list().collect();
+        assert_eq!(
+            listed
+                .iter()
+                .map(|(n, _)| n.to_string())
+                .collect::<Vec<_>>(),
+            r.names()
+        );
+        let mut seen = std::collections::HashSet::new();
+        for (name, summary) in &listed {
+            assert!(
+                summary.len() >= 20 && !summary.contains('\n') && seen.insert(*summary),
+                "{name}: {summary:?}"
+            );
+        }
+        let (_, external) = listed.iter().find(|(n, _)| *n == "external").unwrap();
+        assert!(external.contains("child process"), "{external}");
+    }
+}

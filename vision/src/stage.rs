@@ -40,8 +40,11 @@ pub enum LostReason {
     NoMatch,
     /// The pipeline ran to its end without producing a measurement.
     NoMeasurement,
-    /// An external program reported `found: false` (or its answer was counted as lost).
+    /// An external program reported `found: false`.
     External,
+    /// An external program failed on this frame (crash, timeout, bad answer) and
+    /// `on_failure = "lost"` counted the frame as lost.
+    ExternalFailed,
 }
 
 impl LostReason {
@@ -53,6 +56,7 @@ impl LostReason {
             LostReason::NoMatch => "no stereo match",
             LostReason::NoMeasurement => "no measurement produced",
             LostReason::External => "external stage found nothing",
+            LostReason::ExternalFailed => "external stage failed (on_failure = \"lost\")",
         }
     }
 }

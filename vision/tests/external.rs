@@ -110,7 +110,7 @@ fn with_on_failure_lost_failures_are_lost_frames_and_the_child_restarts() {
     assert!(p.process(&ball(), None).unwrap().measurement.is_some());
     for _ in 0..2 {
         let rep = p.process(&ball(), None).unwrap();
-        assert_eq!(rep.lost, Some(LostReason::External));
+        assert_eq!(rep.lost, Some(LostReason::ExternalFailed));
     }
     // A child that never starts is an error at the first frame, or lost frames.
     let mut p = pipeline(&["--protocol", "7"], "");
@@ -120,7 +120,7 @@ fn with_on_failure_lost_failures_are_lost_frames_and_the_child_restarts() {
     let mut p = Pipeline::build(&specs(text), &Registry::builtin(), camera(W, H)).unwrap();
     assert_eq!(
         p.process(&ball(), None).unwrap().lost,
-        Some(LostReason::External)
+        Some(LostReason::ExternalFailed)
     );
 }
 
@@ -254,7 +254,7 @@ fn answers_outside_the_documented_ranges_are_errors_or_lost_frames() {
         for _ in 0..2 {
             assert_eq!(
                 p.process(&ball(), None).unwrap().lost,
-                Some(LostReason::External),
+                Some(LostReason::ExternalFailed),
                 "{name}"
             );
         }
@@ -316,7 +316,7 @@ fn no_hello_in_time_is_a_timeout_and_the_child_is_killed() {
     for _ in 0..2 {
         assert_eq!(
             p.process(&ball(), None).unwrap().lost,
-            Some(LostReason::External)
+            Some(LostReason::ExternalFailed)
         );
     }
 }
@@ -334,7 +334,7 @@ fn a_crash_with_on_failure_lost_loses_that_frame_and_the_restarted_child_answers
     let mut p = script_pipeline("crash_once", &body, "on_failure = \"lost\"");
     assert_eq!(
         p.process(&ball(), None).unwrap().lost,
-        Some(LostReason::External)
+        Some(LostReason::ExternalFailed)
     );
     let m = p
         .process(&ball(), None)
@@ -365,4 +365,107 @@ fn a_child_flooding_stderr_without_newlines_keeps_only_a_bounded_tail() {
     let msg = e.to_string();
     assert!(msg.contains("last words"), "{}", &msg[..msg.len().min(300)]);
     assert!(msg.len() < 5_000, "{} bytes", msg.len());
+}
+
+/// A child body that first writes its process id to `name.pid` (in the test's temporary
+/// directory); returns the body and the pid file.
+fn with_pid_file(name: &str, body: &str) -> (String, std::path::PathBuf) {
+    let pid_file = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.pid"));
+    let _ = std::fs::remove_file(&pid_file);
+    let body = format!(
+        "import os\nopen({:?}, 'w').write(str(os.getpid()))\n{body}",
+        pid_file.to_string_lossy()
+    );
+    (body, pid_file)
+}
+
+/// Whether the process of the pid in `pid_file` still exists (a reaped child does not).
+fn alive(pid_file: &std::path::Path) -> bool {
+    let pid = std::fs::read_to_string(pid_file).unwrap();
+    std::path::Path::new(&format!("/proc/{}", pid.trim())).exists()
+}
+
+#[test]
+fn a_failed_child_is_stopped_even_if_it_ignores_its_input_closing() {
+    // Answers its first frame with garbage, then sleeps without reading: closing its stdin
+    // does not end it, so the stage must kill it, and the frame is lost as a failure.
+    let (body, pid_file) = with_pid_file(
+        "garbage_then_sleep",
+        "hello()\nframe()\nout.write('garbage\\n'); out.flush()\ntime.sleep(60)",
+    );
+    let mut p = script_pipeline("garbage_then_sleep", &body, "on_failure = \"lost\"");
+    let rep = p.process(&ball(), None).unwrap();
+    assert_eq!(rep.lost, Some(LostReason::ExternalFailed));
+    assert_eq!(
+        LostReason::ExternalFailed.as_str(),
+        "external stage failed (on_failure = \"lost\")"
+    );
+    assert!(!alive(&pid_file), "the failed child is still running");
+}
+
+#[test]
+fn dropping_the_stage_stops_its_child() {
+    let (body, pid_file) = with_pid_file(
+        "answer_then_sleep",
+        "hello()\nframe()\nanswer({'found': False})\ntime.sleep(60)",
+    );
+    let mut p = script_pipeline("answer_then_sleep", &body, "");
+    assert_eq!(
+        p.process(&ball(), None).unwrap().lost,
+        Some(LostReason::External)
+    );
+    assert!(alive(&pid_file));
+    let t = Instant::now();
+    drop(p);
+    assert!(!alive(&pid_file), "the child outlived its stage");
+    assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
+}
+
+#[test]
+fn a_child_that_closes_its_output_is_given_the_timeout_to_exit_then_killed() {
+    // Closes stdout, exits 3 after 0.2 s: within the 1 s timeout, so its own status is told.
+    let mut p = script_pipeline(
+        "close_then_exit",
+        "import os\nhello()\nframe()\nos.close(1)\ntime.sleep(0.2)\nsys.exit(3)",
+        "",
+    );
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    assert!(matches!(e, ExternalError::Exited { .. }), "{e}");
+    assert!(e.to_string().contains("exit status: 3"), "{e}");
+    // Closes stdout and keeps running: killed after the timeout.
+    let mut p = script_pipeline(
+        "close_then_sleep",
+        "import os\nhello()\nframe()\nos.close(1)\ntime.sleep(60)",
+        "timeout_s = 0.3",
+    );
+    let t = Instant::now();
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    assert!(
+        e.to_string().contains("closed its output and was killed"),
+        "{e}"
+    );
+    assert!(t.elapsed().as_secs_f64() < 3.0, "{:?}", t.elapsed());
+}
+
+#[test]
+fn an_error_names_the_command_and_keeps_the_last_twelve_stderr_lines() {
+    let script = child_script(
+        "chatty_crash",
+        "for i in range(20):\n    sys.stderr.write(f'line {i}\\n')\nsys.stderr.flush()\nsys.exit(1)",
+    );
+    let text = format!("[[stages]]\nkind = \"external\"\ncommand = [\"python3\", {script:?}]\n");
+    let mut p = Pipeline::build(&specs(&text), &Registry::builtin(), camera(W, H)).unwrap();
+    let e = external_error(p.process(&ball(), None).unwrap_err());
+    let msg = e.to_string();
+    assert!(
+        msg.starts_with(&format!("`python3 {script}` exited")),
+        "{msg}"
+    );
+    match e {
+        ExternalError::Exited { stderr, .. } => {
+            let want: Vec<String> = (8..20).map(|i| format!("line {i}")).collect();
+            assert_eq!(stderr, want);
+        }
+        other => panic!("{other}"),
+    }
 }

@@ -228,7 +228,6 @@ pub struct ExternalStage {
     startup_timeout: Duration,
     on_failure: OnFailure,
     running: Option<Running>,
-    failures: u64,
 }
 
 /// The kind.
@@ -282,13 +281,7 @@ impl ExternalStage {
             startup_timeout,
             on_failure,
             running: None,
-            failures: 0,
         }
-    }
-
-    /// Failures turned into lost frames since the last reset.
-    pub fn failures(&self) -> u64 {
-        self.failures
     }
 
     fn command_text(&self) -> String {
@@ -434,10 +427,7 @@ impl ExternalStage {
         }
         match self.on_failure {
             OnFailure::Error => Err(e.into()),
-            OnFailure::Lost => {
-                self.failures += 1;
-                Ok(Flow::Lost(LostReason::External))
-            }
+            OnFailure::Lost => Ok(Flow::Lost(LostReason::ExternalFailed)),
         }
     }
 }
@@ -564,25 +554,21 @@ fn bounded_line(
     limit: usize,
 ) -> std::io::Result<Option<Result<Vec<u8>, Vec<u8>>>> {
     let mut line = Vec::new();
-    loop {
-        let room = limit + 1 - line.len();
-        let n = r.by_ref().take(room as u64).read_until(b'\n', &mut line)?;
-        if n == 0 {
-            return Ok(if line.is_empty() {
-                None
-            } else {
-                Some(Ok(line))
-            });
-        }
-        if line.last() == Some(&b'\n') {
-            line.pop();
-            return Ok(Some(Ok(line)));
-        }
-        if line.len() > limit {
-            line.truncate(limit);
-            return Ok(Some(Err(line)));
-        }
+    // `read_until` stops at the newline, at the end of input, or after `limit + 1` bytes.
+    if r.by_ref()
+        .take(limit as u64 + 1)
+        .read_until(b'\n', &mut line)?
+        == 0
+    {
+        return Ok(None);
     }
+    if line.last() == Some(&b'\n') {
+        line.pop();
+    } else if line.len() > limit {
+        line.truncate(limit);
+        return Ok(Some(Err(line)));
+    }
+    Ok(Some(Ok(line)))
 }
 
 fn read_lines(stdout: impl Read, tx: SyncSender<FromChild>) {
@@ -621,7 +607,9 @@ fn read_stderr(stderr: impl Read, tail: Arc<Mutex<VecDeque<String>>>) {
             Ok(Some(Ok(l))) => String::from_utf8_lossy(&l).into_owned(),
             Ok(Some(Err(start))) => {
                 // Keep the start, skip the rest of the over-long line.
-                while let Ok(Some(Err(_))) = bounded_line(&mut r, 64 * 1024) {}
+                if r.skip_until(b'\n').is_err() {
+                    return;
+                }
                 format!("{}...", String::from_utf8_lossy(&start))
             }
             Ok(None) | Err(_) => return,
@@ -675,10 +663,6 @@ impl Stage for ExternalStage {
         ));
         Ok(Flow::Continue)
     }
-
-    fn reset(&mut self) {
-        self.failures = 0;
-    }
 }
 
 impl Drop for ExternalStage {
@@ -686,6 +670,92 @@ impl Drop for ExternalStage {
         if let Some(r) = self.running.take() {
             r.shutdown();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(text: &str) -> toml::Table {
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn parameters_default_to_the_documented_timeouts_and_error() {
+        let p: Params = parse_params(&table("command = [\"child\"]")).unwrap();
+        assert_eq!((p.timeout_s, p.startup_timeout_s), (1.0, 10.0));
+        assert_eq!(p.on_failure, OnFailure::Error);
+    }
+
+    #[test]
+    fn a_stage_needs_a_program_and_timeouts_in_range() {
+        let refused = |text: &str| External.build(&table(text)).err().map(|e| e.field);
+        assert_eq!(refused("command = []").as_deref(), Some("command"));
+        assert_eq!(refused("command = [\"\"]").as_deref(), Some("command"));
+        assert_eq!(
+            refused("command = [\"\", \"x.py\"]").as_deref(),
+            Some("command")
+        );
+        for (field, v) in [
+            ("timeout_s", "0.0"),
+            ("timeout_s", "-1.0"),
+            ("timeout_s", "3600.5"),
+            ("startup_timeout_s", "0.0"),
+            ("startup_timeout_s", "1e9"),
+        ] {
+            let text = format!("command = [\"child\"]\n{field} = {v}");
+            assert_eq!(refused(&text).as_deref(), Some(field), "{field} = {v}");
+        }
+        // the bounds themselves: (0, 3600]
+        let text = "command = [\"child\"]\ntimeout_s = 3600.0\nstartup_timeout_s = 1e-3";
+        assert_eq!(refused(text), None);
+    }
+
+    #[test]
+    fn answer_ranges_hold_up_to_their_bounds_and_not_past_them() {
+        // 64 x 48: positions in [-64, 128] x [-48, 96], radius in [0, 112]
+        let k = Intrinsics::from_hfov(64, 48, 48f64.to_radians());
+        let ok = |line: &str| parse_answer(line, &k).is_ok();
+        for inside in [
+            r#"{"found": true, "left_px": [-64, -48]}"#,
+            r#"{"found": true, "left_px": [128, 96], "right_px": [-64, 96]}"#,
+            r#"{"found": true, "left_px": [1, 1], "radius_px": 112, "confidence": 0}"#,
+            r#"{"found": true, "left_px": [1, 1], "radius_px": 0, "confidence": 1}"#,
+            r#"{"found": false}"#,
+        ] {
+            assert!(ok(inside), "{inside}");
+        }
+        for outside in [
+            r#"{"found": true, "left_px": [-64.01, 0]}"#,
+            r#"{"found": true, "left_px": [128.01, 0]}"#,
+            r#"{"found": true, "left_px": [0, -48.01]}"#,
+            r#"{"found": true, "left_px": [0, 96.01]}"#,
+            r#"{"found": true, "left_px": [0, 0], "right_px": [0, 96.01]}"#,
+            r#"{"found": true, "left_px": [0, 0], "radius_px": 112.01}"#,
+            r#"{"found": true, "left_px": [0, 0], "radius_px": -0.01}"#,
+            r#"{"found": true, "left_px": [0, 0], "confidence": 1.01}"#,
+            r#"{"found": true}"#,
+        ] {
+            assert!(!ok(outside), "{outside}");
+        }
+        let e = parse_answer(r#"{"found": true, "left_px": [0, 96.5]}"#, &k).unwrap_err();
+        assert!(e.contains("outside [-64, 128] x [-48, 96]"), "{e}");
+        let e = parse_answer(
+            r#"{"found": true, "left_px": [0, 0], "radius_px": 200}"#,
+            &k,
+        );
+        assert!(e.unwrap_err().contains("[0, 112]"));
+    }
+
+    #[test]
+    fn a_last_line_without_newline_is_a_line_up_to_the_limit() {
+        let line = |bytes: &[u8]| bounded_line(&mut &bytes[..], 3).unwrap();
+        assert_eq!(line(b"abc"), Some(Ok(b"abc".to_vec())));
+        assert_eq!(line(b"abc\nd"), Some(Ok(b"abc".to_vec())));
+        assert_eq!(line(b"abcd"), Some(Err(b"abc".to_vec())));
+        assert_eq!(line(b"\n"), Some(Ok(Vec::new())));
+        assert_eq!(line(b""), None);
     }
 }
 
