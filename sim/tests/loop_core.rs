@@ -371,3 +371,68 @@ fn frame_counts_records_and_looked_back_poses_are_what_the_source_saw() {
     }
     assert!(seen.looked_back.iter().any(|(_, pan)| *pan != 0.0));
 }
+
+/// Refuses the `n`-th step record, or every frame record.
+struct Refusing {
+    at_step: Option<usize>,
+    steps: usize,
+}
+
+impl Observer for Refusing {
+    fn step(&mut self, _: &StepRecord) -> Result<(), SimError> {
+        self.steps += 1;
+        match self.at_step {
+            Some(n) if self.steps == n => Err(SimError::Config("step refused".into())),
+            _ => Ok(()),
+        }
+    }
+    fn frame(&mut self, _: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
+        match self.at_step {
+            None => Err(SimError::Config("frame refused".into())),
+            Some(_) => Ok(()),
+        }
+    }
+}
+
+#[test]
+fn composed_observers_are_each_told_every_record_and_an_error_stops_the_run() {
+    let sc = load(
+        "scenarios/paper_step.toml",
+        &["duration_s=0.5", "log.every_n_steps=1"],
+    );
+    let whole = run_through(&sc);
+    let mut by_ref = Keep::default();
+    let composed = (
+        &mut by_ref,
+        (
+            Box::new(Keep::default()),
+            (Some(Keep::default()), None::<Keep>),
+        ),
+    );
+    let lp = Loop::with_observer(sc.clone(), sim::make_source(&sc).unwrap(), composed).unwrap();
+    let (_, (_, (boxed, (some, _)))) = lp.run().unwrap();
+    assert_same(&whole, &boxed);
+    assert_same(&whole, some.as_ref().unwrap());
+    assert_same(&whole, &by_ref);
+    // the first observer's error stops the run before the second one hears of that record
+    for (at_step, message) in [(Some(20), "step refused"), (None, "frame refused")] {
+        let refusing = Refusing { at_step, steps: 0 };
+        let mut after = Keep::default();
+        let lp = Loop::with_observer(
+            sc.clone(),
+            sim::make_source(&sc).unwrap(),
+            (Box::new(refusing), Some(&mut after)),
+        )
+        .unwrap();
+        match lp.run() {
+            Err(SimError::Config(m)) => assert_eq!(m, message),
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("the run went on past {message}"),
+        }
+        let told = (after.steps.len(), after.frames.len());
+        match at_step {
+            Some(n) => assert_eq!(told.0, n - 1, "{message}"),
+            None => assert_eq!(told.1, 0, "{message}"),
+        }
+    }
+}
