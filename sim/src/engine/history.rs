@@ -346,7 +346,7 @@ mod tests {
             target_pan_rad: x + 0.5,
             target_tilt_rad: x - 0.25,
             gaze_error_rad: 3.0 * x,
-            saturated: i % 3 == 0,
+            saturated: i.is_multiple_of(3),
         }
     }
 
