@@ -97,7 +97,7 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
             continue; // an axis that does not move says nothing about growth
         }
         // Tiny floors keep ln finite for exactly settled signals.
-        let g = ((a2 + 1e-300) / (a1 + 1e-300)).ln() / half_span;
+        let g = (a2.max(1e-300) / a1.max(1e-300)).ln() / half_span;
         growth = growth.max(g);
     }
     if !growth.is_finite() {
@@ -737,5 +737,115 @@ mod judge_tests {
         assert_eq!(v.verdict, VerdictKind::Diverged);
         assert!(!v.stable);
         assert_eq!(serde_json::to_value(v.verdict).unwrap(), "diverged");
+    }
+
+    /// `run`'s error with its frames replaced: frame `k` captured at `k * 0.04` s for `k` in
+    /// `frames`, lost where `lost(k)`.
+    fn with_frames(
+        mut out: RunOutcome,
+        frames: std::ops::Range<u64>,
+        lost: impl Fn(u64) -> bool,
+    ) -> RunOutcome {
+        out.frames = FrameStats::default();
+        out.frames.first_arrival_s = Some(0.0);
+        for k in frames {
+            out.frames.push_processed(ProcessedFrame {
+                t_capture_s: k as f64 * 0.04,
+                lost: lost(k),
+            });
+        }
+        out
+    }
+
+    #[test]
+    fn fractions_equal_to_their_thresholds_do_not_count() {
+        // The rules say "more than": exactly half the judged frames lost is not a lost target
+        // (frames 250..500 are the 250 captured from 10 s on)
+        let out = with_frames(run(|_| 0.0, |_| false, |_| false), 0..500, |k| k % 2 == 0);
+        let v = judged(&out);
+        assert_eq!(v.lost_fraction, StabilityFile::default().lost_fraction);
+        assert_eq!(v.verdict, VerdictKind::Settled, "{v:?}");
+        // exactly 5 % lost (13 of 260) while swinging is not the field of view's limit cycle
+        let swinging = run(|t| A * (2.0 * t).sin(), |_| false, |_| false);
+        let out = with_frames(swinging, 0..510, |k| k >= 250 && (k - 250) % 20 == 0);
+        let v = judged(&out);
+        assert_eq!(v.lost_fraction, INTERMITTENT_LOSS);
+        assert_eq!(v.verdict, VerdictKind::Tracking, "{v:?}");
+        // saturated in exactly the threshold's fraction of the window: not a limit cycle
+        let out = run(|t| A * (2.0 * t).sin(), |t| t >= 18.0, |_| false);
+        let at = judged(&out).saturated_fraction;
+        let rules = |saturation_fraction| StabilityFile {
+            saturation_fraction,
+            ..StabilityFile::default()
+        };
+        assert_eq!(judge(&out, &rules(at)).verdict, VerdictKind::Tracking);
+        assert_eq!(
+            judge(&out, &rules(0.9 * at)).verdict,
+            VerdictKind::LimitCycle
+        );
+    }
+
+    #[test]
+    fn growth_and_decay_bounds_equal_to_the_band_do_not_count() {
+        let band = |growth_per_s| StabilityFile {
+            growth_per_s,
+            ..StabilityFile::default()
+        };
+        // growing swings whose lower bound is exactly the band: not significant growth
+        let out = run(
+            |t| 1e-3 * (0.2 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        );
+        let fit = oscillation_fits(&out).next().unwrap();
+        let lower = fit.rate - 2.0 * fit.std_err;
+        assert!(lower > 0.1, "{fit:?}");
+        assert_eq!(judge(&out, &band(lower)).verdict, VerdictKind::Tracking);
+        assert_eq!(
+            judge(&out, &band(0.99 * lower)).verdict,
+            VerdictKind::GrowingOscillation
+        );
+        // decaying swings at a limit whose upper bound is exactly minus the band: not surely
+        // decaying, so a limit cycle
+        let out = run(
+            |t| 0.5 * (-0.3 * t).exp() * (2.0 * t).sin(),
+            |_| true,
+            |_| false,
+        );
+        let fit = oscillation_fits(&out).next().unwrap();
+        let upper = fit.rate + 2.0 * fit.std_err;
+        assert!(upper < -0.1, "{fit:?}");
+        assert_eq!(judge(&out, &band(-upper)).verdict, VerdictKind::LimitCycle);
+        assert_ne!(
+            judge(&out, &band(-0.99 * upper)).verdict,
+            VerdictKind::LimitCycle
+        );
+    }
+
+    #[test]
+    fn a_window_of_four_samples_is_judged() {
+        // Eight steps of 10 ms: the judged window (from 35 ms) holds the last four, which
+        // swing by 0.1 rad; one frame arrived in it.
+        let mut trace = Trace::default();
+        for (i, e) in [0.0, 0.0, 0.0, 0.0, 0.1, -0.1, 0.1, -0.1]
+            .into_iter()
+            .enumerate()
+        {
+            trace.push(TraceSample {
+                t_s: i as f64 * 0.01,
+                pan_rad: -e,
+                tilt_rad: 0.0,
+                target_pan_rad: 0.0,
+                target_tilt_rad: 0.0,
+                gaze_error_rad: f64::abs(e),
+                saturated: false,
+            });
+        }
+        trace.finish();
+        let mut out = with_frames(run(|_| 0.0, |_| false, |_| false), 1..2, |_| false);
+        out.trace = trace;
+        let v = judged(&out);
+        assert!(v.final_amplitude_deg > 1.0, "{v:?}");
+        assert_ne!(v.verdict, VerdictKind::Settled, "{v:?}");
     }
 }
