@@ -848,4 +848,84 @@ mod judge_tests {
         assert!(v.final_amplitude_deg > 1.0, "{v:?}");
         assert_ne!(v.verdict, VerdictKind::Settled, "{v:?}");
     }
+
+    /// A settle tolerance, deg, that is exactly the run's final amplitude in radians (a few
+    /// ulps around it in degrees are tried: the conversion rounds).
+    fn tolerance_at_the_final_amplitude(out: &RunOutcome) -> f64 {
+        let tr = &out.trace;
+        let a = JudgedWindow::of(out).first.min(tr.t_s.len() - 2);
+        let e: Vec<f64> = (a..tr.t_s.len())
+            .map(|i| tr.target_pan_rad[i] - tr.pan_rad[i])
+            .collect();
+        let (_, a2) = half_amplitudes(&tr.t_s[a..], &e);
+        let mut d = a2.to_degrees();
+        for _ in 0..8 {
+            d = d.next_down();
+        }
+        (0..16)
+            .map(|_| {
+                d = d.next_up();
+                d
+            })
+            .find(|d| d.to_radians() == a2)
+            .expect("a tolerance at the amplitude")
+    }
+
+    #[test]
+    fn an_amplitude_equal_to_the_settle_tolerance_is_settled() {
+        let at = |out: &RunOutcome| StabilityFile {
+            settle_tol_deg: tolerance_at_the_final_amplitude(out),
+            ..StabilityFile::default()
+        };
+        // growing swings, and sustained swings at a limit: settled when A2 = the tolerance
+        let growing = run(
+            |t| 1e-3 * (0.2 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        );
+        let at_limit = run(|t| A * (2.0 * t).sin(), |_| true, |_| false);
+        for (out, above) in [
+            (growing, VerdictKind::GrowingOscillation),
+            (at_limit, VerdictKind::LimitCycle),
+        ] {
+            let rules = at(&out);
+            assert_eq!(judge(&out, &rules).verdict, VerdictKind::Settled);
+            let below = StabilityFile {
+                settle_tol_deg: 0.99 * rules.settle_tol_deg,
+                ..rules
+            };
+            assert_eq!(judge(&out, &below).verdict, above);
+        }
+    }
+
+    #[test]
+    fn a_peak_of_halves_rate_equal_to_the_band_is_neither_growth_nor_decay() {
+        let band = |growth_per_s| StabilityFile {
+            growth_per_s,
+            ..StabilityFile::default()
+        };
+        // no swings, growing: the band at exactly the rate is not growth
+        let mut out = run(|t| 1e-4 * (0.5 * t).exp(), |_| false, |_| false);
+        out.frames.first_arrival_s = Some(2.0);
+        let rate = judged(&out).growth_rate_per_s;
+        // above the doubling rate over the 4.5 s half-window, so the band decides
+        assert!(rate > 1.01 * std::f64::consts::LN_2 / 4.5, "{rate}");
+        assert_ne!(
+            judge(&out, &band(rate)).verdict,
+            VerdictKind::GrowingOscillation
+        );
+        assert_eq!(
+            judge(&out, &band(0.99 * rate)).verdict,
+            VerdictKind::GrowingOscillation
+        );
+        // no swings, decaying at a limit: the band at exactly minus the rate is not decay
+        let out = run(|t| 0.5 * (-0.2 * t).exp(), |_| true, |_| false);
+        let rate = judged(&out).growth_rate_per_s;
+        assert!(rate < -0.05, "{rate}");
+        assert_eq!(judge(&out, &band(-rate)).verdict, VerdictKind::LimitCycle);
+        assert_eq!(
+            judge(&out, &band(-0.99 * rate)).verdict,
+            VerdictKind::Tracking
+        );
+    }
 }
