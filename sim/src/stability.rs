@@ -398,6 +398,15 @@ mod oscillation_tests {
     fn turning_points_ignore_small_reversals() {
         let x = [0.0, 1.0, 0.95, 1.2, 0.0, -1.0, -0.97, -1.1, 0.5];
         assert_eq!(turning_points(&x, 0.2), vec![3, 7]);
+        // at any level, and also a small dip before the first swing
+        let x = [5.0, 4.9, 5.0, 6.0, 5.0, 4.0, 5.0];
+        assert_eq!(turning_points(&x, 0.5), vec![3, 5]);
+    }
+
+    #[test]
+    fn a_flat_extremum_turns_where_it_was_first_reached() {
+        let x = [0.0, 1.0, 1.0, 1.0, 0.0, -1.0, -1.0, 0.0];
+        assert_eq!(turning_points(&x, 0.5), vec![1, 5]);
     }
 }
 

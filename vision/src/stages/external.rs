@@ -395,9 +395,9 @@ impl ExternalStage {
         };
         let mut buf = running.recycled.try_recv().unwrap_or_default();
         buf.clear();
-        buf.reserve(image_bytes + 256);
         serde_json::to_writer(&mut buf, &line).unwrap_or_default();
         buf.push(b'\n');
+        buf.reserve(image_bytes);
         buf.extend_from_slice(frame.left.as_raw());
         buf.extend_from_slice(frame.right.as_raw());
         let when = format!("to frame {}", ctx.frame_index);
