@@ -392,6 +392,14 @@ mod oscillation_tests {
         assert_eq!(swing_growth(&t, &flat), None);
         let one_swing: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
         assert_eq!(swing_growth(&t, &one_swing), None);
+        // two periods: turning points at 0.25, 0.75, 1.25 and 1.75 s, three swings
+        let t: Vec<f64> = (0..2000).map(|i| i as f64 * 1e-3).collect();
+        let three: Vec<f64> = t
+            .iter()
+            .map(|t| (std::f64::consts::TAU * t).sin())
+            .collect();
+        assert_eq!(turning_points(&three, 0.1).len(), 4);
+        assert_eq!(swing_growth(&t, &three), None);
     }
 
     #[test]
