@@ -729,7 +729,26 @@ mod judge_tests {
         let out = run(irregular, |_| false, |_| false);
         let fit = oscillation_fits(&out).next().unwrap();
         assert!(fit.rate.abs() < 1e-9, "{fit:?}");
+        // the slope's standard error sqrt(SSR / (n - 2) / Sxx) from the swings as built: the
+        // sums of successive peak sizes, at 11.5, ..., 18.5 s (Sxx = 42 s^2)
+        let ln_swings: Vec<f64> = [3.0f64, 2.5, 2.0, 1.9, 1.9, 2.0, 2.5, 3.0]
+            .iter()
+            .map(|s| (A * s).ln())
+            .collect();
+        let mean = ln_swings.iter().sum::<f64>() / 8.0;
+        let ssr: f64 = ln_swings.iter().map(|y| (y - mean).powi(2)).sum();
+        let want = (ssr / 6.0 / 42.0).sqrt();
+        assert!(
+            (fit.std_err - want).abs() < 1e-9,
+            "{} vs {want}",
+            fit.std_err
+        );
         assert!(fit.std_err > 0.025, "{fit:?}");
+        // exactly MIN_SWINGS swings are enough: the window's last five turning points
+        let t = &out.trace.t_s[1400..];
+        let e: Vec<f64> = t.iter().map(|t| irregular(*t)).collect();
+        assert_eq!(turning_points(&e, 0.05 * 2.0 * A).len(), 5);
+        assert!(swing_fit(t, &e).is_some());
         // growth needs the lower bound past the band, so it is bounded tracking ...
         assert_eq!(judged(&out).verdict, VerdictKind::Tracking);
         // ... and decay needs the upper bound below it, so at a limit it is a limit cycle
