@@ -427,41 +427,64 @@ mod judge_tests {
     use crate::engine::history::{ProcessedFrame, TraceSample};
     use crate::engine::{ErrorStats, FrameStats, Trace};
 
-    /// A run whose pan error is `e(t)` (tilt error 0), saturated where `sat(t)`, frame `k`
-    /// lost where `lost(k)`.
-    fn run(
-        e: impl Fn(f64) -> f64,
-        sat: impl Fn(f64) -> bool,
-        lost: impl Fn(u64) -> bool,
-    ) -> RunOutcome {
-        let mut trace = Trace::default();
-        for i in 0..=2000 {
-            let t = i as f64 * 0.01;
-            trace.push(TraceSample {
-                t_s: t,
-                pan_rad: 0.2 - e(t),
-                tilt_rad: 0.0,
-                target_pan_rad: 0.2,
-                target_tilt_rad: 0.0,
-                gaze_error_rad: e(t).abs(),
-                saturated: sat(t),
-            });
+    /// A step at `t` with pan error `pan_e` and tilt error `tilt_e` (the target at pan 0.2).
+    fn sample(t: f64, pan_e: f64, tilt_e: f64, saturated: bool) -> TraceSample {
+        TraceSample {
+            t_s: t,
+            pan_rad: 0.2 - pan_e,
+            tilt_rad: -tilt_e,
+            target_pan_rad: 0.2,
+            target_tilt_rad: 0.0,
+            gaze_error_rad: pan_e.hypot(tilt_e),
+            saturated,
         }
-        trace.finish();
-        let mut frames = FrameStats::default();
-        frames.first_arrival_s = Some(0.0);
-        for k in 0..=500 {
-            frames.push_processed(ProcessedFrame {
+    }
+
+    /// The steps of 0-20 s at 10 ms.
+    fn every_10_ms(f: impl Fn(f64) -> TraceSample) -> impl Iterator<Item = TraceSample> {
+        (0..=2000).map(move |i| f(i as f64 * 0.01))
+    }
+
+    /// Frames `k` in `frames` captured at `k * 0.04` s, lost where `lost(k)`; the first
+    /// arrived at 0.
+    fn frames_of(frames: std::ops::Range<u64>, lost: impl Fn(u64) -> bool) -> FrameStats {
+        let mut stats = FrameStats::default();
+        stats.first_arrival_s = Some(0.0);
+        for k in frames {
+            stats.push_processed(ProcessedFrame {
                 t_capture_s: k as f64 * 0.04,
                 lost: lost(k),
             });
         }
+        stats
+    }
+
+    /// A run of these steps and frames.
+    fn outcome(steps: impl IntoIterator<Item = TraceSample>, frames: FrameStats) -> RunOutcome {
+        let mut trace = Trace::default();
+        for s in steps {
+            trace.push(s);
+        }
+        trace.finish();
         RunOutcome {
             trace,
             frames,
             errors: ErrorStats::default(),
             diverged_at_s: None,
         }
+    }
+
+    /// A run whose pan error is `e(t)` (tilt error 0), saturated where `sat(t)`, frame `k`
+    /// (of 0..=500) lost where `lost(k)`.
+    fn run(
+        e: impl Fn(f64) -> f64,
+        sat: impl Fn(f64) -> bool,
+        lost: impl Fn(u64) -> bool,
+    ) -> RunOutcome {
+        outcome(
+            every_10_ms(|t| sample(t, e(t), 0.0, sat(t))),
+            frames_of(0..501, lost),
+        )
     }
 
     fn judged(outcome: &RunOutcome) -> Verdict {
@@ -602,23 +625,15 @@ mod judge_tests {
     fn a_moving_target_tracked_exactly_is_settled() {
         // The error is target - head: a head that follows a swinging target exactly has
         // none, whatever the target's own swing.
-        let mut trace = Trace::default();
-        for i in 0..=2000 {
-            let t = i as f64 * 0.01;
+        let steps = every_10_ms(|t| {
             let target = 0.2 * (1.3 * t).sin();
-            trace.push(TraceSample {
-                t_s: t,
+            TraceSample {
                 pan_rad: target,
-                tilt_rad: 0.0,
                 target_pan_rad: target,
-                target_tilt_rad: 0.0,
-                gaze_error_rad: 0.0,
-                saturated: false,
-            });
-        }
-        trace.finish();
-        let mut out = run(|_| 0.0, |_| false, |_| false);
-        out.trace = trace;
+                ..sample(t, 0.0, 0.0, false)
+            }
+        });
+        let out = outcome(steps, frames_of(0..501, |_| false));
         let v = judged(&out);
         assert_eq!(v.verdict, VerdictKind::Settled, "{v:?}");
         assert_eq!(v.final_amplitude_deg, 0.0);
@@ -640,24 +655,10 @@ mod judge_tests {
 
     /// [`run`] with a pan error `pan(t)` and a tilt error `tilt(t)`.
     fn two_axes(pan: impl Fn(f64) -> f64, tilt: impl Fn(f64) -> f64) -> RunOutcome {
-        let mut out = run(|_| 0.0, |_| false, |_| false);
-        let mut trace = Trace::default();
-        for i in 0..=2000 {
-            let t = i as f64 * 0.01;
-            let (pan_e, tilt_e) = (pan(t), tilt(t));
-            trace.push(TraceSample {
-                t_s: t,
-                pan_rad: 0.2 - pan_e,
-                tilt_rad: -tilt_e,
-                target_pan_rad: 0.2,
-                target_tilt_rad: 0.0,
-                gaze_error_rad: pan_e.hypot(tilt_e),
-                saturated: false,
-            });
-        }
-        trace.finish();
-        out.trace = trace;
-        out
+        outcome(
+            every_10_ms(|t| sample(t, pan(t), tilt(t), false)),
+            frames_of(0..501, |_| false),
+        )
     }
 
     #[test]
@@ -775,21 +776,13 @@ mod judge_tests {
         assert_eq!(serde_json::to_value(v.verdict).unwrap(), "diverged");
     }
 
-    /// `run`'s error with its frames replaced: frame `k` captured at `k * 0.04` s for `k` in
-    /// `frames`, lost where `lost(k)`.
+    /// `out` with the frames of [`frames_of`]`(frames, lost)` instead of its own.
     fn with_frames(
         mut out: RunOutcome,
         frames: std::ops::Range<u64>,
         lost: impl Fn(u64) -> bool,
     ) -> RunOutcome {
-        out.frames = FrameStats::default();
-        out.frames.first_arrival_s = Some(0.0);
-        for k in frames {
-            out.frames.push_processed(ProcessedFrame {
-                t_capture_s: k as f64 * 0.04,
-                lost: lost(k),
-            });
-        }
+        out.frames = frames_of(frames, lost);
         out
     }
 
@@ -862,24 +855,11 @@ mod judge_tests {
     fn a_window_of_four_samples_is_judged() {
         // Eight steps of 10 ms: the judged window (from 35 ms) holds the last four, which
         // swing by 0.1 rad; one frame arrived in it.
-        let mut trace = Trace::default();
-        for (i, e) in [0.0, 0.0, 0.0, 0.0, 0.1, -0.1, 0.1, -0.1]
+        let steps = [0.0, 0.0, 0.0, 0.0, 0.1, -0.1, 0.1, -0.1]
             .into_iter()
             .enumerate()
-        {
-            trace.push(TraceSample {
-                t_s: i as f64 * 0.01,
-                pan_rad: -e,
-                tilt_rad: 0.0,
-                target_pan_rad: 0.0,
-                target_tilt_rad: 0.0,
-                gaze_error_rad: f64::abs(e),
-                saturated: false,
-            });
-        }
-        trace.finish();
-        let mut out = with_frames(run(|_| 0.0, |_| false, |_| false), 1..2, |_| false);
-        out.trace = trace;
+            .map(|(i, e)| sample(i as f64 * 0.01, e, 0.0, false));
+        let out = outcome(steps, frames_of(1..2, |_| false));
         let v = judged(&out);
         assert!(v.final_amplitude_deg > 1.0, "{v:?}");
         assert_ne!(v.verdict, VerdictKind::Settled, "{v:?}");
@@ -890,10 +870,8 @@ mod judge_tests {
     fn tolerance_at_the_final_amplitude(out: &RunOutcome) -> f64 {
         let tr = &out.trace;
         let a = JudgedWindow::of(out).first.min(tr.t_s.len() - 2);
-        let e: Vec<f64> = (a..tr.t_s.len())
-            .map(|i| tr.target_pan_rad[i] - tr.pan_rad[i])
-            .collect();
-        let (_, a2) = half_amplitudes(&tr.t_s[a..], &e);
+        let pan = gaze_errors(tr, a).next().unwrap();
+        let (_, a2) = half_amplitudes(&tr.t_s[a..], &pan);
         let mut d = a2.to_degrees();
         for _ in 0..8 {
             d = d.next_down();
