@@ -715,7 +715,7 @@ mod tests {
     #[test]
     fn answer_ranges_hold_up_to_their_bounds_and_not_past_them() {
         // 64 x 48: positions in [-64, 128] x [-48, 96], radius in [0, 112]
-        let k = Intrinsics::from_hfov(64, 48, 48f64.to_radians());
+        let k = super::fuzz::intrinsics();
         let ok = |line: &str| parse_answer(line, &k).is_ok();
         for inside in [
             r#"{"found": true, "left_px": [-64, -48]}"#,
@@ -778,7 +778,8 @@ mod fuzz {
         }
     }
 
-    fn intrinsics() -> Intrinsics {
+    /// A 64 x 48 camera: answers' positions in [-64, 128] x [-48, 96], radius in [0, 112].
+    pub(super) fn intrinsics() -> Intrinsics {
         Intrinsics::from_hfov(64, 48, 48f64.to_radians())
     }
 
