@@ -22,6 +22,7 @@ pub mod ss;
 pub mod step;
 pub mod tf;
 pub mod timing;
+pub mod unit_circle;
 pub mod zoom_kp;
 
 pub use crate::scenario::AxisName;

@@ -16,11 +16,20 @@ use super::error::{check_delay, AnalysisError, Result};
 use super::margins::critical_delay;
 use super::model::{LoopModel, OuterLaw};
 use super::ss::{spectral_radius, switched_hold};
+use super::unit_circle::{self, Circle, FrameLoop};
 use nalgebra::DMatrix;
 
-/// Largest augmented state (`n + controller + m + 1`) the eigenvalue test accepts: beyond it
-/// the delay spans too many frames for a dense eigen-solve per scan step.
+/// Largest augmented state (`n + controller + m + 1`) whose spectral radius is taken from a
+/// dense eigen-solve of the lifted matrix; longer delays are counted on the unit circle
+/// ([`unit_circle`]), in time independent of the frames.
 pub const MAX_SAMPLED_STATES: usize = 600;
+
+/// Delay steps per frame period in the scan of [`sampled_delay_margin`].
+pub const SCAN_STEPS_PER_FRAME: u64 = 20;
+
+/// Most changes of the root count followed per fractional delay in the scan (each a few
+/// operations; a loop whose count changes more often below its scan limit is an error).
+pub const MAX_COUNT_CHANGES: u64 = 200_000;
 
 /// Spectral radius and verdict of the sampled closed loop at one delay.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,7 +107,8 @@ pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result
     let dim = n.saturating_add(nc).saturating_add(m).saturating_add(1);
     if dim > MAX_SAMPLED_STATES {
         return Err(AnalysisError::InvalidInput(format!(
-            "delay {tau} s is {m} frames of {t} s: the sampled analysis handles at most {} frames",
+            "delay {tau} s is {m} frames of {t} s: the lifted matrix is built for at most {} \
+             frames",
             MAX_SAMPLED_STATES - n - nc - 1
         )));
     }
@@ -143,11 +153,25 @@ pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result
     Ok(f)
 }
 
-/// Stability of the sampled loop at frame period `t` and delay `tau`.
+/// The loop at frame period `t` with its measurement `delta` after each capture, for
+/// counting on the unit circle.
+pub fn frame_loop(model: &LoopModel, t: f64, delta: f64) -> Result<FrameLoop> {
+    let ss = model.inner.state_space()?;
+    FrameLoop::new(&ss, &law_gains(model, t)?, t, delta)
+}
+
+/// Stability of the sampled loop at frame period `t` and delay `tau`: the lifted matrix'
+/// eigenvalues up to [`MAX_SAMPLED_STATES`] states, the count on circles beyond.
 pub fn sampled_stability(model: &LoopModel, t: f64, tau: f64) -> Result<SampledStability> {
-    let f = sampled_closed_loop_matrix(model, t, tau)?;
-    let rho = spectral_radius(&f)?;
+    check_period(t)?;
+    check_delay(tau)?;
     let (frames, delta_s) = split_delay(tau, t);
+    let states = model.inner.state_space()?.order() + law_gains(model, t)?.nc + frames + 1;
+    let rho = if states <= MAX_SAMPLED_STATES {
+        spectral_radius(&sampled_closed_loop_matrix(model, t, tau)?)?
+    } else {
+        unit_circle::spectral_radius(&frame_loop(model, t, delta_s)?, frames as u64)?
+    };
     Ok(SampledStability {
         tau,
         frames,
@@ -163,28 +187,71 @@ pub fn sampled_stability(model: &LoopModel, t: f64, tau: f64) -> Result<SampledS
 pub const SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT: usize = 50;
 
 /// Upper end of the delay scan of [`sampled_delay_margin`]: twice the continuous critical
-/// delay plus two frames, or [`SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT`] frames without one;
-/// never more than the eigen-solve accepts.
+/// delay plus two frames, or [`SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT`] frames without one.
 pub fn sampled_scan_limit(model: &LoopModel, t: f64) -> Result<f64> {
     check_period(t)?;
-    let n_ctrl = usize::from(matches!(model.outer, OuterLaw::Pi { .. }));
-    let max_frames = MAX_SAMPLED_STATES - model.inner.state_space()?.order() - n_ctrl - 2;
-    let cap_frames = max_frames as f64 * t;
     Ok(match critical_delay(&model.open_loop()?)? {
-        Some(c) => (2.0 * c + 2.0 * t).min(cap_frames),
-        None => (SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT as f64 * t).min(cap_frames),
+        Some(c) => 2.0 * c + 2.0 * t,
+        None => SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT as f64 * t,
     })
 }
 
-/// Smallest delay at which the sampled loop is unstable: scan in steps of `T/20` up to
-/// [`sampled_scan_limit`], then bisection to 1e-7 s. `Some(0)` if unstable without delay;
-/// `None` if stable over the whole scan.
+/// Whether the pipelined loop is unstable at `tau`, counted on the unit circle.
+fn unstable_by_count(model: &LoopModel, t: f64, tau: f64) -> Result<bool> {
+    let (m, delta) = split_delay(tau, t);
+    let fl = frame_loop(model, t, delta)?;
+    Ok(!Circle::new(&fl, 0.0, m as u64)?.all_inside(m as u64))
+}
+
+/// Smallest delay at which the sampled loop is unstable: the first unstable delay of the
+/// scan `k T / 20` below [`sampled_scan_limit`] (then the limit itself), then bisection to
+/// 1e-7 s. `Some(0)` if unstable without delay; `None` if stable over the whole scan.
+///
+/// The scan's delays share 20 fractional parts, so each is set up on the unit circle once
+/// and asked for its first unstable whole-frame count directly ([`Circle`]): the cost does
+/// not grow with the frames the delay spans.
 pub fn sampled_delay_margin(model: &LoopModel, t: f64) -> Result<Option<f64>> {
     let cap = sampled_scan_limit(model, t)?;
-    let unstable = |tau: f64| -> Result<bool> { Ok(!sampled_stability(model, t, tau)?.stable) };
-    first_unstable_delay(t / 20.0, cap, &unstable, |a, b| {
-        bisect_delay(a, b, &unstable)
-    })
+    if !sampled_stability(model, t, 0.0)?.stable {
+        return Ok(Some(0.0));
+    }
+    let step = t / SCAN_STEPS_PER_FRAME as f64;
+    let k_max = last_scan_index_below(cap, step);
+    let ss = model.inner.state_space()?;
+    let law = law_gains(model, t)?;
+    let mut first: Option<u64> = None;
+    for i in 0..SCAN_STEPS_PER_FRAME {
+        let k_limit = first.map_or(k_max, |k| k - 1);
+        if k_limit < i {
+            break;
+        }
+        let fl = FrameLoop::new(&ss, &law, t, i as f64 * step)?;
+        let from = u64::from(i == 0);
+        let to = (k_limit - i) / SCAN_STEPS_PER_FRAME;
+        if let Some(m) =
+            Circle::new(&fl, 0.0, 0)?.first_unstable_frames(from, to, MAX_COUNT_CHANGES)?
+        {
+            first = Some(m * SCAN_STEPS_PER_FRAME + i);
+        }
+    }
+    let unstable = |tau: f64| unstable_by_count(model, t, tau);
+    match first {
+        Some(k) => bisect_delay((k - 1) as f64 * step, k as f64 * step, &unstable).map(Some),
+        None if unstable(cap)? => bisect_delay(k_max as f64 * step, cap, &unstable).map(Some),
+        None => Ok(None),
+    }
+}
+
+/// The largest `k` with `k step < cap` (0 if none).
+fn last_scan_index_below(cap: f64, step: f64) -> u64 {
+    let mut k = ((cap / step).ceil() as u64).saturating_sub(1);
+    while k > 0 && k as f64 * step >= cap {
+        k -= 1;
+    }
+    while ((k + 1) as f64 * step) < cap {
+        k += 1;
+    }
+    k
 }
 
 /// The scan shared by the sampled limits: `Some(0)` if `unstable(0)`; else the delays `step,
