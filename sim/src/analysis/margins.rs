@@ -191,10 +191,15 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
     let end = (last + 1).min(ws.len() - 1);
     let ph: Vec<f64> = ws[..=end].iter().map(|&w| f.phase(w)).collect();
     let mut out: Vec<f64> = Vec::new();
+    // a crossover found twice lies on the grid point two neighbouring cells share, so a
+    // duplicate is looked for from the previous cell's first crossover on
+    let mut this_cell = 0;
     for i in 0..end {
         if out.len() >= MAX_PHASE_CROSSOVERS {
             break;
         }
+        let previous_cell = this_cell;
+        this_cell = out.len();
         // targets -pi + 2 pi k strictly between or at the left end of the interval
         let (a, b) = (ph[i], ph[i + 1]);
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
@@ -220,7 +225,10 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
             if g(w).abs() > 1e-6 {
                 continue;
             }
-            if !out.iter().any(|&o| ((o - w) / w).abs() < 1e-10) {
+            if !out[previous_cell..]
+                .iter()
+                .any(|&o| ((o - w) / w).abs() < 1e-10)
+            {
                 out.push(w);
             }
         }
