@@ -262,8 +262,7 @@ pub fn all_margins_with(g0: &Tf, tau: f64, opts: &MarginOptions) -> Result<AllMa
     }
     let f = LoopFreq::new(g0, tau)?;
     let (lo, hi) = f.default_range();
-    let n = ((hi / lo).log10() * opts.points_per_decade as f64).ceil() as usize + 1;
-    let ws = logspace(lo, hi, n.clamp(2, 2_000_000));
+    let ws = search_grid(&f, opts);
     let wgc = gain_crossover_freqs(&f, &ws, opts)?;
     let wpc = phase_crossover_freqs(&f, &ws, opts)?;
     let stable = stable_exact_with(&f, &wgc)?;
@@ -377,9 +376,23 @@ fn stable_exact_with(f: &LoopFreq, wgc: &[f64]) -> Result<bool> {
     Ok(count == 0)
 }
 
-/// Closed-loop stability of `1 + G0 e^{-s tau} = 0` with the exact delay.
+/// The log grid of the margin search over the loop's default range.
+fn search_grid(f: &LoopFreq, opts: &MarginOptions) -> Vec<f64> {
+    let (lo, hi) = f.default_range();
+    let n = ((hi / lo).log10() * opts.points_per_decade as f64).ceil() as usize + 1;
+    logspace(lo, hi, n.clamp(2, 2_000_000))
+}
+
+/// Closed-loop stability of `1 + G0 e^{-s tau} = 0` with the exact delay, as
+/// [`all_margins`] decides it (from the gain crossovers alone: the phase crossovers, many
+/// with a long delay, are not searched).
 pub fn is_stable_exact(g0: &Tf, tau: f64) -> Result<bool> {
-    Ok(all_margins(g0, tau)?.stable)
+    let opts = MarginOptions::default();
+    check_delay(tau)?;
+    check_covered(g0, tau)?;
+    let f = LoopFreq::new(g0, tau)?;
+    let wgc = gain_crossover_freqs(&f, &search_grid(&f, &opts), &opts)?;
+    stable_exact_with(&f, &wgc)
 }
 
 /// Smallest total delay at which the closed loop is unstable: 0 if already unstable without

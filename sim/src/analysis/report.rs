@@ -387,6 +387,12 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     for &d in &delays {
         check_analysis_delay(d)?;
     }
+    if let OuterLaw::Smith {
+        assumed_delay_s, ..
+    } = model.outer
+    {
+        super::smith::check_analysis_size(&model, assumed_delay_s.unwrap_or(delays[0]), delays[0])?;
+    }
     let dt = sc.dt_s;
     let processing = sc.latency.processing;
     let g0 = model.open_loop()?;

@@ -22,7 +22,7 @@ use nalgebra::DMatrix;
 /// Largest augmented state (`n + controller + m + 1`) whose spectral radius is taken from a
 /// dense eigen-solve of the lifted matrix; longer delays are counted on the unit circle
 /// ([`unit_circle`]), in time independent of the frames.
-pub const MAX_SAMPLED_STATES: usize = 600;
+pub const MAX_SAMPLED_STATES: usize = 64;
 
 /// Delay steps per frame period in the scan of [`sampled_delay_margin`].
 pub const SCAN_STEPS_PER_FRAME: u64 = 20;
@@ -194,6 +194,14 @@ pub fn sampled_scan_limit(model: &LoopModel, t: f64) -> Result<f64> {
         Some(c) => 2.0 * c + 2.0 * t,
         None => SCAN_FRAMES_WITHOUT_CONTINUOUS_LIMIT as f64 * t,
     })
+}
+
+/// Whether the pipelined loop is stable at `tau` (the verdict of [`sampled_stability`]
+/// without its spectral radius), counted on the unit circle.
+pub fn sampled_is_stable(model: &LoopModel, t: f64, tau: f64) -> Result<bool> {
+    check_period(t)?;
+    check_delay(tau)?;
+    Ok(!unstable_by_count(model, t, tau)?)
 }
 
 /// Whether the pipelined loop is unstable at `tau`, counted on the unit circle.

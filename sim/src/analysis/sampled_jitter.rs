@@ -32,7 +32,7 @@
 use super::error::{check_delay, positive_time, AnalysisError, Result};
 use super::jitter::golden_max;
 use super::model::LoopModel;
-use super::sampled::{law_gains, sampled_stability, split_delay, LawGains};
+use super::sampled::{law_gains, sampled_is_stable, split_delay, LawGains};
 use super::ss::{switched_hold, StateSpace};
 use nalgebra::{Complex, DMatrix, DVector};
 use std::f64::consts::PI;
@@ -178,7 +178,7 @@ pub fn sampled_jitter_margin(
 ) -> Result<Option<SampledJitterMargin>> {
     positive_time("frame period", t)?;
     check_delay(tau0)?;
-    if !sampled_stability(model, t, tau0)?.stable {
+    if !sampled_is_stable(model, t, tau0)? {
         return Ok(None);
     }
     let lp = SampledLoop::new(model, t, tau0)?;

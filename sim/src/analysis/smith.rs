@@ -22,7 +22,7 @@
 //! followed.
 
 use super::error::{check_delay, AnalysisError, Result};
-use super::margins::all_margins;
+use super::margins::is_stable_exact;
 use super::model::{LoopModel, OuterLaw};
 use super::roots1d::brent;
 use super::tf::Tf;
@@ -85,9 +85,118 @@ fn smith_parts(model: &LoopModel) -> Result<(Tf, f64, f64)> {
     Ok((cg, model_gain_factor, model.error_scale))
 }
 
+/// Step of the log grid of [`fixed_model_delay`]: 500 per decade.
+fn grid_ratio() -> f64 {
+    10f64.powf(1.0 / 500.0)
+}
+
+/// The fine step that resolves the model delay's ripple `e^{-j w tau_m}`.
+fn fine_step(tau_m: f64) -> f64 {
+    if tau_m > 0.0 {
+        0.02 / tau_m
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Start of the grid and the frequency past which it may stop: four decades below and one
+/// above the corner frequencies of `C Gcl` and `1 / tau_m`.
+fn grid_range(cg: &Tf, tau_m: f64) -> Result<(f64, f64)> {
+    let mut corners: Vec<f64> = cg
+        .poles()?
+        .iter()
+        .chain(cg.zeros()?.iter())
+        .map(|z| z.norm())
+        .filter(|m| *m > 0.0 && m.is_finite())
+        .collect();
+    if tau_m > 0.0 {
+        corners.push(1.0 / tau_m);
+    }
+    if corners.is_empty() {
+        corners.push(1.0);
+    }
+    let lo = 1e-4 * corners.iter().copied().fold(f64::INFINITY, f64::min);
+    let top = 10.0 * corners.iter().copied().fold(0.0, f64::max);
+    Ok((lo, top))
+}
+
+/// Frequencies [`fixed_model_delay`] takes for `model` with the model delay `tau_m`, from
+/// where its ripple can reach `|G1| = 1` (above `lo`, below `100 top`) on a coarse scan.
+pub fn grid_size(model: &LoopModel, tau_m: f64) -> Result<f64> {
+    let (cg, k, se) = smith_parts(model)?;
+    let (lo, top) = grid_range(&cg, tau_m)?;
+    let mut w = lo;
+    let mut last_loud = lo;
+    while w < 100.0 * top {
+        if !is_quiet(cg.freq(w).norm(), k, se) {
+            last_loud = w;
+        }
+        w *= grid_ratio();
+    }
+    let decades = (100.0 * top / lo).log10();
+    Ok((last_loud - lo) / fine_step(tau_m) + 500.0 * decades)
+}
+
+/// Most frequencies of all the fixed-model-delay grids of one analysis (the loop itself and
+/// the mismatch region's cells): about 0.2 s each million here.
+pub const MAX_SMITH_ANALYSIS_GRID: f64 = 3.5e6;
+
+/// Refuses an analysis whose Smith grids would exceed [`MAX_SMITH_ANALYSIS_GRID`] (before any
+/// of them is built), naming the delay and the largest one this loop takes.
+pub fn check_analysis_size(model: &LoopModel, tau_m: f64, tau: f64) -> Result<()> {
+    let mut total = grid_size(model, tau_m)?;
+    let mut per_second = total / tau_m.max(f64::MIN_POSITIVE);
+    for &k in &MISMATCH_GAINS {
+        let m = with_model_gain(model, k);
+        for &r in &MISMATCH_DELAY_RATIOS {
+            let n = grid_size(&m, r * tau)?;
+            total += n;
+            per_second += n / tau.max(f64::MIN_POSITIVE);
+        }
+    }
+    if total <= MAX_SMITH_ANALYSIS_GRID {
+        return Ok(());
+    }
+    Err(AnalysisError::InvalidInput(format!(
+        "delay {} s: the Smith predictor's analysis (its loop and the mismatch region) \
+         resolves the model delay's ripple with about {} frequencies, more than its limit \
+         of {}; this loop takes delays up to about {} s",
+        super::report::short(tau.max(tau_m)),
+        format!("{total:.1e}"),
+        format!("{MAX_SMITH_ANALYSIS_GRID:.1e}"),
+        super::report::short((MAX_SMITH_ANALYSIS_GRID / per_second).floor())
+    )))
+}
+
+fn with_model_gain(model: &LoopModel, k: f64) -> LoopModel {
+    let mut m = model.clone();
+    if let OuterLaw::Smith {
+        ref mut model_gain_factor,
+        ..
+    } = m.outer
+    {
+        *model_gain_factor = k;
+    }
+    m
+}
+
+/// Most frequencies of one fixed-model-delay grid.
+pub const MAX_SMITH_GRID: u64 = 4_000_000;
+
+/// Where `|C Gcl| = c` keeps `|G1| <= s_e c / (1 - 2 k c)` below 1/2 and the model delay's
+/// ripple in `arg G1` within 0.26 rad: no crossover, and the phase unwraps on the log grid.
+fn is_quiet(c: f64, k: f64, se: f64) -> bool {
+    let ripple = 2.0 * k.abs() * c;
+    ripple < 0.25 && se * c / (1.0 - ripple) < 0.5
+}
+
 /// `G1(jw)`.
 fn g1(cg: &Tf, k: f64, se: f64, tau_m: f64, w: f64) -> Complex<f64> {
-    let c = cg.freq(w);
+    g1_of(cg.freq(w), k, se, tau_m, w)
+}
+
+/// `G1(jw)` from `C Gcl(jw) = c`.
+fn g1_of(c: Complex<f64>, k: f64, se: f64, tau_m: f64, w: f64) -> Complex<f64> {
     let one = Complex::new(1.0, 0.0);
     se * c / (one + k * c * (one - Complex::from_polar(1.0, -w * tau_m)))
 }
@@ -105,38 +214,29 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
     {
         *assumed_delay_s = None;
     }
-    let stable = all_margins(&tracking.open_loop()?, tau_m)?.stable;
-    // frequency range
-    let mut corners: Vec<f64> = cg
-        .poles()?
-        .iter()
-        .chain(cg.zeros()?.iter())
-        .map(|z| z.norm())
-        .filter(|m| *m > 0.0 && m.is_finite())
-        .collect();
-    if tau_m > 0.0 {
-        corners.push(1.0 / tau_m);
-    }
-    if corners.is_empty() {
-        corners.push(1.0);
-    }
-    let lo = 1e-4 * corners.iter().copied().fold(f64::INFINITY, f64::min);
-    let top = 10.0 * corners.iter().copied().fold(0.0, f64::max);
-    let ratio = 10f64.powf(1.0 / 500.0);
-    let dw_max = if tau_m > 0.0 {
-        0.02 / tau_m
-    } else {
-        f64::INFINITY
-    };
+    let stable = is_stable_exact(&tracking.open_loop()?, tau_m)?;
+    let (lo, top) = grid_range(&cg, tau_m)?;
+    let ratio = grid_ratio();
+    let dw_max = fine_step(tau_m);
     let lm = |w: f64| g1(&cg, k, se, tau_m, w).norm().ln();
     let mut crossovers = Vec::new();
     let mut w = lo;
-    let mut v = g1(&cg, k, se, tau_m, w);
+    let mut c_now = cg.freq(w);
+    let mut v = g1_of(c_now, k, se, tau_m, w);
     let mut phase = v.arg();
     let mut steps: u64 = 0;
     loop {
-        let w_next = (w * ratio).min(w + dw_max);
-        let v_next = g1(&cg, k, se, tau_m, w_next);
+        // the model delay's ripple needs the fine step only where it can reach |G1| = 1
+        let w_log = w * ratio;
+        let mut w_next = w_log.min(w + dw_max);
+        let mut c_next = cg.freq(w_next);
+        if w_next < w_log && is_quiet(c_now.norm(), k, se) {
+            let c_log = cg.freq(w_log);
+            if is_quiet(c_log.norm(), k, se) {
+                (w_next, c_next) = (w_log, c_log);
+            }
+        }
+        let v_next = g1_of(c_next, k, se, tau_m, w_next);
         let dphi = (v_next / v).arg();
         let phase_next = phase + dphi;
         let (a, b) = (v.norm().ln(), v_next.norm().ln());
@@ -154,13 +254,16 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
             });
         }
         w = w_next;
+        c_now = c_next;
         v = v_next;
         phase = phase_next;
         steps += 1;
-        if steps > 50_000_000 {
-            return Err(AnalysisError::Numerical(
-                "fixed-model-delay frequency grid did not end".into(),
-            ));
+        if steps > MAX_SMITH_GRID {
+            return Err(AnalysisError::InvalidInput(format!(
+                "model delay {} s: the Smith analysis resolves the model delay's ripple with \
+                 at most {MAX_SMITH_GRID} frequencies, fewer than this delay needs",
+                super::report::short(tau_m)
+            )));
         }
         if w >= top {
             // |G1| <= s_e |C Gcl| / (1 - 2 k |C Gcl|) stays below 1 from here when C Gcl
@@ -269,14 +372,7 @@ pub fn mismatch_region(
     check_delay(tau)?;
     let mut out = Vec::new();
     for &k in gains {
-        let mut m = model.clone();
-        if let OuterLaw::Smith {
-            ref mut model_gain_factor,
-            ..
-        } = m.outer
-        {
-            *model_gain_factor = k;
-        }
+        let m = with_model_gain(model, k);
         for &r in ratios {
             let fd = fixed_model_delay(&m, r * tau)?;
             let p = fd.at(tau);
