@@ -423,9 +423,12 @@ mod tests {
         let fd = fixed_model_delay(&m, 0.0).unwrap();
         let (lo, hi) = fd.stable_interval_s.unwrap();
         assert_eq!(lo, 0.0);
-        let want = all_margins(&LoopModel::paper_reference().open_loop().unwrap(), 0.0)
-            .unwrap()
-            .delay_margin_s;
+        let want = crate::analysis::margins::all_margins(
+            &LoopModel::paper_reference().open_loop().unwrap(),
+            0.0,
+        )
+        .unwrap()
+        .delay_margin_s;
         assert!((hi.unwrap() - want).abs() < 1e-9, "{hi:?} vs {want}");
     }
 
