@@ -591,7 +591,7 @@ mod tests {
         );
         let sc = crate::scenario::Scenario::load(std::path::Path::new(path), &[]).unwrap();
         let model = LoopModel::from_scenario(&sc, crate::scenario::AxisName::Pan).unwrap();
-        for (t, tau) in [(0.04, 0.3), (0.001, 0.0305), (0.001, 0.2), (0.01, 0.5)] {
+        for (t, tau) in [(0.04, 0.3), (0.001, 0.0305), (0.002, 0.1), (0.01, 0.5)] {
             let (m, delta) = split_delay(tau, t);
             let f = sampled_closed_loop_matrix(&model, t, tau).unwrap();
             let rho = crate::analysis::ss::spectral_radius(&f).unwrap();
