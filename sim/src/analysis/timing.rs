@@ -260,7 +260,13 @@ pub fn single_worker_scan_limit(model: &LoopModel, t: f64) -> Result<f64> {
     })
 }
 
-/// Smallest delay at which the single-worker loop is unstable (scan in `T / 20`, then
+/// Most delays of the single-worker scan: its step is `T / 20`, or `1 / 4000` of the scanned
+/// range where that is longer (a limit of more than 200 frames), so the scan's cost does not
+/// grow with the frames; an instability window narrower than the step may then be missed.
+pub const MAX_SINGLE_WORKER_SCAN: u32 = 4000;
+
+/// Smallest delay at which the single-worker loop is unstable (scan in `T / 20` or
+/// [`MAX_SINGLE_WORKER_SCAN`] steps, then
 /// bisection: to 1e-7 s for [`Timing::Ideal`], to the whole step for [`Timing::Engine`],
 /// where the result is `(D - 1) dt` with `D` the first unstable step count). `Some(0)` if
 /// unstable without delay, `None` if stable over the scan.
@@ -272,7 +278,8 @@ pub fn single_worker_delay_margin(
     let cap = single_worker_scan_limit(model, t)?;
     let unstable =
         |tau: f64| -> Result<bool> { Ok(!single_worker_stability(model, t, tau, timing)?.stable) };
-    first_unstable_delay(t / 20.0, cap, &unstable, |a, b| match timing {
+    let step = (t / 20.0).max(cap / f64::from(MAX_SINGLE_WORKER_SCAN));
+    first_unstable_delay(step, cap, &unstable, |a, b| match timing {
         Timing::Ideal => bisect_delay(a, b, &unstable),
         Timing::Engine { dt } => {
             let (mut lo, mut hi) = (delay_steps(a, dt)?, delay_steps(b, dt)?);
