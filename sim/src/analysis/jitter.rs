@@ -119,31 +119,32 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     let val = |w: f64| w_t(g0, tau0, w);
     // candidate brackets (value, a, b) of grid maxima, streamed: the ripple grid is not stored
     let mut cands: Vec<(f64, f64, f64)> = Vec::new();
-    let mut scan = |ws: &mut dyn Iterator<Item = f64>| -> Result<()> {
-        let (mut w0, mut v0) = (f64::NAN, f64::NEG_INFINITY);
-        let (mut w1, mut v1) = (f64::NAN, f64::NEG_INFINITY);
-        for w in ws {
-            let v = val(w);
-            if v.is_nan() {
-                return Err(AnalysisError::Numerical(
-                    "jitter margin: |T(jw)| is not a number".into(),
-                ));
-            }
-            if !w1.is_nan() && v1 >= v0 && v1 >= v {
-                cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w));
-                if cands.len() >= 400 {
-                    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-                    cands.truncate(40);
+    let scan =
+        |cands: &mut Vec<(f64, f64, f64)>, ws: &mut dyn Iterator<Item = f64>| -> Result<()> {
+            let (mut w0, mut v0) = (f64::NAN, f64::NEG_INFINITY);
+            let (mut w1, mut v1) = (f64::NAN, f64::NEG_INFINITY);
+            for w in ws {
+                let v = val(w);
+                if v.is_nan() {
+                    return Err(AnalysisError::Numerical(
+                        "jitter margin: |T(jw)| is not a number".into(),
+                    ));
                 }
+                if !w1.is_nan() && v1 >= v0 && v1 >= v {
+                    cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w));
+                    if cands.len() >= 400 {
+                        cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+                        cands.truncate(40);
+                    }
+                }
+                (w0, v0, w1, v1) = (w1, v1, w, v);
             }
-            (w0, v0, w1, v1) = (w1, v1, w, v);
-        }
-        if !w1.is_nan() && v1 >= v0 {
-            cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w1));
-        }
-        Ok(())
-    };
-    scan(&mut coarse[..=top_i].iter().copied())?;
+            if !w1.is_nan() && v1 >= v0 {
+                cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w1));
+            }
+            Ok(())
+        };
+    scan(&mut cands, &mut coarse[..=top_i].iter().copied())?;
     if tau0 > 0.0 {
         let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
         let n = (w_r / spacing).ceil();
@@ -153,7 +154,31 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
                  needs {n:.3e} frequencies (most {MAX_JITTER_GRID})"
             )));
         }
-        scan(&mut (1..=n as usize).map(|i| i as f64 * spacing))?;
+        // The ripple's grid where |G0| >= 0.1 first; above, only the bands where the bound
+        // w |G0| / (1 - |G0|) (with 5 % for the coarse grid's step) reaches the best value
+        // found: elsewhere no grid point could be the supremum.
+        let w_loud = coarse[above(0.1)].min(w_r);
+        let n_loud = (w_loud / spacing).ceil().min(n) as usize;
+        scan(&mut cands, &mut (1..=n_loud).map(|i| i as f64 * spacing))?;
+        let best = cands.iter().map(|c| c.0).fold(tail_limit, f64::max);
+        let reach = |w: f64| {
+            let m = mag(w);
+            m >= 1.0 || 1.05 * w * m / (1.0 - m) >= best
+        };
+        let mut i = n_loud + 1;
+        let n = n as usize;
+        for pair in coarse.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            if b <= w_loud || a >= w_r || !(reach(a) || reach(b)) {
+                continue;
+            }
+            let last = ((b.min(w_r) / spacing).ceil() as usize).min(n);
+            let first = i.max((a / spacing).floor() as usize);
+            if first <= last {
+                scan(&mut cands, &mut (first..=last).map(|k| k as f64 * spacing))?;
+                i = last + 1;
+            }
+        }
     }
     cands.sort_by(|a, b| b.0.total_cmp(&a.0));
     cands.truncate(40);

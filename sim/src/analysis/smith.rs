@@ -159,11 +159,9 @@ pub fn check_analysis_size(model: &LoopModel, tau_m: f64, tau: f64) -> Result<()
     }
     Err(AnalysisError::InvalidInput(format!(
         "delay {} s: the Smith predictor's analysis (its loop and the mismatch region) \
-         resolves the model delay's ripple with about {} frequencies, more than its limit \
-         of {}; this loop takes delays up to about {} s",
+         resolves the model delay's ripple with about {total:.1e} frequencies, more than its \
+         limit of {MAX_SMITH_ANALYSIS_GRID:.1e}; this loop takes delays up to about {} s",
         super::report::short(tau.max(tau_m)),
-        format!("{total:.1e}"),
-        format!("{MAX_SMITH_ANALYSIS_GRID:.1e}"),
         super::report::short((MAX_SMITH_ANALYSIS_GRID / per_second).floor())
     )))
 }

@@ -115,6 +115,8 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
             y.push(c.dot(&x));
             x = &phi * &x + gam.column(0);
         }
+    } else if tau < h {
+        return short_delay_step(model, tau, t_end, h);
     } else {
         let m = (tau / h).ceil().max(1.0);
         let h = tau / m;
@@ -147,6 +149,55 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
         return Err(AnalysisError::Numerical(
             "step response overflowed (unstable loop over a long horizon)".into(),
         ));
+    }
+    Ok(StepResponse {
+        tau,
+        t,
+        y,
+        final_value,
+    })
+}
+
+/// Step response for a delay shorter than the step `h`: the loop rests until `tau`, then
+/// steps of `h` from `tau` on, the delayed output `y(t - tau)` interpolated between the last
+/// two samples and the new one, which makes each step one linear solve (implicit in
+/// `y_{k+1}`; second order, as the first-order hold itself). The method of steps would need
+/// steps no longer than the delay: `t_end / tau` of them.
+fn short_delay_step(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<StepResponse> {
+    let final_value = model.closed_loop_dc_gain()?;
+    let (a, b, c) = augmented(model)?;
+    let na = a.nrows();
+    let (phi, g0, g1) = foh(&a, &b, h)?;
+    let alpha = tau / h;
+    // x+ = Phi x + G0 v0 + G1 (v1 - v0), v = [r_d, y_d], r_d = 1 from tau on;
+    // y_d(t_{k+1}) = alpha y_k + (1 - alpha) c x+
+    let g1y = g1.column(1).into_owned();
+    let mut lhs = DMatrix::<f64>::identity(na, na);
+    for i in 0..na {
+        for j in 0..na {
+            lhs[(i, j)] -= (1.0 - alpha) * g1y[i] * c[j];
+        }
+    }
+    let solve = lhs
+        .try_inverse()
+        .ok_or_else(|| AnalysisError::Numerical("short-delay step matrix is singular".into()))?;
+    let step_phi = &solve * &phi;
+    let n = ((t_end - tau) / h).ceil().max(0.0) as usize;
+    let mut x = DVector::<f64>::zeros(na);
+    let (mut t, mut y) = (vec![0.0], vec![0.0]);
+    let (mut y_prev, mut y_now) = (0.0, 0.0);
+    for k in 0..=n {
+        t.push(tau + k as f64 * h);
+        y.push(y_now);
+        if k == n {
+            break;
+        }
+        let yd0 = alpha * y_prev + (1.0 - alpha) * y_now;
+        // the part of G1 (v1 - v0) known before the step: r_d stays 1, y_d gains alpha y_k
+        let known = g0.column(0) + (g0.column(1) - &g1y) * yd0 + &g1y * (alpha * y_now);
+        x = &step_phi * &x + &solve * known;
+        y_prev = y_now;
+        y_now = c.dot(&x);
     }
     Ok(StepResponse {
         tau,
@@ -339,6 +390,26 @@ mod tests {
         assert!(err < 1e-6, "{err}");
         let info = b.info().unwrap();
         assert!((info.overshoot - 45.7).abs() < 0.05, "{info:?}");
+    }
+
+    /// A delay shorter than the step: the interpolated steps against the method of steps
+    /// at the delay itself (5x finer), on the times both have.
+    #[test]
+    fn a_short_delay_steps_as_the_method_of_steps_does() {
+        let m = LoopModel::paper_reference();
+        let tau = 2e-4;
+        let short = step_response(&m, tau, 10.0, 1e-3).unwrap();
+        let fine = step_response(&m, tau, 10.0, tau).unwrap();
+        assert_eq!((short.t[0], short.y[0], short.y[1]), (0.0, 0.0, 0.0));
+        let err = (1..short.t.len())
+            .filter(|k| 1 + 5 * (k - 1) < fine.t.len())
+            .map(|k| {
+                let j = 1 + 5 * (k - 1);
+                assert!((short.t[k] - fine.t[j]).abs() < 1e-9, "{k}");
+                (short.y[k] - fine.y[j]).abs()
+            })
+            .fold(0.0, f64::max);
+        assert!(err < 1e-6, "{err}");
     }
 
     #[test]
