@@ -741,7 +741,12 @@ fn analyze(
                 v.len()
             )))
         }
-        Some(v) => Some((LatencyDistribution::Samples(v), "latency=".to_string())),
+        Some(v) => {
+            // refused before any work: empty, or a value outside [0, 1e4] s
+            sim::analysis::inputs::check_latency_samples(&v)
+                .map_err(|e| input(e, "latency: ".into()))?;
+            Some((LatencyDistribution::Samples(v), "latency=".to_string()))
+        }
         None => None,
     };
     let opts = AnalyzeOptions {

@@ -76,6 +76,8 @@ fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, Str
             values.len()
         )));
     }
+    // bounded like --delay, before any work
+    sim::analysis::inputs::check_latency_samples(&values).map_err(|e| bad(e.to_string()))?;
     Ok((
         LatencyDistribution::Samples(values),
         path.display().to_string(),
@@ -133,6 +135,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
         pade_order,
         latency,
     };
+    // the scenario's gains and time constants: the message names the file and the key
+    sim::analysis::report::check_request(&scenario, &opts).map_err(|e| {
+        failure_msg(&e, format!("{}: {e}", args.scenario.scenario.display()))
+    })?;
     let report = analyze(&scenario, &opts).map_err(failure)?;
     let mut written = Vec::new();
     if let Some(dir) = &args.out {
@@ -258,8 +264,8 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
             if p.stable { "yes" } else { "NO" },
             p.sampled_stable
                 .map_or("-", |b| if b { "yes" } else { "NO" }),
-            o(p.pade.gain_margin_db, 2),
-            o(p.pade.phase_margin_deg, 2),
+            o(p.pade.as_ref().and_then(|q| q.gain_margin_db), 2),
+            o(p.pade.as_ref().and_then(|q| q.phase_margin_deg), 2),
             jitter(p.jitter_margin_s, "-"),
             jitter(p.sampled_jitter_margin_s, "-"),
         );

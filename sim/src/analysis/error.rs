@@ -25,6 +25,16 @@ pub enum AnalysisError {
     /// A loop structure the linear analysis cannot represent.
     #[error("loop not covered by the analysis: {0}")]
     LoopNotCovered(String),
+    /// A number outside the range the analysis takes ([`super::inputs`]), by its key.
+    #[error("{key} = {value} is outside the analysis' range {range}")]
+    OutOfRange {
+        /// The scenario key or input named (e.g. `outer.kp`).
+        key: String,
+        /// The value received, as written in the message.
+        value: String,
+        /// The range taken, in words.
+        range: String,
+    },
     /// Any other out-of-range or inconsistent input.
     #[error("invalid input: {0}")]
     InvalidInput(String),

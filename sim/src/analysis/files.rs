@@ -75,8 +75,14 @@ pub fn write_outputs_with_figures(
         if g0.num.is_zero() {
             continue; // nothing to plot: the loop has no feedback
         }
-        let lp = g0.series(&pade(tau, r).map_err(analysis_err)?);
-        let approx = LoopFreq::new(&lp, 0.0).map_err(analysis_err)?;
+        // no Pade curve where the report has no Pade point (not representable there)
+        let approx = match &p.pade {
+            Some(_) => {
+                let lp = g0.series(&pade(tau, r).map_err(analysis_err)?);
+                Some(LoopFreq::new(&lp, 0.0).map_err(analysis_err)?)
+            }
+            None => None,
+        };
         let extra: Vec<f64> = [p.gain_crossover_rad_s, p.phase_crossover_rad_s]
             .into_iter()
             .flatten()
@@ -94,13 +100,14 @@ pub fn write_outputs_with_figures(
         for &w in &ws {
             let db = 20.0 * exact.mag(w).log10();
             let pe = exact.phase(w).to_degrees();
-            let pp = approx.phase(w).to_degrees();
+            let pp = approx.as_ref().map(|a| a.phase(w).to_degrees());
             let l = nalgebra::Complex::from_polar(exact.mag(w), exact.phase(w));
             let tdb = 20.0 * (l / (l + 1.0)).norm().log10();
             let bdb = p.jitter_margin_s.map(|j| -20.0 * (j * w).log10());
             let _ = writeln!(
                 csv,
-                "{w},{db},{pe},{pp},{tdb},{}",
+                "{w},{db},{pe},{},{tdb},{}",
+                pp.map_or(String::new(), |v| v.to_string()),
                 bdb.map_or(String::new(), |b| b.to_string())
             );
             t_db.push((w, tdb));
@@ -109,7 +116,9 @@ pub fn write_outputs_with_figures(
             }
             mag.push((w, db));
             ph_exact.push((w, pe));
-            ph_pade.push((w, pp));
+            if let Some(pp) = pp {
+                ph_pade.push((w, pp));
+            }
         }
         let csv_path = dir.join(format!("bode_{}.csv", tag(tau)));
         write(&csv_path, &csv)?;

@@ -154,12 +154,31 @@ impl LoopFreq {
         c
     }
 
-    /// Default analysis range: four decades beyond the extreme corner frequencies.
+    /// Default analysis range: four decades beyond the extreme corner frequencies, but not
+    /// above [`LoopFreq::representable_limit`] (a negligible delay, e.g. 1e-100 s, has its
+    /// corner `1/tau` where `|G0(jw)|` is no longer a number).
     pub fn default_range(&self) -> (f64, f64) {
         let c = self.corner_frequencies();
         let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = c.iter().copied().fold(0.0, f64::max);
-        (1e-4 * lo, 1e4 * hi)
+        let limit = self.representable_limit();
+        let mut top = (1e4 * hi).min(limit);
+        // a high gain puts the gain crossover beyond the corners: search past it
+        while self.mag(top) >= 1.0 && top < limit {
+            top = (10.0 * top).min(limit);
+        }
+        (1e-4 * lo, top.max(1e-3 * lo))
+    }
+
+    /// Highest frequency at which every term `|c_k| w^k` of G0's numerator and denominator
+    /// stays below 1e150, so `|N|^2`, `|D|^2` and the complex division stay finite.
+    pub fn representable_limit(&self) -> f64 {
+        representable_limit(&self.g0)
+    }
+
+    /// Whether the default range was cut at [`LoopFreq::representable_limit`].
+    pub fn range_clipped(&self) -> bool {
+        self.default_range().1 >= self.representable_limit()
     }
 
     /// Bode samples at the given frequencies (must be > 0).
@@ -187,6 +206,19 @@ impl LoopFreq {
             })
             .collect()
     }
+}
+
+/// Largest terms' bound of [`LoopFreq::representable_limit`].
+const TERM_LIMIT: f64 = 1e150;
+
+/// Highest `w` with `|c_k| w^k <= 1e150` for every coefficient of `g`'s polynomials.
+pub fn representable_limit(g: &Tf) -> f64 {
+    [g.num.coeffs(), g.den.coeffs()]
+        .iter()
+        .flat_map(|c| c.iter().enumerate().skip(1))
+        .filter(|(_, c)| c.abs() > 0.0 && c.is_finite())
+        .map(|(k, c)| (TERM_LIMIT / c.abs()).powf(1.0 / k as f64))
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// `n` log-spaced frequencies from `lo` to `hi` inclusive.

@@ -100,11 +100,9 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     let mag = |w: f64| g0.eval(Complex::new(0.0, w)).norm();
     let f = super::freq::LoopFreq::new(g0, tau0)?;
     let (lo, hi0) = f.default_range();
-    let coarse = logspace(
-        lo,
-        hi0 * 1e4,
-        200 * ((hi0 * 1e4 / lo).log10().ceil() as usize) + 2,
-    );
+    // four more decades, but not past where |G0(jw)| stops being a number
+    let hi = (hi0 * 1e4).min(f.representable_limit()).max(hi0);
+    let coarse = logspace(lo, hi, 200 * ((hi / lo).log10().ceil() as usize) + 2);
     // w_r: above it |G0| < 1e-4 (the delay's ripple of |1 + L| is below 1e-4 relative);
     // w_top: above it |G0| < 1e-8 (the tail, bounded)
     let above = |thr: f64| {
@@ -144,13 +142,16 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
         Ok(())
     };
     scan(&mut coarse[..=top_i].iter().copied())?;
-    if tau0 > 0.0 {
-        let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
+    let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
+    // a ripple slower than the whole range where |G0| >= 1e-4 is resolved by the coarse grid
+    // (and a negligible delay's first ripple point would lie where |G0| overflows)
+    if tau0 > 0.0 && spacing <= w_r {
         let n = (w_r / spacing).ceil();
         if n > MAX_JITTER_GRID as f64 {
             return Err(AnalysisError::InvalidInput(format!(
-                "jitter margin at {tau0} s: resolving the delay's ripple up to {w_r:.3e} rad/s \
-                 needs {n:.3e} frequencies (most {MAX_JITTER_GRID})"
+                "jitter margin at {} s: resolving the delay's ripple up to {w_r:.3e} rad/s \
+                 needs {n:.3e} frequencies (most {MAX_JITTER_GRID})",
+                super::report::short(tau0)
             )));
         }
         scan(&mut (1..=n as usize).map(|i| i as f64 * spacing))?;

@@ -7,6 +7,7 @@
 pub mod error;
 pub mod files;
 pub mod freq;
+pub mod inputs;
 pub mod jitter;
 pub mod margins;
 pub mod model;

@@ -48,6 +48,22 @@ pub fn pade(tau: f64, r: usize) -> Result<Tf> {
     Tf::new(b, a)
 }
 
+/// Whether the order-`r` approximant at `tau` has every coefficient `c_k tau^k` finite and
+/// normal (not underflowed): a 1e-300 s delay at order 3, or order 20 far from `tau ~ 1`,
+/// is not.
+pub fn representable(tau: f64, r: usize) -> bool {
+    if tau == 0.0 {
+        return true;
+    }
+    let Ok(c) = pade_coefficients(r) else {
+        return false;
+    };
+    c.iter().enumerate().all(|(k, &ck)| {
+        let v = ck * tau.powi(k as i32);
+        v.is_finite() && v.abs() >= f64::MIN_POSITIVE
+    })
+}
+
 /// Roots of `A(x)` (all in the left half plane), computed on `x = r y` where the
 /// coefficients span only ~1e3 instead of ~1e29 at r = 20.
 fn a_roots(r: usize) -> Result<(Poly, Vec<Complex<f64>>)> {

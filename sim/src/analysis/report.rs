@@ -2,10 +2,11 @@
 //! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
 
 use super::error::{check_delay, AnalysisError, Result};
+use super::inputs::check_inputs;
 use super::jitter::jitter_margin;
 use super::margins::{all_margins, pade_critical_delay, AllMargins};
 use super::model::{LoopModel, OuterLaw};
-use super::pade::{check_order, pade, pade_accurate_bandwidth};
+use super::pade::{pade, pade_accurate_bandwidth};
 use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
 use super::sampled::sampled_delay_margin;
 use super::sampled_jitter::sampled_jitter_margin;
@@ -163,8 +164,9 @@ pub struct DelayPoint {
     pub gain_crossovers: Vec<GainCrossoverOut>,
     /// The first phase crossovers (at most 10; a delay makes infinitely many).
     pub phase_crossovers: Vec<PhaseCrossoverOut>,
-    /// The Pade loop at this delay.
-    pub pade: PadePoint,
+    /// The Pade loop at this delay (`None`: its approximant is not representable in floating
+    /// point at this delay and order; a note says so).
+    pub pade: Option<PadePoint>,
     /// Exact-delay unit-step metrics (stable loops only).
     pub step: Option<StepOut>,
 }
@@ -365,16 +367,27 @@ pub fn scenario_distribution(sc: &Scenario) -> Option<LatencyDistribution> {
     })
 }
 
+/// Every input of a request within the analysis' ranges ([`super::inputs`]), checked
+/// before any work: the Pade order, the delays, the latency values and the loop's gains.
+pub fn check_request(sc: &Scenario, opts: &AnalyzeOptions) -> Result<()> {
+    let samples = match &opts.latency {
+        Some((LatencyDistribution::Samples(v), _)) => Some(v.as_slice()),
+        Some((d, _)) => {
+            d.validate()?;
+            None
+        }
+        None => None,
+    };
+    check_inputs(sc, opts.axis, &opts.delays, opts.pade_order, samples)
+}
+
 fn opt(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
 /// Analyses one axis of a scenario.
 pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
-    check_order(opts.pade_order)?;
-    for &d in &opts.delays {
-        check_analysis_delay(d)?;
-    }
+    check_request(sc, opts)?;
     let model = LoopModel::from_scenario(sc, opts.axis)?;
     let mut notes = Vec::new();
     let delays = if opts.delays.is_empty() {
@@ -451,86 +464,9 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     let mut steps = Vec::new();
     let mut margins = Vec::new();
     for &tau in &delays {
-        let m = all_margins(&g0, tau)?;
-        let lp = g0.series(&pade(tau, opts.pade_order)?);
-        let pm = all_margins(&lp, 0.0)?;
-        let ss = mode_stability(&model, processing, t_frame, dt, tau).ok();
-        let jm = match jitter_margin(&g0, tau) {
-            Ok(j) => j.and_then(|j| opt(j.j_s)),
-            Err(AnalysisError::InvalidInput(msg)) => {
-                notes.push(format!("delay {tau} s: jitter margin not computed: {msg}"));
-                None
-            }
-            Err(e) => return Err(e),
-        };
-        let sjm = sampled_jitter(&model, processing, t_frame, tau, &mut notes)?;
-        let step = if m.stable {
-            match step_response(&model, tau, sc.duration_s, DEFAULT_STEP_H) {
-                Ok(r) => {
-                    let info = r.info().ok().map(StepOut::from);
-                    steps.push(r);
-                    info
-                }
-                Err(AnalysisError::InvalidInput(msg)) => {
-                    notes.push(format!("delay {tau} s: step response not computed: {msg}"));
-                    None
-                }
-                Err(e) => return Err(e),
-            }
-        } else {
-            None
-        };
-        if m.gain_margin.is_none() {
-            notes.push(format!(
-                "delay {tau} s: gain margin = null (infinite): the phase never reaches -180 deg"
-            ));
-        }
-        if m.phase_margin_deg.is_none() {
-            notes.push(format!(
-                "delay {tau} s: phase margin = null (infinite): |L| never crosses 1"
-            ));
-        }
-        points.push(DelayPoint {
-            delay_s: tau,
-            gain_margin_db: m.gain_margin_db(),
-            phase_margin_deg: m.phase_margin_deg,
-            phase_crossover_rad_s: m.phase_crossover_w,
-            gain_crossover_rad_s: m.gain_crossover_w,
-            delay_margin_s: opt(m.delay_margin_s),
-            stable: m.stable,
-            sampled_stable: ss.map(|s| s.stable),
-            sampled_spectral_radius: ss.map(|s| s.spectral_radius),
-            jitter_margin_s: jm,
-            sampled_jitter_margin_s: sjm,
-            gain_crossovers: m
-                .gain_crossovers
-                .iter()
-                .map(|g| GainCrossoverOut {
-                    w_rad_s: g.w,
-                    phase_margin_deg: g.phase_margin_deg,
-                    delay_margin_s: g.delay_margin_s,
-                })
-                .collect(),
-            phase_crossovers: m
-                .phase_crossovers
-                .iter()
-                .take(10)
-                .map(|p| PhaseCrossoverOut {
-                    w_rad_s: p.w,
-                    gain_margin_db: p.gain_margin_db,
-                })
-                .collect(),
-            pade: PadePoint {
-                order: opts.pade_order,
-                gain_margin_db: pm.gain_margin_db(),
-                phase_margin_deg: pm.phase_margin_deg,
-                phase_crossover_rad_s: pm.phase_crossover_w,
-                gain_crossover_rad_s: pm.gain_crossover_w,
-                stable: pm.stable,
-                phase_error_1deg_rad_s: opt(pade_accurate_bandwidth(tau, opts.pade_order, 1.0)?),
-            },
-            step,
-        });
+        let (point, step, m) = delay_point(sc, &model, &g0, opts.pade_order, tau, &mut notes)?;
+        points.push(point);
+        steps.extend(step);
         margins.push(m);
     }
 
@@ -613,46 +549,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         )?),
         None => None,
     };
-    let smith = match model.outer {
-        OuterLaw::Smith {
-            model_gain_factor,
-            assumed_delay_s,
-            ..
-        } => {
-            notes.push(match assumed_delay_s {
-                None => format!(
-                    "law smith: the model delay follows each measurement's dead-time, so the \
-                     margins above are of 1 + k C Gcl + (s_e - k) C Gcl e^{{-s tau}} (k = \
-                     {model_gain_factor}); a matched model (k = s_e) has no delay in its \
-                     characteristic equation; smith.fixed_model_delay holds the model delay \
-                     at {} s while the plant's varies",
-                    delays[0]
-                ),
-                Some(d) => format!(
-                    "law smith with assumed_delay_s = {d} s: the margins above assume a model \
-                     delay equal to each analysed delay; with the model delay fixed at {d} s \
-                     see smith.points and smith.fixed_model_delay.stable_interval_s"
-                ),
-            });
-            let tau_m = assumed_delay_s.unwrap_or(delays[0]);
-            let fd = fixed_model_delay(&model, tau_m)?;
-            let points = delays.iter().map(|&d| fd.at(d)).collect();
-            Some(SmithReport {
-                model_gain_factor,
-                assumed_delay_s,
-                fixed_model_delay: fd,
-                points,
-                mismatch_delay_s: delays[0],
-                mismatch: mismatch_region(
-                    &model,
-                    delays[0],
-                    &MISMATCH_GAINS,
-                    &MISMATCH_DELAY_RATIOS,
-                )?,
-            })
-        }
-        _ => None,
-    };
+    let smith = smith_section(&model, &delays, &mut notes)?;
     let predictor = Some(sc.outer.law.predictor).filter(|p| p.is_active());
     if predictor.is_some() {
         notes.push(
@@ -718,6 +615,209 @@ fn sampled_jitter(
         Err(AnalysisError::InvalidInput(msg)) => {
             notes.push(format!(
                 "delay {tau} s: sampled jitter margin not computed: {msg}"
+            ));
+            Ok(None)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// Everything at one delay: the exact-delay margins, the sampled and jitter figures, the
+/// Pade loop and the step response (each figure that cannot be computed `None`, noted).
+fn delay_point(
+    sc: &Scenario,
+    model: &LoopModel,
+    g0: &super::tf::Tf,
+    pade_order: usize,
+    tau: f64,
+    notes: &mut Vec<String>,
+) -> Result<(DelayPoint, Option<StepResponse>, AllMargins)> {
+    let (processing, t_frame, dt) = (sc.latency.processing, sc.camera.frame_period_s(), sc.dt_s);
+    let d = short(tau);
+    let m = all_margins(g0, tau)?;
+    let ss = mode_stability(model, processing, t_frame, dt, tau).ok();
+    let jm = match jitter_margin(g0, tau) {
+        Ok(j) => j.and_then(|j| opt(j.j_s)),
+        Err(AnalysisError::InvalidInput(msg)) => {
+            notes.push(format!("delay {d} s: jitter margin not computed: {msg}"));
+            None
+        }
+        Err(e) => return Err(e),
+    };
+    let sjm = sampled_jitter(model, processing, t_frame, tau, notes)?;
+    let mut response = None;
+    let step = if m.stable {
+        match step_response(model, tau, sc.duration_s, DEFAULT_STEP_H) {
+            Ok(r) => {
+                let info = r.info().ok().map(StepOut::from);
+                response = Some(r);
+                info
+            }
+            Err(AnalysisError::InvalidInput(msg)) => {
+                notes.push(format!("delay {d} s: step response not computed: {msg}"));
+                None
+            }
+            Err(e) => return Err(e),
+        }
+    } else {
+        None
+    };
+    if m.gain_margin.is_none() {
+        notes.push(format!(
+            "delay {d} s: gain margin = null (infinite): the phase never reaches -180 deg{}",
+            range_note(g0, tau)
+        ));
+    }
+    if m.phase_margin_deg.is_none() {
+        notes.push(format!(
+            "delay {d} s: phase margin = null (infinite): |L| never crosses 1"
+        ));
+    }
+    let pade = pade_point(g0, tau, pade_order, notes)?;
+    let point = DelayPoint {
+        delay_s: tau,
+        gain_margin_db: m.gain_margin_db(),
+        phase_margin_deg: m.phase_margin_deg,
+        phase_crossover_rad_s: m.phase_crossover_w,
+        gain_crossover_rad_s: m.gain_crossover_w,
+        delay_margin_s: opt(m.delay_margin_s),
+        stable: m.stable,
+        sampled_stable: ss.map(|s| s.stable),
+        sampled_spectral_radius: ss.map(|s| s.spectral_radius),
+        jitter_margin_s: jm,
+        sampled_jitter_margin_s: sjm,
+        gain_crossovers: m
+            .gain_crossovers
+            .iter()
+            .map(|g| GainCrossoverOut {
+                w_rad_s: g.w,
+                phase_margin_deg: g.phase_margin_deg,
+                delay_margin_s: g.delay_margin_s,
+            })
+            .collect(),
+        phase_crossovers: m
+            .phase_crossovers
+            .iter()
+            .take(10)
+            .map(|p| PhaseCrossoverOut {
+                w_rad_s: p.w,
+                gain_margin_db: p.gain_margin_db,
+            })
+            .collect(),
+        pade,
+        step,
+    };
+    Ok((point, response, m))
+}
+
+/// For a note on a missing phase crossover: where the search stopped, when it stopped
+/// short of `1/tau` because `|G0(jw)|` is not representable beyond (a negligible delay).
+fn range_note(g0: &super::tf::Tf, tau: f64) -> String {
+    match super::freq::LoopFreq::new(g0, tau) {
+        Ok(f) if f.range_clipped() => format!(
+            " up to {:.3e} rad/s, where the search stops: beyond it |G0(jw)| is not \
+             representable in floating point, and the delay's phase lag there is {:.3e} deg",
+            f.default_range().1,
+            (f.default_range().1 * tau).to_degrees()
+        ),
+        _ => String::new(),
+    }
+}
+
+/// The Pade loop's margins at `tau`; `None` with a note where the approximant's
+/// coefficients `c_k tau^k` are not representable in floating point (a delay far from the
+/// loop's time scale at a high order), or its margins cannot be computed.
+fn pade_point(
+    g0: &super::tf::Tf,
+    tau: f64,
+    order: usize,
+    notes: &mut Vec<String>,
+) -> Result<Option<PadePoint>> {
+    let why = if !super::pade::representable(tau, order) {
+        "its coefficients c_k tau^k are not representable in floating point".to_string()
+    } else {
+        let lp = g0.series(&pade(tau, order)?);
+        match all_margins(&lp, 0.0) {
+            Ok(pm) => {
+                return Ok(Some(PadePoint {
+                    order,
+                    gain_margin_db: pm.gain_margin_db(),
+                    phase_margin_deg: pm.phase_margin_deg,
+                    phase_crossover_rad_s: pm.phase_crossover_w,
+                    gain_crossover_rad_s: pm.gain_crossover_w,
+                    stable: pm.stable,
+                    phase_error_1deg_rad_s: pade_accurate_bandwidth(tau, order, 1.0)
+                        .ok()
+                        .and_then(opt),
+                }))
+            }
+            Err(e @ AnalysisError::Numerical(_)) => e.to_string(),
+            Err(e) => return Err(e),
+        }
+    };
+    notes.push(format!(
+        "delay {} s: pade = null: the order-{order} Pade approximant at this delay is not \
+         usable ({why})",
+        short(tau)
+    ));
+    Ok(None)
+}
+
+/// Law `smith`: the loop with its model delay fixed, and the mismatch region (`None` for
+/// other laws). Where its frequency search breaks down numerically (a model delay far from
+/// the loop's time scale) the section is `None` with a note naming the model delay.
+fn smith_section(
+    model: &LoopModel,
+    delays: &[f64],
+    notes: &mut Vec<String>,
+) -> Result<Option<SmithReport>> {
+    let OuterLaw::Smith {
+        model_gain_factor,
+        assumed_delay_s,
+        ..
+    } = model.outer
+    else {
+        return Ok(None);
+    };
+    notes.push(match assumed_delay_s {
+        None => format!(
+            "law smith: the model delay follows each measurement's dead-time, so the \
+             margins above are of 1 + k C Gcl + (s_e - k) C Gcl e^{{-s tau}} (k = \
+             {model_gain_factor}); a matched model (k = s_e) has no delay in its \
+             characteristic equation; smith.fixed_model_delay holds the model delay \
+             at {} s while the plant's varies",
+            delays[0]
+        ),
+        Some(d) => format!(
+            "law smith with assumed_delay_s = {d} s: the margins above assume a model \
+             delay equal to each analysed delay; with the model delay fixed at {d} s \
+             see smith.points and smith.fixed_model_delay.stable_interval_s"
+        ),
+    });
+    let tau_m = assumed_delay_s.unwrap_or(delays[0]);
+    let section = fixed_model_delay(model, tau_m).and_then(|fd| {
+        let mismatch = mismatch_region(model, delays[0], &MISMATCH_GAINS, &MISMATCH_DELAY_RATIOS)?;
+        Ok(SmithReport {
+            model_gain_factor,
+            assumed_delay_s,
+            points: delays.iter().map(|&d| fd.at(d)).collect(),
+            fixed_model_delay: fd,
+            mismatch_delay_s: delays[0],
+            mismatch,
+        })
+    });
+    match section {
+        Ok(r) => Ok(Some(r)),
+        Err(e @ AnalysisError::Numerical(_)) => {
+            let key = if assumed_delay_s.is_some() {
+                "outer.params.assumed_delay_s"
+            } else {
+                "the first analysed delay"
+            };
+            notes.push(format!(
+                "smith = null: the fixed-model-delay section at model delay {} s ({key}) is \
+                 not computable: {e}",
+                short(tau_m)
             ));
             Ok(None)
         }

@@ -130,8 +130,8 @@ pub fn page(
                     Cell::num(o(p.delay_margin_s, 4)),
                     Cell::yes_no(p.stable),
                     p.sampled_stable.map_or(Cell::text("-"), Cell::yes_no),
-                    Cell::num(o(p.pade.gain_margin_db, 2)),
-                    Cell::num(o(p.pade.phase_margin_deg, 2)),
+                    Cell::num(o(p.pade.as_ref().and_then(|q| q.gain_margin_db), 2)),
+                    Cell::num(o(p.pade.as_ref().and_then(|q| q.phase_margin_deg), 2)),
                 ]
             })
             .collect(),

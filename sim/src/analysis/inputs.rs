@@ -1,0 +1,147 @@
+//! The analysis' input ranges, checked once before any work by the CLI, Python and
+//! [`super::report::analyze`] alike. Inside them every figure is computed, or is `null` with
+//! a note where it is not representable in floating point; outside them the request is
+//! refused (exit 2) with the key and the range named.
+//!
+//! Why these ranges: with gains up to 1e6 and time constants in [1e-6, 1e6] s the open
+//! loop's coefficients stay within about 1e-30..1e30, so its companion matrices, Pade
+//! products and `|G0(jw)|` on the searched frequency range are far from overflow; a delay
+//! up to 1e4 s keeps `w tau` and the frame counts of the sampled views precise.
+
+use super::error::{AnalysisError, Result};
+use super::model::{Drive, OuterLaw};
+use super::pade::check_order;
+use super::report::{check_analysis_delay, short, MAX_ANALYSIS_DELAY_S};
+use crate::scenario::{AxisName, Scenario, ZoomModeKind};
+
+/// Largest magnitude of an outer gain (`outer.kp`, `outer.ki_per_s`, `outer.zoom.kp`,
+/// `outer.params.model_gain_factor`) and of an axis' `kc` and `km` the analysis takes.
+pub const MAX_ANALYSIS_GAIN: f64 = 1e6;
+
+/// Range of an axis' `tc_s` and `tm_s` the analysis takes, s.
+pub const ANALYSIS_TIME_CONSTANT_S: (f64, f64) = (1e-6, 1e6);
+
+fn out_of_range(key: impl Into<String>, value: f64, range: String) -> AnalysisError {
+    AnalysisError::OutOfRange {
+        key: key.into(),
+        value: short(value),
+        range,
+    }
+}
+
+/// A gain: finite and `|v| <= MAX_ANALYSIS_GAIN`.
+fn gain(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v.abs() <= MAX_ANALYSIS_GAIN {
+        Ok(())
+    } else {
+        Err(out_of_range(
+            key,
+            v,
+            format!("|{key}| <= {}", short(MAX_ANALYSIS_GAIN)),
+        ))
+    }
+}
+
+/// A time constant within [`ANALYSIS_TIME_CONSTANT_S`].
+fn time_constant(key: &str, v: f64) -> Result<()> {
+    let (lo, hi) = ANALYSIS_TIME_CONSTANT_S;
+    if (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(out_of_range(
+            key,
+            v,
+            format!("[{}, {}] s", short(lo), short(hi)),
+        ))
+    }
+}
+
+/// A delay: finite, `>= 0` and at most [`MAX_ANALYSIS_DELAY_S`].
+pub fn check_delay_key(key: &str, v: f64) -> Result<()> {
+    if (0.0..=MAX_ANALYSIS_DELAY_S).contains(&v) {
+        Ok(())
+    } else {
+        Err(out_of_range(
+            key,
+            v,
+            format!("[0, {}] s", short(MAX_ANALYSIS_DELAY_S)),
+        ))
+    }
+}
+
+/// Latency values to analyse (a `--latency` file, Python `latency=`): not empty, each a
+/// delay within the analysis' range (the first bad one named by its position, from 1).
+pub fn check_latency_samples(v: &[f64]) -> Result<()> {
+    if v.is_empty() {
+        return Err(AnalysisError::InvalidInput(
+            "latency: no values: there is no latency to analyse".into(),
+        ));
+    }
+    for (i, &t) in v.iter().enumerate() {
+        check_delay_key(&format!("latency value {} of {}", i + 1, v.len()), t)?;
+    }
+    Ok(())
+}
+
+/// The gains and time constants of the loop analysed on `axis`, by their scenario keys.
+pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
+    let a = sc.axes.get(axis);
+    let name = axis.as_str();
+    gain(&format!("axes.{name}.kc"), a.kc)?;
+    time_constant(&format!("axes.{name}.tc_s"), a.tc_s)?;
+    if let Drive::Pt1 { km, tm_s } = a.drive {
+        gain(&format!("axes.{name}.km"), km)?;
+        time_constant(&format!("axes.{name}.tm_s"), tm_s)?;
+    }
+    if axis == AxisName::Zoom {
+        if sc.outer.zoom.mode != ZoomModeKind::Off {
+            gain("outer.zoom.kp", sc.outer.zoom.kp)?;
+        }
+        return Ok(());
+    }
+    // the law's linear form, as the model will read it; a law without one is refused later
+    let Ok(law) = sc.build_law() else {
+        return Ok(());
+    };
+    match law.linear_model(axis) {
+        Some(OuterLaw::Paper { kp } | OuterLaw::LookAt { kp }) => gain("outer.kp", kp),
+        Some(OuterLaw::Pi { kp, ki_per_s }) => {
+            gain("outer.kp", kp)?;
+            gain("outer.ki_per_s", ki_per_s)
+        }
+        Some(OuterLaw::Smith {
+            kp,
+            ki_per_s,
+            model_gain_factor,
+            assumed_delay_s,
+        }) => {
+            gain("outer.kp", kp)?;
+            gain("outer.ki_per_s", ki_per_s)?;
+            gain("outer.params.model_gain_factor", model_gain_factor)?;
+            match assumed_delay_s {
+                Some(d) => check_delay_key("outer.params.assumed_delay_s", d),
+                None => Ok(()),
+            }
+        }
+        None => Ok(()),
+    }
+}
+
+/// Every analysis input of a request: Pade order, delays, latency values and the loop's
+/// gains and time constants. The one check all entry points run before any work.
+pub fn check_inputs(
+    sc: &Scenario,
+    axis: AxisName,
+    delays: &[f64],
+    pade_order: usize,
+    latency: Option<&[f64]>,
+) -> Result<()> {
+    check_order(pade_order)?;
+    for &d in delays {
+        check_analysis_delay(d)?;
+    }
+    if let Some(v) = latency {
+        check_latency_samples(v)?;
+    }
+    check_loop_inputs(sc, axis)
+}
