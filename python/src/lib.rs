@@ -755,9 +755,10 @@ fn analyze(
         pade_order,
         latency,
     };
+    let file = scenario.source.path().display().to_string();
     let report = py
         .detach(|| analyze(sc, &opts))
-        .map_err(|e| input(e, String::new()))?;
+        .map_err(|e| input(e, format!("{file} (axis {}): ", axis.as_str())))?;
     if let Some(dir) = out {
         py.detach(|| {
             sim::commands::write_analysis_dir(

@@ -139,7 +139,16 @@ pub fn main(args: Args) -> Result<(), Failure> {
     sim::analysis::report::check_request(&scenario, &opts).map_err(|e| {
         failure_msg(&e, format!("{}: {e}", args.scenario.scenario.display()))
     })?;
-    let report = analyze(&scenario, &opts).map_err(failure)?;
+    let report = analyze(&scenario, &opts).map_err(|e| {
+        failure_msg(
+            &e,
+            format!(
+                "{} (axis {}): {e}",
+                args.scenario.scenario.display(),
+                args.axis
+            ),
+        )
+    })?;
     let mut written = Vec::new();
     if let Some(dir) = &args.out {
         written = sim::commands::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;

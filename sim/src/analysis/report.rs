@@ -464,7 +464,13 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     let mut steps = Vec::new();
     let mut margins = Vec::new();
     for &tau in &delays {
-        let (point, step, m) = delay_point(sc, &model, &g0, opts.pade_order, tau, &mut notes)?;
+        let (point, step, m) = delay_point(sc, &model, &g0, opts.pade_order, tau, &mut notes)
+            .map_err(|e| match e {
+                AnalysisError::Numerical(m) => {
+                    AnalysisError::Numerical(format!("at delay {} s: {m}", short(tau)))
+                }
+                e => e,
+            })?;
         points.push(point);
         steps.extend(step);
         margins.push(m);

@@ -13,7 +13,7 @@ fn bracket_end_root(a: f64, fa: f64, b: f64, fb: f64) -> Result<Option<f64>> {
     }
     if !(fa.is_finite() && fb.is_finite()) || fa.signum() == fb.signum() {
         return Err(AnalysisError::Numerical(format!(
-            "no sign change on [{a}, {b}] (f = {fa}, {fb})"
+            "no sign change on [{a:.6e}, {b:.6e}] (f = {fa:.3e}, {fb:.3e})"
         )));
     }
     Ok(None)
