@@ -14,13 +14,21 @@ use serde::Serialize;
 pub struct StepMetrics {
     pub initial: f64,
     pub final_value: f64,
-    pub overshoot_pct: f64,
+    /// `None` when the response never settles: its last sample is no final value to
+    /// measure an overshoot against (a growing oscillation would read 0 %).
+    pub overshoot_pct: Option<f64>,
     pub peak: f64,
     pub peak_time_s: f64,
-    /// Counted from `t[0]`; `None` when the response never settles.
+    /// Counted from `t[0]`; `None` when the response never settles (is outside the band
+    /// within the last [`SETTLED_TAIL`] of the record).
     pub settling_time_s: Option<f64>,
     pub rise_time_s: Option<f64>,
 }
+
+/// Fraction of the record at its end a response must stay inside the settling band for to
+/// count as settled; one that does not has no settling time, overshoot or final-value
+/// fraction (`null`): its last sample is no final value.
+pub const SETTLED_TAIL: f64 = 0.1;
 
 /// Step metrics of `y(t)` relative to its first sample and the time of its first sample,
 /// by python-control's `step_info` semantics ([`crate::analysis::step::step_info`], 2 %
@@ -34,13 +42,19 @@ pub fn step_metrics(t: &[f64], y: &[f64], threshold: f64) -> Option<StepMetrics>
     let ts: Vec<f64> = t.iter().map(|v| v - t0).collect();
     let ys: Vec<f64> = y.iter().map(|v| v - y0).collect();
     let info = step_info(&ts, &ys, None, threshold, (0.1, 0.9)).ok()?;
+    // settled: inside the band over the last SETTLED_TAIL of the record at least (the last
+    // samples are always "inside" a band around the last sample)
+    let span = ts.last().copied().unwrap_or(0.0);
+    let settling_time = info
+        .settling_time
+        .filter(|&t| t <= (1.0 - SETTLED_TAIL) * span);
     Some(StepMetrics {
         initial: y0,
         final_value: yf,
-        overshoot_pct: info.overshoot,
+        overshoot_pct: settling_time.map(|_| info.overshoot),
         peak: y0 + info.peak.copysign(yf - y0),
         peak_time_s: info.peak_time,
-        settling_time_s: info.settling_time,
+        settling_time_s: settling_time,
         rise_time_s: info.rise_time.is_finite().then_some(info.rise_time),
     })
 }
@@ -125,7 +139,8 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         ("pan", &tr.pan_rad, &tr.target_pan_rad)
     };
     let step = step_metrics(&tr.t_s[a..], &y[a..], 0.02);
-    let final_value_fraction = step.and_then(|s| {
+    // relative to a final value: none for a response that never settles
+    let final_value_fraction = step.filter(|s| s.settling_time_s.is_some()).and_then(|s| {
         let r = target.last()? - y.first()?;
         (r != 0.0).then(|| (s.final_value - s.initial) / r)
     });
@@ -135,7 +150,7 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         max_error_deg: errors.max_deg,
         final_error_deg: errors.last_deg.unwrap_or(f64::NAN),
         step_axis,
-        overshoot_pct: step.map(|s| s.overshoot_pct),
+        overshoot_pct: step.and_then(|s| s.overshoot_pct),
         settling_time_s: step.and_then(|s| s.settling_time_s),
         final_value_fraction,
         step,

@@ -132,6 +132,7 @@ pub fn verdict_name(v: VerdictKind) -> &'static str {
         VerdictKind::LimitCycle => "limit_cycle",
         VerdictKind::LostTarget => "lost_target",
         VerdictKind::Diverged => "diverged",
+        VerdictKind::SlowGrowth => "slow_growth",
     }
 }
 
@@ -159,6 +160,7 @@ mod tests {
             VerdictKind::LimitCycle,
             VerdictKind::LostTarget,
             VerdictKind::Diverged,
+            VerdictKind::SlowGrowth,
         ] {
             assert_eq!(
                 serde_json::to_value(v).unwrap(),

@@ -19,9 +19,13 @@
 //!   upper two-standard-error bound on the rate is above `-growth_per_s`) while some axis
 //!   limit was active in more than `saturation_fraction` of the window, or while the target
 //!   swung out of view in more than 5 % of its frames (the field of view is the limit then);
+//! * `slow_growth`: the swings grow for sure but slower than the band: the fit's lower
+//!   two-standard-error bound is above 0 (not above `growth_per_s`), and `A2 > settle_tol`.
+//!   Near the stability limit a loop grows by well under 2 %/s; on a finite run that is still
+//!   growth, and calling it stable would contradict the analysis' limit (issue #25);
 //! * otherwise `settled` (`A2 <= settle_tol`) or `tracking` (bounded, e.g. a moving target).
 //!
-//! `stable` is true for `settled` and `tracking`.
+//! `stable` is true for `settled` and `tracking` only.
 //!
 //! The verdict's `growth_per_s` band is deliberately wide (a loop whose envelope changes by
 //! less than 2 %/s is not called unstable on a finite run). Locating the stability *boundary*
@@ -41,6 +45,9 @@ pub enum VerdictKind {
     LimitCycle,
     LostTarget,
     Diverged,
+    /// Swings that grow for sure (lower two-standard-error bound above 0) but slower than
+    /// `growth_per_s`: not stable.
+    SlowGrowth,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -129,6 +136,8 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         }
         None => growth > rules.growth_per_s.max(std::f64::consts::LN_2 / half_span),
     };
+    // growth beyond doubt, if slower than the band
+    let surely_growing = lower_bound.is_some_and(|(_, lower)| lower > 0.0);
     let saturated = &tr.saturated[a..];
     let saturated_fraction =
         saturated.iter().filter(|s| **s).count() as f64 / saturated.len().max(1) as f64;
@@ -150,6 +159,8 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
         && (saturated_fraction > rules.saturation_fraction || lost_fraction > INTERMITTENT_LOSS)
     {
         VerdictKind::LimitCycle
+    } else if surely_growing && final_amp > tol {
+        VerdictKind::SlowGrowth
     } else if final_amp <= tol {
         VerdictKind::Settled
     } else {
@@ -820,7 +831,8 @@ mod judge_tests {
             growth_per_s,
             ..StabilityFile::default()
         };
-        // growing swings whose lower bound is exactly the band: not significant growth
+        // growing swings whose lower bound is exactly the band: not a growing oscillation,
+        // but growth beyond doubt (lower bound above 0), so slow growth, not stable
         let out = run(
             |t| 1e-3 * (0.2 * t).exp() * (2.0 * t).sin(),
             |_| false,
@@ -829,7 +841,7 @@ mod judge_tests {
         let fit = oscillation_fits(&out).next().unwrap();
         let lower = fit.rate - 2.0 * fit.std_err;
         assert!(lower > 0.1, "{fit:?}");
-        assert_eq!(judge(&out, &band(lower)).verdict, VerdictKind::Tracking);
+        assert_eq!(judge(&out, &band(lower)).verdict, VerdictKind::SlowGrowth);
         assert_eq!(
             judge(&out, &band(0.99 * lower)).verdict,
             VerdictKind::GrowingOscillation
@@ -849,6 +861,38 @@ mod judge_tests {
             judge(&out, &band(-0.99 * upper)).verdict,
             VerdictKind::LimitCycle
         );
+    }
+
+    #[test]
+    fn growth_slower_than_the_band_but_beyond_doubt_is_slow_growth_not_stable() {
+        // 0.5 %/s, a quarter of the default 2 %/s band: the paper loop just past its limit
+        let out = run(
+            |t| A * (0.005 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        );
+        let fit = oscillation_fits(&out).next().unwrap();
+        assert!(fit.rate - 2.0 * fit.std_err > 0.0, "{fit:?}");
+        assert!(fit.rate < StabilityFile::default().growth_per_s, "{fit:?}");
+        let v = judged(&out);
+        assert_eq!(v.verdict, VerdictKind::SlowGrowth, "{v:?}");
+        assert!(!v.stable);
+        assert_eq!(serde_json::to_value(v.verdict).unwrap(), "slow_growth");
+        // the same rate of decay is tracking (bounded), and constant swings too
+        let v = judged(&run(
+            |t| A * (-0.005 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        ));
+        assert_eq!(v.verdict, VerdictKind::Tracking, "{v:?}");
+        assert!(v.stable);
+        // below the settle tolerance it is settled, growth or not
+        let v = judged(&run(
+            |t| 1e-4 * A * (0.005 * t).exp() * (2.0 * t).sin(),
+            |_| false,
+            |_| false,
+        ));
+        assert_eq!(v.verdict, VerdictKind::Settled, "{v:?}");
     }
 
     #[test]
