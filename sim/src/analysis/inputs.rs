@@ -3,7 +3,7 @@
 //! a note where it is not representable in floating point; outside them the request is
 //! refused (exit 2) with the key and the range named.
 //!
-//! Why these ranges: with gains up to 1e6 and time constants in [1e-6, 1e6] s the open
+//! Why these ranges: with gains of 0 or 1e-6..1e6 in magnitude and time constants in [1e-6, 1e6] s the open
 //! loop's coefficients stay within about 1e-30..1e30, so its companion matrices, Pade
 //! products and `|G0(jw)|` on the searched frequency range are far from overflow; a delay
 //! up to 1e4 s keeps `w tau` and the frame counts of the sampled views precise.
@@ -18,6 +18,11 @@ use crate::scenario::{AxisName, Scenario, ZoomModeKind};
 /// `outer.params.model_gain_factor`) and of an axis' `kc` and `km` the analysis takes.
 pub const MAX_ANALYSIS_GAIN: f64 = 1e6;
 
+/// Smallest magnitude of a nonzero gain: below it the loop's coefficients span more than
+/// the root finders resolve (`outer.kp = 1e-300` leaves the characteristic polynomial's
+/// roots undetermined).
+pub const MIN_ANALYSIS_GAIN: f64 = 1e-6;
+
 /// Range of an axis' `tc_s` and `tm_s` the analysis takes, s.
 pub const ANALYSIS_TIME_CONSTANT_S: (f64, f64) = (1e-6, 1e6);
 
@@ -29,15 +34,19 @@ fn out_of_range(key: impl Into<String>, value: f64, range: String) -> AnalysisEr
     }
 }
 
-/// A gain: finite and `|v| <= MAX_ANALYSIS_GAIN`.
+/// A gain: 0, or `MIN_ANALYSIS_GAIN <= |v| <= MAX_ANALYSIS_GAIN`.
 fn gain(key: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v.abs() <= MAX_ANALYSIS_GAIN {
+    if v == 0.0 || (MIN_ANALYSIS_GAIN..=MAX_ANALYSIS_GAIN).contains(&v.abs()) {
         Ok(())
     } else {
         Err(out_of_range(
             key,
             v,
-            format!("|{key}| <= {}", short(MAX_ANALYSIS_GAIN)),
+            format!(
+                "0 or {} <= |{key}| <= {}",
+                short(MIN_ANALYSIS_GAIN),
+                short(MAX_ANALYSIS_GAIN)
+            ),
         ))
     }
 }
