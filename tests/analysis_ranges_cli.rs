@@ -156,5 +156,9 @@ fn latency_file_values_are_bounded_like_delay() {
     }
     let f = dir.join("ok.txt");
     std::fs::write(&f, "0.3\n10000\n").unwrap();
-    answered(&["scenarios/paper_jitter.toml", "--latency", f.to_str().unwrap()]);
+    answered(&[
+        "scenarios/paper_jitter.toml",
+        "--latency",
+        f.to_str().unwrap(),
+    ]);
 }

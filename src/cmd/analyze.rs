@@ -136,9 +136,8 @@ pub fn main(args: Args) -> Result<(), Failure> {
         latency,
     };
     // the scenario's gains and time constants: the message names the file and the key
-    sim::analysis::report::check_request(&scenario, &opts).map_err(|e| {
-        failure_msg(&e, format!("{}: {e}", args.scenario.scenario.display()))
-    })?;
+    sim::analysis::report::check_request(&scenario, &opts)
+        .map_err(|e| failure_msg(&e, format!("{}: {e}", args.scenario.scenario.display())))?;
     let report = analyze(&scenario, &opts).map_err(|e| {
         failure_msg(
             &e,

@@ -165,7 +165,10 @@ mod tests {
 
     fn scenario(name: &str, sets: &[(&str, Value)]) -> Scenario {
         let path = format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"));
-        let o: Vec<Override> = sets.iter().map(|(k, v)| Override::new(k, v.clone())).collect();
+        let o: Vec<Override> = sets
+            .iter()
+            .map(|(k, v)| Override::new(k, v.clone()))
+            .collect();
         Scenario::load(std::path::Path::new(&path), &o).unwrap()
     }
 
@@ -180,12 +183,19 @@ mod tests {
 
     #[test]
     fn gains_outside_the_range_are_refused_by_key_before_any_work() {
-        for (key, v) in [("outer.kp", 1e300), ("outer.kp", 1e-300), ("axes.pan.kc", 2e6)] {
+        for (key, v) in [
+            ("outer.kp", 1e300),
+            ("outer.kp", 1e-300),
+            ("axes.pan.kc", 2e6),
+        ] {
             let sc = scenario("paper_step.toml", &[(key, Value::from(v))]);
             let e = analyze(&sc, &opts(None)).unwrap_err();
             assert!(e.is_input_error());
             let m = e.to_string();
-            assert!(m.contains(key) && m.contains("1e6") && !m.contains("--"), "{m}");
+            assert!(
+                m.contains(key) && m.contains("1e6") && !m.contains("--"),
+                "{m}"
+            );
         }
         let sc = scenario(
             "paper_step.toml",
@@ -207,11 +217,17 @@ mod tests {
     fn latency_values_are_refused_when_empty_or_out_of_range() {
         let sc = scenario("paper_jitter.toml", &[]);
         let e = analyze(&sc, &opts(Some(Vec::new()))).unwrap_err();
-        assert!(e.is_input_error() && e.to_string().contains("no values"), "{e}");
+        assert!(
+            e.is_input_error() && e.to_string().contains("no values"),
+            "{e}"
+        );
         for bad in [10001.0, 1e300, -1.0, f64::NAN] {
             let e = analyze(&sc, &opts(Some(vec![0.3, bad]))).unwrap_err();
             let m = e.to_string();
-            assert!(m.contains("latency value 2 of 2") && m.contains("[0, 10000] s"), "{m}");
+            assert!(
+                m.contains("latency value 2 of 2") && m.contains("[0, 10000] s"),
+                "{m}"
+            );
         }
         analyze(&sc, &opts(Some(vec![0.3, 1e4]))).unwrap();
     }
