@@ -407,46 +407,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     let crit = all_margins(&g0, 0.0)?;
     let delay_margin = opt(crit.delay_margin_s);
     let pade_crit = pade_critical_delay(&g0, opts.pade_order)?;
-    let pipelined = match sampled_delay_margin(&model, t_frame) {
-        Ok(v) => v,
-        Err(AnalysisError::InvalidInput(m)) => {
-            notes.push(format!("sampled delay margin not computed: {m}"));
-            None
-        }
-        Err(e) => return Err(e),
-    };
-    let sampled = match processing {
-        ProcessingKind::Pipelined => pipelined,
-        ProcessingKind::SingleWorker => {
-            match single_worker_delay_margin(&model, t_frame, Timing::Engine { dt }) {
-                Ok(v) => v,
-                Err(AnalysisError::InvalidInput(m)) => {
-                    notes.push(format!(
-                        "single-worker sampled delay margin not computed: {m}"
-                    ));
-                    None
-                }
-                Err(e) => return Err(e),
-            }
-        }
-    };
-    if delay_margin.is_none() {
-        notes.push(if crit.stable {
-            "delay_margin_s = null: no gain crossover, the loop is stable for any delay".into()
-        } else {
-            "delay_margin_s = null: unstable without delay".into()
-        });
-    }
-    if sampled.is_none() && !matches!(model.outer, OuterLaw::Smith { .. }) {
-        let scanned = match processing {
-            ProcessingKind::Pipelined => super::sampled::sampled_scan_limit(&model, t_frame)?,
-            ProcessingKind::SingleWorker => single_worker_scan_limit(&model, t_frame)?,
-        };
-        notes.push(format!(
-            "sampled_delay_margin_s = null: the sampled loop stays stable for every delay up \
-             to {scanned:.3} s (the scanned range)"
-        ));
-    }
+    let (pipelined, sampled) = sampled_margins(sc, &model, &crit, &mut notes)?;
     if processing == ProcessingKind::SingleWorker {
         notes.push(format!(
             "latency.processing = single_worker: a frame is processed only when the worker is \
@@ -476,29 +437,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         margins.push(m);
     }
 
-    let zoom_kp = match opts.axis {
-        AxisName::Zoom => None,
-        _ => {
-            let z = &sc.axes.zoom;
-            let n = 8;
-            let zooms: Vec<f64> = if z.max > z.min {
-                super::freq::logspace(z.min, z.max, n)
-            } else {
-                vec![z.min]
-            };
-            let kp = model.outer.kp();
-            let kps: Vec<f64> = [0.5, 1.0, 1.5, 2.0].iter().map(|f| f * kp).collect();
-            let mode = match sc.outer.pixel_to_angle {
-                PixelToAngleKind::CurrentFocal => PixelToAngle::CurrentFocal,
-                PixelToAngleKind::Calibrated => PixelToAngle::CalibratedAt {
-                    z_cal: sc.outer.calibration_zoom,
-                },
-            };
-            let t = zoom_kp_table(&model, delays[0], &zooms, &kps, mode)?;
-            notes.extend(t.notes.iter().cloned());
-            Some(table_out(&t))
-        }
-    };
+    let zoom_kp = zoom_kp_section(sc, &model, opts.axis, delays[0], &mut notes)?;
     let scenario_delay = match &opts.latency {
         Some((d, _)) => Some(d.quantile(0.5)),
         None => scenario_nominal_delay(sc),
@@ -525,36 +464,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
                 .into(),
         );
     }
-    let dist = match &opts.latency {
-        Some((d, src)) => Some((d.clone(), src.clone())),
-        None => match (&sc.latency.source, scenario_distribution(sc)) {
-            (LatencySource::Fixed { .. }, _) | (_, None) => None,
-            (_, Some(d)) => Some((d, "scenario".to_string())),
-        },
-    };
-    if matches!(sc.latency.source, LatencySource::Measured) && opts.latency.is_none() {
-        notes.push(
-            "latency.kind = measured: give a run's frames.csv (latency file) for the random-latency \
-             analysis"
-                .into(),
-        );
-    }
-    let is_smith = matches!(model.outer, OuterLaw::Smith { .. });
-    let random_latency = match dist {
-        Some(_) if is_smith => {
-            notes.push(
-                "law smith: the random-latency (mean-square) analysis is not computed: it \
-                 is built on the sampled loop, which does not cover a controller holding a \
-                 model delay"
-                    .into(),
-            );
-            None
-        }
-        Some((d, src)) => Some(random_latency_report(
-            &model, processing, t_frame, dt, &d, src, sampled,
-        )?),
-        None => None,
-    };
+    let random_latency = random_section(sc, &model, opts, sampled, &mut notes)?;
     let smith = smith_section(&model, &delays, &mut notes)?;
     let predictor = Some(sc.outer.law.predictor).filter(|p| p.is_active());
     if predictor.is_some() {
@@ -829,4 +739,132 @@ fn smith_section(
         }
         Err(e) => Err(e),
     }
+}
+
+/// The sampled-data limits: every frame processed, and for the scenario's processing mode
+/// (`None` where not computed or not reached in the scanned range, the reason noted, after
+/// the note on a continuous delay margin `crit` without one).
+fn sampled_margins(
+    sc: &Scenario,
+    model: &LoopModel,
+    crit: &AllMargins,
+    notes: &mut Vec<String>,
+) -> Result<(Option<f64>, Option<f64>)> {
+    let (processing, t_frame, dt) = (sc.latency.processing, sc.camera.frame_period_s(), sc.dt_s);
+    let pipelined = match sampled_delay_margin(model, t_frame) {
+        Ok(v) => v,
+        Err(AnalysisError::InvalidInput(m)) => {
+            notes.push(format!("sampled delay margin not computed: {m}"));
+            None
+        }
+        Err(e) => return Err(e),
+    };
+    let sampled = match processing {
+        ProcessingKind::Pipelined => pipelined,
+        ProcessingKind::SingleWorker => {
+            match single_worker_delay_margin(model, t_frame, Timing::Engine { dt }) {
+                Ok(v) => v,
+                Err(AnalysisError::InvalidInput(m)) => {
+                    notes.push(format!(
+                        "single-worker sampled delay margin not computed: {m}"
+                    ));
+                    None
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    };
+    if !crit.delay_margin_s.is_finite() {
+        notes.push(if crit.stable {
+            "delay_margin_s = null: no gain crossover, the loop is stable for any delay".into()
+        } else {
+            "delay_margin_s = null: unstable without delay".into()
+        });
+    }
+    if sampled.is_none() && !matches!(model.outer, OuterLaw::Smith { .. }) {
+        let scanned = match processing {
+            ProcessingKind::Pipelined => super::sampled::sampled_scan_limit(model, t_frame)?,
+            ProcessingKind::SingleWorker => single_worker_scan_limit(model, t_frame)?,
+        };
+        notes.push(format!(
+            "sampled_delay_margin_s = null: the sampled loop stays stable for every delay up \
+             to {scanned:.3} s (the scanned range)"
+        ));
+    }
+    Ok((pipelined, sampled))
+}
+
+/// The zoom x kp margin table at the first delay (pan and tilt only).
+fn zoom_kp_section(
+    sc: &Scenario,
+    model: &LoopModel,
+    axis: AxisName,
+    delay: f64,
+    notes: &mut Vec<String>,
+) -> Result<Option<ZoomKpTableOut>> {
+    Ok(match axis {
+        AxisName::Zoom => None,
+        _ => {
+            let z = &sc.axes.zoom;
+            let n = 8;
+            let zooms: Vec<f64> = if z.max > z.min {
+                super::freq::logspace(z.min, z.max, n)
+            } else {
+                vec![z.min]
+            };
+            let kp = model.outer.kp();
+            let kps: Vec<f64> = [0.5, 1.0, 1.5, 2.0].iter().map(|f| f * kp).collect();
+            let mode = match sc.outer.pixel_to_angle {
+                PixelToAngleKind::CurrentFocal => PixelToAngle::CurrentFocal,
+                PixelToAngleKind::Calibrated => PixelToAngle::CalibratedAt {
+                    z_cal: sc.outer.calibration_zoom,
+                },
+            };
+            let t = zoom_kp_table(model, delay, &zooms, &kps, mode)?;
+            notes.extend(t.notes.iter().cloned());
+            Some(table_out(&t))
+        }
+    })
+}
+
+/// What a random latency implies (random latency kinds, or a latency given), against the
+/// sampled limit `sampled`.
+fn random_section(
+    sc: &Scenario,
+    model: &LoopModel,
+    opts: &AnalyzeOptions,
+    sampled: Option<f64>,
+    notes: &mut Vec<String>,
+) -> Result<Option<RandomLatencyReport>> {
+    let (processing, t_frame, dt) = (sc.latency.processing, sc.camera.frame_period_s(), sc.dt_s);
+    let dist = match &opts.latency {
+        Some((d, src)) => Some((d.clone(), src.clone())),
+        None => match (&sc.latency.source, scenario_distribution(sc)) {
+            (LatencySource::Fixed { .. }, _) | (_, None) => None,
+            (_, Some(d)) => Some((d, "scenario".to_string())),
+        },
+    };
+    if matches!(sc.latency.source, LatencySource::Measured) && opts.latency.is_none() {
+        notes.push(
+            "latency.kind = measured: give a run's frames.csv (latency file) for the random-latency \
+             analysis"
+                .into(),
+        );
+    }
+    let is_smith = matches!(model.outer, OuterLaw::Smith { .. });
+    Ok(match dist {
+        Some(_) if is_smith => {
+            notes.push(
+                "law smith: the random-latency (mean-square) analysis is not computed: it \
+                 is built on the sampled loop, which does not cover a controller holding a \
+                 model delay"
+                    .into(),
+            );
+            None
+        }
+        Some((d, src)) => Some(random_latency_report(
+            model, processing, t_frame, dt, &d, src, sampled,
+        )?),
+        None => None,
+    })
 }
