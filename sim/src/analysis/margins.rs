@@ -191,10 +191,15 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
     let end = (last + 1).min(ws.len() - 1);
     let ph: Vec<f64> = ws[..=end].iter().map(|&w| f.phase(w)).collect();
     let mut out: Vec<f64> = Vec::new();
+    // a crossover found twice lies on the grid point two neighbouring cells share, so a
+    // duplicate is looked for from the previous cell's first crossover on
+    let mut this_cell = 0;
     for i in 0..end {
         if out.len() >= MAX_PHASE_CROSSOVERS {
             break;
         }
+        let previous_cell = this_cell;
+        this_cell = out.len();
         // targets -pi + 2 pi k strictly between or at the left end of the interval
         let (a, b) = (ph[i], ph[i + 1]);
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
@@ -220,7 +225,10 @@ fn phase_crossover_freqs(f: &LoopFreq, ws: &[f64], opts: &MarginOptions) -> Resu
             if g(w).abs() > 1e-6 {
                 continue;
             }
-            if !out.iter().any(|&o| ((o - w) / w).abs() < 1e-10) {
+            if !out[previous_cell..]
+                .iter()
+                .any(|&o| ((o - w) / w).abs() < 1e-10)
+            {
                 out.push(w);
             }
         }
@@ -254,8 +262,7 @@ pub fn all_margins_with(g0: &Tf, tau: f64, opts: &MarginOptions) -> Result<AllMa
     }
     let f = LoopFreq::new(g0, tau)?;
     let (lo, hi) = f.default_range();
-    let n = ((hi / lo).log10() * opts.points_per_decade as f64).ceil() as usize + 1;
-    let ws = logspace(lo, hi, n.clamp(2, 2_000_000));
+    let ws = search_grid(&f, opts);
     let wgc = gain_crossover_freqs(&f, &ws, opts)?;
     let wpc = phase_crossover_freqs(&f, &ws, opts)?;
     let stable = stable_exact_with(&f, &wgc)?;
@@ -369,9 +376,23 @@ fn stable_exact_with(f: &LoopFreq, wgc: &[f64]) -> Result<bool> {
     Ok(count == 0)
 }
 
-/// Closed-loop stability of `1 + G0 e^{-s tau} = 0` with the exact delay.
+/// The log grid of the margin search over the loop's default range.
+fn search_grid(f: &LoopFreq, opts: &MarginOptions) -> Vec<f64> {
+    let (lo, hi) = f.default_range();
+    let n = ((hi / lo).log10() * opts.points_per_decade as f64).ceil() as usize + 1;
+    logspace(lo, hi, n.clamp(2, 2_000_000))
+}
+
+/// Closed-loop stability of `1 + G0 e^{-s tau} = 0` with the exact delay, as
+/// [`all_margins`] decides it (from the gain crossovers alone: the phase crossovers, many
+/// with a long delay, are not searched).
 pub fn is_stable_exact(g0: &Tf, tau: f64) -> Result<bool> {
-    Ok(all_margins(g0, tau)?.stable)
+    let opts = MarginOptions::default();
+    check_delay(tau)?;
+    check_covered(g0, tau)?;
+    let f = LoopFreq::new(g0, tau)?;
+    let wgc = gain_crossover_freqs(&f, &search_grid(&f, &opts), &opts)?;
+    stable_exact_with(&f, &wgc)
 }
 
 /// Smallest total delay at which the closed loop is unstable: 0 if already unstable without
