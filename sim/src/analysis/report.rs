@@ -427,49 +427,12 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
             .into(),
     );
 
-    let mut points = Vec::new();
-    let mut steps = Vec::new();
-    let mut margins = Vec::new();
-    for &tau in &delays {
-        let (point, step, m) = delay_point(sc, &model, &g0, opts.pade_order, tau, &mut notes)
-            .map_err(|e| match e {
-                AnalysisError::Numerical(m) => {
-                    AnalysisError::Numerical(format!("at delay {} s: {m}", short(tau)))
-                }
-                e => e,
-            })?;
-        points.push(point);
-        steps.extend(step);
-        margins.push(m);
-    }
+    let (points, steps, margins) =
+        delay_points(sc, &model, &g0, opts.pade_order, &delays, &mut notes)?;
 
     let zoom_kp = zoom_kp_section(sc, &model, opts.axis, delays[0], &mut notes)?;
-    let scenario_delay = match &opts.latency {
-        Some((d, _)) => Some(d.quantile(0.5)),
-        None => scenario_nominal_delay(sc),
-    };
-    let jitter_at_scenario = match scenario_delay {
-        Some(d) if d <= MAX_ANALYSIS_DELAY_S => match jitter_margin(&g0, d) {
-            Ok(j) => j.and_then(|j| opt(j.j_s)),
-            Err(AnalysisError::InvalidInput(_)) => None,
-            Err(e) => return Err(e),
-        },
-        _ => None,
-    };
-    let sampled_jitter_at_scenario = match scenario_delay {
-        Some(d) if d <= MAX_ANALYSIS_DELAY_S => {
-            sampled_jitter(&model, processing, t_frame, d, &mut Vec::new())?
-        }
-        _ => None,
-    };
-    if processing == ProcessingKind::SingleWorker {
-        notes.push(
-            "sampled_jitter_margin_s = null: it assumes every frame processed (pipelined); a \
-             single worker's sampling changes with the delay, so its random delays are \
-             covered by the mean-square analysis (random_latency)"
-                .into(),
-        );
-    }
+    let (scenario_delay, jitter_at_scenario, sampled_jitter_at_scenario) =
+        scenario_jitter(sc, &model, &g0, opts, &mut notes)?;
     let random_latency = random_section(sc, &model, opts, sampled, &mut notes)?;
     let smith = smith_section(&model, &delays, &mut notes)?;
     let predictor = Some(sc.outer.law.predictor).filter(|p| p.is_active());
@@ -873,4 +836,74 @@ fn random_section(
         )?),
         None => None,
     })
+}
+
+/// The scenario's nominal delay (or the given latency's median) with the continuous and
+/// sampled jitter margins there.
+fn scenario_jitter(
+    sc: &Scenario,
+    model: &LoopModel,
+    g0: &super::tf::Tf,
+    opts: &AnalyzeOptions,
+    notes: &mut Vec<String>,
+) -> Result<(Option<f64>, Option<f64>, Option<f64>)> {
+    let (processing, t_frame) = (sc.latency.processing, sc.camera.frame_period_s());
+    let scenario_delay = match &opts.latency {
+        Some((d, _)) => Some(d.quantile(0.5)),
+        None => scenario_nominal_delay(sc),
+    };
+    let jitter_at_scenario = match scenario_delay {
+        Some(d) if d <= MAX_ANALYSIS_DELAY_S => match jitter_margin(g0, d) {
+            Ok(j) => j.and_then(|j| opt(j.j_s)),
+            Err(AnalysisError::InvalidInput(_)) => None,
+            Err(e) => return Err(e),
+        },
+        _ => None,
+    };
+    let sampled_jitter_at_scenario = match scenario_delay {
+        Some(d) if d <= MAX_ANALYSIS_DELAY_S => {
+            sampled_jitter(model, processing, t_frame, d, &mut Vec::new())?
+        }
+        _ => None,
+    };
+    if processing == ProcessingKind::SingleWorker {
+        notes.push(
+            "sampled_jitter_margin_s = null: it assumes every frame processed (pipelined); a \
+             single worker's sampling changes with the delay, so its random delays are \
+             covered by the mean-square analysis (random_latency)"
+                .into(),
+        );
+    }
+    Ok((
+        scenario_delay,
+        jitter_at_scenario,
+        sampled_jitter_at_scenario,
+    ))
+}
+
+/// [`delay_point`] at each delay; a numerical failure names the delay.
+fn delay_points(
+    sc: &Scenario,
+    model: &LoopModel,
+    g0: &super::tf::Tf,
+    pade_order: usize,
+    delays: &[f64],
+    notes: &mut Vec<String>,
+) -> Result<(Vec<DelayPoint>, Vec<StepResponse>, Vec<AllMargins>)> {
+    let mut points = Vec::new();
+    let mut steps = Vec::new();
+    let mut margins = Vec::new();
+    for &tau in delays {
+        let (point, step, m) =
+            delay_point(sc, model, g0, pade_order, tau, notes).map_err(|e| match e {
+                AnalysisError::Numerical(m) => {
+                    AnalysisError::Numerical(format!("at delay {} s: {m}", short(tau)))
+                }
+                e => e,
+            })?;
+        points.push(point);
+        steps.extend(step);
+        margins.push(m);
+    }
+    Ok((points, steps, margins))
 }
