@@ -60,3 +60,24 @@ def test_analyze_json_shape_and_numpy_columns(tmp_path):
 def test_analyze_bad_axis_is_input_error():
     with pytest.raises(avsim.InputError, match="axis"):
         avsim.analyze(SCENARIOS / "paper_step.toml", axis="roll")
+
+
+def test_analyze_refuses_out_of_range_inputs_naming_them():
+    # issue #25: refused up front as InputError (never a panic, never a hang)
+    jitter = SCENARIOS / "paper_jitter.toml"
+    with pytest.raises(avsim.InputError, match="no values"):
+        avsim.analyze(jitter, latency=[])
+    with pytest.raises(avsim.InputError, match=r"latency value 1 of 1 = 1e300"):
+        avsim.analyze(jitter, latency=[1e300])
+    with pytest.raises(avsim.InputError, match=r"latency value 2 of 2 = 10001"):
+        avsim.analyze(jitter, latency=[0.3, 10001.0])
+    with pytest.raises(avsim.InputError, match=r"outer\.kp = 1e300"):
+        avsim.analyze(SCENARIOS / "paper_step.toml", set={"outer.kp": 1e300}, delays=[0.1])
+
+
+def test_analyze_answers_a_negligible_delay_with_notes():
+    report = avsim.analyze(SCENARIOS / "paper_step.toml", delays=[1e-300])
+    point = report["points"][0]
+    assert abs(point["delay_margin_s"] - 0.98966) < 1e-4
+    assert point["pade"] is None
+    assert any("pade = null" in n for n in report["notes"])
