@@ -65,7 +65,7 @@ def test_analyze_bad_axis_is_input_error():
 def test_analyze_refuses_out_of_range_inputs_naming_them():
     # issue #25: refused up front as InputError (never a panic, never a hang)
     jitter = SCENARIOS / "paper_jitter.toml"
-    with pytest.raises(avsim.InputError, match="no values"):
+    with pytest.raises(avsim.InputError, match="no latency values"):
         avsim.analyze(jitter, latency=[])
     with pytest.raises(avsim.InputError, match=r"latency value 1 of 1 = 1e300"):
         avsim.analyze(jitter, latency=[1e300])

@@ -83,7 +83,7 @@ pub fn check_delay_key(key: &str, v: f64) -> Result<()> {
 pub fn check_latency_samples(v: &[f64]) -> Result<()> {
     if v.is_empty() {
         return Err(AnalysisError::InvalidInput(
-            "latency: no values: there is no latency to analyse".into(),
+            "no latency values: there is no latency to analyse".into(),
         ));
     }
     for (i, &t) in v.iter().enumerate() {
@@ -218,7 +218,7 @@ mod tests {
         let sc = scenario("paper_jitter.toml", &[]);
         let e = analyze(&sc, &opts(Some(Vec::new()))).unwrap_err();
         assert!(
-            e.is_input_error() && e.to_string().contains("no values"),
+            e.is_input_error() && e.to_string().contains("no latency values"),
             "{e}"
         );
         for bad in [10001.0, 1e300, -1.0, f64::NAN] {
