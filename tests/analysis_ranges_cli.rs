@@ -162,3 +162,22 @@ fn latency_file_values_are_bounded_like_delay() {
         f.to_str().unwrap(),
     ]);
 }
+
+#[test]
+fn a_negligible_delay_writes_its_files_with_short_names() {
+    let dir = out_dir("analysis_ranges_out");
+    let out = dir.join("a");
+    let o = avsim(&[
+        "analyze",
+        "scenarios/paper_step.toml",
+        "--delay",
+        "1e-300",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("bode_tau1e-300.csv")).unwrap();
+    // no Pade point at this delay: its phase column is empty
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(row[3], "", "{row:?}");
+}

@@ -75,7 +75,10 @@ fn fast_frame_rates_analyse_quickly_and_converge_on_the_continuous_limit() {
         let cont = f(&j, "delay_margin_s");
         let piped = f(&j, "pipelined_sampled_delay_margin_s");
         let lost = cont - piped;
-        assert!(lost > 0.0 && lost < 1.0 / fps, "{fps} fps: {cont} vs {piped}");
+        assert!(
+            lost > 0.0 && lost < 1.0 / fps,
+            "{fps} fps: {cont} vs {piped}"
+        );
         assert!(piped > previous, "{fps} fps: {piped} after {previous}");
         previous = piped;
     }

@@ -42,8 +42,10 @@ fn bode_grid(f: &LoopFreq, extra: &[f64]) -> Vec<f64> {
     logspace(lo, hi, 600)
 }
 
+/// The delay in a file name: as written for moderate delays (`tau0.1`), in scientific
+/// notation beyond (`tau1e-300`, whose plain form is longer than a file name may be).
 fn tag(tau: f64) -> String {
-    format!("tau{tau}")
+    format!("tau{}", super::report::short(tau))
 }
 
 /// Writes every file into `dir` (created) and returns their paths.
