@@ -237,6 +237,26 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_range_stops_where_the_loop_is_representable_and_passes_a_high_gains_crossover() {
+        // the paper loop, 0.5 (0.2 s + 1) / (0.2 s^2 + 0.3 s + 0.5)
+        let g = Tf::from_descending(&[0.1, 0.5], &[0.2, 0.3, 0.5]).unwrap();
+        // a negligible delay's corner 1/tau is cut where |c_k| w^k reaches 1e150
+        let f = LoopFreq::new(&g, 1e-300).unwrap();
+        let (_, hi) = f.default_range();
+        assert!(f.range_clipped());
+        assert!((hi / (1e150f64 / 0.2).sqrt() - 1.0).abs() < 1e-12, "{hi}");
+        assert!(f.mag(hi).is_finite() && f.mag(hi) > 0.0);
+        // a moderate delay is not cut
+        let f = LoopFreq::new(&g, 0.1).unwrap();
+        assert!(!f.range_clipped());
+        assert_eq!(f.default_range().1, 1e5);
+        // kp = 1e6: |G0| crosses 1 near 5e5 rad/s, beyond four decades past the corners
+        let g = Tf::from_descending(&[1e5, 5e5], &[0.2, 0.3, 0.5]).unwrap();
+        let f = LoopFreq::new(&g, 0.0).unwrap();
+        assert!(f.mag(f.default_range().1) < 1.0);
+    }
+
+    #[test]
     fn unwrapped_phase_conventions() {
         // 1/s^3: -270 deg everywhere
         let g = Tf::from_descending(&[1.0], &[1.0, 0.0, 0.0, 0.0]).unwrap();

@@ -146,6 +146,15 @@ mod tests {
     use super::*;
 
     #[test]
+    fn representable_approximants() {
+        assert!(representable(0.0, 20) && representable(0.1, 3) && representable(1e4, 20));
+        // order 3 at 1e-300 s: tau^2 already underflows
+        assert!(!representable(1e-300, 3));
+        assert!(representable(1e-100, 3));
+        assert!(!representable(1e-100, 4));
+    }
+
+    #[test]
     fn order_three_matches_eq6() {
         // eq. (6): (-x^3 + 12 x^2 - 60 x + 120)/(x^3 + 12 x^2 + 60 x + 120)
         assert_eq!(pade_coefficients(3).unwrap(), vec![120.0, 60.0, 12.0, 1.0]);
