@@ -154,12 +154,31 @@ impl LoopFreq {
         c
     }
 
-    /// Default analysis range: four decades beyond the extreme corner frequencies.
+    /// Default analysis range: four decades beyond the extreme corner frequencies, but not
+    /// above [`LoopFreq::representable_limit`] (a negligible delay, e.g. 1e-100 s, has its
+    /// corner `1/tau` where `|G0(jw)|` is no longer a number).
     pub fn default_range(&self) -> (f64, f64) {
         let c = self.corner_frequencies();
         let lo = c.iter().copied().fold(f64::INFINITY, f64::min);
         let hi = c.iter().copied().fold(0.0, f64::max);
-        (1e-4 * lo, 1e4 * hi)
+        let limit = self.representable_limit();
+        let mut top = (1e4 * hi).min(limit);
+        // a high gain puts the gain crossover beyond the corners: search past it
+        while self.mag(top) >= 1.0 && top < limit {
+            top = (10.0 * top).min(limit);
+        }
+        (1e-4 * lo, top.max(1e-3 * lo))
+    }
+
+    /// Highest frequency at which every term `|c_k| w^k` of G0's numerator and denominator
+    /// stays below 1e150, so `|N|^2`, `|D|^2` and the complex division stay finite.
+    pub fn representable_limit(&self) -> f64 {
+        representable_limit(&self.g0)
+    }
+
+    /// Whether the default range was cut at [`LoopFreq::representable_limit`].
+    pub fn range_clipped(&self) -> bool {
+        self.default_range().1 >= self.representable_limit()
     }
 
     /// Bode samples at the given frequencies (must be > 0).
@@ -189,6 +208,19 @@ impl LoopFreq {
     }
 }
 
+/// Largest terms' bound of [`LoopFreq::representable_limit`].
+const TERM_LIMIT: f64 = 1e150;
+
+/// Highest `w` with `|c_k| w^k <= 1e150` for every coefficient of `g`'s polynomials.
+pub fn representable_limit(g: &Tf) -> f64 {
+    [g.num.coeffs(), g.den.coeffs()]
+        .iter()
+        .flat_map(|c| c.iter().enumerate().skip(1))
+        .filter(|(_, c)| c.abs() > 0.0 && c.is_finite())
+        .map(|(k, c)| (TERM_LIMIT / c.abs()).powf(1.0 / k as f64))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// `n` log-spaced frequencies from `lo` to `hi` inclusive.
 pub fn logspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     if n < 2 {
@@ -203,6 +235,26 @@ pub fn logspace(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_range_stops_where_the_loop_is_representable_and_passes_a_high_gains_crossover() {
+        // the paper loop, 0.5 (0.2 s + 1) / (0.2 s^2 + 0.3 s + 0.5)
+        let g = Tf::from_descending(&[0.1, 0.5], &[0.2, 0.3, 0.5]).unwrap();
+        // a negligible delay's corner 1/tau is cut where |c_k| w^k reaches 1e150
+        let f = LoopFreq::new(&g, 1e-300).unwrap();
+        let (_, hi) = f.default_range();
+        assert!(f.range_clipped());
+        assert!((hi / (1e150f64 / 0.2).sqrt() - 1.0).abs() < 1e-12, "{hi}");
+        assert!(f.mag(hi).is_finite() && f.mag(hi) > 0.0);
+        // a moderate delay is not cut
+        let f = LoopFreq::new(&g, 0.1).unwrap();
+        assert!(!f.range_clipped());
+        assert_eq!(f.default_range().1, 1e5);
+        // kp = 1e6: |G0| crosses 1 near 5e5 rad/s, beyond four decades past the corners
+        let g = Tf::from_descending(&[1e5, 5e5], &[0.2, 0.3, 0.5]).unwrap();
+        let f = LoopFreq::new(&g, 0.0).unwrap();
+        assert!(f.mag(f.default_range().1) < 1.0);
+    }
 
     #[test]
     fn unwrapped_phase_conventions() {

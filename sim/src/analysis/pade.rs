@@ -48,6 +48,22 @@ pub fn pade(tau: f64, r: usize) -> Result<Tf> {
     Tf::new(b, a)
 }
 
+/// Whether the order-`r` approximant at `tau` has every coefficient `c_k tau^k` finite and
+/// normal (not underflowed): a 1e-300 s delay at order 3, or order 20 far from `tau ~ 1`,
+/// is not.
+pub fn representable(tau: f64, r: usize) -> bool {
+    if tau == 0.0 {
+        return true;
+    }
+    let Ok(c) = pade_coefficients(r) else {
+        return false;
+    };
+    c.iter().enumerate().all(|(k, &ck)| {
+        let v = ck * tau.powi(k as i32);
+        v.is_finite() && v.abs() >= f64::MIN_POSITIVE
+    })
+}
+
 /// Roots of `A(x)` (all in the left half plane), computed on `x = r y` where the
 /// coefficients span only ~1e3 instead of ~1e29 at r = 20.
 fn a_roots(r: usize) -> Result<(Poly, Vec<Complex<f64>>)> {
@@ -128,6 +144,15 @@ pub fn pade_accurate_bandwidth(tau: f64, r: usize, tol_deg: f64) -> Result<f64> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn representable_approximants() {
+        assert!(representable(0.0, 20) && representable(0.1, 3) && representable(1e4, 20));
+        // order 3 at 1e-300 s: tau^2 already underflows
+        assert!(!representable(1e-300, 3));
+        assert!(representable(1e-100, 3));
+        assert!(!representable(1e-100, 4));
+    }
 
     #[test]
     fn order_three_matches_eq6() {
