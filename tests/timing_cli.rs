@@ -280,8 +280,8 @@ fn extreme_delays_give_a_result_or_exit_2_quickly() {
         assert!(!e.contains("panicked"), "{e}");
         assert!(t0.elapsed().as_secs() < 10);
     }
-    // a tiny delay is a valid one: the margins of (almost) no delay, the step response
-    // skipped with a note instead of 3e10 integration steps
+    // a tiny delay is a valid one: the margins and the step response of (almost) no delay
+    // (the delayed output interpolated within a 1 ms step, not 1e10 steps of 1e-9 s)
     let t0 = std::time::Instant::now();
     let v = json_of(&[
         "analyze",
@@ -292,12 +292,10 @@ fn extreme_delays_give_a_result_or_exit_2_quickly() {
     ]);
     assert!(t0.elapsed().as_secs() < 20, "{:?}", t0.elapsed());
     assert!((v["points"][0]["delay_margin_s"].as_f64().unwrap() - 0.98966).abs() < 1e-4);
-    assert!(v["points"][0]["step"].is_null());
-    assert!(v["notes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .any(|n| n.as_str().unwrap().contains("step response not computed")));
+    let step = &v["points"][0]["step"];
+    let overshoot = step["overshoot_pct"].as_f64().unwrap();
+    // the paper loop without delay overshoots by 23.444 %; 1e-9 s moves it by ~1e-6
+    assert!((overshoot - 23.4443).abs() < 1e-3, "{step}");
     // the scenario's own latency is checked too, and the message names the file
     let o = avsim(&[
         "analyze",
