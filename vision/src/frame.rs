@@ -5,6 +5,7 @@
 //! `StereoFrame` of the right size without allocating (see [`StereoFrame::ensure_size`]).
 
 use crate::camera::HeadPose;
+use crate::stage::Reads;
 use image::RgbImage;
 
 /// Left and right RGB images captured together, with the capture instant and the head pose.
@@ -50,6 +51,24 @@ impl StereoFrame {
             }
         }
     }
+}
+
+/// A stereo frame whose pixels may be produced only when a stage first reads them (a renderer
+/// drawing on demand). [`crate::pipeline::Pipeline::process_on_demand`] makes each stage's
+/// [`Reads`] final before the stage runs, and times that apart from the stage.
+pub trait LazyFrame {
+    /// The frame: size and pose always valid, pixels valid where materialised.
+    fn frame(&self) -> &StereoFrame;
+    /// Makes the pixels of `reads` final (those already made stay as they are).
+    fn materialise(&mut self, reads: &Reads);
+}
+
+/// A frame whose pixels are all there already.
+impl LazyFrame for StereoFrame {
+    fn frame(&self) -> &StereoFrame {
+        self
+    }
+    fn materialise(&mut self, _reads: &Reads) {}
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@
 //! timings (default: the kind, with `#i` appended when a kind appears more than once); every
 //! other key is the stage's own parameter, checked by the stage (unknown keys are errors).
 
-use crate::frame::StereoFrame;
+use crate::frame::{LazyFrame, StereoFrame};
 use crate::measurement::Measurement;
 use crate::registry::{ConfigError, Registry};
 use crate::stage::{CameraModel, Flow, LostReason, PipelineState, Stage, StageContext, StageError};
@@ -80,8 +80,11 @@ pub struct FrameReport {
     pub lost: Option<LostReason>,
     /// Wall-clock time of each stage that ran, seconds, in pipeline order.
     pub stage_times_s: Vec<(String, f64)>,
-    /// Wall-clock time of the whole call, seconds.
+    /// Wall-clock time of the whole call, seconds, without `materialise_s`.
     pub total_s: f64,
+    /// Time spent making the pixels the stages read (a frame drawn on demand), seconds; 0 for
+    /// a frame that was complete.
+    pub materialise_s: f64,
 }
 
 struct Entry {
@@ -180,8 +183,29 @@ impl Pipeline {
         frame: &StereoFrame,
         hint: Option<Point2<f64>>,
     ) -> Result<FrameReport, PipelineError> {
+        self.run(&mut Ready(frame), false, hint)
+    }
+
+    /// [`Self::process`] on a frame whose pixels are produced on demand: before each stage, the
+    /// pixels its [`Stage::reads`] declares are materialised. That time is not the stages': it
+    /// is in [`FrameReport::materialise_s`], outside `stage_times_s` and `total_s`.
+    pub fn process_on_demand(
+        &mut self,
+        frame: &mut dyn LazyFrame,
+        hint: Option<Point2<f64>>,
+    ) -> Result<FrameReport, PipelineError> {
+        self.run(frame, true, hint)
+    }
+
+    fn run(
+        &mut self,
+        lazy: &mut dyn LazyFrame,
+        on_demand: bool,
+        hint: Option<Point2<f64>>,
+    ) -> Result<FrameReport, PipelineError> {
         let t0 = Instant::now();
         let k = &self.camera.intrinsics;
+        let frame = lazy.frame();
         if frame.left.dimensions() != (k.width, k.height)
             || frame.right.dimensions() != (k.width, k.height)
         {
@@ -202,10 +226,19 @@ impl Pipeline {
         };
         self.state.begin_frame(k.width, k.height);
         let mut stage_times_s = Vec::with_capacity(self.stages.len());
+        let mut materialise_s = 0.0;
         let mut failure = None;
         for (index, e) in self.stages.iter_mut().enumerate() {
+            if on_demand {
+                let tm = Instant::now();
+                let reads = e.stage.reads(lazy.frame(), &ctx, &self.state);
+                if !reads.is_nothing() {
+                    lazy.materialise(&reads);
+                }
+                materialise_s += tm.elapsed().as_secs_f64();
+            }
             let t = Instant::now();
-            let r = e.stage.process(frame, &ctx, &mut self.state);
+            let r = e.stage.process(lazy.frame(), &ctx, &mut self.state);
             stage_times_s.push((e.name.clone(), t.elapsed().as_secs_f64()));
             match r {
                 Ok(Flow::Continue) => {}
@@ -238,9 +271,20 @@ impl Pipeline {
             measurement: self.state.measurement,
             lost: self.state.lost,
             stage_times_s,
-            total_s: t0.elapsed().as_secs_f64(),
+            total_s: (t0.elapsed().as_secs_f64() - materialise_s).max(0.0),
+            materialise_s,
         })
     }
+}
+
+/// A frame already drawn, as a [`LazyFrame`] with nothing left to make.
+struct Ready<'a>(&'a StereoFrame);
+
+impl LazyFrame for Ready<'_> {
+    fn frame(&self) -> &StereoFrame {
+        self.0
+    }
+    fn materialise(&mut self, _reads: &crate::stage::Reads) {}
 }
 
 /// The `[vision]` table of a scenario: just the stage list for now.

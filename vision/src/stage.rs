@@ -169,9 +169,53 @@ pub enum StageError {
     Plugin(Box<dyn std::error::Error + Send + Sync + 'static>),
 }
 
+/// The pixels a stage reads from each image in its next `process` call (see [`Stage::reads`]).
+///
+/// A frame whose pixels are produced on demand (a renderer drawing only what is read) makes
+/// these rectangles final before the stage runs; pixels outside them may be unset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Reads {
+    /// Region of the left image, `None` for none of it.
+    pub left: Option<Rect>,
+    /// Region of the right image.
+    pub right: Option<Rect>,
+}
+
+impl Reads {
+    /// No pixel at all (a stage working on masks, blobs or the pose only).
+    pub const NOTHING: Reads = Reads {
+        left: None,
+        right: None,
+    };
+
+    /// Both whole images: what a stage that does not say otherwise is given.
+    pub fn whole(frame: &StereoFrame) -> Self {
+        let r = Rect::full(frame.width(), frame.height());
+        Self {
+            left: Some(r),
+            right: Some(r),
+        }
+    }
+
+    /// The windows chosen so far (the whole images unless a ROI stage narrowed them).
+    pub fn windows(state: &PipelineState) -> Self {
+        Self {
+            left: Some(state.left.window),
+            right: Some(state.right.window),
+        }
+    }
+
+    /// True when nothing is read.
+    pub fn is_nothing(&self) -> bool {
+        let empty = |r: &Option<Rect>| r.is_none_or(|r| r.is_empty());
+        empty(&self.left) && empty(&self.right)
+    }
+}
+
 /// One step of a vision pipeline.
 ///
-/// `process` is the only required method. Hooks have no-op defaults: `reset` when the
+/// `process` is the only required method. Hooks have defaults: `reads` says which pixels the
+/// next `process` call reads (the whole frame unless a stage declares less), `reset` when the
 /// pipeline starts over (a new run), `end_frame` after every frame whatever happened (a ROI
 /// tracker learns there whether the target was found).
 pub trait Stage: Send {
@@ -182,6 +226,15 @@ pub trait Stage: Send {
         ctx: &StageContext<'_>,
         state: &mut PipelineState,
     ) -> Result<Flow, StageError>;
+
+    /// The pixels the next [`Stage::process`] call reads, given the state the earlier stages
+    /// left (called just before it, on the same frame). Only the frame's size and pose are
+    /// meaningful here: its pixels may not be drawn yet. The default, the whole of both images,
+    /// is right for any stage; declaring less lets a rendered source draw less. A stage that
+    /// declares less than it reads sees unset pixels.
+    fn reads(&self, frame: &StereoFrame, _ctx: &StageContext<'_>, _state: &PipelineState) -> Reads {
+        Reads::whole(frame)
+    }
 
     /// Forgets everything learnt from earlier frames.
     fn reset(&mut self) {}
@@ -200,6 +253,9 @@ impl<S: Stage + ?Sized> Stage for &mut S {
     ) -> Result<Flow, StageError> {
         (**self).process(frame, ctx, state)
     }
+    fn reads(&self, frame: &StereoFrame, ctx: &StageContext<'_>, state: &PipelineState) -> Reads {
+        (**self).reads(frame, ctx, state)
+    }
     fn reset(&mut self) {
         (**self).reset()
     }
@@ -216,6 +272,9 @@ impl<S: Stage + ?Sized> Stage for Box<S> {
         state: &mut PipelineState,
     ) -> Result<Flow, StageError> {
         (**self).process(frame, ctx, state)
+    }
+    fn reads(&self, frame: &StereoFrame, ctx: &StageContext<'_>, state: &PipelineState) -> Reads {
+        (**self).reads(frame, ctx, state)
     }
     fn reset(&mut self) {
         (**self).reset()

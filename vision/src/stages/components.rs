@@ -11,7 +11,7 @@
 use crate::frame::StereoFrame;
 use crate::label::{Connectivity, Labeller};
 use crate::registry::{parse_params, ParamError, StageKind};
-use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -61,6 +61,16 @@ impl ComponentsStage {
 }
 
 impl Stage for ComponentsStage {
+    fn reads(
+        &self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        _state: &PipelineState,
+    ) -> Reads {
+        // Works on the masks only.
+        Reads::NOTHING
+    }
+
     fn process(
         &mut self,
         _frame: &StereoFrame,

@@ -14,7 +14,7 @@
 use crate::frame::StereoFrame;
 use crate::morph::{self, MorphScratch, Shape, MAX_RADIUS};
 use crate::registry::{parse_params, ParamError, StageKind};
-use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
 /// The operation.
@@ -83,6 +83,16 @@ impl MorphologyStage {
 }
 
 impl Stage for MorphologyStage {
+    fn reads(
+        &self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        _state: &PipelineState,
+    ) -> Reads {
+        // Works on the masks only.
+        Reads::NOTHING
+    }
+
     fn process(
         &mut self,
         _frame: &StereoFrame,

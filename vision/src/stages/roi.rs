@@ -25,7 +25,7 @@ use crate::camera::HeadPose;
 use crate::frame::StereoFrame;
 use crate::mask::Rect;
 use crate::registry::{parse_params, ParamError, StageKind};
-use crate::stage::{Flow, PipelineState, Prediction, Stage, StageContext, StageError};
+use crate::stage::{Flow, PipelineState, Prediction, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -147,6 +147,16 @@ impl RoiStage {
 }
 
 impl Stage for RoiStage {
+    fn reads(
+        &self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        _state: &PipelineState,
+    ) -> Reads {
+        // The window comes from the track and the pose, not from pixels.
+        Reads::NOTHING
+    }
+
     fn process(
         &mut self,
         frame: &StereoFrame,

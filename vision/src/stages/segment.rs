@@ -11,7 +11,7 @@
 use crate::colour::{ColourDistance, HsvRange, Segmenter};
 use crate::frame::StereoFrame;
 use crate::registry::{parse_params, ParamError, StageKind};
-use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
 /// Which images to segment.
@@ -88,6 +88,15 @@ impl SegmentStage {
 }
 
 impl Stage for SegmentStage {
+    fn reads(&self, _frame: &StereoFrame, _ctx: &StageContext<'_>, state: &PipelineState) -> Reads {
+        // Exactly the windows it segments.
+        let mut reads = Reads::windows(state);
+        if self.images == Images::Left {
+            reads.right = None;
+        }
+        reads
+    }
+
     fn process(
         &mut self,
         frame: &StereoFrame,

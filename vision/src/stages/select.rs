@@ -17,7 +17,7 @@
 use crate::frame::StereoFrame;
 use crate::label::Blob;
 use crate::registry::{parse_params, ParamError, StageKind};
-use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
 /// Selection rule.
@@ -104,6 +104,16 @@ fn circular_score(b: &Blob) -> f64 {
 }
 
 impl Stage for SelectStage {
+    fn reads(
+        &self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        _state: &PipelineState,
+    ) -> Reads {
+        // Works on the components only.
+        Reads::NOTHING
+    }
+
     fn process(
         &mut self,
         _frame: &StereoFrame,

@@ -24,9 +24,11 @@
 
 use crate::frame::StereoFrame;
 use crate::label::Blob;
+use crate::mask::Rect;
 use crate::registry::{parse_params, ParamError, StageKind};
 use crate::stage::{
-    Flow, ImageState, LostReason, PipelineState, Stage, StageContext, StageError, StereoMatch,
+    Flow, ImageState, LostReason, PipelineState, Reads, Stage, StageContext, StageError,
+    StereoMatch,
 };
 use image::RgbImage;
 use nalgebra::Point2;
@@ -157,17 +159,18 @@ impl StereoStage {
             })
     }
 
-    /// Sub-pixel disparity by a parabola through the SAD minimum, or `None` when the minimum
-    /// is not bracketed or the window does not fit.
-    fn sad_disparity(
-        &mut self,
-        left: &RgbImage,
-        right: &RgbImage,
-        mask: &ImageState,
+    /// The pixels the SAD refinement reads for `target` at the centroid disparity: the target's
+    /// box and a one-pixel ring in the left image, and those rows shifted by every tested
+    /// disparity in the right one, as `(x0, y0, x1, y1)` each (half-open); `None` when a
+    /// tested position leaves either image (then no SAD is computed).
+    fn sad_regions(
+        &self,
+        width: u32,
+        height: u32,
         target: &Blob,
         d_centroid: f64,
-    ) -> Option<f64> {
-        let (w, h) = (left.width() as i64, left.height() as i64);
+    ) -> Option<([i64; 4], [i64; 4])> {
+        let (w, h) = (i64::from(width), i64::from(height));
         let rad = i64::from(self.sad_radius_px);
         let d0 = d_centroid.round() as i64;
         let b = target.bbox;
@@ -183,6 +186,28 @@ impl StereoStage {
         {
             return None;
         }
+        let n = 2 * rad + 3;
+        let d_lo = d0 - rad - 1;
+        // Right region columns: x - d for x in [x0, x1), d in [d_lo, d_lo + n).
+        let rx0 = x0 - (d_lo + n - 1);
+        let rw = (x1 - x0) + n - 1;
+        Some(([x0, y0, x1, y1], [rx0, y0, rx0 + rw, y1]))
+    }
+
+    /// Sub-pixel disparity by a parabola through the SAD minimum, or `None` when the minimum
+    /// is not bracketed or the window does not fit.
+    fn sad_disparity(
+        &mut self,
+        left: &RgbImage,
+        right: &RgbImage,
+        mask: &ImageState,
+        target: &Blob,
+        d_centroid: f64,
+    ) -> Option<f64> {
+        let ([x0, y0, x1, y1], [rx0, _, rx1, _]) =
+            self.sad_regions(left.width(), left.height(), target, d_centroid)?;
+        let rad = i64::from(self.sad_radius_px);
+        let d0 = d_centroid.round() as i64;
         // The pixels that take part: the target's mask pixels and a one-pixel ring (4-neighbours
         // of the mask), with their left grey level. Collected once, then every tested
         // disparity is a tight loop over them against a grey copy of the right region.
@@ -199,9 +224,7 @@ impl StereoStage {
         };
         let n = (2 * rad + 3) as usize;
         let d_lo = d0 - rad - 1;
-        // Right region columns: x - d for x in [x0, x1), d in [d_lo, d_lo + n).
-        let rx0 = x0 - (d_lo + n as i64 - 1);
-        let rw = (x1 - x0) + n as i64 - 1;
+        let rw = rx1 - rx0;
         self.pixels.clear();
         self.right_grey.clear();
         for y in y0..y1 {
@@ -246,6 +269,33 @@ impl StereoStage {
 }
 
 impl Stage for StereoStage {
+    fn reads(&self, frame: &StereoFrame, _ctx: &StageContext<'_>, state: &PipelineState) -> Reads {
+        // Only the SAD refinement reads pixels: the regions `sad_disparity` reads, for the
+        // match `process` will find.
+        let (Refine::Sad, Some(target)) = (self.refine, state.target) else {
+            return Reads::NOTHING;
+        };
+        let Some((right_blob, _)) = self.best_match(&target, &state.right.blobs) else {
+            return Reads::NOTHING;
+        };
+        let d_centroid = target.centroid.x - right_blob.centroid.x;
+        let rect = |[x0, y0, x1, y1]: [i64; 4]| {
+            Some(Rect::new(
+                x0 as u32,
+                y0 as u32,
+                (x1 - x0) as u32,
+                (y1 - y0) as u32,
+            ))
+        };
+        match self.sad_regions(frame.width(), frame.height(), &target, d_centroid) {
+            Some((l, r)) => Reads {
+                left: rect(l),
+                right: rect(r),
+            },
+            None => Reads::NOTHING,
+        }
+    }
+
     fn process(
         &mut self,
         frame: &StereoFrame,

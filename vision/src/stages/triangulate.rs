@@ -15,7 +15,7 @@
 use crate::frame::StereoFrame;
 use crate::measurement::Measurement;
 use crate::registry::{parse_params, ParamError, StageKind};
-use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
+use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -59,6 +59,16 @@ pub struct TriangulateStage {
 }
 
 impl Stage for TriangulateStage {
+    fn reads(
+        &self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        _state: &PipelineState,
+    ) -> Reads {
+        // Works on the match and the pose only.
+        Reads::NOTHING
+    }
+
     fn process(
         &mut self,
         frame: &StereoFrame,
