@@ -20,7 +20,7 @@ impl Backdrop {
         Self { texture, k }
     }
 
-    fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
+    fn shade_row(&self, rays: &RowRays, out: &mut [u32], cols: (usize, usize)) {
         let (w, h) = (self.texture.width() as f64, self.texture.height() as f64);
         let k = self.k;
         let (e, bu, bv) = (&rays.e, &rays.bu, &rays.bv);
@@ -56,10 +56,12 @@ impl Backdrop {
             yv: (-k * bv.z) as f32,
         };
         if ia < ib {
-            self.texture.sample_span(&p, ia, &mut out[ia..ib]);
+            self.texture
+                .sample_span_cols(&p, ia, &mut out[ia..ib], cols);
         }
         // Looking sideways or backwards: the nearest border of the picture.
-        for (i, o) in out.iter_mut().enumerate() {
+        let (c0, c1) = (cols.0.min(n), cols.1.min(n));
+        for (i, o) in out.iter_mut().enumerate().take(c1).skip(c0) {
             if (ia..ib).contains(&i) {
                 continue;
             }
@@ -85,12 +87,16 @@ pub(crate) enum Background {
 }
 
 impl Background {
-    /// Colours of one row, one packed texel per pixel.
-    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
+    /// Colours of one row, one packed texel per pixel, at least in columns `cols.0..cols.1`
+    /// (there the same bits whatever `cols`).
+    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32], cols: (usize, usize)) {
         match self {
-            Self::Room(room) => room.shade_row(rays, out),
-            Self::Backdrop(b) => b.shade_row(rays, out),
-            Self::Plain(c) => out.fill(*c),
+            Self::Room(room) => room.shade_row(rays, out, cols),
+            Self::Backdrop(b) => b.shade_row(rays, out, cols),
+            Self::Plain(c) => {
+                let n = out.len();
+                out[cols.0.min(n)..cols.1.min(n)].fill(*c);
+            }
         }
     }
 }
@@ -120,7 +126,7 @@ mod tests {
             bv: Vector3::zeros(),
         };
         let mut out = [0u32; 3];
-        b.shade_row(&rays, &mut out);
+        b.shade_row(&rays, &mut out, (0, usize::MAX));
         assert_eq!(unpack(out[0])[0], 10.0);
         assert_eq!(unpack(out[2])[0], 200.0);
         let back = RowRays {
@@ -130,7 +136,7 @@ mod tests {
             bv: Vector3::zeros(),
         };
         let mut out = [0u32; 2];
-        b.shade_row(&back, &mut out);
+        b.shade_row(&back, &mut out, (0, usize::MAX));
         assert_eq!(unpack(out[0]), [10.0, 255.0, 0.0]);
         assert_eq!(out[0], out[1]);
     }

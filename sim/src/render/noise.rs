@@ -75,6 +75,34 @@ impl GaussianNoise {
         self.add_blocks(row_key, channels, add_block);
     }
 
+    /// [`Self::add_to_row`] on channels `c0..c1` of the row only (the same bits there): the
+    /// blocks keep their place in the whole row, a block cut by the range adds its window's
+    /// matching part.
+    pub(crate) fn add_to_cols(
+        &self,
+        key: u64,
+        row: u64,
+        channels: &mut [u8],
+        c0: usize,
+        c1: usize,
+    ) {
+        let c1 = c1.min(channels.len());
+        if c0 == 0 && c1 == channels.len() {
+            self.add_to_row(key, row, channels);
+            return;
+        }
+        let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
+        let mut c = c0;
+        while c < c1 {
+            let b = c / BLOCK;
+            let end = ((b + 1) * BLOCK).min(c1);
+            let start = (mix64(row_key.wrapping_add(b as u64)) as usize) & (TABLE_LEN - 1);
+            let off = start + (c - b * BLOCK);
+            add_block(&mut channels[c..end], &self.table[off..off + (end - c)]);
+            c = end;
+        }
+    }
+
     /// The row's blocks, each with its window of the table, through `add` (the last block may
     /// be short).
     #[inline(always)]
@@ -202,6 +230,30 @@ mod tests {
             n.add_to_row(key, width as u64, &mut a);
             n.add_to_row_scalar(key, width as u64, &mut b);
             assert_eq!(a, b, "width {width}");
+        }
+    }
+
+    #[test]
+    fn noise_on_a_range_of_channels_is_the_whole_row_s_there() {
+        let n = GaussianNoise::new(9.0, 4);
+        let key = GaussianNoise::frame_key(3, 8, 1);
+        let row: Vec<u8> = (0..1920).map(|k| (k * 53 % 256) as u8).collect();
+        let mut whole = row.clone();
+        n.add_to_row(key, 17, &mut whole);
+        for (c0, c1) in [
+            (0, 1920),
+            (0, 5),
+            (3, 64),
+            (63, 65),
+            (100, 777),
+            (1900, 1920),
+            (7, 7),
+        ] {
+            let mut part = row.clone();
+            n.add_to_cols(key, 17, &mut part, c0, c1);
+            assert_eq!(part[c0..c1], whole[c0..c1], "{c0}..{c1}");
+            assert_eq!(part[..c0], row[..c0], "before {c0}");
+            assert_eq!(part[c1..], row[c1..], "after {c1}");
         }
     }
 

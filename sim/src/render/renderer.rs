@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use std::path::Path;
 use vision::camera::{Eye, HeadPose, StereoRig};
 use vision::frame::StereoFrame;
+use vision::mask::Rect;
 
 /// Where the target is and where the head points at one instant of the exposure.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,7 +104,20 @@ pub struct Renderer {
     views: Vec<[EyeView; 2]>,
     /// Left eye's bands, then the right eye's.
     bands: Vec<Band>,
+    /// The frame [`Renderer::prepare`] set up, drawn on demand: exposure samples and frame
+    /// index. `None` when the last frame was drawn whole.
+    pending: Option<(usize, u64)>,
+    /// Per eye and row, the column tiles of the pending frame already drawn (bit `t`: columns
+    /// `t * tile..(t + 1) * tile`).
+    drawn: [Vec<u64>; 2],
+    /// Columns per tile: at most 64 tiles a row.
+    tile: usize,
+    /// Per row, the columns to draw in each eye (scratch of [`Renderer::materialise`]).
+    jobs: Vec<[(usize, usize); 2]>,
 }
+
+/// Columns of each eye to draw, per row; `None`: every row whole.
+type Jobs<'a> = Option<&'a [[(usize, usize); 2]]>;
 
 impl Renderer {
     /// A renderer for `scene` seen by `rig`; `seed` drives the sensor noise. A backdrop image
@@ -199,6 +213,10 @@ impl Renderer {
             noise: GaussianNoise::new(scene.sensor.noise_sigma, seed),
             views,
             bands: vec![band; 2 * bands_per_eye],
+            pending: None,
+            drawn: [vec![0; height], vec![0; height]],
+            tile: width.div_ceil(64).max(16),
+            jobs: vec![[(0, 0); 2]; height],
         })
     }
 
@@ -219,12 +237,98 @@ impl Renderer {
         frame_index: u64,
         out: &mut StereoFrame,
     ) -> GroundTruth {
+        self.pending = None;
+        let Some(acc) = self.set_up(samples, out) else {
+            return GroundTruth::default();
+        };
+        self.render_bands(samples.len(), frame_index, out, None);
+        self.truth(&acc, samples.len())
+    }
+
+    /// Sets up the frame [`Self::render`] would draw and returns the same ground truth, but
+    /// draws no pixel yet: [`Self::materialise`] draws the regions asked for, each pixel with
+    /// the bits the whole render gives it. The target's rendered coverage (part of the truth)
+    /// is found from the objects alone, on the rows the target may cover.
+    pub fn prepare(
+        &mut self,
+        samples: &[ExposureSample],
+        frame_index: u64,
+        out: &mut StereoFrame,
+    ) -> GroundTruth {
+        self.pending = None;
+        let Some(acc) = self.set_up(samples, out) else {
+            return GroundTruth::default();
+        };
+        let n = samples.len();
+        self.coverage_pass(n);
+        for d in &mut self.drawn {
+            d.fill(0);
+        }
+        self.pending = Some((n, frame_index));
+        self.truth(&acc, n)
+    }
+
+    /// Draws the pixels of `left` and `right` (rectangles of the two images, clipped to them)
+    /// that the frame set up by [`Self::prepare`] does not have yet; nothing after
+    /// [`Self::render`]. Work goes by rows, in tiles of columns; rows are drawn in parallel
+    /// when there are many.
+    pub fn materialise(&mut self, out: &mut StereoFrame, left: Option<Rect>, right: Option<Rect>) {
+        let Some((n, frame_index)) = self.pending else {
+            return;
+        };
+        let (w, h, tile) = (self.width, self.height, self.tile);
+        let mut work = 0;
+        for row in &mut self.jobs {
+            *row = [(0, 0); 2];
+        }
+        for (e, rect) in [left, right].into_iter().enumerate() {
+            let Some(r) = rect else { continue };
+            let (x0, x1) = ((r.x as usize).min(w), (r.right() as usize).min(w));
+            let (y0, y1) = ((r.y as usize).min(h), (r.bottom() as usize).min(h));
+            if x0 >= x1 {
+                continue;
+            }
+            let (t0, t1) = (x0 / tile, x1.div_ceil(tile));
+            let want = tile_bits(t0, t1);
+            for j in y0..y1 {
+                let missing = want & !self.drawn[e][j];
+                if missing == 0 {
+                    continue;
+                }
+                // One stretch per row, from the first missing tile to the last (tiles drawn
+                // again in between get the same bits).
+                let (a, b) = (
+                    missing.trailing_zeros() as usize,
+                    64 - missing.leading_zeros() as usize,
+                );
+                let cols = (a * tile, (b * tile).min(w));
+                self.jobs[j][e] = cols;
+                self.drawn[e][j] |= tile_bits(a, b);
+                work += cols.1 - cols.0;
+            }
+        }
+        if work > 0 {
+            let jobs = std::mem::take(&mut self.jobs);
+            self.render_bands(n, frame_index, out, Some(&jobs));
+            self.jobs = jobs;
+        }
+    }
+
+    /// Draws whatever of the pending frame is not drawn yet (the whole frame's bits).
+    pub fn materialise_all(&mut self, out: &mut StereoFrame) {
+        let full = Rect::full(self.width as u32, self.height as u32);
+        self.materialise(out, Some(full), Some(full));
+    }
+
+    /// Sizes `out`, sets its pose and the views of `samples`; returns the analytic truth
+    /// accumulated over the samples, or `None` (a black frame) without samples.
+    fn set_up(&mut self, samples: &[ExposureSample], out: &mut StereoFrame) -> Option<TruthAcc> {
         let (w, h) = (self.width, self.height);
         out.ensure_size(w as u32, h as u32);
         if samples.is_empty() {
             out.left.fill(0);
             out.right.fill(0);
-            return GroundTruth::default();
+            return None;
         }
         let n = samples.len();
         if self.views.len() < n {
@@ -232,8 +336,12 @@ impl Renderer {
         }
         out.pose = mean_pose(samples);
 
-        let mut acc = [EyeTruthAcc::new(), EyeTruthAcc::new()];
-        let (mut depth_sum, mut disparity_sum, mut disparity_ok) = (0.0, 0.0, true);
+        let mut t = TruthAcc {
+            eyes: [EyeTruthAcc::new(), EyeTruthAcc::new()],
+            depth_sum: 0.0,
+            disparity_sum: 0.0,
+            disparity_ok: true,
+        };
         for (k, s) in samples.iter().enumerate() {
             let mut centre_u = [None; 2];
             for (e, eye) in [Eye::Left, Eye::Right].into_iter().enumerate() {
@@ -244,22 +352,24 @@ impl Renderer {
                         .intrinsics
                         .project(s.pose.zoom, &Point3::from(c_cam));
                     centre_u[e] = centre.map(|p| p.x);
-                    acc[e].add(centre, &image, w as f64, h as f64);
+                    t.eyes[e].add(centre, &image, w as f64, h as f64);
                     if e == 0 {
-                        depth_sum += c_cam.z;
+                        t.depth_sum += c_cam.z;
                     }
                 } else {
-                    acc[e].add(None, &SphereImage::Hidden, w as f64, h as f64);
+                    t.eyes[e].add(None, &SphereImage::Hidden, w as f64, h as f64);
                 }
             }
             match centre_u {
-                [Some(l), Some(r)] => disparity_sum += l - r,
-                _ => disparity_ok = false,
+                [Some(l), Some(r)] => t.disparity_sum += l - r,
+                _ => t.disparity_ok = false,
             }
         }
+        Some(t)
+    }
 
-        self.render_bands(n, frame_index, out);
-
+    /// The truth from the analytic part and the bands' coverage sums.
+    fn truth(&self, t: &TruthAcc, n: usize) -> GroundTruth {
         let bands_per_eye = self.bands.len() / 2;
         let sum = |bands: &[Band]| {
             bands
@@ -269,12 +379,43 @@ impl Renderer {
         let (cl, hl) = sum(&self.bands[..bands_per_eye]);
         let (cr, hr) = sum(&self.bands[bands_per_eye..]);
         let nf = n as f64;
-        let depth = depth_sum / nf;
+        let depth = t.depth_sum / nf;
         GroundTruth {
-            left: acc[0].finish(cl, hl),
-            right: acc[1].finish(cr, hr),
-            disparity_px: disparity_ok.then_some(disparity_sum / nf),
+            left: t.eyes[0].finish(cl, hl),
+            right: t.eyes[1].finish(cr, hr),
+            disparity_px: t.disparity_ok.then_some(t.disparity_sum / nf),
             depth_m: depth.is_finite().then_some(depth),
+        }
+    }
+
+    /// The bands' target coverage as [`Self::render_bands`] sums it, from the objects alone:
+    /// only rows inside the target's box (in some sample) can add anything but `+0.0`, and the
+    /// sums run in the same order, so they are the same bits.
+    fn coverage_pass(&mut self, n: usize) {
+        let bands_per_eye = self.bands.len() / 2;
+        let ctx = BandContext {
+            views: &self.views[..n],
+            background: &self.background,
+            noise: &self.noise,
+            antialias: self.antialias,
+            keys: [0; 2],
+        };
+        for e in 0..2 {
+            let (mut y0, mut y1) = (usize::MAX, 0);
+            for v in &self.views[..n] {
+                for o in v[e].objects.iter().filter(|o| o.is_target) {
+                    y0 = y0.min(o.bbox.y0);
+                    y1 = y1.max(o.bbox.y1);
+                }
+            }
+            let bands = &mut self.bands[e * bands_per_eye..(e + 1) * bands_per_eye];
+            for band in bands.iter_mut() {
+                band.coverage = 0.0;
+                band.hidden = 0.0;
+            }
+            for j in y0..y1.min(self.height) {
+                ctx.coverage_row(e, j, &mut bands[j / BAND_ROWS]);
+            }
         }
     }
 
@@ -367,8 +508,10 @@ impl Renderer {
         Some((c, img))
     }
 
-    /// Renders both images from the prepared views `0..n`, in parallel over bands of rows.
-    fn render_bands(&mut self, n: usize, frame_index: u64, out: &mut StereoFrame) {
+    /// Renders both images from the prepared views `0..n`, in parallel over bands of rows:
+    /// every row whole, or the columns `jobs` gives per row and eye (rows without any are
+    /// skipped; a few rows are drawn on this thread).
+    fn render_bands(&mut self, n: usize, frame_index: u64, out: &mut StereoFrame, jobs: Jobs) {
         let w = self.width;
         let chunk = BAND_ROWS * w * 3;
         let bands_per_eye = self.bands.len() / 2;
@@ -383,25 +526,69 @@ impl Renderer {
                 GaussianNoise::frame_key(self.seed, frame_index, 1),
             ],
         };
+        let work = |b: usize, lp: &mut [u8], lb: &mut Band, rp: &mut [u8], rb: &mut Band| {
+            let rows = lp.chunks_exact_mut(3 * w).zip(rp.chunks_exact_mut(3 * w));
+            for band in [&mut *lb, &mut *rb] {
+                band.coverage = 0.0;
+                band.hidden = 0.0;
+            }
+            for (r, (left_row, right_row)) in rows.enumerate() {
+                let j = b * BAND_ROWS + r;
+                let [cl, cr] = jobs.map_or([(0, w); 2], |jobs| jobs[j]);
+                if cl.0 < cl.1 {
+                    ctx.render_row(0, j, left_row, lb, cl);
+                }
+                if cr.0 < cr.1 {
+                    ctx.render_row(1, j, right_row, rb, cr);
+                }
+            }
+        };
+        let busy = |b: &usize| {
+            jobs.is_none_or(|jobs| {
+                jobs[b * BAND_ROWS..((b + 1) * BAND_ROWS).min(jobs.len())]
+                    .iter()
+                    .any(|[l, r]| l.0 < l.1 || r.0 < r.1)
+            })
+        };
+        let pixels: usize = jobs.map_or(usize::MAX, |jobs| {
+            jobs.iter().map(|[l, r]| (l.1 - l.0) + (r.1 - r.0)).sum()
+        });
+        if pixels < PARALLEL_PIXELS {
+            let left = out.left.chunks_mut(chunk).zip(bl.iter_mut());
+            let right = out.right.chunks_mut(chunk).zip(br.iter_mut());
+            for (b, ((lp, lb), (rp, rb))) in left.zip(right).enumerate() {
+                if busy(&b) {
+                    work(b, lp, lb, rp, rb);
+                }
+            }
+            return;
+        }
         // Both eyes' bands of the same rows in one work item, row after row: the two rows read
         // nearly the same texels, so the second finds them in cache.
         let left = out.left.par_chunks_mut(chunk).zip(bl.par_iter_mut());
         let right = out.right.par_chunks_mut(chunk).zip(br.par_iter_mut());
         left.zip(right)
             .enumerate()
-            .for_each(|(b, ((lp, lb), (rp, rb)))| {
-                let rows = lp.chunks_exact_mut(3 * w).zip(rp.chunks_exact_mut(3 * w));
-                for band in [&mut *lb, &mut *rb] {
-                    band.coverage = 0.0;
-                    band.hidden = 0.0;
-                }
-                for (r, (left_row, right_row)) in rows.enumerate() {
-                    let j = b * BAND_ROWS + r;
-                    ctx.render_row(0, j, left_row, lb);
-                    ctx.render_row(1, j, right_row, rb);
-                }
-            });
+            .filter(|(b, _)| busy(b))
+            .for_each(|(b, ((lp, lb), (rp, rb)))| work(b, lp, lb, rp, rb));
     }
+}
+
+/// Fewer pixels than this to draw are drawn on the calling thread (waking the pool costs more).
+const PARALLEL_PIXELS: usize = 16 * 1024;
+
+/// Bits `a..b` of a row's tile mask.
+fn tile_bits(a: usize, b: usize) -> u64 {
+    let upto = |k: usize| if k >= 64 { u64::MAX } else { (1u64 << k) - 1 };
+    upto(b) & !upto(a)
+}
+
+/// The analytic part of the ground truth, summed over the exposure samples.
+struct TruthAcc {
+    eyes: [EyeTruthAcc; 2],
+    depth_sum: f64,
+    disparity_sum: f64,
+    disparity_ok: bool,
 }
 
 /// Read-only state shared by the band workers.
@@ -414,44 +601,84 @@ struct BandContext<'a> {
 }
 
 impl BandContext<'_> {
-    /// Row `j` of eye `eye` into `out_row` (RGB), with `band`'s scratch; adds the target's
-    /// coverage to the band's.
-    fn render_row(&self, eye: usize, j: usize, out_row: &mut [u8], band: &mut Band) {
+    /// Columns `cols.0..cols.1` of row `j` of eye `eye` into `out_row` (RGB, the whole row),
+    /// with `band`'s scratch; adds the target's coverage on the columns shaded to the band's.
+    fn render_row(
+        &self,
+        eye: usize,
+        j: usize,
+        out_row: &mut [u8],
+        band: &mut Band,
+        cols: (usize, usize),
+    ) {
+        let (a, b) = cols;
         let n = self.views.len();
         if n == 1 {
-            let (cov, hid) = self.shade_row(&self.views[0][eye], j, &mut band.px, &mut band.alpha);
+            let view = &self.views[0][eye];
+            let (cov, hid) = self.shade_row(view, j, &mut band.px, &mut band.alpha, cols, true);
             band.coverage += cov;
             band.hidden += hid;
-            expand(&band.px, out_row);
+            expand(&band.px[a..b], &mut out_row[3 * a..3 * b]);
         } else {
+            let (rgb, acc) = (&mut band.rgb[3 * a..3 * b], &mut band.acc[3 * a..3 * b]);
             for (k, views) in self.views.iter().enumerate() {
-                let (cov, hid) = self.shade_row(&views[eye], j, &mut band.px, &mut band.alpha);
+                let (px, alpha) = (&mut band.px, &mut band.alpha);
+                let (cov, hid) = self.shade_row(&views[eye], j, px, alpha, cols, true);
                 band.coverage += cov / n as f64;
                 band.hidden += hid / n as f64;
-                expand(&band.px, &mut band.rgb);
+                expand(&band.px[a..b], rgb);
                 if k == 0 {
-                    for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
+                    for (a, &c) in acc.iter_mut().zip(rgb.iter()) {
                         *a = c as u16;
                     }
                 } else {
-                    for (a, &c) in band.acc.iter_mut().zip(&band.rgb) {
+                    for (a, &c) in acc.iter_mut().zip(rgb.iter()) {
                         *a += c as u16;
                     }
                 }
             }
             let inv = 1.0 / n as f32;
-            for (o, &a) in out_row.iter_mut().zip(&band.acc) {
+            for (o, &a) in out_row[3 * a..3 * b].iter_mut().zip(acc.iter()) {
                 *o = (a as f32 * inv + 0.5) as u8;
             }
         }
         if self.noise.enabled() {
-            self.noise.add_to_row(self.keys[eye], j as u64, out_row);
+            self.noise
+                .add_to_cols(self.keys[eye], j as u64, out_row, 3 * a, 3 * b);
         }
     }
 
-    /// One row of one view into `px`; returns the target's coverage and hidden coverage.
-    /// `alpha` is scratch of one row.
-    fn shade_row(&self, view: &EyeView, j: usize, px: &mut [u32], alpha: &mut [f32]) -> (f64, f64) {
+    /// The target's coverage of row `j` of eye `eye` added to `band`'s exactly as
+    /// [`Self::render_row`] of the whole row adds it, without drawing (objects only).
+    fn coverage_row(&self, eye: usize, j: usize, band: &mut Band) {
+        let n = self.views.len();
+        let all = (0, band.px.len());
+        for views in self.views {
+            let (px, alpha) = (&mut band.px, &mut band.alpha);
+            let (cov, hid) = self.shade_row(&views[eye], j, px, alpha, all, false);
+            if n == 1 {
+                band.coverage += cov;
+                band.hidden += hid;
+            } else {
+                band.coverage += cov / n as f64;
+                band.hidden += hid / n as f64;
+            }
+        }
+    }
+
+    /// One row of one view into `px`, at least its columns `cols.0..cols.1` (the background
+    /// only if `background`); returns the target's coverage and hidden coverage on the
+    /// columns shaded (the whole row's when `cols` is all of it). `alpha` is scratch of one
+    /// row.
+    fn shade_row(
+        &self,
+        view: &EyeView,
+        j: usize,
+        px: &mut [u32],
+        alpha: &mut [f32],
+        cols: (usize, usize),
+        background: bool,
+    ) -> (f64, f64) {
         let (Some(pin), true) = (view.pin, view.valid) else {
             px.fill(0);
             return (0.0, 0.0);
@@ -463,7 +690,9 @@ impl BandContext<'_> {
             bu: view.bu,
             bv: view.bv,
         };
-        self.background.shade_row(&rays, px);
+        if background {
+            self.background.shade_row(&rays, px, cols);
+        }
 
         // Objects whose box meets this row, and the union of their column ranges as disjoint
         // intervals sorted by start, so that pixels between objects cost nothing.
@@ -507,7 +736,12 @@ impl BandContext<'_> {
                 .iter()
                 .enumerate()
                 .filter(|(_, r)| r.extent.0 < b && a < r.extent.1);
+            // (Decided on the whole stretch, then cut to `cols`: the same path as whole rows.)
+            let (a, b) = (a.max(cols.0), b.min(cols.1));
             if let (Some((q, &row)), None) = (inside.next(), inside.next()) {
+                if a >= b {
+                    continue;
+                }
                 let o = &view.objects[active[q]];
                 let span = BlendSpan {
                     i0: a,
@@ -522,8 +756,10 @@ impl BandContext<'_> {
                 }
                 continue;
             }
-            general[n_general] = (a, b);
-            n_general += 1;
+            if a < b {
+                general[n_general] = (a, b);
+                n_general += 1;
+            }
         }
         let columns = general[..n_general].iter().flat_map(|&(a, b)| a..b);
         for i in columns {

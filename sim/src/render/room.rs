@@ -179,11 +179,15 @@ impl Room {
         Self { tpm, faces }
     }
 
-    /// Writes the room's colours for one image row (`out` holds one packed texel per pixel).
-    /// The optical centre must be inside the room.
-    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32]) {
+    /// Writes the room's colours for one image row (`out` holds one packed texel per pixel),
+    /// at least in columns `cols.0..cols.1` (the same bits as the whole row there). The optical
+    /// centre must be inside the room.
+    pub(crate) fn shade_row(&self, rays: &RowRays, out: &mut [u32], cols: (usize, usize)) {
         self.row_spans(rays, out.len(), |f, p, i0, i1| {
-            self.faces[f].texture.sample_span(p, i0, &mut out[i0..i1]);
+            if i0 < cols.1 && cols.0 < i1 {
+                let texture = &self.faces[f].texture;
+                texture.sample_span_cols(p, i0, &mut out[i0..i1], cols);
+            }
         });
     }
 
@@ -613,7 +617,7 @@ mod tests {
             for v in (0..480).step_by(10) {
                 let rays = camera_row(&pose, c, v as f64 + 0.5);
                 let mut out = vec![0u32; 640];
-                room.shade_row(&rays, &mut out);
+                room.shade_row(&rays, &mut out, (0, usize::MAX));
                 let mut levels = vec![(0, 0); 640];
                 room.row_spans(&rays, 640, |f, p, i0, i1| {
                     let probes = probe::coordinates(&room.faces[f].texture, p, i0, i1 - i0);

@@ -168,6 +168,26 @@ impl Texture {
         self.sample_span_with(Kernel::best(), p, i0, out);
     }
 
+    /// [`Self::sample_span`] of the span starting at pixel `i0` (`span` is all of it), written
+    /// only in the 16-pixel groups that meet columns `cols.0..cols.1`: each group is set up
+    /// from the span's start exactly as in the whole span, so those pixels get the same bits.
+    pub(crate) fn sample_span_cols(
+        &self,
+        p: &Projective,
+        i0: usize,
+        span: &mut [u32],
+        cols: (usize, usize),
+    ) {
+        let i1 = i0 + span.len();
+        let (a, b) = (cols.0.max(i0), cols.1.min(i1));
+        if a >= b {
+            return;
+        }
+        let first = (a - i0) / GROUP * GROUP;
+        let end = ((b - i0).div_ceil(GROUP) * GROUP).min(span.len());
+        self.sample_span(p, i0 + first, &mut span[first..end]);
+    }
+
     fn sample_span_with(&self, kernel: Kernel, p: &Projective, i0: usize, out: &mut [u32]) {
         for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
             let first = i0 + c * CHUNK;
