@@ -6,15 +6,25 @@
 //! uses it (`tau_k = scale * L_k + offset`) and `frames.csv` / `stages.csv` record it; a later
 //! `latency.kind = "trace"` run replays it bit for bit. Everything else is deterministic: the
 //! renderer's noise is seeded by (seed, frame) and the pipeline has no randomness.
+//!
+//! With `camera.render = "on_demand"` (the default) a frame is set up but not drawn; before each
+//! stage the pipeline has the renderer draw the pixels the stage declares it reads
+//! ([`vision::stage::Stage::reads`]), with the bits a whole render gives them. That drawing is
+//! taken out of `L_k` and of the stage's time: the time spent rendering, up front and on
+//! demand, is the `render` row after the stages' rows in `stages.csv`. `"full"` draws every
+//! pixel first, as a real camera delivers its frames.
 
 use crate::render::{ExposureSample, GroundTruth, Renderer};
-use crate::scenario::Scenario;
+use crate::scenario::{RenderMode, Scenario};
 use crate::source::{Capture, FrameTruth, MeasurementSource, Observation};
 use crate::SimError;
 use std::time::Instant;
-use vision::frame::StereoFrame;
+use vision::frame::{LazyFrame, StereoFrame};
 use vision::pipeline::Pipeline;
-use vision::stage::CameraModel;
+use vision::stage::{CameraModel, Reads};
+
+/// Name of the rendering time's row in the per-stage times (`stages.csv`).
+pub const RENDER_ROW: &str = "render";
 
 /// Renderer + pipeline as a [`MeasurementSource`].
 pub struct RenderedPipelineSource {
@@ -24,8 +34,24 @@ pub struct RenderedPipelineSource {
     frame: StereoFrame,
     samples: Vec<ExposureSample>,
     principal: (f64, f64),
+    mode: RenderMode,
     /// Ground truth of the last frame, for tests and diagnostics.
     pub last_truth: GroundTruth,
+}
+
+/// The frame being processed, drawn by the renderer as the stages ask.
+struct OnDemand<'a> {
+    renderer: &'a mut Renderer,
+    frame: &'a mut StereoFrame,
+}
+
+impl LazyFrame for OnDemand<'_> {
+    fn frame(&self) -> &StereoFrame {
+        self.frame
+    }
+    fn materialise(&mut self, reads: &Reads) {
+        self.renderer.materialise(self.frame, reads.left, reads.right);
+    }
 }
 
 impl RenderedPipelineSource {
@@ -42,7 +68,14 @@ impl RenderedPipelineSource {
         };
         let pipeline = Pipeline::build(&scenario.vision_stages, &scenario.stage_registry, camera)
             .map_err(|e| SimError::Config(e.to_string()))?;
-        Ok(Self::from_parts(renderer, pipeline, scenario.scene.sensor))
+        let mut source = Self::from_parts(renderer, pipeline, scenario.scene.sensor);
+        source.set_render_mode(scenario.camera.render);
+        Ok(source)
+    }
+
+    /// Draws frames whole or on demand (the same results; see the module's documentation).
+    pub fn set_render_mode(&mut self, mode: RenderMode) {
+        self.mode = mode;
     }
 
     /// A source from an existing renderer and pipeline (tests, custom stages).
@@ -59,6 +92,7 @@ impl RenderedPipelineSource {
             pipeline,
             sensor,
             samples: Vec::new(),
+            mode: RenderMode::default(),
             last_truth: GroundTruth::default(),
         }
     }
@@ -68,7 +102,8 @@ impl RenderedPipelineSource {
         &self.pipeline
     }
 
-    /// The last rendered frame.
+    /// The last rendered frame (on demand: drawn only where the pipeline read it, until
+    /// [`MeasurementSource::complete_frame`]).
     pub fn frame(&self) -> &StereoFrame {
         &self.frame
     }
@@ -121,21 +156,42 @@ impl MeasurementSource for RenderedPipelineSource {
                 pose: (capture.pose_at)(t),
             });
         }
-        self.last_truth = self
-            .renderer
-            .render(&self.samples, capture.frame, &mut self.frame);
+        let t_render = Instant::now();
+        self.last_truth = match self.mode {
+            RenderMode::Full => self.renderer.render(&self.samples, capture.frame, &mut self.frame),
+            RenderMode::OnDemand => {
+                self.renderer
+                    .prepare(&self.samples, capture.frame, &mut self.frame)
+            }
+        };
+        let mut render_s = t_render.elapsed().as_secs_f64();
         self.frame.t_capture_s = capture.t_s;
         let t0 = Instant::now();
-        let report = self
-            .pipeline
-            .process(&self.frame, None)
-            .map_err(|e| SimError::Vision(format!("frame {}: {e}", capture.frame)))?;
-        let processing_s = t0.elapsed().as_secs_f64();
+        let report = match self.mode {
+            RenderMode::Full => self.pipeline.process(&self.frame, None),
+            RenderMode::OnDemand => {
+                let mut lazy = OnDemand {
+                    renderer: &mut self.renderer,
+                    frame: &mut self.frame,
+                };
+                self.pipeline.process_on_demand(&mut lazy, None)
+            }
+        }
+        .map_err(|e| SimError::Vision(format!("frame {}: {e}", capture.frame)))?;
+        // The pixels drawn for the stages are rendering, not image processing.
+        let processing_s = (t0.elapsed().as_secs_f64() - report.materialise_s).max(0.0);
+        render_s += report.materialise_s;
+        let mut stage_times_s = report.stage_times_s;
+        stage_times_s.push((RENDER_ROW.to_string(), render_s));
         Ok(Observation {
             measurement: report.measurement,
             processing_s: Some(processing_s),
-            stage_times_s: report.stage_times_s,
+            stage_times_s,
             truth: self.truth(&self.last_truth),
         })
+    }
+
+    fn complete_frame(&mut self) {
+        self.renderer.materialise_all(&mut self.frame);
     }
 }

@@ -86,6 +86,9 @@ pub trait MeasurementSource: Send {
     fn last_view(&self) -> Option<SourceView<'_>> {
         None
     }
+    /// Makes the last frame whole for [`Self::last_view`] (a source that draws only what its
+    /// pipeline reads draws the rest); called before an observer that reads frames sees it.
+    fn complete_frame(&mut self) {}
 }
 
 /// The last frame a source rendered and the pipeline state that measured it.
@@ -115,6 +118,9 @@ impl MeasurementSource for WithLookback {
     }
     fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError> {
         self.inner.observe(capture)
+    }
+    fn complete_frame(&mut self) {
+        self.inner.complete_frame()
     }
     fn lookback_s(&self) -> f64 {
         // A NaN stays NaN (`f64::max` would drop it), so the loop refuses it.

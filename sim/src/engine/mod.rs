@@ -419,6 +419,9 @@ impl<O: Observer> Loop<O> {
                 self.steps,
             )?;
         }
+        if !record.dropped && self.observer.reads_frames() {
+            self.source.complete_frame();
+        }
         self.observer.frame(&record, self.source.as_ref())?;
         self.frame += 1;
         let period = self.scenario.camera.frame_period_s();

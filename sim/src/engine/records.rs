@@ -62,6 +62,13 @@ pub trait Observer {
     fn step(&mut self, _record: &StepRecord) -> Result<(), SimError> {
         Ok(())
     }
+    /// Whether [`Observer::frame`] looks at the source's images
+    /// ([`MeasurementSource::last_view`]): then the loop has the source complete each processed
+    /// frame first (a rendered camera draws on demand only what the pipeline reads). The
+    /// default, yes, is right for any observer; one that never looks says no.
+    fn reads_frames(&self) -> bool {
+        true
+    }
     fn frame(
         &mut self,
         _record: &FrameRecord,
@@ -72,11 +79,18 @@ pub trait Observer {
 }
 
 /// An observer that keeps nothing.
-impl Observer for () {}
+impl Observer for () {
+    fn reads_frames(&self) -> bool {
+        false
+    }
+}
 
 impl<O: Observer + ?Sized> Observer for &mut O {
     fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
         (**self).step(record)
+    }
+    fn reads_frames(&self) -> bool {
+        (**self).reads_frames()
     }
     fn frame(
         &mut self,
@@ -90,6 +104,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
 impl<O: Observer + ?Sized> Observer for Box<O> {
     fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
         (**self).step(record)
+    }
+    fn reads_frames(&self) -> bool {
+        (**self).reads_frames()
     }
     fn frame(
         &mut self,
@@ -105,6 +122,9 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn step(&mut self, record: &StepRecord) -> Result<(), SimError> {
         self.0.step(record)?;
         self.1.step(record)
+    }
+    fn reads_frames(&self) -> bool {
+        self.0.reads_frames() || self.1.reads_frames()
     }
     fn frame(
         &mut self,
@@ -123,6 +143,9 @@ impl<O: Observer> Observer for Option<O> {
             Some(o) => o.step(record),
             None => Ok(()),
         }
+    }
+    fn reads_frames(&self) -> bool {
+        self.as_ref().is_some_and(|o| o.reads_frames())
     }
     fn frame(
         &mut self,

@@ -306,6 +306,10 @@ impl Observer for RunWriter {
     fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
         self.timeseries.push(r)
     }
+    /// Writes records only.
+    fn reads_frames(&self) -> bool {
+        false
+    }
 
     fn frame(&mut self, r: &FrameRecord, _source: &dyn MeasurementSource) -> Result<(), SimError> {
         let path = self.dir.path().join("frames.csv");

@@ -23,7 +23,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 pub use raw::{
-    CameraModelKind, DriveKind, LatencyKind, PixelToAngleKind, ProcessingKind, ZoomModeKind,
+    CameraModelKind, DriveKind, RenderMode, LatencyKind, PixelToAngleKind, ProcessingKind, ZoomModeKind,
 };
 
 /// A validated scenario, SI units (radians, seconds, metres).
@@ -342,6 +342,9 @@ pub enum LatencySource {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Camera {
     pub model: CameraModelKind,
+    /// How rendered frames are drawn (no effect on results; not serialised).
+    #[serde(skip)]
+    pub render: RenderMode,
     pub frame_rate_hz: f64,
     pub rig: vision::camera::StereoRig,
     pub pixel_noise_px: f64,

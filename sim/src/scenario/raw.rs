@@ -346,11 +346,28 @@ pub enum CameraModelKind {
     Rendered,
 }
 
+/// How a rendered camera draws its frames (`camera.render`). Both give the same pixels to
+/// every stage, so the runs' results are the same.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RenderMode {
+    /// Only the pixels the vision stages declare they read (the ROI windows, the stereo
+    /// search band); a stage that declares nothing gets the whole frame.
+    #[default]
+    OnDemand,
+    /// Every pixel of every frame, before the pipeline runs.
+    Full,
+}
+
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraFile {
     #[serde(default)]
     pub model: CameraModelKind,
+    /// A speed switch that changes no result: left out of the resolved scenario and its hash,
+    /// so `summary.json` and the hash are the same either way.
+    #[serde(default, skip_serializing)]
+    pub render: RenderMode,
     #[serde(default = "defaults::frame_rate_hz")]
     pub frame_rate_hz: f64,
     #[serde(default = "defaults::width_px")]
@@ -373,6 +390,7 @@ impl Default for CameraFile {
     fn default() -> Self {
         Self {
             model: CameraModelKind::Ideal,
+            render: RenderMode::OnDemand,
             frame_rate_hz: defaults::frame_rate_hz(),
             width_px: defaults::width_px(),
             height_px: defaults::height_px(),

@@ -254,6 +254,7 @@ fn camera(c: &Checker, f: &raw::CameraFile, dt_s: f64) -> Result<Camera> {
     intrinsics.k2 = c.finite("camera.k2", f.k2)?;
     Ok(Camera {
         model: f.model,
+        render: f.render,
         frame_rate_hz,
         rig: StereoRig {
             intrinsics,
