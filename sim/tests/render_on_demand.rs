@@ -78,6 +78,9 @@ fn regions_drawn_on_demand_have_the_whole_render_s_bits_and_truth() {
         (Point3::new(0.3, 3.0, -0.1), 0.1, -0.02, 1.5),
         (Point3::new(-0.4, 2.2, 0.3), -0.15, 0.1, 1.0),
         (Point3::new(0.0, 5.0, 0.0), 0.0, 0.0, 6.0),
+        // Partly behind a box and behind a sphere of the cluttered scene.
+        (Point3::new(-0.3, 6.3, -0.45), -0.05, -0.08, 2.0),
+        (Point3::new(0.92, 5.6, -0.8), 0.16, -0.14, 2.0),
         // Target out of view, then behind the head.
         (Point3::new(3.0, 0.5, 0.0), 0.0, 0.0, 1.0),
         (Point3::new(0.0, -3.0, 0.0), 0.0, 0.0, 1.0),
@@ -90,6 +93,7 @@ fn regions_drawn_on_demand_have_the_whole_render_s_bits_and_truth() {
         Rect::new(301, 17, 1, 200),
         Rect::new(100, 400, 0, 10),
     ];
+    let mut occluded = 0;
     for (name, scene) in scenes() {
         for (w, h) in [(640, 480), (333, 250)] {
             let mut whole_r = Renderer::with_asset_root(&scene, rig(w, h), 11, &root).unwrap();
@@ -103,6 +107,7 @@ fn regions_drawn_on_demand_have_the_whole_render_s_bits_and_truth() {
                 let mut lazy = StereoFrame::new(w, h);
                 let t_lazy = lazy_r.prepare(&s, 40 + i as u64, &mut lazy);
                 assert_eq!(t_lazy, t_whole, "{what}: truth");
+                occluded += usize::from(t_whole.left.occluded_fraction > 0.0);
                 assert_eq!(lazy.pose, whole.pose, "{what}: pose");
                 for (k, &r) in rects.iter().enumerate() {
                     // Left and right regions differ, as a ROI's do.
@@ -115,6 +120,7 @@ fn regions_drawn_on_demand_have_the_whole_render_s_bits_and_truth() {
             }
         }
     }
+    assert!(occluded >= 2, "views with the target partly hidden: {occluded}");
 }
 
 #[test]

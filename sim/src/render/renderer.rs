@@ -650,12 +650,19 @@ impl BandContext<'_> {
 
     /// The target's coverage of row `j` of eye `eye` added to `band`'s exactly as
     /// [`Self::render_row`] of the whole row adds it, without drawing (objects only).
+    /// Only the target's columns are shaded: coverage is added nowhere else, and a stretch
+    /// where the target is alone is its whole extent, so the sums are the whole row's.
     fn coverage_row(&self, eye: usize, j: usize, band: &mut Band) {
         let n = self.views.len();
-        let all = (0, band.px.len());
         for views in self.views {
+            let view = &views[eye];
+            let Some(t) = view.objects.iter().find(|o| o.is_target) else {
+                // Nothing to add (the whole row would add +0.0).
+                continue;
+            };
+            let cols = (t.bbox.x0, t.bbox.x1);
             let (px, alpha) = (&mut band.px, &mut band.alpha);
-            let (cov, hid) = self.shade_row(&views[eye], j, px, alpha, all, false);
+            let (cov, hid) = self.shade_row(view, j, px, alpha, cols, false);
             if n == 1 {
                 band.coverage += cov;
                 band.hidden += hid;
