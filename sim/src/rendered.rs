@@ -50,7 +50,8 @@ impl LazyFrame for OnDemand<'_> {
         self.frame
     }
     fn materialise(&mut self, reads: &Reads) {
-        self.renderer.materialise(self.frame, reads.left, reads.right);
+        self.renderer
+            .materialise(self.frame, reads.left, reads.right);
     }
 }
 
@@ -158,7 +159,9 @@ impl MeasurementSource for RenderedPipelineSource {
         }
         let t_render = Instant::now();
         self.last_truth = match self.mode {
-            RenderMode::Full => self.renderer.render(&self.samples, capture.frame, &mut self.frame),
+            RenderMode::Full => self
+                .renderer
+                .render(&self.samples, capture.frame, &mut self.frame),
             RenderMode::OnDemand => {
                 self.renderer
                     .prepare(&self.samples, capture.frame, &mut self.frame)

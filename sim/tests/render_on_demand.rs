@@ -120,7 +120,10 @@ fn regions_drawn_on_demand_have_the_whole_render_s_bits_and_truth() {
             }
         }
     }
-    assert!(occluded >= 2, "views with the target partly hidden: {occluded}");
+    assert!(
+        occluded >= 2,
+        "views with the target partly hidden: {occluded}"
+    );
 }
 
 #[test]

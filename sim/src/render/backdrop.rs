@@ -80,7 +80,7 @@ impl Backdrop {
 /// What lies behind every object.
 #[derive(Debug, Clone)]
 pub(crate) enum Background {
-    Room(Box<Room>),
+    Room(std::sync::Arc<Room>),
     Backdrop(Backdrop),
     /// One packed colour.
     Plain(u32),

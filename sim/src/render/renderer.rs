@@ -136,7 +136,7 @@ impl Renderer {
         scene.validate_for(&rig)?;
         let k = &rig.intrinsics;
         let background = match &scene.background {
-            BackgroundConfig::Room(cfg) => Background::Room(Box::new(Room::new(cfg, &scene.light))),
+            BackgroundConfig::Room(cfg) => Background::Room(Room::shared(cfg, &scene.light)),
             BackgroundConfig::Image(cfg) => {
                 let path = root.join(&cfg.path);
                 let img = image::open(&path)

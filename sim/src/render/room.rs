@@ -10,6 +10,7 @@ use super::sampler::Projective;
 use super::texture::{fbm, floor, hash01, value_noise, wrap, Texture};
 use crate::scenario::scene::{LightConfig, RoomConfig};
 use nalgebra::Vector3;
+use std::sync::{Arc, Mutex};
 
 /// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.
 #[derive(Debug, Clone)]
@@ -74,7 +75,30 @@ pub(crate) struct RowRays {
     pub(crate) bv: Vector3<f64>,
 }
 
+/// Rooms painted lately in this process, by their configuration (its `Debug` text: exact).
+type Painted = Vec<(String, Arc<Room>)>;
+static PAINTED: Mutex<Painted> = Mutex::new(Vec::new());
+/// Rooms kept (each ~21 MB at the default size): a batch or sweep uses one or two.
+const KEEP: usize = 2;
+
 impl Room {
+    /// The room of `cfg` lit by `light`, painted once per process and shared: the runs of a
+    /// batch or sweep reuse it (painting is most of a short run's set-up). The same texels as
+    /// [`Room::new`], which is what it calls. Two runs starting at once may both paint it.
+    pub(crate) fn shared(cfg: &RoomConfig, light: &LightConfig) -> Arc<Room> {
+        let key = format!("{cfg:?} {light:?}");
+        let lock = || PAINTED.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, room)) = lock().iter().find(|(k, _)| *k == key) {
+            return Arc::clone(room);
+        }
+        let room = Arc::new(Room::new(cfg, light));
+        let mut painted = lock();
+        painted.retain(|(k, _)| *k != key);
+        painted.insert(0, (key, Arc::clone(&room)));
+        painted.truncate(KEEP);
+        room
+    }
+
     pub(crate) fn new(cfg: &RoomConfig, light: &LightConfig) -> Self {
         let size = Vector3::from(cfg.size_m);
         let centre = Vector3::from(cfg.centre_m);

@@ -23,7 +23,8 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 pub use raw::{
-    CameraModelKind, DriveKind, RenderMode, LatencyKind, PixelToAngleKind, ProcessingKind, ZoomModeKind,
+    CameraModelKind, DriveKind, LatencyKind, PixelToAngleKind, ProcessingKind, RenderMode,
+    ZoomModeKind,
 };
 
 /// A validated scenario, SI units (radians, seconds, metres).
