@@ -93,3 +93,65 @@ fn render_refuses_a_time_outside_the_run_and_a_bad_scene() {
         stderr(&o)
     );
 }
+
+#[test]
+fn a_bad_render_mode_names_the_key_and_the_valid_values() {
+    let out = out_dir("render_cli_mode");
+    let o = avsim(&[
+        "run",
+        "scenarios/rendered_room.toml",
+        "--set",
+        "camera.render=bogus",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for part in [
+        "--set camera.render=bogus",
+        "`camera.render`",
+        "on_demand",
+        "full",
+    ] {
+        assert!(stderr(&o).contains(part), "{part}: {}", stderr(&o));
+    }
+    let file = out.join("bogus.toml");
+    std::fs::write(
+        &file,
+        "duration_s = 1.0\n[camera]\nmodel = \"rendered\"\nrender = \"bogus\"\n",
+    )
+    .unwrap();
+    let o = avsim(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("bogus.toml:4:"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("`camera.render`"), "{}", stderr(&o));
+}
+
+#[test]
+fn the_animation_draws_whole_frames_whichever_the_render_mode() {
+    let gif = |mode: &str| {
+        let out = out_dir(&format!("render_cli_anim_{mode}"));
+        let o = avsim(&[
+            "run",
+            "scenarios/rendered_track.toml",
+            "--set",
+            "duration_s=0.8",
+            "--set",
+            "latency.kind=fixed",
+            "--set",
+            "latency.tau_s=0.04",
+            "--set",
+            &format!("camera.render={mode}"),
+            "--animate",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read(out.join("animation.gif")).unwrap()
+    };
+    assert!(gif("on_demand") == gif("full"), "animation.gif differs");
+}
