@@ -28,12 +28,16 @@ fn scenes() -> Vec<(&'static str, SceneConfig)> {
     busy.sensor.blur_samples = 3;
     let mut room = SceneConfig::default();
     room.sensor.noise_sigma = 2.0;
-    let mut backdrop = SceneConfig::default();
-    backdrop.background = BackgroundConfig::Image(ImageBackdropConfig::default());
-    let mut plain = SceneConfig::default();
-    plain.background = BackgroundConfig::Plain(PlainConfig {
-        colour: [20, 90, 40],
-    });
+    let backdrop = SceneConfig {
+        background: BackgroundConfig::Image(ImageBackdropConfig::default()),
+        ..SceneConfig::default()
+    };
+    let plain = SceneConfig {
+        background: BackgroundConfig::Plain(PlainConfig {
+            colour: [20, 90, 40],
+        }),
+        ..SceneConfig::default()
+    };
     vec![
         ("cluttered, blur 3", busy),
         ("room", room),
