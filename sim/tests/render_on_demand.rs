@@ -151,3 +151,23 @@ fn a_whole_render_leaves_nothing_to_draw_and_no_samples_give_black() {
     assert!(f.left.iter().all(|&c| c == 0));
     assert_ne!(drawn.left, f.left);
 }
+
+#[test]
+fn the_truth_of_a_frame_set_up_on_demand_is_the_whole_render_s_along_a_path() {
+    // The target sweeps across the cluttered scene, in and out of the distractors' shadows.
+    let (name, scene) = scenes().remove(0);
+    let mut whole_r = Renderer::new(&scene, rig(320, 240), 5).unwrap();
+    let mut lazy_r = Renderer::new(&scene, rig(320, 240), 5).unwrap();
+    let n = scene.sensor.blur_samples as usize;
+    let (mut hidden, mut whole, mut lazy) =
+        (0, StereoFrame::new(320, 240), StereoFrame::new(320, 240));
+    for k in 0..60 {
+        let x = -1.6 + 0.05 * k as f64;
+        let object = Point3::new(x, 5.9 + 0.3 * (k as f64 * 0.7).sin(), -0.6);
+        let s = samples(n, object, x.atan2(5.9) * 0.8, -0.12, 1.0 + 0.05 * k as f64);
+        let t = whole_r.render(&s, k, &mut whole);
+        assert_eq!(lazy_r.prepare(&s, k, &mut lazy), t, "{name}: step {k}");
+        hidden += usize::from(t.left.occluded_fraction > 0.0 || t.right.occluded_fraction > 0.0);
+    }
+    assert!(hidden >= 3, "steps with the target partly hidden: {hidden}");
+}

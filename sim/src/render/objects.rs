@@ -545,13 +545,37 @@ impl ViewObject {
         }
         #[cfg(not(target_arch = "x86_64"))]
         blend_span(self, span, px, alpha);
-        // Four partial sums in a fixed order: deterministic, and no long dependency chain.
-        let mut sum = [0f64; 4];
-        for (k, &a) in alpha.iter().enumerate() {
-            sum[k % 4] += a as f64;
-        }
-        (sum[0] + sum[1]) + (sum[2] + sum[3])
+        sum_coverage(alpha)
     }
+
+    /// What [`Self::blend_alone`] returns for a sphere alone on `n` pixels of `span`, without
+    /// shading or blending them (the same per-pixel coverage, the same sums); `None` for a box.
+    /// The ground truth of a frame drawn on demand needs only this.
+    pub(crate) fn coverage_alone(
+        &self,
+        span: &BlendSpan,
+        n: usize,
+        alpha: &mut [f32],
+    ) -> Option<f64> {
+        let Shape::Sphere(s) = &self.shape else {
+            return None;
+        };
+        let alpha = &mut alpha[..n];
+        for (k, a) in alpha.iter_mut().enumerate() {
+            let u = (span.i0 as i32 + k as i32) as f32 + 0.5;
+            *a = s.coverage.at(u, span.v, span.antialias).max(0.0);
+        }
+        Some(sum_coverage(alpha))
+    }
+}
+
+/// Four partial sums in a fixed order: deterministic, and no long dependency chain.
+fn sum_coverage(alpha: &[f32]) -> f64 {
+    let mut sum = [0f64; 4];
+    for (k, &a) in alpha.iter().enumerate() {
+        sum[k % 4] += a as f64;
+    }
+    (sum[0] + sum[1]) + (sum[2] + sum[3])
 }
 
 /// Pixel columns of one row an object can touch, per box face: `any` where the coverage may be

@@ -615,7 +615,7 @@ impl BandContext<'_> {
         let n = self.views.len();
         if n == 1 {
             let view = &self.views[0][eye];
-            let (cov, hid) = self.shade_row(view, j, &mut band.px, &mut band.alpha, cols, true);
+            let (cov, hid) = self.shade_row(view, j, &mut band.px, &mut band.alpha, cols, false);
             band.coverage += cov;
             band.hidden += hid;
             expand(&band.px[a..b], &mut out_row[3 * a..3 * b]);
@@ -623,7 +623,7 @@ impl BandContext<'_> {
             let (rgb, acc) = (&mut band.rgb[3 * a..3 * b], &mut band.acc[3 * a..3 * b]);
             for (k, views) in self.views.iter().enumerate() {
                 let (px, alpha) = (&mut band.px, &mut band.alpha);
-                let (cov, hid) = self.shade_row(&views[eye], j, px, alpha, cols, true);
+                let (cov, hid) = self.shade_row(&views[eye], j, px, alpha, cols, false);
                 band.coverage += cov / n as f64;
                 band.hidden += hid / n as f64;
                 expand(&band.px[a..b], rgb);
@@ -662,7 +662,7 @@ impl BandContext<'_> {
             };
             let cols = (t.bbox.x0, t.bbox.x1);
             let (px, alpha) = (&mut band.px, &mut band.alpha);
-            let (cov, hid) = self.shade_row(view, j, px, alpha, cols, false);
+            let (cov, hid) = self.shade_row(view, j, px, alpha, cols, true);
             if n == 1 {
                 band.coverage += cov;
                 band.hidden += hid;
@@ -673,10 +673,11 @@ impl BandContext<'_> {
         }
     }
 
-    /// One row of one view into `px`, at least its columns `cols.0..cols.1` (the background
-    /// only if `background`); returns the target's coverage and hidden coverage on the
-    /// columns shaded (the whole row's when `cols` is all of it). `alpha` is scratch of one
-    /// row.
+    /// One row of one view into `px`, at least its columns `cols.0..cols.1`; returns the
+    /// target's coverage and hidden coverage on the columns shaded (the whole row's when
+    /// `cols` is all of it). With `coverage_only`, only those sums are made: no background, no
+    /// object alone but the target, and that one not shaded (`px` is left undefined). `alpha`
+    /// is scratch of one row.
     fn shade_row(
         &self,
         view: &EyeView,
@@ -684,7 +685,7 @@ impl BandContext<'_> {
         px: &mut [u32],
         alpha: &mut [f32],
         cols: (usize, usize),
-        background: bool,
+        coverage_only: bool,
     ) -> (f64, f64) {
         let (Some(pin), true) = (view.pin, view.valid) else {
             px.fill(0);
@@ -697,7 +698,7 @@ impl BandContext<'_> {
             bu: view.bu,
             bv: view.bv,
         };
-        if background {
+        if !coverage_only {
             self.background.shade_row(&rays, px, cols);
         }
 
@@ -757,6 +758,14 @@ impl BandContext<'_> {
                     antialias: self.antialias,
                     row,
                 };
+                if coverage_only {
+                    if o.is_target {
+                        coverage += o
+                            .coverage_alone(&span, b - a, alpha)
+                            .unwrap_or_else(|| o.blend_alone(&span, &mut px[a..b], alpha));
+                    }
+                    continue;
+                }
                 let c = o.blend_alone(&span, &mut px[a..b], alpha);
                 if o.is_target {
                     coverage += c;
