@@ -114,6 +114,7 @@ pub struct Renderer {
     tile: usize,
     /// Per row, the columns to draw in each eye (scratch of [`Renderer::materialise`]).
     jobs: Vec<[(usize, usize); 2]>,
+    average: Average,
 }
 
 /// Columns of each eye to draw, per row; `None`: every row whole.
@@ -217,6 +218,7 @@ impl Renderer {
             drawn: [vec![0; height], vec![0; height]],
             tile: width.div_ceil(64).max(16),
             jobs: vec![[(0, 0); 2]; height],
+            average: Average::new(),
         })
     }
 
@@ -334,6 +336,7 @@ impl Renderer {
         if self.views.len() < n {
             self.views.resize_with(n, Default::default);
         }
+        self.average.set(n);
         out.pose = mean_pose(samples);
 
         let mut t = TruthAcc {
@@ -399,6 +402,7 @@ impl Renderer {
             noise: &self.noise,
             antialias: self.antialias,
             keys: [0; 2],
+            average: &self.average,
         };
         for e in 0..2 {
             let (mut y0, mut y1) = (usize::MAX, 0);
@@ -525,6 +529,7 @@ impl Renderer {
                 GaussianNoise::frame_key(self.seed, frame_index, 0),
                 GaussianNoise::frame_key(self.seed, frame_index, 1),
             ],
+            average: &self.average,
         };
         let work = |b: usize, lp: &mut [u8], lb: &mut Band, rp: &mut [u8], rb: &mut Band| {
             let rows = lp.chunks_exact_mut(3 * w).zip(rp.chunks_exact_mut(3 * w));
@@ -598,6 +603,42 @@ struct BandContext<'a> {
     noise: &'a GaussianNoise,
     antialias: bool,
     keys: [u64; 2],
+    /// [`Average::of`] for the number of views.
+    average: &'a Average,
+}
+
+/// Most exposure samples' channel sum (64 x 255) fits below this.
+const SUMS: usize = 1 << 14;
+
+/// The exposure average of a channel, `(sum as f32 * (1 / n) + 0.5) as u8`, for every sum:
+/// one look-up per channel instead of a conversion to float and back (the same bits: the
+/// table holds what that expression gives).
+#[derive(Debug, Clone)]
+struct Average {
+    n: usize,
+    of: Box<[u8; SUMS]>,
+}
+
+impl Average {
+    fn new() -> Self {
+        Self {
+            n: 0,
+            of: Box::new([0; SUMS]),
+        }
+    }
+
+    /// Makes the table the one of `n` samples (up to the scene's 64; beyond, the table stays
+    /// another `n`'s and the average is computed).
+    fn set(&mut self, n: usize) {
+        if self.n == n || n == 0 || n * 255 >= SUMS {
+            return;
+        }
+        let inv = 1.0 / n as f32;
+        for (a, o) in self.of.iter_mut().enumerate().take(n * 255 + 1) {
+            *o = (a as f32 * inv + 0.5) as u8;
+        }
+        self.n = n;
+    }
 }
 
 impl BandContext<'_> {
@@ -637,9 +678,17 @@ impl BandContext<'_> {
                     }
                 }
             }
-            let inv = 1.0 / n as f32;
-            for (o, &a) in out_row[3 * a..3 * b].iter_mut().zip(acc.iter()) {
-                *o = (a as f32 * inv + 0.5) as u8;
+            let out = out_row[3 * a..3 * b].iter_mut().zip(acc.iter());
+            if self.average.n == n {
+                let average = &self.average.of;
+                for (o, &a) in out {
+                    *o = average[a as usize & (SUMS - 1)];
+                }
+            } else {
+                let inv = 1.0 / n as f32;
+                for (o, &a) in out {
+                    *o = (a as f32 * inv + 0.5) as u8;
+                }
             }
         }
         if self.noise.enabled() {
