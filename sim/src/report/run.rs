@@ -191,7 +191,11 @@ fn files(dir: &Path, scenario: &Scenario, figures: &[Figure]) -> Vec<String> {
     if dir.join("stages.csv").exists()
         && scenario.camera.model != crate::scenario::CameraModelKind::Ideal
     {
-        v.push("stages.csv: time of each pipeline stage per frame".into());
+        v.push(
+            "stages.csv: time of each pipeline stage per frame, and the frame's rendering time \
+             (row render: not part of the pipeline time)"
+                .into(),
+        );
     }
     for f in figures {
         let name = |p: &Path| {
