@@ -751,45 +751,18 @@ impl BandContext<'_> {
             self.background.shade_row(&rays, px, cols);
         }
 
-        // Objects whose box meets this row, and the union of their column ranges as disjoint
-        // intervals sorted by start, so that pixels between objects cost nothing.
-        let mut active = [0usize; MAX_OBJECTS];
-        let mut rows = [RowSpans::default(); MAX_OBJECTS];
-        let mut spans = [(0usize, 0usize); MAX_OBJECTS];
-        let mut n_active = 0;
-        for (k, o) in view.objects.iter().enumerate() {
-            if o.bbox.y0 <= j && j < o.bbox.y1 && n_active < MAX_OBJECTS {
-                let row = o.row_spans(j, px.len(), self.antialias);
-                if row.extent.0 < row.extent.1 {
-                    active[n_active] = k;
-                    rows[n_active] = row;
-                    spans[n_active] = row.extent;
-                    n_active += 1;
-                }
-            }
-        }
-        if n_active == 0 {
+        let Some(act) = self.row_objects(view, j, px.len()) else {
             return (0.0, 0.0);
-        }
-        let spans = &mut spans[..n_active];
-        spans.sort_unstable();
-        let mut n_merged = 0;
-        for k in 0..spans.len() {
-            if n_merged > 0 && spans[k].0 <= spans[n_merged - 1].1 {
-                spans[n_merged - 1].1 = spans[n_merged - 1].1.max(spans[k].1);
-            } else {
-                spans[n_merged] = spans[k];
-                n_merged += 1;
-            }
-        }
+        };
+        let (active, rows) = (&act.index[..act.n], &act.rows[..act.n]);
+        let spans = &act.stretches[..act.n_stretches];
         let (mut coverage, mut hidden) = (0f64, 0f64);
-        let mut hits = [Hit::default(); MAX_OBJECTS];
         let vf = v as f32;
         let mut general = [(0usize, 0usize); MAX_OBJECTS];
         let mut n_general = 0;
-        for &(a, b) in &spans[..n_merged] {
+        for &(a, b) in spans {
             // A stretch with one object is blended in one vectorised pass.
-            let mut inside = rows[..n_active]
+            let mut inside = rows
                 .iter()
                 .enumerate()
                 .filter(|(_, r)| r.extent.0 < b && a < r.extent.1);
@@ -826,12 +799,79 @@ impl BandContext<'_> {
                 n_general += 1;
             }
         }
-        let columns = general[..n_general].iter().flat_map(|&(a, b)| a..b);
+        let objects = RowObjects {
+            view,
+            active,
+            rows,
+            v: vf,
+            pin,
+        };
+        let sums = (&mut coverage, &mut hidden);
+        self.blend_overlaps(&objects, &general[..n_general], px, sums);
+        (coverage, hidden)
+    }
+
+    /// The objects whose box meets row `j` of `view` with something to show there, and the
+    /// union of their column ranges as disjoint stretches sorted by start (pixels between
+    /// objects cost nothing); `None` when there are none.
+    fn row_objects(&self, view: &EyeView, j: usize, width: usize) -> Option<ActiveObjects> {
+        let mut act = ActiveObjects {
+            index: [0; MAX_OBJECTS],
+            rows: [RowSpans::default(); MAX_OBJECTS],
+            n: 0,
+            stretches: [(0, 0); MAX_OBJECTS],
+            n_stretches: 0,
+        };
+        let mut spans = [(0usize, 0usize); MAX_OBJECTS];
+        for (k, o) in view.objects.iter().enumerate() {
+            if o.bbox.y0 <= j && j < o.bbox.y1 && act.n < MAX_OBJECTS {
+                let row = o.row_spans(j, width, self.antialias);
+                if row.extent.0 < row.extent.1 {
+                    act.index[act.n] = k;
+                    act.rows[act.n] = row;
+                    spans[act.n] = row.extent;
+                    act.n += 1;
+                }
+            }
+        }
+        if act.n == 0 {
+            return None;
+        }
+        let spans = &mut spans[..act.n];
+        spans.sort_unstable();
+        let merged = &mut act.stretches;
+        let mut n_merged = 0;
+        for k in 0..spans.len() {
+            if n_merged > 0 && spans[k].0 <= merged[n_merged - 1].1 {
+                merged[n_merged - 1].1 = merged[n_merged - 1].1.max(spans[k].1);
+            } else {
+                merged[n_merged] = spans[k];
+                n_merged += 1;
+            }
+        }
+        act.n_stretches = n_merged;
+        Some(act)
+    }
+
+    /// The stretches where objects overlap, pixel by pixel: every object's hit, nearest first,
+    /// composited over the background; adds the target's coverage and its hidden part to
+    /// `sums` pixel after pixel (in the order the whole row adds them).
+    fn blend_overlaps(
+        &self,
+        o: &RowObjects<'_>,
+        stretches: &[(usize, usize)],
+        px: &mut [u32],
+        sums: (&mut f64, &mut f64),
+    ) {
+        let (coverage, hidden) = sums;
+        let (view, active, rows, vf, pin) = (o.view, o.active, o.rows, o.v, o.pin);
+        let mut hits = [Hit::default(); MAX_OBJECTS];
+        let columns = stretches.iter().flat_map(|&(a, b)| a..b);
         for i in columns {
             let p = &mut px[i];
             let u = i as f32 + 0.5;
             let mut nh = 0;
-            for (&k, row) in active[..n_active].iter().zip(&rows) {
+            for (&k, row) in active.iter().zip(rows) {
                 let o = &view.objects[k];
                 if row.extent.0 <= i && i < row.extent.1 {
                     if let Some(h) = o.hit(i, u, vf, row, &pin, self.antialias) {
@@ -855,8 +895,8 @@ impl BandContext<'_> {
                     *c += t * h.alpha * hc;
                 }
                 if h.is_target {
-                    coverage += h.alpha as f64;
-                    hidden += (h.alpha * (1.0 - t)) as f64;
+                    *coverage += h.alpha as f64;
+                    *hidden += (h.alpha * (1.0 - t)) as f64;
                 }
                 t *= 1.0 - h.alpha;
             }
@@ -864,8 +904,25 @@ impl BandContext<'_> {
             let mix = |k: usize| (c[k] + t * bg[k] + 0.5) as u8;
             *p = pack([mix(0), mix(1), mix(2)]);
         }
-        (coverage, hidden)
     }
+}
+
+/// The objects meeting one row (see [`BandContext::row_objects`]).
+struct ActiveObjects {
+    index: [usize; MAX_OBJECTS],
+    rows: [RowSpans; MAX_OBJECTS],
+    n: usize,
+    stretches: [(usize, usize); MAX_OBJECTS],
+    n_stretches: usize,
+}
+
+/// The objects that meet one row of one view: indices into the view's objects and their spans.
+struct RowObjects<'a> {
+    view: &'a EyeView,
+    active: &'a [usize],
+    rows: &'a [RowSpans],
+    v: f32,
+    pin: Pinhole,
 }
 
 /// Packed texels to interleaved 8-bit RGB.
