@@ -841,11 +841,11 @@ impl BandContext<'_> {
         spans.sort_unstable();
         let merged = &mut act.stretches;
         let mut n_merged = 0;
-        for k in 0..spans.len() {
-            if n_merged > 0 && spans[k].0 <= merged[n_merged - 1].1 {
-                merged[n_merged - 1].1 = merged[n_merged - 1].1.max(spans[k].1);
+        for &span in spans.iter() {
+            if n_merged > 0 && span.0 <= merged[n_merged - 1].1 {
+                merged[n_merged - 1].1 = merged[n_merged - 1].1.max(span.1);
             } else {
-                merged[n_merged] = spans[k];
+                merged[n_merged] = span;
                 n_merged += 1;
             }
         }
