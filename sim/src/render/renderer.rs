@@ -580,7 +580,7 @@ impl Renderer {
 }
 
 /// Fewer pixels than this to draw are drawn on the calling thread (waking the pool costs more).
-const PARALLEL_PIXELS: usize = 16 * 1024;
+const PARALLEL_PIXELS: usize = 128 * 1024;
 
 /// Bits `a..b` of a row's tile mask.
 fn tile_bits(a: usize, b: usize) -> u64 {
