@@ -582,6 +582,39 @@ mod tests {
         );
     }
 
+    /// The margin's scan by the count against the scan it replaced (a Schur decomposition of
+    /// the lifted matrix at every `T / 20`, then bisection), on random loops whose limit lies
+    /// within the lifted matrix' 64 states.
+    #[test]
+    fn the_delay_margin_is_the_lifted_scans() {
+        use crate::analysis::sampled::{bisect_delay, sampled_delay_margin};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let mut compared = 0;
+        while compared < 20 {
+            let model = random_model(&mut rng);
+            let t = [0.04, 0.1, 1.0 / 30.0][rng.random_range(0..3)];
+            let lifted_unstable = |tau: f64| -> crate::analysis::Result<bool> {
+                let f = sampled_closed_loop_matrix(&model, t, tau)?;
+                Ok(crate::analysis::ss::spectral_radius(&f)? >= 1.0)
+            };
+            let Ok(Some(new)) = sampled_delay_margin(&model, t) else {
+                continue;
+            };
+            if new == 0.0 || new > 50.0 * t {
+                continue;
+            }
+            let step = t / 20.0;
+            let mut k = 1;
+            while !lifted_unstable(k as f64 * step).unwrap() {
+                k += 1;
+            }
+            let old =
+                bisect_delay((k - 1) as f64 * step, k as f64 * step, &lifted_unstable).unwrap();
+            assert!((new - old).abs() < 1e-6, "{model:?} t {t}: {new} vs {old}");
+            compared += 1;
+        }
+    }
+
     /// A DC motor drive (four states, a fast electrical pole) and a high frame rate.
     #[test]
     fn a_dc_motor_at_a_high_frame_rate_agrees_too() {
