@@ -79,11 +79,16 @@ fn negligible_delays_answer_with_the_margins_of_no_delay_and_a_note() {
         "outer.params.assumed_delay_s=1e-300",
     ]);
     assert!(v["delay_margin_s"].is_null() || v["delay_margin_s"].is_number());
+    // a negligible model delay is the plain loop's: stable up to its delay margin
+    let interval = &v["smith"]["fixed_model_delay"]["stable_interval_s"];
+    assert_eq!(interval[0].as_f64(), Some(0.0), "{:?}", notes(&v));
     assert!(
-        v["smith"].is_object() || notes(&v).iter().any(|n| n.contains("smith = null")),
-        "{:?}",
-        notes(&v)
+        (interval[1].as_f64().unwrap() - 0.98966).abs() < 1e-4,
+        "{interval}"
     );
+    assert!(notes(&v)
+        .iter()
+        .any(|n| n.contains("assumed_delay_s = 1e-300 s")));
 }
 
 #[test]

@@ -671,12 +671,13 @@ fn smith_section(
              {model_gain_factor}); a matched model (k = s_e) has no delay in its \
              characteristic equation; smith.fixed_model_delay holds the model delay \
              at {} s while the plant's varies",
-            delays[0]
+            short(delays[0])
         ),
         Some(d) => format!(
             "law smith with assumed_delay_s = {d} s: the margins above assume a model \
              delay equal to each analysed delay; with the model delay fixed at {d} s \
-             see smith.points and smith.fixed_model_delay.stable_interval_s"
+             see smith.points and smith.fixed_model_delay.stable_interval_s",
+            d = short(d)
         ),
     });
     let tau_m = assumed_delay_s.unwrap_or(delays[0]);

@@ -109,7 +109,10 @@ fn grid_range(cg: &Tf, tau_m: f64) -> Result<(f64, f64)> {
         .map(|z| z.norm())
         .filter(|m| *m > 0.0 && m.is_finite())
         .collect();
-    if tau_m > 0.0 {
+    // a model delay's ripple far above the loop's corners is outside its band (and 1 / tau_m
+    // of a negligible delay would take the grid where C Gcl is not representable)
+    let loop_top = corners.iter().copied().fold(0.0, f64::max);
+    if tau_m > 0.0 && (loop_top == 0.0 || 1.0 / tau_m < 1e6 * loop_top) {
         corners.push(1.0 / tau_m);
     }
     if corners.is_empty() {
