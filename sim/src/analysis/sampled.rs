@@ -262,9 +262,10 @@ fn last_scan_index_below(cap: f64, step: f64) -> u64 {
     k
 }
 
-/// The scan shared by the sampled limits: `Some(0)` if `unstable(0)`; else the delays `step,
-/// 2 step, ...` up to `cap` until one is unstable, whose bracket `[previous, that]` `refine`
-/// narrows to the limit; `None` if none is up to `cap`.
+/// The delay scan of the single-worker limit ([`super::timing`]; the pipelined one asks each
+/// fractional delay for its first unstable frame count instead): `Some(0)` if `unstable(0)`;
+/// else the delays `step, 2 step, ...` up to `cap` until one is unstable, whose bracket
+/// `[previous, that]` `refine` narrows to the limit; `None` if none is up to `cap`.
 pub(super) fn first_unstable_delay(
     step: f64,
     cap: f64,

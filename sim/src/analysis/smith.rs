@@ -228,15 +228,16 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
     let mut steps: u64 = 0;
     loop {
         // the model delay's ripple needs the fine step only where it can reach |G1| = 1
+        // (the log step is tried first from a quiet point: one evaluation a step there)
         let w_log = w * ratio;
-        let mut w_next = w_log.min(w + dw_max);
-        let mut c_next = cg.freq(w_next);
-        if w_next < w_log && is_quiet(c_now.norm(), k, se) {
-            let c_log = cg.freq(w_log);
-            if is_quiet(c_log.norm(), k, se) {
-                (w_next, c_next) = (w_log, c_log);
-            }
-        }
+        let w_fine = w_log.min(w + dw_max);
+        let quiet_log = (w_fine < w_log && is_quiet(c_now.norm(), k, se))
+            .then(|| cg.freq(w_log))
+            .filter(|c| is_quiet(c.norm(), k, se));
+        let (w_next, c_next) = match quiet_log {
+            Some(c_log) => (w_log, c_log),
+            None => (w_fine, cg.freq(w_fine)),
+        };
         let v_next = g1_of(c_next, k, se, tau_m, w_next);
         let dphi = (v_next / v).arg();
         let phase_next = phase + dphi;

@@ -116,7 +116,7 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
             x = &phi * &x + gam.column(0);
         }
     } else if tau < h {
-        return short_delay_step(model, tau, t_end, h);
+        (t, y) = short_delay_step(&a, &b, &c, tau, t_end, h)?;
     } else {
         let m = (tau / h).ceil().max(1.0);
         let h = tau / m;
@@ -164,11 +164,16 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
 /// two samples and the new one, which makes each step one linear solve (implicit in
 /// `y_{k+1}`; second order, as the first-order hold itself). The method of steps would need
 /// steps no longer than the delay: `t_end / tau` of them.
-fn short_delay_step(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<StepResponse> {
-    let final_value = model.closed_loop_dc_gain()?;
-    let (a, b, c) = augmented(model)?;
+fn short_delay_step(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DVector<f64>,
+    tau: f64,
+    t_end: f64,
+    h: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
     let na = a.nrows();
-    let (phi, g0, g1) = foh(&a, &b, h)?;
+    let (phi, g0, g1) = foh(a, b, h)?;
     let alpha = tau / h;
     // x+ = Phi x + G0 v0 + G1 (v1 - v0), v = [r_d, y_d], r_d = 1 from tau on;
     // y_d(t_{k+1}) = alpha y_k + (1 - alpha) c x+
@@ -183,6 +188,10 @@ fn short_delay_step(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<S
         .try_inverse()
         .ok_or_else(|| AnalysisError::Numerical("short-delay step matrix is singular".into()))?;
     let step_phi = &solve * &phi;
+    // the part of G1 (v1 - v0) known before a step: r_d stays 1, y_d gains alpha y_k
+    let from_step = &solve * g0.column(0);
+    let from_yd0 = &solve * (g0.column(1) - &g1y);
+    let from_y = &solve * &g1y * alpha;
     let n = ((t_end - tau) / h).ceil().max(0.0) as usize;
     let mut x = DVector::<f64>::zeros(na);
     let (mut t, mut y) = (vec![0.0], vec![0.0]);
@@ -194,18 +203,11 @@ fn short_delay_step(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<S
             break;
         }
         let yd0 = alpha * y_prev + (1.0 - alpha) * y_now;
-        // the part of G1 (v1 - v0) known before the step: r_d stays 1, y_d gains alpha y_k
-        let known = g0.column(0) + (g0.column(1) - &g1y) * yd0 + &g1y * (alpha * y_now);
-        x = &step_phi * &x + &solve * known;
+        x = &step_phi * &x + &from_step + &from_yd0 * yd0 + &from_y * y_now;
         y_prev = y_now;
         y_now = c.dot(&x);
     }
-    Ok(StepResponse {
-        tau,
-        t,
-        y,
-        final_value,
-    })
+    Ok((t, y))
 }
 
 /// Step responses for several delays.

@@ -31,7 +31,7 @@ use super::margins::critical_delay;
 use super::model::LoopModel;
 use super::sampled::{
     bisect_delay, first_unstable_delay, law_gains, sampled_delay_margin, sampled_stability,
-    LawGains, SampledStability,
+    LawGains, SampledStability, SCAN_STEPS_PER_FRAME,
 };
 use super::ss::{spectral_radius, switched_hold, StateSpace};
 use crate::scenario::ProcessingKind;
@@ -278,7 +278,7 @@ pub fn single_worker_delay_margin(
     let cap = single_worker_scan_limit(model, t)?;
     let unstable =
         |tau: f64| -> Result<bool> { Ok(!single_worker_stability(model, t, tau, timing)?.stable) };
-    let step = (t / 20.0).max(cap / f64::from(MAX_SINGLE_WORKER_SCAN));
+    let step = (t / SCAN_STEPS_PER_FRAME as f64).max(cap / f64::from(MAX_SINGLE_WORKER_SCAN));
     first_unstable_delay(step, cap, &unstable, |a, b| match timing {
         Timing::Ideal => bisect_delay(a, b, &unstable),
         Timing::Engine { dt } => {
