@@ -580,7 +580,7 @@ fn fuzz_loop_on_random_valid_scenarios() {
         let Ok(scenario) = src.build(&[]) else {
             return Ok(());
         };
-        match sim::point::evaluate(&scenario) {
+        match sim::evaluate::evaluate(&scenario) {
             Ok(o) => {
                 let m = &o.metrics;
                 if m.diverged_at_s.is_none() {

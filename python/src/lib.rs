@@ -703,65 +703,42 @@ fn analyze(
     latency: Option<Vec<f64>>,
     out: Option<PathBuf>,
 ) -> PyResult<String> {
-    use sim::analysis::random::{LatencyDistribution, MAX_LATENCY_SAMPLES};
-    use sim::analysis::report::{analyze, check_analysis_delay, scenario_delays, AnalyzeOptions};
-    let input = |e: sim::analysis::AnalysisError, what: String| -> PyErr {
+    use sim::analysis::random::LatencyDistribution;
+    use sim::analysis::request::{AnalyzeRequest, RequestInput};
+    let input = |e: &sim::analysis::AnalysisError, what: String| -> PyErr {
         if e.is_input_error() {
             InputError::new_err(format!("{what}{e}"))
         } else {
             SimulationError::new_err(format!("{what}{e}"))
         }
     };
-    let axis = sim::analysis::parse_axis(axis).map_err(|e| input(e, "axis: ".into()))?;
     let pade_order = usize::try_from(pade_order).map_err(|_| {
         InputError::new_err(format!("pade_order must be in 1..=20, got {pade_order}"))
     })?;
-    sim::analysis::pade::check_order(pade_order).map_err(|e| input(e, "pade_order: ".into()))?;
-    let delays = delays.unwrap_or_default();
-    for (i, &d) in delays.iter().enumerate() {
-        check_analysis_delay(d).map_err(|e| input(e, format!("delays[{i}] = {d}: ")))?;
-    }
     let sc = &scenario.scenario;
-    if delays.is_empty() {
-        let file = scenario.source.path().display().to_string();
-        let (own, _) = scenario_delays(sc).map_err(|e| input(e, format!("{file}: latency: ")))?;
-        for d in own {
-            check_analysis_delay(d).map_err(|e| {
-                input(
-                    e,
-                    format!("{file}: the scenario's latency ([latency]): give delays=[...]: "),
-                )
-            })?;
-        }
-    }
-    let latency = match latency {
-        Some(v) if v.len() > MAX_LATENCY_SAMPLES => {
-            return Err(InputError::new_err(format!(
-                "latency: {} values, more than {MAX_LATENCY_SAMPLES}",
-                v.len()
-            )))
-        }
-        Some(v) => {
-            // refused before any work: empty, or a value outside [0, 1e4] s
-            sim::analysis::inputs::check_latency_samples(&v)
-                .map_err(|e| input(e, "latency: ".into()))?;
-            Some((LatencyDistribution::Samples(v), "latency=".to_string()))
-        }
-        None => None,
-    };
-    let opts = AnalyzeOptions {
-        axis,
-        delays,
-        pade_order,
-        latency,
-    };
     let file = scenario.source.path().display().to_string();
+    let latency = latency.map(|v| (LatencyDistribution::Samples(v), "latency=".to_string()));
+    let req = AnalyzeRequest::new(sc, axis, delays.unwrap_or_default(), pade_order, latency)
+        .map_err(|e| {
+            let what = match e.input {
+                RequestInput::Axis => "axis: ".into(),
+                RequestInput::PadeOrder => "pade_order: ".into(),
+                RequestInput::Delay { index, value } => format!("delays[{index}] = {value}: "),
+                RequestInput::Latency => "latency: ".into(),
+                RequestInput::ScenarioLatency => format!("{file}: latency: "),
+                RequestInput::ScenarioDelay { .. } => {
+                    format!("{file}: the scenario's latency ([latency]): give delays=[...]: ")
+                }
+                RequestInput::Scenario => format!("{file} (axis {axis}): "),
+            };
+            input(&e.error, what)
+        })?;
     let report = py
-        .detach(|| analyze(sc, &opts))
-        .map_err(|e| input(e, format!("{file} (axis {}): ", axis.as_str())))?;
+        .detach(|| req.run())
+        .map_err(|e| input(&e, format!("{file} (axis {}): ", req.axis().as_str())))?;
     if let Some(dir) = out {
         py.detach(|| {
-            sim::commands::write_analysis_dir(
+            sim::result_dirs::write_analysis_dir(
                 &dir,
                 &report,
                 sc,
@@ -813,7 +790,7 @@ fn sweep(
     let axis: sim::scenario::AxisName = axis
         .parse()
         .map_err(|e: String| InputError::new_err(format!("axis: {e}")))?;
-    sim::batch::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
+    sim::workers::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
     let sources = paths
         .iter()
         .map(|p| ScenarioSource::read(p))
@@ -837,7 +814,7 @@ fn sweep(
         .map_err(|e| sweep_err(py, e))?;
     if let Some(dir) = out {
         py.detach(|| {
-            sim::commands::write_sweep_dir(
+            sim::result_dirs::write_sweep_dir(
                 &dir,
                 &spec.sources,
                 &spec.set,
@@ -883,7 +860,7 @@ fn batch(
             )));
         }
     }
-    sim::batch::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
+    sim::workers::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
     let shard = match shard {
         None => sim::batch::shard::Shard::default(),
         Some(t) => sim::batch::shard::Shard::parse(&t, |k| std::env::var(k).ok())
@@ -903,7 +880,7 @@ fn batch(
         .detach(|| sim::batch::run(spec, &()))
         .map_err(|e| batch_err(py, e))?;
     py.detach(|| {
-        sim::commands::write_batch_report(
+        sim::result_dirs::write_batch_report(
             &out,
             &source,
             &set,

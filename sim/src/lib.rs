@@ -5,25 +5,26 @@ pub mod analysis;
 pub mod animation;
 pub mod axis;
 pub mod batch;
-pub mod commands;
 pub mod control;
 pub mod delay;
 pub mod engine;
+pub mod evaluate;
 pub mod latency;
 pub mod metrics;
 pub mod output;
 pub mod param;
 pub mod plot;
-pub mod point;
 pub mod render;
 pub mod rendered;
 pub mod report;
+pub mod result_dirs;
 pub mod scenario;
 pub mod snapshot;
 pub mod source;
 pub mod stability;
 pub mod sweep;
 pub mod trajectory;
+pub mod workers;
 
 use std::path::PathBuf;
 

@@ -535,15 +535,9 @@ pub fn draw(
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&pixels, w, h, image::ExtendedColorType::Rgb8)
         .map_err(|e| err(path, e.to_string()))?;
-    std::fs::write(path, png).map_err(|source| SimError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    crate::output::atomic::write(path, png)?;
     let text = svg(panels, width, height_per_panel).map_err(|m| err(&svg_path, m))?;
-    std::fs::write(&svg_path, &text).map_err(|source| SimError::Io {
-        path: svg_path.clone(),
-        source,
-    })?;
+    crate::output::atomic::write(&svg_path, &text)?;
     Ok(Figure {
         png: path.to_path_buf(),
         svg_path,

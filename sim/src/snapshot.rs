@@ -81,11 +81,7 @@ impl Snapshot {
         dir: &std::path::Path,
         marks: bool,
     ) -> Result<Vec<std::path::PathBuf>, SimError> {
-        let io = |path: &std::path::Path, e: std::io::Error| SimError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        };
-        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+        crate::output::atomic::create_dir_all(dir)?;
         let (left, right) = if marks {
             crate::render::annotate::marked(&self.frame, &self.truth)
         } else {
@@ -99,8 +95,13 @@ impl Snapshot {
             ("side_by_side.png", &both),
         ] {
             let path = dir.join(name);
-            img.save(&path)
-                .map_err(|e| io(&path, std::io::Error::other(e)))?;
+            let mut png = Vec::new();
+            img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+                .map_err(|e| SimError::Io {
+                    path: path.clone(),
+                    source: std::io::Error::other(e),
+                })?;
+            crate::output::atomic::write(&path, png)?;
             written.push(path);
         }
         let path = dir.join("truth.json");
@@ -114,8 +115,7 @@ impl Snapshot {
             },
             "truth": self.truth,
         });
-        let text = serde_json::to_string_pretty(&json).unwrap_or_default() + "\n";
-        std::fs::write(&path, text).map_err(|e| io(&path, e))?;
+        crate::output::atomic::write_json(&path, &json)?;
         written.push(path);
         Ok(written)
     }

@@ -3,13 +3,12 @@
 
 use super::ScenarioArgs;
 use crate::Failure;
-use sim::analysis::random::{LatencyDistribution, MAX_LATENCY_SAMPLES};
-use sim::analysis::report::{
-    analyze, check_analysis_delay, scenario_delays, AnalysisReport, AnalyzeOptions,
-};
+use sim::analysis::random::LatencyDistribution;
+use sim::analysis::request::{AnalyzeRequest, RequestError, RequestInput};
+use sim::analysis::study::{short, AnalysisReport};
 use sim::analysis::AnalysisError;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -36,15 +35,8 @@ pub struct Args {
     pub out: Option<PathBuf>,
 }
 
-/// Analysis errors caused by the input exit with 2, numerical failures with 1.
-fn failure(e: AnalysisError) -> Failure {
-    Failure {
-        code: if e.is_input_error() { 2 } else { 1 },
-        error: e.into(),
-    }
-}
-
-/// An analysis error re-worded to name where the value came from, with its exit code.
+/// An analysis error re-worded to name where the value came from, with its exit code
+/// (input errors 2, numerical failures 1).
 fn failure_msg(e: &AnalysisError, message: String) -> Failure {
     Failure {
         code: if e.is_input_error() { 2 } else { 1 },
@@ -52,10 +44,31 @@ fn failure_msg(e: &AnalysisError, message: String) -> Failure {
     }
 }
 
+/// A refused request, worded with the flag or the file it came from.
+fn refused(e: &RequestError, args: &Args, latency_path: Option<&Path>) -> Failure {
+    let file = args.scenario.scenario.display();
+    let err = &e.error;
+    let message = match &e.input {
+        RequestInput::Axis | RequestInput::PadeOrder => err.to_string(),
+        RequestInput::Delay { value, .. } => format!("--delay {}: {err}", short(*value)),
+        RequestInput::Latency => match latency_path {
+            Some(path) => format!("--latency {}: {err}", path.display()),
+            None => format!("latency: {err}"),
+        },
+        RequestInput::ScenarioLatency => format!("{file}: latency: {err}; give --delay"),
+        RequestInput::ScenarioDelay { .. } => {
+            format!("{file}: the scenario's latency ([latency]): {err}; give --delay")
+        }
+        RequestInput::Scenario => format!("{file}: {err}"),
+    };
+    failure_msg(err, message)
+}
+
 /// Largest `--latency` file read, bytes (checked before reading).
 const MAX_LATENCY_FILE_BYTES: u64 = 1 << 30;
 
-fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, String), Failure> {
+/// The values of a `--latency` file (checked as the analysis' input by [`AnalyzeRequest`]).
+fn read_latency_file(path: &Path) -> Result<(LatencyDistribution, String), Failure> {
     let bad = |m: String| -> Failure {
         super::InputError(format!("--latency {}: {m}", path.display())).into()
     };
@@ -70,14 +83,6 @@ fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, Str
         )));
     }
     let values = sim::latency::read_trace(path).map_err(|e| bad(e.to_string()))?;
-    if values.len() > MAX_LATENCY_SAMPLES {
-        return Err(bad(format!(
-            "{} latencies, more than {MAX_LATENCY_SAMPLES}",
-            values.len()
-        )));
-    }
-    // bounded like --delay, before any work
-    sim::analysis::inputs::check_latency_samples(&values).map_err(|e| bad(e.to_string()))?;
     Ok((
         LatencyDistribution::Samples(values),
         path.display().to_string(),
@@ -85,60 +90,26 @@ fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, Str
 }
 
 pub fn main(args: Args) -> Result<(), Failure> {
-    let axis = sim::analysis::parse_axis(&args.axis).map_err(failure)?;
     let pade_order = usize::try_from(args.pade_order).map_err(|_| {
         super::InputError(format!(
             "Pade order must be in 1..=20, got {}",
             args.pade_order
         ))
     })?;
-    sim::analysis::pade::check_order(pade_order).map_err(failure)?;
-    for &d in &args.delays {
-        check_analysis_delay(d).map_err(|e| {
-            failure_msg(
-                &e,
-                format!("--delay {}: {e}", sim::analysis::report::short(d)),
-            )
-        })?;
-    }
     let latency = match &args.latency {
         Some(path) => Some(read_latency_file(path)?),
         None => None,
     };
     let scenario = args.scenario.load()?;
-    if args.delays.is_empty() {
-        // the scenario's own delays: errors name the file's latency keys
-        let (delays, _) = scenario_delays(&scenario).map_err(|e| {
-            failure_msg(
-                &e,
-                format!(
-                    "{}: latency: {e}; give --delay",
-                    args.scenario.scenario.display()
-                ),
-            )
-        })?;
-        for d in delays {
-            check_analysis_delay(d).map_err(|e| {
-                failure_msg(
-                    &e,
-                    format!(
-                        "{}: the scenario's latency ([latency]): {e}; give --delay",
-                        args.scenario.scenario.display()
-                    ),
-                )
-            })?;
-        }
-    }
-    let opts = AnalyzeOptions {
-        axis,
-        delays: args.delays.clone(),
+    let req = AnalyzeRequest::new(
+        &scenario,
+        &args.axis,
+        args.delays.clone(),
         pade_order,
         latency,
-    };
-    // the scenario's gains and time constants: the message names the file and the key
-    sim::analysis::report::check_request(&scenario, &opts)
-        .map_err(|e| failure_msg(&e, format!("{}: {e}", args.scenario.scenario.display())))?;
-    let report = analyze(&scenario, &opts).map_err(|e| {
+    )
+    .map_err(|e| refused(&e, &args, args.latency.as_deref()))?;
+    let report = req.run().map_err(|e| {
         failure_msg(
             &e,
             format!(
@@ -150,7 +121,8 @@ pub fn main(args: Args) -> Result<(), Failure> {
     })?;
     let mut written = Vec::new();
     if let Some(dir) = &args.out {
-        written = sim::commands::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;
+        written =
+            sim::result_dirs::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;
     }
     let text = if args.json {
         serde_json::to_string_pretty(&report)? + "\n"
@@ -327,7 +299,7 @@ fn join(v: &[f64]) -> String {
 }
 
 /// The Smith predictor's fixed-model-delay lines and its mismatch region.
-fn smith_table(sm: &sim::analysis::report::SmithReport) -> String {
+fn smith_table(sm: &sim::analysis::study::SmithReport) -> String {
     let fd = &sm.fixed_model_delay;
     let mut s = format!(
         "smith: model gain factor {}, model delay {} s ({})\n",

@@ -96,7 +96,7 @@ pub fn main(args: Args) -> Result<(), Failure> {
     };
     let bar = Bar::new("batch");
     let r = batch::run(spec, &bar)?;
-    sim::commands::write_batch_report(&args.out, &source, &set, &r, &super::invocation())?;
+    sim::result_dirs::write_batch_report(&args.out, &source, &set, &r, &super::invocation())?;
     let mut out = std::io::stdout().lock();
     if args.json {
         let text = serde_json::to_string_pretty(&r.summary)?;

@@ -15,10 +15,10 @@ use std::path::PathBuf;
 #[error("{0}")]
 pub struct InputError(pub String);
 
-/// `--threads N`: a whole number in `1..=sim::batch::MAX_THREADS` (clap reports a bad one with
+/// `--threads N`: a whole number in `1..=sim::workers::MAX_THREADS` (clap reports a bad one with
 /// the flag, exit code 2, before anything runs).
 pub fn threads_arg(text: &str) -> Result<usize, String> {
-    let max = sim::batch::MAX_THREADS;
+    let max = sim::workers::MAX_THREADS;
     match text.trim().parse::<usize>() {
         Ok(n) if (1..=max).contains(&n) => Ok(n),
         _ => Err(format!(

@@ -95,7 +95,7 @@ pub fn main(args: Args) -> Result<(), Failure> {
         budget_from: args.budget.clone(),
     };
     let result = sweep::run(&spec)?;
-    sim::commands::write_sweep_dir(
+    sim::result_dirs::write_sweep_dir(
         &args.out,
         &spec.sources,
         &spec.set,

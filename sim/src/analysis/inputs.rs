@@ -1,5 +1,5 @@
-//! The analysis' input ranges, checked once before any work by the CLI, Python and
-//! [`super::report::analyze`] alike. Inside them every figure is computed, or is `null` with
+//! The analysis' input ranges, checked once before any work by [`super::request`] (for the
+//! CLI, Python and [`super::study::analyze`] alike). Inside them every figure is computed, or is `null` with
 //! a note where it is not representable in floating point; outside them the request is
 //! refused (exit 2) with the key and the range named.
 //!
@@ -10,8 +10,7 @@
 
 use super::error::{AnalysisError, Result};
 use super::model::{Drive, OuterLaw};
-use super::pade::check_order;
-use super::report::{check_analysis_delay, short, MAX_ANALYSIS_DELAY_S};
+use super::study::{short, MAX_ANALYSIS_DELAY_S};
 use crate::scenario::{AxisName, Scenario, ZoomModeKind};
 
 /// Largest magnitude of an outer gain (`outer.kp`, `outer.ki_per_s`, `outer.zoom.kp`,
@@ -136,30 +135,11 @@ pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
     }
 }
 
-/// Every analysis input of a request: Pade order, delays, latency values and the loop's
-/// gains and time constants. The one check all entry points run before any work.
-pub fn check_inputs(
-    sc: &Scenario,
-    axis: AxisName,
-    delays: &[f64],
-    pade_order: usize,
-    latency: Option<&[f64]>,
-) -> Result<()> {
-    check_order(pade_order)?;
-    for &d in delays {
-        check_analysis_delay(d)?;
-    }
-    if let Some(v) = latency {
-        check_latency_samples(v)?;
-    }
-    check_loop_inputs(sc, axis)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::analysis::random::LatencyDistribution;
-    use crate::analysis::report::{analyze, AnalyzeOptions};
+    use crate::analysis::study::{analyze, AnalyzeOptions};
     use crate::scenario::Override;
     use toml_edit::Value;
 

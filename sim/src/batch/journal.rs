@@ -13,7 +13,7 @@
 //! `fsync`ed per run, so a power loss may lose the last runs, which a resume redoes.
 
 use super::BatchError;
-use crate::point::RunMetrics;
+use crate::evaluate::RunMetrics;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -264,7 +264,7 @@ pub fn write_sorted(path: &Path, entries: &mut [Entry]) -> Result<(), BatchError
     if std::fs::read(path).is_ok_and(|b| b == text.as_bytes()) {
         return Ok(());
     }
-    super::write_atomic(path, text.as_bytes())
+    Ok(crate::output::atomic::write(path, text)?)
 }
 
 #[cfg(test)]

@@ -28,9 +28,10 @@ pub mod report;
 pub mod shard;
 pub mod stats;
 
+use crate::evaluate::evaluate;
 use crate::param::{Param, ParamError};
-use crate::point::evaluate;
 use crate::scenario::{Override, Scenario, ScenarioError, ScenarioSource};
+use crate::workers::check_threads;
 use crate::SimError;
 use journal::{Journal, RunRecord};
 use monte_carlo::{run_seed, MonteCarlo};
@@ -120,40 +121,16 @@ fn runs_text(n: usize) -> String {
     }
 }
 
-/// Writes `bytes` to `path` through `path.tmp` and a rename. When the write fails (a full
-/// disk) the temporary file is removed again: `path` stays as it was and nothing is left over.
-pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BatchError> {
-    let name = path.file_name().map_or_else(
-        || std::ffi::OsString::from("file"),
-        std::ffi::OsStr::to_os_string,
-    );
-    let mut tmp_name = name;
-    tmp_name.push(".tmp");
-    let tmp = path.with_file_name(tmp_name);
-    if let Err(e) = std::fs::write(&tmp, bytes) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(&tmp)(e));
+impl From<crate::output::atomic::WriteError> for BatchError {
+    fn from(e: crate::output::atomic::WriteError) -> Self {
+        BatchError::Io {
+            path: e.path,
+            source: e.source,
+        }
     }
-    std::fs::rename(&tmp, path).map_err(io(path))
 }
 
 pub use crate::scenario::monte_carlo::MAX_RUNS;
-
-/// Most worker threads a batch or a sweep may be given (more than the cores only adds
-/// threads that wait).
-pub const MAX_THREADS: usize = 1024;
-
-/// Refuses a thread count outside `1..=MAX_THREADS`.
-pub fn check_threads(threads: Option<usize>) -> Result<(), ParamError> {
-    match threads {
-        Some(0) => Err(ParamError::new(Param::Threads, "must be at least 1")),
-        Some(n) if n > MAX_THREADS => Err(ParamError::new(
-            Param::Threads,
-            format!("{n} is more than the limit of {MAX_THREADS} worker threads"),
-        )),
-        _ => Ok(()),
-    }
-}
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> BatchError + '_ {
     move |source| BatchError::Io {
@@ -209,8 +186,10 @@ impl Manifest {
     pub fn write(&self, dir: &Path) -> Result<(), BatchError> {
         // (through a Value, as before: the same bytes as earlier versions wrote)
         let v = serde_json::to_value(self).unwrap_or_default();
-        let text = serde_json::to_string_pretty(&v).unwrap_or_default() + "\n";
-        write_atomic(&dir.join("batch.json"), text.as_bytes())
+        Ok(crate::output::atomic::write_json(
+            &dir.join("batch.json"),
+            &v,
+        )?)
     }
 
     /// Why `self` (found in `dir`) is not the batch `want`, if it is not.
@@ -500,12 +479,7 @@ fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
     check_threads(threads)?;
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        b = b.num_threads(n);
-    }
-    b.build()
-        .map_err(|e| BatchError::Input(format!("cannot start {threads:?} threads: {e}")))
+    crate::workers::pool(threads).map_err(|e| BatchError::Input(e.to_string()))
 }
 
 /// Takes `dir/batch.lock` for this process: two batches appending to one journal (a

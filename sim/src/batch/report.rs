@@ -3,14 +3,14 @@
 //! `summary.json`: `runs` (expected, finished, valid, invalid, failed), `fractions` (stable,
 //! lost_target, any_frame_lost, diverged: count, n, fraction, Wilson `ci95`) over the valid
 //! runs, `verdicts` (count per verdict), `metrics` (per metric of
-//! [`crate::point::METRIC_NAMES`]: n, mean, std, min, max, p05..p95, Student-t `mean_ci95`)
+//! [`crate::evaluate::METRIC_NAMES`]: n, mean, std, min, max, p05..p95, Student-t `mean_ci95`)
 //! and `values` (the same for each numeric drawn key). See [`super::stats`] for the methods.
 
 use super::journal::Entry;
 use super::stats::{Fraction, MetricStats, CONFIDENCE};
 use super::{BatchError, Manifest};
+use crate::evaluate::METRIC_NAMES;
 use crate::plot::{self, Band, Figure, Marker, Panel, Quantity, Series};
-use crate::point::METRIC_NAMES;
 use serde_json::{json, Value as Json};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -164,11 +164,7 @@ pub fn write(
     entries: &[Entry],
     plots: bool,
 ) -> Result<Option<Figure>, BatchError> {
-    // (the bytes of output::write_json, but no summary.json.tmp is left when it fails)
-    let text = serde_json::to_string_pretty(summary).unwrap_or_default()
-        + "
-";
-    super::write_atomic(&dir.join("summary.json"), text.as_bytes())?;
+    crate::output::atomic::write_json(&dir.join("summary.json"), summary)?;
     if !plots || entries.is_empty() {
         return Ok(None);
     }

@@ -6,8 +6,9 @@
 //! same `f64` bits; a missing value (NaN) is an empty cell; flags and frame numbers are
 //! integers. The step rows are formatted and written on a thread of their own while the loop
 //! runs. Everything goes into a staging directory that replaces `--out` only when the run is
-//! complete ([`staged`]).
+//! complete ([`staged`]); a file written whole goes through [`atomic`].
 
+pub mod atomic;
 pub mod staged;
 
 use crate::engine::{FrameRecord, Observer, RunOutcome, StepRecord};
@@ -281,7 +282,7 @@ impl RunWriter {
         if let Some(mut s) = stages {
             s.flush().map_err(io(&work.join("stages.csv")))?;
         }
-        write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
+        atomic::write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
         let figures = if scenario.log.plots {
             plot_run(&work, outcome)?
         } else {
@@ -360,13 +361,13 @@ pub fn summary_json(scenario: &Scenario, summary: &Summary) -> serde_json::Value
     v
 }
 
-/// Writes JSON to a temporary file and renames it into place, so a reader never sees half a
-/// file and an existing file is replaced only by a complete one.
-pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), SimError> {
-    let tmp = path.with_extension("json.tmp");
-    let text = serde_json::to_string_pretty(value).unwrap_or_default();
-    std::fs::write(&tmp, text + "\n").map_err(io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io(path))
+impl From<atomic::WriteError> for SimError {
+    fn from(e: atomic::WriteError) -> Self {
+        SimError::Io {
+            path: e.path,
+            source: e.source,
+        }
+    }
 }
 
 /// `angles.png` (head vs true bearings) and `tracking_error.png`, each with its SVG.

@@ -6,7 +6,7 @@ use super::{
     commands_section, figure_blocks, fmt_opt, key_values, resolved_scenario_section, Block, Cell,
     Invocation, Page, Section, Table,
 };
-use crate::analysis::report::AnalysisReport;
+use crate::analysis::study::AnalysisReport;
 use crate::plot::Figure;
 use crate::scenario::Scenario;
 use crate::SimError;
@@ -52,11 +52,50 @@ pub fn page(
     inv: &Invocation,
 ) -> Page {
     let r = report;
+    let mut sections = vec![summary_section(r)];
+    sections.extend(zoom_kp_section(r));
+    sections.push(plots_section(figures));
+    sections.push(resolved_scenario_section(scenario));
+    sections.push(commands_section(inv, Vec::new()));
+    Page {
+        title: format!("avsim analyze: {} ({} axis)", r.scenario, r.axis),
+        subtitle: format!(
+            "delay margin {} s, sampled {} s",
+            o(r.delay_margin_s, 4),
+            o(r.sampled_delay_margin_s, 4)
+        ),
+        sections,
+    }
+}
+
+/// The summary: the loop and its margins, the table per delay, the step metrics, the notes.
+fn summary_section(r: &AnalysisReport) -> Section {
+    let steps = steps_table(r);
+    let mut blocks = vec![
+        Block::Table(summary_table(r)),
+        Block::Table(points_table(r)),
+    ];
+    if !steps.rows.is_empty() {
+        blocks.push(Block::Table(steps));
+    }
+    if !r.notes.is_empty() {
+        blocks.push(Block::Text("Notes:".into()));
+        blocks.push(Block::List(r.notes.clone()));
+    }
+    Section {
+        id: "summary".into(),
+        heading: "Summary".into(),
+        blocks,
+    }
+}
+
+/// The loop (law, open loop) and its margins.
+fn summary_table(r: &AnalysisReport) -> Table {
     let gain = match r.ki_per_s {
         Some(ki) => format!("kp {}, ki {ki} 1/s", r.kp),
         None => format!("kp {}", r.kp),
     };
-    let summary = key_values(
+    key_values(
         None,
         vec![
             ("scenario", Cell::text(&r.scenario)),
@@ -97,8 +136,12 @@ pub fn page(
                 )),
             ),
         ],
-    );
-    let points = Table {
+    )
+}
+
+/// The margins per delay, exact and Pade.
+fn points_table(r: &AnalysisReport) -> Table {
+    Table {
         caption: Some(format!(
             "Margins per delay (exact delay; Pade order {} beside)",
             r.pade_order
@@ -135,8 +178,12 @@ pub fn page(
                 ]
             })
             .collect(),
-    };
-    let steps = Table {
+    }
+}
+
+/// The unit-step metrics of the stable delays (no rows when none is).
+fn steps_table(r: &AnalysisReport) -> Table {
+    Table {
         caption: Some("Unit-step metrics with the exact delay (stable loops)".into()),
         header: [
             "delay [s]",
@@ -165,59 +212,53 @@ pub fn page(
                 ])
             })
             .collect(),
-    };
-    let mut blocks = vec![Block::Table(summary), Block::Table(points)];
-    if !steps.rows.is_empty() {
-        blocks.push(Block::Table(steps));
     }
-    if !r.notes.is_empty() {
-        blocks.push(Block::Text("Notes:".into()));
-        blocks.push(Block::List(r.notes.clone()));
-    }
-    let mut sections = vec![Section {
-        id: "summary".into(),
-        heading: "Summary".into(),
-        blocks,
-    }];
-    if let Some(t) = &r.zoom_kp {
-        sections.push(Section {
-            id: "zoom-kp".into(),
-            heading: "Zoom x kp".into(),
-            blocks: vec![Block::Table(Table {
-                caption: Some(format!("Margins over zoom and kp at tau = {} s", t.delay_s)),
-                header: [
-                    "zoom [1]",
-                    "kp",
-                    "error scale",
-                    "GM [dB]",
-                    "PM [deg]",
-                    "DM [s]",
-                    "critical delay [s]",
-                    "stable",
-                ]
-                .map(String::from)
-                .to_vec(),
-                rows: t
-                    .rows
-                    .iter()
-                    .map(|z| {
-                        vec![
-                            Cell::num(format!("{:.3}", z.zoom)),
-                            Cell::num(format!("{}", z.kp)),
-                            Cell::num(format!("{:.4}", z.error_scale)),
-                            Cell::num(o(z.gain_margin_db, 2)),
-                            Cell::num(o(z.phase_margin_deg, 2)),
-                            Cell::num(o(z.delay_margin_s, 4)),
-                            Cell::num(o(z.critical_delay_s, 4)),
-                            Cell::yes_no(z.stable),
-                        ]
-                    })
-                    .collect(),
-            })],
-        });
-    }
+}
+
+/// The margins over zoom and kp, when the report has the table.
+fn zoom_kp_section(r: &AnalysisReport) -> Option<Section> {
+    let t = r.zoom_kp.as_ref()?;
+    Some(Section {
+        id: "zoom-kp".into(),
+        heading: "Zoom x kp".into(),
+        blocks: vec![Block::Table(Table {
+            caption: Some(format!("Margins over zoom and kp at tau = {} s", t.delay_s)),
+            header: [
+                "zoom [1]",
+                "kp",
+                "error scale",
+                "GM [dB]",
+                "PM [deg]",
+                "DM [s]",
+                "critical delay [s]",
+                "stable",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: t
+                .rows
+                .iter()
+                .map(|z| {
+                    vec![
+                        Cell::num(format!("{:.3}", z.zoom)),
+                        Cell::num(format!("{}", z.kp)),
+                        Cell::num(format!("{:.4}", z.error_scale)),
+                        Cell::num(o(z.gain_margin_db, 2)),
+                        Cell::num(o(z.phase_margin_deg, 2)),
+                        Cell::num(o(z.delay_margin_s, 4)),
+                        Cell::num(o(z.critical_delay_s, 4)),
+                        Cell::yes_no(z.stable),
+                    ]
+                })
+                .collect(),
+        })],
+    })
+}
+
+/// The Bode, step and zoom x kp figures, each with its caption.
+fn plots_section(figures: &[Figure]) -> Section {
     let captioned: Vec<(String, &Figure)> = figures.iter().map(|f| (caption(f), f)).collect();
-    sections.push(Section {
+    Section {
         id: "plots".into(),
         heading: "Plots".into(),
         blocks: if figures.is_empty() {
@@ -225,17 +266,6 @@ pub fn page(
         } else {
             figure_blocks(&captioned)
         },
-    });
-    sections.push(resolved_scenario_section(scenario));
-    sections.push(commands_section(inv, Vec::new()));
-    Page {
-        title: format!("avsim analyze: {} ({} axis)", r.scenario, r.axis),
-        subtitle: format!(
-            "delay margin {} s, sampled {} s",
-            o(r.delay_margin_s, 4),
-            o(r.sampled_delay_margin_s, 4)
-        ),
-        sections,
     }
 }
 

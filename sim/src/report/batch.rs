@@ -75,7 +75,75 @@ pub fn page(
     inv: &Invocation,
 ) -> Page {
     let runs = &summary["runs"];
-    let fractions = Table {
+    let sections = vec![
+        summary_section(manifest, summary),
+        plots_section(figure),
+        scenario_section(manifest, resolved),
+        Section {
+            id: "files".into(),
+            heading: "Files".into(),
+            blocks: vec![Block::List(vec![
+                "batch.json: the manifest".into(),
+                "runs.jsonl: one line per run, in run order".into(),
+                "summary.json: the figures above".into(),
+                "histograms.png, histograms.svg: the plot above".into(),
+            ])],
+        },
+        commands_section(inv, Vec::new()),
+    ];
+    Page {
+        title: format!("avsim batch: {}", manifest.scenario_name),
+        subtitle: format!(
+            "{} runs, stable fraction {} {}",
+            runs["valid"],
+            f(&summary["fractions"]["stable"]["fraction"], 3),
+            interval(&summary["fractions"]["stable"]["ci95"], 3)
+        ),
+        sections,
+    }
+}
+
+/// The runs, the fractions and verdicts, the metrics and the drawn values.
+fn summary_section(manifest: &Manifest, summary: &Json) -> Section {
+    let runs = &summary["runs"];
+    let mut blocks = vec![
+        Block::Text(format!(
+            "Runs {}..{} of {} (shard {}): {} finished, {} valid, {} invalid draws, {} failed; \
+             seed {}.",
+            manifest.first_run,
+            manifest.end_run,
+            manifest.runs,
+            manifest.shard,
+            runs["finished"],
+            runs["valid"],
+            runs["invalid"],
+            runs["failed"],
+            manifest.seed
+        )),
+        Block::Table(fractions_table(summary)),
+        Block::Table(verdicts_table(summary)),
+        Block::Table(stats_table(
+            "Metrics of the valid runs (Student-t interval of the mean; quantiles by linear \
+             interpolation)",
+            &summary["metrics"],
+        )),
+    ];
+    if summary["values"].as_object().is_some_and(|m| !m.is_empty()) {
+        blocks.push(Block::Table(stats_table(
+            "Drawn values ([monte_carlo])",
+            &summary["values"],
+        )));
+    }
+    Section {
+        id: "summary".into(),
+        heading: "Summary".into(),
+        blocks,
+    }
+}
+
+/// The fractions of the valid runs with their Wilson intervals.
+fn fractions_table(summary: &Json) -> Table {
+    Table {
         caption: Some("Fractions of the valid runs, Wilson 95 % interval".into()),
         header: ["event", "count", "of", "fraction", "95 % CI"]
             .map(String::from)
@@ -96,8 +164,12 @@ pub fn page(
                     .collect()
             })
             .unwrap_or_default(),
-    };
-    let verdicts = Table {
+    }
+}
+
+/// The runs per verdict.
+fn verdicts_table(summary: &Json) -> Table {
+    Table {
         caption: Some("Verdicts".into()),
         header: vec!["verdict".into(), "runs".into()],
         rows: summary["verdicts"]
@@ -111,57 +183,30 @@ pub fn page(
                     .collect()
             })
             .unwrap_or_default(),
-    };
-    let mut blocks = vec![
-        Block::Text(format!(
-            "Runs {}..{} of {} (shard {}): {} finished, {} valid, {} invalid draws, {} failed; \
-             seed {}.",
-            manifest.first_run,
-            manifest.end_run,
-            manifest.runs,
-            manifest.shard,
-            runs["finished"],
-            runs["valid"],
-            runs["invalid"],
-            runs["failed"],
-            manifest.seed
-        )),
-        Block::Table(fractions),
-        Block::Table(verdicts),
-        Block::Table(stats_table(
-            "Metrics of the valid runs (Student-t interval of the mean; quantiles by linear \
-             interpolation)",
-            &summary["metrics"],
-        )),
-    ];
-    if summary["values"].as_object().is_some_and(|m| !m.is_empty()) {
-        blocks.push(Block::Table(stats_table(
-            "Drawn values ([monte_carlo])",
-            &summary["values"],
-        )));
     }
-    let mut sections = vec![
-        Section {
-            id: "summary".into(),
-            heading: "Summary".into(),
-            blocks,
+}
+
+/// The histograms with their caption, or why there are none.
+fn plots_section(figure: Option<&Figure>) -> Section {
+    Section {
+        id: "plots".into(),
+        heading: "Plots".into(),
+        blocks: match figure {
+            Some(fig) => figure_blocks(&[(
+                "Histograms of the key metrics and the drawn values; dashed: the mean, \
+                 shaded: its Student-t 95 % confidence interval."
+                    .to_string(),
+                fig,
+            )]),
+            None => vec![Block::Text(
+                "No histograms (plots not asked for, or no finished run).".into(),
+            )],
         },
-        Section {
-            id: "plots".into(),
-            heading: "Plots".into(),
-            blocks: match figure {
-                Some(fig) => figure_blocks(&[(
-                    "Histograms of the key metrics and the drawn values; dashed: the mean, \
-                     shaded: its Student-t 95 % confidence interval."
-                        .to_string(),
-                    fig,
-                )]),
-                None => vec![Block::Text(
-                    "No histograms (--no-plots, or no finished run).".into(),
-                )],
-            },
-        },
-    ];
+    }
+}
+
+/// The scenario, the shards merged and the resolved text.
+fn scenario_section(manifest: &Manifest, resolved: Option<&str>) -> Section {
     let mut scen = vec![Block::Text(format!(
         "{} (hash {}) from {}{}.",
         manifest.scenario_name,
@@ -190,28 +235,7 @@ pub fn page(
             body: vec![Block::Code(text.to_string())],
         });
     }
-    sections.push(Section::new("scenario", "Scenario", scen));
-    sections.push(Section {
-        id: "files".into(),
-        heading: "Files".into(),
-        blocks: vec![Block::List(vec![
-            "batch.json: the manifest".into(),
-            "runs.jsonl: one line per run, in run order".into(),
-            "summary.json: the figures above".into(),
-            "histograms.png, histograms.svg: the plot above".into(),
-        ])],
-    });
-    sections.push(commands_section(inv, Vec::new()));
-    Page {
-        title: format!("avsim batch: {}", manifest.scenario_name),
-        subtitle: format!(
-            "{} runs, stable fraction {} {}",
-            runs["valid"],
-            f(&summary["fractions"]["stable"]["fraction"], 3),
-            interval(&summary["fractions"]["stable"]["ci95"], 3)
-        ),
-        sections,
-    }
+    Section::new("scenario", "Scenario", scen)
 }
 
 /// Writes `dir/report.html` of a batch.

@@ -573,13 +573,7 @@ fn render_table(h: &mut String, t: &Table) {
 /// Writes `dir/report.html` (to a temporary name, then renamed) and returns its path.
 pub fn write(dir: &Path, page: &Page) -> Result<PathBuf, SimError> {
     let path = dir.join(FILE_NAME);
-    let tmp = dir.join("report.html.tmp");
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |source| SimError::Io { path: p, source }
-    };
-    std::fs::write(&tmp, page.render()).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
+    crate::output::atomic::write(&path, page.render())?;
     Ok(path)
 }
 

@@ -28,6 +28,50 @@ pub fn page(
     inv: &Invocation,
 ) -> Page {
     let s = summary;
+    let mut sections = vec![
+        Section {
+            id: "summary".into(),
+            heading: "Summary".into(),
+            blocks: vec![
+                Block::Table(key_values(None, summary_rows(scenario, s))),
+                Block::Text(
+                    "Errors are the true angle between the gaze and the object over the whole \
+                     run; the verdict is judged on the second half of the time after the first \
+                     measurement arrived (README, Stability verdict)."
+                        .into(),
+                ),
+            ],
+        },
+        plots_section(figures),
+    ];
+    if let Some(b) = animation_block(dir) {
+        sections.push(Section {
+            id: "animation".into(),
+            heading: "Animation".into(),
+            blocks: vec![b],
+        });
+    }
+    sections.push(resolved_scenario_section(scenario));
+    sections.push(Section {
+        id: "files".into(),
+        heading: "Files".into(),
+        blocks: vec![Block::List(files(dir, scenario, figures))],
+    });
+    sections.push(commands_section(inv, replay_command(dir, scenario, inv)));
+    Page {
+        title: format!("avsim run: {}", scenario.name),
+        subtitle: format!(
+            "{} s simulated, {} frames, {}",
+            s.simulated_s,
+            s.frames,
+            if s.stable { "stable" } else { "not stable" }
+        ),
+        sections,
+    }
+}
+
+/// The run's figures: verdict, errors, step metrics, frames, latency.
+fn summary_rows(scenario: &Scenario, s: &Summary) -> Vec<(&'static str, Cell)> {
     let verdict = name_of(&s.stability.verdict);
     let mut rows = vec![
         ("scenario", Cell::text(&scenario.name)),
@@ -104,23 +148,13 @@ pub fn page(
         rows.push(("diverged at", Cell::verdict(format!("{t:.3} s"), false)));
     }
     rows.push(("scenario hash", Cell::text(&scenario.hash)));
+    rows
+}
 
-    let mut sections = vec![Section {
-        id: "summary".into(),
-        heading: "Summary".into(),
-        blocks: vec![
-            Block::Table(key_values(None, rows)),
-            Block::Text(
-                "Errors are the true angle between the gaze and the object over the whole \
-                 run; the verdict is judged on the second half of the time after the first \
-                 measurement arrived (README, Stability verdict)."
-                    .into(),
-            ),
-        ],
-    }];
-
+/// The run's plots with their captions, or why there are none.
+fn plots_section(figures: &[Figure]) -> Section {
     let captions: Vec<(String, &Figure)> = figures.iter().map(|f| (caption(f), f)).collect();
-    sections.push(Section {
+    Section {
         id: "plots".into(),
         heading: "Plots".into(),
         blocks: if figures.is_empty() {
@@ -130,20 +164,11 @@ pub fn page(
         } else {
             figure_blocks(&captions)
         },
-    });
-    if let Some(b) = animation_block(dir) {
-        sections.push(Section {
-            id: "animation".into(),
-            heading: "Animation".into(),
-            blocks: vec![b],
-        });
     }
-    sections.push(resolved_scenario_section(scenario));
-    sections.push(Section {
-        id: "files".into(),
-        heading: "Files".into(),
-        blocks: vec![Block::List(files(dir, scenario, figures))],
-    });
+}
+
+/// With a measured latency: the command that replays this run from its `frames.csv`.
+fn replay_command(dir: &Path, scenario: &Scenario, inv: &Invocation) -> Vec<(String, String)> {
     let mut extra = Vec::new();
     if matches!(scenario.latency.source, LatencySource::Measured) {
         if let Some(cmd) = inv.shell_in_dir() {
@@ -159,17 +184,7 @@ pub fn page(
             ));
         }
     }
-    sections.push(commands_section(inv, extra));
-    Page {
-        title: format!("avsim run: {}", scenario.name),
-        subtitle: format!(
-            "{} s simulated, {} frames, {}",
-            s.simulated_s,
-            s.frames,
-            if s.stable { "stable" } else { "not stable" }
-        ),
-        sections,
-    }
+    extra
 }
 
 fn caption(f: &Figure) -> String {

@@ -22,14 +22,99 @@ pub fn page(
     figure: Option<&Figure>,
     inv: &Invocation,
 ) -> Page {
-    let stable = result
+    let stable = stable_points(result);
+    let sections = vec![
+        summary_section(result),
+        plots_section(figure),
+        Section {
+            id: "points".into(),
+            heading: "Points".into(),
+            blocks: vec![points_table(result)],
+        },
+        scenario_section(result, resolved),
+        files_section(),
+        commands_section(inv, Vec::new()),
+    ];
+    Page {
+        title: format!(
+            "avsim sweep: {}",
+            result
+                .scenarios
+                .iter()
+                .map(|s| s.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        subtitle: format!("{} points, {stable} stable", result.points.len()),
+        sections,
+    }
+}
+
+fn stable_points(result: &SweepResult) -> usize {
+    result
         .points
         .iter()
         .filter(|p| p.outcome.as_ref().is_ok_and(|o| o.stable))
-        .count();
+        .count()
+}
+
+fn seconds(v: Option<f64>) -> String {
+    fmt_opt(v, 4, "s")
+}
+
+/// The counts, the delay limits per line, the latency budget and the margins' notes.
+fn summary_section(result: &SweepResult) -> Section {
+    let stable = stable_points(result);
     let errors = result.points.iter().filter(|p| p.outcome.is_err()).count();
-    let s = |v: Option<f64>| fmt_opt(v, 4, "s");
-    let lines = Table {
+    let mut summary = vec![
+        Block::Text(format!(
+            "{} points, {stable} stable{}; varied: {}.",
+            result.points.len(),
+            if errors > 0 {
+                format!(", {errors} stopped with an error")
+            } else {
+                String::new()
+            },
+            if result.vary.is_empty() {
+                "nothing".to_string()
+            } else {
+                result
+                    .vary
+                    .iter()
+                    .map(|v| format!("{} ({} values)", v.key, v.values.len()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        )),
+        Block::Table(lines_table(result)),
+    ];
+    if !result.budgets.is_empty() {
+        summary.push(Block::Table(budgets_table(result)));
+    }
+    let notes: Vec<String> = result
+        .lines
+        .iter()
+        .filter_map(|l| {
+            l.margins
+                .note
+                .as_ref()
+                .map(|n| format!("{}: {n}", l.label(&result.scenarios)))
+        })
+        .collect();
+    if !notes.is_empty() {
+        summary.push(Block::List(notes));
+    }
+    Section {
+        id: "summary".into(),
+        heading: "Summary".into(),
+        blocks: summary,
+    }
+}
+
+/// Per line: the analysis' delay margins and the simulated boundary.
+fn lines_table(result: &SweepResult) -> Table {
+    let s = seconds;
+    Table {
         caption: Some("Delay limits per line (points that differ only in latency)".into()),
         header: vec![
             "line".into(),
@@ -68,8 +153,13 @@ pub fn page(
                 ]
             })
             .collect(),
-    };
-    let budgets = Table {
+    }
+}
+
+/// Per scenario file: the pipeline's latency against the limit.
+fn budgets_table(result: &SweepResult) -> Table {
+    let s = seconds;
+    Table {
         caption: Some("Latency budget: the pipeline's latency against the limit".into()),
         header: vec![
             "scenario".into(),
@@ -102,52 +192,12 @@ pub fn page(
                 ]
             })
             .collect(),
-    };
-    let mut summary = vec![
-        Block::Text(format!(
-            "{} points, {stable} stable{}; varied: {}.",
-            result.points.len(),
-            if errors > 0 {
-                format!(", {errors} stopped with an error")
-            } else {
-                String::new()
-            },
-            if result.vary.is_empty() {
-                "nothing".to_string()
-            } else {
-                result
-                    .vary
-                    .iter()
-                    .map(|v| format!("{} ({} values)", v.key, v.values.len()))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            }
-        )),
-        Block::Table(lines),
-    ];
-    if !result.budgets.is_empty() {
-        summary.push(Block::Table(budgets));
     }
-    let notes: Vec<String> = result
-        .lines
-        .iter()
-        .filter_map(|l| {
-            l.margins
-                .note
-                .as_ref()
-                .map(|n| format!("{}: {n}", l.label(&result.scenarios)))
-        })
-        .collect();
-    if !notes.is_empty() {
-        summary.push(Block::List(notes));
-    }
+}
 
-    let mut sections = vec![Section {
-        id: "summary".into(),
-        heading: "Summary".into(),
-        blocks: summary,
-    }];
-    sections.push(Section {
+/// The sweep's figure with its caption, or why there is none.
+fn plots_section(figure: Option<&Figure>) -> Section {
+    Section {
         id: "plots".into(),
         heading: "Plots".into(),
         blocks: match figure {
@@ -164,12 +214,11 @@ pub fn page(
                 "No plot: no key was varied, or the plotted key is not numeric.".into(),
             )],
         },
-    });
-    sections.push(Section {
-        id: "points".into(),
-        heading: "Points".into(),
-        blocks: vec![points_table(result)],
-    });
+    }
+}
+
+/// Each scenario file as resolved, folded.
+fn scenario_section(result: &SweepResult, resolved: &[String]) -> Section {
     let mut scen = Vec::new();
     for (i, info) in result.scenarios.iter().enumerate() {
         scen.push(Block::Details {
@@ -182,8 +231,11 @@ pub fn page(
             body: vec![Block::Code(resolved.get(i).cloned().unwrap_or_default())],
         });
     }
-    sections.push(Section::new("scenario", "Scenario", scen));
-    sections.push(Section {
+    Section::new("scenario", "Scenario", scen)
+}
+
+fn files_section() -> Section {
+    Section {
         id: "files".into(),
         heading: "Files".into(),
         blocks: vec![Block::List(vec![
@@ -191,20 +243,6 @@ pub fn page(
             "sweep.json: everything, with the boundary, the margins and the budget".into(),
             "sweep.png, sweep.svg: the plot above".into(),
         ])],
-    });
-    sections.push(commands_section(inv, Vec::new()));
-    Page {
-        title: format!(
-            "avsim sweep: {}",
-            result
-                .scenarios
-                .iter()
-                .map(|s| s.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        subtitle: format!("{} points, {stable} stable", result.points.len()),
-        sections,
     }
 }
 

@@ -17,7 +17,7 @@
 //! of the simulated boundary. The scan first finds the smallest unstable latency on the sweep
 //! grid, so the boundary reported is the first one, as the analysis' delay margin is.
 
-use crate::point::PointOutcome;
+use crate::evaluate::PointOutcome;
 use crate::stability::VerdictKind;
 use serde::Serialize;
 

@@ -19,8 +19,8 @@ pub mod margins;
 pub mod report;
 pub mod vary;
 
+use crate::evaluate::{evaluate, PointOutcome};
 use crate::param::{Param, ParamError};
-use crate::point::{evaluate, PointOutcome};
 use crate::scenario::{AxisName, LatencySource, Override, Scenario, ScenarioError, ScenarioSource};
 use crate::SimError;
 use critical::{Critical, CriticalSpec};
@@ -251,13 +251,8 @@ fn overrides(set: &[Override], vary: &[Vary], values: &[Value]) -> Vec<Override>
 }
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
-    crate::batch::check_threads(threads)?;
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        b = b.num_threads(n);
-    }
-    b.build()
-        .map_err(|e| SweepError::Input(format!("cannot start {threads:?} threads: {e}")))
+    crate::workers::check_threads(threads)?;
+    crate::workers::pool(threads).map_err(|e| SweepError::Input(e.to_string()))
 }
 
 /// Runs one scenario; run-time failures become the point's error, bad input ends the sweep.

@@ -3,22 +3,24 @@
 //!
 //! `sweep.csv` columns (a contract: add at the end, never rename): `point,scenario`, one
 //! column per `--vary` key named by the key, then `stable,verdict`, then the metrics of
-//! [`crate::point::METRIC_NAMES`], then `error`. Missing values are empty cells; numbers are
+//! [`crate::evaluate::METRIC_NAMES`], then `error`. Missing values are empty cells; numbers are
 //! Rust's shortest round-trip form.
 
 use super::{vary, SweepError, SweepResult, LATENCY_KEY};
-use crate::output::write_json;
+use crate::evaluate::METRIC_NAMES;
+use crate::output::atomic;
 use crate::plot::{self, family, Band, Figure, Marker, Panel, Quantity, Series};
-use crate::point::METRIC_NAMES;
 use plotters::style::RGBColor;
 use serde_json::{json, Value as Json};
 use std::fmt::Write as _;
 use std::path::Path;
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
-    move |source| SweepError::Io {
-        path: path.to_path_buf(),
-        source,
+impl From<atomic::WriteError> for SweepError {
+    fn from(e: atomic::WriteError) -> Self {
+        SweepError::Io {
+            path: e.path,
+            source: e.source,
+        }
     }
 }
 
@@ -152,12 +154,9 @@ pub fn json(result: &SweepResult) -> Json {
 /// `sweep.svg` into `dir`, each replaced whole (written to a temporary name, then renamed);
 /// returns the figure if one was drawn.
 pub fn write(dir: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepError> {
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
-    let path = dir.join("sweep.csv");
-    let tmp = dir.join("sweep.csv.tmp");
-    std::fs::write(&tmp, csv(result)).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, &path).map_err(io(&path))?;
-    write_json(&dir.join("sweep.json"), &json(result))?;
+    atomic::create_dir_all(dir)?;
+    atomic::write(&dir.join("sweep.csv"), csv(result))?;
+    atomic::write_json(&dir.join("sweep.json"), &json(result))?;
     plot(&dir.join("sweep.png"), result)
 }
 
@@ -244,7 +243,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
             })
             .collect()
     };
-    let metric = |f: fn(&crate::point::RunMetrics) -> Option<f64>| {
+    let metric = |f: fn(&crate::evaluate::RunMetrics) -> Option<f64>| {
         move |p: &super::PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
     };
     let mut marker_labels: Vec<(String, f64, RGBColor)> = Vec::new();

@@ -122,7 +122,7 @@ impl std::str::FromStr for Vary {
         };
         if values.len() > MAX_VALUES {
             return Err(bad(format!(
-                "{} values; at most {MAX_VALUES} per --vary",
+                "{} values; at most {MAX_VALUES} per varied key",
                 values.len()
             )));
         }
@@ -148,7 +148,7 @@ fn range(start_t: &str, stop_t: &str, step_t: &str) -> Result<Vec<Value>, String
     let span = (stop - start) / step;
     if span > MAX_VALUES as f64 {
         return Err(format!(
-            "{} values; at most {MAX_VALUES} per --vary",
+            "{} values; at most {MAX_VALUES} per varied key",
             span.floor() + 1.0
         ));
     }

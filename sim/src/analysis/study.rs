@@ -2,12 +2,12 @@
 //! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
 
 use super::error::{check_delay, AnalysisError, Result};
-use super::inputs::check_inputs;
 use super::jitter::jitter_margin;
 use super::margins::{all_margins, pade_critical_delay, AllMargins};
 use super::model::{LoopModel, OuterLaw};
 use super::pade::{pade, pade_accurate_bandwidth};
 use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
+use super::request::AnalyzeRequest;
 use super::sampled::sampled_delay_margin;
 use super::sampled_jitter::sampled_jitter_margin;
 use super::smith::{
@@ -367,39 +367,28 @@ pub fn scenario_distribution(sc: &Scenario) -> Option<LatencyDistribution> {
     })
 }
 
-/// Every input of a request within the analysis' ranges ([`super::inputs`]), checked
-/// before any work: the Pade order, the delays, the latency values and the loop's gains.
-pub fn check_request(sc: &Scenario, opts: &AnalyzeOptions) -> Result<()> {
-    let samples = match &opts.latency {
-        Some((LatencyDistribution::Samples(v), _)) => Some(v.as_slice()),
-        Some((d, _)) => {
-            d.validate()?;
-            None
-        }
-        None => None,
-    };
-    check_inputs(sc, opts.axis, &opts.delays, opts.pade_order, samples)
-}
-
 fn opt(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
 }
 
-/// Analyses one axis of a scenario.
+/// Analyses one axis of a scenario (the request checked first, [`AnalyzeRequest`]).
 pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
-    check_request(sc, opts)?;
-    let model = LoopModel::from_scenario(sc, opts.axis)?;
-    let mut notes = Vec::new();
-    let delays = if opts.delays.is_empty() {
-        let (d, note) = scenario_delays(sc)?;
-        notes.extend(note);
-        d
-    } else {
-        opts.delays.clone()
-    };
-    for &d in &delays {
-        check_analysis_delay(d)?;
+    AnalyzeRequest::checked(sc, opts.clone())
+        .map_err(|e| e.error)?
+        .run()
+}
+
+impl AnalyzeRequest<'_> {
+    /// Analyses the request's axis at its delays.
+    pub fn run(&self) -> Result<AnalysisReport> {
+        run(self)
     }
+}
+
+fn run(req: &AnalyzeRequest) -> Result<AnalysisReport> {
+    let (sc, opts, delays) = (req.scenario, &req.options, &req.delays);
+    let model = LoopModel::from_scenario(sc, opts.axis)?;
+    let mut notes: Vec<String> = req.delay_note.iter().cloned().collect();
     if let OuterLaw::Smith {
         assumed_delay_s, ..
     } = model.outer
@@ -428,13 +417,13 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     );
 
     let (points, steps, margins) =
-        delay_points(sc, &model, &g0, opts.pade_order, &delays, &mut notes)?;
+        delay_points(sc, &model, &g0, opts.pade_order, delays, &mut notes)?;
 
     let zoom_kp = zoom_kp_section(sc, &model, opts.axis, delays[0], &mut notes)?;
     let (scenario_delay, jitter_at_scenario, sampled_jitter_at_scenario) =
         scenario_jitter(sc, &model, &g0, opts, &mut notes)?;
     let random_latency = random_section(sc, &model, opts, sampled, &mut notes)?;
-    let smith = smith_section(&model, &delays, &mut notes)?;
+    let smith = smith_section(&model, delays, &mut notes)?;
     let predictor = Some(sc.outer.law.predictor).filter(|p| p.is_active());
     if predictor.is_some() {
         notes.push(
