@@ -9,7 +9,7 @@ use sim::analysis::sampled::sampled_delay_margin;
 use sim::analysis::sampled_jitter::sampled_jitter_margin;
 use sim::analysis::tf::Tf;
 use sim::analysis::timing::{single_worker_delay_margin, Timing};
-use sim::analysis::{Drive, InnerLoop, LoopModel, OuterLaw};
+use sim::analysis::{Drive, InnerLoop, LinearLaw, LoopModel};
 
 fn json_of(args: &[&str]) -> serde_json::Value {
     let o = avsim(args);
@@ -358,7 +358,7 @@ fn single_worker_limit_matches_the_independent_reference() {
             },
         };
         let kp = c["kp"].as_f64().unwrap();
-        let m = LoopModel::new(inner, OuterLaw::Paper { kp }, 1.0).unwrap();
+        let m = LoopModel::new(inner, LinearLaw::Paper { kp }, 1.0).unwrap();
         let t = 1.0 / c["frame_rate_hz"].as_f64().unwrap();
         let ideal = single_worker_delay_margin(&m, t, Timing::Ideal).unwrap();
         let Some(want) = c["single_worker_ideal_limit_s"].as_f64() else {

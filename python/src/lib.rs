@@ -712,7 +712,9 @@ fn analyze(
             SimulationError::new_err(format!("{what}{e}"))
         }
     };
-    let axis = sim::analysis::parse_axis(axis).map_err(|e| input(e, "axis: ".into()))?;
+    let axis = axis
+        .parse::<sim::model::AxisName>()
+        .map_err(|e| input(sim::analysis::AnalysisError::from(e), "axis: ".into()))?;
     let pade_order = usize::try_from(pade_order).map_err(|_| {
         InputError::new_err(format!("pade_order must be in 1..=20, got {pade_order}"))
     })?;
@@ -812,7 +814,7 @@ fn sweep(
         .map_err(|e| sweep_err(py, e))?;
     let axis: sim::scenario::AxisName = axis
         .parse()
-        .map_err(|e: String| InputError::new_err(format!("axis: {e}")))?;
+        .map_err(|e: sim::model::UnknownAxis| InputError::new_err(format!("axis: {e}")))?;
     sim::batch::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
     let sources = paths
         .iter()

@@ -3,7 +3,7 @@
 //! fixed-step RK4 while the setpoint is held. An axis without limits on a PT1 drive is linear,
 //! and its RK4 step is applied as the matrix it amounts to ([`LinearStep`]).
 
-use crate::scenario::{Axis, DcMotor, Drive};
+use crate::model::{Axis, DcMotor, Drive};
 
 /// Continuous state of one axis.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

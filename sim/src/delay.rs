@@ -1,7 +1,8 @@
 //! The dead-time: frames wait in a delay line until capture time + latency, behind a vision
 //! worker that is either single (drops frames while busy) or pipelined.
 
-use crate::scenario::ProcessingKind;
+pub use crate::model::latency_steps;
+use crate::model::ProcessingKind;
 use crate::SimError;
 use std::collections::VecDeque;
 use vision::camera::HeadPose;
@@ -78,19 +79,6 @@ impl DelayLine {
     /// Frames in flight, in arrival order.
     pub fn in_flight(&self) -> impl Iterator<Item = &InFlight> {
         self.queue.iter()
-    }
-}
-
-/// Whole physics steps of a latency: arrival is the first step at or after capture + tau
-/// (the 1e-9 guard keeps a latency that is an exact multiple of dt from rounding up).
-pub fn latency_steps(tau_s: f64, dt_s: f64) -> u64 {
-    let steps = (tau_s / dt_s - 1e-9).ceil();
-    if steps <= 0.0 {
-        0
-    } else if steps >= 1e15 {
-        u64::MAX / 4
-    } else {
-        steps as u64
     }
 }
 

@@ -1,10 +1,10 @@
 //! Per-frame vision latency `tau_k`: fixed, replayed from a trace, drawn from a distribution,
 //! or measured on the wall clock (`tau = scale * L + offset`).
 
-use crate::scenario::{Latency, LatencySource};
+use crate::model::{Latency, LatencySource};
 use crate::SimError;
 
-pub use crate::scenario::schedule::{frame_step, trace_values_needed};
+pub use crate::model::{frame_step, trace_values_needed};
 pub use crate::scenario::trace::{
     read_trace, read_trace_from, TraceError, MAX_TRACE_BYTES, MAX_TRACE_LINE_BYTES,
     MAX_TRACE_VALUES,

@@ -11,6 +11,7 @@ pub mod delay;
 pub mod engine;
 pub mod latency;
 pub mod metrics;
+pub mod model;
 pub mod output;
 pub mod param;
 pub mod plot;

@@ -6,7 +6,7 @@ use sim::analysis::margins::{all_margins, critical_delay, pade_critical_delay};
 use sim::analysis::pade::pade;
 use sim::analysis::step::{step_info, step_response, StepInfo};
 use sim::analysis::tf::Tf;
-use sim::analysis::{DcMotor, Drive, InnerLoop, LoopModel, OuterLaw};
+use sim::analysis::{DcMotor, Drive, InnerLoop, LinearLaw, LoopModel};
 
 /// Crossover frequencies and margins: both sides refine roots to ~1e-13, so 1e-6 relative
 /// leaves six orders of headroom while still catching any wrong branch or missed crossover.
@@ -69,9 +69,9 @@ fn model_from(v: &Value) -> LoopModel {
     };
     let o = &v["outer"];
     let outer = match o["law"].as_str().unwrap() {
-        "paper" => OuterLaw::Paper { kp: f(&o["kp"]) },
-        "look_at" => OuterLaw::LookAt { kp: f(&o["kp"]) },
-        "pi" => OuterLaw::Pi {
+        "paper" => LinearLaw::Paper { kp: f(&o["kp"]) },
+        "look_at" => LinearLaw::LookAt { kp: f(&o["kp"]) },
+        "pi" => LinearLaw::Pi {
             kp: f(&o["kp"]),
             ki_per_s: f(&o["ki_per_s"]),
         },

@@ -3,7 +3,7 @@
 //! sharing no code with `sim::analysis::sampled`.
 
 use sim::analysis::sampled::sampled_delay_margin;
-use sim::analysis::{DcMotor, Drive, InnerLoop, LoopModel, OuterLaw};
+use sim::analysis::{DcMotor, Drive, InnerLoop, LinearLaw, LoopModel};
 
 /// Right-hand side of the inner loop with setpoint `u`: PT1 states `[y, xi]`, DC motor
 /// states `[i, w_m, theta_m, xi]`.
@@ -109,13 +109,13 @@ fn growth(model: &LoopModel, t_frame: f64, tau: f64, t_end: f64, hmax: f64) -> f
             pending.pop_front();
             let e = s * (0.0 - y_cap);
             u = match model.outer {
-                OuterLaw::Paper { kp } => kp * e,
-                OuterLaw::LookAt { kp } => y_cap + kp * e,
-                OuterLaw::Pi { kp, ki_per_s } => {
+                LinearLaw::Paper { kp } => kp * e,
+                LinearLaw::LookAt { kp } => y_cap + kp * e,
+                LinearLaw::Pi { kp, ki_per_s } => {
                     integral += t_frame * e;
                     kp * e + ki_per_s * integral
                 }
-                OuterLaw::Smith { .. } => unreachable!("this simulation covers the plain laws"),
+                LinearLaw::Smith { .. } => unreachable!("this simulation covers the plain laws"),
             };
         }
         if (t - next_cap).abs() < 1e-12 {
@@ -157,9 +157,9 @@ fn paper_loop_at_25_fps() {
 #[test]
 fn look_at_and_pi_laws() {
     let mut m = LoopModel::paper_reference();
-    m.outer = OuterLaw::LookAt { kp: 2.5 };
+    m.outer = LinearLaw::LookAt { kp: 2.5 };
     check(&m, 0.04, 200.0, 1e-3);
-    m.outer = OuterLaw::Pi {
+    m.outer = LinearLaw::Pi {
         kp: 0.5,
         ki_per_s: 0.3,
     };
@@ -178,7 +178,7 @@ fn dc_motor_drive() {
                 ..DcMotor::default()
             }),
         },
-        OuterLaw::Paper { kp: 1.0 },
+        LinearLaw::Paper { kp: 1.0 },
         1.0,
     )
     .unwrap();

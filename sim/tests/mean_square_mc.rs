@@ -38,7 +38,7 @@ fn ms_radius(m: &LoopModel, d: &LatencyDistribution) -> f64 {
 fn monte_carlo(m: &LoopModel, lo: f64, hi: f64, runs: usize, frames: usize) -> Vec<f64> {
     let ss = m.inner.state_space().unwrap();
     let kp = match m.outer {
-        sim::analysis::OuterLaw::Paper { kp } => kp,
+        sim::analysis::LinearLaw::Paper { kp } => kp,
         _ => unreachable!(),
     };
     let n = ss.order();

@@ -85,7 +85,10 @@ fn read_latency_file(path: &std::path::Path) -> Result<(LatencyDistribution, Str
 }
 
 pub fn main(args: Args) -> Result<(), Failure> {
-    let axis = sim::analysis::parse_axis(&args.axis).map_err(failure)?;
+    let axis = args
+        .axis
+        .parse::<sim::model::AxisName>()
+        .map_err(|e| failure(e.into()))?;
     let pade_order = usize::try_from(args.pade_order).map_err(|_| {
         super::InputError(format!(
             "Pade order must be in 1..=20, got {}",

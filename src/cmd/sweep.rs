@@ -75,7 +75,7 @@ pub fn main(args: Args) -> Result<(), Failure> {
     let axis: AxisName = args
         .axis
         .parse()
-        .map_err(|e: String| super::InputError(format!("--axis: {e}")))?;
+        .map_err(|e: sim::model::UnknownAxis| super::InputError(format!("--axis: {e}")))?;
     let sources = args
         .scenarios
         .iter()

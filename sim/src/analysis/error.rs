@@ -20,8 +20,8 @@ pub enum AnalysisError {
     #[error("Pade order must be in 1..=20, got {0}")]
     PadeOrder(usize),
     /// Axis name that the head does not have.
-    #[error("unknown axis `{0}` (known axes: pan, tilt, zoom)")]
-    UnknownAxis(String),
+    #[error(transparent)]
+    UnknownAxis(#[from] crate::model::UnknownAxis),
     /// A loop structure the linear analysis cannot represent.
     #[error("loop not covered by the analysis: {0}")]
     LoopNotCovered(String),

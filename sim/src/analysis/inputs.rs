@@ -9,9 +9,9 @@
 //! up to 1e4 s keeps `w tau` and the frame counts of the sampled views precise.
 
 use super::error::{AnalysisError, Result};
-use super::model::{Drive, OuterLaw};
 use super::pade::check_order;
 use super::report::{check_analysis_delay, short, MAX_ANALYSIS_DELAY_S};
+use crate::model::{Drive, LinearLaw};
 use crate::scenario::{AxisName, Scenario, ZoomModeKind};
 
 /// Largest magnitude of an outer gain (`outer.kp`, `outer.ki_per_s`, `outer.zoom.kp`,
@@ -113,12 +113,12 @@ pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
         return Ok(());
     };
     match law.linear_model(axis) {
-        Some(OuterLaw::Paper { kp } | OuterLaw::LookAt { kp }) => gain("outer.kp", kp),
-        Some(OuterLaw::Pi { kp, ki_per_s }) => {
+        Some(LinearLaw::Paper { kp } | LinearLaw::LookAt { kp }) => gain("outer.kp", kp),
+        Some(LinearLaw::Pi { kp, ki_per_s }) => {
             gain("outer.kp", kp)?;
             gain("outer.ki_per_s", ki_per_s)
         }
-        Some(OuterLaw::Smith {
+        Some(LinearLaw::Smith {
             kp,
             ki_per_s,
             model_gain_factor,

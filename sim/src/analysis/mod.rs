@@ -26,6 +26,6 @@ pub mod timing;
 pub mod unit_circle;
 pub mod zoom_kp;
 
-pub use crate::scenario::AxisName;
+pub use crate::model::{AxisName, DcMotor, Drive, InnerLoop, LinearLaw};
 pub use error::{AnalysisError, Result};
-pub use model::{parse_axis, DcMotor, Drive, InnerLoop, LoopModel, OuterLaw};
+pub use model::LoopModel;

@@ -5,67 +5,11 @@ use super::error::{check_delay, finite, AnalysisError, Result};
 use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
-use crate::scenario::{AxisName, PixelToAngleKind, Scenario, ZoomModeKind};
+use crate::model::{
+    AxisName, DcMotor, Drive, InnerLoop, LinearLaw, PixelToAngleKind, ZoomModeKind,
+};
+use crate::scenario::Scenario;
 use nalgebra::{DMatrix, RowDVector};
-
-/// Parses an axis name with the analysis' typed error (the scenario's own parser returns a
-/// plain string).
-pub fn parse_axis(s: &str) -> Result<AxisName> {
-    AxisName::ALL
-        .into_iter()
-        .find(|a| a.as_str() == s)
-        .ok_or_else(|| AnalysisError::UnknownAxis(s.to_string()))
-}
-
-/// Actuator behind the inner PI controller: the scenario's own drive type (one vocabulary for
-/// the simulator and the analysis).
-pub use crate::scenario::{DcMotor, Drive};
-
-/// Inner position loop: PI `Kc (1 + Tc s)/(Tc s)` around the drive.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct InnerLoop {
-    /// Proportional gain.
-    pub kc: f64,
-    /// Integral time, s.
-    pub tc_s: f64,
-    /// Actuator.
-    pub drive: Drive,
-}
-
-/// Outer law turning the delayed measurement into the inner setpoint.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum OuterLaw {
-    /// `u = kp e(t - tau)`: the paper's Fig. 2.
-    Paper {
-        /// Outer gain.
-        kp: f64,
-    },
-    /// `u = y(t_cap) + kp (r - y(t_cap))`: characteristic `1 + (kp - 1) Gcl e^{-s tau}`.
-    LookAt {
-        /// Outer gain.
-        kp: f64,
-    },
-    /// `u = kp e + ki int e` over arriving measurements: `C(s) = kp + ki/s`.
-    Pi {
-        /// Proportional gain.
-        kp: f64,
-        /// Integral gain, 1/s.
-        ki_per_s: f64,
-    },
-    /// Smith predictor around `C(s) = kp + ki/s` with the internal model `k Gcl(s)
-    /// e^{-s tau_m}`: characteristic `1 + k C Gcl (1 - e^{-s tau_m}) + C Gcl e^{-s tau}`.
-    Smith {
-        /// Proportional gain.
-        kp: f64,
-        /// Integral gain, 1/s (0: proportional).
-        ki_per_s: f64,
-        /// `k`: the model's gain relative to the axis loop.
-        model_gain_factor: f64,
-        /// `tau_m`, s; `None`: the measurement's own dead-time (the model delay follows the
-        /// loop's delay).
-        assumed_delay_s: Option<f64>,
-    },
-}
 
 /// One axis loop. `error_scale` multiplies the measured error (zoom-dependent pixel-to-angle
 /// calibration: `z / z_cal`, or 1 when the current focal length is used).
@@ -74,7 +18,7 @@ pub struct LoopModel {
     /// Inner loop.
     pub inner: InnerLoop,
     /// Outer law.
-    pub outer: OuterLaw,
+    pub outer: LinearLaw,
     /// Factor on the measured error, > 0.
     pub error_scale: f64,
 }
@@ -225,18 +169,18 @@ impl InnerLoop {
     }
 }
 
-impl OuterLaw {
+impl LinearLaw {
     /// Checks the gains.
     pub fn validate(&self) -> Result<()> {
         match *self {
-            OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } => {
+            LinearLaw::Paper { kp } | LinearLaw::LookAt { kp } => {
                 finite("outer kp", kp)?;
             }
-            OuterLaw::Pi { kp, ki_per_s } => {
+            LinearLaw::Pi { kp, ki_per_s } => {
                 finite("outer kp", kp)?;
                 finite("outer ki_per_s", ki_per_s)?;
             }
-            OuterLaw::Smith {
+            LinearLaw::Smith {
                 kp,
                 ki_per_s,
                 model_gain_factor,
@@ -252,31 +196,11 @@ impl OuterLaw {
         }
         Ok(())
     }
-
-    /// Short name as in scenario files.
-    pub fn name(&self) -> &'static str {
-        match self {
-            OuterLaw::Paper { .. } => "paper",
-            OuterLaw::LookAt { .. } => "look_at",
-            OuterLaw::Pi { .. } => "pi",
-            OuterLaw::Smith { .. } => "smith",
-        }
-    }
-
-    /// The outer gain `kp`.
-    pub fn kp(&self) -> f64 {
-        match *self {
-            OuterLaw::Paper { kp }
-            | OuterLaw::LookAt { kp }
-            | OuterLaw::Pi { kp, .. }
-            | OuterLaw::Smith { kp, .. } => kp,
-        }
-    }
 }
 
 impl LoopModel {
     /// Validated model.
-    pub fn new(inner: InnerLoop, outer: OuterLaw, error_scale: f64) -> Result<Self> {
+    pub fn new(inner: InnerLoop, outer: LinearLaw, error_scale: f64) -> Result<Self> {
         inner.validate()?;
         outer.validate()?;
         positive("error scale", error_scale)?;
@@ -295,7 +219,7 @@ impl LoopModel {
                 tc_s: 0.2,
                 drive: Drive::Pt1 { km: 1.0, tm_s: 1.0 },
             },
-            outer: OuterLaw::Paper { kp: 1.0 },
+            outer: LinearLaw::Paper { kp: 1.0 },
             error_scale: 1.0,
         }
     }
@@ -326,7 +250,7 @@ impl LoopModel {
                     ));
                 }
                 // setpoint = zoom at capture + kz (desired - zoom at capture): look_at
-                (OuterLaw::LookAt { kp: o.zoom.kp }, 1.0)
+                (LinearLaw::LookAt { kp: o.zoom.kp }, 1.0)
             }
             AxisName::Pan | AxisName::Tilt => {
                 // The law says what its linear form is; one without any is not analysed.
@@ -359,15 +283,15 @@ impl LoopModel {
     pub fn with_kp(&self, kp: f64) -> Self {
         let mut m = self.clone();
         m.outer = match m.outer {
-            OuterLaw::Paper { .. } => OuterLaw::Paper { kp },
-            OuterLaw::LookAt { .. } => OuterLaw::LookAt { kp },
-            OuterLaw::Pi { ki_per_s, .. } => OuterLaw::Pi { kp, ki_per_s },
-            OuterLaw::Smith {
+            LinearLaw::Paper { .. } => LinearLaw::Paper { kp },
+            LinearLaw::LookAt { .. } => LinearLaw::LookAt { kp },
+            LinearLaw::Pi { ki_per_s, .. } => LinearLaw::Pi { kp, ki_per_s },
+            LinearLaw::Smith {
                 ki_per_s,
                 model_gain_factor,
                 assumed_delay_s,
                 ..
-            } => OuterLaw::Smith {
+            } => LinearLaw::Smith {
                 kp,
                 ki_per_s,
                 model_gain_factor,
@@ -382,13 +306,13 @@ impl LoopModel {
     pub fn feedback_controller(&self) -> Tf {
         let s = self.error_scale;
         match self.outer {
-            OuterLaw::Paper { kp } => Tf::gain(kp * s),
-            OuterLaw::LookAt { kp } => Tf::gain(kp * s - 1.0),
-            OuterLaw::Pi { kp, ki_per_s } => Tf {
+            LinearLaw::Paper { kp } => Tf::gain(kp * s),
+            LinearLaw::LookAt { kp } => Tf::gain(kp * s - 1.0),
+            LinearLaw::Pi { kp, ki_per_s } => Tf {
                 num: Poly::from_trusted(vec![ki_per_s * s, kp * s]),
                 den: Poly::from_trusted(vec![0.0, 1.0]),
             },
-            OuterLaw::Smith { .. } => self.smith_primary().scale(s),
+            LinearLaw::Smith { .. } => self.smith_primary().scale(s),
         }
     }
 
@@ -396,7 +320,7 @@ impl LoopModel {
     /// their proportional gain.
     pub fn smith_primary(&self) -> Tf {
         match self.outer {
-            OuterLaw::Smith { kp, ki_per_s, .. } if ki_per_s != 0.0 => Tf {
+            LinearLaw::Smith { kp, ki_per_s, .. } if ki_per_s != 0.0 => Tf {
                 num: Poly::from_trusted(vec![ki_per_s, kp]),
                 den: Poly::from_trusted(vec![0.0, 1.0]),
             },
@@ -409,8 +333,8 @@ impl LoopModel {
     pub fn reference_controller(&self) -> Tf {
         let s = self.error_scale;
         match self.outer {
-            OuterLaw::Paper { kp } | OuterLaw::LookAt { kp } => Tf::gain(kp * s),
-            OuterLaw::Pi { .. } | OuterLaw::Smith { .. } => self.feedback_controller(),
+            LinearLaw::Paper { kp } | LinearLaw::LookAt { kp } => Tf::gain(kp * s),
+            LinearLaw::Pi { .. } | LinearLaw::Smith { .. } => self.feedback_controller(),
         }
     }
 
@@ -423,7 +347,7 @@ impl LoopModel {
     /// in [`super::smith`].
     pub fn open_loop(&self) -> Result<Tf> {
         let gcl = self.inner.closed_loop()?;
-        if let OuterLaw::Smith {
+        if let LinearLaw::Smith {
             model_gain_factor: k,
             ..
         } = self.outer
@@ -442,10 +366,12 @@ impl LoopModel {
     pub fn closed_loop_dc_gain(&self) -> Result<f64> {
         let gcl0 = self.inner.closed_loop()?.dc_gain();
         Ok(match self.outer {
-            OuterLaw::Pi { ki_per_s, .. } | OuterLaw::Smith { ki_per_s, .. } if ki_per_s != 0.0 => {
+            LinearLaw::Pi { ki_per_s, .. } | LinearLaw::Smith { ki_per_s, .. }
+                if ki_per_s != 0.0 =>
+            {
                 1.0
             }
-            OuterLaw::Smith { .. } => {
+            LinearLaw::Smith { .. } => {
                 // y/r = s C Gcl e^{-s tau} / (1 + k C Gcl + (s - k) C Gcl e^{-s tau}) at s = 0
                 let c = self.smith_primary().dc_gain() * self.error_scale * gcl0;
                 c / (1.0 + c)
@@ -507,22 +433,24 @@ mod tests {
         let m = LoopModel::paper_reference();
         assert!((m.closed_loop_dc_gain().unwrap() - 0.5).abs() < 1e-15);
         let mut la = m.clone();
-        la.outer = OuterLaw::LookAt { kp: 1.0 };
+        la.outer = LinearLaw::LookAt { kp: 1.0 };
         // kp = 1 look_at: no feedback at all, u = r
         assert!(la.open_loop().unwrap().num.is_zero());
         assert!((la.closed_loop_dc_gain().unwrap() - 1.0).abs() < 1e-15);
         let mut pi = m.clone();
-        pi.outer = OuterLaw::Pi {
+        pi.outer = LinearLaw::Pi {
             kp: 0.5,
             ki_per_s: 0.2,
         };
         assert!(pi.open_loop().unwrap().dc_gain().is_infinite());
-        assert_eq!(parse_axis("tilt").unwrap(), AxisName::Tilt);
+        assert_eq!("tilt".parse::<AxisName>(), Ok(AxisName::Tilt));
         assert_eq!(
-            parse_axis("roll"),
-            Err(AnalysisError::UnknownAxis("roll".into()))
+            "roll".parse::<AxisName>().map_err(AnalysisError::from),
+            Err(AnalysisError::UnknownAxis(crate::model::UnknownAxis(
+                "roll".into()
+            )))
         );
-        assert!(LoopModel::new(m.inner, OuterLaw::Paper { kp: f64::NAN }, 1.0).is_err());
+        assert!(LoopModel::new(m.inner, LinearLaw::Paper { kp: f64::NAN }, 1.0).is_err());
         assert!(LoopModel::new(m.inner, m.outer, 0.0).is_err());
         let mut bad = m.inner;
         bad.tc_s = -1.0;

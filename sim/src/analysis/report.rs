@@ -5,7 +5,7 @@ use super::error::{check_delay, AnalysisError, Result};
 use super::inputs::check_inputs;
 use super::jitter::jitter_margin;
 use super::margins::{all_margins, pade_critical_delay, AllMargins};
-use super::model::{LoopModel, OuterLaw};
+use super::model::LoopModel;
 use super::pade::{pade, pade_accurate_bandwidth};
 use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
 use super::sampled::sampled_delay_margin;
@@ -19,6 +19,7 @@ use super::timing::{
     mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
 };
 use super::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
+use crate::model::LinearLaw;
 use crate::scenario::{AxisName, LatencySource, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
 
@@ -400,7 +401,7 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     for &d in &delays {
         check_analysis_delay(d)?;
     }
-    if let OuterLaw::Smith {
+    if let LinearLaw::Smith {
         assumed_delay_s, ..
     } = model.outer
     {
@@ -445,10 +446,10 @@ pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
         );
     }
     let (law, kp, ki) = match model.outer {
-        OuterLaw::Paper { kp } => ("paper", kp, None),
-        OuterLaw::LookAt { kp } => ("look_at", kp, None),
-        OuterLaw::Pi { kp, ki_per_s } => ("pi", kp, Some(ki_per_s)),
-        OuterLaw::Smith { kp, ki_per_s, .. } => ("smith", kp, Some(ki_per_s)),
+        LinearLaw::Paper { kp } => ("paper", kp, None),
+        LinearLaw::LookAt { kp } => ("look_at", kp, None),
+        LinearLaw::Pi { kp, ki_per_s } => ("pi", kp, Some(ki_per_s)),
+        LinearLaw::Smith { kp, ki_per_s, .. } => ("smith", kp, Some(ki_per_s)),
     };
     Ok(AnalysisReport {
         scenario: sc.name.clone(),
@@ -656,7 +657,7 @@ fn smith_section(
     delays: &[f64],
     notes: &mut Vec<String>,
 ) -> Result<Option<SmithReport>> {
-    let OuterLaw::Smith {
+    let LinearLaw::Smith {
         model_gain_factor,
         assumed_delay_s,
         ..
@@ -751,7 +752,7 @@ fn sampled_margins(
             "delay_margin_s = null: unstable without delay".into()
         });
     }
-    if sampled.is_none() && !matches!(model.outer, OuterLaw::Smith { .. }) {
+    if sampled.is_none() && !matches!(model.outer, LinearLaw::Smith { .. }) {
         let scanned = match processing {
             ProcessingKind::Pipelined => super::sampled::sampled_scan_limit(model, t_frame)?,
             ProcessingKind::SingleWorker => single_worker_scan_limit(model, t_frame)?,
@@ -821,7 +822,7 @@ fn random_section(
                 .into(),
         );
     }
-    let is_smith = matches!(model.outer, OuterLaw::Smith { .. });
+    let is_smith = matches!(model.outer, LinearLaw::Smith { .. });
     Ok(match dist {
         Some(_) if is_smith => {
             notes.push(

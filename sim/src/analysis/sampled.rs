@@ -14,9 +14,10 @@
 
 use super::error::{check_delay, AnalysisError, Result};
 use super::margins::critical_delay;
-use super::model::{LoopModel, OuterLaw};
+use super::model::LoopModel;
 use super::ss::{spectral_radius, switched_hold};
 use super::unit_circle::{self, Circle, FrameLoop};
+use crate::model::LinearLaw;
 use nalgebra::DMatrix;
 
 /// Largest augmented state (`n + controller + m + 1`) whose spectral radius is taken from a
@@ -81,16 +82,16 @@ pub struct LawGains {
 pub fn law_gains(model: &LoopModel, t: f64) -> Result<LawGains> {
     let s = model.error_scale;
     let (g, nc, cc, bc) = match model.outer {
-        OuterLaw::Smith { .. } => {
+        LinearLaw::Smith { .. } => {
             return Err(AnalysisError::InvalidInput(
                 "the sampled-data analysis does not cover law `smith` (its controller holds \
                  a model delay)"
                     .into(),
             ))
         }
-        OuterLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
-        OuterLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
-        OuterLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
+        LinearLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
+        LinearLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
+        LinearLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
     };
     Ok(LawGains { g, nc, cc, bc })
 }

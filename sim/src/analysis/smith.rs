@@ -23,9 +23,10 @@
 
 use super::error::{check_delay, AnalysisError, Result};
 use super::margins::is_stable_exact;
-use super::model::{LoopModel, OuterLaw};
+use super::model::LoopModel;
 use super::roots1d::brent;
 use super::tf::Tf;
+use crate::model::LinearLaw;
 use nalgebra::Complex;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -73,7 +74,7 @@ pub struct FixedDelayPoint {
 }
 
 fn smith_parts(model: &LoopModel) -> Result<(Tf, f64, f64)> {
-    let OuterLaw::Smith {
+    let LinearLaw::Smith {
         model_gain_factor, ..
     } = model.outer
     else {
@@ -171,7 +172,7 @@ pub fn check_analysis_size(model: &LoopModel, tau_m: f64, tau: f64) -> Result<()
 
 fn with_model_gain(model: &LoopModel, k: f64) -> LoopModel {
     let mut m = model.clone();
-    if let OuterLaw::Smith {
+    if let LinearLaw::Smith {
         ref mut model_gain_factor,
         ..
     } = m.outer
@@ -208,7 +209,7 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
     let (cg, k, se) = smith_parts(model)?;
     // at tau = tau_m: the tracking form
     let mut tracking = model.clone();
-    if let OuterLaw::Smith {
+    if let LinearLaw::Smith {
         ref mut assumed_delay_s,
         ..
     } = tracking.outer
@@ -396,7 +397,7 @@ mod tests {
 
     fn paper_smith(k: f64) -> LoopModel {
         let mut m = LoopModel::paper_reference();
-        m.outer = OuterLaw::Smith {
+        m.outer = LinearLaw::Smith {
             kp: 1.0,
             ki_per_s: 0.0,
             model_gain_factor: k,

@@ -12,8 +12,9 @@
 //! four times that at `h = 2 ms`.
 
 use super::error::{check_delay, finite, AnalysisError, Result};
-use super::model::{LoopModel, OuterLaw};
+use super::model::LoopModel;
 use super::ss::{foh, zoh};
+use crate::model::LinearLaw;
 use nalgebra::{DMatrix, DVector};
 
 /// Default integration step, s.
@@ -39,16 +40,16 @@ fn augmented(model: &LoopModel) -> Result<(DMatrix<f64>, DMatrix<f64>, DVector<f
     let s = model.error_scale;
     // u = kr r_d - kf y_d + ki xi ;  xi' = s (r_d - y_d)
     let (kr, kf, ki) = match model.outer {
-        OuterLaw::Smith { .. } => {
+        LinearLaw::Smith { .. } => {
             return Err(AnalysisError::InvalidInput(
                 "the step response of law `smith` is not computed by the analysis (its \
                  controller holds a model delay); run the scenario instead"
                     .into(),
             ))
         }
-        OuterLaw::Paper { kp } => (kp * s, kp * s, None),
-        OuterLaw::LookAt { kp } => (kp * s, kp * s - 1.0, None),
-        OuterLaw::Pi { kp, ki_per_s } => (kp * s, kp * s, Some(ki_per_s)),
+        LinearLaw::Paper { kp } => (kp * s, kp * s, None),
+        LinearLaw::LookAt { kp } => (kp * s, kp * s - 1.0, None),
+        LinearLaw::Pi { kp, ki_per_s } => (kp * s, kp * s, Some(ki_per_s)),
     };
     let na = n + usize::from(ki.is_some());
     let mut a = DMatrix::zeros(na, na);
@@ -367,7 +368,7 @@ mod tests {
         // paper law with kp on a loop whose exact closed form we know: look_at kp=1 gives
         // y = Gcl r, so the response is the inner loop's own step response.
         let mut m = LoopModel::paper_reference();
-        m.outer = OuterLaw::LookAt { kp: 1.0 };
+        m.outer = LinearLaw::LookAt { kp: 1.0 };
         let r = step_response(&m, 0.0, 5.0, 0.01).unwrap();
         assert!((r.final_value - 1.0).abs() < 1e-15);
         // Gcl = (0.5 s + 2.5)/(s^2 + 1.5 s + 2.5): y = 1 - e^{-0.75 t}(cos wt + 0.25/w sin wt)

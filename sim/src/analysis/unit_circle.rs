@@ -515,8 +515,9 @@ pub fn spectral_radius(fl: &FrameLoop, m: u64) -> Result<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::model::{InnerLoop, LoopModel, OuterLaw};
+    use crate::analysis::model::LoopModel;
     use crate::analysis::sampled::{law_gains, sampled_closed_loop_matrix, split_delay};
+    use crate::model::{InnerLoop, LinearLaw};
     use crate::scenario::Drive;
     use rand::{Rng, SeedableRng};
 
@@ -536,9 +537,9 @@ mod tests {
         };
         let kp = rng.random_range(0.1..4.0);
         let outer = match rng.random_range(0..3) {
-            0 => OuterLaw::Paper { kp },
-            1 => OuterLaw::LookAt { kp: kp + 1.0 },
-            _ => OuterLaw::Pi {
+            0 => LinearLaw::Paper { kp },
+            1 => LinearLaw::LookAt { kp: kp + 1.0 },
+            _ => LinearLaw::Pi {
                 kp,
                 ki_per_s: rng.random_range(0.0..2.0),
             },

@@ -4,8 +4,7 @@
 //! * `pi`: `u = kp e + ki sum(e T_frame)`, integrating only while `u` is inside the axis range.
 
 use super::{Arrival, Law, LawContext, LawError, LawKind, LawSpec};
-use crate::analysis::OuterLaw as LinearLaw;
-use crate::scenario::AxisName;
+use crate::model::{AxisName, LinearLaw};
 
 /// The built-in kinds in registration order.
 pub(super) const BUILTIN: &[&dyn LawKind] =

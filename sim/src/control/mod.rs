@@ -13,13 +13,13 @@ pub mod predictor;
 mod registry;
 pub mod smith;
 
+pub use crate::model::{Horizon, LawSpec, PredictorKind, PredictorSpec};
 pub use builtin::{velocity_lag_s, LookAt, Paper, Pi};
-pub use predictor::{Horizon, Predicted, PredictorKind, PredictorSpec};
-pub use registry::{LawKind, LawRegistry, LawSpec};
+pub use predictor::Predicted;
+pub use registry::{LawKind, LawRegistry};
 pub use smith::{Smith, SmithParams};
 
-use crate::analysis::OuterLaw as LinearLaw;
-use crate::scenario::{AxisName, Outer, PixelToAngleKind, ZoomModeKind};
+use crate::model::{AxisName, InnerLoop, LinearLaw, Outer, PixelToAngleKind, ZoomModeKind};
 use vision::camera::{HeadPose, Intrinsics};
 use vision::measurement::Measurement;
 
@@ -74,7 +74,7 @@ pub struct LawContext {
     pub dt_s: f64,
     /// Linear models of the pan and tilt loops (inner PI and drive), for laws that run an
     /// internal model or compensate the axes' own lag.
-    pub axes: [crate::analysis::InnerLoop; 2],
+    pub axes: [InnerLoop; 2],
 }
 
 /// One measurement as it reaches the outer loop, after its dead-time.

@@ -4,36 +4,7 @@
 //! listings and error messages are stable.
 
 use super::{Law, LawContext, LawError};
-use serde::Serialize;
-
-/// A validated `[outer]` law choice: the kind and its parameters. `kp` and `ki_per_s` are the
-/// scenario's own keys (`outer.kp`, `outer.ki_per_s`); everything else a law needs comes
-/// from the `[outer.params]` table, which the law's kind checks.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct LawSpec {
-    pub kind: String,
-    /// Outer gain.
-    pub kp: f64,
-    /// Integral gain, 1/s (0 for laws without an integrator).
-    pub ki_per_s: f64,
-    /// `[outer.params]`: the law's own parameters.
-    pub params: toml::Table,
-    /// `[outer.predictor]`: target-motion prediction (`look_at` and `pi` only).
-    pub predictor: super::PredictorSpec,
-}
-
-impl LawSpec {
-    /// A built-in law with gain `kp` and no other parameters.
-    pub fn new(kind: &str, kp: f64) -> Self {
-        Self {
-            kind: kind.to_string(),
-            kp,
-            ki_per_s: 0.0,
-            params: toml::Table::new(),
-            predictor: super::PredictorSpec::default(),
-        }
-    }
-}
+use crate::model::LawSpec;
 
 /// A kind of law: a name, a one-line description, and a constructor.
 pub trait LawKind: Send + Sync {

@@ -24,8 +24,7 @@
 //! clamps them.
 
 use super::{parse_params, Arrival, Law, LawContext, LawError, LawKind, LawSpec};
-use crate::analysis::{InnerLoop, OuterLaw as LinearLaw};
-use crate::scenario::AxisName;
+use crate::model::{AxisName, InnerLoop, LinearLaw};
 use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Deserialize;
 use std::collections::VecDeque;

@@ -425,7 +425,7 @@ impl<O: Observer> Loop<O> {
         self.observer.frame(&record, self.source.as_ref())?;
         self.frame += 1;
         let period = self.scenario.camera.frame_period_s();
-        self.next_frame_step = crate::scenario::schedule::frame_step(self.frame, period, dt);
+        self.next_frame_step = crate::model::frame_step(self.frame, period, dt);
         Ok(())
     }
 

@@ -3,6 +3,7 @@
 //! Every key is documented in `scenarios/reference.toml`. These structs only describe the
 //! shape of the file; `validate.rs` turns them into a checked [`super::Scenario`] in SI units.
 
+use crate::model::{CameraModelKind, PixelToAngleKind, ProcessingKind, RenderMode, ZoomModeKind};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -177,13 +178,6 @@ pub struct DcMotorFile {
     pub kv: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PixelToAngleKind {
-    CurrentFocal,
-    Calibrated,
-}
-
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OuterFile {
@@ -253,18 +247,6 @@ fn current_focal() -> PixelToAngleKind {
     PixelToAngleKind::CurrentFocal
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ZoomModeKind {
-    /// Zoom setpoint stays at the axis' initial value.
-    #[default]
-    Off,
-    /// Desired zoom from the stereo depth: `zoom = target_radius_px * Z / (R * f_wide)`.
-    Depth,
-    /// Desired zoom from the apparent size: `zoom = zoom_at_capture * target_radius_px / r_px`.
-    Size,
-}
-
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ZoomLawFile {
@@ -304,16 +286,6 @@ pub enum LatencyKind {
     Measured,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ProcessingKind {
-    /// One vision worker: a frame that arrives while it is busy is dropped.
-    #[default]
-    SingleWorker,
-    /// Every frame is processed; several may be in flight.
-    Pipelined,
-}
-
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct LatencyFile {
@@ -334,29 +306,6 @@ pub struct LatencyFile {
     pub offset_s: f64,
     #[serde(default)]
     pub processing: ProcessingKind,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum CameraModelKind {
-    /// Analytic pinhole projection of the target centre.
-    #[default]
-    Ideal,
-    /// Rendered frames.
-    Rendered,
-}
-
-/// How a rendered camera draws its frames (`camera.render`). Both give the same pixels to
-/// every stage, so the runs' results are the same.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RenderMode {
-    /// Only the pixels the vision stages declare they read (the ROI windows, the stereo
-    /// search band); a stage that declares nothing gets the whole frame.
-    #[default]
-    OnDemand,
-    /// Every pixel of every frame, before the pipeline runs.
-    Full,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

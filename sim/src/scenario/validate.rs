@@ -722,7 +722,7 @@ fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -
 }
 
 /// A latency trace must hold a value for every frame the run processes, known before the
-/// run starts (`schedule::trace_values_needed`): a short trace is bad input, reported before
+/// run starts (`model::trace_values_needed`): a short trace is bad input, reported before
 /// anything is written.
 fn trace_length(
     c: &Checker,
@@ -735,7 +735,7 @@ fn trace_length(
         return Ok(());
     };
     let steps = (duration_s / dt_s).round() as u64;
-    match super::schedule::trace_values_needed(
+    match crate::model::trace_values_needed(
         values_s,
         steps,
         dt_s,

@@ -1,10 +1,11 @@
-//! The frame schedule a scenario implies: when frames are captured, and how many latency
-//! values a run draws (to check a trace's length before the run starts).
+//! The loop's time base: physics steps, when frames are captured, how many steps a dead-time
+//! spans, and how many latency values a run draws (to check a trace's length before the run
+//! starts).
 
-use super::ProcessingKind;
+use super::latency::ProcessingKind;
 
 /// Step of frame `k`'s capture: the first physics step at or after `k / frame_rate` (the
-/// loop's rule, [`crate::engine::Loop`]).
+/// the closed loop's rule).
 pub fn frame_step(k: u64, frame_period_s: f64, dt_s: f64) -> u64 {
     ((k as f64 * frame_period_s) / dt_s - 1e-9).ceil() as u64
 }
@@ -52,7 +53,7 @@ pub fn trace_values_needed(
                 };
                 used += 1;
                 let capture = frame_step(k, frame_period_s, dt_s);
-                let arrival = capture.saturating_add(crate::delay::latency_steps(*tau, dt_s));
+                let arrival = capture.saturating_add(latency_steps(*tau, dt_s));
                 // The next processed frame is the first one captured at or after `arrival`.
                 k += 1;
                 if frame_step(k, frame_period_s, dt_s) < arrival {
@@ -65,5 +66,18 @@ pub fn trace_values_needed(
             }
             Ok(used)
         }
+    }
+}
+
+/// Whole physics steps of a latency: arrival is the first step at or after capture + tau
+/// (the 1e-9 guard keeps a latency that is an exact multiple of dt from rounding up).
+pub fn latency_steps(tau_s: f64, dt_s: f64) -> u64 {
+    let steps = (tau_s / dt_s - 1e-9).ceil();
+    if steps <= 0.0 {
+        0
+    } else if steps >= 1e15 {
+        u64::MAX / 4
+    } else {
+        steps as u64
     }
 }
