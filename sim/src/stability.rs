@@ -33,7 +33,7 @@
 //! enters that fit, not just two peaks.
 
 use crate::engine::{RunOutcome, Trace};
-use crate::scenario::raw::StabilityFile;
+use crate::model::StabilityRules;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -86,7 +86,7 @@ fn half_amplitudes(t: &[f64], x: &[f64]) -> (f64, f64) {
 /// field of view (the target swings out of the image and back), i.e. a limit cycle.
 pub const INTERMITTENT_LOSS: f64 = 0.05;
 
-pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
+pub fn judge(outcome: &RunOutcome, rules: &StabilityRules) -> Verdict {
     let tr = &outcome.trace;
     let window = JudgedWindow::of(outcome);
     // at least two samples, so a slope can be fitted
@@ -147,7 +147,7 @@ pub fn judge(outcome: &RunOutcome, rules: &StabilityFile) -> Verdict {
     } else {
         lost as f64 / processed as f64
     };
-    let tol = rules.settle_tol_deg.to_radians();
+    let tol = rules.settle_tol_rad;
     let verdict = if outcome.diverged_at_s.is_some() {
         VerdictKind::Diverged
     } else if outcome.frames.first_arrival_s.is_none() || lost_fraction > rules.lost_fraction {
@@ -499,7 +499,7 @@ mod judge_tests {
     }
 
     fn judged(outcome: &RunOutcome) -> Verdict {
-        judge(outcome, &StabilityFile::default())
+        judge(outcome, &StabilityRules::default())
     }
 
     const A: f64 = 0.01; // rad, 0.57 deg: above the settle tolerance
@@ -658,7 +658,7 @@ mod judge_tests {
         let v = judged(&run(|t| 0.5 * (-0.2 * t).exp(), |_| true, |_| false));
         assert!(v.growth_rate_per_s < -0.05, "{v:?}");
         assert!(
-            v.final_amplitude_deg > StabilityFile::default().settle_tol_deg,
+            v.final_amplitude_deg > StabilityRules::default().settle_tol_rad.to_degrees(),
             "{v:?}"
         );
         assert_eq!(v.verdict, VerdictKind::Tracking, "{v:?}");
@@ -803,7 +803,7 @@ mod judge_tests {
         // (frames 250..500 are the 250 captured from 10 s on)
         let out = with_frames(run(|_| 0.0, |_| false, |_| false), 0..500, |k| k % 2 == 0);
         let v = judged(&out);
-        assert_eq!(v.lost_fraction, StabilityFile::default().lost_fraction);
+        assert_eq!(v.lost_fraction, StabilityRules::default().lost_fraction);
         assert_eq!(v.verdict, VerdictKind::Settled, "{v:?}");
         // exactly 5 % lost (13 of 260) while swinging is not the field of view's limit cycle
         let swinging = run(|t| A * (2.0 * t).sin(), |_| false, |_| false);
@@ -814,9 +814,9 @@ mod judge_tests {
         // saturated in exactly the threshold's fraction of the window: not a limit cycle
         let out = run(|t| A * (2.0 * t).sin(), |t| t >= 18.0, |_| false);
         let at = judged(&out).saturated_fraction;
-        let rules = |saturation_fraction| StabilityFile {
+        let rules = |saturation_fraction| StabilityRules {
             saturation_fraction,
-            ..StabilityFile::default()
+            ..StabilityRules::default()
         };
         assert_eq!(judge(&out, &rules(at)).verdict, VerdictKind::Tracking);
         assert_eq!(
@@ -827,9 +827,9 @@ mod judge_tests {
 
     #[test]
     fn growth_and_decay_bounds_equal_to_the_band_do_not_count() {
-        let band = |growth_per_s| StabilityFile {
+        let band = |growth_per_s| StabilityRules {
             growth_per_s,
-            ..StabilityFile::default()
+            ..StabilityRules::default()
         };
         // growing swings whose lower bound is exactly the band: not a growing oscillation,
         // but growth beyond doubt (lower bound above 0), so slow growth, not stable
@@ -873,7 +873,7 @@ mod judge_tests {
         );
         let fit = oscillation_fits(&out).next().unwrap();
         assert!(fit.rate - 2.0 * fit.std_err > 0.0, "{fit:?}");
-        assert!(fit.rate < StabilityFile::default().growth_per_s, "{fit:?}");
+        assert!(fit.rate < StabilityRules::default().growth_per_s, "{fit:?}");
         let v = judged(&out);
         assert_eq!(v.verdict, VerdictKind::SlowGrowth, "{v:?}");
         assert!(!v.stable);
@@ -931,9 +931,9 @@ mod judge_tests {
 
     #[test]
     fn an_amplitude_equal_to_the_settle_tolerance_is_settled() {
-        let at = |out: &RunOutcome| StabilityFile {
-            settle_tol_deg: tolerance_at_the_final_amplitude(out),
-            ..StabilityFile::default()
+        let at = |out: &RunOutcome| StabilityRules {
+            settle_tol_rad: tolerance_at_the_final_amplitude(out).to_radians(),
+            ..StabilityRules::default()
         };
         // growing swings, and sustained swings at a limit: settled when A2 = the tolerance
         let growing = run(
@@ -948,8 +948,8 @@ mod judge_tests {
         ] {
             let rules = at(&out);
             assert_eq!(judge(&out, &rules).verdict, VerdictKind::Settled);
-            let below = StabilityFile {
-                settle_tol_deg: 0.99 * rules.settle_tol_deg,
+            let below = StabilityRules {
+                settle_tol_rad: 0.99 * rules.settle_tol_rad,
                 ..rules
             };
             assert_eq!(judge(&out, &below).verdict, above);
@@ -958,9 +958,9 @@ mod judge_tests {
 
     #[test]
     fn a_peak_of_halves_rate_equal_to_the_band_is_neither_growth_nor_decay() {
-        let band = |growth_per_s| StabilityFile {
+        let band = |growth_per_s| StabilityRules {
             growth_per_s,
-            ..StabilityFile::default()
+            ..StabilityRules::default()
         };
         // no swings, growing: the band at exactly the rate is not growth
         let mut out = run(|t| 1e-4 * (0.5 * t).exp(), |_| false, |_| false);

@@ -43,9 +43,7 @@ use vision::camera::{Eye, StereoRig};
 
 /// Name of the file in a run's output directory.
 pub const FILE_NAME: &str = "animation.gif";
-/// Bounds of `log.animation_width_px`.
-pub const MIN_EYE_WIDTH_PX: u32 = 16;
-pub const MAX_EYE_WIDTH_PX: u32 = 2048;
+pub use crate::model::log::{MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
 /// Columns between the two eyes.
 pub const GAP_PX: u32 = 4;
 

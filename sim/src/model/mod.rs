@@ -6,6 +6,7 @@
 pub mod axis;
 pub mod camera;
 pub mod latency;
+pub mod log;
 pub mod outer;
 pub mod predictor;
 pub mod timebase;
@@ -13,6 +14,7 @@ pub mod timebase;
 pub use axis::{Axes, Axis, AxisName, DcMotor, Drive, FieldError, InnerLoop, UnknownAxis};
 pub use camera::{Camera, CameraModelKind, RenderMode};
 pub use latency::{Latency, LatencySource, ProcessingKind};
+pub use log::{Log, StabilityRules};
 pub use outer::{LawSpec, LinearLaw, Outer, PixelToAngleKind, ZoomLaw, ZoomModeKind};
 pub use predictor::{Horizon, PredictorKind, PredictorSpec};
 pub use timebase::{frame_step, latency_steps, trace_values_needed};

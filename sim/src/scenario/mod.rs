@@ -55,8 +55,8 @@ pub struct Scenario {
     #[serde(skip)]
     pub law_registry: std::sync::Arc<crate::control::LawRegistry>,
     pub object: Object,
-    pub log: raw::LogFile,
-    pub stability: raw::StabilityFile,
+    pub log: crate::model::Log,
+    pub stability: crate::model::StabilityRules,
     /// The `[monte_carlo]` table, validated (used by `avsim batch`).
     #[serde(skip)]
     pub monte_carlo: Option<monte_carlo::MonteCarlo>,

@@ -4,6 +4,7 @@
 use super::load::{Override, ScenarioSource};
 use super::raw::{self, AxisFile, DriveKind, LatencyKind, ScenarioFile, TrajectoryFile};
 use super::*;
+use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
 use crate::trajectory::{omega_from_period, Trajectory};
 use nalgebra::{Point3, Vector3};
 use vision::camera::{Intrinsics, StereoRig};
@@ -155,13 +156,13 @@ pub(super) fn validate(
         return c.fail("log.animation_every_n_frames", "must be >= 1, got 0");
     }
     let w = raw.log.animation_width_px;
-    if !(crate::animation::MIN_EYE_WIDTH_PX..=crate::animation::MAX_EYE_WIDTH_PX).contains(&w) {
+    if !(MIN_EYE_WIDTH_PX..=MAX_EYE_WIDTH_PX).contains(&w) {
         return c.fail(
             "log.animation_width_px",
             format!(
                 "must be in {}..={}, got {w}",
-                crate::animation::MIN_EYE_WIDTH_PX,
-                crate::animation::MAX_EYE_WIDTH_PX
+                MIN_EYE_WIDTH_PX,
+                MAX_EYE_WIDTH_PX
             ),
         );
     }
@@ -206,8 +207,19 @@ pub(super) fn validate(
         stage_registry: source.stage_registry().clone(),
         law_registry: source.law_registry().clone(),
         object,
-        log: raw.log.clone(),
-        stability: raw.stability.clone(),
+        log: Log {
+            every_n_steps: raw.log.every_n_steps,
+            plots: raw.log.plots,
+            animation: raw.log.animation,
+            animation_every_n_frames: raw.log.animation_every_n_frames,
+            animation_width_px: raw.log.animation_width_px,
+        },
+        stability: StabilityRules {
+            growth_per_s: raw.stability.growth_per_s,
+            settle_tol_rad: raw.stability.settle_tol_deg.to_radians(),
+            saturation_fraction: raw.stability.saturation_fraction,
+            lost_fraction: raw.stability.lost_fraction,
+        },
         monte_carlo,
         hash,
         resolved: raw,

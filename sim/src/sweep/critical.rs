@@ -75,11 +75,14 @@ pub struct Critical {
 }
 
 /// The boundary test (see the module docs).
-pub fn unstable(o: &PointOutcome, growth_threshold_per_s: f64, settle_tol_deg: f64) -> bool {
+pub fn unstable(o: &PointOutcome, growth_threshold_per_s: f64, settle_tol_rad: f64) -> bool {
     match o.verdict {
         VerdictKind::Diverged | VerdictKind::LostTarget | VerdictKind::LimitCycle => true,
         _ => match o.metrics.oscillation_growth_per_s {
-            Some(g) => g > growth_threshold_per_s && o.metrics.final_amplitude_deg > settle_tol_deg,
+            Some(g) => {
+                g > growth_threshold_per_s
+                    && o.metrics.final_amplitude_deg.to_radians() > settle_tol_rad
+            }
             None => o.verdict == VerdictKind::GrowingOscillation,
         },
     }

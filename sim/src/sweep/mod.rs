@@ -272,7 +272,7 @@ fn run_one(scenario: &Scenario) -> Result<Result<PointOutcome, String>, SweepErr
 /// The boundary test of a point; a run that failed (numerically) counts as unstable.
 fn unstable_point(o: &Result<PointOutcome, String>, spec: &CriticalSpec, s: &Scenario) -> bool {
     match o {
-        Ok(o) => critical::unstable(o, spec.growth_threshold_per_s, s.stability.settle_tol_deg),
+        Ok(o) => critical::unstable(o, spec.growth_threshold_per_s, s.stability.settle_tol_rad),
         Err(_) => true,
     }
 }
