@@ -29,7 +29,7 @@ fn the_critical_latency_agrees_with_the_sampled_delay_margin_to_one_physics_step
     ]);
     // The analysis, computed here from the same scenario (not read back from the sweep).
     let sc = Scenario::load(&repo("scenarios/paper_sweep.toml"), &[]).unwrap();
-    let model = LoopModel::from_scenario(&sc, AxisName::Pan).unwrap();
+    let model = sc.loop_model(AxisName::Pan).unwrap();
     assert_eq!(model, LoopModel::paper_reference());
     let sampled = sampled_delay_margin(&model, sc.camera.frame_period_s())
         .unwrap()

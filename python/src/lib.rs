@@ -22,6 +22,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
+use sim::control::LawRegistry;
 use sim::engine::{FrameRecord, Loop, Observer, RunOutcome, StepRecord};
 use sim::scenario::{Override, Scenario, ScenarioSource};
 use sim::source::MeasurementSource;
@@ -225,43 +226,55 @@ impl MeasurementSource for Replay {
     }
 }
 
-/// The scenario to run: a Python law swaps the `python` kind for one holding the object.
+/// The scenario to run and the law kinds to build its law from: a Python law brings a
+/// `python` kind holding the object.
 fn runnable(
     py: Python<'_>,
     sc: &PyScenario,
     law_obj: Option<Py<PyAny>>,
-) -> PyResult<(Scenario, Arc<ErrorSlot>)> {
+) -> PyResult<(Scenario, Arc<ErrorSlot>, Arc<LawRegistry>)> {
     let slot = Arc::new(ErrorSlot::default());
-    let mut scenario = match &law_obj {
-        Some(_) => sc.with_python_law(py)?.scenario,
-        None => sc.scenario.clone(),
-    };
     match law_obj {
         Some(obj) => {
-            scenario.law_registry = python_registry(Some((Arc::new(obj), slot.clone())));
+            let scenario = sc.with_python_law(py)?.scenario;
+            let laws = python_registry(Some((Arc::new(obj), slot.clone())));
+            Ok((scenario, slot, laws))
         }
-        None if scenario.outer.law.kind == law::KIND => {
-            return Err(InputError::new_err(
-                "the scenario's outer.law is \"python\": give the law object (law=...)",
-            ));
-        }
-        None => {}
+        None if sc.scenario.outer.law.kind == law::KIND => Err(InputError::new_err(
+            "the scenario's outer.law is \"python\": give the law object (law=...)",
+        )),
+        None => Ok((sc.scenario.clone(), slot, python_registry(None))),
     }
-    Ok((scenario, slot))
 }
 
-/// Builds a loop; a Python law whose constructor raised raises that exception.
+/// Builds the scenario's law; a Python law whose constructor raised raises that exception.
+fn built_law(
+    py: Python<'_>,
+    scenario: &Scenario,
+    laws: &LawRegistry,
+    slot: &ErrorSlot,
+) -> PyResult<Box<dyn sim::control::Law>> {
+    scenario
+        .build_law(laws)
+        .map_err(|e| slot.take().unwrap_or_else(|| sim_err(py, e.into())))
+}
+
+/// Builds a loop around the scenario's law.
 fn make_loop(
     py: Python<'_>,
     scenario: Scenario,
+    laws: &LawRegistry,
     slot: &ErrorSlot,
 ) -> PyResult<(Loop<Recorder>, String)> {
+    let law = built_law(py, &scenario, laws, slot)?;
     let source = sim::make_source(&scenario).map_err(|e| sim_err(py, e))?;
     let name = source.name().to_string();
-    match Loop::with_observer(scenario, source, Recorder::default()) {
-        Ok(lp) => Ok((lp, name)),
-        Err(e) => Err(slot.take().unwrap_or_else(|| sim_err(py, e))),
-    }
+    let lp = Loop::builder(scenario, source)
+        .law(law)
+        .observer(Recorder::default())
+        .build()
+        .map_err(|e| sim_err(py, e))?;
+    Ok((lp, name))
 }
 
 /// Steps `lp` without the GIL until it finishes or reaches step `until` (None: the end).
@@ -453,8 +466,8 @@ impl PyRun {
 #[pyfunction]
 #[pyo3(signature = (scenario, law=None))]
 fn run(py: Python<'_>, scenario: &PyScenario, law: Option<Py<PyAny>>) -> PyResult<PyRun> {
-    let (scenario, slot) = runnable(py, scenario, law)?;
-    let (mut lp, name) = make_loop(py, scenario, &slot)?;
+    let (scenario, slot, laws) = runnable(py, scenario, law)?;
+    let (mut lp, name) = make_loop(py, scenario, &laws, &slot)?;
     drive(py, &mut lp, &slot, None)?;
     Ok(PyRun::finish(lp, name))
 }
@@ -491,8 +504,8 @@ impl PyLoop {
     #[new]
     #[pyo3(signature = (scenario, law=None))]
     fn new(py: Python<'_>, scenario: &PyScenario, law: Option<Py<PyAny>>) -> PyResult<Self> {
-        let (scenario, slot) = runnable(py, scenario, law)?;
-        let (lp, name) = make_loop(py, scenario, &slot)?;
+        let (scenario, slot, laws) = runnable(py, scenario, law)?;
+        let (lp, name) = make_loop(py, scenario, &laws, &slot)?;
         Ok(Self {
             inner: Mutex::new(Some((lp, name))),
             slot,
@@ -679,8 +692,9 @@ fn render<'py>(
     at: f64,
     law: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyTuple>> {
-    let (scenario, slot) = runnable(py, scenario, law)?;
-    let snap = py.detach(|| sim::snapshot::run_and_render(&scenario, at));
+    let (scenario, slot, laws) = runnable(py, scenario, law)?;
+    let law = built_law(py, &scenario, &laws, &slot)?;
+    let snap = py.detach(|| sim::snapshot::run_and_render_with(&scenario, law, at));
     if let Some(e) = slot.take() {
         return Err(e);
     }

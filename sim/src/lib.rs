@@ -45,7 +45,7 @@ pub enum SimError {
     Config(String),
     /// The outer law refused its parameters.
     #[error("outer law: {0}")]
-    Law(String),
+    Law(#[from] control::LawError),
     /// The run would exceed a documented bound (frames in flight, pose history).
     #[error("{0}")]
     Limit(String),

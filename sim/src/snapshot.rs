@@ -31,6 +31,16 @@ pub struct OutsideRun {
 /// the scene at `t_s` with the scenario's camera, scene and seed from the loop's own pose
 /// history. `t_s` must lie in `[0, duration_s]`.
 pub fn run_and_render(scenario: &Scenario, t_s: f64) -> Result<Snapshot, SimError> {
+    let law = scenario.build_law(&crate::control::LawRegistry::builtin())?;
+    run_and_render_with(scenario, law, t_s)
+}
+
+/// As [`run_and_render`] with the pan/tilt law given (one of a kind registered elsewhere).
+pub fn run_and_render_with(
+    scenario: &Scenario,
+    law: Box<dyn crate::control::Law>,
+    t_s: f64,
+) -> Result<Snapshot, SimError> {
     if !(0.0..=scenario.duration_s).contains(&t_s) {
         return Err(SimError::Config(
             OutsideRun {
@@ -46,7 +56,7 @@ pub fn run_and_render(scenario: &Scenario, t_s: f64) -> Result<Snapshot, SimErro
     // (an ideal camera does not look back, but the snapshot renders the scene's exposure)
     let lookback_s = sensor.sample_times(0.0).fold(0.0_f64, |m, t| m.max(-t));
     let source = Box::new(crate::source::WithLookback::new(source, lookback_s));
-    let mut lp = Loop::with_observer(scenario.clone(), source, ())?;
+    let mut lp = Loop::builder(scenario.clone(), source).law(law).build()?;
     lp.run_until(t_s)?;
 
     let mut rig = scenario.camera.rig;

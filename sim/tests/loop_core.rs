@@ -47,7 +47,15 @@ fn assert_same(a: &Keep, b: &Keep) {
 }
 
 fn run_through(sc: &Scenario) -> Keep {
-    let lp = Loop::with_observer(sc.clone(), sim::make_source(sc).unwrap(), Keep::default());
+    run_with(sc, &LawRegistry::builtin())
+}
+
+/// Runs `sc` with its law built from `laws` (a registry holding the test's own kinds).
+fn run_with(sc: &Scenario, laws: &LawRegistry) -> Keep {
+    let lp = Loop::builder(sc.clone(), sim::make_source(sc).unwrap())
+        .law(sc.build_law(laws).unwrap())
+        .observer(Keep::default())
+        .build();
     lp.unwrap().run().unwrap().1
 }
 
@@ -114,12 +122,14 @@ fn a_custom_law_runs_from_a_scenario_file() {
     // With no dead zone it is `look_at`, bit for bit.
     let zero = build(&["outer.params.dead_zone_deg=0"]).unwrap();
     let look_at = build(&["outer.law=look_at", "outer.params={}"]).unwrap();
-    let (a, b) = (run_through(&zero), run_through(&look_at));
+    let (a, b) = (run_with(&zero, &laws), run_through(&look_at));
     assert_same(&a, &b);
     // With one, the head stops inside it: the last error is below the zone, and larger than
     // look_at's (which keeps closing in).
     let zoned = build(&[]).unwrap();
-    let (outcome, ()) = Loop::new(zoned.clone(), sim::make_source(&zoned).unwrap())
+    let (outcome, ()) = Loop::builder(zoned.clone(), sim::make_source(&zoned).unwrap())
+        .law(zoned.build_law(&laws).unwrap())
+        .build()
         .unwrap()
         .run()
         .unwrap();
@@ -132,7 +142,8 @@ fn a_custom_law_runs_from_a_scenario_file() {
         s.final_error_deg
     );
     // It has no linear model, and the analysis says so.
-    let err = sim::analysis::LoopModel::from_scenario(&zoned, sim::scenario::AxisName::Pan)
+    let err = zoned
+        .loop_model(sim::scenario::AxisName::Pan)
         .unwrap_err()
         .to_string();
     assert!(
@@ -239,12 +250,16 @@ impl sim::control::LawKind for NotANumberKind {
 fn a_numerical_breakdown_stops_at_the_step_that_went_bad() {
     let mut laws = LawRegistry::builtin();
     laws.register(NotANumberKind);
+    let laws = Arc::new(laws);
     let sc = ScenarioSource::read(&repo("scenarios/paper_step.toml"))
         .unwrap()
-        .with_law_registry(Arc::new(laws))
+        .with_law_registry(laws.clone())
         .build(&["outer.law=not_a_number".parse().unwrap()])
         .unwrap();
-    let mut lp = Loop::new(sc.clone(), sim::make_source(&sc).unwrap()).unwrap();
+    let mut lp = Loop::builder(sc.clone(), sim::make_source(&sc).unwrap())
+        .law(sc.build_law(&laws).unwrap())
+        .build()
+        .unwrap();
     let err = loop {
         match lp.step() {
             Ok(true) => continue,

@@ -17,11 +17,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/custom_law/dead_zone.toml");
     let mut laws = LawRegistry::builtin();
     laws.register(dead_zone::DeadZoneKind);
+    let laws = Arc::new(laws);
     let scenario = ScenarioSource::read(&path)?
-        .with_law_registry(Arc::new(laws))
+        .with_law_registry(laws.clone())
         .build(&[])?;
     let source = sim::make_source(&scenario)?;
-    let (outcome, ()) = Loop::new(scenario.clone(), source)?.run()?;
+    let law = scenario.build_law(&laws)?;
+    let (outcome, ()) = Loop::builder(scenario.clone(), source)
+        .law(law)
+        .build()?
+        .run()?;
     let summary = sim::metrics::summarize(&scenario, &outcome);
     println!(
         "law {}: {} ({:?}), rms error {:.3} deg, final error {:.3} deg",
@@ -31,7 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         summary.rms_error_deg,
         summary.final_error_deg
     );
-    match sim::analysis::LoopModel::from_scenario(&scenario, sim::scenario::AxisName::Pan) {
+    match scenario.loop_model(sim::scenario::AxisName::Pan) {
         Ok(_) => println!("the analysis has a linear model"),
         Err(e) => println!("analysis: {e}"),
     }

@@ -109,10 +109,7 @@ pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
         return Ok(());
     }
     // the law's linear form, as the model will read it; a law without one is refused later
-    let Ok(law) = sc.build_law() else {
-        return Ok(());
-    };
-    match law.linear_model(axis) {
+    match sc.outer.linear[(axis == AxisName::Tilt) as usize] {
         Some(LinearLaw::Paper { kp } | LinearLaw::LookAt { kp }) => gain("outer.kp", kp),
         Some(LinearLaw::Pi { kp, ki_per_s }) => {
             gain("outer.kp", kp)?;

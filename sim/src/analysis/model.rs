@@ -6,10 +6,10 @@ use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
 use crate::model::{
-    AxisName, DcMotor, Drive, InnerLoop, LinearLaw, PixelToAngleKind, ZoomModeKind,
+    Axes, AxisName, DcMotor, Drive, InnerLoop, LinearLaw, Outer, PixelToAngleKind, ZoomModeKind,
 };
-use crate::scenario::Scenario;
 use nalgebra::{DMatrix, RowDVector};
+use vision::camera::Intrinsics;
 
 /// One axis loop. `error_scale` multiplies the measured error (zoom-dependent pixel-to-angle
 /// calibration: `z / z_cal`, or 1 when the current focal length is used).
@@ -224,47 +224,38 @@ impl LoopModel {
         }
     }
 
-    /// The loop of one axis of a validated scenario, linearised: output, rate, voltage and
-    /// current limits are ignored. Pan and tilt use the scenario's outer law with the error
-    /// scale of the pixel-to-angle conversion at the axis' initial zoom; zoom uses the
+    /// The loop of one axis of a validated model, linearised at zoom `zoom`: output, rate,
+    /// voltage and current limits are ignored. Pan and tilt use the outer law's linear form
+    /// with the error scale of the pixel-to-angle conversion at that zoom; zoom uses the
     /// `look_at` structure with `outer.zoom.kp` (and is not covered when zoom control is off).
-    pub fn from_scenario(sc: &Scenario, axis: AxisName) -> Result<Self> {
-        let zoom = sc.axes.zoom.initial;
-        Self::from_scenario_at_zoom(sc, axis, zoom)
-    }
-
-    /// As [`LoopModel::from_scenario`] with the camera at zoom `zoom`.
-    pub fn from_scenario_at_zoom(sc: &Scenario, axis: AxisName, zoom: f64) -> Result<Self> {
-        let a = sc.axes.get(axis);
-        let inner = InnerLoop {
-            kc: a.kc,
-            tc_s: a.tc_s,
-            drive: a.drive,
-        };
-        let o = &sc.outer;
-        let (outer, scale) = match axis {
+    pub fn of_axis(
+        axes: &Axes,
+        outer: &Outer,
+        intrinsics: &Intrinsics,
+        axis: AxisName,
+        zoom: f64,
+    ) -> Result<Self> {
+        let inner = axes.get(axis).inner_loop();
+        let (law, scale) = match axis {
             AxisName::Zoom => {
-                if o.zoom.mode == ZoomModeKind::Off {
+                if outer.zoom.mode == ZoomModeKind::Off {
                     return Err(AnalysisError::LoopNotCovered(
                         "the zoom axis has no vision feedback (outer.zoom.mode = \"off\")".into(),
                     ));
                 }
                 // setpoint = zoom at capture + kz (desired - zoom at capture): look_at
-                (LinearLaw::LookAt { kp: o.zoom.kp }, 1.0)
+                (LinearLaw::LookAt { kp: outer.zoom.kp }, 1.0)
             }
             AxisName::Pan | AxisName::Tilt => {
-                // The law says what its linear form is; one without any is not analysed.
-                let law = sc
-                    .build_law()
-                    .map_err(|e| AnalysisError::InvalidInput(format!("outer.{e}")))?;
-                let outer = law.linear_model(axis).ok_or_else(|| {
+                // The law's kind says what its linear form is; one without any is not analysed.
+                let law = outer.linear[(axis == AxisName::Tilt) as usize].ok_or_else(|| {
                     AnalysisError::LoopNotCovered(format!(
                         "law `{}` has no linear model",
-                        o.law.kind
+                        outer.law.kind
                     ))
                 })?;
-                let scale = pixel_error_scale(sc, zoom)?;
-                if sc.outer.law.predictor.is_active() && scale != 1.0 {
+                let scale = pixel_error_scale(outer, intrinsics, zoom)?;
+                if outer.law.predictor.is_active() && scale != 1.0 {
                     return Err(AnalysisError::LoopNotCovered(
                         "with a predictor and pixel_to_angle = \"calibrated\" away from the \
                          calibration zoom the measured target angle depends on the head's, \
@@ -273,10 +264,10 @@ impl LoopModel {
                             .into(),
                     ));
                 }
-                (outer, scale)
+                (law, scale)
             }
         };
-        Self::new(inner, outer, scale)
+        Self::new(inner, law, scale)
     }
 
     /// Same model with another outer gain `kp` (other parameters unchanged).
@@ -387,18 +378,18 @@ impl LoopModel {
 
 /// Factor by which the measured angle exceeds the true one at zoom `zoom`: the ratio of the
 /// focal length in use to the one the pixel error is divided by (small angles).
-pub fn pixel_error_scale(sc: &Scenario, zoom: f64) -> Result<f64> {
+pub fn pixel_error_scale(outer: &Outer, k: &Intrinsics, zoom: f64) -> Result<f64> {
     finite("zoom", zoom)?;
-    let k = &sc.camera.rig.intrinsics;
-    Ok(match sc.outer.pixel_to_angle {
+    Ok(match outer.pixel_to_angle {
         PixelToAngleKind::CurrentFocal => 1.0,
-        PixelToAngleKind::Calibrated => k.focal_px(zoom) / k.focal_px(sc.outer.calibration_zoom),
+        PixelToAngleKind::Calibrated => k.focal_px(zoom) / k.focal_px(outer.calibration_zoom),
     })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::Scenario;
 
     fn dc_inner() -> InnerLoop {
         InnerLoop {
@@ -465,10 +456,10 @@ mod tests {
     #[test]
     fn from_paper_scenario() {
         let sc = scenario("paper_step.toml");
-        let m = LoopModel::from_scenario(&sc, AxisName::Pan).unwrap();
+        let m = sc.loop_model(AxisName::Pan).unwrap();
         assert_eq!(m, LoopModel::paper_reference());
         assert!(matches!(
-            LoopModel::from_scenario(&sc, AxisName::Zoom),
+            sc.loop_model(AxisName::Zoom),
             Err(AnalysisError::LoopNotCovered(_))
         ));
     }
@@ -477,7 +468,7 @@ mod tests {
     fn from_dc_motor_scenario() {
         let sc = scenario("evi_d70_dc_motor.toml");
         for axis in [AxisName::Pan, AxisName::Tilt] {
-            let m = LoopModel::from_scenario(&sc, axis).unwrap();
+            let m = sc.loop_model(axis).unwrap();
             assert!(matches!(m.inner.drive, Drive::DcMotor { .. }));
             assert!((m.inner.closed_loop().unwrap().dc_gain() - 1.0).abs() < 1e-9);
         }

@@ -389,7 +389,7 @@ fn opt(v: f64) -> Option<f64> {
 /// Analyses one axis of a scenario.
 pub fn analyze(sc: &Scenario, opts: &AnalyzeOptions) -> Result<AnalysisReport> {
     check_request(sc, opts)?;
-    let model = LoopModel::from_scenario(sc, opts.axis)?;
+    let model = sc.loop_model(opts.axis)?;
     let mut notes = Vec::new();
     let delays = if opts.delays.is_empty() {
         let (d, note) = scenario_delays(sc)?;

@@ -624,7 +624,7 @@ mod tests {
             "/../scenarios/evi_d70_dc_motor.toml"
         );
         let sc = crate::scenario::Scenario::load(std::path::Path::new(path), &[]).unwrap();
-        let model = LoopModel::from_scenario(&sc, crate::scenario::AxisName::Pan).unwrap();
+        let model = sc.loop_model(crate::scenario::AxisName::Pan).unwrap();
         for (t, tau) in [(0.04, 0.3), (0.001, 0.0305), (0.002, 0.1), (0.01, 0.5)] {
             let (m, delta) = split_delay(tau, t);
             let f = sampled_closed_loop_matrix(&model, t, tau).unwrap();

@@ -79,9 +79,6 @@ impl Law for Paper {
     fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
         a.error_rad.map(|e| e.map(|e| self.kp * e))
     }
-    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
-        Some(LinearLaw::Paper { kp: self.kp })
-    }
 }
 
 /// `u = y(t_capture) + kp e`.
@@ -95,9 +92,6 @@ impl Law for LookAt {
         let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
         a.error_rad
             .map(|e| [at[0] + self.kp * e[0], at[1] + self.kp * e[1]])
-    }
-    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
-        Some(LinearLaw::LookAt { kp: self.kp })
     }
 }
 
@@ -129,12 +123,6 @@ impl Law for Pi {
         }
         Some(out)
     }
-    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
-        Some(LinearLaw::Pi {
-            kp: self.kp,
-            ki_per_s: self.ki_per_s,
-        })
-    }
 }
 
 struct PaperKind;
@@ -151,6 +139,9 @@ impl LawKind for PaperKind {
     fn build(&self, spec: &LawSpec, _ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
         plain(spec)?;
         Ok(Box::new(Paper { kp: spec.kp }))
+    }
+    fn linear_model(&self, spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
+        Some(LinearLaw::Paper { kp: spec.kp })
     }
 }
 
@@ -169,6 +160,13 @@ impl LawKind for LookAtKind {
             ctx,
             super::predictor::Feedforward::SinceCapture,
         )
+    }
+    fn linear_model(&self, spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
+        // a predictor acts outside the feedback loop (`predictor`'s module docs)
+        Some(LinearLaw::LookAt { kp: spec.kp })
+    }
+    fn takes_predictor(&self) -> bool {
+        true
     }
 }
 
@@ -198,6 +196,15 @@ impl LawKind for PiKind {
             ctx,
             super::predictor::Feedforward::Integrated,
         )
+    }
+    fn linear_model(&self, spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
+        Some(LinearLaw::Pi {
+            kp: spec.kp,
+            ki_per_s: spec.ki_per_s,
+        })
+    }
+    fn takes_predictor(&self) -> bool {
+        true
     }
 }
 
@@ -317,24 +324,20 @@ mod tests {
     fn each_built_in_law_gives_the_analysis_its_own_linear_model() {
         let (mut spec, ctx) = (LawSpec::new("pi", 0.8), context());
         spec.ki_per_s = 0.3;
-        let pi = PiKind.build(&spec, &ctx).unwrap();
+        PiKind.build(&spec, &ctx).unwrap();
         assert_eq!(
-            pi.linear_model(AxisName::Tilt),
+            PiKind.linear_model(&spec, AxisName::Tilt),
             Some(LinearLaw::Pi {
                 kp: 0.8,
                 ki_per_s: 0.3
             })
         );
-        let paper = PaperKind.build(&LawSpec::new("paper", 0.8), &ctx).unwrap();
         assert_eq!(
-            paper.linear_model(AxisName::Pan),
+            PaperKind.linear_model(&LawSpec::new("paper", 0.8), AxisName::Pan),
             Some(LinearLaw::Paper { kp: 0.8 })
         );
-        let look_at = LookAtKind
-            .build(&LawSpec::new("look_at", 0.8), &ctx)
-            .unwrap();
         assert_eq!(
-            look_at.linear_model(AxisName::Pan),
+            LookAtKind.linear_model(&LawSpec::new("look_at", 0.8), AxisName::Pan),
             Some(LinearLaw::LookAt { kp: 0.8 })
         );
     }

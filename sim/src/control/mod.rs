@@ -19,7 +19,7 @@ pub use predictor::Predicted;
 pub use registry::{LawKind, LawRegistry};
 pub use smith::{Smith, SmithParams};
 
-use crate::model::{AxisName, InnerLoop, LinearLaw, Outer, PixelToAngleKind, ZoomModeKind};
+use crate::model::{InnerLoop, Outer, PixelToAngleKind, ZoomModeKind};
 use vision::camera::{HeadPose, Intrinsics};
 use vision::measurement::Measurement;
 
@@ -108,12 +108,6 @@ pub trait Law: Send {
     fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> Option<[f64; 2]> {
         None
     }
-
-    /// The law's linear form for the frequency-domain analysis of one axis, or `None` when it
-    /// has none (the analysis then says so instead of guessing).
-    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
-        None
-    }
 }
 
 impl<L: Law + ?Sized> Law for Box<L> {
@@ -122,9 +116,6 @@ impl<L: Law + ?Sized> Law for Box<L> {
     }
     fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
         (**self).tick(t_s, pose)
-    }
-    fn linear_model(&self, axis: AxisName) -> Option<LinearLaw> {
-        (**self).linear_model(axis)
     }
 }
 
@@ -293,10 +284,6 @@ mod tests {
     fn a_boxed_law_forwards_every_call() {
         use super::builtin::Paper;
         let mut boxed: Box<dyn Law> = Box::new(Paper { kp: 0.7 });
-        assert_eq!(
-            boxed.linear_model(AxisName::Pan),
-            Some(LinearLaw::Paper { kp: 0.7 })
-        );
         assert_eq!(boxed.tick(0.0, &pose(0.0, 0.0, 1.0)), None);
     }
 

@@ -28,7 +28,7 @@
 //! without predictor.
 
 use super::{Arrival, Law};
-use crate::model::{AxisName, Horizon, LinearLaw, PredictorKind, PredictorSpec};
+use crate::model::{Horizon, PredictorKind, PredictorSpec};
 use vision::camera::HeadPose;
 
 /// One axis' constant-velocity estimator.
@@ -239,11 +239,6 @@ impl<L: Law> Law for Predicted<L> {
         }
         self.integrate_to(t_s);
         self.output(t_s)
-    }
-
-    fn linear_model(&self, axis: AxisName) -> Option<LinearLaw> {
-        // outside the feedback loop (module docs)
-        self.base.linear_model(axis)
     }
 }
 

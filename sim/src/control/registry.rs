@@ -4,7 +4,7 @@
 //! listings and error messages are stable.
 
 use super::{Law, LawContext, LawError};
-use crate::model::LawSpec;
+use crate::model::{AxisName, LawSpec, LinearLaw};
 
 /// A kind of law: a name, a one-line description, and a constructor.
 pub trait LawKind: Send + Sync {
@@ -15,6 +15,17 @@ pub trait LawKind: Send + Sync {
     /// Builds the law for one run. Called once while the scenario is validated (so a bad
     /// parameter is reported with the file and line) and once per run.
     fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError>;
+    /// The law's linear form on one axis for the frequency-domain analysis, from its spec
+    /// alone (nothing is built), or `None` when it has none: the analysis then says so
+    /// instead of guessing.
+    fn linear_model(&self, _spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
+        None
+    }
+    /// Whether `[outer.predictor]` may wrap the law (its measured target angle is the head's
+    /// angle plus the error, which a constant-velocity filter can follow).
+    fn takes_predictor(&self) -> bool {
+        false
+    }
 }
 
 impl<K: LawKind + ?Sized> LawKind for &K {
@@ -26,6 +37,12 @@ impl<K: LawKind + ?Sized> LawKind for &K {
     }
     fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
         (**self).build(spec, ctx)
+    }
+    fn linear_model(&self, spec: &LawSpec, axis: AxisName) -> Option<LinearLaw> {
+        (**self).linear_model(spec, axis)
+    }
+    fn takes_predictor(&self) -> bool {
+        (**self).takes_predictor()
     }
 }
 

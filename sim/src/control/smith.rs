@@ -220,15 +220,6 @@ impl Law for Smith {
         self.steps += 1;
         None
     }
-
-    fn linear_model(&self, _axis: AxisName) -> Option<LinearLaw> {
-        Some(LinearLaw::Smith {
-            kp: self.kp,
-            ki_per_s: self.ki_per_s,
-            model_gain_factor: self.params.model_gain_factor,
-            assumed_delay_s: self.params.assumed_delay_s,
-        })
-    }
 }
 
 pub(super) struct SmithKind;
@@ -242,5 +233,15 @@ impl LawKind for SmithKind {
     }
     fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
         Ok(Box::new(Smith::new(spec, ctx)?))
+    }
+    fn linear_model(&self, spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
+        // a spec whose parameters do not parse is refused when it is built
+        let params: SmithParams = parse_params(&spec.params).ok()?;
+        Some(LinearLaw::Smith {
+            kp: spec.kp,
+            ki_per_s: spec.ki_per_s,
+            model_gain_factor: params.model_gain_factor,
+            assumed_delay_s: params.assumed_delay_s,
+        })
     }
 }

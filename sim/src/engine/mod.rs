@@ -17,7 +17,7 @@ pub use history::{ErrorStats, FrameStats, Trace};
 pub use records::{FrameRecord, Observer, StepRecord};
 
 use crate::axis::AxisModel;
-use crate::control::{OuterController, Setpoints};
+use crate::control::{Law, LawRegistry, OuterController, Setpoints};
 use crate::delay::{latency_steps, DelayLine, InFlight};
 use crate::latency::LatencyModel;
 use crate::scenario::Scenario;
@@ -92,18 +92,74 @@ pub struct Loop<O: Observer = ()> {
     geometry: gaze::StepGeometry,
 }
 
+/// What a [`Loop`] is built from: the scenario and its measurement source, the pan/tilt law
+/// (by default the scenario's law from the built-in kinds) and the observer (by default none).
+pub struct LoopBuilder<O: Observer = ()> {
+    scenario: Scenario,
+    source: Box<dyn MeasurementSource>,
+    law: Option<Box<dyn Law>>,
+    observer: O,
+}
+
+impl<O: Observer> LoopBuilder<O> {
+    /// Runs `law` instead of building the scenario's law from the built-in kinds (a law of a
+    /// kind registered elsewhere, a Python law, a law under test).
+    pub fn law(mut self, law: Box<dyn Law>) -> Self {
+        self.law = Some(law);
+        self
+    }
+
+    /// Sends every logged step and every frame to `observer`.
+    pub fn observer<P: Observer>(self, observer: P) -> LoopBuilder<P> {
+        LoopBuilder {
+            scenario: self.scenario,
+            source: self.source,
+            law: self.law,
+            observer,
+        }
+    }
+
+    pub fn build(self) -> Result<Loop<O>, SimError> {
+        let law = match self.law {
+            Some(law) => law,
+            None => self.scenario.build_law(&LawRegistry::builtin())?,
+        };
+        Loop::assemble(self.scenario, self.source, law, self.observer)
+    }
+}
+
 impl Loop<()> {
-    /// A loop over `scenario` measured by `source`, observed by nobody.
+    /// Starts building a loop over `scenario` measured by `source`.
+    pub fn builder(scenario: Scenario, source: Box<dyn MeasurementSource>) -> LoopBuilder {
+        LoopBuilder {
+            scenario,
+            source,
+            law: None,
+            observer: (),
+        }
+    }
+
+    /// A loop over `scenario` measured by `source` with the scenario's built-in law, observed
+    /// by nobody.
     pub fn new(scenario: Scenario, source: Box<dyn MeasurementSource>) -> Result<Self, SimError> {
-        Self::with_observer(scenario, source, ())
+        Self::builder(scenario, source).build()
     }
 }
 
 impl<O: Observer> Loop<O> {
-    /// A loop whose steps and frames go to `observer`.
+    /// A loop with the scenario's built-in law whose steps and frames go to `observer`.
     pub fn with_observer(
         scenario: Scenario,
         source: Box<dyn MeasurementSource>,
+        observer: O,
+    ) -> Result<Self, SimError> {
+        Loop::builder(scenario, source).observer(observer).build()
+    }
+
+    fn assemble(
+        scenario: Scenario,
+        source: Box<dyn MeasurementSource>,
+        law: Box<dyn Law>,
         observer: O,
     ) -> Result<Self, SimError> {
         let dt = scenario.dt_s;
@@ -115,9 +171,6 @@ impl<O: Observer> Loop<O> {
             AxisModel::new(&scenario.axes.zoom),
         ];
         let a = &scenario.axes;
-        let law = scenario
-            .build_law()
-            .map_err(|e| SimError::Law(e.to_string()))?;
         let outer = OuterController::new(
             &scenario.outer,
             law,

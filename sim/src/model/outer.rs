@@ -13,6 +13,10 @@ pub struct Outer {
     /// Zoom at which a `calibrated` pixel-to-angle gain was measured.
     pub calibration_zoom: f64,
     pub zoom: ZoomLaw,
+    /// The law's linear form on pan and tilt, as its kind gives it from the spec (`None`: the
+    /// law has none, and the analysis says so).
+    #[serde(skip)]
+    pub linear: [Option<LinearLaw>; 2],
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -42,6 +46,7 @@ impl Default for Outer {
             pixel_to_angle: PixelToAngleKind::CurrentFocal,
             calibration_zoom: 1.0,
             zoom: ZoomLaw::default(),
+            linear: [Some(LinearLaw::Paper { kp: 1.0 }); 2],
         }
     }
 }

@@ -51,9 +51,6 @@ pub struct Scenario {
     /// registered on the [`ScenarioSource`]).
     #[serde(skip)]
     pub stage_registry: std::sync::Arc<vision::registry::Registry>,
-    /// The law kinds `outer.law` was checked against.
-    #[serde(skip)]
-    pub law_registry: std::sync::Arc<crate::control::LawRegistry>,
     pub object: Object,
     pub log: crate::model::Log,
     pub stability: crate::model::StabilityRules,
@@ -82,12 +79,36 @@ impl Scenario {
         ScenarioSource::read(path)?.build(overrides)
     }
 
-    /// Builds the scenario's pan/tilt law (a fresh one, for one run).
-    pub fn build_law(&self) -> Result<Box<dyn crate::control::Law>, crate::control::LawError> {
-        self.law_registry.build(
-            &self.outer.law,
-            &validate::law_context(&self.axes, &self.camera, self.dt_s),
-        )
+    /// Builds the scenario's pan/tilt law (a fresh one, for one run) from `laws`, the kinds
+    /// it was validated against.
+    pub fn build_law(
+        &self,
+        laws: &crate::control::LawRegistry,
+    ) -> Result<Box<dyn crate::control::Law>, crate::control::LawError> {
+        laws.build(&self.outer.law, &self.law_context())
+    }
+
+    /// The linear model of one axis' loop at the head's initial zoom (the analysis').
+    pub fn loop_model(
+        &self,
+        axis: AxisName,
+    ) -> crate::analysis::Result<crate::analysis::LoopModel> {
+        self.loop_model_at_zoom(axis, self.axes.zoom.initial)
+    }
+
+    /// As [`Scenario::loop_model`] with the camera at zoom `zoom`.
+    pub fn loop_model_at_zoom(
+        &self,
+        axis: AxisName,
+        zoom: f64,
+    ) -> crate::analysis::Result<crate::analysis::LoopModel> {
+        let k = &self.camera.rig.intrinsics;
+        crate::analysis::LoopModel::of_axis(&self.axes, &self.outer, k, axis, zoom)
+    }
+
+    /// What the outer law knows of the head.
+    pub fn law_context(&self) -> crate::control::LawContext {
+        validate::law_context(&self.axes, &self.camera, self.dt_s)
     }
 
     /// Number of physics steps in the run.

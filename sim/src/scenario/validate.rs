@@ -5,6 +5,7 @@ use super::load::{Override, ScenarioSource};
 use super::raw::{self, AxisFile, DriveKind, LatencyKind, ScenarioFile, TrajectoryFile};
 use super::*;
 use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
+use crate::model::{Horizon, PredictorKind, PredictorSpec};
 use crate::trajectory::{omega_from_period, Trajectory};
 use nalgebra::{Point3, Vector3};
 use vision::camera::{Intrinsics, StereoRig};
@@ -161,8 +162,7 @@ pub(super) fn validate(
             "log.animation_width_px",
             format!(
                 "must be in {}..={}, got {w}",
-                MIN_EYE_WIDTH_PX,
-                MAX_EYE_WIDTH_PX
+                MIN_EYE_WIDTH_PX, MAX_EYE_WIDTH_PX
             ),
         );
     }
@@ -205,7 +205,6 @@ pub(super) fn validate(
         scene,
         vision_stages,
         stage_registry: source.stage_registry().clone(),
-        law_registry: source.law_registry().clone(),
         object,
         log: Log {
             every_n_steps: raw.log.every_n_steps,
@@ -484,12 +483,7 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
     })
 }
 
-fn predictor(
-    c: &Checker,
-    f: Option<&raw::PredictorFile>,
-    law: &str,
-) -> Result<crate::control::PredictorSpec> {
-    use crate::control::{Horizon, PredictorKind, PredictorSpec};
+fn predictor(c: &Checker, f: Option<&raw::PredictorFile>) -> Result<PredictorSpec> {
     use raw::PredictorKindFile as K;
     let Some(f) = f else {
         return Ok(PredictorSpec::default());
@@ -584,14 +578,6 @@ fn predictor(
     if f.kind == K::None {
         only("horizon", &f.horizon.as_ref().map(|_| 0.0), false)?;
         only("lead_s", &f.lead_s, false)?;
-    } else if !matches!(law, "look_at" | "pi") {
-        return c.fail(
-            "outer.predictor.kind",
-            format!(
-                "a predictor works with law = \"look_at\" or \"pi\", not \"{law}\"; remove \
-                 [outer.predictor] or set kind = \"none\""
-            ),
-        );
     }
     Ok(PredictorSpec {
         kind,
@@ -612,17 +598,34 @@ fn outer(
         kp: c.positive("outer.kp", f.kp)?,
         ki_per_s: c.non_negative("outer.ki_per_s", f.ki_per_s)?,
         params: f.params.clone().unwrap_or_default(),
-        predictor: predictor(c, f.predictor.as_ref(), &f.law)?,
+        predictor: predictor(c, f.predictor.as_ref())?,
     };
     // Built once here so that a bad law or parameter is reported against the file.
-    if let Err(e) = c
-        .source
-        .law_registry()
-        .build(&law, &law_context(axes, camera, dt_s))
-    {
+    let laws = c.source.law_registry();
+    if let Err(e) = laws.build(&law, &law_context(axes, camera, dt_s)) {
         return c.fail(&format!("outer.{}", e.field), e.message);
     }
+    let kind = laws.get(&law.kind);
+    if law.predictor.is_active() && !kind.is_some_and(|k| k.takes_predictor()) {
+        let takers: Vec<String> = laws
+            .list()
+            .filter(|(name, _)| laws.get(name).is_some_and(|k| k.takes_predictor()))
+            .map(|(name, _)| format!("\"{name}\""))
+            .collect();
+        return c.fail(
+            "outer.predictor.kind",
+            format!(
+                "a predictor works with law = {}, not \"{}\"; remove [outer.predictor] or set \
+                 kind = \"none\"",
+                takers.join(" or "),
+                law.kind
+            ),
+        );
+    }
+    let linear =
+        [AxisName::Pan, AxisName::Tilt].map(|a| kind.and_then(|k| k.linear_model(&law, a)));
     Ok(Outer {
+        linear,
         law,
         pixel_to_angle: f.pixel_to_angle,
         calibration_zoom: c.positive("outer.calibration_zoom", f.calibration_zoom)?,
@@ -636,17 +639,12 @@ fn outer(
 
 /// What the outer law of a scenario knows of its head.
 pub(super) fn law_context(axes: &Axes, camera: &Camera, dt_s: f64) -> crate::control::LawContext {
-    let inner = |a: &Axis| crate::analysis::InnerLoop {
-        kc: a.kc,
-        tc_s: a.tc_s,
-        drive: a.drive,
-    };
     crate::control::LawContext {
         limits: [(axes.pan.min, axes.pan.max), (axes.tilt.min, axes.tilt.max)],
         initial: [axes.pan.initial, axes.tilt.initial],
         frame_period_s: camera.frame_period_s(),
         dt_s,
-        axes: [inner(&axes.pan), inner(&axes.tilt)],
+        axes: [axes.pan.inner_loop(), axes.tilt.inner_loop()],
     }
 }
 

@@ -12,7 +12,6 @@ use crate::analysis::jitter::jitter_limit;
 use crate::analysis::margins::critical_delay;
 use crate::analysis::sampled::{sampled_delay_margin, sampled_scan_limit};
 use crate::analysis::timing::{processing_name, single_worker_delay_margin, Timing};
-use crate::analysis::LoopModel;
 use crate::scenario::{self, AxisName, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
 
@@ -72,7 +71,7 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
     let mut notes = caveats(scenario, axis);
     let (mut continuous, mut sampled, mut pipelined, mut jitter) = (None, None, None, None);
     let processing = scenario.latency.processing;
-    match LoopModel::from_scenario(scenario, axis) {
+    match scenario.loop_model(axis) {
         Ok(model) => {
             match model.open_loop().and_then(|g0| critical_delay(&g0)) {
                 Ok(Some(c)) => continuous = Some(c),
@@ -126,6 +125,7 @@ pub fn delay_margins(scenario: &Scenario, axis: AxisName) -> DelayMargins {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::LoopModel;
     use crate::scenario::ScenarioSource;
     use std::path::Path;
 
@@ -164,7 +164,7 @@ trajectory = { kind = "static", pan_deg = 10.0, distance_m = 5.0 }
             .build(&[])
             .unwrap();
         assert_eq!(
-            LoopModel::from_scenario(&s, AxisName::Pan).unwrap(),
+            s.loop_model(AxisName::Pan).unwrap(),
             LoopModel::paper_reference()
         );
         let m = delay_margins(&s, AxisName::Pan);
@@ -192,12 +192,7 @@ trajectory = { kind = "static", pan_deg = 10.0, distance_m = 5.0 }
             .unwrap()
             .build(&[])
             .unwrap();
-        assert_eq!(
-            LoopModel::from_scenario(&s, AxisName::Pan)
-                .unwrap()
-                .error_scale,
-            2.0
-        );
+        assert_eq!(s.loop_model(AxisName::Pan).unwrap().error_scale, 2.0);
         let m = delay_margins(&s, AxisName::Pan);
         assert!(m.note.unwrap().contains("limits"));
         // twice the loop gain: a smaller margin than the reference
