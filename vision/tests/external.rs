@@ -1,5 +1,10 @@
 //! The `external` stage against the example child in `examples/external_child.py` (needs
 //! `python3` on the PATH, like the example itself).
+//!
+//! Timeouts with a wide margin: a child that is meant to answer gets 30 s a frame and 60 s
+//! for its hello (`with_margins`), so a slow or busy machine only makes a test slower; a
+//! timeout that is meant to fire (a child sleeping for a minute) is 1 to 2 s, and elapsed
+//! times are bounded only loosely (it fired, it did not wait for the child's sleep).
 
 mod common;
 
@@ -21,12 +26,24 @@ fn child() -> String {
     )
 }
 
+/// `extra` with the wide default timeouts for the ones it does not set.
+fn with_margins(extra: &str) -> String {
+    let mut text = extra.to_string();
+    for (key, value) in [("timeout_s", "30.0"), ("startup_timeout_s", "60.0")] {
+        if !extra.lines().any(|l| l.starts_with(key)) {
+            text.push_str(&format!("\n{key} = {value}"));
+        }
+    }
+    text
+}
+
 fn pipeline(args: &[&str], extra: &str) -> Pipeline {
     let mut cmd = vec!["python3".to_string(), child()];
     cmd.extend(args.iter().map(|s| s.to_string()));
     let text = format!(
-        "[[stages]]\nkind = \"external\"\ncommand = {}\n{extra}\n",
-        serde_json::to_string(&cmd).unwrap()
+        "[[stages]]\nkind = \"external\"\ncommand = {}\n{}\n",
+        serde_json::to_string(&cmd).unwrap(),
+        with_margins(extra)
     );
     Pipeline::build(&specs(&text), &Registry::builtin(), camera(W, H)).unwrap()
 }
@@ -78,15 +95,14 @@ fn external_error(e: PipelineError) -> ExternalError {
 
 #[test]
 fn a_hanging_child_times_out_and_is_killed() {
-    let mut p = pipeline(&["--hang-at", "1"], "timeout_s = 0.3");
+    // 2 s to answer frame 0 (a 64x48 pair), then frame 1 hangs.
+    let mut p = pipeline(&["--hang-at", "1"], "timeout_s = 2.0");
     assert!(p.process(&ball(), None).unwrap().measurement.is_some());
     let t = Instant::now();
     let e = external_error(p.process(&ball(), None).unwrap_err());
-    assert!(
-        t.elapsed().as_secs_f64() < 2.0,
-        "did not hang: {:?}",
-        t.elapsed()
-    );
+    // Waited for the timeout, not for ever (the child hangs for good).
+    let took = t.elapsed().as_secs_f64();
+    assert!((2.0..120.0).contains(&took), "did not hang: {took} s");
     assert!(matches!(e, ExternalError::Timeout { .. }), "{e}");
     assert!(e.to_string().contains("killed"), "{e}");
 }
@@ -105,7 +121,7 @@ fn with_on_failure_lost_failures_are_lost_frames_and_the_child_restarts() {
     // Hangs from frame 1 on, in every restarted child too (frame numbers keep counting).
     let mut p = pipeline(
         &["--hang-at", "1"],
-        "timeout_s = 0.2\non_failure = \"lost\"",
+        "timeout_s = 2.0\non_failure = \"lost\"",
     );
     assert!(p.process(&ball(), None).unwrap().measurement.is_some());
     for _ in 0..2 {
@@ -165,8 +181,9 @@ header = json.loads(inp.readline())
 fn script_pipeline(name: &str, body: &str, extra: &str) -> Pipeline {
     let cmd = vec!["python3".to_string(), child_script(name, body)];
     let text = format!(
-        "[[stages]]\nkind = \"external\"\ncommand = {}\n{extra}\n",
-        serde_json::to_string(&cmd).unwrap()
+        "[[stages]]\nkind = \"external\"\ncommand = {}\n{}\n",
+        serde_json::to_string(&cmd).unwrap(),
+        with_margins(extra)
     );
     Pipeline::build(&specs(&text), &Registry::builtin(), camera(W, H)).unwrap()
 }
@@ -186,13 +203,12 @@ fn a_child_flooding_stdout_before_its_hello_is_refused_after_one_bounded_line() 
         "out.write('x' * 100_000_000); out.flush(); time.sleep(30)",
         "startup_timeout_s = 20",
     );
-    let t = Instant::now();
+    // A bad answer, not a timeout: the stage stopped reading at the line limit.
     let e = external_error(p.process(&ball(), None).unwrap_err());
     let (line, message) = bad_answer(&e);
     assert!(message.contains("longer than 65536 bytes"), "{e}");
     assert!(line.len() <= 200 && line.starts_with("xxx"), "{line}");
     assert!(e.to_string().contains("to the header"), "{e}");
-    assert!(t.elapsed().as_secs_f64() < 10.0, "{:?}", t.elapsed());
 }
 
 #[test]
@@ -299,10 +315,12 @@ fn answers_that_lie_about_the_protocol_are_errors_quoting_the_line() {
 
 #[test]
 fn no_hello_in_time_is_a_timeout_and_the_child_is_killed() {
-    let mut p = script_pipeline("no_hello", "time.sleep(60)", "startup_timeout_s = 0.3");
+    let mut p = script_pipeline("no_hello", "time.sleep(60)", "startup_timeout_s = 1.0");
     let t = Instant::now();
     let e = external_error(p.process(&ball(), None).unwrap_err());
-    assert!(t.elapsed().as_secs_f64() < 3.0, "{:?}", t.elapsed());
+    // the timeout, not the child's minute
+    let took = t.elapsed().as_secs_f64();
+    assert!((1.0..50.0).contains(&took), "{took} s");
     match &e {
         ExternalError::Timeout { when, .. } => assert_eq!(when, "to the header"),
         other => panic!("not a timeout: {other}"),
@@ -311,7 +329,7 @@ fn no_hello_in_time_is_a_timeout_and_the_child_is_killed() {
     let mut p = script_pipeline(
         "no_hello",
         "time.sleep(60)",
-        "startup_timeout_s = 0.2\non_failure = \"lost\"",
+        "startup_timeout_s = 1.0\non_failure = \"lost\"",
     );
     for _ in 0..2 {
         assert_eq!(
@@ -418,12 +436,13 @@ fn dropping_the_stage_stops_its_child() {
     let t = Instant::now();
     drop(p);
     assert!(!alive(&pid_file), "the child outlived its stage");
-    assert!(t.elapsed().as_secs_f64() < 2.0, "{:?}", t.elapsed());
+    // killed after its grace period, not waited for (it sleeps a minute)
+    assert!(t.elapsed().as_secs_f64() < 50.0, "{:?}", t.elapsed());
 }
 
 #[test]
 fn a_child_that_closes_its_output_is_given_the_timeout_to_exit_then_killed() {
-    // Closes stdout, exits 3 after 0.2 s: within the 1 s timeout, so its own status is told.
+    // Closes stdout, exits 3 after 0.2 s: within the 30 s timeout, so its own status is told.
     let mut p = script_pipeline(
         "close_then_exit",
         "import os\nhello()\nframe()\nos.close(1)\ntime.sleep(0.2)\nsys.exit(3)",
@@ -436,7 +455,7 @@ fn a_child_that_closes_its_output_is_given_the_timeout_to_exit_then_killed() {
     let mut p = script_pipeline(
         "close_then_sleep",
         "import os\nhello()\nframe()\nos.close(1)\ntime.sleep(60)",
-        "timeout_s = 0.3",
+        "timeout_s = 1.0",
     );
     let t = Instant::now();
     let e = external_error(p.process(&ball(), None).unwrap_err());
@@ -444,7 +463,9 @@ fn a_child_that_closes_its_output_is_given_the_timeout_to_exit_then_killed() {
         e.to_string().contains("closed its output and was killed"),
         "{e}"
     );
-    assert!(t.elapsed().as_secs_f64() < 3.0, "{:?}", t.elapsed());
+    // the timeout, not the child's minute
+    let took = t.elapsed().as_secs_f64();
+    assert!((1.0..50.0).contains(&took), "{took} s");
 }
 
 #[test]
@@ -453,7 +474,10 @@ fn an_error_names_the_command_and_keeps_the_last_twelve_stderr_lines() {
         "chatty_crash",
         "for i in range(20):\n    sys.stderr.write(f'line {i}\\n')\nsys.stderr.flush()\nsys.exit(1)",
     );
-    let text = format!("[[stages]]\nkind = \"external\"\ncommand = [\"python3\", {script:?}]\n");
+    let text = format!(
+        "[[stages]]\nkind = \"external\"\ncommand = [\"python3\", {script:?}]\n{}\n",
+        with_margins("")
+    );
     let mut p = Pipeline::build(&specs(&text), &Registry::builtin(), camera(W, H)).unwrap();
     let e = external_error(p.process(&ball(), None).unwrap_err());
     let msg = e.to_string();

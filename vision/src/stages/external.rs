@@ -198,10 +198,16 @@ struct Running {
     recycled: Receiver<Vec<u8>>,
     lines: Receiver<FromChild>,
     stderr: Arc<Mutex<VecDeque<String>>>,
+    /// Disconnected when the stderr reader has read to the end of the child's stderr.
+    stderr_done: Receiver<()>,
 }
 
 impl Running {
-    fn stderr_tail(&self) -> Vec<String> {
+    /// The stderr tail of a child that has ended (exited, or killed): first waits until the
+    /// reader has read the child's stderr to its end, so that its last words are in it, but
+    /// at most `bound` (a grandchild may hold the pipe open).
+    fn stderr_tail_at_end(&self, bound: Duration) -> Vec<String> {
+        let _ = self.stderr_done.recv_timeout(bound);
         // A poisoned lock only means a reader thread panicked; the lines are still usable.
         let g = self.stderr.lock().unwrap_or_else(|e| e.into_inner());
         g.iter().cloned().collect()
@@ -313,7 +319,11 @@ impl ExternalStage {
         std::thread::spawn(move || read_lines(stdout, line_tx));
         let tail = Arc::new(Mutex::new(VecDeque::new()));
         let tail2 = Arc::clone(&tail);
-        std::thread::spawn(move || read_stderr(stderr, tail2));
+        let (done_tx, stderr_done) = mpsc::channel::<()>();
+        std::thread::spawn(move || {
+            read_stderr(stderr, tail2);
+            drop(done_tx);
+        });
         let (to_writer, writer_rx) = mpsc::sync_channel::<Vec<u8>>(1);
         let (recycle_tx, recycled) = mpsc::channel();
         std::thread::spawn(move || write_frames(stdin, writer_rx, recycle_tx));
@@ -334,6 +344,7 @@ impl ExternalStage {
             recycled,
             lines,
             stderr: tail,
+            stderr_done,
         };
         if let Some(tx) = &running.to_writer {
             // The queue is empty: this cannot block.
@@ -506,13 +517,11 @@ fn wait_line(
         }
         Ok(FromChild::Eof) | Err(RecvTimeoutError::Disconnected) => {
             let status = wait_bounded(&mut running.child, timeout);
-            // Give the stderr reader a moment to collect the last words.
-            std::thread::sleep(Duration::from_millis(20));
             Err(ExternalError::Exited {
                 command: command.into(),
                 status,
                 when: format!("before answering {when}"),
-                stderr: running.stderr_tail(),
+                stderr: running.stderr_tail_at_end(timeout),
             })
         }
         Err(RecvTimeoutError::Timeout) => {
@@ -522,7 +531,7 @@ fn wait_line(
                 command: command.into(),
                 when: when.into(),
                 timeout_s: timeout.as_secs_f64(),
-                stderr: running.stderr_tail(),
+                stderr: running.stderr_tail_at_end(timeout),
             })
         }
     }
