@@ -6,7 +6,6 @@ use common::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
 const SMALL: &str = "tests/fixtures/batch_small.toml";
 
@@ -90,43 +89,54 @@ fn two_hundred_runs_are_identical_with_one_or_two_threads_and_four_shards_merged
 
 #[test]
 fn a_batch_killed_half_way_resumes_to_the_same_result() {
-    // Eight simulated seconds per run and one thread: the batch takes over a second, long
-    // enough to be caught part-way even on a busy machine.
+    // Killed at a point the test picks: once 20 runs are in the journal, the batch is frozen
+    // (SIGSTOP), checked and SIGKILLed. No delay is measured, so a slow or busy machine only
+    // makes the test wait longer. Eight simulated seconds per run and one thread keep the
+    // batch long enough to be caught part-way; should it finish before it was frozen (the
+    // test starved of CPU), it is tried again in a fresh directory.
     let extra = ["--set", "duration_s=8", "--threads", "1"];
     let reference = out_dir("batch_kill_reference");
     batch(&reference, &extra);
 
-    let dir = out_dir("batch_kill");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_avsim"))
-        .args(["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"])
-        .args(extra)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    let journal_path = dir.join("runs.jsonl");
-    loop {
-        let n = std::fs::read(&journal_path)
-            .map(|b| b.iter().filter(|c| **c == b'\n').count())
-            .unwrap_or(0);
-        if n >= 20 {
-            break;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(30),
-            "the batch made no progress"
-        );
-        std::thread::sleep(Duration::from_millis(1));
-    }
-    // A second batch in the same directory while the first still runs is refused.
-    let mut args = vec!["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"];
+    let mut args = vec!["batch", SMALL, "--out", "", "--no-plots"];
     args.extend_from_slice(&extra);
-    refused(&args, &["another avsim batch is running"]);
-    child.kill().unwrap(); // SIGKILL
-    child.wait().unwrap();
-    let done = journal(&dir).lines().count();
+    let mut attempt = 0;
+    let (dir, done) = loop {
+        attempt += 1;
+        assert!(
+            attempt <= 3,
+            "the batch finished before it could be stopped, 3 times"
+        );
+        let dir = out_dir("batch_kill");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_avsim"))
+            .args(["batch", SMALL, "--out", dir.to_str().unwrap(), "--no-plots"])
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let journal_path = dir.join("runs.jsonl");
+        wait_until(&mut child, || lines_in(&journal_path) >= 20);
+        let frozen = freeze(&child);
+        let done = lines_in(&journal_path);
+        if frozen && done < 200 {
+            // A second batch in the same directory while the first still runs (frozen, it
+            // holds its lock) is refused.
+            let dir_s = dir.to_str().unwrap().to_string();
+            let mut second: Vec<&str> = args.clone();
+            second[3] = &dir_s;
+            refused(&second, &["another avsim batch is running"]);
+        }
+        child.kill().unwrap(); // SIGKILL (a stopped process too)
+        child.wait().unwrap();
+        if frozen && done < 200 {
+            break (dir, done);
+        }
+    };
+    let journal_path = dir.join("runs.jsonl");
+    let dir_s = dir.to_str().unwrap().to_string();
+    args[3] = &dir_s;
     assert!(
         (20..200).contains(&done),
         "killed part-way, not after {done} runs"

@@ -10,7 +10,6 @@ use common::*;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
 
 const SMALL: &str = "tests/fixtures/batch_small.toml";
 
@@ -486,21 +485,15 @@ fn a_full_disk_during_a_merge_changes_nothing_and_the_retry_succeeds() {
     assert_eq!(before, snapshot(&out));
 }
 
-/// A small deterministic generator for the kill delays (xorshift64*).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next_fraction(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// Starts `avsim args`, SIGKILLs it after `delay` (or lets it end first); whether it was
-/// still running when killed.
-fn kill_after(args: &[&str], delay: Duration) -> bool {
+/// Starts `avsim args` and SIGKILLs it once `ready()` holds (polled; no delay is measured),
+/// unless it ends first. Before the kill it is frozen (SIGSTOP), so `check` sees what the
+/// kill leaves while the process is known to be alive: the result is whether it was still
+/// running when killed, and `check`'s.
+fn kill_when<T>(
+    args: &[&str],
+    ready: impl FnMut() -> bool,
+    check: impl FnOnce(bool) -> T,
+) -> (bool, T) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_avsim"))
         .args(args)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -508,45 +501,43 @@ fn kill_after(args: &[&str], delay: Duration) -> bool {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    std::thread::sleep(delay);
-    let running = child.try_wait().unwrap().is_none();
+    let running = wait_until(&mut child, ready) && freeze(&child);
+    let seen = check(running);
     let _ = child.kill(); // SIGKILL
     child.wait().unwrap();
-    running
-}
-
-fn timed(args: &[&str]) -> Duration {
-    let t = Instant::now();
-    ok(args);
-    t.elapsed()
+    (running, seen)
 }
 
 #[test]
-fn sigkill_at_pseudo_random_points_of_a_batch_then_a_rerun_gives_the_same_bytes() {
+fn sigkill_at_chosen_points_of_a_batch_then_a_rerun_gives_the_same_bytes() {
     let reference = out_dir("faults_kill_batch_reference");
     let extra = ["--runs", "60", "--threads", "2", "--no-plots"];
     let mut args = vec!["batch", SMALL, "--out", s(&reference)];
     args.extend(extra);
-    let whole = timed(&args);
+    ok(&args);
     let dir = out_dir("faults_kill_batch");
     let mut args = vec!["batch", SMALL, "--out", s(&dir)];
     args.extend(extra);
-    // Kill points spread over 0..1.2 x the batch's own time (start-up, runs, the final sort
-    // and summary), each kill on what the previous ones left.
-    let mut rng = Lcg(0x9e37_79b9_7f4a_7c15);
-    let mut delays = Vec::new();
+    let journal = dir.join("runs.jsonl");
+    // Kill points by the journal's length, each kill on what the previous ones left: at
+    // start-up (before any run), after 1, 7, 18, 30, 44 and 59 runs, and once the journal
+    // is complete (during the final sort and summary, or after the batch ended).
     let mut interrupted = 0;
-    for _ in 0..8 {
-        let d = whole.mul_f64(1.2 * rng.next_fraction());
-        delays.push(d);
-        interrupted += usize::from(kill_after(&args, d));
+    let mut seen = Vec::new();
+    for n in [0, 1, 7, 18, 30, 44, 59, 60] {
+        let (running, lines) = kill_when(&args, || lines_in(&journal) >= n, |_| lines_in(&journal));
+        seen.push((n, running, lines));
+        // Stopped with fewer than all 60 runs journalled: the kill cut the batch short.
+        interrupted += usize::from(running && lines < 60);
     }
-    assert!(interrupted > 0, "no kill hit a running batch: {delays:?}");
+    eprintln!("kills at (journal lines, running, lines at the kill): {seen:?}");
+    // The kill at start-up freezes a process that has only just been exec'd.
+    assert!(interrupted > 0, "no kill cut a batch short: {seen:?}");
     let o = ok(&args);
     assert_eq!(
         read(&dir.join("runs.jsonl")),
         read(&reference.join("runs.jsonl")),
-        "after kills at {delays:?}: {}",
+        "after kills at (journal lines, running, lines at the kill) {seen:?}: {}",
         stdout(&o)
     );
     assert_eq!(
@@ -557,36 +548,49 @@ fn sigkill_at_pseudo_random_points_of_a_batch_then_a_rerun_gives_the_same_bytes(
 }
 
 #[test]
-fn sigkill_at_pseudo_random_points_of_a_merge_leaves_no_half_output_and_a_rerun_succeeds() {
+fn sigkill_at_chosen_points_of_a_merge_leaves_no_half_output_and_a_rerun_succeeds() {
     let (dirs, whole) = shards("faults_kill_merge");
     let want = read(&whole.join("runs.jsonl"));
     let parent = out_dir("faults_kill_merge_out");
     let out = parent.join("all");
-    // with histograms.png: drawing it makes the merge long enough to be caught part-way
+    let staging = parent.join(".all.merge-tmp");
+    // with histograms.png: every file of a merge is one more point to kill it at
     let mut args = merge_args(&dirs, &out);
     args.pop();
-    let took = timed(&args);
-    std::fs::remove_dir_all(&out).unwrap();
-    let mut rng = Lcg(0x2545_f491_4f6c_dd1d);
+    // Kill points by what the merge has written so far: at start-up, once the staging
+    // directory exists, once each of its files exists, and once `out` exists.
+    let points: Vec<Box<dyn Fn() -> bool>> = vec![
+        Box::new(|| true),
+        Box::new(|| staging.exists()),
+        Box::new(|| staging.join("runs.jsonl").exists()),
+        Box::new(|| staging.join("batch.json").exists()),
+        Box::new(|| staging.join("summary.json").exists()),
+        Box::new(|| staging.join("histograms.png").exists()),
+        Box::new(|| out.exists()),
+    ];
     // into a new directory: after each kill `out` is absent or the complete merge
     let mut interrupted = 0;
-    for _ in 0..8 {
-        let d = took.mul_f64(rng.next_fraction());
-        interrupted += usize::from(kill_after(&args, d));
+    for (i, ready) in points.iter().enumerate() {
+        let (running, out_absent) = kill_when(&args, ready, |_| !out.exists());
+        interrupted += usize::from(running && out_absent);
         if out.exists() {
-            assert_eq!(read(&out.join("runs.jsonl")), want, "killed at {d:?}");
-            assert!(out.join("summary.json").is_file(), "killed at {d:?}");
+            assert_eq!(read(&out.join("runs.jsonl")), want, "killed at point {i}");
+            assert!(out.join("summary.json").is_file(), "killed at point {i}");
             std::fs::remove_dir_all(&out).unwrap();
         }
     }
+    eprintln!(
+        "{interrupted} of {} kills hit a running merge",
+        points.len()
+    );
+    // The kill at start-up freezes a process that has only just been exec'd.
     assert!(interrupted > 0, "no kill hit a running merge");
     // merged again into the complete output: every kill leaves one the next merge accepts
     ok(&args);
     let complete = snapshot(&out);
-    for _ in 0..8 {
-        let d = took.mul_f64(rng.next_fraction());
-        kill_after(&args, d);
-        assert_eq!(read(&out.join("runs.jsonl")), want, "killed at {d:?}");
+    for (i, ready) in points.iter().enumerate() {
+        kill_when(&args, ready, |_| ());
+        assert_eq!(read(&out.join("runs.jsonl")), want, "killed at point {i}");
     }
     ok(&args);
     assert_eq!(complete, snapshot(&out));

@@ -43,3 +43,50 @@ pub fn run_json(scenario: &str, out: &Path, sets: &[String]) -> serde_json::Valu
     assert!(o.status.success(), "avsim {args:?} failed: {}", stderr(&o));
     serde_json::from_slice(&o.stdout).expect("--json prints JSON")
 }
+
+/// Lines (newlines) in a file so far; 0 while it does not exist.
+pub fn lines_in(path: &Path) -> usize {
+    std::fs::read(path)
+        .map(|b| b.iter().filter(|c| **c == b'\n').count())
+        .unwrap_or(0)
+}
+
+/// Freezes a child with SIGSTOP and waits until the kernel shows it stopped (`T` in
+/// `/proc/PID/stat`) or ended (`Z`, or gone). `true`: it is stopped, so what it wrote can be
+/// read at rest and it still holds whatever it held (locks, half-written files). No wall
+/// clock: the state is polled until it is one or the other.
+pub fn freeze(child: &std::process::Child) -> bool {
+    let pid = child.id();
+    // SAFETY: a plain kill(2) on our own child's pid; it is not reaped before `wait`, so the
+    // pid cannot have been reused.
+    unsafe { libc::kill(pid as libc::pid_t, libc::SIGSTOP) };
+    loop {
+        let stat = match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+            Ok(s) => s,
+            Err(_) => return false,
+        };
+        // `pid (comm) STATE ...`: the state follows the last `)`.
+        let state = stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.trim_start().chars().next());
+        match state {
+            Some('T') | Some('t') => return true,
+            Some('Z') | Some('X') | None => return false,
+            _ => std::thread::yield_now(),
+        }
+    }
+}
+
+/// Polls until `ready()` holds or the child ended by itself (no wall clock: a slow machine
+/// only makes it wait longer). `true`: `ready()` held while the child was running.
+pub fn wait_until(child: &mut std::process::Child, mut ready: impl FnMut() -> bool) -> bool {
+    loop {
+        if ready() {
+            return true;
+        }
+        if child.try_wait().expect("try_wait").is_some() {
+            return false;
+        }
+        std::thread::sleep(std::time::Duration::from_micros(200));
+    }
+}
