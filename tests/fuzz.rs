@@ -448,6 +448,57 @@ fn fuzz_set_parsing() {
         Ok(())
     })
     .unwrap();
+
+    // The success path: `--set`s of the file's own numeric keys with values inside their
+    // documented ranges (scenarios/reference.toml), in any spelling TOML allows for a
+    // number, are accepted, and the resolved scenario holds each value (the last `--set` of
+    // a key wins).
+    let valid = prop_oneof![
+        (Just("outer.kp"), 0.01..20.0f64),
+        (Just("latency.tau_s"), 0.0..2.0f64),
+        (Just("axes.pan.kc"), 0.01..10.0f64),
+        (Just("axes.pan.tc_s"), 0.01..5.0f64),
+        (Just("axes.tilt.km"), 0.01..5.0f64),
+        (Just("axes.tilt.tm_s"), 0.01..5.0f64),
+        (Just("duration_s"), 0.1..30.0f64),
+    ];
+    let spelled = (valid, 0..3usize).prop_map(|((key, v), how)| {
+        let text = match how {
+            0 => format!("{v:?}"),
+            1 => format!("{v:e}"),
+            _ => format!("+{v:?}"),
+        };
+        (key, v, format!("{key}={text}"))
+    });
+    let accepted = std::sync::atomic::AtomicUsize::new(0);
+    let mut r = runner(300);
+    r.run(&prop::collection::vec(spelled, 1..4), |sets| {
+        let overrides: Vec<Override> = sets
+            .iter()
+            .map(|(_, _, t)| {
+                t.parse()
+                    .map_err(|e| TestCaseError::fail(format!("{t}: {e}")))
+            })
+            .collect::<Result<_, _>>()?;
+        let s = src
+            .build(&overrides)
+            .map_err(|e| TestCaseError::fail(format!("{sets:?}: {e}")))?;
+        let resolved = serde_json::to_value(&s.resolved).unwrap();
+        for (key, v, text) in &sets {
+            if sets.iter().rev().find(|(k, _, _)| k == key).map(|x| &x.2) != Some(text) {
+                continue; // overridden by a later `--set` of the same key
+            }
+            let got = key
+                .split('.')
+                .try_fold(&resolved, |node, part| node.get(part))
+                .and_then(|n| n.as_f64());
+            prop_assert_eq!(got, Some(*v), "{} in {}", text, resolved);
+        }
+        accepted.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(accepted.into_inner(), cases(300) as usize);
 }
 
 #[test]
@@ -562,10 +613,69 @@ fn fuzz_manifest_reader() {
         Ok(())
     })
     .unwrap();
+
+    // The success path: every field of the manifest once, in any order, with any values of
+    // their types (and an unknown field, which is ignored), reads back as exactly those values.
+    type Fields = (u64, u64, (u64, u64), (u64, u64), String, Vec<String>, bool);
+    let full = (
+        any::<u64>(),
+        any::<u64>(),
+        (any::<u64>(), any::<u64>()),
+        (any::<u64>(), 1u64..=u64::MAX),
+        "[a-z_ ]{0,8}",
+        prop::collection::vec("[a-z.=0-9]{0,10}", 0..3),
+        any::<bool>(),
+    )
+        .prop_flat_map(|f: Fields| {
+            let (runs, seed, (first, end), (index, count), ref name, ref set, merged) = f;
+            let mut fields = vec![
+                "\"format\": 1".to_string(),
+                format!("\"scenario_name\": {}", serde_json::json!(name)),
+                "\"scenario_hash\": \"00ff\"".to_string(),
+                "\"scenario_path\": \"a.toml\"".to_string(),
+                format!("\"set\": {}", serde_json::json!(set)),
+                format!("\"seed\": {seed}"),
+                format!("\"runs\": {runs}"),
+                format!("\"shard\": {{\"index\": {index}, \"count\": {count}}}"),
+                format!("\"first_run\": {first}"),
+                format!("\"end_run\": {end}"),
+                "\"avsim_version\": \"0.1.0\"".to_string(),
+                "\"unknown_later_field\": [1, 2]".to_string(),
+            ];
+            if merged {
+                fields.push("\"merged_from\": [\"a\", \"b/c\"]".to_string());
+            }
+            (Just(f), Just(fields).prop_shuffle())
+        });
+    let read_back = std::sync::atomic::AtomicUsize::new(0);
+    let mut r = runner(300);
+    r.run(&full, |(f, fields)| {
+        let (runs, seed, (first, end), (index, count), name, set, merged) = f;
+        std::fs::write(dir.join("batch.json"), format!("{{{}}}", fields.join(", "))).unwrap();
+        let m = sim::batch::Manifest::read(&dir)
+            .map_err(|e| TestCaseError::fail(e.to_string()))?
+            .expect("batch.json exists");
+        prop_assert_eq!((m.format, m.runs, m.seed), (1, runs, seed));
+        prop_assert_eq!((m.first_run, m.end_run), (first, end));
+        prop_assert_eq!((m.shard.index, m.shard.count), (index, count));
+        prop_assert_eq!(&m.scenario_name, &name);
+        prop_assert_eq!(&m.set, &set);
+        prop_assert_eq!(&m.scenario_hash, "00ff");
+        prop_assert_eq!(m.scenario_path, PathBuf::from("a.toml"));
+        prop_assert_eq!(m.merged_from.len(), if merged { 2 } else { 0 });
+        read_back.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(read_back.into_inner(), cases(300) as usize);
 }
 
 #[test]
 fn fuzz_loop_on_random_valid_scenarios() {
+    use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+    // Cases that were valid scenarios and ran the loop, and the others (an edit made the
+    // scenario invalid: such a case only exercises validation).
+    let (ran, invalid) = (AtomicUsize::new(0), AtomicUsize::new(0));
     let mut r = runner(24);
     r.run(&prop::collection::vec(sane_edit(), 0..8), |edits| {
         let mut kv = base();
@@ -575,11 +685,14 @@ fn fuzz_loop_on_random_valid_scenarios() {
         }
         let text: String = kv.iter().map(|(k, v)| format!("{k} = {v}\n")).collect();
         let Ok(src) = ScenarioSource::parse(Path::new("loop.toml"), text) else {
+            invalid.fetch_add(1, Relaxed);
             return Ok(());
         };
         let Ok(scenario) = src.build(&[]) else {
+            invalid.fetch_add(1, Relaxed);
             return Ok(());
         };
+        ran.fetch_add(1, Relaxed);
         match sim::point::evaluate(&scenario) {
             Ok(o) => {
                 let m = &o.metrics;
@@ -594,6 +707,17 @@ fn fuzz_loop_on_random_valid_scenarios() {
         Ok(())
     })
     .unwrap();
+    let (ran, invalid) = (ran.into_inner(), invalid.into_inner());
+    eprintln!("fuzz_loop_on_random_valid_scenarios: {ran} cases ran the loop, {invalid} were invalid scenarios");
+    assert_eq!(ran + invalid, cases(24) as usize);
+    // `sane_edit` keeps every edit inside the schema's ranges, so nearly every case should be
+    // a valid scenario (400 of 400 in a run of 400 cases): at least 95 %, or the target has
+    // drifted into testing validation only.
+    assert!(
+        ran * 20 >= cases(24) as usize * 19,
+        "only {ran} of {} cases were valid scenarios that ran the loop",
+        ran + invalid
+    );
 }
 
 /// Failures the fuzz targets found, kept as regression cases (each was fixed).

@@ -230,8 +230,33 @@ fn random_latency_report_from_the_scenario_and_from_a_frames_csv() {
     assert!((rl["jitter_margin_at_median_s"].as_f64().unwrap() - j).abs() < 1e-12);
     assert_eq!(rl["mean_square"]["stable"], true);
     assert!((rl["limit_s"].as_f64().unwrap() - 0.68).abs() < 1e-12);
+    // P(tau > limit) of the lognormal: Q(ln(limit / median) / sigma) = Q(4.0915), about
+    // 2.14e-5, with Q the standard normal tail, computed here by Simpson's rule on its density
+    // over [z, z + 12] (what lies beyond is below 1e-40 of it). With 4000 intervals of 0.003 the
+    // rule's error is ~h^4/180 times the 4th derivative (~z^4 of the density), below 1e-11
+    // relative; avsim's `1 - cdf` (libm's erfc, then a difference with 1) loses about 1e-16
+    // absolute, 5e-12 relative, and the limit's own 1e-12 moves Q by 3e-11 relative. Hence
+    // 1e-9 relative.
+    let z = (0.68f64 / 0.3).ln() / 0.2;
+    let density = |x: f64| (-0.5 * x * x).exp() / (2.0 * std::f64::consts::PI).sqrt();
+    let (n, h) = (4000, 12.0 / 4000.0);
+    let tail = (0..=n)
+        .map(|i| {
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * density(z + i as f64 * h)
+        })
+        .sum::<f64>()
+        * h
+        / 3.0;
+    assert!((2.1e-5..2.2e-5).contains(&tail), "{tail}");
     let frac = rl["fraction_above_limit"].as_f64().unwrap();
-    assert!(frac > 0.0 && frac < 1e-3, "{frac}");
+    assert!((frac - tail).abs() <= 1e-9 * tail, "{frac} vs {tail}");
 
     // the same through a run's frames.csv
     let out = out_dir("timing_frames");

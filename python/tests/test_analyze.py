@@ -9,12 +9,28 @@ import avsim
 from conftest import SCENARIOS
 
 # Pade order of the reference. The approximant's phase error at the crossovers (w tau ~ 1.3)
-# falls like (w tau)^(2n+1) / (2n)!^2, far below 1e-9 at n = 8; higher orders only add
-# ill-conditioned coefficients (tau^n).
+# falls like (w tau)^(2n+1) / (2n)!^2, far below 1e-9 at n = 8 (the test measures it at the
+# crossovers it compares: below 1e-12 rad); higher orders only add ill-conditioned
+# coefficients (tau^n).
 PADE_ORDER = 8
-# The issue's tolerance: python-control works on the rational approximant, avsim on the exact
-# delay; both refine the crossovers (Brent / python-control's root polishing) far below it.
-TOL = 1e-4
+# The tolerance, from the quantities' accuracy: avsim refines the crossover frequencies to
+# 1e-13 relative (`MarginOptions::xtol_rel`, its documented accuracy) on the exact delay;
+# python-control's crossovers are the polished roots of the rational loop's polynomials, exact
+# to rounding, and the approximant's own phase error is measured below. Each margin is a
+# smooth function of its crossover with slopes of order 1 to 100 here, so both sides agree to
+# ~1e-11 (measured: 3e-14 at most); 1e-9 relative (absolute below 1) leaves a wide margin.
+REL = 1e-9
+PADE_PHASE_TOL_RAD = 1e-12
+
+
+def close(a, b):
+    return abs(a - b) <= REL * max(1.0, abs(b))
+
+
+def pade_phase_error(tau, w):
+    num, den = control.pade(tau, PADE_ORDER)
+    z = np.polyval(num, 1j * w) / np.polyval(den, 1j * w)
+    return abs(np.angle(z * np.exp(1j * w * tau)))
 
 
 def reference_margins(sc, tau):
@@ -39,12 +55,16 @@ def test_margins_equal_python_control(tau):
     (point,) = report["points"]
     gm_db, pm_deg, wpc, wgc = reference_margins(sc, tau)
     assert point["delay_s"] == tau
-    assert abs(point["gain_margin_db"] - gm_db) < TOL
-    assert abs(point["phase_margin_deg"] - pm_deg) < TOL
-    assert abs(point["phase_crossover_rad_s"] - wpc) < TOL
-    assert abs(point["gain_crossover_rad_s"] - wgc) < TOL
+    # the reference's modelling error where it matters is negligible against REL
+    for w in (wgc, wpc):
+        assert pade_phase_error(tau, w) < PADE_PHASE_TOL_RAD, w
+    assert close(point["gain_margin_db"], gm_db), (point["gain_margin_db"], gm_db)
+    assert close(point["phase_margin_deg"], pm_deg), (point["phase_margin_deg"], pm_deg)
+    assert close(point["phase_crossover_rad_s"], wpc), (point["phase_crossover_rad_s"], wpc)
+    assert close(point["gain_crossover_rad_s"], wgc), (point["gain_crossover_rad_s"], wgc)
     # the delay margin: PM / w_gc, both from the reference
-    assert abs(point["delay_margin_s"] - np.radians(pm_deg) / wgc) < TOL
+    dm = np.radians(pm_deg) / wgc
+    assert close(point["delay_margin_s"], dm), (point["delay_margin_s"], dm)
 
 
 def test_analyze_json_shape_and_numpy_columns(tmp_path):

@@ -644,17 +644,66 @@ mod props {
             prop_assert_eq!(m.stable, pade_stable, "margins {:?}", m);
         }
 
-        /// No input of finite coefficients makes the margin search panic.
+        /// No input of finite coefficients makes the margin search panic (a panic fails the
+        /// case), and what it answers is a typed error or margins whose every number is
+        /// finite, or `None` / infinite where the documentation says so.
         #[test]
         fn never_panics(
             num in prop::collection::vec(-1e3f64..1e3, 0..=4),
             den in prop::collection::vec(-1e3f64..1e3, 1..=5),
             tau in 0.0f64..5.0,
         ) {
-            if let (Ok(n), Ok(d)) = (Poly::new(num), Poly::new(den)) {
-                if let Ok(g0) = Tf::new(n, d) {
-                    let _ = all_margins(&g0, tau);
-                    let _ = critical_delay(&g0);
+            let (Ok(n), Ok(d)) = (Poly::new(num), Poly::new(den)) else {
+                return Ok(());
+            };
+            let Ok(g0) = Tf::new(n, d) else {
+                return Ok(());
+            };
+            if let Ok(m) = all_margins(&g0, tau) {
+                prop_assert_eq!(m.tau, tau);
+                let (lo, hi) = m.w_range;
+                prop_assert!(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi, "{:?}", m);
+                let in_range = |w: f64| w.is_finite() && w > 0.0;
+                for c in &m.gain_crossovers {
+                    prop_assert!(in_range(c.w) && c.phase_deg.is_finite(), "{:?}", m);
+                    prop_assert!((-180.0..180.0).contains(&c.phase_margin_deg), "{:?}", m);
+                    prop_assert!(c.delay_margin_s.is_finite() && c.delay_margin_s >= 0.0, "{:?}", m);
+                }
+                for c in &m.phase_crossovers {
+                    prop_assert!(in_range(c.w) && c.mag.is_finite() && c.mag >= 0.0, "{:?}", m);
+                    prop_assert!(c.gain_margin_db.is_finite() || c.mag == 0.0, "{:?}", m);
+                }
+                let ascending = |ws: Vec<f64>| ws.windows(2).all(|p| p[0] <= p[1]);
+                prop_assert!(ascending(m.gain_crossovers.iter().map(|c| c.w).collect()), "{:?}", m);
+                prop_assert!(ascending(m.phase_crossovers.iter().map(|c| c.w).collect()), "{:?}", m);
+                // `None` exactly when nothing crosses; a value is finite where there is one.
+                prop_assert_eq!(m.phase_margin_deg.is_none(), m.gain_crossovers.is_empty());
+                prop_assert_eq!(m.gain_crossover_w.is_none(), m.gain_crossovers.is_empty());
+                let no_gm = m.phase_crossovers.iter().all(|c| c.mag == 0.0);
+                prop_assert_eq!(m.gain_margin.is_none(), no_gm);
+                prop_assert_eq!(m.phase_crossover_w.is_none(), no_gm);
+                for v in [m.phase_margin_deg, m.gain_crossover_w, m.phase_crossover_w, m.delay_margin_w]
+                    .into_iter()
+                    .flatten()
+                {
+                    prop_assert!(v.is_finite(), "{:?}", m);
+                }
+                if let Some(g) = m.gain_margin {
+                    prop_assert!(g > 0.0 && !g.is_nan(), "{:?}", m);
+                }
+                // The delay margin: 0 if unstable, infinite only without a gain crossover.
+                prop_assert!(m.delay_margin_s >= 0.0, "{:?}", m);
+                if !m.stable {
+                    prop_assert_eq!(m.delay_margin_s, 0.0);
+                }
+                if m.delay_margin_s.is_infinite() {
+                    prop_assert!(m.gain_crossovers.is_empty(), "{:?}", m);
+                }
+            }
+            if let Ok(c) = critical_delay(&g0) {
+                // finite when it is a value (the margin at tau = 0), else None
+                if let Some(t) = c {
+                    prop_assert!(t.is_finite() && t >= 0.0, "{}", t);
                 }
             }
         }
