@@ -262,6 +262,11 @@ class Loop:
     nearest ``t``; between them the state is readable: ``time_s``, ``pose``, ``setpoints``,
     ``axes()``, ``measurement_in_use()``, ``in_flight()``, ``frame_stats()``,
     ``last_images()``. ``result()`` ends it and gives the :class:`Run` so far.
+
+    While ``step``, ``run_until`` or ``run`` is running, the loop cannot be read or stepped:
+    a law or callback that touches its own loop (or another thread meanwhile) gets a
+    ``RuntimeError``, never a hang. Ctrl-C interrupts a long ``run_until`` or ``run``
+    (``KeyboardInterrupt``), leaving the loop where it stopped.
     """
 
     def __init__(

@@ -469,12 +469,27 @@ pub struct PyLoop {
     slot: Arc<ErrorSlot>,
 }
 
+/// What reading or stepping a `Loop` raises while it is running: a law (or any callback)
+/// that touches its own loop, or another thread while this one steps it. Waiting would
+/// deadlock (the loop waits for the law, the law for the loop), so it is an exception.
+const LOOP_BUSY: &str = "the Loop is running (step, run or run_until has not returned): a law \
+     or callback cannot read or step its own Loop; read what it needs from its argument, or \
+     read the Loop after the call returns";
+
 impl PyLoop {
+    /// The loop, if no call is using it; never waits.
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Option<(Loop<Recorder>, String)>>> {
+        match self.inner.try_lock() {
+            Ok(g) => Ok(g),
+            Err(std::sync::TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(LOOP_BUSY)),
+            Err(std::sync::TryLockError::Poisoned(_)) => {
+                Err(PyRuntimeError::new_err("the loop is poisoned"))
+            }
+        }
+    }
+
     fn with<R>(&self, f: impl FnOnce(&mut Loop<Recorder>) -> PyResult<R>) -> PyResult<R> {
-        let mut g = self
-            .inner
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("the loop is poisoned"))?;
+        let mut g = self.lock()?;
         match g.as_mut() {
             Some((lp, _)) => f(lp),
             None => Err(InputError::new_err("the loop was finished with result()")),
@@ -540,10 +555,7 @@ impl PyLoop {
 
     /// The run so far as a `_Run`; the loop cannot be stepped afterwards.
     fn result(&self) -> PyResult<PyRun> {
-        let mut g = self
-            .inner
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("the loop is poisoned"))?;
+        let mut g = self.lock()?;
         match g.take() {
             Some((lp, name)) => Ok(PyRun::finish(lp, name)),
             None => Err(InputError::new_err("result() was already taken")),
