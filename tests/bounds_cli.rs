@@ -328,3 +328,101 @@ fn trace_files_are_read_with_bounds() {
         &["negative.csv:2: latency must be a finite number >= 0, got -1"],
     );
 }
+
+// ---- Issue 24, item 1: products of counts, each bounded before anything is built or run.
+
+/// The limit is reached before any work: well under the generous bound below on any machine
+/// (what it catches is a 60 GB allocation, or a sweep or batch that runs).
+const PROMPT: std::time::Duration = std::time::Duration::from_secs(30);
+
+#[test]
+fn a_sweep_grid_past_its_point_limit_exits_2_at_once_naming_the_factors() {
+    let out = out_dir("grid_limit").join("out");
+    let t = std::time::Instant::now();
+    let o = avsim(&[
+        "sweep",
+        "scenarios/paper_sweep.toml",
+        "--vary",
+        "outer.kp=1:50000:1",
+        "--vary",
+        "latency.tau_s=0:49999:1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(t.elapsed() < PROMPT, "{:?}", t.elapsed());
+    refused(
+        &o,
+        &out,
+        &[
+            "--vary",
+            "2.5e9 points",
+            "outer.kp (50000 values) x latency.tau_s (50000 values) x 1 scenario file",
+            "limit of 100000 points per sweep",
+        ],
+    );
+    // two files double the grid: 2 x 50001 values > 100000
+    let o = avsim(&[
+        "sweep",
+        "scenarios/paper_sweep.toml",
+        "scenarios/paper_step.toml",
+        "--vary",
+        "outer.kp=0:50000:1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    refused(&o, &out, &["1.00002e5 points", "x 2 scenario files"]);
+}
+
+#[test]
+fn sweep_points_times_their_steps_past_the_limit_exit_2() {
+    // 200 points of 1e10 steps each (duration_s / dt_s, each run within its own limit)
+    let out = out_dir("sweep_steps_limit").join("out");
+    let t = std::time::Instant::now();
+    let o = avsim(&[
+        "sweep",
+        "scenarios/paper_sweep.toml",
+        "--set",
+        "duration_s=1e7",
+        "--vary",
+        "outer.kp=1:200:1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(t.elapsed() < PROMPT, "{:?}", t.elapsed());
+    refused(
+        &o,
+        &out,
+        &[
+            "--vary",
+            "2e12 physics steps",
+            "200 points of up to 1e10 steps",
+            "limit of 1e12 steps per sweep",
+        ],
+    );
+}
+
+#[test]
+fn batch_runs_times_their_steps_past_the_limit_exit_2() {
+    let out = out_dir("batch_steps_limit").join("out");
+    let t = std::time::Instant::now();
+    let o = avsim(&[
+        "batch",
+        "tests/fixtures/batch_small.toml",
+        "--runs",
+        "1000",
+        "--set",
+        "duration_s=1e7",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(t.elapsed() < PROMPT, "{:?}", t.elapsed());
+    refused(
+        &o,
+        &out,
+        &[
+            "--runs",
+            "1000 runs of 1e10 physics steps each",
+            "limit of 1e12 per batch process",
+        ],
+    );
+}

@@ -61,3 +61,15 @@ def test_bad_threads_is_input_error():
 def test_analyze_of_a_python_law_says_it_has_no_linear_form():
     with pytest.raises(avsim.InputError, match="law `python` has no linear model"):
         avsim.analyze(SCENARIOS / "paper_step.toml", set={"outer.law": "python"}, delays=[0.1])
+
+
+def test_a_sweep_grid_past_its_point_limit_is_an_input_error_at_once(tmp_path):
+    # issue 24: the product of the lists is checked before anything is built (was: a 60 GB
+    # allocation); the message names the factors and the limit
+    with pytest.raises(avsim.InputError, match=r"2\.5e9 points .* limit of 100000 points"):
+        avsim.sweep(
+            SCENARIOS / "paper_sweep.toml",
+            vary=["outer.kp=1:50000:1", "latency.tau_s=0:49999:1"],
+            out=tmp_path / "sw",
+        )
+    assert not (tmp_path / "sw").exists()

@@ -139,6 +139,29 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), BatchError> 
 
 pub use crate::scenario::monte_carlo::MAX_RUNS;
 
+/// Most physics steps one batch process may take: its runs (this shard's) times the base
+/// scenario's `duration_s / dt_s`. A batch of many long runs should fail at once, not run
+/// for years; a larger study is shards on several machines.
+pub const MAX_BATCH_STEPS: u64 = 1_000_000_000_000;
+
+/// `runs` runs of `steps` physics steps each, at most [`MAX_BATCH_STEPS`] in all.
+fn check_steps(runs: u64, steps: u64) -> Result<(), BatchError> {
+    let total = u128::from(runs) * u128::from(steps);
+    if total <= u128::from(MAX_BATCH_STEPS) {
+        return Ok(());
+    }
+    Err(ParamError::new(
+        Param::Runs,
+        format!(
+            "{runs} runs of {steps:e} physics steps each (the scenario's duration_s / dt_s) \
+             would take {:e} steps, more than the limit of {:e} per batch process: fewer \
+             runs, more shards, a shorter duration_s or a larger dt_s",
+            total as f64, MAX_BATCH_STEPS as f64
+        ),
+    )
+    .into())
+}
+
 /// Most worker threads a batch or a sweep may be given (more than the cores only adds
 /// threads that wait).
 pub const MAX_THREADS: usize = 1024;
@@ -327,6 +350,7 @@ impl Plan {
         check_threads(spec.threads)?;
         check_set_not_drawn(&spec, &mc)?;
         let range = spec.shard.range(runs);
+        check_steps(range.end - range.start, base.steps())?;
         let manifest = Manifest {
             format: FORMAT,
             scenario_name: base.name.clone(),

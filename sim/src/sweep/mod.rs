@@ -282,6 +282,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
     if spec.sources.is_empty() {
         return Err(SweepError::Input("no scenario file given".into()));
     }
+    vary::check_grid(&spec.vary, spec.sources.len())?;
     for (i, v) in spec.vary.iter().enumerate() {
         if spec.vary[..i].iter().any(|w| w.key == v.key) {
             return Err(ParamError::new(
@@ -364,6 +365,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
             planned.push((point, si, line, values.clone(), scenario));
         }
     }
+    vary::check_steps(planned.iter().map(|p| p.4.steps()))?;
     // The fixed keys of each line and its base scenario (margins, boundary search).
     let other_keys: Vec<&Vary> = spec
         .vary

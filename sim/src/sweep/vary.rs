@@ -13,6 +13,67 @@ use toml_edit::Value;
 /// Most values one `--vary` may produce (a typo like `0:1:1e-9` should fail, not fill the disk).
 pub const MAX_VALUES: usize = 100_000;
 
+/// Most points one sweep may have: the product of the `--vary` lists' lengths and the number
+/// of scenario files (each point is a scenario built and kept until the sweep is written).
+pub const MAX_POINTS: u64 = 100_000;
+
+/// Most physics steps one sweep may take over all its points (a sweep of many long points
+/// should fail at once, not run for years).
+pub const MAX_SWEEP_STEPS: u64 = 1_000_000_000_000;
+
+/// Checks the grid's size before anything is built: the product of the lists' lengths times
+/// the files, at most [`MAX_POINTS`]; the error names every factor.
+pub fn check_grid(vary: &[Vary], files: usize) -> Result<u64, SweepError> {
+    let points = vary.iter().fold(files as u128, |n, v| {
+        n.saturating_mul(v.values.len() as u128)
+    });
+    if points <= u128::from(MAX_POINTS) {
+        return Ok(points as u64);
+    }
+    let mut factors: Vec<String> = vary
+        .iter()
+        .map(|v| format!("{} ({} values)", v.key, v.values.len()))
+        .collect();
+    factors.push(format!(
+        "{files} scenario file{}",
+        if files == 1 { "" } else { "s" }
+    ));
+    Err(crate::param::ParamError::new(
+        crate::param::Param::Vary,
+        format!(
+            "values make a grid of {:e} points ({}), more than the limit of {MAX_POINTS} \
+             points per sweep: vary fewer keys or fewer values",
+            points as f64,
+            factors.join(" x ")
+        ),
+    )
+    .into())
+}
+
+/// Checks the physics steps of all of a sweep's points (each `duration_s / dt_s`), at most
+/// [`MAX_SWEEP_STEPS`], before any point runs.
+pub fn check_steps(steps: impl Iterator<Item = u64>) -> Result<(), SweepError> {
+    let (mut total, mut points, mut most) = (0u128, 0u64, 0u64);
+    for s in steps {
+        total += u128::from(s);
+        points += 1;
+        most = most.max(s);
+    }
+    if total <= u128::from(MAX_SWEEP_STEPS) {
+        return Ok(());
+    }
+    Err(crate::param::ParamError::new(
+        crate::param::Param::Vary,
+        format!(
+            "points would take {:e} physics steps in all ({points} points of up to {most:e} \
+             steps, duration_s / dt_s), more than the limit of {:e} steps per sweep: fewer \
+             points, a shorter duration_s or a larger dt_s",
+            total as f64, MAX_SWEEP_STEPS as f64
+        ),
+    )
+    .into())
+}
+
 /// One varied key and its values, in the order they are swept.
 #[derive(Debug, Clone)]
 pub struct Vary {
