@@ -9,7 +9,9 @@ use sim::scenario::ScenarioSource;
 use std::path::Path;
 use std::sync::Arc;
 
-/// A white ball before a dark, plain backdrop: its lit highlight is the brightest pixel.
+/// A white ball before a dark, plain backdrop: its lit highlight is the brightest pixel. The
+/// latency is fixed (not the stage's measured time), so the loop's behaviour asserted below
+/// does not depend on the machine's load.
 const SCENARIO: &str = r#"
 duration_s = 3.0
 seed = 5
@@ -32,8 +34,8 @@ tm_s = 0.4
 law = "look_at"
 kp = 0.6
 [latency]
-kind = "measured"
-offset_s = 0.02
+kind = "fixed"
+tau_s = 0.021
 [camera]
 model = "rendered"
 width_px = 320

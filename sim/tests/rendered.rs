@@ -1,6 +1,12 @@
 //! Rendered frames through the real vision pipeline: accuracy against the renderer's truth,
 //! measured latency end to end and its bit-for-bit replay, lost targets, distractors, depth
 //! zoom, and instability at the latency the loop analysis predicts.
+//!
+//! What a test asserts about the loop's behaviour runs on a deterministic latency (`fixed`, or
+//! a `trace` written by the test), so it holds at any load: the pipeline's wall-clock time is
+//! measured and recorded, but it is not the dead-time. One test runs the shipped measured
+//! latency, and asserts only what holds on any machine (tau = scale L + offset per frame, every
+//! captured frame processed or dropped, the bit-for-bit replay).
 
 use nalgebra::Point3;
 use sim::engine::{run, RunOutcome};
@@ -26,8 +32,17 @@ fn sets(list: &[&str]) -> Vec<Override> {
     list.iter().map(|s| s.parse().unwrap()).collect()
 }
 
-/// The shipped rendered scenario, with extra TOML appended and overrides.
+/// The shipped rendered scenario, with extra TOML appended and overrides, on a fixed latency
+/// of 21 ms (the scenario's 20 ms offset plus about what its pipeline measures on an idle
+/// machine): deterministic, whatever the load.
 fn track(extra: &str, overrides: &[&str]) -> Scenario {
+    let mut all = vec!["latency.kind=fixed", "latency.tau_s=0.021"];
+    all.extend_from_slice(overrides);
+    track_as_shipped(extra, &all)
+}
+
+/// The shipped rendered scenario as it is (measured latency), with extra TOML and overrides.
+fn track_as_shipped(extra: &str, overrides: &[&str]) -> Scenario {
     let path = repo("scenarios/rendered_track.toml");
     let text = std::fs::read_to_string(&path).unwrap() + extra;
     ScenarioSource::parse(&path, text)
@@ -116,7 +131,7 @@ fn pixel_error_and_depth_on_noisy_rendered_frames() {
 #[test]
 fn measured_latency_is_recorded_and_a_trace_run_replays_it_bit_for_bit() {
     let a = tmp("measured");
-    let scenario = track(
+    let scenario = track_as_shipped(
         "",
         &[
             "duration_s=2.0",
@@ -125,7 +140,15 @@ fn measured_latency_is_recorded_and_a_trace_run_replays_it_bit_for_bit() {
         ],
     );
     let out = run_to(&scenario, &a);
-    assert!(out.frames.processing_s.count > 40);
+    // How many frames one worker processes depends on the machine's speed and load; that
+    // every captured frame is either processed (and timed) or dropped does not, nor that the
+    // first one (the worker idle at t = 0) is processed.
+    assert_eq!(out.frames.frames, 51, "2 s at 25 frames/s");
+    assert!(out.frames.processing_s.count >= 1);
+    assert_eq!(
+        out.frames.processing_s.count + out.frames.dropped,
+        out.frames.frames
+    );
     let frames = std::fs::read_to_string(a.join("frames.csv")).unwrap();
     let mut lines = frames.lines();
     let header: Vec<_> = lines.next().unwrap().split(',').collect();
@@ -154,7 +177,7 @@ fn measured_latency_is_recorded_and_a_trace_run_replays_it_bit_for_bit() {
 
     let b = tmp("replay");
     let trace = a.join("frames.csv");
-    let replay = track(
+    let replay = track_as_shipped(
         "",
         &[
             "duration_s=2.0",
