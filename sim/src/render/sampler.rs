@@ -15,9 +15,7 @@
 //! lanes of the bilinear kernel, which gathers four texels per pixel and blends them with
 //! 16-bit `mulhrs` steps.
 
-#[cfg(doc)]
-use super::texture::MAX_SIDE;
-use super::texture::{Level, Texture, MAX_LEVELS};
+use super::texture::{Texture, EDGE, MAX_LEVELS};
 
 /// Texture coordinates of the pixel centred at `u` on this row:
 /// `x = x0 + (xa + xu u) / (b + m u)`, `y` likewise, in level-0 texels (texel `(i, j)` centred
@@ -59,68 +57,12 @@ const CHUNK: usize = GROUP * CHUNK_GROUPS;
 /// A group whose texels lie in three rows and fewer than this many columns is read with row
 /// loads instead of gathers (AVX-512: two 16-texel registers per row).
 const WINDOW: i32 = 31;
-/// Padding after a texture's last level, beyond one level-0 row, so that a window's three
-/// row loads stay inside its data.
-pub(crate) const WINDOW_PAD: usize = 32;
 
 /// 1.0 in 16.16 fixed point.
 const ONE: f32 = 65_536.0;
-/// Coordinates are clamped this far (level texels) inside the sampled range, so that the
-/// fixed-point interpolation never steps outside it: 1/512 is 128 units of 16.16, and `f32`
-/// rounding moves an interpolated coordinate by at most ~64 units on a [`MAX_SIDE`]-texel side.
-const EDGE: f32 = 1.0 / 512.0;
 /// Squared footprint (level-0 texels per pixel) from which level `l` is used: `2^(2l - 1)`, so
 /// a group uses the level nearest `log2` of its footprint.
 const LEVEL_FROM: [f32; MAX_LEVELS] = [0.0, 2.0, 8.0, 32.0, 128.0, 512.0, 2048.0, 8192.0];
-
-/// Per-level constants of a texture, as tables the vector set-up can permute from. Level
-/// `(lx, ly)` has the index `ly * MAX_LEVELS + lx` here.
-#[derive(Debug, Clone)]
-pub(crate) struct LevelTable {
-    nx: usize,
-    ny: usize,
-    /// `2^-l`.
-    scale: [f32; 16],
-    /// Largest coordinate sampled (bilinear base) across at level `lx`: `w - 1 - EDGE`.
-    xmax: [f32; 16],
-    /// The same down, at level `ly`.
-    ymax: [f32; 16],
-    /// Width of the levels `(lx, _)`.
-    w: [i32; MAX_LEVELS],
-    offset: [usize; MAX_LEVELS * MAX_LEVELS],
-    /// Largest top-left texel index, `w (h - 1) - 2`: the texels right of and below it exist.
-    limit: [u32; MAX_LEVELS * MAX_LEVELS],
-}
-
-impl LevelTable {
-    /// Tables for `levels`, `nx` across and `ny` down (row-major by `ly`).
-    pub(super) fn new(levels: &[Level], nx: usize, ny: usize) -> Self {
-        let mut t = Self {
-            nx,
-            ny,
-            scale: [0.0; 16],
-            xmax: [0.0; 16],
-            ymax: [0.0; 16],
-            w: [0; MAX_LEVELS],
-            offset: [0; MAX_LEVELS * MAX_LEVELS],
-            limit: [0; MAX_LEVELS * MAX_LEVELS],
-        };
-        for l in 0..MAX_LEVELS {
-            t.scale[l] = 1.0 / (1u32 << l) as f32;
-        }
-        for ly in 0..ny {
-            for lx in 0..nx {
-                let lv = levels[ly * nx + lx];
-                t.xmax[lx] = (lv.w - 1) as f32 - EDGE;
-                t.ymax[ly] = (lv.h - 1) as f32 - EDGE;
-                t.w[lx] = lv.w as i32;
-                t.offset[ly * MAX_LEVELS + lx] = lv.offset;
-                t.limit[ly * MAX_LEVELS + lx] = (lv.w * (lv.h - 1) - 2) as u32;
-            }
-        }
-        t
-    }
-}
 
 /// Set-up of up to [`CHUNK_GROUPS`] groups: level (`ly * MAX_LEVELS + lx`), 16.16 texel
 /// coordinates (of that level, minus half a texel: the bilinear base) at the first pixel and
@@ -376,7 +318,7 @@ impl Texture {
                 let wu = wl as usize;
                 // SAFETY: `start <= limit = w (h - 1) - 2`, so the three 32-texel rows end at most
                 // `w + 29` texels past this level, and `data` holds a level-0 row plus
-                // `WINDOW_PAD` texels after its last level.
+                // `WINDOW_PAD` (texture.rs) texels after its last level.
                 let rows = unsafe {
                     let r = base.add(start);
                     let load = |k: usize| _mm512_loadu_si512(r.add(k) as *const _);

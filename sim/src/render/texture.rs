@@ -4,7 +4,6 @@
 //! pixel costs one filtered look-up per frame ([`super::sampler`]).
 
 use super::noise::mix64;
-use super::sampler::{LevelTable, WINDOW_PAD};
 use rayon::prelude::*;
 
 /// An RGB texture with its rip-map levels, texels packed as `r | g << 8 | b << 16`.
@@ -40,6 +39,15 @@ pub(crate) struct Level {
 /// Most levels per axis (level 7 is 128 x coarser than level 0).
 pub(crate) const MAX_LEVELS: usize = 8;
 
+/// Padding after a texture's last level, beyond one level-0 row, so that the sampler's three
+/// row loads of a window stay inside its data.
+const WINDOW_PAD: usize = 32;
+
+/// Coordinates are clamped this far (level texels) inside the sampled range, so that the
+/// fixed-point interpolation never steps outside it: 1/512 is 128 units of 16.16, and `f32`
+/// rounding moves an interpolated coordinate by at most ~64 units on a [`MAX_SIDE`]-texel side.
+pub(super) const EDGE: f32 = 1.0 / 512.0;
+
 /// Largest texture side, texels: the sampler's 16.16 fixed-point coordinates must fit an `i32`
 /// (defined with the scene, whose checks refuse larger images).
 pub(crate) use crate::scenario::scene::MAX_SIDE;
@@ -58,6 +66,55 @@ pub(crate) fn unpack(t: u32) -> [f32; 3] {
         ((t >> 8) & 0xff) as f32,
         ((t >> 16) & 0xff) as f32,
     ]
+}
+
+/// Per-level constants of a texture, as tables the vector set-up can permute from. Level
+/// `(lx, ly)` has the index `ly * MAX_LEVELS + lx` here.
+#[derive(Debug, Clone)]
+pub(crate) struct LevelTable {
+    pub(super) nx: usize,
+    pub(super) ny: usize,
+    /// `2^-l`.
+    pub(super) scale: [f32; 16],
+    /// Largest coordinate sampled (bilinear base) across at level `lx`: `w - 1 - EDGE`.
+    pub(super) xmax: [f32; 16],
+    /// The same down, at level `ly`.
+    pub(super) ymax: [f32; 16],
+    /// Width of the levels `(lx, _)`.
+    pub(super) w: [i32; MAX_LEVELS],
+    pub(super) offset: [usize; MAX_LEVELS * MAX_LEVELS],
+    /// Largest top-left texel index, `w (h - 1) - 2`: the texels right of and below it exist.
+    pub(super) limit: [u32; MAX_LEVELS * MAX_LEVELS],
+}
+
+impl LevelTable {
+    /// Tables for `levels`, `nx` across and `ny` down (row-major by `ly`).
+    fn new(levels: &[Level], nx: usize, ny: usize) -> Self {
+        let mut t = Self {
+            nx,
+            ny,
+            scale: [0.0; 16],
+            xmax: [0.0; 16],
+            ymax: [0.0; 16],
+            w: [0; MAX_LEVELS],
+            offset: [0; MAX_LEVELS * MAX_LEVELS],
+            limit: [0; MAX_LEVELS * MAX_LEVELS],
+        };
+        for l in 0..MAX_LEVELS {
+            t.scale[l] = 1.0 / (1u32 << l) as f32;
+        }
+        for ly in 0..ny {
+            for lx in 0..nx {
+                let lv = levels[ly * nx + lx];
+                t.xmax[lx] = (lv.w - 1) as f32 - EDGE;
+                t.ymax[ly] = (lv.h - 1) as f32 - EDGE;
+                t.w[lx] = lv.w as i32;
+                t.offset[ly * MAX_LEVELS + lx] = lv.offset;
+                t.limit[ly * MAX_LEVELS + lx] = (lv.w * (lv.h - 1) - 2) as u32;
+            }
+        }
+        t
+    }
 }
 
 impl Texture {
