@@ -171,7 +171,7 @@ impl Room {
                     .wrapping_mul(31)
                     .wrapping_add(surface as u64);
                 let (tw, th) = ((w_m * tpm).ceil() as usize, (h_m * tpm).ceil() as usize);
-                let texture = Texture::from_fn(tw, th, |i, j| {
+                let paint_texel = move |i: usize, j: usize| {
                     // Each texel averages 3 x 3 samples, so features thinner than a texel (grout,
                     // frames) stay visible instead of aliasing away.
                     // Smooth terms (noise, ambient occlusion) are taken once, at the centre.
@@ -190,7 +190,10 @@ impl Room {
                         }
                     }
                     sum.map(|x| x as f32)
-                });
+                };
+                // Painted tile by tile as the sampler first reads it: a run that never looks
+                // at the back wall never paints it.
+                let texture = Texture::lazy(tw, th, Arc::new(paint_texel));
                 Face {
                     axis,
                     bound,

@@ -16,6 +16,7 @@
 //! 16-bit `mulhrs` steps.
 
 use super::texture::{Texture, EDGE, MAX_LEVELS};
+use std::sync::atomic::Ordering::Relaxed;
 
 /// Texture coordinates of the pixel centred at `u` on this row:
 /// `x = x0 + (xa + xu u) / (b + m u)`, `y` likewise, in level-0 texels (texel `(i, j)` centred
@@ -135,24 +136,63 @@ impl Texture {
             let first = i0 + c * CHUNK;
             let mut g = Groups::default();
             match kernel {
-                Kernel::Scalar => {
-                    self.setup_scalar(p, first, chunk.len(), &mut g);
-                    self.body_scalar(&g, chunk);
-                }
+                Kernel::Scalar => self.setup_scalar(p, first, chunk.len(), &mut g),
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: `Kernel::best` chose this kernel because the CPU has AVX2 (tests
                 // choose it only after the same check).
                 Kernel::Avx2 => unsafe {
                     self.setup_avx2(p, first, chunk.len(), &mut g, 0);
                     self.setup_avx2(p, first, chunk.len(), &mut g, 8);
-                    self.body_avx2(&g, chunk);
                 },
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above, for AVX-512F and BW.
-                Kernel::Avx512 => unsafe {
-                    self.setup_avx512(p, first, chunk.len(), &mut g);
-                    self.body_avx512(&g, chunk);
-                },
+                Kernel::Avx512 => unsafe { self.setup_avx512(p, first, chunk.len(), &mut g) },
+            }
+            self.ensure_groups(&g, chunk.len());
+            match kernel {
+                Kernel::Scalar => self.body_scalar(&g, chunk),
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above.
+                Kernel::Avx2 => unsafe { self.body_avx2(&g, chunk) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above.
+                Kernel::Avx512 => unsafe { self.body_avx512(&g, chunk) },
+            }
+        }
+    }
+
+    /// Paints the tiles a chunk of `n` pixels set up in `g` reads, in whichever body: from
+    /// each group's first to last texel column and row (the coordinates are linear in the
+    /// pixel), plus the right and lower neighbours the bilinear kernel reads and the 32-texel,
+    /// 3-row window the AVX-512 body loads. A clamped index (never reached from the set-up's
+    /// clamped coordinates) would read at the level's `limit`: those rows too, then.
+    fn ensure_groups(&self, g: &Groups, n: usize) {
+        if self.painted() {
+            return;
+        }
+        let t = &self.table;
+        let mut last = None;
+        for l in 0..n.div_ceil(GROUP) {
+            let len = (n - GROUP * l).min(GROUP) as i32;
+            let lv = g.level[l] as usize;
+            let (lx, ly) = (lv % MAX_LEVELS, lv / MAX_LEVELS);
+            let end = |c: i32, dc: i32| c.wrapping_add((len - 1).wrapping_mul(dc)) >> 16;
+            let (xa, xb) = (g.x[l] >> 16, end(g.x[l], g.dx[l]));
+            let (ya, yb) = (g.y[l] >> 16, end(g.y[l], g.dy[l]));
+            let (w, h) = (t.w[lx], self.level(lx, ly).h as i32);
+            let inside = |a: i32, b: i32, max: i32| a.min(b) >= 0 && a.max(b) <= max;
+            let key = (lv, xa.min(xb), xa.max(xb), ya.min(yb), ya.max(yb));
+            if last == Some(key) {
+                continue;
+            }
+            last = Some(key);
+            let fit = |c: i32, max: i32| c.clamp(0, max) as usize;
+            let (x0, x1) = (fit(key.1, w - 1), fit(key.2, w - 1) + WINDOW as usize + 1);
+            let (y0, y1) = (fit(key.3, h - 1), fit(key.4, h - 1) + 2);
+            self.ensure((lx, ly), x0, x1, y0, y1);
+            if !(inside(xa, xb, w - 2) && inside(ya, yb, h - 2)) {
+                let (w, h) = (w as usize, h as usize);
+                self.ensure((lx, ly), 0, w - 1, h - 2, h - 1);
             }
         }
     }
@@ -196,7 +236,8 @@ impl Texture {
                 let y = g.y[l].wrapping_add((j as i32).wrapping_mul(g.dy[l]));
                 let idx = ((y >> 16).wrapping_mul(w).wrapping_add(x >> 16) as u32).min(limit);
                 let (i, w) = (idx as usize, w as usize);
-                let texels = [data[i], data[i + 1], data[i + w], data[i + w + 1]];
+                let at = |k: usize| data[k].load(Relaxed);
+                let texels = [at(i), at(i + 1), at(i + w), at(i + w + 1)];
                 *o = bilerp(texels, weight(x), weight(y));
             }
         }

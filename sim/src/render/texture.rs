@@ -5,6 +5,9 @@
 
 use super::noise::mix64;
 use rayon::prelude::*;
+use std::sync::atomic::Ordering::{AcqRel, Acquire, Relaxed, Release};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize};
+use std::sync::{Arc, OnceLock};
 
 /// An RGB texture with its rip-map levels, texels packed as `r | g << 8 | b << 16`.
 ///
@@ -16,16 +19,83 @@ use rayon::prelude::*;
 /// floor seen at a grazing angle is filtered along its foreshortened direction only, so lines
 /// receding from the camera stay as sharp as the pixels allow (a square mip chain would blur
 /// them too).
-#[derive(Debug, Clone)]
+///
+/// The texels are painted in tiles of [`TILE`] x [`TILE`] level-0 texels, each with its part of
+/// every level (a level texel halves texels of its own tile only: the tile's side is a multiple
+/// of every level's scale). [`Texture::from_fn`] paints every tile at once; [`Texture::lazy`]
+/// paints a tile when the sampler first reads it ([`Texture::ensure`]), with the same bits: a
+/// texel is a function of its coordinates alone, whichever thread paints it, in whatever order.
 pub(crate) struct Texture {
     /// Levels across.
     pub(super) nx: usize,
     /// Level `(lx, ly)` at `ly * nx + lx`.
     pub(super) levels: Vec<Level>,
-    /// Every level's texels, row-major, level after level.
-    pub(super) data: Vec<u32>,
+    /// Every level's texels, row-major, level after level (then [`WINDOW_PAD`] and one level-0
+    /// row of zeros). A texel is written once, by the painting of its tile, before that tile is
+    /// marked painted; it is read only after (see [`Texture::ensure`]).
+    pub(super) data: Box<[AtomicU32]>,
     /// The levels as the sampler's look-up tables (1 KiB: boxed, to keep textures small to move).
     pub(super) table: Box<LevelTable>,
+    tiles: Tiles,
+}
+
+/// Level-0 texels per tile side (the coarsest level, 7, is 128 x coarser).
+pub(super) const TILE: usize = 1 << (MAX_LEVELS - 1);
+
+/// Texel `(i, j)` of level 0 as painted, from the coordinates clamped to the size asked for.
+pub(crate) type Painter = Arc<dyn Fn(usize, usize) -> [f32; 3] + Send + Sync>;
+
+/// Which tiles of a texture are painted.
+struct Tiles {
+    /// The size asked for (before raising to 2 x 2).
+    asked: (usize, usize),
+    /// Tiles across.
+    across: usize,
+    /// One per tile, row-major: set once the tile's texels are written.
+    done: Box<[OnceLock<()>]>,
+    /// Tiles painted so far; once all are, [`Texture::ensure`] returns at once.
+    count: AtomicUsize,
+    all: AtomicBool,
+    /// What paints a tile of a lazy texture (`None`: painted at construction).
+    painter: Option<Painter>,
+}
+
+impl std::fmt::Debug for Texture {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Texture")
+            .field("nx", &self.nx)
+            .field("levels", &self.levels)
+            .field("tiles", &self.tiles.done.len())
+            .field("painted", &self.tiles.count.load(Relaxed))
+            .finish_non_exhaustive()
+    }
+}
+
+impl Clone for Texture {
+    /// A copy with every tile painted (a lazy texture's missing tiles are painted first).
+    fn clone(&self) -> Self {
+        for k in 0..self.tiles.done.len() {
+            self.ensure_tile(k);
+        }
+        Self {
+            nx: self.nx,
+            levels: self.levels.clone(),
+            data: self
+                .data
+                .iter()
+                .map(|t| AtomicU32::new(t.load(Relaxed)))
+                .collect(),
+            table: self.table.clone(),
+            tiles: Tiles {
+                asked: self.tiles.asked,
+                across: self.tiles.across,
+                done: self.tiles.done.clone(),
+                count: AtomicUsize::new(self.tiles.done.len()),
+                all: AtomicBool::new(true),
+                painter: self.tiles.painter.clone(),
+            },
+        }
+    }
 }
 
 /// One level: its size and where its texels start in [`Texture::data`].
@@ -119,22 +189,29 @@ impl LevelTable {
 
 impl Texture {
     /// Texture of `w x h` texels whose texel `(i, j)` is `f(i, j)` (values 0..=255, clamped);
-    /// sizes below 2 are raised to 2 (edge texels repeated). Panics on a side above
-    /// [`MAX_SIDE`]: callers validate sizes first.
+    /// sizes below 2 are raised to 2 (edge texels repeated), every tile painted now (in
+    /// parallel). Panics on a side above [`MAX_SIDE`]: callers validate sizes first.
     pub(crate) fn from_fn(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 3] + Sync) -> Self {
+        let t = Self::unpainted(w, h, None);
+        (0..t.tiles.done.len())
+            .into_par_iter()
+            .for_each(|k| t.paint_tile(k, &f));
+        t
+    }
+
+    /// As [`Self::from_fn`], but each tile is painted when the sampler first reads it.
+    pub(crate) fn lazy(w: usize, h: usize, f: Painter) -> Self {
+        Self::unpainted(w, h, Some(f))
+    }
+
+    /// The levels of a `w x h` texture, no tile painted.
+    fn unpainted(w: usize, h: usize, painter: Option<Painter>) -> Self {
         assert!(
             w <= MAX_SIDE && h <= MAX_SIDE,
             "texture {w} x {h} too large"
         );
-        let (w0, h0) = (w.max(1), h.max(1));
-        let (w, h) = (w0.max(2), h0.max(2));
-        let mut data = vec![0u32; w * h];
-        data.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
-            for (i, t) in row.iter_mut().enumerate() {
-                let c = f(i.min(w0 - 1), j.min(h0 - 1));
-                *t = pack([to_u8(c[0]), to_u8(c[1]), to_u8(c[2])]);
-            }
-        });
+        let asked = (w.max(1), h.max(1));
+        let (w, h) = (asked.0.max(2), asked.1.max(2));
         // Levels per axis: halve while 2 texels remain.
         let count = |n: usize| {
             (1..MAX_LEVELS)
@@ -143,44 +220,157 @@ impl Texture {
                 + 1
         };
         let (nx, ny) = (count(w), count(h));
-        data.reserve(3 * w * h);
         let mut levels: Vec<Level> = Vec::with_capacity(nx * ny);
+        let mut len = 0;
         for ly in 0..ny {
             for lx in 0..nx {
                 let (lw, lh) = (w.div_ceil(1 << lx), h.div_ceil(1 << ly));
-                let level = Level {
+                levels.push(Level {
                     w: lw,
                     h: lh,
-                    offset: if (lx, ly) == (0, 0) { 0 } else { data.len() },
-                };
-                if (lx, ly) != (0, 0) {
-                    // Halve the level to the left across, or the one above down.
-                    let (src, across) = if lx > 0 {
-                        (levels[ly * nx + lx - 1], true)
-                    } else {
-                        (levels[(ly - 1) * nx], false)
-                    };
-                    for j in 0..lh {
-                        for i in 0..lw {
-                            let ((x0, y0), (x1, y1)) = if across {
-                                ((2 * i, j), ((2 * i + 1).min(src.w - 1), j))
-                            } else {
-                                ((i, 2 * j), (i, (2 * j + 1).min(src.h - 1)))
-                            };
-                            let at = |x: usize, y: usize| data[src.offset + y * src.w + x];
-                            data.push(mean2(at(x0, y0), at(x1, y1)));
-                        }
-                    }
-                }
-                levels.push(level);
+                    offset: len,
+                });
+                len += lw * lh;
             }
         }
-        data.resize(data.len() + w + WINDOW_PAD, 0);
+        let data = (0..len + w + WINDOW_PAD)
+            .map(|_| AtomicU32::new(0))
+            .collect();
+        let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
         Self {
             table: Box::new(LevelTable::new(&levels, nx, ny)),
             nx,
             levels,
             data,
+            tiles: Tiles {
+                asked,
+                across,
+                done: (0..across * down).map(|_| OnceLock::new()).collect(),
+                count: AtomicUsize::new(0),
+                all: AtomicBool::new(false),
+                painter,
+            },
+        }
+    }
+
+    /// Paints tile `k` (row-major) with `f` unless it is painted: its level-0 texels, then its
+    /// part of every other level, halving the level to the left across or the one above down
+    /// (both already painted in this tile). Waits while another thread paints it.
+    fn paint_tile(&self, k: usize, f: &(dyn Fn(usize, usize) -> [f32; 3] + Sync)) {
+        self.tiles.done[k].get_or_init(|| {
+            let (tx, ty) = (k % self.tiles.across, k / self.tiles.across);
+            let (w0, h0) = self.tiles.asked;
+            let put = |at: usize, v: u32| self.data[at].store(v, Relaxed);
+            let get = |at: usize| self.data[at].load(Relaxed);
+            for (l, lv) in self.levels.iter().enumerate() {
+                let (lx, ly) = (l % self.nx, l / self.nx);
+                let (sx, sy) = (TILE >> lx, TILE >> ly);
+                let (i0, i1) = (tx * sx, ((tx + 1) * sx).min(lv.w));
+                let (j0, j1) = (ty * sy, ((ty + 1) * sy).min(lv.h));
+                if l == 0 {
+                    for j in j0..j1 {
+                        for i in i0..i1 {
+                            let c = f(i.min(w0 - 1), j.min(h0 - 1));
+                            put(j * lv.w + i, pack([to_u8(c[0]), to_u8(c[1]), to_u8(c[2])]));
+                        }
+                    }
+                    continue;
+                }
+                let (src, across) = if lx > 0 {
+                    (self.levels[l - 1], true)
+                } else {
+                    (self.levels[l - self.nx], false)
+                };
+                for j in j0..j1 {
+                    for i in i0..i1 {
+                        let ((x0, y0), (x1, y1)) = if across {
+                            ((2 * i, j), ((2 * i + 1).min(src.w - 1), j))
+                        } else {
+                            ((i, 2 * j), (i, (2 * j + 1).min(src.h - 1)))
+                        };
+                        let at = |x: usize, y: usize| get(src.offset + y * src.w + x);
+                        put(lv.offset + j * lv.w + i, mean2(at(x0, y0), at(x1, y1)));
+                    }
+                }
+            }
+            if self.tiles.count.fetch_add(1, AcqRel) + 1 == self.tiles.done.len() {
+                self.tiles.all.store(true, Release);
+            }
+        });
+    }
+
+    /// Whether every tile is painted (then nothing needs [`Self::ensure`]).
+    #[inline]
+    pub(super) fn painted(&self) -> bool {
+        self.tiles.all.load(Acquire)
+    }
+
+    /// Paints the tiles holding the texels of level `(lx, ly)` that a read of columns
+    /// `x0..=x1` in rows `y0..=y1` of it touches, the part of a row past its end (`x1 >= w`)
+    /// being the next row's start and rows past the level's last the next levels' data (so
+    /// that a wide load is ordered after the painting of every texel it loads, used or not).
+    /// The padding after the last level is never written.
+    pub(super) fn ensure(
+        &self,
+        (lx, ly): (usize, usize),
+        x0: usize,
+        x1: usize,
+        y0: usize,
+        y1: usize,
+    ) {
+        if self.painted() {
+            return;
+        }
+        let l = ly * self.nx + lx;
+        let lv = self.levels[l];
+        if x1 < lv.w && y1 < lv.h {
+            // The common case: a rectangle inside the level.
+            let (sx, sy) = (TILE >> lx, TILE >> ly);
+            for ty in y0 / sy..=y1 / sy {
+                for tx in x0 / sx..=x1 / sx {
+                    self.ensure_tile(ty * self.tiles.across + tx);
+                }
+            }
+            return;
+        }
+        for y in y0..=y1 {
+            let start = lv.offset + y * lv.w + x0;
+            self.ensure_run(l, start, start + (x1 - x0));
+        }
+    }
+
+    /// Paints the tiles of the texels `a..=b` of `data`, which starts in level `l` or later.
+    fn ensure_run(&self, mut l: usize, mut a: usize, b: usize) {
+        while a <= b {
+            while l < self.levels.len()
+                && a >= self.levels[l].offset + self.levels[l].w * self.levels[l].h
+            {
+                l += 1;
+            }
+            let Some(lv) = self.levels.get(l) else {
+                return;
+            };
+            let (y, x) = ((a - lv.offset) / lv.w, (a - lv.offset) % lv.w);
+            let end = b.min(lv.offset + (y + 1) * lv.w - 1);
+            let (lx, ly) = (l % self.nx, l / self.nx);
+            let (sx, sy) = (TILE >> lx, TILE >> ly);
+            for tx in x / sx..=(x + (end - a)) / sx {
+                self.ensure_tile((y / sy) * self.tiles.across + tx);
+            }
+            a = end + 1;
+        }
+    }
+
+    /// Paints tile `k` if it is not painted yet (a lazy texture's tiles only can be missing).
+    #[inline]
+    fn ensure_tile(&self, k: usize) {
+        if self.tiles.done[k].get().is_none() {
+            let f = self
+                .tiles
+                .painter
+                .as_deref()
+                .expect("a texture painted at construction has every tile");
+            self.paint_tile(k, f);
         }
     }
 
@@ -210,7 +400,8 @@ impl Texture {
     #[cfg(test)]
     pub(crate) fn texel(&self, (lx, ly): (usize, usize), i: usize, j: usize) -> u32 {
         let lv = self.level(lx, ly);
-        self.data[lv.offset + j * lv.w + i]
+        self.ensure((lx, ly), i, i, j, j);
+        self.data[lv.offset + j * lv.w + i].load(Relaxed)
     }
 }
 
