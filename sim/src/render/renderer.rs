@@ -61,8 +61,8 @@ struct Band {
     rgb: Vec<u8>,
     /// Sum of `rgb` over the exposure samples (at most 64 * 255: fits).
     acc: Vec<u16>,
-    /// Per-pixel coverage of a sphere blended alone.
-    alpha: Vec<f32>,
+    /// Per-pixel coverage of a sphere blended alone, and the objects of the row being shaded.
+    scratch: RowScratch,
     /// Rendered coverage of the target and its part hidden by distractors, pixels.
     coverage: f64,
     hidden: f64,
@@ -187,7 +187,10 @@ impl Renderer {
             px: vec![0; width],
             rgb: vec![0; 3 * width],
             acc: vec![0; 3 * width],
-            alpha: vec![0.0; width],
+            scratch: RowScratch {
+                alpha: vec![0.0; width],
+                act: Box::default(),
+            },
             ..Band::default()
         };
         let mut views = Vec::with_capacity(scene.sensor.blur_samples as usize);
@@ -656,15 +659,15 @@ impl BandContext<'_> {
         let n = self.views.len();
         if n == 1 {
             let view = &self.views[0][eye];
-            let (cov, hid) = self.shade_row(view, j, &mut band.px, &mut band.alpha, cols, false);
+            let (cov, hid) = self.shade_row(view, j, &mut band.px, &mut band.scratch, cols, false);
             band.coverage += cov;
             band.hidden += hid;
             expand(&band.px[a..b], &mut out_row[3 * a..3 * b]);
         } else {
             let (rgb, acc) = (&mut band.rgb[3 * a..3 * b], &mut band.acc[3 * a..3 * b]);
             for (k, views) in self.views.iter().enumerate() {
-                let (px, alpha) = (&mut band.px, &mut band.alpha);
-                let (cov, hid) = self.shade_row(&views[eye], j, px, alpha, cols, false);
+                let (px, scratch) = (&mut band.px, &mut band.scratch);
+                let (cov, hid) = self.shade_row(&views[eye], j, px, scratch, cols, false);
                 band.coverage += cov / n as f64;
                 band.hidden += hid / n as f64;
                 expand(&band.px[a..b], rgb);
@@ -710,8 +713,8 @@ impl BandContext<'_> {
                 continue;
             };
             let cols = (t.bbox.x0, t.bbox.x1);
-            let (px, alpha) = (&mut band.px, &mut band.alpha);
-            let (cov, hid) = self.shade_row(view, j, px, alpha, cols, true);
+            let (px, scratch) = (&mut band.px, &mut band.scratch);
+            let (cov, hid) = self.shade_row(view, j, px, scratch, cols, true);
             if n == 1 {
                 band.coverage += cov;
                 band.hidden += hid;
@@ -725,14 +728,14 @@ impl BandContext<'_> {
     /// One row of one view into `px`, at least its columns `cols.0..cols.1`; returns the
     /// target's coverage and hidden coverage on the columns shaded (the whole row's when
     /// `cols` is all of it). With `coverage_only`, only those sums are made: no background, no
-    /// object alone but the target, and that one not shaded (`px` is left undefined). `alpha`
-    /// is scratch of one row.
+    /// object alone but the target, and that one not shaded (`px` is left undefined). `scratch`
+    /// is of one row.
     fn shade_row(
         &self,
         view: &EyeView,
         j: usize,
         px: &mut [u32],
-        alpha: &mut [f32],
+        scratch: &mut RowScratch,
         cols: (usize, usize),
         coverage_only: bool,
     ) -> (f64, f64) {
@@ -751,9 +754,10 @@ impl BandContext<'_> {
             self.background.shade_row(&rays, px, cols);
         }
 
-        let Some(act) = self.row_objects(view, j, px.len()) else {
+        let RowScratch { alpha, act } = scratch;
+        if !self.row_objects(view, j, px.len(), act) {
             return (0.0, 0.0);
-        };
+        }
         let (active, rows) = (&act.index[..act.n], &act.rows[..act.n]);
         let spans = &act.stretches[..act.n_stretches];
         let (mut coverage, mut hidden) = (0f64, 0f64);
@@ -813,44 +817,40 @@ impl BandContext<'_> {
 
     /// The objects whose box meets row `j` of `view` with something to show there, and the
     /// union of their column ranges as disjoint stretches sorted by start (pixels between
-    /// objects cost nothing); `None` when there are none.
-    fn row_objects(&self, view: &EyeView, j: usize, width: usize) -> Option<ActiveObjects> {
-        let mut act = ActiveObjects {
-            index: [0; MAX_OBJECTS],
-            rows: [RowSpans::default(); MAX_OBJECTS],
-            n: 0,
-            stretches: [(0, 0); MAX_OBJECTS],
-            n_stretches: 0,
-        };
-        let mut spans = [(0usize, 0usize); MAX_OBJECTS];
+    /// objects cost nothing), into `act`; `false` when there are none. (Filled in place: the
+    /// arrays are a few KiB, too much to build and move per row.)
+    fn row_objects(&self, view: &EyeView, j: usize, width: usize, act: &mut ActiveObjects) -> bool {
+        act.n = 0;
+        act.n_stretches = 0;
         for (k, o) in view.objects.iter().enumerate() {
             if o.bbox.y0 <= j && j < o.bbox.y1 && act.n < MAX_OBJECTS {
                 let row = o.row_spans(j, width, self.antialias);
                 if row.extent.0 < row.extent.1 {
                     act.index[act.n] = k;
                     act.rows[act.n] = row;
-                    spans[act.n] = row.extent;
+                    act.stretches[act.n] = row.extent;
                     act.n += 1;
                 }
             }
         }
         if act.n == 0 {
-            return None;
+            return false;
         }
-        let spans = &mut spans[..act.n];
+        // Sorted extents merged in place (the write index never passes the read index).
+        let spans = &mut act.stretches[..act.n];
         spans.sort_unstable();
-        let merged = &mut act.stretches;
         let mut n_merged = 0;
-        for &span in spans.iter() {
-            if n_merged > 0 && span.0 <= merged[n_merged - 1].1 {
-                merged[n_merged - 1].1 = merged[n_merged - 1].1.max(span.1);
+        for k in 0..spans.len() {
+            let span = spans[k];
+            if n_merged > 0 && span.0 <= spans[n_merged - 1].1 {
+                spans[n_merged - 1].1 = spans[n_merged - 1].1.max(span.1);
             } else {
-                merged[n_merged] = span;
+                spans[n_merged] = span;
                 n_merged += 1;
             }
         }
         act.n_stretches = n_merged;
-        Some(act)
+        true
     }
 
     /// The stretches where objects overlap, pixel by pixel: every object's hit, nearest first,
@@ -908,12 +908,34 @@ impl BandContext<'_> {
 }
 
 /// The objects meeting one row (see [`BandContext::row_objects`]).
+#[derive(Debug, Clone)]
 struct ActiveObjects {
     index: [usize; MAX_OBJECTS],
     rows: [RowSpans; MAX_OBJECTS],
     n: usize,
     stretches: [(usize, usize); MAX_OBJECTS],
     n_stretches: usize,
+}
+
+impl Default for ActiveObjects {
+    fn default() -> Self {
+        Self {
+            index: [0; MAX_OBJECTS],
+            rows: [RowSpans::default(); MAX_OBJECTS],
+            n: 0,
+            stretches: [(0, 0); MAX_OBJECTS],
+            n_stretches: 0,
+        }
+    }
+}
+
+/// Scratch of one row being shaded.
+#[derive(Debug, Clone, Default)]
+struct RowScratch {
+    /// Per-pixel coverage of a sphere blended alone.
+    alpha: Vec<f32>,
+    /// The objects meeting the row.
+    act: Box<ActiveObjects>,
 }
 
 /// The objects that meet one row of one view: indices into the view's objects and their spans.
