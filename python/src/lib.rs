@@ -200,6 +200,10 @@ impl Observer for Recorder {
         self.steps.push(*record);
         Ok(())
     }
+    /// The records are all it keeps: a rendered camera draws only what the pipeline reads.
+    fn reads_frames(&self) -> bool {
+        false
+    }
     fn frame(
         &mut self,
         record: &FrameRecord,
