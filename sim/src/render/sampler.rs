@@ -191,8 +191,9 @@ impl Texture {
             let (y0, y1) = (fit(key.3, h - 1), fit(key.4, h - 1) + 2);
             self.ensure((lx, ly), x0, x1, y0, y1);
             if !(inside(xa, xb, w - 2) && inside(ya, yb, h - 2)) {
+                // From `limit` (row `h - 2`, column `w - 2`): a window's rows reach row `h`.
                 let (w, h) = (w as usize, h as usize);
-                self.ensure((lx, ly), 0, w - 1, h - 2, h - 1);
+                self.ensure((lx, ly), 0, w + WINDOW as usize, h - 2, h);
             }
         }
     }
@@ -828,6 +829,75 @@ mod tests {
                     .abs()
                     .max((c.got[1] - c.exact[1]).abs());
                 assert!(err < 1e-3, "{c:?}");
+            }
+        }
+    }
+
+    /// A texture painted tile by tile as spans read it gives the bits of one painted whole,
+    /// with every kernel, whatever the order the tiles are first read in; a span paints only
+    /// the tiles near what it reads.
+    #[test]
+    fn lazy_tiles_sample_as_a_whole_painting() {
+        use std::sync::Arc;
+        let f = |i: usize, j: usize| {
+            let h = hash01(5, i as i64, j as i64) as f32;
+            [255.0 * h, (i % 256) as f32, (j * 3 % 256) as f32]
+        };
+        let (w, h) = (700, 300);
+        let eager = Texture::from_fn(w, h, f);
+        let mut kernels = vec![Kernel::Scalar];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") {
+                kernels.push(Kernel::Avx2);
+            }
+            if has!("avx512f") && has!("avx512bw") {
+                kernels.push(Kernel::Avx512);
+            }
+        }
+        for &k in &kernels {
+            let lazy = Texture::lazy(w, h, Arc::new(f));
+            let one = Projective {
+                b: 1.0,
+                xu: 1.0,
+                x0: 300.0,
+                y0: 150.0,
+                ..Projective::default()
+            };
+            let mut out = vec![0u32; 20];
+            lazy.sample_span_with(k, &one, 0, &mut out);
+            assert!(!lazy.painted(), "a 20-pixel span painted every tile ({k:?})");
+            for case in 0..300u64 {
+                let r = |q| hash01(case, q, 1) as f32;
+                let s = if case % 4 == 0 { 0.05 } else { 1.0 + 6.0 * r(0) };
+                let p = Projective {
+                    b: 0.5 + r(1),
+                    m: (r(2) - 0.5) * 0.003,
+                    n: (r(3) - 0.5) * 0.003,
+                    x0: 800.0 * r(4) - 50.0,
+                    xa: s * (r(5) - 0.5) * 100.0,
+                    xu: s * (r(6) - 0.5) * 2.0,
+                    xv: s * (r(7) - 0.5) * 2.0,
+                    y0: 340.0 * r(8) - 20.0,
+                    ya: s * (r(9) - 0.5) * 50.0,
+                    yu: s * (r(10) - 0.5),
+                    yv: s * (r(11) - 0.5) * 3.0,
+                };
+                let (i0, n) = ((r(12) * 50.0) as usize, 1 + (r(13) * 400.0) as usize);
+                let (mut a, mut b) = (vec![0u32; n], vec![0u32; n]);
+                eager.sample_span_with(k, &p, i0, &mut a);
+                lazy.sample_span_with(k, &p, i0, &mut b);
+                assert_eq!(a, b, "case {case}, {k:?}");
+            }
+            for (l, lv) in lazy.levels.iter().enumerate() {
+                let (lx, ly) = (l % lazy.nx, l / lazy.nx);
+                for j in (0..lv.h).step_by(7) {
+                    for i in (0..lv.w).step_by(5) {
+                        let want = eager.texel((lx, ly), i, j);
+                        assert_eq!(lazy.texel((lx, ly), i, j), want, "({lx}, {ly}) {i} {j}");
+                    }
+                }
             }
         }
     }
