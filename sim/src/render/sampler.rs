@@ -15,9 +15,8 @@
 //! lanes of the bilinear kernel, which gathers four texels per pixel and blends them with
 //! 16-bit `mulhrs` steps.
 
-#[cfg(doc)]
-use super::texture::MAX_SIDE;
-use super::texture::{Level, Texture, MAX_LEVELS};
+use super::texture::{Texture, EDGE, MAX_LEVELS};
+use std::sync::atomic::Ordering::Relaxed;
 
 /// Texture coordinates of the pixel centred at `u` on this row:
 /// `x = x0 + (xa + xu u) / (b + m u)`, `y` likewise, in level-0 texels (texel `(i, j)` centred
@@ -59,68 +58,12 @@ const CHUNK: usize = GROUP * CHUNK_GROUPS;
 /// A group whose texels lie in three rows and fewer than this many columns is read with row
 /// loads instead of gathers (AVX-512: two 16-texel registers per row).
 const WINDOW: i32 = 31;
-/// Padding after a texture's last level, beyond one level-0 row, so that a window's three
-/// row loads stay inside its data.
-pub(crate) const WINDOW_PAD: usize = 32;
 
 /// 1.0 in 16.16 fixed point.
 const ONE: f32 = 65_536.0;
-/// Coordinates are clamped this far (level texels) inside the sampled range, so that the
-/// fixed-point interpolation never steps outside it: 1/512 is 128 units of 16.16, and `f32`
-/// rounding moves an interpolated coordinate by at most ~64 units on a [`MAX_SIDE`]-texel side.
-const EDGE: f32 = 1.0 / 512.0;
 /// Squared footprint (level-0 texels per pixel) from which level `l` is used: `2^(2l - 1)`, so
 /// a group uses the level nearest `log2` of its footprint.
 const LEVEL_FROM: [f32; MAX_LEVELS] = [0.0, 2.0, 8.0, 32.0, 128.0, 512.0, 2048.0, 8192.0];
-
-/// Per-level constants of a texture, as tables the vector set-up can permute from. Level
-/// `(lx, ly)` has the index `ly * MAX_LEVELS + lx` here.
-#[derive(Debug, Clone)]
-pub(crate) struct LevelTable {
-    nx: usize,
-    ny: usize,
-    /// `2^-l`.
-    scale: [f32; 16],
-    /// Largest coordinate sampled (bilinear base) across at level `lx`: `w - 1 - EDGE`.
-    xmax: [f32; 16],
-    /// The same down, at level `ly`.
-    ymax: [f32; 16],
-    /// Width of the levels `(lx, _)`.
-    w: [i32; MAX_LEVELS],
-    offset: [usize; MAX_LEVELS * MAX_LEVELS],
-    /// Largest top-left texel index, `w (h - 1) - 2`: the texels right of and below it exist.
-    limit: [u32; MAX_LEVELS * MAX_LEVELS],
-}
-
-impl LevelTable {
-    /// Tables for `levels`, `nx` across and `ny` down (row-major by `ly`).
-    pub(super) fn new(levels: &[Level], nx: usize, ny: usize) -> Self {
-        let mut t = Self {
-            nx,
-            ny,
-            scale: [0.0; 16],
-            xmax: [0.0; 16],
-            ymax: [0.0; 16],
-            w: [0; MAX_LEVELS],
-            offset: [0; MAX_LEVELS * MAX_LEVELS],
-            limit: [0; MAX_LEVELS * MAX_LEVELS],
-        };
-        for l in 0..MAX_LEVELS {
-            t.scale[l] = 1.0 / (1u32 << l) as f32;
-        }
-        for ly in 0..ny {
-            for lx in 0..nx {
-                let lv = levels[ly * nx + lx];
-                t.xmax[lx] = (lv.w - 1) as f32 - EDGE;
-                t.ymax[ly] = (lv.h - 1) as f32 - EDGE;
-                t.w[lx] = lv.w as i32;
-                t.offset[ly * MAX_LEVELS + lx] = lv.offset;
-                t.limit[ly * MAX_LEVELS + lx] = (lv.w * (lv.h - 1) - 2) as u32;
-            }
-        }
-        t
-    }
-}
 
 /// Set-up of up to [`CHUNK_GROUPS`] groups: level (`ly * MAX_LEVELS + lx`), 16.16 texel
 /// coordinates (of that level, minus half a texel: the bilinear base) at the first pixel and
@@ -193,24 +136,64 @@ impl Texture {
             let first = i0 + c * CHUNK;
             let mut g = Groups::default();
             match kernel {
-                Kernel::Scalar => {
-                    self.setup_scalar(p, first, chunk.len(), &mut g);
-                    self.body_scalar(&g, chunk);
-                }
+                Kernel::Scalar => self.setup_scalar(p, first, chunk.len(), &mut g),
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: `Kernel::best` chose this kernel because the CPU has AVX2 (tests
                 // choose it only after the same check).
                 Kernel::Avx2 => unsafe {
                     self.setup_avx2(p, first, chunk.len(), &mut g, 0);
                     self.setup_avx2(p, first, chunk.len(), &mut g, 8);
-                    self.body_avx2(&g, chunk);
                 },
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above, for AVX-512F and BW.
-                Kernel::Avx512 => unsafe {
-                    self.setup_avx512(p, first, chunk.len(), &mut g);
-                    self.body_avx512(&g, chunk);
-                },
+                Kernel::Avx512 => unsafe { self.setup_avx512(p, first, chunk.len(), &mut g) },
+            }
+            self.ensure_groups(&g, chunk.len());
+            match kernel {
+                Kernel::Scalar => self.body_scalar(&g, chunk),
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above.
+                Kernel::Avx2 => unsafe { self.body_avx2(&g, chunk) },
+                #[cfg(target_arch = "x86_64")]
+                // SAFETY: as above.
+                Kernel::Avx512 => unsafe { self.body_avx512(&g, chunk) },
+            }
+        }
+    }
+
+    /// Paints the tiles a chunk of `n` pixels set up in `g` reads, in whichever body: from
+    /// each group's first to last texel column and row (the coordinates are linear in the
+    /// pixel), plus the right and lower neighbours the bilinear kernel reads and the 32-texel,
+    /// 3-row window the AVX-512 body loads. A clamped index (never reached from the set-up's
+    /// clamped coordinates) would read at the level's `limit`: those rows too, then.
+    fn ensure_groups(&self, g: &Groups, n: usize) {
+        if self.painted() {
+            return;
+        }
+        let t = &self.table;
+        let mut last = None;
+        for l in 0..n.div_ceil(GROUP) {
+            let len = (n - GROUP * l).min(GROUP) as i32;
+            let lv = g.level[l] as usize;
+            let (lx, ly) = (lv % MAX_LEVELS, lv / MAX_LEVELS);
+            let end = |c: i32, dc: i32| c.wrapping_add((len - 1).wrapping_mul(dc)) >> 16;
+            let (xa, xb) = (g.x[l] >> 16, end(g.x[l], g.dx[l]));
+            let (ya, yb) = (g.y[l] >> 16, end(g.y[l], g.dy[l]));
+            let (w, h) = (t.w[lx], self.level(lx, ly).h as i32);
+            let inside = |a: i32, b: i32, max: i32| a.min(b) >= 0 && a.max(b) <= max;
+            let key = (lv, xa.min(xb), xa.max(xb), ya.min(yb), ya.max(yb));
+            if last == Some(key) {
+                continue;
+            }
+            last = Some(key);
+            let fit = |c: i32, max: i32| c.clamp(0, max) as usize;
+            let (x0, x1) = (fit(key.1, w - 1), fit(key.2, w - 1) + WINDOW as usize + 1);
+            let (y0, y1) = (fit(key.3, h - 1), fit(key.4, h - 1) + 2);
+            self.ensure((lx, ly), x0, x1, y0, y1);
+            if !(inside(xa, xb, w - 2) && inside(ya, yb, h - 2)) {
+                // From `limit` (row `h - 2`, column `w - 2`): a window's rows reach row `h`.
+                let (w, h) = (w as usize, h as usize);
+                self.ensure((lx, ly), 0, w + WINDOW as usize, h - 2, h);
             }
         }
     }
@@ -254,7 +237,8 @@ impl Texture {
                 let y = g.y[l].wrapping_add((j as i32).wrapping_mul(g.dy[l]));
                 let idx = ((y >> 16).wrapping_mul(w).wrapping_add(x >> 16) as u32).min(limit);
                 let (i, w) = (idx as usize, w as usize);
-                let texels = [data[i], data[i + 1], data[i + w], data[i + w + 1]];
+                let at = |k: usize| data[k].load(Relaxed);
+                let texels = [at(i), at(i + 1), at(i + w), at(i + w + 1)];
                 *o = bilerp(texels, weight(x), weight(y));
             }
         }
@@ -376,7 +360,7 @@ impl Texture {
                 let wu = wl as usize;
                 // SAFETY: `start <= limit = w (h - 1) - 2`, so the three 32-texel rows end at most
                 // `w + 29` texels past this level, and `data` holds a level-0 row plus
-                // `WINDOW_PAD` texels after its last level.
+                // `WINDOW_PAD` (texture.rs) texels after its last level.
                 let rows = unsafe {
                     let r = base.add(start);
                     let load = |k: usize| _mm512_loadu_si512(r.add(k) as *const _);
@@ -845,6 +829,75 @@ mod tests {
                     .abs()
                     .max((c.got[1] - c.exact[1]).abs());
                 assert!(err < 1e-3, "{c:?}");
+            }
+        }
+    }
+
+    /// A texture painted tile by tile as spans read it gives the bits of one painted whole,
+    /// with every kernel, whatever the order the tiles are first read in; a span paints only
+    /// the tiles near what it reads.
+    #[test]
+    fn lazy_tiles_sample_as_a_whole_painting() {
+        use std::sync::Arc;
+        let f = |i: usize, j: usize| {
+            let h = hash01(5, i as i64, j as i64) as f32;
+            [255.0 * h, (i % 256) as f32, (j * 3 % 256) as f32]
+        };
+        let (w, h) = (700, 300);
+        let eager = Texture::from_fn(w, h, f);
+        let mut kernels = vec![Kernel::Scalar];
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            if has!("avx2") {
+                kernels.push(Kernel::Avx2);
+            }
+            if has!("avx512f") && has!("avx512bw") {
+                kernels.push(Kernel::Avx512);
+            }
+        }
+        for &k in &kernels {
+            let lazy = Texture::lazy(w, h, Arc::new(f));
+            let one = Projective {
+                b: 1.0,
+                xu: 1.0,
+                x0: 300.0,
+                y0: 150.0,
+                ..Projective::default()
+            };
+            let mut out = vec![0u32; 20];
+            lazy.sample_span_with(k, &one, 0, &mut out);
+            assert!(!lazy.painted(), "a 20-pixel span painted every tile ({k:?})");
+            for case in 0..300u64 {
+                let r = |q| hash01(case, q, 1) as f32;
+                let s = if case % 4 == 0 { 0.05 } else { 1.0 + 6.0 * r(0) };
+                let p = Projective {
+                    b: 0.5 + r(1),
+                    m: (r(2) - 0.5) * 0.003,
+                    n: (r(3) - 0.5) * 0.003,
+                    x0: 800.0 * r(4) - 50.0,
+                    xa: s * (r(5) - 0.5) * 100.0,
+                    xu: s * (r(6) - 0.5) * 2.0,
+                    xv: s * (r(7) - 0.5) * 2.0,
+                    y0: 340.0 * r(8) - 20.0,
+                    ya: s * (r(9) - 0.5) * 50.0,
+                    yu: s * (r(10) - 0.5),
+                    yv: s * (r(11) - 0.5) * 3.0,
+                };
+                let (i0, n) = ((r(12) * 50.0) as usize, 1 + (r(13) * 400.0) as usize);
+                let (mut a, mut b) = (vec![0u32; n], vec![0u32; n]);
+                eager.sample_span_with(k, &p, i0, &mut a);
+                lazy.sample_span_with(k, &p, i0, &mut b);
+                assert_eq!(a, b, "case {case}, {k:?}");
+            }
+            for (l, lv) in lazy.levels.iter().enumerate() {
+                let (lx, ly) = (l % lazy.nx, l / lazy.nx);
+                for j in (0..lv.h).step_by(7) {
+                    for i in (0..lv.w).step_by(5) {
+                        let want = eager.texel((lx, ly), i, j);
+                        assert_eq!(lazy.texel((lx, ly), i, j), want, "({lx}, {ly}) {i} {j}");
+                    }
+                }
             }
         }
     }
