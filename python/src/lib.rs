@@ -22,6 +22,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
+use sim::control::LawRegistry;
 use sim::engine::{FrameRecord, Loop, Observer, RunOutcome, StepRecord};
 use sim::scenario::{Override, Scenario, ScenarioSource};
 use sim::source::MeasurementSource;
@@ -200,6 +201,10 @@ impl Observer for Recorder {
         self.steps.push(*record);
         Ok(())
     }
+    /// The records are all it keeps: a rendered camera draws only what the pipeline reads.
+    fn reads_frames(&self) -> bool {
+        false
+    }
     fn frame(
         &mut self,
         record: &FrameRecord,
@@ -225,43 +230,55 @@ impl MeasurementSource for Replay {
     }
 }
 
-/// The scenario to run: a Python law swaps the `python` kind for one holding the object.
+/// The scenario to run and the law kinds to build its law from: a Python law brings a
+/// `python` kind holding the object.
 fn runnable(
     py: Python<'_>,
     sc: &PyScenario,
     law_obj: Option<Py<PyAny>>,
-) -> PyResult<(Scenario, Arc<ErrorSlot>)> {
+) -> PyResult<(Scenario, Arc<ErrorSlot>, Arc<LawRegistry>)> {
     let slot = Arc::new(ErrorSlot::default());
-    let mut scenario = match &law_obj {
-        Some(_) => sc.with_python_law(py)?.scenario,
-        None => sc.scenario.clone(),
-    };
     match law_obj {
         Some(obj) => {
-            scenario.law_registry = python_registry(Some((Arc::new(obj), slot.clone())));
+            let scenario = sc.with_python_law(py)?.scenario;
+            let laws = python_registry(Some((Arc::new(obj), slot.clone())));
+            Ok((scenario, slot, laws))
         }
-        None if scenario.outer.law.kind == law::KIND => {
-            return Err(InputError::new_err(
-                "the scenario's outer.law is \"python\": give the law object (law=...)",
-            ));
-        }
-        None => {}
+        None if sc.scenario.outer.law.kind == law::KIND => Err(InputError::new_err(
+            "the scenario's outer.law is \"python\": give the law object (law=...)",
+        )),
+        None => Ok((sc.scenario.clone(), slot, python_registry(None))),
     }
-    Ok((scenario, slot))
 }
 
-/// Builds a loop; a Python law whose constructor raised raises that exception.
+/// Builds the scenario's law; a Python law whose constructor raised raises that exception.
+fn built_law(
+    py: Python<'_>,
+    scenario: &Scenario,
+    laws: &LawRegistry,
+    slot: &ErrorSlot,
+) -> PyResult<Box<dyn sim::control::Law>> {
+    scenario
+        .build_law(laws)
+        .map_err(|e| slot.take().unwrap_or_else(|| sim_err(py, e.into())))
+}
+
+/// Builds a loop around the scenario's law.
 fn make_loop(
     py: Python<'_>,
     scenario: Scenario,
+    laws: &LawRegistry,
     slot: &ErrorSlot,
 ) -> PyResult<(Loop<Recorder>, String)> {
+    let law = built_law(py, &scenario, laws, slot)?;
     let source = sim::make_source(&scenario).map_err(|e| sim_err(py, e))?;
     let name = source.name().to_string();
-    match Loop::with_observer(scenario, source, Recorder::default()) {
-        Ok(lp) => Ok((lp, name)),
-        Err(e) => Err(slot.take().unwrap_or_else(|| sim_err(py, e))),
-    }
+    let lp = Loop::builder(scenario, source)
+        .law(law)
+        .observer(Recorder::default())
+        .build()
+        .map_err(|e| sim_err(py, e))?;
+    Ok((lp, name))
 }
 
 /// Steps `lp` without the GIL until it finishes or reaches step `until` (None: the end).
@@ -453,8 +470,8 @@ impl PyRun {
 #[pyfunction]
 #[pyo3(signature = (scenario, law=None))]
 fn run(py: Python<'_>, scenario: &PyScenario, law: Option<Py<PyAny>>) -> PyResult<PyRun> {
-    let (scenario, slot) = runnable(py, scenario, law)?;
-    let (mut lp, name) = make_loop(py, scenario, &slot)?;
+    let (scenario, slot, laws) = runnable(py, scenario, law)?;
+    let (mut lp, name) = make_loop(py, scenario, &laws, &slot)?;
     drive(py, &mut lp, &slot, None)?;
     Ok(PyRun::finish(lp, name))
 }
@@ -469,12 +486,27 @@ pub struct PyLoop {
     slot: Arc<ErrorSlot>,
 }
 
+/// What reading or stepping a `Loop` raises while it is running: a law (or any callback)
+/// that touches its own loop, or another thread while this one steps it. Waiting would
+/// deadlock (the loop waits for the law, the law for the loop), so it is an exception.
+const LOOP_BUSY: &str = "the Loop is running (step, run or run_until has not returned): a law \
+     or callback cannot read or step its own Loop; read what it needs from its argument, or \
+     read the Loop after the call returns";
+
 impl PyLoop {
+    /// The loop, if no call is using it; never waits.
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Option<(Loop<Recorder>, String)>>> {
+        match self.inner.try_lock() {
+            Ok(g) => Ok(g),
+            Err(std::sync::TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(LOOP_BUSY)),
+            Err(std::sync::TryLockError::Poisoned(_)) => {
+                Err(PyRuntimeError::new_err("the loop is poisoned"))
+            }
+        }
+    }
+
     fn with<R>(&self, f: impl FnOnce(&mut Loop<Recorder>) -> PyResult<R>) -> PyResult<R> {
-        let mut g = self
-            .inner
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("the loop is poisoned"))?;
+        let mut g = self.lock()?;
         match g.as_mut() {
             Some((lp, _)) => f(lp),
             None => Err(InputError::new_err("the loop was finished with result()")),
@@ -491,8 +523,8 @@ impl PyLoop {
     #[new]
     #[pyo3(signature = (scenario, law=None))]
     fn new(py: Python<'_>, scenario: &PyScenario, law: Option<Py<PyAny>>) -> PyResult<Self> {
-        let (scenario, slot) = runnable(py, scenario, law)?;
-        let (lp, name) = make_loop(py, scenario, &slot)?;
+        let (scenario, slot, laws) = runnable(py, scenario, law)?;
+        let (lp, name) = make_loop(py, scenario, &laws, &slot)?;
         Ok(Self {
             inner: Mutex::new(Some((lp, name))),
             slot,
@@ -540,10 +572,7 @@ impl PyLoop {
 
     /// The run so far as a `_Run`; the loop cannot be stepped afterwards.
     fn result(&self) -> PyResult<PyRun> {
-        let mut g = self
-            .inner
-            .lock()
-            .map_err(|_| PyRuntimeError::new_err("the loop is poisoned"))?;
+        let mut g = self.lock()?;
         match g.take() {
             Some((lp, name)) => Ok(PyRun::finish(lp, name)),
             None => Err(InputError::new_err("result() was already taken")),
@@ -679,8 +708,9 @@ fn render<'py>(
     at: f64,
     law: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyTuple>> {
-    let (scenario, slot) = runnable(py, scenario, law)?;
-    let snap = py.detach(|| sim::snapshot::run_and_render(&scenario, at));
+    let (scenario, slot, laws) = runnable(py, scenario, law)?;
+    let law = built_law(py, &scenario, &laws, &slot)?;
+    let snap = py.detach(|| sim::snapshot::run_and_render_with(&scenario, law, at));
     if let Some(e) = slot.take() {
         return Err(e);
     }
@@ -789,7 +819,7 @@ fn sweep(
         .map_err(|e| sweep_err(py, e))?;
     let axis: sim::scenario::AxisName = axis
         .parse()
-        .map_err(|e: String| InputError::new_err(format!("axis: {e}")))?;
+        .map_err(|e: sim::model::UnknownAxis| InputError::new_err(format!("axis: {e}")))?;
     sim::workers::check_threads(threads).map_err(|e| InputError::new_err(e.to_string()))?;
     let sources = paths
         .iter()

@@ -11,6 +11,7 @@ pub mod engine;
 pub mod evaluate;
 pub mod latency;
 pub mod metrics;
+pub mod model;
 pub mod output;
 pub mod param;
 pub mod plot;
@@ -45,7 +46,7 @@ pub enum SimError {
     Config(String),
     /// The outer law refused its parameters.
     #[error("outer law: {0}")]
-    Law(String),
+    Law(#[from] control::LawError),
     /// The run would exceed a documented bound (frames in flight, pose history).
     #[error("{0}")]
     Limit(String),

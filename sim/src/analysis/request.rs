@@ -88,7 +88,9 @@ impl<'a> AnalyzeRequest<'a> {
         pade_order: usize,
         latency: Option<(LatencyDistribution, String)>,
     ) -> Result<Self, RequestError> {
-        let axis = super::parse_axis(axis).map_err(refused(RequestInput::Axis))?;
+        let axis = axis
+            .parse::<AxisName>()
+            .map_err(|e| refused(RequestInput::Axis)(e.into()))?;
         Self::checked(
             scenario,
             AnalyzeOptions {

@@ -267,7 +267,7 @@ fn run_one(scenario: &Scenario) -> Result<Result<PointOutcome, String>, SweepErr
 /// The boundary test of a point; a run that failed (numerically) counts as unstable.
 fn unstable_point(o: &Result<PointOutcome, String>, spec: &CriticalSpec, s: &Scenario) -> bool {
     match o {
-        Ok(o) => critical::unstable(o, spec.growth_threshold_per_s, s.stability.settle_tol_deg),
+        Ok(o) => critical::unstable(o, spec.growth_threshold_per_s, s.stability.settle_tol_rad),
         Err(_) => true,
     }
 }
@@ -277,6 +277,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
     if spec.sources.is_empty() {
         return Err(SweepError::Input("no scenario file given".into()));
     }
+    vary::check_grid(&spec.vary, spec.sources.len())?;
     for (i, v) in spec.vary.iter().enumerate() {
         if spec.vary[..i].iter().any(|w| w.key == v.key) {
             return Err(ParamError::new(
@@ -359,6 +360,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
             planned.push((point, si, line, values.clone(), scenario));
         }
     }
+    vary::check_steps(planned.iter().map(|p| p.4.steps()))?;
     // The fixed keys of each line and its base scenario (margins, boundary search).
     let other_keys: Vec<&Vary> = spec
         .vary
