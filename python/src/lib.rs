@@ -734,7 +734,7 @@ fn analyze(
     out: Option<PathBuf>,
 ) -> PyResult<String> {
     use sim::analysis::random::LatencyDistribution;
-    use sim::analysis::request::{AnalyzeRequest, RequestInput};
+    use sim::analyze::request::{AnalyzeRequest, RequestInput};
     let input = |e: &sim::analysis::AnalysisError, what: String| -> PyErr {
         if e.is_input_error() {
             InputError::new_err(format!("{what}{e}"))

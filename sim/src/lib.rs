@@ -2,6 +2,7 @@
 //! metrics, output files and plots. The CLI is a thin layer over this crate.
 
 pub mod analysis;
+pub mod analyze;
 pub mod animation;
 pub mod axis;
 pub mod batch;

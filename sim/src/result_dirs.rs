@@ -2,7 +2,7 @@
 //! every front end: the CLI (`src/cmd/`) and the Python package (`python/`) call these, so the
 //! two write the same files.
 
-use crate::analysis::study::AnalysisReport;
+use crate::analyze::study::AnalysisReport;
 use crate::batch::BatchReport;
 use crate::report::Invocation;
 use crate::scenario::{Override, Scenario, ScenarioSource};
@@ -18,7 +18,7 @@ pub fn write_analysis_dir(
     scenario: &Scenario,
     inv: &Invocation,
 ) -> Result<Vec<PathBuf>, SimError> {
-    let (mut files, figures) = crate::analysis::files::write_outputs(report, dir)?;
+    let (mut files, figures) = crate::analyze::files::write_outputs(report, dir)?;
     files.push(crate::report::analyze::write(
         dir, report, scenario, &figures, inv,
     )?);

@@ -9,7 +9,7 @@
 //! a loaded machine.
 
 use rand::{Rng, SeedableRng};
-use sim::analysis::study::{analyze, AnalyzeOptions};
+use sim::analyze::{analyze, AnalyzeOptions};
 use sim::analysis::AnalysisError;
 use sim::scenario::{AxisName, Override, Scenario};
 use std::time::{Duration, Instant};

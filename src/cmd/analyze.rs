@@ -4,8 +4,9 @@
 use super::ScenarioArgs;
 use crate::Failure;
 use sim::analysis::random::LatencyDistribution;
-use sim::analysis::request::{AnalyzeRequest, RequestError, RequestInput};
-use sim::analysis::study::{short, AnalysisReport};
+use sim::analyze::request::{AnalyzeRequest, RequestError, RequestInput};
+use sim::analyze::study::AnalysisReport;
+use sim::model::short;
 use sim::analysis::AnalysisError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -299,7 +300,7 @@ fn join(v: &[f64]) -> String {
 }
 
 /// The Smith predictor's fixed-model-delay lines and its mismatch region.
-fn smith_table(sm: &sim::analysis::study::SmithReport) -> String {
+fn smith_table(sm: &sim::analyze::study::SmithReport) -> String {
     let fd = &sm.fixed_model_delay;
     let mut s = format!(
         "smith: model gain factor {}, model delay {} s ({})\n",

@@ -1,5 +1,5 @@
 //! The analysis' input ranges, checked once before any work by [`super::request`] (for the
-//! CLI, Python and [`super::study::analyze`] alike). Inside them every figure is computed, or is `null` with
+//! CLI, Python and [`crate::analyze::analyze`] alike). Inside them every figure is computed, or is `null` with
 //! a note where it is not representable in floating point; outside them the request is
 //! refused (exit 2) with the key and the range named.
 //!
@@ -8,10 +8,25 @@
 //! products and `|G0(jw)|` on the searched frequency range are far from overflow; a delay
 //! up to 1e4 s keeps `w tau` and the frame counts of the sampled views precise.
 
-use super::error::{AnalysisError, Result};
-use super::study::{short, MAX_ANALYSIS_DELAY_S};
-use crate::model::{Drive, LinearLaw};
-use crate::scenario::{AxisName, Scenario, ZoomModeKind};
+use super::error::{check_delay, AnalysisError, Result};
+use crate::model::{short, Axes, AxisName, Drive, LinearLaw, Outer, ZoomModeKind};
+
+/// Largest delay the analysis takes, s: far above any vision latency, and below where the
+/// exact-delay phase `w tau` and the frame counts of the sampled views stop being
+/// representable with useful precision. Checked before any work starts.
+pub const MAX_ANALYSIS_DELAY_S: f64 = 1e4;
+
+/// Checks a delay against [`MAX_ANALYSIS_DELAY_S`] (and that it is finite and >= 0).
+pub fn check_analysis_delay(tau: f64) -> Result<f64> {
+    check_delay(tau)?;
+    if tau > MAX_ANALYSIS_DELAY_S {
+        return Err(AnalysisError::InvalidInput(format!(
+            "delay {} s is above the analysis' limit of {MAX_ANALYSIS_DELAY_S} s",
+            short(tau)
+        )));
+    }
+    Ok(tau)
+}
 
 /// Largest magnitude of an outer gain (`outer.kp`, `outer.ki_per_s`, `outer.zoom.kp`,
 /// `outer.params.model_gain_factor`) and of an axis' `kc` and `km` the analysis takes.
@@ -92,8 +107,8 @@ pub fn check_latency_samples(v: &[f64]) -> Result<()> {
 }
 
 /// The gains and time constants of the loop analysed on `axis`, by their scenario keys.
-pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
-    let a = sc.axes.get(axis);
+pub fn check_loop_inputs(axes: &Axes, outer: &Outer, axis: AxisName) -> Result<()> {
+    let a = axes.get(axis);
     let name = axis.as_str();
     gain(&format!("axes.{name}.kc"), a.kc)?;
     time_constant(&format!("axes.{name}.tc_s"), a.tc_s)?;
@@ -102,13 +117,13 @@ pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
         time_constant(&format!("axes.{name}.tm_s"), tm_s)?;
     }
     if axis == AxisName::Zoom {
-        if sc.outer.zoom.mode != ZoomModeKind::Off {
-            gain("outer.zoom.kp", sc.outer.zoom.kp)?;
+        if outer.zoom.mode != ZoomModeKind::Off {
+            gain("outer.zoom.kp", outer.zoom.kp)?;
         }
         return Ok(());
     }
     // the law's linear form, as the model will read it; a law without one is refused later
-    match sc.outer.linear[(axis == AxisName::Tilt) as usize] {
+    match outer.linear[(axis == AxisName::Tilt) as usize] {
         Some(LinearLaw::Paper { kp } | LinearLaw::LookAt { kp }) => gain("outer.kp", kp),
         Some(LinearLaw::Pi { kp, ki_per_s }) => {
             gain("outer.kp", kp)?;
@@ -135,8 +150,9 @@ pub fn check_loop_inputs(sc: &Scenario, axis: AxisName) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scenario::Scenario;
     use crate::analysis::random::LatencyDistribution;
-    use crate::analysis::study::{analyze, AnalyzeOptions};
+    use crate::analyze::{analyze, AnalyzeOptions};
     use crate::scenario::Override;
     use toml_edit::Value;
 

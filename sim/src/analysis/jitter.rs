@@ -152,7 +152,7 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
             return Err(AnalysisError::InvalidInput(format!(
                 "jitter margin at {} s: resolving the delay's ripple up to {w_r:.3e} rad/s \
                  needs {n:.3e} frequencies (most {MAX_JITTER_GRID})",
-                super::study::short(tau0)
+                crate::model::short(tau0)
             )));
         }
         // The ripple's grid where |G0| >= 0.1 first; above, only the bands where the bound

@@ -5,7 +5,6 @@
 //! delays, step responses and their metrics.
 
 pub mod error;
-pub mod files;
 pub mod freq;
 pub mod inputs;
 pub mod jitter;
@@ -14,14 +13,12 @@ pub mod model;
 pub mod pade;
 pub mod poly;
 pub mod random;
-pub mod request;
 pub mod roots1d;
 pub mod sampled;
 pub mod sampled_jitter;
 pub mod smith;
 pub mod ss;
 pub mod step;
-pub mod study;
 pub mod tf;
 pub mod timing;
 pub mod unit_circle;

@@ -25,7 +25,7 @@ use super::jitter::jitter_margin;
 use super::model::LoopModel;
 use super::ss::spectral_radius;
 use super::timing::{single_worker_interval_matrix, Interval};
-use crate::scenario::ProcessingKind;
+use crate::model::ProcessingKind;
 use nalgebra::DMatrix;
 
 /// Most delay bins of the mean-square analysis.
@@ -179,8 +179,8 @@ impl LatencyDistribution {
     /// simulator rounds up to its step), from the smallest to the largest delay binned.
     pub fn binned(&self, grid: f64) -> Result<Vec<(f64, f64)>> {
         let (lo, hi) = self.support();
-        let k_lo = crate::delay::latency_steps(lo, grid);
-        let k_hi = crate::delay::latency_steps(hi, grid);
+        let k_lo = crate::model::latency_steps(lo, grid);
+        let k_hi = crate::model::latency_steps(hi, grid);
         if k_hi - k_lo + 1 > MAX_DELAY_BINS as u64 {
             return Err(AnalysisError::InvalidInput(format!(
                 "{} delay bins of {grid} s (most {MAX_DELAY_BINS})",
@@ -191,7 +191,7 @@ impl LatencyDistribution {
         if let Self::Samples(v) = self {
             let mut counts = vec![0usize; (k_hi - k_lo + 1) as usize];
             for &t in v {
-                counts[(crate::delay::latency_steps(t, grid) - k_lo) as usize] += 1;
+                counts[(crate::model::latency_steps(t, grid) - k_lo) as usize] += 1;
             }
             for (i, c) in counts.into_iter().enumerate() {
                 if c > 0 {

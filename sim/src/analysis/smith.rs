@@ -165,8 +165,8 @@ pub fn check_analysis_size(model: &LoopModel, tau_m: f64, tau: f64) -> Result<()
         "delay {} s: the Smith predictor's analysis (its loop and the mismatch region) \
          resolves the model delay's ripple with about {total:.1e} frequencies, more than its \
          limit of {MAX_SMITH_ANALYSIS_GRID:.1e}; this loop takes delays up to about {} s",
-        super::study::short(tau.max(tau_m)),
-        super::study::short((MAX_SMITH_ANALYSIS_GRID / per_second).floor())
+        crate::model::short(tau.max(tau_m)),
+        crate::model::short((MAX_SMITH_ANALYSIS_GRID / per_second).floor())
     )))
 }
 
@@ -265,7 +265,7 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
             return Err(AnalysisError::InvalidInput(format!(
                 "model delay {} s: the Smith analysis resolves the model delay's ripple with \
                  at most {MAX_SMITH_GRID} frequencies, fewer than this delay needs",
-                super::study::short(tau_m)
+                crate::model::short(tau_m)
             )));
         }
         if w >= top {

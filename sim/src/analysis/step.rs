@@ -126,7 +126,7 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
             return Err(AnalysisError::InvalidInput(format!(
                 "the method of steps needs steps no longer than the delay ({} s): {n:.3e} \
                  steps over {t_end} s, more than {MAX_STEP_RESPONSE_STEPS:.0e}",
-                super::study::short(tau)
+                crate::model::short(tau)
             )));
         }
         let m = m as usize;

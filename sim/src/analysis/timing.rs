@@ -34,7 +34,7 @@ use super::sampled::{
     LawGains, SampledStability, SCAN_STEPS_PER_FRAME,
 };
 use super::ss::{spectral_radius, switched_hold, StateSpace};
-use crate::scenario::ProcessingKind;
+use crate::model::ProcessingKind;
 use nalgebra::DMatrix;
 use std::collections::HashMap;
 
@@ -103,7 +103,7 @@ pub fn single_worker_cycle(t: f64, tau: f64, timing: Timing) -> Result<Vec<Inter
     }
 }
 
-/// `ceil(tau / dt)` as the engine counts it ([`crate::delay::latency_steps`]), bounded.
+/// `ceil(tau / dt)` as the engine counts it ([`crate::model::latency_steps`]), bounded.
 pub fn delay_steps(tau: f64, dt: f64) -> Result<u64> {
     check_dt(dt)?;
     let steps = (tau / dt - 1e-9).ceil();
@@ -112,7 +112,7 @@ pub fn delay_steps(tau: f64, dt: f64) -> Result<u64> {
             "delay {tau} s is more than {MAX_DELAY_STEPS} physics steps of {dt} s"
         )));
     }
-    Ok(crate::delay::latency_steps(tau, dt))
+    Ok(crate::model::latency_steps(tau, dt))
 }
 
 fn check_dt(dt: f64) -> Result<f64> {
@@ -291,7 +291,7 @@ pub fn single_worker_delay_margin(
                     lo = mid;
                 }
             }
-            Ok(crate::sweep::critical::steps_to_latency(hi - 1, dt))
+            Ok(crate::model::steps_to_latency(hi - 1, dt))
         }
     })
 }

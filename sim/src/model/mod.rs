@@ -7,6 +7,7 @@ pub mod axis;
 pub mod camera;
 pub mod latency;
 pub mod log;
+pub mod number;
 pub mod outer;
 pub mod predictor;
 pub mod timebase;
@@ -15,6 +16,7 @@ pub use axis::{Axes, Axis, AxisName, DcMotor, Drive, FieldError, InnerLoop, Unkn
 pub use camera::{Camera, CameraModelKind, RenderMode};
 pub use latency::{Latency, LatencySource, ProcessingKind};
 pub use log::{Log, StabilityRules};
+pub use number::short;
 pub use outer::{LawSpec, LinearLaw, Outer, PixelToAngleKind, ZoomLaw, ZoomModeKind};
 pub use predictor::{Horizon, PredictorKind, PredictorSpec};
-pub use timebase::{frame_step, latency_steps, trace_values_needed};
+pub use timebase::{frame_step, latency_steps, steps_to_latency, trace_values_needed};

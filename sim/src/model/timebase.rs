@@ -81,3 +81,9 @@ pub fn latency_steps(tau_s: f64, dt_s: f64) -> u64 {
         steps as u64
     }
 }
+
+/// Latency of `k` physics steps, rounded to 1e-12 s so files show `0.969`, not
+/// `0.9690000000000001` (the loop still counts exactly `k` steps: see [`latency_steps`]).
+pub fn steps_to_latency(k: u64, dt_s: f64) -> f64 {
+    (k as f64 * dt_s * 1e12).round() / 1e12
+}

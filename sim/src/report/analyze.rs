@@ -6,7 +6,7 @@ use super::{
     commands_section, figure_blocks, fmt_opt, key_values, resolved_scenario_section, Block, Cell,
     Invocation, Page, Section, Table,
 };
-use crate::analysis::study::AnalysisReport;
+use crate::analyze::study::AnalysisReport;
 use crate::plot::Figure;
 use crate::scenario::Scenario;
 use crate::SimError;

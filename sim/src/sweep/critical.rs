@@ -88,11 +88,7 @@ pub fn unstable(o: &PointOutcome, growth_threshold_per_s: f64, settle_tol_rad: f
     }
 }
 
-/// Latency of `k` physics steps, rounded to 1e-12 s so files show `0.969`, not
-/// `0.9690000000000001` (the loop still counts exactly `k` steps: see `delay::latency_steps`).
-pub fn steps_to_latency(k: u64, dt_s: f64) -> f64 {
-    (k as f64 * dt_s * 1e12).round() / 1e12
-}
+pub use crate::model::timebase::steps_to_latency;
 
 /// Searches the boundary. `scan` holds `(latency, unstable?)` pairs already known, sorted by
 /// latency; `probe(tau)` runs one more latency. Errors of `probe` end the search.

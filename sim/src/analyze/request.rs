@@ -1,15 +1,61 @@
 //! An analysis request checked whole before any work, the one set of pre-checks the CLI, the
-//! Python package and [`super::study::analyze`] share: the axis, the Pade order, the delays
+//! Python package and [`super::analyze`] share: the axis, the Pade order, the delays
 //! given (or the scenario's own), the latency values, and the loop's gains and time constants
-//! ([`super::inputs`]). A refused request says which input it was refused for
+//! ([`crate::analysis::inputs`]). A refused request says which input it was refused for
 //! ([`RequestInput`]), so that each front end words the message with its own flag or argument.
 
-use super::error::AnalysisError;
-use super::inputs::{check_latency_samples, check_loop_inputs};
-use super::pade::check_order;
-use super::random::{LatencyDistribution, MAX_LATENCY_SAMPLES};
-use super::study::{check_analysis_delay, scenario_delays, short, AnalyzeOptions};
-use crate::scenario::{AxisName, Scenario};
+use crate::analysis::error::AnalysisError;
+use crate::analysis::inputs::{check_analysis_delay, check_latency_samples, check_loop_inputs};
+use crate::analysis::pade::check_order;
+use crate::analysis::random::{LatencyDistribution, MAX_LATENCY_SAMPLES};
+use crate::model::{short, AxisName, LatencySource};
+use crate::scenario::Scenario;
+
+/// What to analyse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnalyzeOptions {
+    /// Axis.
+    pub axis: AxisName,
+    /// Delays, s; empty = the scenario's latency.
+    pub delays: Vec<f64>,
+    /// Order of the Pade approximant compared with the exact delay (default 3, as the paper).
+    pub pade_order: usize,
+    /// A latency distribution to analyse instead of the scenario's (e.g. a run's
+    /// `frames.csv`), with the name of where it came from.
+    pub latency: Option<(LatencyDistribution, String)>,
+}
+
+/// The delays a scenario implies when none are given, with a note on how they were chosen.
+pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>), AnalysisError> {
+    Ok(match &sc.latency.source {
+        LatencySource::Fixed { tau_s } => (vec![*tau_s], None),
+        LatencySource::Lognormal { median_s, .. } => (
+            vec![*median_s],
+            Some("lognormal latency: analysed at its median".into()),
+        ),
+        LatencySource::Uniform { min_s, max_s } => (
+            vec![*min_s, *max_s],
+            Some("uniform latency: analysed at both ends of its range".into()),
+        ),
+        LatencySource::Trace { values_s, .. } => {
+            let max = values_s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            if !max.is_finite() {
+                return Err(AnalysisError::InvalidInput(
+                    "latency trace is empty: there is no delay to analyse".into(),
+                ));
+            }
+            (
+                vec![max],
+                Some("latency trace: analysed at its largest value".into()),
+            )
+        }
+        LatencySource::Measured => {
+            return Err(AnalysisError::InvalidInput(
+                "latency.kind = \"measured\" has no delay before a run".into(),
+            ))
+        }
+    })
+}
 
 /// The input a request was refused for.
 #[derive(Debug, Clone, PartialEq)]
@@ -122,7 +168,7 @@ impl<'a> AnalyzeRequest<'a> {
         } else {
             (options.delays.clone(), None)
         };
-        check_loop_inputs(scenario, options.axis).map_err(refused(RequestInput::Scenario))?;
+        check_loop_inputs(&scenario.axes, &scenario.outer, options.axis).map_err(refused(RequestInput::Scenario))?;
         Ok(Self {
             scenario,
             options,

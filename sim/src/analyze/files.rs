@@ -1,10 +1,10 @@
 //! Files of `avsim analyze --out DIR`: Bode plots (exact delay vs Pade, margins marked) and
 //! their data, step responses, the zoom x kp margin table and plot, and the report as JSON.
 
-use super::error::AnalysisError;
-use super::freq::{logspace, LoopFreq};
-use super::pade::pade;
-use super::study::{AnalysisReport, ZoomKpRowOut, ZoomKpTableOut};
+use crate::analysis::error::AnalysisError;
+use crate::analysis::freq::{logspace, LoopFreq};
+use crate::analysis::pade::pade;
+use super::study::{AnalysisReport, DelayPoint, ZoomKpRowOut, ZoomKpTableOut};
 use crate::output::atomic;
 use crate::plot::{self, family, Figure, Marker, Panel, Quantity, Series};
 use crate::SimError;
@@ -42,7 +42,7 @@ fn bode_grid(f: &LoopFreq, extra: &[f64]) -> Vec<f64> {
 /// The delay in a file name: as written for moderate delays (`tau0.1`), in scientific
 /// notation beyond (`tau1e-300`, whose plain form is longer than a file name may be).
 fn tag(tau: f64) -> String {
-    format!("tau{}", super::study::short(tau))
+    format!("tau{}", crate::model::short(tau))
 }
 
 /// The files written and the figures drawn, in order.
@@ -163,8 +163,8 @@ fn bode(
     out: &mut Written,
     dir: &Path,
     report: &AnalysisReport,
-    g0: &super::tf::Tf,
-    p: &super::study::DelayPoint,
+    g0: &crate::analysis::tf::Tf,
+    p: &DelayPoint,
 ) -> Result<(), SimError> {
     let tau = p.delay_s;
     let exact = LoopFreq::new(g0, tau).map_err(analysis_err)?;
@@ -207,7 +207,7 @@ struct BodeLabels {
 }
 
 impl BodeLabels {
-    fn new(report: &AnalysisReport, p: &super::study::DelayPoint) -> Self {
+    fn new(report: &AnalysisReport, p: &DelayPoint) -> Self {
         let (tau, r) = (p.delay_s, report.pade_order);
         BodeLabels {
             gain_crossover: match (p.gain_crossover_rad_s, p.phase_margin_deg) {
@@ -238,7 +238,7 @@ impl BodeLabels {
 }
 
 /// The gain and phase crossovers, marked.
-fn crossover_markers<'a>(labels: &'a BodeLabels, p: &super::study::DelayPoint) -> Vec<Marker<'a>> {
+fn crossover_markers<'a>(labels: &'a BodeLabels, p: &DelayPoint) -> Vec<Marker<'a>> {
     let mut v = Vec::new();
     if let Some(w) = p.gain_crossover_rad_s {
         v.push(Marker {
@@ -265,7 +265,7 @@ fn flat(ws: &[f64], y: f64) -> Vec<(f64, f64)> {
 /// `|L|`, 0 dB, the closed loop `|T|` and the jitter bound.
 fn magnitude_panel<'a>(
     labels: &'a BodeLabels,
-    p: &super::study::DelayPoint,
+    p: &DelayPoint,
     ws: &[f64],
     data: &BodeData,
 ) -> Panel<'a> {
@@ -306,7 +306,7 @@ fn magnitude_panel<'a>(
 /// The exact delay's phase against the Pade approximant's, and -180 deg.
 fn phase_panel<'a>(
     labels: &'a BodeLabels,
-    p: &super::study::DelayPoint,
+    p: &DelayPoint,
     ws: &[f64],
     data: &BodeData,
 ) -> Panel<'a> {

@@ -1,67 +1,29 @@
 //! One axis of a scenario analysed at a list of delays: the content of `avsim analyze`, as a
 //! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
 
-use super::error::{check_delay, AnalysisError, Result};
-use super::jitter::jitter_margin;
-use super::margins::{all_margins, pade_critical_delay, AllMargins};
-use super::model::LoopModel;
-use super::pade::{pade, pade_accurate_bandwidth};
-use super::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
-use super::request::AnalyzeRequest;
-use super::sampled::sampled_delay_margin;
-use super::sampled_jitter::sampled_jitter_margin;
-use super::smith::{
+use crate::analysis::error::{AnalysisError, Result};
+use crate::analysis::jitter::jitter_margin;
+use crate::analysis::margins::{all_margins, pade_critical_delay, AllMargins};
+use crate::analysis::model::LoopModel;
+use crate::analysis::pade::{pade, pade_accurate_bandwidth};
+use crate::analysis::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
+use super::request::{AnalyzeOptions, AnalyzeRequest};
+use crate::analysis::sampled::sampled_delay_margin;
+use crate::analysis::sampled_jitter::sampled_jitter_margin;
+use crate::analysis::smith::{
     fixed_model_delay, mismatch_region, FixedDelayPoint, FixedModelDelay, MismatchCell,
     MISMATCH_DELAY_RATIOS, MISMATCH_GAINS,
 };
-use super::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
-use super::timing::{
+use crate::analysis::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
+use crate::analysis::timing::{
     mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
 };
-use super::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
-use crate::model::LinearLaw;
+use crate::analysis::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
+use crate::analysis::inputs::MAX_ANALYSIS_DELAY_S;
+use crate::model::{short, LinearLaw};
 use crate::scenario::{AxisName, LatencySource, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
 
-/// What to analyse.
-#[derive(Debug, Clone, PartialEq)]
-pub struct AnalyzeOptions {
-    /// Axis.
-    pub axis: AxisName,
-    /// Delays, s; empty = the scenario's latency.
-    pub delays: Vec<f64>,
-    /// Order of the Pade approximant compared with the exact delay (default 3, as the paper).
-    pub pade_order: usize,
-    /// A latency distribution to analyse instead of the scenario's (e.g. a run's
-    /// `frames.csv`), with the name of where it came from.
-    pub latency: Option<(LatencyDistribution, String)>,
-}
-
-/// Largest delay the analysis takes, s: far above any vision latency, and below where the
-/// exact-delay phase `w tau` and the frame counts of the sampled views stop being
-/// representable with useful precision. Checked before any work starts.
-pub const MAX_ANALYSIS_DELAY_S: f64 = 1e4;
-
-/// A number for a message: plain when moderate, else in scientific notation.
-pub fn short(v: f64) -> String {
-    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
-/// Checks a delay against [`MAX_ANALYSIS_DELAY_S`] (and that it is finite and >= 0).
-pub fn check_analysis_delay(tau: f64) -> Result<f64> {
-    check_delay(tau)?;
-    if tau > MAX_ANALYSIS_DELAY_S {
-        return Err(AnalysisError::InvalidInput(format!(
-            "delay {} s is above the analysis' limit of {MAX_ANALYSIS_DELAY_S} s",
-            short(tau)
-        )));
-    }
-    Ok(tau)
-}
 
 /// A gain crossover as reported.
 #[derive(Debug, Clone, Serialize)]
@@ -157,7 +119,7 @@ pub struct DelayPoint {
     /// Continuous jitter margin (Kao-Lincoln) at this delay, s: any time-varying extra delay
     /// in `[0, J]` keeps the loop stable. `None` where the loop is unstable at this delay.
     pub jitter_margin_s: Option<f64>,
-    /// Sampled-data jitter margin at this delay, s ([`super::sampled_jitter`]: every frame
+    /// Sampled-data jitter margin at this delay, s ([`crate::analysis::sampled_jitter`]: every frame
     /// processed, the hold and the frame period included). `None` where the sampled loop is
     /// unstable at this delay, or for a single worker (not covered; see the notes).
     pub sampled_jitter_margin_s: Option<f64>,
@@ -311,37 +273,6 @@ fn table_out(t: &ZoomKpTable) -> ZoomKpTableOut {
     }
 }
 
-/// The delays a scenario implies when none are given, with a note on how they were chosen.
-pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>)> {
-    Ok(match &sc.latency.source {
-        LatencySource::Fixed { tau_s } => (vec![*tau_s], None),
-        LatencySource::Lognormal { median_s, .. } => (
-            vec![*median_s],
-            Some("lognormal latency: analysed at its median".into()),
-        ),
-        LatencySource::Uniform { min_s, max_s } => (
-            vec![*min_s, *max_s],
-            Some("uniform latency: analysed at both ends of its range".into()),
-        ),
-        LatencySource::Trace { values_s, .. } => {
-            let max = values_s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            if !max.is_finite() {
-                return Err(AnalysisError::InvalidInput(
-                    "latency trace is empty: there is no delay to analyse".into(),
-                ));
-            }
-            (
-                vec![max],
-                Some("latency trace: analysed at its largest value".into()),
-            )
-        }
-        LatencySource::Measured => {
-            return Err(AnalysisError::InvalidInput(
-                "latency.kind = \"measured\" has no delay before a run".into(),
-            ))
-        }
-    })
-}
 
 /// The scenario's nominal delay: the fixed value, or the median of its distribution (a
 /// trace's median value); `None` for a measured latency.
@@ -394,7 +325,7 @@ fn run(req: &AnalyzeRequest) -> Result<AnalysisReport> {
         assumed_delay_s, ..
     } = model.outer
     {
-        super::smith::check_analysis_size(&model, assumed_delay_s.unwrap_or(delays[0]), delays[0])?;
+        crate::analysis::smith::check_analysis_size(&model, assumed_delay_s.unwrap_or(delays[0]), delays[0])?;
     }
     let dt = sc.dt_s;
     let processing = sc.latency.processing;
@@ -502,7 +433,7 @@ fn sampled_jitter(
 fn delay_point(
     sc: &Scenario,
     model: &LoopModel,
-    g0: &super::tf::Tf,
+    g0: &crate::analysis::tf::Tf,
     pade_order: usize,
     tau: f64,
     notes: &mut Vec<String>,
@@ -587,8 +518,8 @@ fn delay_point(
 
 /// For a note on a missing phase crossover: where the search stopped, when it stopped
 /// short of `1/tau` because `|G0(jw)|` is not representable beyond (a negligible delay).
-fn range_note(g0: &super::tf::Tf, tau: f64) -> String {
-    match super::freq::LoopFreq::new(g0, tau) {
+fn range_note(g0: &crate::analysis::tf::Tf, tau: f64) -> String {
+    match crate::analysis::freq::LoopFreq::new(g0, tau) {
         Ok(f) if f.range_clipped() => format!(
             " up to {:.3e} rad/s, where the search stops: beyond it |G0(jw)| is not \
              representable in floating point, and the delay's phase lag there is {:.3e} deg",
@@ -603,12 +534,12 @@ fn range_note(g0: &super::tf::Tf, tau: f64) -> String {
 /// coefficients `c_k tau^k` are not representable in floating point (a delay far from the
 /// loop's time scale at a high order), or its margins cannot be computed.
 fn pade_point(
-    g0: &super::tf::Tf,
+    g0: &crate::analysis::tf::Tf,
     tau: f64,
     order: usize,
     notes: &mut Vec<String>,
 ) -> Result<Option<PadePoint>> {
-    let why = if !super::pade::representable(tau, order) {
+    let why = if !crate::analysis::pade::representable(tau, order) {
         "its coefficients c_k tau^k are not representable in floating point".to_string()
     } else {
         let lp = g0.series(&pade(tau, order)?);
@@ -743,7 +674,7 @@ fn sampled_margins(
     }
     if sampled.is_none() && !matches!(model.outer, LinearLaw::Smith { .. }) {
         let scanned = match processing {
-            ProcessingKind::Pipelined => super::sampled::sampled_scan_limit(model, t_frame)?,
+            ProcessingKind::Pipelined => crate::analysis::sampled::sampled_scan_limit(model, t_frame)?,
             ProcessingKind::SingleWorker => single_worker_scan_limit(model, t_frame)?,
         };
         notes.push(format!(
@@ -768,7 +699,7 @@ fn zoom_kp_section(
             let z = &sc.axes.zoom;
             let n = 8;
             let zooms: Vec<f64> = if z.max > z.min {
-                super::freq::logspace(z.min, z.max, n)
+                crate::analysis::freq::logspace(z.min, z.max, n)
             } else {
                 vec![z.min]
             };
@@ -834,7 +765,7 @@ fn random_section(
 fn scenario_jitter(
     sc: &Scenario,
     model: &LoopModel,
-    g0: &super::tf::Tf,
+    g0: &crate::analysis::tf::Tf,
     opts: &AnalyzeOptions,
     notes: &mut Vec<String>,
 ) -> Result<(Option<f64>, Option<f64>, Option<f64>)> {
@@ -876,7 +807,7 @@ fn scenario_jitter(
 fn delay_points(
     sc: &Scenario,
     model: &LoopModel,
-    g0: &super::tf::Tf,
+    g0: &crate::analysis::tf::Tf,
     pade_order: usize,
     delays: &[f64],
     notes: &mut Vec<String>,
