@@ -9,6 +9,7 @@ pub mod batch;
 pub mod control;
 pub mod delay;
 pub mod engine;
+pub mod error;
 pub mod evaluate;
 pub mod latency;
 pub mod metrics;
@@ -17,7 +18,6 @@ pub mod output;
 pub mod param;
 pub mod plot;
 pub mod render;
-pub mod rendered;
 pub mod report;
 pub mod result_dirs;
 pub mod scenario;
@@ -28,85 +28,5 @@ pub mod sweep;
 pub mod trajectory;
 pub mod workers;
 
-use std::path::PathBuf;
-
-/// Errors of a simulation run (scenario errors have their own type).
-#[derive(Debug, thiserror::Error)]
-pub enum SimError {
-    #[error(transparent)]
-    Scenario(#[from] scenario::ScenarioError),
-    #[error("numerical breakdown at t = {t_s} s: {state}")]
-    NumericalBreakdown { t_s: f64, state: String },
-    #[error("latency trace {} has {len} values; frame {frame} needs one more", path.display())]
-    TraceExhausted {
-        path: PathBuf,
-        len: usize,
-        frame: u64,
-    },
-    #[error("{0}")]
-    Config(String),
-    /// The outer law refused its parameters.
-    #[error("outer law: {0}")]
-    Law(#[from] control::LawError),
-    /// The run would exceed a documented bound (frames in flight, pose history).
-    #[error("{0}")]
-    Limit(String),
-    #[error("vision: {0}")]
-    Vision(String),
-    #[error("{}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("plot {}: {message}", path.display())]
-    Plot { path: PathBuf, message: String },
-    /// The renderer refused the scene or the camera, or cannot read its backdrop.
-    #[error(transparent)]
-    Render(#[from] render::RenderError),
-}
-
-impl SimError {
-    /// Whether the error is the user's input (exit code 2) rather than a run-time failure.
-    pub fn is_input_error(&self) -> bool {
-        matches!(
-            self,
-            SimError::Scenario(_)
-                | SimError::Config(_)
-                | SimError::Render(_)
-                | SimError::Law(_)
-                | SimError::Limit(_)
-        )
-    }
-}
-
-/// An error with its causes, `a: b: c`, as one line (as the CLI prints it).
-pub fn error_chain(e: &dyn std::error::Error) -> String {
-    let mut text = e.to_string();
-    let mut source = e.source();
-    while let Some(s) = source {
-        text.push_str(": ");
-        text.push_str(&s.to_string());
-        source = s.source();
-    }
-    text
-}
-
-/// Builds the measurement source a scenario asks for.
-pub fn make_source(
-    scenario: &scenario::Scenario,
-) -> Result<Box<dyn source::MeasurementSource>, SimError> {
-    let mut rig = scenario.camera.rig;
-    rig.head_position = scenario.head_position_m;
-    match scenario.camera.model {
-        scenario::CameraModelKind::Ideal => Ok(Box::new(source::IdealCamera::new(
-            rig,
-            scenario.object.radius_m,
-            scenario.camera.pixel_noise_px,
-            scenario.seed,
-        ))),
-        scenario::CameraModelKind::Rendered => {
-            Ok(Box::new(rendered::RenderedPipelineSource::new(scenario)?))
-        }
-    }
-}
+pub use error::{error_chain, SimError};
+pub use source::make_source;

@@ -9,8 +9,8 @@
 //! a loaded machine.
 
 use rand::{Rng, SeedableRng};
-use sim::analyze::{analyze, AnalyzeOptions};
 use sim::analysis::AnalysisError;
+use sim::analyze::{analyze, AnalyzeOptions};
 use sim::scenario::{AxisName, Override, Scenario};
 use std::time::{Duration, Instant};
 

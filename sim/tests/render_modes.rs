@@ -5,8 +5,8 @@
 
 use sim::output::RunWriter;
 use sim::render::Renderer;
-use sim::rendered::RenderedPipelineSource;
 use sim::scenario::{Override, RenderMode, Scenario, ScenarioSource};
+use sim::source::rendered::RenderedPipelineSource;
 use std::hash::{Hash, Hasher};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};

@@ -11,8 +11,8 @@
 use nalgebra::Point3;
 use sim::engine::{run, RunOutcome};
 use sim::output::RunWriter;
-use sim::rendered::RenderedPipelineSource;
 use sim::scenario::{Override, Scenario, ScenarioSource};
+use sim::source::rendered::RenderedPipelineSource;
 use sim::source::{Capture, MeasurementSource};
 use std::path::{Path, PathBuf};
 use vision::camera::HeadPose;

@@ -4,10 +4,10 @@
 use super::ScenarioArgs;
 use crate::Failure;
 use sim::analysis::random::LatencyDistribution;
+use sim::analysis::AnalysisError;
 use sim::analyze::request::{AnalyzeRequest, RequestError, RequestInput};
 use sim::analyze::study::AnalysisReport;
 use sim::model::short;
-use sim::analysis::AnalysisError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 

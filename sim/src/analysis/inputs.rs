@@ -150,10 +150,10 @@ pub fn check_loop_inputs(axes: &Axes, outer: &Outer, axis: AxisName) -> Result<(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::Scenario;
     use crate::analysis::random::LatencyDistribution;
     use crate::analyze::{analyze, AnalyzeOptions};
     use crate::scenario::Override;
+    use crate::scenario::Scenario;
     use toml_edit::Value;
 
     fn scenario(name: &str, sets: &[(&str, Value)]) -> Scenario {

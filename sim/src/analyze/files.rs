@@ -1,10 +1,10 @@
 //! Files of `avsim analyze --out DIR`: Bode plots (exact delay vs Pade, margins marked) and
 //! their data, step responses, the zoom x kp margin table and plot, and the report as JSON.
 
+use super::study::{AnalysisReport, DelayPoint, ZoomKpRowOut, ZoomKpTableOut};
 use crate::analysis::error::AnalysisError;
 use crate::analysis::freq::{logspace, LoopFreq};
 use crate::analysis::pade::pade;
-use super::study::{AnalysisReport, DelayPoint, ZoomKpRowOut, ZoomKpTableOut};
 use crate::output::atomic;
 use crate::plot::{self, family, Figure, Marker, Panel, Quantity, Series};
 use crate::SimError;

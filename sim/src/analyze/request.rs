@@ -168,7 +168,8 @@ impl<'a> AnalyzeRequest<'a> {
         } else {
             (options.delays.clone(), None)
         };
-        check_loop_inputs(&scenario.axes, &scenario.outer, options.axis).map_err(refused(RequestInput::Scenario))?;
+        check_loop_inputs(&scenario.axes, &scenario.outer, options.axis)
+            .map_err(refused(RequestInput::Scenario))?;
         Ok(Self {
             scenario,
             options,

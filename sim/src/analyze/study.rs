@@ -1,13 +1,14 @@
 //! One axis of a scenario analysed at a list of delays: the content of `avsim analyze`, as a
 //! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
 
+use super::request::{AnalyzeOptions, AnalyzeRequest};
 use crate::analysis::error::{AnalysisError, Result};
+use crate::analysis::inputs::MAX_ANALYSIS_DELAY_S;
 use crate::analysis::jitter::jitter_margin;
 use crate::analysis::margins::{all_margins, pade_critical_delay, AllMargins};
 use crate::analysis::model::LoopModel;
 use crate::analysis::pade::{pade, pade_accurate_bandwidth};
 use crate::analysis::random::{random_latency_report, LatencyDistribution, RandomLatencyReport};
-use super::request::{AnalyzeOptions, AnalyzeRequest};
 use crate::analysis::sampled::sampled_delay_margin;
 use crate::analysis::sampled_jitter::sampled_jitter_margin;
 use crate::analysis::smith::{
@@ -19,11 +20,9 @@ use crate::analysis::timing::{
     mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
 };
 use crate::analysis::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
-use crate::analysis::inputs::MAX_ANALYSIS_DELAY_S;
 use crate::model::{short, LinearLaw};
 use crate::scenario::{AxisName, LatencySource, PixelToAngleKind, ProcessingKind, Scenario};
 use serde::Serialize;
-
 
 /// A gain crossover as reported.
 #[derive(Debug, Clone, Serialize)]
@@ -273,7 +272,6 @@ fn table_out(t: &ZoomKpTable) -> ZoomKpTableOut {
     }
 }
 
-
 /// The scenario's nominal delay: the fixed value, or the median of its distribution (a
 /// trace's median value); `None` for a measured latency.
 pub fn scenario_nominal_delay(sc: &Scenario) -> Option<f64> {
@@ -325,7 +323,11 @@ fn run(req: &AnalyzeRequest) -> Result<AnalysisReport> {
         assumed_delay_s, ..
     } = model.outer
     {
-        crate::analysis::smith::check_analysis_size(&model, assumed_delay_s.unwrap_or(delays[0]), delays[0])?;
+        crate::analysis::smith::check_analysis_size(
+            &model,
+            assumed_delay_s.unwrap_or(delays[0]),
+            delays[0],
+        )?;
     }
     let dt = sc.dt_s;
     let processing = sc.latency.processing;
@@ -674,7 +676,9 @@ fn sampled_margins(
     }
     if sampled.is_none() && !matches!(model.outer, LinearLaw::Smith { .. }) {
         let scanned = match processing {
-            ProcessingKind::Pipelined => crate::analysis::sampled::sampled_scan_limit(model, t_frame)?,
+            ProcessingKind::Pipelined => {
+                crate::analysis::sampled::sampled_scan_limit(model, t_frame)?
+            }
             ProcessingKind::SingleWorker => single_worker_scan_limit(model, t_frame)?,
         };
         notes.push(format!(

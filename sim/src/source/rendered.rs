@@ -14,9 +14,9 @@
 //! demand, is the `render` row after the stages' rows in `stages.csv`. `"full"` draws every
 //! pixel first, as a real camera delivers its frames.
 
+use super::interface::{Capture, FrameTruth, MeasurementSource, Observation};
 use crate::render::{ExposureSample, GroundTruth, Renderer};
 use crate::scenario::{RenderMode, Scenario};
-use crate::source::{Capture, FrameTruth, MeasurementSource, Observation};
 use crate::SimError;
 use std::time::Instant;
 use vision::frame::{LazyFrame, StereoFrame};
