@@ -5,6 +5,7 @@
 //! (scenario, flags, overrides).
 
 mod cmd;
+mod failure;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -41,56 +42,6 @@ enum Command {
     Analyze(cmd::analyze::Args),
 }
 
-/// An error with the exit code it should end the process with.
-#[derive(Debug)]
-pub struct Failure {
-    pub code: u8,
-    pub error: anyhow::Error,
-}
-
-impl Failure {
-    /// A run-time failure (exit code 1).
-    pub fn runtime(error: anyhow::Error) -> Self {
-        Failure { code: 1, error }
-    }
-}
-
-impl<E: Into<anyhow::Error>> From<E> for Failure {
-    fn from(e: E) -> Self {
-        let error = e.into();
-        let input = error
-            .downcast_ref::<sim::SimError>()
-            .is_some_and(sim::SimError::is_input_error)
-            || error
-                .downcast_ref::<sim::scenario::ScenarioError>()
-                .is_some()
-            || error.downcast_ref::<cmd::InputError>().is_some()
-            || error
-                .downcast_ref::<sim::sweep::SweepError>()
-                .is_some_and(sim::sweep::SweepError::is_input_error)
-            || error
-                .downcast_ref::<sim::batch::BatchError>()
-                .is_some_and(sim::batch::BatchError::is_input_error);
-        // A library error about a request parameter names the parameter; say the flag.
-        let param = error
-            .downcast_ref::<sim::sweep::SweepError>()
-            .and_then(sim::sweep::SweepError::param)
-            .or_else(|| {
-                error
-                    .downcast_ref::<sim::batch::BatchError>()
-                    .and_then(sim::batch::BatchError::param)
-            });
-        let error = match param {
-            Some(p) => anyhow::anyhow!(p.shown_as(cmd::flag(p.param))),
-            None => error,
-        };
-        Failure {
-            code: if input { 2 } else { 1 },
-            error,
-        }
-    }
-}
-
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -112,7 +63,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
             eprintln!("error: {:#}", f.error);
-            ExitCode::from(f.code)
+            ExitCode::from(f.code())
         }
     }
 }

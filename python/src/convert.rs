@@ -1,6 +1,6 @@
 //! Conversions between Python values and the simulator's: overrides, errors, images.
 
-use crate::{InputError, ScenarioError, SimulationError};
+use crate::errors::{InputError, ScenarioError, SimulationError};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};

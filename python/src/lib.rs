@@ -14,12 +14,14 @@
 //!   dicts of numpy arrays), run without the GIL.
 
 mod convert;
+mod errors;
 mod law;
 
 use convert::{chain, gray_or_rgb, overrides_from, sim_err};
+use errors::{InputError, ScenarioError, SimulationError};
 use law::{python_registry, ErrorSlot};
 use numpy::PyArray1;
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use sim::control::LawRegistry;
@@ -29,29 +31,6 @@ use sim::source::MeasurementSource;
 use sim::SimError;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
-
-pyo3::create_exception!(
-    _avsim,
-    ScenarioError,
-    PyValueError,
-    "A scenario that cannot be used: malformed TOML, an unknown key, a value out of range, or a \
-     bad override. The message is the CLI's; the attributes `file`, `line`, `column`, `key` and \
-     `override` say where (each None when it does not apply)."
-);
-pyo3::create_exception!(
-    _avsim,
-    InputError,
-    PyValueError,
-    "Bad input that is not a scenario key: an argument out of range, a law the run cannot use \
-     (the CLI's exit code 2)."
-);
-pyo3::create_exception!(
-    _avsim,
-    SimulationError,
-    PyRuntimeError,
-    "A run-time failure: I/O, a numerical breakdown with the time and state that went bad (the \
-     CLI's exit code 1)."
-);
 
 /// Steps between two looks at Python's signal handlers (Ctrl-C) during a run.
 const SIGNAL_CHECK_STEPS: u64 = 4096;

@@ -1,5 +1,6 @@
 //! The engine's error: what stopped a run or its set-up, and whether the input caused it.
 
+pub use crate::model::ErrorKind;
 use std::path::PathBuf;
 
 /// Errors of a simulation run (scenario errors have their own type).
@@ -41,14 +42,24 @@ pub enum SimError {
 impl SimError {
     /// Whether the error is the user's input (exit code 2) rather than a run-time failure.
     pub fn is_input_error(&self) -> bool {
-        matches!(
-            self,
+        self.kind() == ErrorKind::Input
+    }
+
+    /// The input's fault (a scenario, a law's parameters, a limit the input passes) or the
+    /// run's (a numerical breakdown, an exhausted trace, the pipeline, I/O).
+    pub fn kind(&self) -> ErrorKind {
+        match self {
             SimError::Scenario(_)
-                | SimError::Config(_)
-                | SimError::Render(_)
-                | SimError::Law(_)
-                | SimError::Limit(_)
-        )
+            | SimError::Config(_)
+            | SimError::Render(_)
+            | SimError::Law(_)
+            | SimError::Limit(_) => ErrorKind::Input,
+            SimError::NumericalBreakdown { .. }
+            | SimError::TraceExhausted { .. }
+            | SimError::Vision(_)
+            | SimError::Io { .. }
+            | SimError::Plot { .. } => ErrorKind::Runtime,
+        }
     }
 }
 

@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod analyze;
 pub mod animation;
+pub mod atomic;
 pub mod axis;
 pub mod batch;
 pub mod control;
@@ -28,5 +29,5 @@ pub mod sweep;
 pub mod trajectory;
 pub mod workers;
 
-pub use error::{error_chain, SimError};
+pub use error::{error_chain, ErrorKind, SimError};
 pub use source::make_source;

@@ -535,9 +535,9 @@ pub fn draw(
     image::codecs::png::PngEncoder::new(&mut png)
         .write_image(&pixels, w, h, image::ExtendedColorType::Rgb8)
         .map_err(|e| err(path, e.to_string()))?;
-    crate::output::atomic::write(path, png)?;
+    crate::atomic::write(path, png)?;
     let text = svg(panels, width, height_per_panel).map_err(|m| err(&svg_path, m))?;
-    crate::output::atomic::write(&svg_path, &text)?;
+    crate::atomic::write(&svg_path, &text)?;
     Ok(Figure {
         png: path.to_path_buf(),
         svg_path,

@@ -91,7 +91,7 @@ impl Snapshot {
         dir: &std::path::Path,
         marks: bool,
     ) -> Result<Vec<std::path::PathBuf>, SimError> {
-        crate::output::atomic::create_dir_all(dir)?;
+        crate::atomic::create_dir_all(dir)?;
         let (left, right) = if marks {
             crate::render::annotate::marked(&self.frame, &self.truth)
         } else {
@@ -111,7 +111,7 @@ impl Snapshot {
                     path: path.clone(),
                     source: std::io::Error::other(e),
                 })?;
-            crate::output::atomic::write(&path, png)?;
+            crate::atomic::write(&path, png)?;
             written.push(path);
         }
         let path = dir.join("truth.json");
@@ -125,7 +125,7 @@ impl Snapshot {
             },
             "truth": self.truth,
         });
-        crate::output::atomic::write_json(&path, &json)?;
+        crate::atomic::write_json(&path, &json)?;
         written.push(path);
         Ok(written)
     }

@@ -2,7 +2,7 @@
 //! [--out DIR]`
 
 use super::ScenarioArgs;
-use crate::Failure;
+use crate::failure::Failure;
 use sim::analysis::random::LatencyDistribution;
 use sim::analysis::AnalysisError;
 use sim::analyze::request::{AnalyzeRequest, RequestError, RequestInput};
@@ -36,11 +36,10 @@ pub struct Args {
     pub out: Option<PathBuf>,
 }
 
-/// An analysis error re-worded to name where the value came from, with its exit code
-/// (input errors 2, numerical failures 1).
+/// An analysis error re-worded to name where the value came from, with its kind.
 fn failure_msg(e: &AnalysisError, message: String) -> Failure {
     Failure {
-        code: if e.is_input_error() { 2 } else { 1 },
+        kind: e.kind(),
         error: anyhow::anyhow!(message),
     }
 }

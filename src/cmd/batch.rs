@@ -1,7 +1,7 @@
 //! `avsim batch SCENARIO --runs N [--threads K] [--shard I/N] --out DIR`
 
 use super::finish_output;
-use crate::Failure;
+use crate::failure::Failure;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sim::batch::shard::Shard;
 use sim::batch::{self, BatchSpec, Progress};

@@ -7,7 +7,7 @@
 //! on the machine does not decide the figure.
 
 use super::finish_output;
-use crate::Failure;
+use crate::failure::Failure;
 use sim::batch::{self, BatchSpec};
 use sim::scenario::ScenarioSource;
 use std::io::Write;

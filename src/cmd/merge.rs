@@ -1,7 +1,7 @@
 //! `avsim merge DIR... --out DIR`
 
 use super::finish_output;
-use crate::Failure;
+use crate::failure::Failure;
 use std::io::Write;
 use std::path::PathBuf;
 

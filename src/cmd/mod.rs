@@ -10,10 +10,7 @@ pub mod sweep;
 
 use std::path::PathBuf;
 
-/// A usage error found by the CLI itself (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct InputError(pub String);
+pub use crate::failure::InputError;
 
 /// `--threads N`: a whole number in `1..=sim::workers::MAX_THREADS` (clap reports a bad one with
 /// the flag, exit code 2, before anything runs).
@@ -24,21 +21,6 @@ pub fn threads_arg(text: &str) -> Result<usize, String> {
         _ => Err(format!(
             "must be a whole number from 1 to {max} (the limit of worker threads)"
         )),
-    }
-}
-
-/// The flag that gives a library request's parameter.
-pub fn flag(param: sim::param::Param) -> &'static str {
-    use sim::param::Param;
-    match param {
-        Param::Threads => "--threads",
-        Param::Runs => "--runs",
-        Param::Vary => "--vary",
-        Param::Critical => "--critical",
-        Param::CriticalTolerance => "--tol",
-        Param::CriticalMax => "--critical-max",
-        Param::GrowthThreshold => "--growth-threshold",
-        Param::Shard => "--shard",
     }
 }
 
@@ -82,7 +64,7 @@ pub fn invocation() -> sim::report::Invocation {
 }
 
 /// Ends a command's report: a closed pipe (`avsim run ... | head`) is not an error.
-pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> {
+pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::failure::Failure> {
     match result {
         Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
         _ => Ok(()),
@@ -91,11 +73,11 @@ pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> 
 
 /// Prints a command's JSON on standard output. Unlike a text report, JSON that cannot be
 /// written (stdout closed or a broken pipe) is a failure: a script would lose its result.
-pub fn print_json(value: &serde_json::Value) -> Result<(), crate::Failure> {
+pub fn print_json(value: &serde_json::Value) -> Result<(), crate::failure::Failure> {
     use std::io::Write;
     let text = serde_json::to_string_pretty(value)? + "\n";
     if stdout_was_closed() {
-        return Err(crate::Failure::runtime(anyhow::anyhow!(
+        return Err(crate::failure::Failure::runtime(anyhow::anyhow!(
             "cannot write the JSON result: standard output is closed"
         )));
     }
@@ -106,7 +88,7 @@ pub fn print_json(value: &serde_json::Value) -> Result<(), crate::Failure> {
         .map(std::fs::File::from)
         .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.flush()));
     written.map_err(|e| {
-        crate::Failure::runtime(anyhow::anyhow!(
+        crate::failure::Failure::runtime(anyhow::anyhow!(
             "cannot write the JSON result to standard output: {e}"
         ))
     })
@@ -135,14 +117,14 @@ fn stdout_was_closed() -> bool {
 }
 
 /// Prints a text report on standard output (a closed pipe, as with `| head`, is fine).
-pub fn print_report(text: &str) -> Result<(), crate::Failure> {
+pub fn print_report(text: &str) -> Result<(), crate::failure::Failure> {
     use std::io::Write;
     finish_output(std::io::stdout().lock().write_all(text.as_bytes()))
 }
 
 /// The error of a run that stopped, with where its partial files went.
-pub fn abandoned(kept: Option<PathBuf>, e: sim::SimError) -> crate::Failure {
-    let mut failure = crate::Failure::from(e);
+pub fn abandoned(kept: Option<PathBuf>, e: sim::SimError) -> crate::failure::Failure {
+    let mut failure = crate::failure::Failure::from(e);
     if let Some(kept) = kept {
         failure.error = failure.error.context(format!(
             "the run stopped; earlier results in the output directory are untouched, the \

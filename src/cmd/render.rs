@@ -1,7 +1,7 @@
 //! `avsim render SCENARIO --at T --out DIR`
 
 use super::ScenarioArgs;
-use crate::Failure;
+use crate::failure::Failure;
 use std::io::Write;
 use std::path::PathBuf;
 

@@ -1,7 +1,7 @@
 //! `avsim run SCENARIO --out DIR`
 
 use super::ScenarioArgs;
-use crate::Failure;
+use crate::failure::Failure;
 use sim::engine::Loop;
 use std::path::PathBuf;
 

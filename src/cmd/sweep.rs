@@ -1,7 +1,7 @@
 //! `avsim sweep SCENARIO... --vary KEY=SPEC... [--critical] --out DIR`
 
 use super::finish_output;
-use crate::Failure;
+use crate::failure::Failure;
 use sim::scenario::{AxisName, ScenarioSource};
 use sim::sweep::critical::{CriticalSpec, CriticalStatus};
 use sim::sweep::{self, report, SweepSpec, Vary};

@@ -5,8 +5,43 @@
 //! `StereoFrame` of the right size without allocating (see [`StereoFrame::ensure_size`]).
 
 use crate::camera::HeadPose;
-use crate::stage::Reads;
+use crate::mask::Rect;
 use image::RgbImage;
+
+/// The pixels a stage reads from each image in its next `process` call (see [`crate::stage::Stage::reads`]).
+///
+/// A frame whose pixels are produced on demand (a renderer drawing only what is read) makes
+/// these rectangles final before the stage runs; pixels outside them may be unset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Reads {
+    /// Region of the left image, `None` for none of it.
+    pub left: Option<Rect>,
+    /// Region of the right image.
+    pub right: Option<Rect>,
+}
+
+impl Reads {
+    /// No pixel at all (a stage working on masks, blobs or the pose only).
+    pub const NOTHING: Reads = Reads {
+        left: None,
+        right: None,
+    };
+
+    /// Both whole images: what a stage that does not say otherwise is given.
+    pub fn whole(frame: &StereoFrame) -> Self {
+        let r = Rect::full(frame.width(), frame.height());
+        Self {
+            left: Some(r),
+            right: Some(r),
+        }
+    }
+
+    /// True when nothing is read.
+    pub fn is_nothing(&self) -> bool {
+        let empty = |r: &Option<Rect>| r.is_none_or(|r| r.is_empty());
+        empty(&self.left) && empty(&self.right)
+    }
+}
 
 /// Left and right RGB images captured together, with the capture instant and the head pose.
 #[derive(Debug, Clone, PartialEq)]

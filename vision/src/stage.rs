@@ -10,6 +10,7 @@
 //! impls for `&mut S` and `Box<S>` so that callers can pass stages by reference or boxed.
 
 use crate::camera::Intrinsics;
+pub use crate::frame::Reads;
 use crate::frame::StereoFrame;
 use crate::label::Blob;
 use crate::mask::{BitMask, Rect};
@@ -169,46 +170,13 @@ pub enum StageError {
     Plugin(Box<dyn std::error::Error + Send + Sync + 'static>),
 }
 
-/// The pixels a stage reads from each image in its next `process` call (see [`Stage::reads`]).
-///
-/// A frame whose pixels are produced on demand (a renderer drawing only what is read) makes
-/// these rectangles final before the stage runs; pixels outside them may be unset.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Reads {
-    /// Region of the left image, `None` for none of it.
-    pub left: Option<Rect>,
-    /// Region of the right image.
-    pub right: Option<Rect>,
-}
-
 impl Reads {
-    /// No pixel at all (a stage working on masks, blobs or the pose only).
-    pub const NOTHING: Reads = Reads {
-        left: None,
-        right: None,
-    };
-
-    /// Both whole images: what a stage that does not say otherwise is given.
-    pub fn whole(frame: &StereoFrame) -> Self {
-        let r = Rect::full(frame.width(), frame.height());
-        Self {
-            left: Some(r),
-            right: Some(r),
-        }
-    }
-
     /// The windows chosen so far (the whole images unless a ROI stage narrowed them).
     pub fn windows(state: &PipelineState) -> Self {
         Self {
             left: Some(state.left.window),
             right: Some(state.right.window),
         }
-    }
-
-    /// True when nothing is read.
-    pub fn is_nothing(&self) -> bool {
-        let empty = |r: &Option<Rect>| r.is_none_or(|r| r.is_empty());
-        empty(&self.left) && empty(&self.right)
     }
 }
 

@@ -1,5 +1,6 @@
 //! Typed errors of the loop analysis: every user-reachable failure is one of these, never a panic.
 
+use crate::model::ErrorKind;
 use thiserror::Error;
 
 /// Why an analysis request was refused or could not be completed.
@@ -44,9 +45,23 @@ pub enum AnalysisError {
 }
 
 impl AnalysisError {
+    /// A numerical failure is the run's; everything else is refused input.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            AnalysisError::NegativeDelay(_)
+            | AnalysisError::NonFinite { .. }
+            | AnalysisError::PadeOrder(_)
+            | AnalysisError::UnknownAxis(_)
+            | AnalysisError::LoopNotCovered(_)
+            | AnalysisError::OutOfRange { .. }
+            | AnalysisError::InvalidInput(_) => ErrorKind::Input,
+            AnalysisError::Numerical(_) => ErrorKind::Runtime,
+        }
+    }
+
     /// Whether the user's input caused it (CLI exit code 2) rather than a numerical failure.
     pub fn is_input_error(&self) -> bool {
-        !matches!(self, AnalysisError::Numerical(_))
+        self.kind() == ErrorKind::Input
     }
 }
 

@@ -8,6 +8,7 @@ pub mod error;
 pub mod freq;
 pub mod inputs;
 pub mod jitter;
+pub mod law_gains;
 pub mod margins;
 pub mod model;
 pub mod pade;

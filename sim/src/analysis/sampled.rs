@@ -13,11 +13,11 @@
 //! `I_k = I_{k-1} + T e_k`).
 
 use super::error::{check_delay, AnalysisError, Result};
+pub use super::law_gains::{law_gains, LawGains};
 use super::margins::critical_delay;
 use super::model::LoopModel;
 use super::ss::{spectral_radius, switched_hold};
 use super::unit_circle::{self, Circle, FrameLoop};
-use crate::model::LinearLaw;
 use nalgebra::DMatrix;
 
 /// Largest augmented state (`n + controller + m + 1`) whose spectral radius is taken from a
@@ -61,39 +61,6 @@ pub fn split_delay(tau: f64, t: f64) -> (usize, f64) {
         frac = 0.0;
     }
     (m as usize, frac * t)
-}
-
-/// The outer law as a sampled controller at frame period `t`:
-/// `u_k = cc xi_{k-1} - g (C x_k)`, `xi_k = xi_{k-1} - bc (C x_k)` (`nc` = 1 with an integral).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LawGains {
-    /// Proportional feedback gain on the measured output.
-    pub g: f64,
-    /// Controller states (1 for the `pi` law).
-    pub nc: usize,
-    /// Integral gain on the accumulated error.
-    pub cc: f64,
-    /// Integral increment per unit output.
-    pub bc: f64,
-}
-
-/// [`LawGains`] of a model; the PI integral accumulates `T e_k` per arrival, as the
-/// simulator's law does.
-pub fn law_gains(model: &LoopModel, t: f64) -> Result<LawGains> {
-    let s = model.error_scale;
-    let (g, nc, cc, bc) = match model.outer {
-        LinearLaw::Smith { .. } => {
-            return Err(AnalysisError::InvalidInput(
-                "the sampled-data analysis does not cover law `smith` (its controller holds \
-                 a model delay)"
-                    .into(),
-            ))
-        }
-        LinearLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
-        LinearLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
-        LinearLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),
-    };
-    Ok(LawGains { g, nc, cc, bc })
 }
 
 /// Closed-loop transition matrix of the state `[x_j, xi_{j-1}, u_{j-1}, ..., u_{j-m-1}]`

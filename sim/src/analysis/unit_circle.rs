@@ -25,8 +25,8 @@
 //! around `z = 1`, keeps its precision.
 
 use super::error::{AnalysisError, Result};
+use super::law_gains::LawGains;
 use super::poly::Poly;
-use super::sampled::LawGains;
 use super::ss::{switched_hold, zoh, StateSpace};
 use nalgebra::{Complex, DMatrix};
 use std::f64::consts::{PI, TAU};

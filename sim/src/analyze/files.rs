@@ -5,7 +5,7 @@ use super::study::{AnalysisReport, DelayPoint, ZoomKpRowOut, ZoomKpTableOut};
 use crate::analysis::error::AnalysisError;
 use crate::analysis::freq::{logspace, LoopFreq};
 use crate::analysis::pade::pade;
-use crate::output::atomic;
+use crate::atomic;
 use crate::plot::{self, family, Figure, Marker, Panel, Quantity, Series};
 use crate::SimError;
 use std::fmt::Write as _;

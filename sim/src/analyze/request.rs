@@ -107,6 +107,11 @@ impl RequestError {
     pub fn is_input_error(&self) -> bool {
         self.error.is_input_error()
     }
+
+    /// The kind of the analysis error it carries.
+    pub fn kind(&self) -> crate::model::ErrorKind {
+        self.error.kind()
+    }
 }
 
 fn refused(input: RequestInput) -> impl FnOnce(AnalysisError) -> RequestError {

@@ -12,7 +12,7 @@
 //! The data survives a killed process (it is in the kernel once `write` returns); it is not
 //! `fsync`ed per run, so a power loss may lose the last runs, which a resume redoes.
 
-use super::BatchError;
+use super::error::BatchError;
 use crate::evaluate::RunMetrics;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -264,7 +264,7 @@ pub fn write_sorted(path: &Path, entries: &mut [Entry]) -> Result<(), BatchError
     if std::fs::read(path).is_ok_and(|b| b == text.as_bytes()) {
         return Ok(());
     }
-    Ok(crate::output::atomic::write(path, text)?)
+    Ok(crate::atomic::write(path, text)?)
 }
 
 #[cfg(test)]

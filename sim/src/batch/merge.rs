@@ -11,9 +11,11 @@
 //! place, so a merge that fails (a full disk) or is killed leaves `out` as it was, and merging
 //! again succeeds; see `install` for an `out` that already holds the batch.
 
+use super::error::BatchError;
 use super::journal::{self, Entry};
+use super::manifest::Manifest;
+use super::report;
 use super::shard::{ranges_text, Shard};
-use super::{report, BatchError, Manifest};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 

@@ -21,7 +21,9 @@
 //! Nothing is written until the input is checked: a bad scenario, shard or directory leaves
 //! the directory as it was.
 
+pub mod error;
 pub mod journal;
+pub mod manifest;
 pub mod merge;
 pub mod monte_carlo;
 pub mod report;
@@ -32,103 +34,15 @@ use crate::evaluate::evaluate;
 use crate::param::{Param, ParamError};
 use crate::scenario::{Override, Scenario, ScenarioError, ScenarioSource};
 use crate::workers::check_threads;
-use crate::SimError;
+use error::io;
+pub use error::BatchError;
 use journal::{Journal, RunRecord};
+pub use manifest::{Manifest, FORMAT};
 use monte_carlo::{run_seed, MonteCarlo};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use shard::Shard;
 use std::path::{Path, PathBuf};
 use toml_edit::Value;
-
-/// Errors of a batch or a merge.
-#[derive(Debug, thiserror::Error)]
-pub enum BatchError {
-    #[error(transparent)]
-    Scenario(#[from] ScenarioError),
-    #[error("{0}")]
-    Input(String),
-    #[error(transparent)]
-    Param(#[from] crate::param::ParamError),
-    /// The directory holds a batch that is not this one.
-    #[error("{}: {message}; nothing was changed (use another output directory, or remove this one to start over)", dir.display())]
-    Mismatch { dir: PathBuf, message: String },
-    #[error("{}:{line}: {message}; nothing was changed (move the file away to start over)", path.display())]
-    Corrupt {
-        path: PathBuf,
-        line: usize,
-        message: String,
-    },
-    #[error("merge: {0}")]
-    Merge(String),
-    /// Appending to `runs.jsonl` failed (disk full, I/O error): the batch stopped.
-    #[error(
-        "{}: {cause}: the batch stopped; the {kept} finished runs in it are kept, {} \
-         that were running when the write failed are lost ({}); free space (or fix the \
-         cause) and run the same batch again: it resumes, running only the runs not in the file",
-        path.display(),
-        runs_text(lost.len()),
-        shard::ranges_text(lost)
-    )]
-    RunsLost {
-        path: PathBuf,
-        cause: String,
-        /// Runs in the file (complete lines).
-        kept: u64,
-        /// Runs that finished or were running but are not in the file, sorted.
-        lost: Vec<u64>,
-    },
-    /// A write after the runs, or of a merge, failed; `advice` says what is kept and how to
-    /// go on.
-    #[error("{cause}; {advice}")]
-    Unfinished { cause: String, advice: String },
-    #[error(transparent)]
-    Sim(#[from] SimError),
-    #[error("{}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-}
-
-impl BatchError {
-    /// The request parameter the error is about, if it is one.
-    pub fn param(&self) -> Option<&ParamError> {
-        match self {
-            BatchError::Param(p) => Some(p),
-            _ => None,
-        }
-    }
-
-    /// Whether the error is the user's input (exit code 2).
-    pub fn is_input_error(&self) -> bool {
-        match self {
-            BatchError::Sim(e) => e.is_input_error(),
-            BatchError::Io { .. } | BatchError::RunsLost { .. } | BatchError::Unfinished { .. } => {
-                false
-            }
-            _ => true,
-        }
-    }
-}
-
-fn runs_text(n: usize) -> String {
-    if n == 1 {
-        "1 run".into()
-    } else {
-        format!("{n} runs")
-    }
-}
-
-impl From<crate::output::atomic::WriteError> for BatchError {
-    fn from(e: crate::output::atomic::WriteError) -> Self {
-        BatchError::Io {
-            path: e.path,
-            source: e.source,
-        }
-    }
-}
 
 pub use crate::scenario::monte_carlo::MAX_RUNS;
 
@@ -153,93 +67,6 @@ fn check_steps(runs: u64, steps: u64) -> Result<(), BatchError> {
         ),
     )
     .into())
-}
-
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> BatchError + '_ {
-    move |source| BatchError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
-}
-
-/// Version of the directory layout in `batch.json`.
-pub const FORMAT: u32 = 1;
-
-/// `batch.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
-    pub format: u32,
-    pub scenario_name: String,
-    /// Hash of the scenario with its `--set` overrides (and its `[monte_carlo]` table).
-    pub scenario_hash: String,
-    pub scenario_path: PathBuf,
-    pub set: Vec<String>,
-    pub seed: u64,
-    /// Runs of the whole batch (all shards).
-    pub runs: u64,
-    pub shard: Shard,
-    /// This directory's runs: `first_run..end_run`.
-    pub first_run: u64,
-    pub end_run: u64,
-    /// Directories a merged batch was made from.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub merged_from: Vec<PathBuf>,
-    pub avsim_version: String,
-}
-
-impl Manifest {
-    /// Reads `dir/batch.json` if it exists.
-    pub fn read(dir: &Path) -> Result<Option<Self>, BatchError> {
-        let path = dir.join("batch.json");
-        let text = match std::fs::read_to_string(&path) {
-            Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(io(&path)(e)),
-        };
-        serde_json::from_str(&text)
-            .map(Some)
-            .map_err(|e| BatchError::Corrupt {
-                path,
-                line: e.line(),
-                message: format!("is not a batch manifest: {e}"),
-            })
-    }
-
-    /// Writes `dir/batch.json` atomically (no `batch.json.tmp` is left when it fails).
-    pub fn write(&self, dir: &Path) -> Result<(), BatchError> {
-        // (through a Value, as before: the same bytes as earlier versions wrote)
-        let v = serde_json::to_value(self).unwrap_or_default();
-        Ok(crate::output::atomic::write_json(
-            &dir.join("batch.json"),
-            &v,
-        )?)
-    }
-
-    /// Why `self` (found in `dir`) is not the batch `want`, if it is not.
-    fn mismatch(&self, want: &Manifest) -> Option<String> {
-        if self.format != want.format {
-            return Some(format!(
-                "batch.json has format {}, this avsim writes {}",
-                self.format, want.format
-            ));
-        }
-        if self.scenario_hash != want.scenario_hash {
-            return Some(format!(
-                "it holds a batch of another scenario ({} hash {}, here {} hash {})",
-                self.scenario_name, self.scenario_hash, want.scenario_name, want.scenario_hash
-            ));
-        }
-        if self.runs != want.runs {
-            return Some(format!(
-                "it holds a batch of {} runs, not {}",
-                self.runs, want.runs
-            ));
-        }
-        if self.shard != want.shard {
-            return Some(format!("it holds shard {}, not {}", self.shard, want.shard));
-        }
-        None
-    }
 }
 
 /// What to run.

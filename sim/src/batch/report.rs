@@ -6,9 +6,10 @@
 //! [`crate::evaluate::METRIC_NAMES`]: n, mean, std, min, max, p05..p95, Student-t `mean_ci95`)
 //! and `values` (the same for each numeric drawn key). See [`super::stats`] for the methods.
 
+use super::error::BatchError;
 use super::journal::Entry;
+use super::manifest::Manifest;
 use super::stats::{Fraction, MetricStats, CONFIDENCE};
-use super::{BatchError, Manifest};
 use crate::evaluate::METRIC_NAMES;
 use crate::plot::{self, Band, Figure, Marker, Panel, Quantity, Series};
 use serde_json::{json, Value as Json};
@@ -164,7 +165,7 @@ pub fn write(
     entries: &[Entry],
     plots: bool,
 ) -> Result<Option<Figure>, BatchError> {
-    crate::output::atomic::write_json(&dir.join("summary.json"), summary)?;
+    crate::atomic::write_json(&dir.join("summary.json"), summary)?;
     if !plots || entries.is_empty() {
         return Ok(None);
     }

@@ -13,7 +13,8 @@
 //! An array with a step (`--array=0-9:2`) or holes is not a 0..N range: give `--shard I/N`
 //! explicitly there.
 
-use super::BatchError;
+pub use super::error::ranges_text;
+use super::error::BatchError;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
@@ -113,32 +114,6 @@ impl Shard {
         }
         Ok(Self { index, count })
     }
-}
-
-/// `0-4, 7, 9-11`: a sorted list of run indices, compressed for messages.
-pub fn ranges_text(runs: &[u64]) -> String {
-    let mut parts = Vec::new();
-    let mut i = 0;
-    while i < runs.len() {
-        let start = runs[i];
-        let mut end = start;
-        while i + 1 < runs.len() && runs[i + 1] == end + 1 {
-            i += 1;
-            end = runs[i];
-        }
-        parts.push(if start == end {
-            start.to_string()
-        } else {
-            format!("{start}-{end}")
-        });
-        i += 1;
-    }
-    if parts.len() > 20 {
-        let n = parts.len();
-        parts.truncate(20);
-        parts.push(format!("... ({} more ranges)", n - 20));
-    }
-    parts.join(", ")
 }
 
 #[cfg(test)]

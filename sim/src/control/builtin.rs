@@ -3,7 +3,8 @@
 //! * `look_at`: `u = y(t_capture) + kp e`, the head angle at capture plus the error;
 //! * `pi`: `u = kp e + ki sum(e T_frame)`, integrating only while `u` is inside the axis range.
 
-use super::{Arrival, Law, LawContext, LawError, LawKind, LawSpec};
+use super::law::{Arrival, Law, LawContext, LawError, LawKind};
+use crate::model::LawSpec;
 use crate::model::{AxisName, LinearLaw};
 
 /// The built-in kinds in registration order.

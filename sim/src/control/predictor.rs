@@ -27,7 +27,7 @@
 //! reference only, outside the feedback loop: the closed loop's margins are those of the law
 //! without predictor.
 
-use super::{Arrival, Law};
+use super::law::{Arrival, Law};
 use crate::model::{Horizon, PredictorKind, PredictorSpec};
 use vision::camera::HeadPose;
 

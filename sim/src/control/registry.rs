@@ -3,48 +3,8 @@
 //! `const` slice in registration order, and a [`LawRegistry`] keeps that order in a `Vec` so
 //! listings and error messages are stable.
 
-use super::{Law, LawContext, LawError};
-use crate::model::{AxisName, LawSpec, LinearLaw};
-
-/// A kind of law: a name, a one-line description, and a constructor.
-pub trait LawKind: Send + Sync {
-    /// The `law` string in a scenario.
-    fn name(&self) -> &'static str;
-    /// One line for listings.
-    fn summary(&self) -> &'static str;
-    /// Builds the law for one run. Called once while the scenario is validated (so a bad
-    /// parameter is reported with the file and line) and once per run.
-    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError>;
-    /// The law's linear form on one axis for the frequency-domain analysis, from its spec
-    /// alone (nothing is built), or `None` when it has none: the analysis then says so
-    /// instead of guessing.
-    fn linear_model(&self, _spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
-        None
-    }
-    /// Whether `[outer.predictor]` may wrap the law (its measured target angle is the head's
-    /// angle plus the error, which a constant-velocity filter can follow).
-    fn takes_predictor(&self) -> bool {
-        false
-    }
-}
-
-impl<K: LawKind + ?Sized> LawKind for &K {
-    fn name(&self) -> &'static str {
-        (**self).name()
-    }
-    fn summary(&self) -> &'static str {
-        (**self).summary()
-    }
-    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
-        (**self).build(spec, ctx)
-    }
-    fn linear_model(&self, spec: &LawSpec, axis: AxisName) -> Option<LinearLaw> {
-        (**self).linear_model(spec, axis)
-    }
-    fn takes_predictor(&self) -> bool {
-        (**self).takes_predictor()
-    }
-}
+use super::law::{Law, LawContext, LawError, LawKind};
+use crate::model::LawSpec;
 
 /// The law kinds a scenario may name.
 pub struct LawRegistry {

@@ -23,7 +23,8 @@
 //! the setpoints it is driven with are clamped into the axis ranges exactly as the outer loop
 //! clamps them.
 
-use super::{parse_params, Arrival, Law, LawContext, LawError, LawKind, LawSpec};
+use super::law::{parse_params, Arrival, Law, LawContext, LawError, LawKind};
+use crate::model::LawSpec;
 use crate::model::{AxisName, InnerLoop, LinearLaw};
 use nalgebra::{DMatrix, DVector, RowDVector};
 use serde::Deserialize;

@@ -5,6 +5,7 @@
 
 pub mod axis;
 pub mod camera;
+pub mod error_kind;
 pub mod latency;
 pub mod log;
 pub mod number;
@@ -14,6 +15,7 @@ pub mod timebase;
 
 pub use axis::{Axes, Axis, AxisName, DcMotor, Drive, FieldError, InnerLoop, UnknownAxis};
 pub use camera::{Camera, CameraModelKind, RenderMode};
+pub use error_kind::ErrorKind;
 pub use latency::{Latency, LatencySource, ProcessingKind};
 pub use log::{Log, StabilityRules};
 pub use number::short;

@@ -6,9 +6,8 @@
 //! same `f64` bits; a missing value (NaN) is an empty cell; flags and frame numbers are
 //! integers. The step rows are formatted and written on a thread of their own while the loop
 //! runs. Everything goes into a staging directory that replaces `--out` only when the run is
-//! complete ([`staged`]); a file written whole goes through [`atomic`].
+//! complete ([`staged`]); a file written whole goes through [`crate::atomic`].
 
-pub mod atomic;
 pub mod staged;
 
 use crate::engine::{FrameRecord, Observer, RunOutcome, StepRecord};
@@ -282,7 +281,7 @@ impl RunWriter {
         if let Some(mut s) = stages {
             s.flush().map_err(io(&work.join("stages.csv")))?;
         }
-        atomic::write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
+        crate::atomic::write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
         let figures = if scenario.log.plots {
             plot_run(&work, outcome)?
         } else {
@@ -361,8 +360,8 @@ pub fn summary_json(scenario: &Scenario, summary: &Summary) -> serde_json::Value
     v
 }
 
-impl From<atomic::WriteError> for SimError {
-    fn from(e: atomic::WriteError) -> Self {
+impl From<crate::atomic::WriteError> for SimError {
+    fn from(e: crate::atomic::WriteError) -> Self {
         SimError::Io {
             path: e.path,
             source: e.source,

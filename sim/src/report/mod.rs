@@ -573,7 +573,7 @@ fn render_table(h: &mut String, t: &Table) {
 /// Writes `dir/report.html` (to a temporary name, then renamed) and returns its path.
 pub fn write(dir: &Path, page: &Page) -> Result<PathBuf, SimError> {
     let path = dir.join(FILE_NAME);
-    crate::output::atomic::write(&path, page.render())?;
+    crate::atomic::write(&path, page.render())?;
     Ok(path)
 }
 

@@ -6,9 +6,11 @@
 //! [`crate::evaluate::METRIC_NAMES`], then `error`. Missing values are empty cells; numbers are
 //! Rust's shortest round-trip form.
 
-use super::{vary, SweepError, SweepResult, LATENCY_KEY};
+use super::error::SweepError;
+use super::result::{Line, PointResult, SweepResult};
+use super::{vary, LATENCY_KEY};
+use crate::atomic;
 use crate::evaluate::METRIC_NAMES;
-use crate::output::atomic;
 use crate::plot::{self, family, Band, Figure, Marker, Panel, Quantity, Series};
 use plotters::style::RGBColor;
 use serde_json::{json, Value as Json};
@@ -161,7 +163,7 @@ pub fn write(dir: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
 }
 
 /// One figure of a line (a margin or the boundary).
-type LineFigure<'a> = &'a dyn Fn(&super::Line) -> Option<f64>;
+type LineFigure<'a> = &'a dyn Fn(&Line) -> Option<f64>;
 
 /// Metrics against the plotted key (the latency, else the first `--vary`), one curve per
 /// combination of the other varied keys. Against the latency, the margins, the boundary and
@@ -223,8 +225,8 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
             }
         })
         .collect();
-    let x_of = |p: &super::PointResult| vary::as_f64(&p.values[xi]);
-    let series = |metric: &dyn Fn(&super::PointResult) -> Option<f64>| -> Vec<Series> {
+    let x_of = |p: &PointResult| vary::as_f64(&p.values[xi]);
+    let series = |metric: &dyn Fn(&PointResult) -> Option<f64>| -> Vec<Series> {
         (0..curves.len())
             .map(|c| {
                 let mut points: Vec<(f64, f64)> = result
@@ -244,7 +246,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
             .collect()
     };
     let metric = |f: fn(&crate::evaluate::RunMetrics) -> Option<f64>| {
-        move |p: &super::PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
+        move |p: &PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
     };
     let mut marker_labels: Vec<(String, f64, RGBColor)> = Vec::new();
     if is_latency {
@@ -389,7 +391,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
         "simulated boundary",
     ];
     if !is_latency {
-        let line_of = |p: &super::PointResult| &result.lines[p.line];
+        let line_of = |p: &PointResult| &result.lines[p.line];
         let pick: [LineFigure; 3] = [
             &|l| l.margins.continuous_delay_margin_s,
             &|l| l.margins.sampled_delay_margin_s,

@@ -7,7 +7,7 @@
 //! `0:1.2:0.05` gives `0.15`, not `0.15000000000000002`, in files; a range of integers
 //! (`1:5:1`) gives integer values, as integer keys need.
 
-use super::SweepError;
+use super::error::SweepError;
 use toml_edit::Value;
 
 /// Most values one `--vary` may produce (a typo like `0:1:1e-9` should fail, not fill the disk).

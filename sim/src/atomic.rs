@@ -6,7 +6,7 @@
 //! Every file a command writes whole goes through [`write`]: the analysis files, plots,
 //! `report.html`, `sweep.*`, a batch's `summary.json`, `batch.json` and sorted journal, and the
 //! `render --at` snapshot. A run's directory is staged as a whole on top of this
-//! ([`super::staged`]). This module is a leaf: each caller maps [`WriteError`] into its own
+//! ([`crate::output::staged`]). This module is a leaf: each caller maps [`WriteError`] into its own
 //! error type.
 
 use std::ffi::OsString;

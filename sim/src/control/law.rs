@@ -1,0 +1,157 @@
+//! The outer law as a plugin: what a law is handed (its context, an arriving measurement),
+//! what it answers (setpoints), its kind (name, constructor, linear form) and its errors.
+
+use crate::model::{AxisName, InnerLoop, LawSpec, LinearLaw, Outer, PixelToAngleKind};
+use vision::camera::{HeadPose, Intrinsics};
+use vision::measurement::Measurement;
+
+/// Inner-loop setpoints for the three axes (radians, radians, zoom factor).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Setpoints {
+    pub pan: f64,
+    pub tilt: f64,
+    pub zoom: f64,
+}
+
+/// A bad law parameter: the field (inside `[outer]`) and what is wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("`{field}`: {message}")]
+pub struct LawError {
+    pub field: String,
+    pub message: String,
+}
+
+impl LawError {
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Deserializes a law's `[outer.params]` with the field path kept for the error (use
+/// `#[serde(deny_unknown_fields)]` on `T` so that typos are caught).
+pub fn parse_params<T: serde::de::DeserializeOwned>(params: &toml::Table) -> Result<T, LawError> {
+    vision::registry::parse_params(params).map_err(|e| {
+        let field = if e.field == "." {
+            "params".to_string()
+        } else {
+            format!("params.{}", e.field)
+        };
+        LawError::new(field, e.message)
+    })
+}
+
+/// What a law knows of the head for the whole run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawContext {
+    /// Position range of pan and tilt, rad (a law with an integrator needs it for anti-windup).
+    pub limits: [(f64, f64); 2],
+    /// Initial pan and tilt, rad: the setpoints before the first measurement.
+    pub initial: [f64; 2],
+    /// Camera frame period, s.
+    pub frame_period_s: f64,
+    /// Physics step, s.
+    pub dt_s: f64,
+    /// Linear models of the pan and tilt loops (inner PI and drive), for laws that run an
+    /// internal model or compensate the axes' own lag.
+    pub axes: [InnerLoop; 2],
+}
+
+/// One measurement as it reaches the outer loop, after its dead-time.
+#[derive(Debug, Clone, Copy)]
+pub struct Arrival<'a> {
+    /// Now (arrival), s.
+    pub t_s: f64,
+    /// Capture time of the frame, s.
+    pub t_capture_s: f64,
+    /// The frame's dead-time, s (`t_s - t_capture_s` up to the physics step).
+    pub latency_s: f64,
+    /// Head pose when the frame was captured.
+    pub pose_at_capture: HeadPose,
+    /// Head pose now.
+    pub pose_now: HeadPose,
+    /// `None` when the frame lost the target.
+    pub measurement: Option<&'a Measurement>,
+    /// Angular error of the target at capture `[pan, tilt]`, rad (pan positive right, tilt
+    /// positive up), through the scenario's pixel-to-angle conversion; `None` when lost.
+    pub error_rad: Option<[f64; 2]>,
+}
+
+/// An outer control law for pan and tilt.
+pub trait Law: Send {
+    /// A measurement arrived (or a frame that lost the target did): the new pan and tilt
+    /// setpoints, or `None` to keep the ones in force.
+    fn update(&mut self, arrival: &Arrival) -> Option<[f64; 2]>;
+
+    /// Called every physics step before the axes integrate, with the head's pose now: a law
+    /// that acts between measurements (prediction, feedforward) returns new setpoints here.
+    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> Option<[f64; 2]> {
+        None
+    }
+}
+
+impl<L: Law + ?Sized> Law for Box<L> {
+    fn update(&mut self, arrival: &Arrival) -> Option<[f64; 2]> {
+        (**self).update(arrival)
+    }
+    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
+        (**self).tick(t_s, pose)
+    }
+}
+
+/// Angular error of the target seen in a measurement, radians (pan positive right, tilt
+/// positive up), through the pixel-to-angle conversion the scenario chose.
+pub fn angular_error(
+    outer: &Outer,
+    intrinsics: &Intrinsics,
+    zoom_at_capture: f64,
+    m: &Measurement,
+) -> [f64; 2] {
+    let f = match outer.pixel_to_angle {
+        PixelToAngleKind::CurrentFocal => intrinsics.focal_px(zoom_at_capture),
+        PixelToAngleKind::Calibrated => intrinsics.focal_px(outer.calibration_zoom),
+    };
+    [(m.err_x_px / f).atan(), -(m.err_y_px / f).atan()]
+}
+
+/// A kind of law: a name, a one-line description, and a constructor.
+pub trait LawKind: Send + Sync {
+    /// The `law` string in a scenario.
+    fn name(&self) -> &'static str;
+    /// One line for listings.
+    fn summary(&self) -> &'static str;
+    /// Builds the law for one run. Called once while the scenario is validated (so a bad
+    /// parameter is reported with the file and line) and once per run.
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError>;
+    /// The law's linear form on one axis for the frequency-domain analysis, from its spec
+    /// alone (nothing is built), or `None` when it has none: the analysis then says so
+    /// instead of guessing.
+    fn linear_model(&self, _spec: &LawSpec, _axis: AxisName) -> Option<LinearLaw> {
+        None
+    }
+    /// Whether `[outer.predictor]` may wrap the law (its measured target angle is the head's
+    /// angle plus the error, which a constant-velocity filter can follow).
+    fn takes_predictor(&self) -> bool {
+        false
+    }
+}
+
+impl<K: LawKind + ?Sized> LawKind for &K {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+    fn summary(&self) -> &'static str {
+        (**self).summary()
+    }
+    fn build(&self, spec: &LawSpec, ctx: &LawContext) -> Result<Box<dyn Law>, LawError> {
+        (**self).build(spec, ctx)
+    }
+    fn linear_model(&self, spec: &LawSpec, axis: AxisName) -> Option<LinearLaw> {
+        (**self).linear_model(spec, axis)
+    }
+    fn takes_predictor(&self) -> bool {
+        (**self).takes_predictor()
+    }
+}
