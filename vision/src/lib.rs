@@ -19,5 +19,6 @@ pub mod morph;
 pub mod pipeline;
 pub mod registry;
 pub mod stage;
+pub mod stage_kind;
 pub mod stages;
 pub mod synth;

@@ -1,7 +1,9 @@
 //! The outer law as a plugin: what a law is handed (its context, an arriving measurement),
 //! what it answers (setpoints), its kind (name, constructor, linear form) and its errors.
 
-use crate::model::{AxisName, InnerLoop, LawSpec, LinearLaw, Outer, PixelToAngleKind};
+use crate::model::{
+    Axes, AxisName, Camera, InnerLoop, LawSpec, LinearLaw, Outer, PixelToAngleKind,
+};
 use vision::camera::{HeadPose, Intrinsics};
 use vision::measurement::Measurement;
 
@@ -57,6 +59,20 @@ pub struct LawContext {
     /// Linear models of the pan and tilt loops (inner PI and drive), for laws that run an
     /// internal model or compensate the axes' own lag.
     pub axes: [InnerLoop; 2],
+}
+
+impl LawContext {
+    /// What a law knows of a head: the pan and tilt axes' ranges, starting positions and
+    /// inner loops, the camera's frame period and the physics step.
+    pub fn of_head(axes: &Axes, camera: &Camera, dt_s: f64) -> Self {
+        LawContext {
+            limits: [(axes.pan.min, axes.pan.max), (axes.tilt.min, axes.tilt.max)],
+            initial: [axes.pan.initial, axes.tilt.initial],
+            frame_period_s: camera.frame_period_s(),
+            dt_s,
+            axes: [axes.pan.inner_loop(), axes.tilt.inner_loop()],
+        }
+    }
 }
 
 /// One measurement as it reaches the outer loop, after its dead-time.

@@ -4,6 +4,10 @@
 
 use super::latency::ProcessingKind;
 
+/// Most physics steps one run may take (`duration_s / dt_s`): 1e10, about half an hour of
+/// computing at the loop's speed. Memory does not depend on it (see `engine::history`).
+pub const MAX_STEPS: u64 = 10_000_000_000;
+
 /// Step of frame `k`'s capture: the first physics step at or after `k / frame_rate` (the
 /// the closed loop's rule).
 pub fn frame_step(k: u64, frame_period_s: f64, dt_s: f64) -> u64 {

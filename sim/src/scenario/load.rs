@@ -3,7 +3,6 @@
 
 use super::error::{Origin, ScenarioError};
 use super::raw::ScenarioFile;
-use super::Scenario;
 use crate::control::LawRegistry;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -191,19 +190,9 @@ impl ScenarioSource {
         &self.path
     }
 
-    /// Applies overrides and validates.
-    pub fn build(&self, overrides: &[Override]) -> Result<Scenario, ScenarioError> {
-        self.build_with(overrides, true)
-    }
-
-    /// [`Self::build`], optionally without trying every `[monte_carlo]` key on the scenario:
-    /// that check builds the scenario once per key, so a batch does it once, not per run (and
-    /// the check itself builds without it).
-    pub(crate) fn build_with(
-        &self,
-        overrides: &[Override],
-        check_monte_carlo_keys: bool,
-    ) -> Result<Scenario, ScenarioError> {
+    /// The file with `overrides` applied, as its raw types (not yet validated: see
+    /// [`Self::build`] in `validate.rs`).
+    pub(crate) fn raw_with(&self, overrides: &[Override]) -> Result<ScenarioFile, ScenarioError> {
         let mut doc = self.doc.clone();
         for o in overrides {
             drop_variant_keys(&mut doc, o, overrides);
@@ -211,12 +200,11 @@ impl ScenarioSource {
         }
         let text = doc.to_string();
         let de = toml::Deserializer::new(&text);
-        let raw: ScenarioFile = serde_path_to_error::deserialize(de).map_err(|e| {
+        serde_path_to_error::deserialize(de).map_err(|e| {
             let key = dotted_path(e.path());
             let message = e.inner().message().trim().to_string();
             self.invalid(overrides, &key, message)
-        })?;
-        super::validate::validate(raw, self, overrides, check_monte_carlo_keys)
+        })
     }
 
     /// An `Invalid` error for `key`, located in the file or attributed to an override.

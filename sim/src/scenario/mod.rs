@@ -12,10 +12,10 @@ pub mod scene;
 pub mod trace;
 mod validate;
 
+pub use crate::model::timebase::MAX_STEPS;
 pub use error::{Origin, ScenarioError};
 pub use load::{Override, ScenarioSource};
 pub use scene::{SceneConfig, SceneError};
-pub use validate::MAX_STEPS;
 
 use nalgebra::Point3;
 use serde::Serialize;
@@ -108,7 +108,7 @@ impl Scenario {
 
     /// What the outer law knows of the head.
     pub fn law_context(&self) -> crate::control::LawContext {
-        validate::law_context(&self.axes, &self.camera, self.dt_s)
+        crate::control::LawContext::of_head(&self.axes, &self.camera, self.dt_s)
     }
 
     /// Number of physics steps in the run.

@@ -5,10 +5,30 @@ use super::load::{Override, ScenarioSource};
 use super::raw::{self, AxisFile, DriveKind, LatencyKind, ScenarioFile, TrajectoryFile};
 use super::*;
 use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
+use crate::model::timebase::MAX_STEPS;
 use crate::model::{Horizon, PredictorKind, PredictorSpec};
 use crate::trajectory::{omega_from_period, Trajectory};
 use nalgebra::{Point3, Vector3};
 use vision::camera::{Intrinsics, StereoRig};
+
+impl ScenarioSource {
+    /// Applies overrides and validates.
+    pub fn build(&self, overrides: &[Override]) -> Result<Scenario> {
+        self.build_with(overrides, true)
+    }
+
+    /// [`Self::build`], optionally without trying every `[monte_carlo]` key on the scenario:
+    /// that check builds the scenario once per key, so a batch does it once, not per run (and
+    /// the check itself builds without it).
+    pub(crate) fn build_with(
+        &self,
+        overrides: &[Override],
+        check_monte_carlo_keys: bool,
+    ) -> Result<Scenario> {
+        let raw = self.raw_with(overrides)?;
+        validate(raw, self, overrides, check_monte_carlo_keys)
+    }
+}
 
 /// Collects the context needed to turn a bad value into a located error.
 struct Checker<'a> {
@@ -85,10 +105,6 @@ impl Checker<'_> {
         Ok(Point3::from(p))
     }
 }
-
-/// Most physics steps one run may take (`duration_s / dt_s`): 1e10, about half an hour of
-/// computing at the loop's speed. Memory does not depend on it (see `engine::history`).
-pub const MAX_STEPS: u64 = 10_000_000_000;
 
 pub(super) fn validate(
     raw: ScenarioFile,
@@ -602,7 +618,10 @@ fn outer(
     };
     // Built once here so that a bad law or parameter is reported against the file.
     let laws = c.source.law_registry();
-    if let Err(e) = laws.build(&law, &law_context(axes, camera, dt_s)) {
+    if let Err(e) = laws.build(
+        &law,
+        &crate::control::LawContext::of_head(axes, camera, dt_s),
+    ) {
         return c.fail(&format!("outer.{}", e.field), e.message);
     }
     let kind = laws.get(&law.kind);
@@ -635,17 +654,6 @@ fn outer(
             target_radius_px: c.positive("outer.zoom.target_radius_px", f.zoom.target_radius_px)?,
         },
     })
-}
-
-/// What the outer law of a scenario knows of its head.
-pub(super) fn law_context(axes: &Axes, camera: &Camera, dt_s: f64) -> crate::control::LawContext {
-    crate::control::LawContext {
-        limits: [(axes.pan.min, axes.pan.max), (axes.tilt.min, axes.tilt.max)],
-        initial: [axes.pan.initial, axes.tilt.initial],
-        frame_period_s: camera.frame_period_s(),
-        dt_s,
-        axes: [axes.pan.inner_loop(), axes.tilt.inner_loop()],
-    }
 }
 
 fn latency(c: &Checker, f: &raw::LatencyFile, scenario_path: &std::path::Path) -> Result<Latency> {
