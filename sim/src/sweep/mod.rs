@@ -272,8 +272,177 @@ fn unstable_point(o: &Result<PointOutcome, String>, spec: &CriticalSpec, s: &Sce
     }
 }
 
-/// Runs a sweep.
+/// A sweep checked and built, ready to run: every point's scenario and every line's base
+/// scenario are built (so bad input fails before any run), the pool is made and the budget
+/// file read. Nothing has been run or written yet.
+pub struct SweepPlan<'a> {
+    spec: &'a SweepSpec,
+    pool: rayon::ThreadPool,
+    /// Index into `spec.vary` of `latency.tau_s`, if it is varied.
+    latency: Option<usize>,
+    /// Index into `spec.vary` of the plotted key.
+    x: Option<usize>,
+    scenarios: Vec<ScenarioInfo>,
+    /// Each file's scenario with the `--set` overrides only (for its budget).
+    bases: Vec<Scenario>,
+    points: Vec<PlannedPoint>,
+    lines: Vec<PlannedLine>,
+    budget_file: Option<(Option<f64>, Option<f64>)>,
+}
+
+/// One point of the grid, built.
+struct PlannedPoint {
+    point: usize,
+    scenario: usize,
+    line: usize,
+    values: Vec<Value>,
+    built: Scenario,
+}
+
+/// One line: its file, the values of its fixed keys, and its base scenario with the
+/// overrides that made it (the boundary search builds its probes from them).
+struct PlannedLine {
+    scenario: usize,
+    others: Vec<Value>,
+    overrides: Vec<Override>,
+    base: Scenario,
+}
+
+impl<'a> SweepPlan<'a> {
+    /// Checks the request and builds every scenario of the sweep, running and writing
+    /// nothing.
+    pub fn new(spec: &'a SweepSpec) -> Result<Self, SweepError> {
+        check_spec(spec)?;
+        let pool = pool(spec.threads)?;
+        let latency = spec.vary.iter().position(|v| v.key == LATENCY_KEY);
+        let x = latency.or((!spec.vary.is_empty()).then_some(0));
+
+        // Validate everything before running anything: base scenarios, then every point.
+        let mut scenarios = Vec::new();
+        let mut bases = Vec::new();
+        for source in &spec.sources {
+            let base = source.build(&spec.set)?;
+            scenarios.push(ScenarioInfo {
+                path: source.path().to_path_buf(),
+                name: base.name.clone(),
+                hash: base.hash.clone(),
+            });
+            bases.push(base);
+        }
+        let (line_values, points) = plan_points(spec, latency)?;
+        vary::check_steps(points.iter().map(|p| p.built.steps()))?;
+        let lines = plan_lines(spec, latency, line_values)?;
+        let budget_file = spec
+            .budget_from
+            .as_deref()
+            .map(read_budget_file)
+            .transpose()?;
+        Ok(SweepPlan {
+            spec,
+            pool,
+            latency,
+            x,
+            scenarios,
+            bases,
+            points,
+            lines,
+            budget_file,
+        })
+    }
+
+    /// Runs the points, then each line's margins and boundary search, then the budgets.
+    pub fn run(self) -> Result<SweepResult, SweepError> {
+        let points = self.run_points()?;
+        let line_results: Vec<Result<Line, SweepError>> = self.pool.install(|| {
+            (0..self.lines.len())
+                .into_par_iter()
+                .map(|li| self.run_line(li, &points))
+                .collect()
+        });
+        let lines = line_results.into_iter().collect::<Result<Vec<_>, _>>()?;
+        let budgets = self.pool.install(|| {
+            self.bases
+                .par_iter()
+                .enumerate()
+                .map(|(si, base)| budget(si, base, &lines, self.budget_file.as_ref(), self.spec))
+                .collect::<Result<Vec<_>, _>>()
+        })?;
+        Ok(SweepResult {
+            scenarios: self.scenarios,
+            vary: self.spec.vary.clone(),
+            x: self.x,
+            points,
+            lines,
+            budgets,
+        })
+    }
+
+    /// Runs every point on the pool, collected in point order.
+    fn run_points(&self) -> Result<Vec<PointResult>, SweepError> {
+        let outcomes: Vec<Result<Result<PointOutcome, String>, SweepError>> = self
+            .pool
+            .install(|| self.points.par_iter().map(|p| run_one(&p.built)).collect());
+        let mut points = Vec::with_capacity(self.points.len());
+        for (p, outcome) in self.points.iter().zip(outcomes) {
+            points.push(PointResult {
+                point: p.point,
+                scenario: p.scenario,
+                line: p.line,
+                values: p.values.clone(),
+                outcome: outcome?,
+            });
+        }
+        Ok(points)
+    }
+
+    /// One line's margins and, when asked, its boundary search (the line's own points are
+    /// the scan when the latency is varied).
+    fn run_line(&self, li: usize, points: &[PointResult]) -> Result<Line, SweepError> {
+        let spec = self.spec;
+        let line = &self.lines[li];
+        let margins = margins::delay_margins(&line.base, spec.axis);
+        let critical = match &spec.critical {
+            None => None,
+            Some(c) => Some(search_line(
+                &spec.sources[line.scenario],
+                &line.overrides,
+                &line.base,
+                c,
+                self.latency.map(|xi| {
+                    points
+                        .iter()
+                        .zip(&self.points)
+                        .filter(|(p, _)| p.line == li)
+                        .filter_map(|(p, planned)| {
+                            vary::as_f64(&p.values[xi])
+                                .map(|tau| (tau, unstable_point(&p.outcome, c, &planned.built)))
+                        })
+                        .collect()
+                }),
+            )?),
+        };
+        Ok(Line {
+            line: li,
+            scenario: line.scenario,
+            fixed: other_keys(spec, self.latency)
+                .iter()
+                .zip(&line.others)
+                .map(|(v, x)| (v.key.clone(), x.clone()))
+                .collect(),
+            margins,
+            critical,
+        })
+    }
+}
+
+/// Runs a sweep: checks and builds it all first ([`SweepPlan::new`]), then runs it.
 pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
+    SweepPlan::new(spec)?.run()
+}
+
+/// The request's own checks, before any scenario is built: files given, the grid's size,
+/// no key varied twice, and the boundary search's numbers.
+fn check_spec(spec: &SweepSpec) -> Result<(), SweepError> {
     if spec.sources.is_empty() {
         return Err(SweepError::Input("no scenario file given".into()));
     }
@@ -287,47 +456,47 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
             .into());
         }
     }
-    if let Some(c) = &spec.critical {
-        if let Some(t) = c.tol_s {
-            if !(t > 0.0 && t.is_finite()) {
-                return Err(ParamError::new(
-                    Param::CriticalTolerance,
-                    format!("must be a positive number of seconds, got {t}"),
-                )
-                .into());
-            }
-        }
-        if !(c.max_s > 0.0 && c.max_s <= critical::MAX_CRITICAL_LATENCY_S) {
+    match &spec.critical {
+        Some(c) => check_critical(c),
+        None => Ok(()),
+    }
+}
+
+/// The boundary search's tolerance, upper end and growth threshold.
+fn check_critical(c: &CriticalSpec) -> Result<(), SweepError> {
+    if let Some(t) = c.tol_s {
+        if !(t > 0.0 && t.is_finite()) {
             return Err(ParamError::new(
-                Param::CriticalMax,
-                format!(
-                    "must be a positive number of seconds up to {:e}, got {:e}",
-                    critical::MAX_CRITICAL_LATENCY_S,
-                    c.max_s
-                ),
+                Param::CriticalTolerance,
+                format!("must be a positive number of seconds, got {t}"),
             )
             .into());
         }
-        if !c.growth_threshold_per_s.is_finite() {
-            return Err(ParamError::new(Param::GrowthThreshold, "must be finite").into());
-        }
     }
-    let pool = pool(spec.threads)?;
-    let latency = spec.vary.iter().position(|v| v.key == LATENCY_KEY);
-    let x = latency.or((!spec.vary.is_empty()).then_some(0));
+    if !(c.max_s > 0.0 && c.max_s <= critical::MAX_CRITICAL_LATENCY_S) {
+        return Err(ParamError::new(
+            Param::CriticalMax,
+            format!(
+                "must be a positive number of seconds up to {:e}, got {:e}",
+                critical::MAX_CRITICAL_LATENCY_S,
+                c.max_s
+            ),
+        )
+        .into());
+    }
+    if !c.growth_threshold_per_s.is_finite() {
+        return Err(ParamError::new(Param::GrowthThreshold, "must be finite").into());
+    }
+    Ok(())
+}
 
-    // Validate everything before running anything: base scenarios, then every point.
-    let mut scenarios = Vec::new();
-    let mut bases = Vec::new();
-    for source in &spec.sources {
-        let base = source.build(&spec.set)?;
-        scenarios.push(ScenarioInfo {
-            path: source.path().to_path_buf(),
-            name: base.name.clone(),
-            hash: base.hash.clone(),
-        });
-        bases.push(base);
-    }
+/// Builds every point (files in order, then the grid), grouping them into lines; returns the
+/// lines as (scenario, values but the latency) and the points.
+#[allow(clippy::type_complexity)]
+fn plan_points(
+    spec: &SweepSpec,
+    latency: Option<usize>,
+) -> Result<(Vec<(usize, Vec<Value>)>, Vec<PlannedPoint>), SweepError> {
     let combos = grid(&spec.vary);
     let mut lines: Vec<(usize, Vec<Value>)> = Vec::new(); // (scenario, values but the latency)
     let mut planned = Vec::new();
@@ -350,130 +519,72 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
                 }
             };
             let point = planned.len();
-            let scenario = source
+            let built = source
                 .build(&overrides(&spec.set, &spec.vary, values))
                 .map_err(|error| SweepError::Point {
                     point,
                     values: describe(&spec.vary, values),
                     error,
                 })?;
-            planned.push((point, si, line, values.clone(), scenario));
+            planned.push(PlannedPoint {
+                point,
+                scenario: si,
+                line,
+                values: values.clone(),
+                built,
+            });
         }
     }
-    vary::check_steps(planned.iter().map(|p| p.4.steps()))?;
-    // The fixed keys of each line and its base scenario (margins, boundary search).
-    let other_keys: Vec<&Vary> = spec
-        .vary
+    Ok((lines, planned))
+}
+
+/// The varied keys other than the latency: the keys that tell lines apart.
+fn other_keys(spec: &SweepSpec, latency: Option<usize>) -> Vec<&Vary> {
+    spec.vary
         .iter()
         .enumerate()
         .filter(|(i, _)| Some(*i) != latency)
         .map(|(_, v)| v)
-        .collect();
-    let mut line_bases = Vec::new();
-    for (si, others) in &lines {
+        .collect()
+}
+
+/// Builds each line's base scenario (its fixed keys over the `--set` overrides), for the
+/// margins and the boundary search, which needs a fixed latency.
+fn plan_lines(
+    spec: &SweepSpec,
+    latency: Option<usize>,
+    lines: Vec<(usize, Vec<Value>)>,
+) -> Result<Vec<PlannedLine>, SweepError> {
+    let other_keys = other_keys(spec, latency);
+    let mut planned = Vec::new();
+    for (si, others) in lines {
         let mut o = spec.set.clone();
         o.extend(
             other_keys
                 .iter()
-                .zip(others)
+                .zip(&others)
                 .map(|(v, x)| Override::new(&v.key, x.clone())),
         );
-        let base = spec.sources[*si].build(&o)?;
+        let base = spec.sources[si].build(&o)?;
         if spec.critical.is_some() && !matches!(base.latency.source, LatencySource::Fixed { .. }) {
             return Err(ParamError::new(
                 Param::Critical,
                 format!(
                     "searches the boundary in fixed latency (latency.tau_s), but {} has another \
                      latency.kind; use a scenario with latency.kind = \"fixed\"",
-                    spec.sources[*si].path().display()
+                    spec.sources[si].path().display()
                 ),
             )
             .into());
         }
-        line_bases.push((o, base));
-    }
-    let budget_file = spec
-        .budget_from
-        .as_deref()
-        .map(read_budget_file)
-        .transpose()?;
-
-    let outcomes: Vec<Result<Result<PointOutcome, String>, SweepError>> = pool.install(|| {
-        planned
-            .par_iter()
-            .map(|(_, _, _, _, scenario)| run_one(scenario))
-            .collect()
-    });
-    let mut points = Vec::with_capacity(planned.len());
-    for ((point, si, line, values, _), outcome) in planned.iter().zip(outcomes) {
-        points.push(PointResult {
-            point: *point,
-            scenario: *si,
-            line: *line,
-            values: values.clone(),
-            outcome: outcome?,
+        planned.push(PlannedLine {
+            scenario: si,
+            others,
+            overrides: o,
+            base,
         });
     }
-
-    // Per line: margins and, when asked, the boundary search (lines in parallel).
-    let line_results: Vec<Result<Line, SweepError>> = pool.install(|| {
-        lines
-            .par_iter()
-            .enumerate()
-            .map(|(li, (si, others))| {
-                let (base_overrides, base) = &line_bases[li];
-                let margins = margins::delay_margins(base, spec.axis);
-                let critical = match &spec.critical {
-                    None => None,
-                    Some(c) => Some(search_line(
-                        &spec.sources[*si],
-                        base_overrides,
-                        base,
-                        c,
-                        latency.map(|xi| {
-                            points
-                                .iter()
-                                .zip(&planned)
-                                .filter(|(p, _)| p.line == li)
-                                .filter_map(|(p, (.., s))| {
-                                    vary::as_f64(&p.values[xi])
-                                        .map(|tau| (tau, unstable_point(&p.outcome, c, s)))
-                                })
-                                .collect()
-                        }),
-                    )?),
-                };
-                Ok(Line {
-                    line: li,
-                    scenario: *si,
-                    fixed: other_keys
-                        .iter()
-                        .zip(others)
-                        .map(|(v, x)| (v.key.clone(), x.clone()))
-                        .collect(),
-                    margins,
-                    critical,
-                })
-            })
-            .collect()
-    });
-    let lines = line_results.into_iter().collect::<Result<Vec<_>, _>>()?;
-
-    let budgets = pool.install(|| {
-        bases
-            .par_iter()
-            .enumerate()
-            .map(|(si, base)| budget(si, base, &lines, budget_file.as_ref(), spec))
-            .collect::<Result<Vec<_>, _>>()
-    })?;
-    Ok(SweepResult {
-        scenarios,
-        vary: spec.vary.clone(),
-        x,
-        points,
-        lines,
-        budgets,
-    })
+    Ok(planned)
 }
 
 fn same_values(a: &[Value], b: &[Value]) -> bool {
