@@ -177,29 +177,111 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
         return Ok(None);
     }
     let is_latency = xv.key == LATENCY_KEY;
-    // Curves: points of one file with the same values of every key but x.
-    let mut curves: Vec<(usize, Vec<String>)> = Vec::new();
-    let mut curve_of = Vec::with_capacity(result.points.len());
-    for p in &result.points {
-        let others: Vec<String> = p
-            .values
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| *i != xi)
-            .map(|(_, v)| vary::display(v))
-            .collect();
-        let c = match curves
-            .iter()
-            .position(|(s, o)| *s == p.scenario && *o == others)
-        {
-            Some(c) => c,
-            None => {
-                curves.push((p.scenario, others));
-                curves.len() - 1
-            }
-        };
-        curve_of.push(c);
+    let curves = Curves::of(result, xi);
+    let marker_labels = if is_latency {
+        latency_markers(result)
+    } else {
+        Vec::new()
+    };
+    let x_label = if is_latency {
+        "latency tau [s]".to_string()
+    } else {
+        plot::key_axis_label(&xv.key)
+    };
+    // Shading where the simulation judged the loop unstable (at every curve's point, or at
+    // some curves' points when there are several).
+    let verdicts: Vec<(f64, bool)> = result
+        .points
+        .iter()
+        .filter_map(|p| Some((x_of(p, xi)?, p.outcome.as_ref().is_ok_and(|o| o.stable))))
+        .collect();
+    let spans = unstable_spans(&verdicts);
+    let frame = Frame {
+        x_label: &x_label,
+        markers: &marker_labels,
+        spans: &spans,
+    };
+    let title_budget = title_budget(result, is_latency);
+    let mut panels = metric_panels(result, &curves, &frame, &title_budget);
+    // Against another key: the delay limits as curves over it.
+    if !is_latency {
+        panels.extend(limits_panel(result, &curves, &frame));
     }
+    Ok(Some(plot::draw(path, &panels, 1100, 380)?))
+}
+
+/// The curves of the figure: points of one file with the same values of every key but x.
+struct Curves {
+    /// Index into `vary` of the plotted key.
+    xi: usize,
+    /// Each point's curve.
+    curve_of: Vec<usize>,
+    /// Each curve's legend: its other keys' values, or its file's name.
+    labels: Vec<String>,
+}
+
+impl Curves {
+    /// Groups the points into curves, in the order they first appear.
+    fn of(result: &SweepResult, xi: usize) -> Curves {
+        let mut curves: Vec<(usize, Vec<String>)> = Vec::new();
+        let mut curve_of = Vec::with_capacity(result.points.len());
+        for p in &result.points {
+            let others: Vec<String> = p
+                .values
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| *i != xi)
+                .map(|(_, v)| vary::display(v))
+                .collect();
+            let c = match curves
+                .iter()
+                .position(|(s, o)| *s == p.scenario && *o == others)
+            {
+                Some(c) => c,
+                None => {
+                    curves.push((p.scenario, others));
+                    curves.len() - 1
+                }
+            };
+            curve_of.push(c);
+        }
+        let labels = curve_labels(result, xi, &curves);
+        Curves {
+            xi,
+            curve_of,
+            labels,
+        }
+    }
+
+    /// One series per curve of `metric` against x, sorted by x.
+    fn series(
+        &self,
+        result: &SweepResult,
+        metric: &dyn Fn(&super::PointResult) -> Option<f64>,
+    ) -> Vec<Series<'_>> {
+        (0..self.labels.len())
+            .map(|c| {
+                let mut points: Vec<(f64, f64)> = result
+                    .points
+                    .iter()
+                    .zip(&self.curve_of)
+                    .filter(|(_, pc)| **pc == c)
+                    .filter_map(|(p, _)| Some((x_of(p, self.xi)?, metric(p)?)))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                Series {
+                    label: &self.labels[c],
+                    points,
+                    color: family(c),
+                }
+            })
+            .collect()
+    }
+}
+
+/// The legend of each curve: the other keys' values, with the file's name when there are
+/// several files (or alone when nothing else is varied).
+fn curve_labels(result: &SweepResult, xi: usize, curves: &[(usize, Vec<String>)]) -> Vec<String> {
     let other_keys: Vec<&str> = result
         .vary
         .iter()
@@ -207,7 +289,7 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
         .filter(|(i, _)| *i != xi)
         .map(|(_, v)| v.key.as_str())
         .collect();
-    let labels: Vec<String> = curves
+    curves
         .iter()
         .map(|(si, others)| {
             let fixed: Vec<String> = other_keys
@@ -222,92 +304,32 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
                 (false, true) => format!("{name}: {}", fixed.join(", ")),
             }
         })
-        .collect();
-    let x_of = |p: &super::PointResult| vary::as_f64(&p.values[xi]);
-    let series = |metric: &dyn Fn(&super::PointResult) -> Option<f64>| -> Vec<Series> {
-        (0..curves.len())
-            .map(|c| {
-                let mut points: Vec<(f64, f64)> = result
-                    .points
-                    .iter()
-                    .zip(&curve_of)
-                    .filter(|(_, pc)| **pc == c)
-                    .filter_map(|(p, _)| Some((x_of(p)?, metric(p)?)))
-                    .collect();
-                points.sort_by(|a, b| a.0.total_cmp(&b.0));
-                Series {
-                    label: &labels[c],
-                    points,
-                    color: family(c),
-                }
-            })
-            .collect()
-    };
-    let metric = |f: fn(&crate::evaluate::RunMetrics) -> Option<f64>| {
-        move |p: &super::PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
-    };
-    let mut marker_labels: Vec<(String, f64, RGBColor)> = Vec::new();
-    if is_latency {
-        // Markers for at most three lines, or the figure becomes unreadable.
-        let line_labels: Vec<String> = result
-            .lines
-            .iter()
-            .map(|l| l.label(&result.scenarios))
-            .collect();
-        for (li, l) in result.lines.iter().enumerate().take(3) {
-            let who = if result.lines.len() > 1 {
-                format!("{}: ", line_labels[li])
-            } else {
-                String::new()
-            };
-            if let Some(c) = l.margins.continuous_delay_margin_s {
-                marker_labels.push((
-                    format!("{who}continuous margin {c:.3} s"),
-                    c,
-                    Quantity::ContinuousMargin.color(),
-                ));
-            }
-            if let Some(s) = l.margins.sampled_delay_margin_s {
-                marker_labels.push((
-                    format!("{who}sampled margin ({}) {s:.3} s", l.margins.processing),
-                    s,
-                    Quantity::SampledMargin.color(),
-                ));
-            }
-            if let Some(j) = l.margins.jitter_limit_s {
-                marker_labels.push((
-                    format!("{who}jitter limit (lognormal 1-99 %) {j:.3} s"),
-                    j,
-                    Quantity::JitterBound.color(),
-                ));
-            }
-            if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
-                marker_labels.push((
-                    format!("{who}simulated boundary {c:.3} s"),
-                    c,
-                    Quantity::SimulatedBoundary.color(),
-                ));
-            }
-        }
-        if let Some(b) = result.budgets.first() {
-            if let Some(p) = b.latency_p50_s {
-                marker_labels.push((
-                    format!("pipeline latency p50 {p:.3} s"),
-                    p,
-                    Quantity::LatencyP50.color(),
-                ));
-            }
-            if let Some(p) = b.latency_p99_s {
-                marker_labels.push((
-                    format!("pipeline latency p99 {p:.3} s"),
-                    p,
-                    Quantity::LatencyP99.color(),
-                ));
-            }
-        }
-    }
-    let markers = || -> Vec<Marker> {
-        marker_labels
+        .collect()
+}
+
+/// The plotted key's value of a point, when it is a number.
+fn x_of(p: &super::PointResult, xi: usize) -> Option<f64> {
+    vary::as_f64(&p.values[xi])
+}
+
+/// A run metric of a point, `None` when the run failed.
+fn metric(
+    f: fn(&crate::evaluate::RunMetrics) -> Option<f64>,
+) -> impl Fn(&super::PointResult) -> Option<f64> {
+    move |p: &super::PointResult| p.outcome.as_ref().ok().and_then(|o| f(&o.metrics))
+}
+
+/// What every panel of the figure shares: the x label, the vertical markers and the
+/// unstable shading.
+struct Frame<'a> {
+    x_label: &'a str,
+    markers: &'a [(String, f64, RGBColor)],
+    spans: &'a [(f64, f64, bool)],
+}
+
+impl<'a> Frame<'a> {
+    fn markers(&self) -> Vec<Marker<'a>> {
+        self.markers
             .iter()
             .map(|(label, x, c)| Marker {
                 label,
@@ -315,22 +337,10 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
                 color: *c,
             })
             .collect()
-    };
-    let x_label = if is_latency {
-        "latency tau [s]".to_string()
-    } else {
-        plot::key_axis_label(&xv.key)
-    };
-    // Shading where the simulation judged the loop unstable (at every curve's point, or at
-    // some curves' points when there are several).
-    let verdicts: Vec<(f64, bool)> = result
-        .points
-        .iter()
-        .filter_map(|p| Some((x_of(p)?, p.outcome.as_ref().is_ok_and(|o| o.stable))))
-        .collect();
-    let spans = unstable_spans(&verdicts);
-    let bands = || -> Vec<Band> {
-        spans
+    }
+
+    fn bands(&self) -> Vec<Band<'a>> {
+        self.spans
             .iter()
             .map(|(x0, x1, all)| Band {
                 label: if *all { UNSTABLE_ALL } else { UNSTABLE_SOME },
@@ -340,97 +350,174 @@ pub fn plot(path: &Path, result: &SweepResult) -> Result<Option<Figure>, SweepEr
                 opacity: if *all { 0.18 } else { 0.08 },
             })
             .collect()
-    };
-    let title_budget = match result.budgets.first() {
+    }
+}
+
+/// The vertical markers against the latency: each line's margins, jitter limit and boundary
+/// (for at most three lines, or the figure becomes unreadable), then the first file's
+/// pipeline latency quantiles.
+fn latency_markers(result: &SweepResult) -> Vec<(String, f64, RGBColor)> {
+    let mut marker_labels: Vec<(String, f64, RGBColor)> = Vec::new();
+    let line_labels: Vec<String> = result
+        .lines
+        .iter()
+        .map(|l| l.label(&result.scenarios))
+        .collect();
+    for (li, l) in result.lines.iter().enumerate().take(3) {
+        let who = if result.lines.len() > 1 {
+            format!("{}: ", line_labels[li])
+        } else {
+            String::new()
+        };
+        if let Some(c) = l.margins.continuous_delay_margin_s {
+            marker_labels.push((
+                format!("{who}continuous margin {c:.3} s"),
+                c,
+                Quantity::ContinuousMargin.color(),
+            ));
+        }
+        if let Some(s) = l.margins.sampled_delay_margin_s {
+            marker_labels.push((
+                format!("{who}sampled margin ({}) {s:.3} s", l.margins.processing),
+                s,
+                Quantity::SampledMargin.color(),
+            ));
+        }
+        if let Some(j) = l.margins.jitter_limit_s {
+            marker_labels.push((
+                format!("{who}jitter limit (lognormal 1-99 %) {j:.3} s"),
+                j,
+                Quantity::JitterBound.color(),
+            ));
+        }
+        if let Some(c) = l.critical.as_ref().and_then(|c| c.critical_latency_s) {
+            marker_labels.push((
+                format!("{who}simulated boundary {c:.3} s"),
+                c,
+                Quantity::SimulatedBoundary.color(),
+            ));
+        }
+    }
+    if let Some(b) = result.budgets.first() {
+        if let Some(p) = b.latency_p50_s {
+            marker_labels.push((
+                format!("pipeline latency p50 {p:.3} s"),
+                p,
+                Quantity::LatencyP50.color(),
+            ));
+        }
+        if let Some(p) = b.latency_p99_s {
+            marker_labels.push((
+                format!("pipeline latency p99 {p:.3} s"),
+                p,
+                Quantity::LatencyP99.color(),
+            ));
+        }
+    }
+    marker_labels
+}
+
+/// The first panel's title, with the budget left against the latency.
+fn title_budget(result: &SweepResult, is_latency: bool) -> String {
+    match result.budgets.first() {
         Some(b) if is_latency && b.margin_left_p99_s.is_some() => format!(
             "RMS tracking error (latency budget: p99 leaves {:.3} s to the limit)",
             b.margin_left_p99_s.unwrap_or_default()
         ),
         _ => "RMS tracking error".to_string(),
-    };
+    }
+}
+
+/// The metric panels: RMS error, overshoot and the oscillation's growth (dropped when a
+/// loop that settles leaves no swings to fit).
+fn metric_panels<'a>(
+    result: &SweepResult,
+    curves: &'a Curves,
+    frame: &Frame<'a>,
+    title: &'a str,
+) -> Vec<Panel<'a>> {
     let mut panels = vec![
         Panel {
-            title: &title_budget,
-            x_label: &x_label,
+            title,
+            x_label: frame.x_label,
             y_label: "rms error [deg]",
             log_x: false,
-            series: series(&metric(|m| Some(m.rms_error_deg))),
-            markers: markers(),
-            bands: bands(),
+            series: curves.series(result, &metric(|m| Some(m.rms_error_deg))),
+            markers: frame.markers(),
+            bands: frame.bands(),
         },
         Panel {
             title: "Overshoot of the step",
-            x_label: &x_label,
+            x_label: frame.x_label,
             y_label: "overshoot [%]",
             log_x: false,
-            series: series(&metric(|m| m.overshoot_pct)),
-            markers: markers(),
-            bands: bands(),
+            series: curves.series(result, &metric(|m| m.overshoot_pct)),
+            markers: frame.markers(),
+            bands: frame.bands(),
         },
         Panel {
             title: "Envelope growth rate of the oscillation (> 0: unstable)",
-            x_label: &x_label,
+            x_label: frame.x_label,
             y_label: "growth [1/s]",
             log_x: false,
-            series: series(&metric(|m| m.oscillation_growth_per_s)),
-            markers: markers(),
-            bands: bands(),
+            series: curves.series(result, &metric(|m| m.oscillation_growth_per_s)),
+            markers: frame.markers(),
+            bands: frame.bands(),
         },
     ];
     // A loop that settles leaves no swings to fit: drop the growth panel when it is empty.
     if panels[2].series.iter().all(|s| s.points.is_empty()) {
         panels.pop();
     }
-    // Against another key: the delay limits as curves over it (for the first curve's file and
-    // other keys, so the panel stays readable).
+    panels
+}
+
+/// Against another key than the latency: the delay limits as curves over it (for the first
+/// curve's file and other keys, so the panel stays readable); `None` when no limit is known.
+fn limits_panel<'a>(result: &SweepResult, curves: &Curves, frame: &Frame<'a>) -> Option<Panel<'a>> {
     let limit_labels = [
         "continuous delay margin",
         "sampled-data delay margin",
         "simulated boundary",
     ];
-    if !is_latency {
-        let line_of = |p: &super::PointResult| &result.lines[p.line];
-        let pick: [LineFigure; 3] = [
-            &|l| l.margins.continuous_delay_margin_s,
-            &|l| l.margins.sampled_delay_margin_s,
-            &|l| l.critical.as_ref().and_then(|c| c.critical_latency_s),
-        ];
-        let mut limit_series = Vec::new();
-        for (k, f) in pick.iter().enumerate() {
-            let mut pts: Vec<(f64, f64)> = result
-                .points
-                .iter()
-                .zip(&curve_of)
-                .filter(|(_, c)| **c == 0)
-                .filter_map(|(p, _)| Some((x_of(p)?, f(line_of(p))?)))
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            if !pts.is_empty() {
-                limit_series.push(Series {
-                    label: limit_labels[k],
-                    points: pts,
-                    color: [
-                        Quantity::ContinuousMargin,
-                        Quantity::SampledMargin,
-                        Quantity::SimulatedBoundary,
-                    ][k]
-                        .color(),
-                });
-            }
-        }
-        if !limit_series.is_empty() {
-            panels.push(Panel {
-                title: "Delay limits (analysis and simulation)",
-                x_label: &x_label,
-                y_label: "latency [s]",
-                log_x: false,
-                series: limit_series,
-                markers: vec![],
-                bands: bands(),
+    let line_of = |p: &super::PointResult| &result.lines[p.line];
+    let pick: [LineFigure; 3] = [
+        &|l| l.margins.continuous_delay_margin_s,
+        &|l| l.margins.sampled_delay_margin_s,
+        &|l| l.critical.as_ref().and_then(|c| c.critical_latency_s),
+    ];
+    let mut limit_series = Vec::new();
+    for (k, f) in pick.iter().enumerate() {
+        let mut pts: Vec<(f64, f64)> = result
+            .points
+            .iter()
+            .zip(&curves.curve_of)
+            .filter(|(_, c)| **c == 0)
+            .filter_map(|(p, _)| Some((x_of(p, curves.xi)?, f(line_of(p))?)))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        if !pts.is_empty() {
+            limit_series.push(Series {
+                label: limit_labels[k],
+                points: pts,
+                color: [
+                    Quantity::ContinuousMargin,
+                    Quantity::SampledMargin,
+                    Quantity::SimulatedBoundary,
+                ][k]
+                    .color(),
             });
         }
     }
-    Ok(Some(plot::draw(path, &panels, 1100, 380)?))
+    (!limit_series.is_empty()).then(|| Panel {
+        title: "Delay limits (analysis and simulation)",
+        x_label: frame.x_label,
+        y_label: "latency [s]",
+        log_x: false,
+        series: limit_series,
+        markers: vec![],
+        bands: frame.bands(),
+    })
 }
 
 /// Legend of the shading where every curve is unstable.
