@@ -366,53 +366,9 @@ impl SceneConfig {
     /// the room) happen in [`Self::validate_for`].
     pub fn validate(&self) -> Result<(), SceneError> {
         positive("scene.target.radius_m", self.target.radius())?;
-
-        let l = &self.light;
-        finite3("scene.light.direction", &l.direction)?;
-        if l.direction.iter().map(|x| x * x).sum::<f64>() < 1e-18 {
-            return Err(SceneError::field(
-                "scene.light.direction",
-                format!("must not be zero, got {:?}", l.direction),
-            ));
-        }
-        non_negative("scene.light.ambient", l.ambient)?;
-        non_negative("scene.light.intensity", l.intensity)?;
-
+        validate_light(&self.light)?;
         match &self.background {
-            BackgroundConfig::Room(r) => {
-                positive3("scene.background.size_m", &r.size_m)?;
-                finite3("scene.background.centre_m", &r.centre_m)?;
-                let tpm = r.texels_per_m;
-                if !(tpm.is_finite() && (4.0..=512.0).contains(&tpm)) {
-                    return Err(SceneError::field(
-                        "scene.background.texels_per_m",
-                        format!("must be in [4, 512], got {tpm}"),
-                    ));
-                }
-                let side = r.size_m.iter().fold(0f64, |a, &b| a.max(b)) * tpm;
-                if side > MAX_SIDE as f64 {
-                    return Err(SceneError::field(
-                        "scene.background.texels_per_m",
-                        format!(
-                            "gives {side:.0} texels along the longest side (size_m {:?}), more \
-                             than {MAX_SIDE}: lower it",
-                            r.size_m
-                        ),
-                    ));
-                }
-                let texels = (r.size_m[0] * r.size_m[1] * tpm * tpm)
-                    .max((r.size_m[0].max(r.size_m[1])) * r.size_m[2] * tpm * tpm);
-                if texels > MAX_FACE_TEXELS {
-                    return Err(SceneError::field(
-                        "scene.background.texels_per_m",
-                        format!(
-                            "gives {texels:.0} texels on the largest face (size_m {:?}), more \
-                             than {MAX_FACE_TEXELS:.0}: lower it",
-                            r.size_m
-                        ),
-                    ));
-                }
-            }
+            BackgroundConfig::Room(r) => validate_room(r)?,
             BackgroundConfig::Image(im) => {
                 validate_asset_path("scene.background.path", &im.path)?;
                 let h = im.hfov_deg;
@@ -425,54 +381,112 @@ impl SceneConfig {
             }
             BackgroundConfig::Plain(_) => {}
         }
+        validate_distractors(&self.distractors)?;
+        validate_sensor(&self.sensor)
+    }
+}
 
-        if self.distractors.len() > MAX_DISTRACTORS {
-            return Err(SceneError::field(
-                "scene.distractors",
-                format!(
-                    "may hold at most {} objects, got {}",
-                    MAX_DISTRACTORS,
-                    self.distractors.len()
-                ),
-            ));
-        }
-        for (i, d) in self.distractors.iter().enumerate() {
-            let p = format!("scene.distractors[{i}]");
-            match d {
-                Distractor::Sphere(s) => {
-                    finite3(&format!("{p}.position_m"), &s.position_m)?;
-                    positive(&format!("{p}.radius_m"), s.radius_m)?;
-                }
-                Distractor::Box(b) => {
-                    finite3(&format!("{p}.position_m"), &b.position_m)?;
-                    positive3(&format!("{p}.size_m"), &b.size_m)?;
-                    if !b.yaw_deg.is_finite() {
-                        return Err(SceneError::field(
-                            format!("{p}.yaw_deg"),
-                            format!("must be finite, got {}", b.yaw_deg),
-                        ));
-                    }
+/// The light: a finite, non-zero direction and non-negative levels.
+fn validate_light(l: &LightConfig) -> Result<(), SceneError> {
+    finite3("scene.light.direction", &l.direction)?;
+    if l.direction.iter().map(|x| x * x).sum::<f64>() < 1e-18 {
+        return Err(SceneError::field(
+            "scene.light.direction",
+            format!("must not be zero, got {:?}", l.direction),
+        ));
+    }
+    non_negative("scene.light.ambient", l.ambient)?;
+    non_negative("scene.light.intensity", l.intensity)
+}
+
+/// The room: its size and centre, and a texel density whose textures fit in memory.
+fn validate_room(r: &RoomConfig) -> Result<(), SceneError> {
+    positive3("scene.background.size_m", &r.size_m)?;
+    finite3("scene.background.centre_m", &r.centre_m)?;
+    let tpm = r.texels_per_m;
+    if !(tpm.is_finite() && (4.0..=512.0).contains(&tpm)) {
+        return Err(SceneError::field(
+            "scene.background.texels_per_m",
+            format!("must be in [4, 512], got {tpm}"),
+        ));
+    }
+    let side = r.size_m.iter().fold(0f64, |a, &b| a.max(b)) * tpm;
+    if side > MAX_SIDE as f64 {
+        return Err(SceneError::field(
+            "scene.background.texels_per_m",
+            format!(
+                "gives {side:.0} texels along the longest side (size_m {:?}), more \
+                 than {MAX_SIDE}: lower it",
+                r.size_m
+            ),
+        ));
+    }
+    let texels = (r.size_m[0] * r.size_m[1] * tpm * tpm)
+        .max((r.size_m[0].max(r.size_m[1])) * r.size_m[2] * tpm * tpm);
+    if texels > MAX_FACE_TEXELS {
+        return Err(SceneError::field(
+            "scene.background.texels_per_m",
+            format!(
+                "gives {texels:.0} texels on the largest face (size_m {:?}), more \
+                 than {MAX_FACE_TEXELS:.0}: lower it",
+                r.size_m
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The distractors: not too many, each with a finite pose and a positive size.
+fn validate_distractors(distractors: &[Distractor]) -> Result<(), SceneError> {
+    if distractors.len() > MAX_DISTRACTORS {
+        return Err(SceneError::field(
+            "scene.distractors",
+            format!(
+                "may hold at most {} objects, got {}",
+                MAX_DISTRACTORS,
+                distractors.len()
+            ),
+        ));
+    }
+    for (i, d) in distractors.iter().enumerate() {
+        let p = format!("scene.distractors[{i}]");
+        match d {
+            Distractor::Sphere(s) => {
+                finite3(&format!("{p}.position_m"), &s.position_m)?;
+                positive(&format!("{p}.radius_m"), s.radius_m)?;
+            }
+            Distractor::Box(b) => {
+                finite3(&format!("{p}.position_m"), &b.position_m)?;
+                positive3(&format!("{p}.size_m"), &b.size_m)?;
+                if !b.yaw_deg.is_finite() {
+                    return Err(SceneError::field(
+                        format!("{p}.yaw_deg"),
+                        format!("must be finite, got {}", b.yaw_deg),
+                    ));
                 }
             }
         }
-
-        let s = &self.sensor;
-        non_negative("scene.sensor.noise_sigma", s.noise_sigma)?;
-        if s.noise_sigma > 50.0 {
-            return Err(SceneError::field(
-                "scene.sensor.noise_sigma",
-                format!("must be <= 50, got {}", s.noise_sigma),
-            ));
-        }
-        non_negative("scene.sensor.exposure_s", s.exposure_s)?;
-        if !(1..=MAX_BLUR_SAMPLES).contains(&s.blur_samples) {
-            return Err(SceneError::field(
-                "scene.sensor.blur_samples",
-                format!("must be in [1, {MAX_BLUR_SAMPLES}], got {}", s.blur_samples),
-            ));
-        }
-        Ok(())
     }
+    Ok(())
+}
+
+/// The sensor: noise, exposure and blur sample count in range.
+fn validate_sensor(s: &SensorConfig) -> Result<(), SceneError> {
+    non_negative("scene.sensor.noise_sigma", s.noise_sigma)?;
+    if s.noise_sigma > 50.0 {
+        return Err(SceneError::field(
+            "scene.sensor.noise_sigma",
+            format!("must be <= 50, got {}", s.noise_sigma),
+        ));
+    }
+    non_negative("scene.sensor.exposure_s", s.exposure_s)?;
+    if !(1..=MAX_BLUR_SAMPLES).contains(&s.blur_samples) {
+        return Err(SceneError::field(
+            "scene.sensor.blur_samples",
+            format!("must be in [1, {MAX_BLUR_SAMPLES}], got {}", s.blur_samples),
+        ));
+    }
+    Ok(())
 }
 
 impl SceneConfig {
