@@ -97,31 +97,7 @@ pub(super) fn validate(
     check_monte_carlo_keys: bool,
 ) -> Result<Scenario> {
     let c = Checker { source, overrides };
-    let duration_s = c.positive("duration_s", raw.duration_s)?;
-    let dt_s = c.positive("dt_s", raw.dt_s)?;
-    if dt_s > duration_s {
-        return c.fail(
-            "dt_s",
-            format!("must not exceed duration_s ({duration_s} s), got {dt_s}"),
-        );
-    }
-    let steps = (duration_s / dt_s).round();
-    if steps > MAX_STEPS as f64 {
-        // Blame the one of the two that a `--set` changed, if only one was.
-        let key = if c.overridden("dt_s") && !c.overridden("duration_s") {
-            "dt_s"
-        } else {
-            "duration_s"
-        };
-        return c.fail(
-            key,
-            format!(
-                "the run would take {steps:e} physics steps (duration_s / dt_s = {duration_s:e} \
-                 s / {dt_s:e} s); at most {MAX_STEPS:e} are allowed: shorten duration_s or raise \
-                 dt_s"
-            ),
-        );
-    }
+    let (duration_s, dt_s) = time_grid(&c, &raw)?;
     let camera = camera(&c, &raw.camera, dt_s)?;
     let axes = Axes {
         pan: axis(&c, "axes.pan", &raw.axes.pan, AxisName::Pan)?,
@@ -150,33 +126,8 @@ pub(super) fn validate(
         object.radius_m,
         head_position_m,
     )?;
-    if raw.log.every_n_steps == 0 {
-        return c.fail("log.every_n_steps", "must be >= 1, got 0");
-    }
-    if raw.log.animation_every_n_frames == 0 {
-        return c.fail("log.animation_every_n_frames", "must be >= 1, got 0");
-    }
-    let w = raw.log.animation_width_px;
-    if !(MIN_EYE_WIDTH_PX..=MAX_EYE_WIDTH_PX).contains(&w) {
-        return c.fail(
-            "log.animation_width_px",
-            format!(
-                "must be in {}..={}, got {w}",
-                MIN_EYE_WIDTH_PX, MAX_EYE_WIDTH_PX
-            ),
-        );
-    }
-    let s = &raw.stability;
-    c.positive("stability.growth_per_s", s.growth_per_s)?;
-    c.positive("stability.settle_tol_deg", s.settle_tol_deg)?;
-    for (key, v) in [
-        ("stability.saturation_fraction", s.saturation_fraction),
-        ("stability.lost_fraction", s.lost_fraction),
-    ] {
-        if !(0.0..=1.0).contains(&v) {
-            return c.fail(key, format!("must be in [0, 1], got {v}"));
-        }
-    }
+    check_log(&c, &raw)?;
+    check_stability(&c, &raw)?;
     let monte_carlo = match &raw.monte_carlo {
         Some(f) => Some(monte_carlo(&c, f, check_monte_carlo_keys)?),
         None => None,
@@ -224,6 +175,74 @@ pub(super) fn validate(
         resolved: raw,
         source_path: source.path().to_path_buf(),
     })
+}
+
+/// `duration_s` and `dt_s`: positive, the step no longer than the run, and not more than
+/// [`MAX_STEPS`] steps (blaming the key a `--set` changed).
+fn time_grid(c: &Checker, raw: &ScenarioFile) -> Result<(f64, f64)> {
+    let duration_s = c.positive("duration_s", raw.duration_s)?;
+    let dt_s = c.positive("dt_s", raw.dt_s)?;
+    if dt_s > duration_s {
+        return c.fail(
+            "dt_s",
+            format!("must not exceed duration_s ({duration_s} s), got {dt_s}"),
+        );
+    }
+    let steps = (duration_s / dt_s).round();
+    if steps > MAX_STEPS as f64 {
+        // Blame the one of the two that a `--set` changed, if only one was.
+        let key = if c.overridden("dt_s") && !c.overridden("duration_s") {
+            "dt_s"
+        } else {
+            "duration_s"
+        };
+        return c.fail(
+            key,
+            format!(
+                "the run would take {steps:e} physics steps (duration_s / dt_s = {duration_s:e} \
+                 s / {dt_s:e} s); at most {MAX_STEPS:e} are allowed: shorten duration_s or raise \
+                 dt_s"
+            ),
+        );
+    }
+    Ok((duration_s, dt_s))
+}
+
+/// The `[log]` table: intervals of at least 1 and an animation width the renderer supports.
+fn check_log(c: &Checker, raw: &ScenarioFile) -> Result<()> {
+    if raw.log.every_n_steps == 0 {
+        return c.fail("log.every_n_steps", "must be >= 1, got 0");
+    }
+    if raw.log.animation_every_n_frames == 0 {
+        return c.fail("log.animation_every_n_frames", "must be >= 1, got 0");
+    }
+    let w = raw.log.animation_width_px;
+    if !(MIN_EYE_WIDTH_PX..=MAX_EYE_WIDTH_PX).contains(&w) {
+        return c.fail(
+            "log.animation_width_px",
+            format!(
+                "must be in {}..={}, got {w}",
+                MIN_EYE_WIDTH_PX, MAX_EYE_WIDTH_PX
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// The `[stability]` rules: positive thresholds, fractions in `[0, 1]`.
+fn check_stability(c: &Checker, raw: &ScenarioFile) -> Result<()> {
+    let s = &raw.stability;
+    c.positive("stability.growth_per_s", s.growth_per_s)?;
+    c.positive("stability.settle_tol_deg", s.settle_tol_deg)?;
+    for (key, v) in [
+        ("stability.saturation_fraction", s.saturation_fraction),
+        ("stability.lost_fraction", s.lost_fraction),
+    ] {
+        if !(0.0..=1.0).contains(&v) {
+            return c.fail(key, format!("must be in [0, 1], got {v}"));
+        }
+    }
+    Ok(())
 }
 
 /// FNV-1a, 64 bit: a hash that is stable across Rust versions and platforms.
@@ -286,8 +305,7 @@ fn rendering(
     object_radius_m: f64,
     head_position_m: Point3<f64>,
 ) -> Result<(SceneConfig, Vec<vision::pipeline::StageSpec>)> {
-    use vision::pipeline::{default_specs, Pipeline};
-    use vision::registry::ConfigError;
+    use vision::pipeline::default_specs;
     let rendered = camera.model == CameraModelKind::Rendered;
     if !rendered && !raw.vision.stages.is_empty() {
         return c.fail(
@@ -348,42 +366,55 @@ fn rendering(
         raw.vision.stages.clone()
     };
     if rendered {
-        let model = vision::stage::CameraModel {
-            intrinsics: camera.rig.intrinsics,
-            baseline_m: camera.rig.baseline_m,
-        };
-        if let Err(e) = Pipeline::build(&stages, c.source.stage_registry(), model) {
-            let (key, message) = match &e {
-                ConfigError::UnknownKind { index, kind, known } => (
-                    format!("vision.stages[{index}].kind"),
-                    format!(
-                        "unknown stage kind `{kind}`; known kinds: {}",
-                        known.join(", ")
-                    ),
-                ),
-                ConfigError::BadParameter {
-                    index,
-                    kind,
-                    field,
-                    message,
-                    known,
-                } => (
-                    if field == "." {
-                        format!("vision.stages[{index}]")
-                    } else {
-                        format!("vision.stages[{index}].{field}")
-                    },
-                    format!(
-                        "{message} (stage kind \"{kind}\"; known kinds: {})",
-                        known.join(", ")
-                    ),
-                ),
-                other => ("vision.stages".into(), other.to_string()),
-            };
-            return c.fail(&key, message);
-        }
+        check_stages(c, &stages, camera)?;
     }
     Ok((scene, stages))
+}
+
+/// Builds the vision pipeline once for a rendered camera, so that an unknown stage kind or a
+/// bad stage parameter is reported at its key.
+fn check_stages(
+    c: &Checker,
+    stages: &[vision::pipeline::StageSpec],
+    camera: &Camera,
+) -> Result<()> {
+    use vision::pipeline::Pipeline;
+    use vision::registry::ConfigError;
+    let model = vision::stage::CameraModel {
+        intrinsics: camera.rig.intrinsics,
+        baseline_m: camera.rig.baseline_m,
+    };
+    if let Err(e) = Pipeline::build(stages, c.source.stage_registry(), model) {
+        let (key, message) = match &e {
+            ConfigError::UnknownKind { index, kind, known } => (
+                format!("vision.stages[{index}].kind"),
+                format!(
+                    "unknown stage kind `{kind}`; known kinds: {}",
+                    known.join(", ")
+                ),
+            ),
+            ConfigError::BadParameter {
+                index,
+                kind,
+                field,
+                message,
+                known,
+            } => (
+                if field == "." {
+                    format!("vision.stages[{index}]")
+                } else {
+                    format!("vision.stages[{index}].{field}")
+                },
+                format!(
+                    "{message} (stage kind \"{kind}\"; known kinds: {})",
+                    known.join(", ")
+                ),
+            ),
+            other => ("vision.stages".into(), other.to_string()),
+        };
+        return c.fail(&key, message);
+    }
+    Ok(())
 }
 
 fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
@@ -507,43 +538,7 @@ fn predictor(c: &Checker, f: Option<&raw::PredictorFile>) -> Result<PredictorSpe
         f.kind == K::Kalman,
     )?;
     only("meas_sigma_deg", &f.meas_sigma_deg, f.kind == K::Kalman)?;
-    let kind = match f.kind {
-        K::None => PredictorKind::None,
-        K::AlphaBeta => {
-            let alpha = f.alpha.unwrap_or(0.5);
-            if !(alpha > 0.0 && alpha <= 1.0) {
-                return c.fail(
-                    "outer.predictor.alpha",
-                    format!("must lie in (0, 1], got {alpha}"),
-                );
-            }
-            let beta = f.beta.unwrap_or(0.2);
-            let hi = 4.0 - 2.0 * alpha;
-            if !(beta > 0.0 && beta < hi) {
-                return c.fail(
-                    "outer.predictor.beta",
-                    format!(
-                        "must lie in (0, 4 - 2 alpha) = (0, {hi}) for a stable filter, got {beta}"
-                    ),
-                );
-            }
-            PredictorKind::AlphaBeta { alpha, beta }
-        }
-        K::Kalman => PredictorKind::Kalman {
-            accel_sigma_rad_s2: c
-                .non_negative(
-                    "outer.predictor.accel_sigma_deg_s2",
-                    f.accel_sigma_deg_s2.unwrap_or(20.0),
-                )?
-                .to_radians(),
-            meas_sigma_rad: c
-                .positive(
-                    "outer.predictor.meas_sigma_deg",
-                    f.meas_sigma_deg.unwrap_or(0.05),
-                )?
-                .to_radians(),
-        },
-    };
+    let kind = predictor_kind(c, f)?;
     let horizon = match &f.horizon {
         None => Horizon::Latency,
         Some(raw::HorizonFile::Word(w)) if w == "latency" => Horizon::Latency,
@@ -584,6 +579,50 @@ fn predictor(c: &Checker, f: Option<&raw::PredictorFile>) -> Result<PredictorSpe
         horizon,
         lead_s,
     })
+}
+
+/// The predictor's filter: its gains in range (an alpha-beta filter must be stable), the
+/// Kalman filter's noise levels in SI units.
+fn predictor_kind(c: &Checker, f: &raw::PredictorFile) -> Result<PredictorKind> {
+    use raw::PredictorKindFile as K;
+    let kind = match f.kind {
+        K::None => PredictorKind::None,
+        K::AlphaBeta => {
+            let alpha = f.alpha.unwrap_or(0.5);
+            if !(alpha > 0.0 && alpha <= 1.0) {
+                return c.fail(
+                    "outer.predictor.alpha",
+                    format!("must lie in (0, 1], got {alpha}"),
+                );
+            }
+            let beta = f.beta.unwrap_or(0.2);
+            let hi = 4.0 - 2.0 * alpha;
+            if !(beta > 0.0 && beta < hi) {
+                return c.fail(
+                    "outer.predictor.beta",
+                    format!(
+                        "must lie in (0, 4 - 2 alpha) = (0, {hi}) for a stable filter, got {beta}"
+                    ),
+                );
+            }
+            PredictorKind::AlphaBeta { alpha, beta }
+        }
+        K::Kalman => PredictorKind::Kalman {
+            accel_sigma_rad_s2: c
+                .non_negative(
+                    "outer.predictor.accel_sigma_deg_s2",
+                    f.accel_sigma_deg_s2.unwrap_or(20.0),
+                )?
+                .to_radians(),
+            meas_sigma_rad: c
+                .positive(
+                    "outer.predictor.meas_sigma_deg",
+                    f.meas_sigma_deg.unwrap_or(0.05),
+                )?
+                .to_radians(),
+        },
+    };
+    Ok(kind)
 }
 
 fn outer(
@@ -787,8 +826,7 @@ fn trajectory(
     duration_s: f64,
     seed: u64,
 ) -> Result<Trajectory> {
-    use crate::trajectory::{MAX_FREQUENCY_HZ, MAX_KNOTS, WORLD_LIMIT_M};
-    let key = |field: &str| format!("object.trajectory.{field}");
+    use crate::trajectory::WORLD_LIMIT_M;
     // Finite coordinates (checked above): the norm is a number, at worst inf.
     if head.coords.norm() > WORLD_LIMIT_M {
         return c.fail(
@@ -796,35 +834,33 @@ fn trajectory(
             format!("must lie within {WORLD_LIMIT_M:e} m of the world origin, got {head}"),
         );
     }
-    let trajectory = match f {
+    let trajectory = trajectory_of(c, f, head, duration_s, seed)?;
+    check_trajectory_bounds(c, &trajectory, duration_s)?;
+    Ok(trajectory)
+}
+
+/// `object.trajectory.<field>`, the key of a trajectory parameter.
+fn trajectory_key(field: &str) -> String {
+    format!("object.trajectory.{field}")
+}
+
+/// The trajectory the file describes, each parameter checked and converted to SI.
+fn trajectory_of(
+    c: &Checker,
+    f: &TrajectoryFile,
+    head: Point3<f64>,
+    duration_s: f64,
+    seed: u64,
+) -> Result<Trajectory> {
+    use crate::trajectory::MAX_FREQUENCY_HZ;
+    let key = trajectory_key;
+    Ok(match f {
         TrajectoryFile::Static {
             position_m,
             pan_deg,
             tilt_deg,
             distance_m,
-        } => match (position_m, pan_deg, distance_m) {
-            (Some(p), None, None) if tilt_deg.is_none() => Trajectory::Static {
-                position: c.point(&key("position_m"), *p)?,
-            },
-            (None, Some(pan), Some(d)) => {
-                let pan = c.finite(&key("pan_deg"), *pan)?.to_radians();
-                let tilt = c
-                    .finite(&key("tilt_deg"), tilt_deg.unwrap_or(0.0))?
-                    .to_radians();
-                let d = c.positive(&key("distance_m"), *d)?;
-                let dir = Vector3::new(pan.sin() * tilt.cos(), pan.cos() * tilt.cos(), tilt.sin());
-                Trajectory::Static {
-                    position: head + dir * d,
-                }
-            }
-            _ => {
-                return c.fail(
-                    "object.trajectory",
-                    "a static trajectory takes either position_m = [x, y, z] or \
-                     pan_deg, distance_m (and optionally tilt_deg), not both or neither",
-                )
-            }
-        },
+        } => static_trajectory(c, head, *position_m, *pan_deg, *tilt_deg, *distance_m)?,
         TrajectoryFile::Linear {
             position_m,
             velocity_m_s,
@@ -872,31 +908,7 @@ fn trajectory(
             },
             phase_rad: c.finite(&key("phase_deg"), *phase_deg)?.to_radians(),
         },
-        TrajectoryFile::Waypoints { points } => {
-            if points.len() < 2 {
-                return c.fail(
-                    &key("points"),
-                    format!(
-                        "needs at least 2 points [t_s, x, y, z], got {}",
-                        points.len()
-                    ),
-                );
-            }
-            let mut pts = Vec::with_capacity(points.len());
-            for (i, p) in points.iter().enumerate() {
-                let k = format!("{}[{i}]", key("points"));
-                for v in p {
-                    c.finite(&k, *v)?;
-                }
-                if let Some((t_prev, _)) = pts.last() {
-                    if p[0] <= *t_prev {
-                        return c.fail(&k, format!("times must increase: {} after {t_prev}", p[0]));
-                    }
-                }
-                pts.push((p[0], Point3::new(p[1], p[2], p[3])));
-            }
-            Trajectory::waypoints(&pts)
-        }
+        TrajectoryFile::Waypoints { points } => waypoints(c, points)?,
         TrajectoryFile::RandomWalk {
             position_m,
             sigma_m_s,
@@ -904,19 +916,7 @@ fn trajectory(
             max_speed_m_s,
             axes_mask,
         } => {
-            let knot_s = c.positive(&key("knot_interval_s"), *knot_interval_s)?;
-            let knots = Trajectory::random_walk_knots(duration_s, knot_s);
-            // Positive over positive: a number, at worst inf.
-            if knots > MAX_KNOTS as f64 {
-                return c.fail(
-                    &key("knot_interval_s"),
-                    format!(
-                        "gives {knots:e} knots over duration_s = {duration_s} s; at most \
-                         {MAX_KNOTS} are allowed (knot_interval_s >= {:e} s for this duration)",
-                        duration_s / (MAX_KNOTS - 2) as f64
-                    ),
-                );
-            }
+            let knot_s = knot_interval(c, *knot_interval_s, duration_s)?;
             Trajectory::random_walk(
                 c.point(&key("position_m"), *position_m)?,
                 c.non_negative(&key("sigma_m_s"), *sigma_m_s)?,
@@ -927,7 +927,97 @@ fn trajectory(
                 seed,
             )
         }
-    };
+    })
+}
+
+/// A static target: given either as a position or as a direction and distance from the head.
+fn static_trajectory(
+    c: &Checker,
+    head: Point3<f64>,
+    position_m: Option<[f64; 3]>,
+    pan_deg: Option<f64>,
+    tilt_deg: Option<f64>,
+    distance_m: Option<f64>,
+) -> Result<Trajectory> {
+    let key = trajectory_key;
+    Ok(match (position_m, pan_deg, distance_m) {
+        (Some(p), None, None) if tilt_deg.is_none() => Trajectory::Static {
+            position: c.point(&key("position_m"), p)?,
+        },
+        (None, Some(pan), Some(d)) => {
+            let pan = c.finite(&key("pan_deg"), pan)?.to_radians();
+            let tilt = c
+                .finite(&key("tilt_deg"), tilt_deg.unwrap_or(0.0))?
+                .to_radians();
+            let d = c.positive(&key("distance_m"), d)?;
+            let dir = Vector3::new(pan.sin() * tilt.cos(), pan.cos() * tilt.cos(), tilt.sin());
+            Trajectory::Static {
+                position: head + dir * d,
+            }
+        }
+        _ => {
+            return c.fail(
+                "object.trajectory",
+                "a static trajectory takes either position_m = [x, y, z] or \
+                 pan_deg, distance_m (and optionally tilt_deg), not both or neither",
+            )
+        }
+    })
+}
+
+/// Waypoints: at least two, finite, at increasing times.
+fn waypoints(c: &Checker, points: &[[f64; 4]]) -> Result<Trajectory> {
+    let key = trajectory_key;
+    if points.len() < 2 {
+        return c.fail(
+            &key("points"),
+            format!(
+                "needs at least 2 points [t_s, x, y, z], got {}",
+                points.len()
+            ),
+        );
+    }
+    let mut pts = Vec::with_capacity(points.len());
+    for (i, p) in points.iter().enumerate() {
+        let k = format!("{}[{i}]", key("points"));
+        for v in p {
+            c.finite(&k, *v)?;
+        }
+        if let Some((t_prev, _)) = pts.last() {
+            if p[0] <= *t_prev {
+                return c.fail(&k, format!("times must increase: {} after {t_prev}", p[0]));
+            }
+        }
+        pts.push((p[0], Point3::new(p[1], p[2], p[3])));
+    }
+    Ok(Trajectory::waypoints(&pts))
+}
+
+/// A random walk's knot interval: positive, and few enough knots over the run.
+fn knot_interval(c: &Checker, knot_interval_s: f64, duration_s: f64) -> Result<f64> {
+    use crate::trajectory::MAX_KNOTS;
+    let key = trajectory_key;
+    let knot_s = c.positive(&key("knot_interval_s"), knot_interval_s)?;
+    let knots = Trajectory::random_walk_knots(duration_s, knot_s);
+    // Positive over positive: a number, at worst inf.
+    if knots > MAX_KNOTS as f64 {
+        return c.fail(
+            &key("knot_interval_s"),
+            format!(
+                "gives {knots:e} knots over duration_s = {duration_s} s; at most \
+                 {MAX_KNOTS} are allowed (knot_interval_s >= {:e} s for this duration)",
+                duration_s / (MAX_KNOTS - 2) as f64
+            ),
+        );
+    }
+    Ok(knot_s)
+}
+
+/// What the run can ask of the trajectory stays in bounds: a circle's or sinusoid's angle,
+/// and every position.
+fn check_trajectory_bounds(c: &Checker, trajectory: &Trajectory, duration_s: f64) -> Result<()> {
+    use crate::trajectory::WORLD_LIMIT_M;
+    let key = trajectory_key;
     // A circle's or sinusoid's angle over the run, reported at the key that sets its rate.
     if let Trajectory::Circle {
         omega_rad_s,
@@ -938,7 +1028,7 @@ fn trajectory(
         omega_rad_s,
         phase_rad,
         ..
-    } = &trajectory
+    } = trajectory
     {
         if !crate::trajectory::angle_ok(*omega_rad_s, *phase_rad, duration_s) {
             let rate = if matches!(trajectory, Trajectory::Circle { .. }) {
@@ -970,7 +1060,7 @@ fn trajectory(
             ),
         );
     }
-    Ok(trajectory)
+    Ok(())
 }
 
 /// The `[monte_carlo]` table: distribution parameters checked here; each key, when asked,
@@ -982,8 +1072,7 @@ fn monte_carlo(
     f: &raw::MonteCarloFile,
     check_keys: bool,
 ) -> Result<super::monte_carlo::MonteCarlo> {
-    use super::monte_carlo::{Distribution, MonteCarlo};
-    use raw::DistFile;
+    use super::monte_carlo::MonteCarlo;
     if let Some(runs) = f.runs {
         let max = super::monte_carlo::MAX_RUNS;
         if runs == 0 || runs > max {
@@ -1019,147 +1108,191 @@ fn monte_carlo(
                  vary_seed = false to draw it from a distribution",
             );
         }
-        let dist = match d {
-            DistFile::Uniform { min, max } => {
-                let min = c.finite(&k("min"), *min)?;
-                let max = c.finite(&k("max"), *max)?;
-                if max < min {
-                    return c.fail(&k("max"), format!("must be >= min ({min}), got {max}"));
-                }
-                // a draw is min + (max - min) u: the width must be a number too
-                if !(max - min).is_finite() {
-                    return c.fail(
-                        &k("max"),
-                        format!("max - min must be a finite number, got {max:e} - {min:e}"),
-                    );
-                }
-                Distribution::Uniform { min, max }
-            }
-            // Draws beyond 10 standard deviations have a probability below 1e-23: the range
-            // up to there must hold finite values (and, for a lognormal, positive ones).
-            DistFile::Normal { mean, std } => {
-                let mean = c.finite(&k("mean"), *mean)?;
-                let std = c.non_negative(&k("std"), *std)?;
-                if !(mean.abs() + 10.0 * std).is_finite() {
-                    return c.fail(
-                        &k("std"),
-                        format!("is too large: mean +- 10 std must be finite, got std {std}"),
-                    );
-                }
-                Distribution::Normal { mean, std }
-            }
-            DistFile::Lognormal { median, sigma } => {
-                let median = c.positive(&k("median"), *median)?;
-                let sigma = c.non_negative(&k("sigma"), *sigma)?;
-                let (lo, hi) = (
-                    median * (-10.0 * sigma).exp(),
-                    median * (10.0 * sigma).exp(),
-                );
-                if !(hi.is_finite() && lo > 0.0) {
-                    return c.fail(
-                        &k("sigma"),
-                        format!(
-                            "is too large for median {median}: median * exp(+-10 sigma) must be \
-                             finite and > 0, got sigma {sigma}"
-                        ),
-                    );
-                }
-                Distribution::Lognormal { median, sigma }
-            }
-            DistFile::Choice { values, weights } => {
-                if values.is_empty() {
-                    return c.fail(&k("values"), "needs at least one value");
-                }
-                let weights = match weights {
-                    None => vec![1.0; values.len()],
-                    Some(w) => {
-                        if w.len() != values.len() {
-                            return c.fail(
-                                &k("weights"),
-                                format!(
-                                    "has {} weights for {} values; give one per value",
-                                    w.len(),
-                                    values.len()
-                                ),
-                            );
-                        }
-                        for (i, x) in w.iter().enumerate() {
-                            c.non_negative(&format!("{}[{i}]", k("weights")), *x)?;
-                        }
-                        let sum = w.iter().sum::<f64>();
-                        if sum == 0.0 {
-                            return c.fail(&k("weights"), "must not all be zero");
-                        }
-                        // each weight is finite, their sum may not be (2 x 1.8e308)
-                        if !sum.is_finite() {
-                            return c.fail(
-                                &k("weights"),
-                                format!("must sum to a finite number, got {sum}"),
-                            );
-                        }
-                        w.clone()
-                    }
-                };
-                let mut converted = Vec::with_capacity(values.len());
-                for (i, v) in values.iter().enumerate() {
-                    // toml::Value displays as TOML text, which toml_edit reads back.
-                    match v.to_string().parse::<toml_edit::Value>().ok() {
-                        Some(v) => converted.push(v),
-                        None => {
-                            return c.fail(
-                                &format!("{}[{i}]", k("values")),
-                                "is not a value a scenario key can take",
-                            )
-                        }
-                    }
-                }
-                let cumulative = weights
-                    .iter()
-                    .scan(0.0, |acc, w| {
-                        *acc += w;
-                        Some(*acc)
-                    })
-                    .collect();
-                Distribution::Choice {
-                    values: converted,
-                    cumulative,
-                }
-            }
-        };
+        let dist = distribution(c, key, d)?;
         vary.push((trimmed.to_string(), dist));
     }
     // Probed only once every distribution's own parameters are checked: a probe builds the
     // scenario, which checks the whole table again, and a bad `max` of one key must be
     // reported at that key, not at the key whose probe happened to run first.
     if check_keys {
-        // `vary` holds one entry per key of the table, in the table's order.
-        for (key, (trimmed, dist)) in f.vary.keys().zip(&vary) {
-            let k = |_: &str| format!("monte_carlo.vary.\"{key}\"");
-            let trimmed = trimmed.as_str();
-            for probe in dist.probes() {
-                let mut o = c.overrides.to_vec();
-                o.push(Override::new(trimmed, probe.clone()));
-                if let Err(e) = c.source.build_with(&o, false) {
-                    let why = match &e {
-                        ScenarioError::Invalid { key, message, .. } => {
-                            format!("`{key}` {message}")
-                        }
-                        ScenarioError::BadOverride { message, .. } => message.clone(),
-                        other => other.to_string(),
-                    };
-                    return c.fail(
-                        &k(""),
-                        format!(
-                            "cannot be drawn for this scenario: with {trimmed} = {probe}: {why}"
-                        ),
-                    );
-                }
-            }
-        }
+        probe_keys(c, f, &vary)?;
     }
     Ok(MonteCarlo {
         runs: f.runs,
         vary_seed: f.vary_seed,
         vary,
     })
+}
+
+/// One key's distribution, its parameters checked: a draw must be a finite number (and a
+/// lognormal's a positive one).
+fn distribution(
+    c: &Checker,
+    key: &str,
+    d: &raw::DistFile,
+) -> Result<super::monte_carlo::Distribution> {
+    use super::monte_carlo::Distribution;
+    use raw::DistFile;
+    let k = |field: &str| {
+        if field.is_empty() {
+            format!("monte_carlo.vary.\"{key}\"")
+        } else {
+            format!("monte_carlo.vary.\"{key}\".{field}")
+        }
+    };
+    Ok(match d {
+        DistFile::Uniform { min, max } => {
+            let min = c.finite(&k("min"), *min)?;
+            let max = c.finite(&k("max"), *max)?;
+            if max < min {
+                return c.fail(&k("max"), format!("must be >= min ({min}), got {max}"));
+            }
+            // a draw is min + (max - min) u: the width must be a number too
+            if !(max - min).is_finite() {
+                return c.fail(
+                    &k("max"),
+                    format!("max - min must be a finite number, got {max:e} - {min:e}"),
+                );
+            }
+            Distribution::Uniform { min, max }
+        }
+        // Draws beyond 10 standard deviations have a probability below 1e-23: the range
+        // up to there must hold finite values (and, for a lognormal, positive ones).
+        DistFile::Normal { mean, std } => {
+            let mean = c.finite(&k("mean"), *mean)?;
+            let std = c.non_negative(&k("std"), *std)?;
+            if !(mean.abs() + 10.0 * std).is_finite() {
+                return c.fail(
+                    &k("std"),
+                    format!("is too large: mean +- 10 std must be finite, got std {std}"),
+                );
+            }
+            Distribution::Normal { mean, std }
+        }
+        DistFile::Lognormal { median, sigma } => {
+            let median = c.positive(&k("median"), *median)?;
+            let sigma = c.non_negative(&k("sigma"), *sigma)?;
+            let (lo, hi) = (
+                median * (-10.0 * sigma).exp(),
+                median * (10.0 * sigma).exp(),
+            );
+            if !(hi.is_finite() && lo > 0.0) {
+                return c.fail(
+                    &k("sigma"),
+                    format!(
+                        "is too large for median {median}: median * exp(+-10 sigma) must be \
+                         finite and > 0, got sigma {sigma}"
+                    ),
+                );
+            }
+            Distribution::Lognormal { median, sigma }
+        }
+        DistFile::Choice { values, weights } => choice(c, key, values, weights.as_deref())?,
+    })
+}
+
+/// A choice among values: at least one, weights (when given) one per value, non-negative,
+/// not all zero, with a finite sum; each value one a scenario key can take.
+fn choice(
+    c: &Checker,
+    key: &str,
+    values: &[toml::Value],
+    weights: Option<&[f64]>,
+) -> Result<super::monte_carlo::Distribution> {
+    use super::monte_carlo::Distribution;
+    let k = |field: &str| {
+        if field.is_empty() {
+            format!("monte_carlo.vary.\"{key}\"")
+        } else {
+            format!("monte_carlo.vary.\"{key}\".{field}")
+        }
+    };
+    if values.is_empty() {
+        return c.fail(&k("values"), "needs at least one value");
+    }
+    let weights = match weights {
+        None => vec![1.0; values.len()],
+        Some(w) => {
+            if w.len() != values.len() {
+                return c.fail(
+                    &k("weights"),
+                    format!(
+                        "has {} weights for {} values; give one per value",
+                        w.len(),
+                        values.len()
+                    ),
+                );
+            }
+            for (i, x) in w.iter().enumerate() {
+                c.non_negative(&format!("{}[{i}]", k("weights")), *x)?;
+            }
+            let sum = w.iter().sum::<f64>();
+            if sum == 0.0 {
+                return c.fail(&k("weights"), "must not all be zero");
+            }
+            // each weight is finite, their sum may not be (2 x 1.8e308)
+            if !sum.is_finite() {
+                return c.fail(
+                    &k("weights"),
+                    format!("must sum to a finite number, got {sum}"),
+                );
+            }
+            w.to_vec()
+        }
+    };
+    let mut converted = Vec::with_capacity(values.len());
+    for (i, v) in values.iter().enumerate() {
+        // toml::Value displays as TOML text, which toml_edit reads back.
+        match v.to_string().parse::<toml_edit::Value>().ok() {
+            Some(v) => converted.push(v),
+            None => {
+                return c.fail(
+                    &format!("{}[{i}]", k("values")),
+                    "is not a value a scenario key can take",
+                )
+            }
+        }
+    }
+    let cumulative = weights
+        .iter()
+        .scan(0.0, |acc, w| {
+            *acc += w;
+            Some(*acc)
+        })
+        .collect();
+    Ok(Distribution::Choice {
+        values: converted,
+        cumulative,
+    })
+}
+
+/// Tries every key of the table on the scenario with the values its distribution can reach.
+fn probe_keys(
+    c: &Checker,
+    f: &raw::MonteCarloFile,
+    vary: &[(String, super::monte_carlo::Distribution)],
+) -> Result<()> {
+    // `vary` holds one entry per key of the table, in the table's order.
+    for (key, (trimmed, dist)) in f.vary.keys().zip(vary) {
+        let k = |_: &str| format!("monte_carlo.vary.\"{key}\"");
+        let trimmed = trimmed.as_str();
+        for probe in dist.probes() {
+            let mut o = c.overrides.to_vec();
+            o.push(Override::new(trimmed, probe.clone()));
+            if let Err(e) = c.source.build_with(&o, false) {
+                let why = match &e {
+                    ScenarioError::Invalid { key, message, .. } => {
+                        format!("`{key}` {message}")
+                    }
+                    ScenarioError::BadOverride { message, .. } => message.clone(),
+                    other => other.to_string(),
+                };
+                return c.fail(
+                    &k(""),
+                    format!("cannot be drawn for this scenario: with {trimmed} = {probe}: {why}"),
+                );
+            }
+        }
+    }
+    Ok(())
 }
