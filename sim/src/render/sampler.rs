@@ -325,17 +325,6 @@ impl Texture {
         use std::arch::x86_64::*;
         let t = &self.table;
         let lane = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-        let frac = _mm512_set1_epi32(0x7f80);
-        let zero = _mm512_setzero_si512();
-        // Each pixel's 16-bit weight, repeated over its four channels (unpacked halves).
-        let spread_lo = _mm512_broadcast_i32x4(_mm_setr_epi8(
-            0, 1, 0, 1, 0, 1, 0, 1, 4, 5, 4, 5, 4, 5, 4, 5,
-        ));
-        let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
-        let odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
-        let spread_hi = _mm512_broadcast_i32x4(_mm_setr_epi8(
-            8, 9, 8, 9, 8, 9, 8, 9, 12, 13, 12, 13, 12, 13, 12, 13,
-        ));
         for (l, px) in out.chunks_mut(GROUP).enumerate() {
             let lv = g.level[l] as usize;
             let (wl, limit) = (t.w[lv % MAX_LEVELS], t.limit[lv]);
@@ -352,95 +341,16 @@ impl Texture {
             let texel = |c: i32, dc: i32| c.wrapping_add(last.wrapping_mul(dc)) >> 16;
             let (xa, xb) = (g.x[l] >> 16, texel(g.x[l], g.dx[l]));
             let (ya, yb) = (g.y[l] >> 16, texel(g.y[l], g.dy[l]));
-            let ((t00, t10), (t01, t11)) = if (ya - yb).abs() <= 1 && (xa - xb).abs() < WINDOW {
+            let level = Level512 { base, wl, limit };
+            // SAFETY: `base`, `wl` and `limit` are this group's level.
+            let quads = if (ya - yb).abs() <= 1 && (xa - xb).abs() < WINDOW {
                 // The group reads three texel rows or fewer within 32 columns (most groups on
                 // walls and floors seen near 1:1): load them and permute instead of gathering.
-                let (x0, y0) = (xa.min(xb), ya.min(yb));
-                let start = (y0.wrapping_mul(wl).wrapping_add(x0) as u32).min(limit) as usize;
-                let wu = wl as usize;
-                // SAFETY: `start <= limit = w (h - 1) - 2`, so the three 32-texel rows end at most
-                // `w + 29` texels past this level, and `data` holds a level-0 row plus
-                // `WINDOW_PAD` (texture.rs) texels after its last level.
-                let rows = unsafe {
-                    let r = base.add(start);
-                    let load = |k: usize| _mm512_loadu_si512(r.add(k) as *const _);
-                    [
-                        (load(0), load(16)),
-                        (load(wu), load(wu + 16)),
-                        (load(2 * wu), load(2 * wu + 16)),
-                    ]
-                };
-                let k = _mm512_sub_epi32(_mm512_srai_epi32::<16>(x), _mm512_set1_epi32(x0));
-                let k1 = _mm512_add_epi32(k, _mm512_set1_epi32(1));
-                let pick = |(a, b): (__m512i, __m512i)| {
-                    (
-                        _mm512_permutex2var_epi32(a, k, b),
-                        _mm512_permutex2var_epi32(a, k1, b),
-                    )
-                };
-                let [r0, r1, r2] = rows.map(pick);
-                // Lanes whose top texel row is the second one.
-                let down =
-                    _mm512_cmpgt_epi32_mask(_mm512_srai_epi32::<16>(y), _mm512_set1_epi32(y0));
-                let sel = |a: (__m512i, __m512i), b: (__m512i, __m512i)| {
-                    (
-                        _mm512_mask_mov_epi32(a.0, down, b.0),
-                        _mm512_mask_mov_epi32(a.1, down, b.1),
-                    )
-                };
-                (sel(r0, r1), sel(r1, r2))
+                unsafe { window_avx512(level, xa.min(xb), ya.min(yb), x, y) }
             } else {
-                let w = _mm512_set1_epi32(wl);
-                let idx = _mm512_min_epu32(
-                    _mm512_add_epi32(
-                        _mm512_mullo_epi32(_mm512_srai_epi32::<16>(y), w),
-                        _mm512_srai_epi32::<16>(x),
-                    ),
-                    _mm512_set1_epi32(limit as i32),
-                );
-                let below = _mm512_add_epi32(idx, w);
-                // Each pixel's two texels side by side are one 64-bit element: half the loads
-                // of gathering texels one by one, then split into left and right texels.
-                let pairs = |i: __m512i| {
-                    // SAFETY: `idx <= limit`, so `idx + w + 1` is inside this level.
-                    let (a, b) = unsafe {
-                        (
-                            _mm512_i32gather_epi64::<4>(
-                                _mm512_castsi512_si256(i),
-                                base as *const i64,
-                            ),
-                            _mm512_i32gather_epi64::<4>(
-                                _mm512_extracti64x4_epi64::<1>(i),
-                                base as *const i64,
-                            ),
-                        )
-                    };
-                    (
-                        _mm512_permutex2var_epi32(a, even, b),
-                        _mm512_permutex2var_epi32(a, odd, b),
-                    )
-                };
-                (pairs(idx), pairs(below))
+                unsafe { gather_avx512(level, x, y) }
             };
-            let fx = _mm512_and_si512(_mm512_srli_epi32::<1>(x), frac);
-            let fy = _mm512_and_si512(_mm512_srli_epi32::<1>(y), frac);
-            let (fxl, fxh) = (
-                _mm512_shuffle_epi8(fx, spread_lo),
-                _mm512_shuffle_epi8(fx, spread_hi),
-            );
-            let (fyl, fyh) = (
-                _mm512_shuffle_epi8(fy, spread_lo),
-                _mm512_shuffle_epi8(fy, spread_hi),
-            );
-            let lerp =
-                |a, b, f| _mm512_add_epi16(a, _mm512_mulhrs_epi16(_mm512_sub_epi16(b, a), f));
-            let lo = |v| _mm512_unpacklo_epi8(v, zero);
-            let hi = |v| _mm512_unpackhi_epi8(v, zero);
-            let top_l = lerp(lo(t00), lo(t10), fxl);
-            let top_h = lerp(hi(t00), hi(t10), fxh);
-            let bot_l = lerp(lo(t01), lo(t11), fxl);
-            let bot_h = lerp(hi(t01), hi(t11), fxh);
-            let v = _mm512_packus_epi16(lerp(top_l, bot_l, fyl), lerp(top_h, bot_h, fyh));
+            let v = blend_avx512(quads, x, y);
             // SAFETY: the mask selects the `px.len() <= 16` pixels of this group.
             unsafe {
                 _mm512_mask_storeu_epi32(
@@ -601,6 +511,159 @@ impl Texture {
             unsafe { _mm256_maskstore_epi32(px.as_mut_ptr() as *mut i32, mask, v) };
         }
     }
+}
+
+/// One mip level as the AVX-512 body reads it: its first texel, row width and last index a
+/// bilinear read may start at.
+#[cfg(target_arch = "x86_64")]
+#[derive(Clone, Copy)]
+struct Level512 {
+    base: *const i32,
+    wl: i32,
+    limit: u32,
+}
+
+/// The four texels of each lane's pixel, `((top left, top right), (bottom left, bottom
+/// right))`.
+#[cfg(target_arch = "x86_64")]
+type Quads512 = (
+    (std::arch::x86_64::__m512i, std::arch::x86_64::__m512i),
+    (std::arch::x86_64::__m512i, std::arch::x86_64::__m512i),
+);
+
+/// The texels of a group that reads at most three rows within 32 columns from texel
+/// `(x0, y0)`: the three 32-texel rows are loaded whole and each lane's texels permuted out,
+/// instead of gathered.
+///
+/// # Safety
+/// `level` is a level of the texture's data, and the CPU has AVX-512 F and BW.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+#[inline]
+unsafe fn window_avx512(
+    level: Level512,
+    x0: i32,
+    y0: i32,
+    x: std::arch::x86_64::__m512i,
+    y: std::arch::x86_64::__m512i,
+) -> Quads512 {
+    use std::arch::x86_64::*;
+    let Level512 { base, wl, limit } = level;
+    let start = (y0.wrapping_mul(wl).wrapping_add(x0) as u32).min(limit) as usize;
+    let wu = wl as usize;
+    // SAFETY: `start <= limit = w (h - 1) - 2`, so the three 32-texel rows end at most
+    // `w + 29` texels past this level, and `data` holds a level-0 row plus
+    // `WINDOW_PAD` (texture.rs) texels after its last level.
+    let rows = unsafe {
+        let r = base.add(start);
+        let load = |k: usize| _mm512_loadu_si512(r.add(k) as *const _);
+        [
+            (load(0), load(16)),
+            (load(wu), load(wu + 16)),
+            (load(2 * wu), load(2 * wu + 16)),
+        ]
+    };
+    let k = _mm512_sub_epi32(_mm512_srai_epi32::<16>(x), _mm512_set1_epi32(x0));
+    let k1 = _mm512_add_epi32(k, _mm512_set1_epi32(1));
+    let pick = |(a, b): (__m512i, __m512i)| {
+        (
+            _mm512_permutex2var_epi32(a, k, b),
+            _mm512_permutex2var_epi32(a, k1, b),
+        )
+    };
+    let [r0, r1, r2] = rows.map(pick);
+    // Lanes whose top texel row is the second one.
+    let down = _mm512_cmpgt_epi32_mask(_mm512_srai_epi32::<16>(y), _mm512_set1_epi32(y0));
+    let sel = |a: (__m512i, __m512i), b: (__m512i, __m512i)| {
+        (
+            _mm512_mask_mov_epi32(a.0, down, b.0),
+            _mm512_mask_mov_epi32(a.1, down, b.1),
+        )
+    };
+    (sel(r0, r1), sel(r1, r2))
+}
+
+/// The texels of any group, gathered: each pixel's two texels side by side are one 64-bit
+/// element, half the loads of gathering texels one by one, then split into left and right.
+///
+/// # Safety
+/// `level` is a level of the texture's data, and the CPU has AVX-512 F and BW.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+#[inline]
+unsafe fn gather_avx512(
+    level: Level512,
+    x: std::arch::x86_64::__m512i,
+    y: std::arch::x86_64::__m512i,
+) -> Quads512 {
+    use std::arch::x86_64::*;
+    let Level512 { base, wl, limit } = level;
+    let even = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    let odd = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+    let w = _mm512_set1_epi32(wl);
+    let idx = _mm512_min_epu32(
+        _mm512_add_epi32(
+            _mm512_mullo_epi32(_mm512_srai_epi32::<16>(y), w),
+            _mm512_srai_epi32::<16>(x),
+        ),
+        _mm512_set1_epi32(limit as i32),
+    );
+    let below = _mm512_add_epi32(idx, w);
+    let pairs = |i: __m512i| {
+        // SAFETY: `idx <= limit`, so `idx + w + 1` is inside this level.
+        let (a, b) = unsafe {
+            (
+                _mm512_i32gather_epi64::<4>(_mm512_castsi512_si256(i), base as *const i64),
+                _mm512_i32gather_epi64::<4>(_mm512_extracti64x4_epi64::<1>(i), base as *const i64),
+            )
+        };
+        (
+            _mm512_permutex2var_epi32(a, even, b),
+            _mm512_permutex2var_epi32(a, odd, b),
+        )
+    };
+    (pairs(idx), pairs(below))
+}
+
+/// The bilinear blend of each lane's four texels with 8-bit weights from the 16.16
+/// coordinates' fractions, in 16-bit `mulhrs` steps (as [`bilerp`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512bw")]
+#[inline]
+fn blend_avx512(
+    quads: Quads512,
+    x: std::arch::x86_64::__m512i,
+    y: std::arch::x86_64::__m512i,
+) -> std::arch::x86_64::__m512i {
+    use std::arch::x86_64::*;
+    let ((t00, t10), (t01, t11)) = quads;
+    let frac = _mm512_set1_epi32(0x7f80);
+    let zero = _mm512_setzero_si512();
+    // Each pixel's 16-bit weight, repeated over its four channels (unpacked halves).
+    let spread_lo = _mm512_broadcast_i32x4(_mm_setr_epi8(
+        0, 1, 0, 1, 0, 1, 0, 1, 4, 5, 4, 5, 4, 5, 4, 5,
+    ));
+    let spread_hi = _mm512_broadcast_i32x4(_mm_setr_epi8(
+        8, 9, 8, 9, 8, 9, 8, 9, 12, 13, 12, 13, 12, 13, 12, 13,
+    ));
+    let fx = _mm512_and_si512(_mm512_srli_epi32::<1>(x), frac);
+    let fy = _mm512_and_si512(_mm512_srli_epi32::<1>(y), frac);
+    let (fxl, fxh) = (
+        _mm512_shuffle_epi8(fx, spread_lo),
+        _mm512_shuffle_epi8(fx, spread_hi),
+    );
+    let (fyl, fyh) = (
+        _mm512_shuffle_epi8(fy, spread_lo),
+        _mm512_shuffle_epi8(fy, spread_hi),
+    );
+    let lerp = |a, b, f| _mm512_add_epi16(a, _mm512_mulhrs_epi16(_mm512_sub_epi16(b, a), f));
+    let lo = |v| _mm512_unpacklo_epi8(v, zero);
+    let hi = |v| _mm512_unpackhi_epi8(v, zero);
+    let top_l = lerp(lo(t00), lo(t10), fxl);
+    let top_h = lerp(hi(t00), hi(t10), fxh);
+    let bot_l = lerp(lo(t01), lo(t11), fxl);
+    let bot_h = lerp(hi(t01), hi(t11), fxh);
+    _mm512_packus_epi16(lerp(top_l, bot_l, fyl), lerp(top_h, bot_h, fyh))
 }
 
 /// Texel coordinates relative to `(x0, y0)` of the pixel centred at `u`, and `1 / (b + m u)`.
