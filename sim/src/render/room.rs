@@ -75,6 +75,97 @@ pub(crate) struct RowRays {
     pub(crate) bv: Vector3<f64>,
 }
 
+/// One face's place: (surface, axis, bound, inward normal, s, t).
+type FaceSpec = (Surface, usize, f64, Vector3<f64>, AxisMap, AxisMap);
+
+/// The six faces of the box `min..max`, each with its texture axes.
+fn face_specs(min: Vector3<f64>, max: Vector3<f64>) -> [FaceSpec; 6] {
+    let m = |axis, sign: f64, origin| AxisMap { axis, sign, origin };
+    [
+        // (surface, axis, bound, inward normal, s, t); s runs to the right as seen from inside.
+        (
+            Surface::LeftWall,
+            0,
+            min.x,
+            Vector3::x(),
+            m(1, 1.0, min.y),
+            m(2, -1.0, max.z),
+        ),
+        (
+            Surface::RightWall,
+            0,
+            max.x,
+            -Vector3::x(),
+            m(1, -1.0, max.y),
+            m(2, -1.0, max.z),
+        ),
+        (
+            Surface::BackWall,
+            1,
+            min.y,
+            Vector3::y(),
+            m(0, -1.0, max.x),
+            m(2, -1.0, max.z),
+        ),
+        (
+            Surface::FrontWall,
+            1,
+            max.y,
+            -Vector3::y(),
+            m(0, 1.0, min.x),
+            m(2, -1.0, max.z),
+        ),
+        (
+            Surface::Floor,
+            2,
+            min.z,
+            Vector3::z(),
+            m(0, 1.0, min.x),
+            m(1, -1.0, max.y),
+        ),
+        (
+            Surface::Ceiling,
+            2,
+            max.z,
+            -Vector3::z(),
+            m(0, 1.0, min.x),
+            m(1, 1.0, min.y),
+        ),
+    ]
+}
+
+/// One face's texture, `w_m` by `h_m` metres lit at `lit`: painted tile by tile as the
+/// sampler first reads it, so a run that never looks at the back wall never paints it.
+fn face_texture(cfg: &RoomConfig, surface: Surface, (w_m, h_m): (f64, f64), lit: f64) -> Texture {
+    let tpm = cfg.texels_per_m;
+    let seed = cfg
+        .texture_seed
+        .wrapping_mul(31)
+        .wrapping_add(surface as u64);
+    let (tw, th) = ((w_m * tpm).ceil() as usize, (h_m * tpm).ceil() as usize);
+    let paint_texel = move |i: usize, j: usize| {
+        // Each texel averages 3 x 3 samples, so features thinner than a texel (grout,
+        // frames) stay visible instead of aliasing away.
+        // Smooth terms (noise, ambient occlusion) are taken once, at the centre.
+        let (sc, tc) = ((i as f64 + 0.5) / tpm, (j as f64 + 0.5) / tpm);
+        let noise = TexelNoise::new(seed, sc, tc, h_m);
+        // Darkening toward the room's edges and corners (ambient occlusion).
+        let ao = 1.0 - 0.35 * (-sc.min(w_m - sc).min(tc).min(h_m - tc) / 0.15).exp();
+        let mut sum = [0f64; 3];
+        for (a, b) in SUBSAMPLES {
+            let sm = (i as f64 + a) / tpm;
+            let tm = (j as f64 + b) / tpm;
+            let (albedo, emissive) = paint(surface, &noise, sm, tm, w_m, h_m);
+            let k = if emissive { 1.0 } else { lit * ao };
+            for c in 0..3 {
+                sum[c] += albedo[c] * k / SUBSAMPLES.len() as f64;
+            }
+        }
+        sum.map(|x| x as f32)
+    };
+    Texture::lazy(tw, th, Arc::new(paint_texel))
+}
+
 /// Rooms painted lately in this process, by their configuration (its `Debug` text: exact).
 type Painted = Vec<(String, Arc<Room>)>;
 static PAINTED: Mutex<Painted> = Mutex::new(Vec::new());
@@ -106,94 +197,14 @@ impl Room {
         let max = centre + 0.5 * size;
         let tpm = cfg.texels_per_m;
         let to_light = -Vector3::from(light.direction).normalize();
-        let m = |axis, sign: f64, origin| AxisMap { axis, sign, origin };
-        let specs = [
-            // (surface, axis, bound, inward normal, s, t); s runs to the right as seen from inside.
-            (
-                Surface::LeftWall,
-                0,
-                min.x,
-                Vector3::x(),
-                m(1, 1.0, min.y),
-                m(2, -1.0, max.z),
-            ),
-            (
-                Surface::RightWall,
-                0,
-                max.x,
-                -Vector3::x(),
-                m(1, -1.0, max.y),
-                m(2, -1.0, max.z),
-            ),
-            (
-                Surface::BackWall,
-                1,
-                min.y,
-                Vector3::y(),
-                m(0, -1.0, max.x),
-                m(2, -1.0, max.z),
-            ),
-            (
-                Surface::FrontWall,
-                1,
-                max.y,
-                -Vector3::y(),
-                m(0, 1.0, min.x),
-                m(2, -1.0, max.z),
-            ),
-            (
-                Surface::Floor,
-                2,
-                min.z,
-                Vector3::z(),
-                m(0, 1.0, min.x),
-                m(1, -1.0, max.y),
-            ),
-            (
-                Surface::Ceiling,
-                2,
-                max.z,
-                -Vector3::z(),
-                m(0, 1.0, min.x),
-                m(1, 1.0, min.y),
-            ),
-        ];
-        let faces = specs
+        let faces = face_specs(min, max)
             .into_iter()
             .map(|(surface, axis, bound, normal, s, t)| {
-                let w_m = size[s.axis];
-                let h_m = size[t.axis];
+                let (w_m, h_m) = (size[s.axis], size[t.axis]);
                 // Wrapped Lambert: light bounced around the room reaches faces turned away.
                 let lit = light.ambient
                     + light.intensity * (WRAP + (1.0 - WRAP) * normal.dot(&to_light).max(0.0));
-                let seed = cfg
-                    .texture_seed
-                    .wrapping_mul(31)
-                    .wrapping_add(surface as u64);
-                let (tw, th) = ((w_m * tpm).ceil() as usize, (h_m * tpm).ceil() as usize);
-                let paint_texel = move |i: usize, j: usize| {
-                    // Each texel averages 3 x 3 samples, so features thinner than a texel (grout,
-                    // frames) stay visible instead of aliasing away.
-                    // Smooth terms (noise, ambient occlusion) are taken once, at the centre.
-                    let (sc, tc) = ((i as f64 + 0.5) / tpm, (j as f64 + 0.5) / tpm);
-                    let noise = TexelNoise::new(seed, sc, tc, h_m);
-                    // Darkening toward the room's edges and corners (ambient occlusion).
-                    let ao = 1.0 - 0.35 * (-sc.min(w_m - sc).min(tc).min(h_m - tc) / 0.15).exp();
-                    let mut sum = [0f64; 3];
-                    for (a, b) in SUBSAMPLES {
-                        let sm = (i as f64 + a) / tpm;
-                        let tm = (j as f64 + b) / tpm;
-                        let (albedo, emissive) = paint(surface, &noise, sm, tm, w_m, h_m);
-                        let k = if emissive { 1.0 } else { lit * ao };
-                        for c in 0..3 {
-                            sum[c] += albedo[c] * k / SUBSAMPLES.len() as f64;
-                        }
-                    }
-                    sum.map(|x| x as f32)
-                };
-                // Painted tile by tile as the sampler first reads it: a run that never looks
-                // at the back wall never paints it.
-                let texture = Texture::lazy(tw, th, Arc::new(paint_texel));
+                let texture = face_texture(cfg, surface, (w_m, h_m), lit);
                 Face {
                     axis,
                     bound,
