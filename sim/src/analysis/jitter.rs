@@ -72,6 +72,101 @@ pub(super) fn golden_max(f: &dyn Fn(f64) -> f64, mut a: f64, mut b: f64) -> (f64
     }
 }
 
+/// The margin of a loop that needs no search: infinite for a zero loop, 0 for a biproper one.
+fn trivial_margin(g0: &Tf) -> Option<JitterMargin> {
+    if g0.num.is_zero() {
+        return Some(JitterMargin {
+            j_s: f64::INFINITY,
+            w_rad_s: None,
+        });
+    }
+    let rel = g0.relative_degree().unwrap_or(1);
+    if rel < 1 {
+        return Some(JitterMargin {
+            j_s: 0.0,
+            w_rad_s: None,
+        });
+    }
+    None
+}
+
+/// Adds the grid maxima of `val` over the frequencies `ws` to `cands` as brackets
+/// `(value, a, b)`, streamed (the ripple grid is not stored): past 400 candidates only the
+/// 40 largest are kept.
+fn scan_maxima(
+    cands: &mut Vec<(f64, f64, f64)>,
+    val: &dyn Fn(f64) -> f64,
+    ws: &mut dyn Iterator<Item = f64>,
+) -> Result<()> {
+    let (mut w0, mut v0) = (f64::NAN, f64::NEG_INFINITY);
+    let (mut w1, mut v1) = (f64::NAN, f64::NEG_INFINITY);
+    for w in ws {
+        let v = val(w);
+        if v.is_nan() {
+            return Err(AnalysisError::Numerical(
+                "jitter margin: |T(jw)| is not a number".into(),
+            ));
+        }
+        if !w1.is_nan() && v1 >= v0 && v1 >= v {
+            cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w));
+            if cands.len() >= 400 {
+                cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+                cands.truncate(40);
+            }
+        }
+        (w0, v0, w1, v1) = (w1, v1, w, v);
+    }
+    if !w1.is_nan() && v1 >= v0 {
+        cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w1));
+    }
+    Ok(())
+}
+
+/// The largest of the 40 best candidates, each refined by golden-section search, and
+/// `tail_limit`: `(frequency, value)`, no frequency when the limit is the largest.
+fn refine_maxima(
+    mut cands: Vec<(f64, f64, f64)>,
+    val: &dyn Fn(f64) -> f64,
+    tail_limit: f64,
+) -> (Option<f64>, f64) {
+    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+    cands.truncate(40);
+    let mut best = (None, tail_limit);
+    for (v0, a, b) in cands {
+        let (w, v) = if b > a {
+            golden_max(val, a, b)
+        } else {
+            (a, v0)
+        };
+        let (w, v) = if v0 > v { (0.5 * (a + b), v0) } else { (w, v) };
+        if v > best.1 {
+            best = (Some(w), v);
+        }
+    }
+    best
+}
+
+/// `best` raised to the bound `w |G0| / (1 - |G0|)` of the tail above `w_top` where it is
+/// larger.
+fn bound_tail(
+    mut best: (Option<f64>, f64),
+    w_top: f64,
+    mag: &dyn Fn(f64) -> f64,
+) -> (Option<f64>, f64) {
+    for w in logspace(w_top, w_top * 1e6, 1201) {
+        let m = mag(w);
+        let b = if m < 1.0 {
+            w * m / (1.0 - m)
+        } else {
+            f64::INFINITY
+        };
+        if b > best.1 {
+            best = (Some(w), b);
+        }
+    }
+    best
+}
+
 /// The continuous jitter margin of `G0 e^{-s tau0}`; `None` when the nominal loop is
 /// unstable (no margin exists).
 pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
@@ -79,19 +174,10 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     if !all_margins(g0, tau0)?.stable {
         return Ok(None);
     }
-    if g0.num.is_zero() {
-        return Ok(Some(JitterMargin {
-            j_s: f64::INFINITY,
-            w_rad_s: None,
-        }));
+    if let Some(m) = trivial_margin(g0) {
+        return Ok(Some(m));
     }
     let rel = g0.relative_degree().unwrap_or(1);
-    if rel < 1 {
-        return Ok(Some(JitterMargin {
-            j_s: 0.0,
-            w_rad_s: None,
-        }));
-    }
     let tail_limit = if rel == 1 {
         (g0.num.leading() / g0.den.leading()).abs()
     } else {
@@ -117,31 +203,9 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     let val = |w: f64| w_t(g0, tau0, w);
     // candidate brackets (value, a, b) of grid maxima, streamed: the ripple grid is not stored
     let mut cands: Vec<(f64, f64, f64)> = Vec::new();
-    let scan =
-        |cands: &mut Vec<(f64, f64, f64)>, ws: &mut dyn Iterator<Item = f64>| -> Result<()> {
-            let (mut w0, mut v0) = (f64::NAN, f64::NEG_INFINITY);
-            let (mut w1, mut v1) = (f64::NAN, f64::NEG_INFINITY);
-            for w in ws {
-                let v = val(w);
-                if v.is_nan() {
-                    return Err(AnalysisError::Numerical(
-                        "jitter margin: |T(jw)| is not a number".into(),
-                    ));
-                }
-                if !w1.is_nan() && v1 >= v0 && v1 >= v {
-                    cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w));
-                    if cands.len() >= 400 {
-                        cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-                        cands.truncate(40);
-                    }
-                }
-                (w0, v0, w1, v1) = (w1, v1, w, v);
-            }
-            if !w1.is_nan() && v1 >= v0 {
-                cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w1));
-            }
-            Ok(())
-        };
+    let scan = |cands: &mut Vec<(f64, f64, f64)>, ws: &mut dyn Iterator<Item = f64>| {
+        scan_maxima(cands, &val, ws)
+    };
     scan(&mut cands, &mut coarse[..=top_i].iter().copied())?;
     let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
     // a ripple slower than the whole range where |G0| >= 1e-4 is resolved by the coarse grid
@@ -181,32 +245,8 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
             }
         }
     }
-    cands.sort_by(|a, b| b.0.total_cmp(&a.0));
-    cands.truncate(40);
-    let mut best = (None, tail_limit);
-    for (v0, a, b) in cands {
-        let (w, v) = if b > a {
-            golden_max(&val, a, b)
-        } else {
-            (a, v0)
-        };
-        let (w, v) = if v0 > v { (0.5 * (a + b), v0) } else { (w, v) };
-        if v > best.1 {
-            best = (Some(w), v);
-        }
-    }
-    // the tail above w_top, bounded by w |G0| / (1 - |G0|)
-    for w in logspace(w_top, w_top * 1e6, 1201) {
-        let m = mag(w);
-        let b = if m < 1.0 {
-            w * m / (1.0 - m)
-        } else {
-            f64::INFINITY
-        };
-        if b > best.1 {
-            best = (Some(w), b);
-        }
-    }
+    let best = refine_maxima(cands, &val, tail_limit);
+    let best = bound_tail(best, w_top, &mag);
     if !best.1.is_finite() {
         return Err(AnalysisError::Numerical(
             "jitter margin: sup of w |T(jw)| is not finite".into(),
