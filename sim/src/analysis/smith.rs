@@ -203,11 +203,9 @@ fn g1_of(c: Complex<f64>, k: f64, se: f64, tau_m: f64, w: f64) -> Complex<f64> {
     se * c / (one + k * c * (one - Complex::from_polar(1.0, -w * tau_m)))
 }
 
-/// Analyses the Smith loop of `model` with its model delay fixed at `tau_m`.
-pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDelay> {
-    check_delay(tau_m)?;
-    let (cg, k, se) = smith_parts(model)?;
-    // at tau = tau_m: the tracking form
+/// Whether the loop is stable when the plant delay equals the model delay `tau_m`: there the
+/// Smith loop is its tracking form (the law without an assumed delay).
+fn stable_at_model_delay(model: &LoopModel, tau_m: f64) -> Result<bool> {
     let mut tracking = model.clone();
     if let LinearLaw::Smith {
         ref mut assumed_delay_s,
@@ -216,7 +214,39 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
     {
         *assumed_delay_s = None;
     }
-    let stable = is_stable_exact(&tracking.open_loop()?, tau_m)?;
+    is_stable_exact(&tracking.open_loop()?, tau_m)
+}
+
+/// The interval of plant delays around `tau_m` that no crossover's phase reaches -180 deg in:
+/// from the largest such delay below (at least 0) to the smallest above, if any.
+fn stable_interval(crossovers: &[Crossover], tau_m: f64) -> (f64, Option<f64>) {
+    let mut below = 0.0f64;
+    let mut above: Option<f64> = None;
+    for c in crossovers {
+        // tau = (phi + pi + 2 pi m) / w for integer m
+        let base = (c.phase_rad + PI) / c.w_rad_s;
+        let period = 2.0 * PI / c.w_rad_s;
+        let m = ((tau_m - base) / period).floor();
+        let t_lo = base + m * period;
+        let t_hi = t_lo + period;
+        let (t_lo, t_hi) = if t_lo >= tau_m {
+            (t_lo - period, t_lo)
+        } else {
+            (t_lo, t_hi)
+        };
+        if t_lo >= 0.0 {
+            below = below.max(t_lo);
+        }
+        above = Some(above.map_or(t_hi, |a: f64| a.min(t_hi)));
+    }
+    (below, above)
+}
+
+/// Analyses the Smith loop of `model` with its model delay fixed at `tau_m`.
+pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDelay> {
+    check_delay(tau_m)?;
+    let (cg, k, se) = smith_parts(model)?;
+    let stable = stable_at_model_delay(model, tau_m)?;
     let (lo, top) = grid_range(&cg, tau_m)?;
     let ratio = grid_ratio();
     let dw_max = fine_step(tau_m);
@@ -278,30 +308,7 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
             }
         }
     }
-    let stable_interval_s = if stable {
-        let mut below = 0.0f64;
-        let mut above: Option<f64> = None;
-        for c in &crossovers {
-            // tau = (phi + pi + 2 pi m) / w for integer m
-            let base = (c.phase_rad + PI) / c.w_rad_s;
-            let period = 2.0 * PI / c.w_rad_s;
-            let m = ((tau_m - base) / period).floor();
-            let t_lo = base + m * period;
-            let t_hi = t_lo + period;
-            let (t_lo, t_hi) = if t_lo >= tau_m {
-                (t_lo - period, t_lo)
-            } else {
-                (t_lo, t_hi)
-            };
-            if t_lo >= 0.0 {
-                below = below.max(t_lo);
-            }
-            above = Some(above.map_or(t_hi, |a: f64| a.min(t_hi)));
-        }
-        Some((below, above))
-    } else {
-        None
-    };
+    let stable_interval_s = stable.then(|| stable_interval(&crossovers, tau_m));
     Ok(FixedModelDelay {
         model_delay_s: tau_m,
         model_gain_factor: k,
