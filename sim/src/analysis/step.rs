@@ -247,16 +247,8 @@ pub struct StepInfo {
     pub steady_state_value: f64,
 }
 
-/// Step metrics of a time series (any spacing, ascending `t`), python-control semantics:
-/// `final_value` defaults to the last sample; `settling_threshold` is relative to the final
-/// value (0.02 = 2 % band); `rise` the fractions of the final value (0.1, 0.9).
-pub fn step_info(
-    t: &[f64],
-    y: &[f64],
-    final_value: Option<f64>,
-    settling_threshold: f64,
-    rise: (f64, f64),
-) -> Result<StepInfo> {
+/// [`step_info`]'s input: equally long, finite, ascending samples and sensible limits.
+fn check_step_input(t: &[f64], y: &[f64], settling_threshold: f64, rise: (f64, f64)) -> Result<()> {
     if t.len() != y.len() || t.is_empty() {
         return Err(AnalysisError::InvalidInput(format!(
             "step_info needs equally long, non-empty t and y (got {} and {})",
@@ -281,6 +273,20 @@ pub fn step_info(
             "bad step_info limits: threshold {settling_threshold}, rise {rise:?}"
         )));
     }
+    Ok(())
+}
+
+/// Step metrics of a time series (any spacing, ascending `t`), python-control semantics:
+/// `final_value` defaults to the last sample; `settling_threshold` is relative to the final
+/// value (0.02 = 2 % band); `rise` the fractions of the final value (0.1, 0.9).
+pub fn step_info(
+    t: &[f64],
+    y: &[f64],
+    final_value: Option<f64>,
+    settling_threshold: f64,
+    rise: (f64, f64),
+) -> Result<StepInfo> {
+    check_step_input(t, y, settling_threshold, rise)?;
     let inf = match final_value {
         Some(v) => finite("final value", v)?,
         None => y[y.len() - 1],
