@@ -142,6 +142,33 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
     let Some(first_dir) = inputs.first() else {
         return Err(BatchError::Merge("no input directories given".into()));
     };
+    let manifests = read_manifests(inputs, out)?;
+    let reference = &manifests[0];
+    check_same_batch(inputs, &manifests, first_dir)?;
+    let runs = reference.runs;
+    let mut entries = collect_entries(inputs, &manifests, runs)?;
+    let manifest = Manifest {
+        shard: Shard::default(),
+        first_run: 0,
+        end_run: runs,
+        merged_from: inputs.to_vec(),
+        ..reference.clone()
+    };
+    check_output(out, &manifest)?;
+    let staging = stage(out, &manifest, &mut entries, plots)?;
+    install(&staging, out)?;
+    let (summary, figures) = (staging.summary, staging.figures);
+    Ok(MergeReport {
+        figures: figures.into_iter().collect(),
+        manifest,
+        inputs: inputs.len(),
+        summary,
+    })
+}
+
+/// Each input's `batch.json`; an input that is the output, or not a batch directory, is
+/// refused.
+fn read_manifests(inputs: &[PathBuf], out: &Path) -> Result<Vec<Manifest>, BatchError> {
     let mut manifests = Vec::with_capacity(inputs.len());
     for dir in inputs {
         if same_dir(dir, out) {
@@ -158,8 +185,18 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
         })?;
         manifests.push(m);
     }
+    Ok(manifests)
+}
+
+/// The inputs are shards of one batch: the same scenario and the same run count as the
+/// first.
+fn check_same_batch(
+    inputs: &[PathBuf],
+    manifests: &[Manifest],
+    first_dir: &Path,
+) -> Result<(), BatchError> {
     let reference = &manifests[0];
-    for (dir, m) in inputs.iter().zip(&manifests).skip(1) {
+    for (dir, m) in inputs.iter().zip(manifests).skip(1) {
         if m.scenario_hash != reference.scenario_hash {
             return Err(BatchError::Merge(format!(
                 "{} is a batch of scenario {} (hash {}), {} of {} (hash {}): shards of \
@@ -182,12 +219,21 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
             )));
         }
     }
-    let runs = reference.runs;
+    Ok(())
+}
+
+/// The journal entries of every run, each from the one input that holds it: shards that
+/// overlap, or runs in none of them, are refused.
+fn collect_entries(
+    inputs: &[PathBuf],
+    manifests: &[Manifest],
+    runs: u64,
+) -> Result<Vec<Entry>, BatchError> {
     // run -> input index
     let mut owner: BTreeMap<u64, usize> = BTreeMap::new();
     let mut overlaps: BTreeMap<(usize, usize), Vec<u64>> = BTreeMap::new();
     let mut entries: Vec<Entry> = Vec::new();
-    for (i, (dir, m)) in inputs.iter().zip(&manifests).enumerate() {
+    for (i, (dir, m)) in inputs.iter().zip(manifests).enumerate() {
         let range = m.first_run..m.end_run;
         let found = journal::read(&dir.join("runs.jsonl"), Some(&range))?;
         for e in found.entries {
@@ -228,13 +274,12 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
             ranges_text(&missing)
         )));
     }
-    let manifest = Manifest {
-        shard: Shard::default(),
-        first_run: 0,
-        end_run: runs,
-        merged_from: inputs.to_vec(),
-        ..reference.clone()
-    };
+    Ok(entries)
+}
+
+/// The output directory holds no other batch (it may hold this one, merged before).
+fn check_output(out: &Path, manifest: &Manifest) -> Result<(), BatchError> {
+    let runs = manifest.runs;
     // The output directory must not hold another batch.
     if let Some(existing) = Manifest::read(out)? {
         if existing.scenario_hash != manifest.scenario_hash || existing.runs != runs {
@@ -252,13 +297,5 @@ pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport,
             message: "it has a runs.jsonl but no batch.json".into(),
         });
     }
-    let staging = stage(out, &manifest, &mut entries, plots)?;
-    install(&staging, out)?;
-    let (summary, figures) = (staging.summary, staging.figures);
-    Ok(MergeReport {
-        figures: figures.into_iter().collect(),
-        manifest,
-        inputs: inputs.len(),
-        summary,
-    })
+    Ok(())
 }
