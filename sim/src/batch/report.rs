@@ -155,19 +155,8 @@ fn histogram(xs: &[f64]) -> Vec<(f64, f64)> {
 /// stable (drawn keys only, so that the plot shows where along a drawn value the loop breaks).
 type Histogram = (String, String, Vec<f64>, Option<Vec<f64>>);
 
-/// Writes `summary.json` and, when asked, `histograms.png` and `histograms.svg` (key metrics,
-/// then each numeric drawn value; each with its mean and the mean's Student-t 95 % interval
-/// shaded) and returns the figure.
-pub fn write(
-    dir: &Path,
-    summary: &Json,
-    entries: &[Entry],
-    plots: bool,
-) -> Result<Option<Figure>, BatchError> {
-    crate::output::atomic::write_json(&dir.join("summary.json"), summary)?;
-    if !plots || entries.is_empty() {
-        return Ok(None);
-    }
+/// The histograms drawn: the key metrics, then up to six numeric drawn values.
+fn histograms(entries: &[Entry]) -> Vec<Histogram> {
     let metric = |name: &str| -> Vec<f64> {
         let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
         metric_values(entries, i).collect()
@@ -187,6 +176,44 @@ pub fn write(
             data.push((k.clone(), label, xs, Some(unstable)));
         }
     }
+    data
+}
+
+/// One histogram's curves: the runs per bin and, on the same bins, the runs that were not
+/// stable (when there are any).
+fn histogram_series(xs: &[f64], unstable: Option<&[f64]>) -> Vec<Series<'static>> {
+    let bins = bins_of(xs);
+    let mut series = vec![Series {
+        label: "runs per bin",
+        points: bins.map_or_else(Vec::new, |b| staircase(xs, b)),
+        color: Quantity::Response.color(),
+    }];
+    if let (Some(u), Some(b)) = (unstable, bins) {
+        if !u.is_empty() {
+            series.push(Series {
+                label: "not stable",
+                points: staircase(u, b),
+                color: Quantity::Unstable.color(),
+            });
+        }
+    }
+    series
+}
+
+/// Writes `summary.json` and, when asked, `histograms.png` and `histograms.svg` (key metrics,
+/// then each numeric drawn value; each with its mean and the mean's Student-t 95 % interval
+/// shaded) and returns the figure.
+pub fn write(
+    dir: &Path,
+    summary: &Json,
+    entries: &[Entry],
+    plots: bool,
+) -> Result<Option<Figure>, BatchError> {
+    crate::output::atomic::write_json(&dir.join("summary.json"), summary)?;
+    if !plots || entries.is_empty() {
+        return Ok(None);
+    }
+    let data = histograms(entries);
     let titles: Vec<String> = data
         .iter()
         .map(|(k, _, xs, _)| format!("{k} ({} runs)", xs.len()))
@@ -219,24 +246,7 @@ pub fn write(
                 x_label: label,
                 y_label: "runs [count]",
                 log_x: false,
-                series: {
-                    let bins = bins_of(xs);
-                    let mut series = vec![Series {
-                        label: "runs per bin",
-                        points: bins.map_or_else(Vec::new, |b| staircase(xs, b)),
-                        color: Quantity::Response.color(),
-                    }];
-                    if let (Some(u), Some(b)) = (unstable, bins) {
-                        if !u.is_empty() {
-                            series.push(Series {
-                                label: "not stable",
-                                points: staircase(u, b),
-                                color: Quantity::Unstable.color(),
-                            });
-                        }
-                    }
-                    series
-                },
+                series: histogram_series(xs, unstable.as_deref()),
                 markers: st
                     .iter()
                     .map(|s| Marker {
