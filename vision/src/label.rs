@@ -133,6 +133,39 @@ impl Labeller {
         out: &mut Vec<Blob>,
     ) {
         out.clear();
+        self.connect_runs(mask, connectivity);
+        self.accumulate(u64::from(mask.width()));
+        let (ox, oy) = (f64::from(origin.0), f64::from(origin.1));
+        out.extend(
+            self.acc
+                .iter()
+                .filter(|a| a.area >= min_area.max(1))
+                .map(|a| {
+                    let n = a.area as f64;
+                    let (mx, my) = (a.sx as f64 / n, a.sy as f64 / n);
+                    Blob {
+                        area: a.area,
+                        bbox: Rect::new(
+                            a.x0 + origin.0,
+                            a.y0 + origin.1,
+                            a.x1 - a.x0 + 1,
+                            a.y1 - a.y0 + 1,
+                        ),
+                        centroid: Point2::new(mx + 0.5 + ox, my + 0.5 + oy),
+                        cov: [
+                            a.sxx as f64 / n - mx * mx,
+                            a.sxy as f64 / n - mx * my,
+                            a.syy as f64 / n - my * my,
+                        ],
+                        first_pixel: a.first,
+                    }
+                }),
+        );
+    }
+
+    /// First pass: the runs of every row, each joined (union-find) to the runs of the row
+    /// above that it touches under `connectivity`.
+    fn connect_runs(&mut self, mask: &BitMask, connectivity: Connectivity) {
         self.runs.clear();
         self.parent.clear();
         let slack = match connectivity {
@@ -168,11 +201,15 @@ impl Labeller {
             }
             prev_rows = cur;
         }
+    }
+
+    /// Second pass: each component's area, moments and bounding box, components in the order
+    /// of their roots (increasing run index); `width` is the mask's.
+    fn accumulate(&mut self, width: u64) {
         // Accumulate statistics per root; roots are met in increasing order of their index.
         self.blob_of_root.clear();
         self.blob_of_root.resize(self.runs.len(), u32::MAX);
         self.acc.clear();
-        let width = u64::from(mask.width());
         for i in 0..self.runs.len() {
             let root = find(&mut self.parent, i as u32) as usize;
             let Run { y, start, end } = self.runs[i];
@@ -202,32 +239,6 @@ impl Labeller {
             a.x1 = a.x1.max(end);
             a.y1 = a.y1.max(y as u32);
         }
-        let (ox, oy) = (f64::from(origin.0), f64::from(origin.1));
-        out.extend(
-            self.acc
-                .iter()
-                .filter(|a| a.area >= min_area.max(1))
-                .map(|a| {
-                    let n = a.area as f64;
-                    let (mx, my) = (a.sx as f64 / n, a.sy as f64 / n);
-                    Blob {
-                        area: a.area,
-                        bbox: Rect::new(
-                            a.x0 + origin.0,
-                            a.y0 + origin.1,
-                            a.x1 - a.x0 + 1,
-                            a.y1 - a.y0 + 1,
-                        ),
-                        centroid: Point2::new(mx + 0.5 + ox, my + 0.5 + oy),
-                        cov: [
-                            a.sxx as f64 / n - mx * mx,
-                            a.sxy as f64 / n - mx * my,
-                            a.syy as f64 / n - my * my,
-                        ],
-                        first_pixel: a.first,
-                    }
-                }),
-        );
     }
 
     /// Fills `starts`/`ends` with the runs of one row. Starts and ends, each in ascending
