@@ -62,6 +62,27 @@ pub struct Args {
 }
 
 pub fn main(args: Args) -> Result<(), Failure> {
+    let spec = spec_of(&args)?;
+    let result = sweep::run(&spec)?;
+    sim::result_dirs::write_sweep_dir(
+        &args.out,
+        &spec.sources,
+        &spec.set,
+        &result,
+        &super::invocation(),
+    )?;
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        let text = serde_json::to_string_pretty(&report::json(&result))?;
+        return finish_output(writeln!(out, "{text}"));
+    }
+    let mut lines = summary_lines(&result);
+    lines.push(format!("wrote           {}", args.out.display()));
+    finish_output(writeln!(out, "{}", lines.join("\n")))
+}
+
+/// The sweep the arguments ask for: overrides, varied keys and scenario files parsed.
+fn spec_of(args: &Args) -> Result<SweepSpec, Failure> {
     let set = args
         .set
         .iter()
@@ -81,7 +102,7 @@ pub fn main(args: Args) -> Result<(), Failure> {
         .iter()
         .map(|p| ScenarioSource::read(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let spec = SweepSpec {
+    Ok(SweepSpec {
         sources,
         set,
         vary,
@@ -93,20 +114,12 @@ pub fn main(args: Args) -> Result<(), Failure> {
         axis,
         threads: args.threads,
         budget_from: args.budget.clone(),
-    };
-    let result = sweep::run(&spec)?;
-    sim::result_dirs::write_sweep_dir(
-        &args.out,
-        &spec.sources,
-        &spec.set,
-        &result,
-        &super::invocation(),
-    )?;
-    let mut out = std::io::stdout().lock();
-    if args.json {
-        let text = serde_json::to_string_pretty(&report::json(&result))?;
-        return finish_output(writeln!(out, "{text}"));
-    }
+    })
+}
+
+/// The short report: the points, each line's margins, jitter limit and boundary, and each
+/// file's latency budget.
+fn summary_lines(result: &sweep::SweepResult) -> Vec<String> {
     let stable = result
         .points
         .iter()
@@ -169,6 +182,5 @@ pub fn main(args: Args) -> Result<(), Failure> {
             s(b.margin_left_p99_s),
         ));
     }
-    lines.push(format!("wrote           {}", args.out.display()));
-    finish_output(writeln!(out, "{}", lines.join("\n")))
+    lines
 }
