@@ -144,6 +144,37 @@ fn jitter(v: Option<f64>, none: &str) -> String {
 /// The allmargin-like table.
 fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
     let mut s = String::new();
+    s += &margins_text(r);
+    if let Some(rl) = &r.random_latency {
+        s += &random_latency_text(rl);
+    }
+    s += &points_text(r);
+    if let Some(sm) = &r.smith {
+        s += &smith_table(sm);
+    }
+    if let Some(p) = &r.predictor {
+        s += &format!(
+            "predictor: {} (horizon {}), outside the feedback loop\n",
+            serde_json::to_string(&p.kind).unwrap_or_default(),
+            match p.horizon {
+                sim::control::Horizon::Latency => "each measurement's latency".to_string(),
+                sim::control::Horizon::Fixed(h) => format!("{h} s"),
+            }
+        );
+    }
+    for n in &r.notes {
+        s += &format!("note: {n}\n");
+    }
+    for w in written {
+        s += &format!("wrote {}\n", w.display());
+    }
+    s
+}
+
+/// The table's head: the loop, its delay margins (continuous, Pade, sampled) and the jitter
+/// margins at the scenario's delay.
+fn margins_text(r: &AnalysisReport) -> String {
+    let mut s = String::new();
     let gain = match r.ki_per_s {
         Some(ki) => format!("kp {} ki {} 1/s", r.kp, ki),
         None => format!("kp {}", r.kp),
@@ -192,44 +223,55 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
             );
         }
     }
-    if let Some(rl) = &r.random_latency {
+    s
+}
+
+/// The random latency's quantiles, its share above the sampled limit, the jitter margin at
+/// its median and the mean-square stability verdict.
+fn random_latency_text(rl: &sim::analysis::random::RandomLatencyReport) -> String {
+    let mut s = String::new();
+    s += &format!(
+        "latency ({}, {}): p50 {:.4} s, p90 {:.4} s, p99 {:.4} s{}\n",
+        rl.kind,
+        rl.source,
+        rl.p50_s,
+        rl.p90_s,
+        rl.p99_s,
+        rl.max_s
+            .map_or(String::new(), |m| format!(", max {m:.4} s"))
+    );
+    if let (Some(l), Some(f)) = (rl.limit_s, rl.fraction_above_limit) {
         s += &format!(
-            "latency ({}, {}): p50 {:.4} s, p90 {:.4} s, p99 {:.4} s{}\n",
-            rl.kind,
-            rl.source,
-            rl.p50_s,
-            rl.p90_s,
-            rl.p99_s,
-            rl.max_s
-                .map_or(String::new(), |m| format!(", max {m:.4} s"))
+            "  against the sampled limit {l:.4} s: {:.3} % of frames above it\n",
+            100.0 * f
         );
-        if let (Some(l), Some(f)) = (rl.limit_s, rl.fraction_above_limit) {
+    }
+    s += &format!(
+        "  jitter margin at the median {} s, jitter p50 -> p99 {:.4} s\n",
+        o(rl.jitter_margin_at_median_s, 4),
+        rl.jitter_p50_to_p99_s
+    );
+    match &rl.mean_square {
+        Some(ms) => {
             s += &format!(
-                "  against the sampled limit {l:.4} s: {:.3} % of frames above it\n",
-                100.0 * f
+                "  mean-square stability with i.i.d. delays: {} (spectral radius {:.6} per processed frame, {} bins of {} s)\n",
+                if ms.stable { "stable" } else { "UNSTABLE" },
+                ms.spectral_radius,
+                ms.bins,
+                ms.grid_s
             );
         }
-        s += &format!(
-            "  jitter margin at the median {} s, jitter p50 -> p99 {:.4} s\n",
-            o(rl.jitter_margin_at_median_s, 4),
-            rl.jitter_p50_to_p99_s
-        );
-        match &rl.mean_square {
-            Some(ms) => {
-                s += &format!(
-                    "  mean-square stability with i.i.d. delays: {} (spectral radius {:.6} per processed frame, {} bins of {} s)\n",
-                    if ms.stable { "stable" } else { "UNSTABLE" },
-                    ms.spectral_radius,
-                    ms.bins,
-                    ms.grid_s
-                );
-            }
-            None => s += "  mean-square stability: not computed (see notes)\n",
-        }
-        for n in &rl.notes {
-            s += &format!("  note: {n}\n");
-        }
+        None => s += "  mean-square stability: not computed (see notes)\n",
     }
+    for n in &rl.notes {
+        s += &format!("  note: {n}\n");
+    }
+    s
+}
+
+/// The margins at each delay of the grid, then the step metrics of the points that have one.
+fn points_text(r: &AnalysisReport) -> String {
+    let mut s = String::new();
     s += "\n";
     s += "  delay s    GM dB  w_pc rad/s   PM deg  w_gc rad/s     DM s  stable  sampled  Pade GM dB  Pade PM deg  jitter s  sampled jitter s\n";
     for p in &r.points {
@@ -262,25 +304,6 @@ fn table(r: &AnalysisReport, written: &[PathBuf]) -> String {
                 st.peak_time_s
             );
         }
-    }
-    if let Some(sm) = &r.smith {
-        s += &smith_table(sm);
-    }
-    if let Some(p) = &r.predictor {
-        s += &format!(
-            "predictor: {} (horizon {}), outside the feedback loop\n",
-            serde_json::to_string(&p.kind).unwrap_or_default(),
-            match p.horizon {
-                sim::control::Horizon::Latency => "each measurement's latency".to_string(),
-                sim::control::Horizon::Fixed(h) => format!("{h} s"),
-            }
-        );
-    }
-    for n in &r.notes {
-        s += &format!("note: {n}\n");
-    }
-    for w in written {
-        s += &format!("wrote {}\n", w.display());
     }
     s
 }
