@@ -112,7 +112,11 @@ mod tests {
 
     #[test]
     fn library_errors_map_by_their_kind() {
-        let input = sim::SimError::Limit("too many steps".into());
+        let input = sim::SimError::TooManyInFlight {
+            max: 4096,
+            frame: 7,
+            latency_s: 1e3,
+        };
         assert_eq!(Failure::from(input).code(), 2);
         let breakdown = sim::SimError::NumericalBreakdown {
             t_s: 0.1,
@@ -127,7 +131,7 @@ mod tests {
         assert_eq!(Failure::from(io).code(), 1);
         assert_eq!(Failure::from(InputError("bad".into())).code(), 2);
         // a wrapped run-time error inside a sweep stays the run's
-        let sweep = sim::sweep::SweepError::Sim(sim::SimError::Vision("stage failed".into()));
+        let sweep = sim::sweep::SweepError::Sim(sim::SimError::Observer("disk full".into()));
         assert_eq!(Failure::from(sweep).code(), 1);
     }
 

@@ -205,7 +205,9 @@ impl MeasurementSource for Replay {
         &mut self,
         _capture: &sim::source::Capture,
     ) -> Result<sim::source::Observation, SimError> {
-        Err(SimError::Config("a replayed run measures nothing".into()))
+        Err(SimError::NotObservable {
+            source_name: "replay",
+        })
     }
 }
 
@@ -296,9 +298,10 @@ fn drive(
             Some(e) => Err(e),
             None => Ok(()),
         },
-        Err(e) => Err(slot
-            .take()
-            .unwrap_or_else(|| sim_err(py, e.unwrap_or(SimError::Config("stopped".into()))))),
+        Err(e) => Err(slot.take().unwrap_or_else(|| match e {
+            Some(e) => sim_err(py, e),
+            None => PyRuntimeError::new_err("the run stopped"),
+        })),
     }
 }
 

@@ -54,11 +54,11 @@ impl DelayLine {
             return Ok(());
         }
         if self.queue.len() >= MAX_IN_FLIGHT {
-            return Err(SimError::Limit(format!(
-                "more than {MAX_IN_FLIGHT} frames in flight at once (frame {} has a latency of \
-                 {} s); lower the latency or the frame rate",
-                item.frame, item.latency_s
-            )));
+            return Err(SimError::TooManyInFlight {
+                max: MAX_IN_FLIGHT,
+                frame: item.frame,
+                latency_s: item.latency_s,
+            });
         }
         let key = (item.arrival_step, item.capture_step);
         let at = self

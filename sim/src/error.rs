@@ -16,16 +16,69 @@ pub enum SimError {
         len: usize,
         frame: u64,
     },
-    #[error("{0}")]
-    Config(String),
+    /// `latency.kind = "measured"` with a source whose frames are not timed.
+    #[error(
+        "latency.kind = \"measured\" needs a measurement source that is timed \
+         (camera.model = \"rendered\" with a vision pipeline)"
+    )]
+    UntimedSource,
+    /// A source that only replays recorded frames was asked to measure one.
+    #[error("the `{source_name}` source measures nothing (it replays recorded frames)")]
+    NotObservable { source_name: &'static str },
+    /// A uniform latency whose range the sampler refuses.
+    #[error("latency: cannot draw from {min_s}..{max_s} s: {source}")]
+    LatencyRange {
+        min_s: f64,
+        max_s: f64,
+        #[source]
+        source: rand_distr::uniform::Error,
+    },
     /// The outer law refused its parameters.
     #[error("outer law: {0}")]
     Law(#[from] crate::control::LawError),
-    /// The run would exceed a documented bound (frames in flight, pose history).
+    /// The vision stages cannot form a pipeline.
+    #[error(transparent)]
+    Pipeline(#[from] vision::registry::ConfigError),
+    /// The camera's exposure reaches further back than the pose history keeps.
+    #[error(
+        "the camera's exposure looks back {lookback_s} s, {steps} physics steps of {dt_s} s; \
+         at most {max} are kept (shorten the exposure or lengthen dt_s)"
+    )]
+    ExposureTooLong {
+        lookback_s: f64,
+        steps: f64,
+        dt_s: f64,
+        max: usize,
+    },
+    /// More frames in flight at once than the delay line holds.
+    #[error(
+        "more than {max} frames in flight at once (frame {frame} has a latency of {latency_s} \
+         s); lower the latency or the frame rate"
+    )]
+    TooManyInFlight {
+        max: usize,
+        frame: u64,
+        latency_s: f64,
+    },
+    /// An instant asked for lies outside the run.
+    #[error(transparent)]
+    OutsideRun(#[from] OutsideRun),
+    /// The analysis of the run's loop failed or refused it.
+    #[error(transparent)]
+    Analysis(#[from] crate::analysis::AnalysisError),
+    /// A report could not be serialised.
+    #[error("JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// An observer of the run (a writer, a user's recorder) refused a record.
     #[error("{0}")]
-    Limit(String),
-    #[error("vision: {0}")]
-    Vision(String),
+    Observer(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The vision pipeline failed on a frame.
+    #[error("vision: frame {frame}: {source}")]
+    Vision {
+        frame: u64,
+        #[source]
+        source: vision::pipeline::PipelineError,
+    },
     #[error("{}", path.display())]
     Io {
         path: PathBuf,
@@ -39,6 +92,14 @@ pub enum SimError {
     Render(#[from] crate::render::RenderError),
 }
 
+/// The instant asked for lies outside the run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the instant must lie within the run, 0..={duration_s} s, got {t_s}")]
+pub struct OutsideRun {
+    pub t_s: f64,
+    pub duration_s: f64,
+}
+
 impl SimError {
     /// Whether the error is the user's input (exit code 2) rather than a run-time failure.
     pub fn is_input_error(&self) -> bool {
@@ -50,13 +111,21 @@ impl SimError {
     pub fn kind(&self) -> ErrorKind {
         match self {
             SimError::Scenario(_)
-            | SimError::Config(_)
+            | SimError::UntimedSource
+            | SimError::NotObservable { .. }
+            | SimError::LatencyRange { .. }
             | SimError::Render(_)
             | SimError::Law(_)
-            | SimError::Limit(_) => ErrorKind::Input,
+            | SimError::Pipeline(_)
+            | SimError::ExposureTooLong { .. }
+            | SimError::TooManyInFlight { .. }
+            | SimError::OutsideRun(_) => ErrorKind::Input,
+            SimError::Analysis(e) => e.kind(),
             SimError::NumericalBreakdown { .. }
             | SimError::TraceExhausted { .. }
-            | SimError::Vision(_)
+            | SimError::Json(_)
+            | SimError::Observer(_)
+            | SimError::Vision { .. }
             | SimError::Io { .. }
             | SimError::Plot { .. } => ErrorKind::Runtime,
         }

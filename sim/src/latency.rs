@@ -46,7 +46,11 @@ impl LatencyModel {
             LatencySource::Uniform { min_s, max_s } => {
                 if max_s > min_s {
                     Uniform::new(*min_s, *max_s)
-                        .map_err(|e| SimError::Config(e.to_string()))?
+                        .map_err(|source| SimError::LatencyRange {
+                            min_s: *min_s,
+                            max_s: *max_s,
+                            source,
+                        })?
                         .sample(&mut self.rng)
                 } else {
                     *min_s
@@ -64,13 +68,7 @@ impl LatencyModel {
                 v
             }
             LatencySource::Measured => {
-                let l = measured_s.ok_or_else(|| {
-                    SimError::Config(
-                        "latency.kind = \"measured\" needs a measurement source that is timed \
-                         (camera.model = \"rendered\" with a vision pipeline)"
-                            .into(),
-                    )
-                })?;
+                let l = measured_s.ok_or(SimError::UntimedSource)?;
                 self.config.scale * l + self.config.offset_s
             }
         })

@@ -19,13 +19,7 @@ pub struct Snapshot {
     pub truth: GroundTruth,
 }
 
-/// The instant asked for lies outside the run.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("the instant must lie within the run, 0..={duration_s} s, got {t_s}")]
-pub struct OutsideRun {
-    pub t_s: f64,
-    pub duration_s: f64,
-}
+pub use crate::error::OutsideRun;
 
 /// Runs `scenario` in closed loop (with its own measurement source) up to `t_s`, then renders
 /// the scene at `t_s` with the scenario's camera, scene and seed from the loop's own pose
@@ -42,13 +36,11 @@ pub fn run_and_render_with(
     t_s: f64,
 ) -> Result<Snapshot, SimError> {
     if !(0.0..=scenario.duration_s).contains(&t_s) {
-        return Err(SimError::Config(
-            OutsideRun {
-                t_s,
-                duration_s: scenario.duration_s,
-            }
-            .to_string(),
-        ));
+        return Err(OutsideRun {
+            t_s,
+            duration_s: scenario.duration_s,
+        }
+        .into());
     }
     // The loop keeps the poses the exposure looks back on: the scene's, whatever the camera.
     let source = crate::make_source(scenario)?;

@@ -212,7 +212,9 @@ fn an_exposure_beyond_the_pose_history_bound_is_refused() {
     assert!(Loop::new(sc.clone(), looking_back(&sc, at_bound)).is_ok());
     for over in [at_bound + 0.5, 1e9, f64::NAN] {
         match Loop::new(sc.clone(), looking_back(&sc, over)) {
-            Err(SimError::Limit(msg)) => assert!(msg.contains("at most"), "{msg}"),
+            Err(e @ SimError::ExposureTooLong { .. }) => {
+                assert!(e.to_string().contains("at most"), "{e}")
+            }
             Err(e) => panic!("lookback {over}: {e}"),
             Ok(_) => panic!("lookback {over} accepted"),
         }
@@ -397,13 +399,13 @@ impl Observer for Refusing {
     fn step(&mut self, _: &StepRecord) -> Result<(), SimError> {
         self.steps += 1;
         match self.at_step {
-            Some(n) if self.steps == n => Err(SimError::Config("step refused".into())),
+            Some(n) if self.steps == n => Err(SimError::Observer("step refused".into())),
             _ => Ok(()),
         }
     }
     fn frame(&mut self, _: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
         match self.at_step {
-            None => Err(SimError::Config("frame refused".into())),
+            None => Err(SimError::Observer("frame refused".into())),
             Some(_) => Ok(()),
         }
     }
@@ -440,7 +442,7 @@ fn composed_observers_are_each_told_every_record_and_an_error_stops_the_run() {
         )
         .unwrap();
         match lp.run() {
-            Err(SimError::Config(m)) => assert_eq!(m, message),
+            Err(SimError::Observer(m)) => assert_eq!(m.to_string(), message),
             Err(e) => panic!("{e}"),
             Ok(_) => panic!("the run went on past {message}"),
         }

@@ -11,10 +11,6 @@ use crate::SimError;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-fn analysis_err(e: AnalysisError) -> SimError {
-    SimError::Config(e.to_string())
-}
-
 fn write(path: &Path, text: &str) -> Result<(), SimError> {
     Ok(atomic::write(path, text)?)
 }
@@ -77,9 +73,9 @@ pub fn write_outputs(
 ) -> Result<(Vec<PathBuf>, Vec<Figure>), SimError> {
     atomic::create_dir_all(dir)?;
     let Some(model) = &report.model else {
-        return Err(SimError::Config("analysis report without a model".into()));
+        return Err(AnalysisError::LoopNotCovered("the report has no loop model".into()).into());
     };
-    let g0 = model.open_loop().map_err(analysis_err)?;
+    let g0 = model.open_loop()?;
     let mut out = Written::default();
     for p in &report.points {
         bode(&mut out, dir, report, &g0, p)?;
@@ -91,10 +87,7 @@ pub fn write_outputs(
         zoom_kp(&mut out, dir, t)?;
     }
     let json = dir.join("analysis.json");
-    atomic::write_json(
-        &json,
-        &serde_json::to_value(report).map_err(|e| SimError::Config(e.to_string()))?,
-    )?;
+    atomic::write_json(&json, &serde_json::to_value(report)?)?;
     out.files.push(json);
     Ok((out.files, out.figures))
 }
@@ -167,15 +160,15 @@ fn bode(
     p: &DelayPoint,
 ) -> Result<(), SimError> {
     let tau = p.delay_s;
-    let exact = LoopFreq::new(g0, tau).map_err(analysis_err)?;
+    let exact = LoopFreq::new(g0, tau)?;
     if g0.num.is_zero() {
         return Ok(()); // nothing to plot: the loop has no feedback
     }
     // no Pade curve where the report has no Pade point (not representable there)
     let approx = match &p.pade {
         Some(_) => {
-            let lp = g0.series(&pade(tau, report.pade_order).map_err(analysis_err)?);
-            Some(LoopFreq::new(&lp, 0.0).map_err(analysis_err)?)
+            let lp = g0.series(&pade(tau, report.pade_order)?);
+            Some(LoopFreq::new(&lp, 0.0)?)
         }
         None => None,
     };

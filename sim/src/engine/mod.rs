@@ -190,12 +190,12 @@ impl<O: Observer> Loop<O> {
         let lookback_steps = (source.lookback_s() / dt).ceil() + 2.0;
         // NaN (an unreadable exposure) is refused as well.
         if lookback_steps.is_nan() || lookback_steps > MAX_POSE_HISTORY as f64 {
-            return Err(SimError::Limit(format!(
-                "the camera's exposure looks back {} s, {lookback_steps} physics steps of \
-                 {dt} s; at most {MAX_POSE_HISTORY} are kept (shorten the exposure or lengthen \
-                 dt_s)",
-                source.lookback_s()
-            )));
+            return Err(SimError::ExposureTooLong {
+                lookback_s: source.lookback_s(),
+                steps: lookback_steps,
+                dt_s: dt,
+                max: MAX_POSE_HISTORY,
+            });
         }
         Ok(Self {
             latency: LatencyModel::new(&scenario.latency, scenario.seed),

@@ -67,8 +67,7 @@ impl RenderedPipelineSource {
             intrinsics: rig.intrinsics,
             baseline_m: rig.baseline_m,
         };
-        let pipeline = Pipeline::build(&scenario.vision_stages, &scenario.stage_registry, camera)
-            .map_err(|e| SimError::Config(e.to_string()))?;
+        let pipeline = Pipeline::build(&scenario.vision_stages, &scenario.stage_registry, camera)?;
         let mut source = Self::from_parts(renderer, pipeline, scenario.scene.sensor);
         source.set_render_mode(scenario.camera.render);
         Ok(source)
@@ -180,7 +179,10 @@ impl MeasurementSource for RenderedPipelineSource {
                 self.pipeline.process_on_demand(&mut lazy, None)
             }
         }
-        .map_err(|e| SimError::Vision(format!("frame {}: {e}", capture.frame)))?;
+        .map_err(|source| SimError::Vision {
+            frame: capture.frame,
+            source,
+        })?;
         // The pixels drawn for the stages are rendering, not image processing.
         let processing_s = (t0.elapsed().as_secs_f64() - report.materialise_s).max(0.0);
         render_s += report.materialise_s;
