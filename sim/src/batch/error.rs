@@ -11,8 +11,9 @@ use std::path::{Path, PathBuf};
 pub enum BatchError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("{0}")]
-    Input(String),
+    /// The worker threads would not start.
+    #[error(transparent)]
+    Pool(#[from] crate::workers::PoolError),
     #[error(transparent)]
     Param(#[from] crate::param::ParamError),
     /// The directory holds a batch that is not this one.
@@ -75,15 +76,15 @@ impl BatchError {
     pub fn kind(&self) -> ErrorKind {
         match self {
             BatchError::Scenario(_)
-            | BatchError::Input(_)
             | BatchError::Param(_)
             | BatchError::Mismatch { .. }
             | BatchError::Corrupt { .. }
             | BatchError::Merge(_) => ErrorKind::Input,
             BatchError::Sim(e) => e.kind(),
-            BatchError::Io { .. } | BatchError::RunsLost { .. } | BatchError::Unfinished { .. } => {
-                ErrorKind::Runtime
-            }
+            BatchError::Io { .. }
+            | BatchError::Pool(_)
+            | BatchError::RunsLost { .. }
+            | BatchError::Unfinished { .. } => ErrorKind::Runtime,
         }
     }
 }

@@ -330,7 +330,7 @@ fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
     check_threads(threads)?;
-    crate::workers::pool(threads).map_err(|e| BatchError::Input(e.to_string()))
+    Ok(crate::workers::pool(threads)?)
 }
 
 /// Takes `dir/batch.lock` for this process: two batches appending to one journal (a

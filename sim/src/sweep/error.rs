@@ -21,8 +21,12 @@ pub enum SweepError {
         values: String,
         error: ScenarioError,
     },
-    #[error("{0}")]
-    Input(String),
+    /// A sweep of no scenario file.
+    #[error("no scenario file given")]
+    NoScenario,
+    /// The worker threads would not start.
+    #[error(transparent)]
+    Pool(#[from] crate::workers::PoolError),
     #[error("latency budget {}: {message}", path.display())]
     Budget { path: PathBuf, message: String },
     #[error(transparent)]
@@ -54,11 +58,11 @@ impl SweepError {
         match self {
             SweepError::Scenario(_)
             | SweepError::Point { .. }
-            | SweepError::Input(_)
+            | SweepError::NoScenario
             | SweepError::Param(_)
             | SweepError::Budget { .. } => ErrorKind::Input,
             SweepError::Sim(e) => e.kind(),
-            SweepError::Io { .. } => ErrorKind::Runtime,
+            SweepError::Io { .. } | SweepError::Pool(_) => ErrorKind::Runtime,
         }
     }
 }

@@ -94,7 +94,7 @@ fn overrides(set: &[Override], vary: &[Vary], values: &[Value]) -> Vec<Override>
 
 fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
     crate::workers::check_threads(threads)?;
-    crate::workers::pool(threads).map_err(|e| SweepError::Input(e.to_string()))
+    Ok(crate::workers::pool(threads)?)
 }
 
 /// Runs one scenario; run-time failures become the point's error, bad input ends the sweep.
@@ -286,7 +286,7 @@ pub fn run(spec: &SweepSpec) -> Result<SweepResult, SweepError> {
 /// no key varied twice, and the boundary search's numbers.
 fn check_spec(spec: &SweepSpec) -> Result<(), SweepError> {
     if spec.sources.is_empty() {
-        return Err(SweepError::Input("no scenario file given".into()));
+        return Err(SweepError::NoScenario);
     }
     vary::check_grid(&spec.vary, spec.sources.len())?;
     for (i, v) in spec.vary.iter().enumerate() {
