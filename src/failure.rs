@@ -78,6 +78,26 @@ fn kind_of(error: &anyhow::Error) -> ErrorKind {
     }
 }
 
+/// The scenario error `error` is, or wraps directly (a run's, a sweep's, a batch's).
+fn scenario_error_in(error: &anyhow::Error) -> Option<&sim::scenario::ScenarioError> {
+    use sim::{batch::BatchError, sweep::SweepError, SimError};
+    if let Some(e) = error.downcast_ref::<sim::scenario::ScenarioError>() {
+        return Some(e);
+    }
+    match (
+        error.downcast_ref::<SimError>(),
+        error.downcast_ref::<SweepError>(),
+        error.downcast_ref::<BatchError>(),
+    ) {
+        (Some(SimError::Scenario(e)), _, _)
+        | (_, Some(SweepError::Scenario(e)), _)
+        | (_, Some(SweepError::Sim(SimError::Scenario(e))), _)
+        | (_, _, Some(BatchError::Scenario(e)))
+        | (_, _, Some(BatchError::Sim(SimError::Scenario(e)))) => Some(e),
+        _ => None,
+    }
+}
+
 impl<E: Into<anyhow::Error>> From<E> for Failure {
     fn from(e: E) -> Self {
         let error = e.into();
@@ -92,9 +112,12 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
                     .and_then(sim::batch::BatchError::param)
             })
             .or_else(|| error.downcast_ref::<sim::param::ParamError>());
-        let error = match param {
-            Some(p) => anyhow::anyhow!(p.shown_as(flag(p.param))),
-            None => error,
+        let scenario = scenario_error_in(&error);
+        let error = match (param, scenario) {
+            (Some(p), _) => anyhow::anyhow!(p.shown_as(flag(p.param))),
+            // the library names an override `override KEY=V`; the CLI's flag is --set
+            (None, Some(e)) => anyhow::anyhow!(e.worded("--set")),
+            (None, None) => error,
         };
         Failure { kind, error }
     }
@@ -133,6 +156,22 @@ mod tests {
         // a wrapped run-time error inside a sweep stays the run's
         let sweep = sim::sweep::SweepError::Sim(sim::SimError::Observer("disk full".into()));
         assert_eq!(Failure::from(sweep).code(), 1);
+    }
+
+    #[test]
+    fn an_override_is_named_by_the_flag_that_gave_it() {
+        let e = sim::scenario::ScenarioError::BadOverride {
+            text: "dt_s".into(),
+            message: "expected KEY=VALUE".into(),
+        };
+        assert!(e.to_string().starts_with("override dt_s"), "{e}");
+        let f = Failure::from(sim::SimError::from(e));
+        assert_eq!(f.code(), 2);
+        assert!(
+            f.error.to_string().starts_with("--set dt_s: "),
+            "{}",
+            f.error
+        );
     }
 
     #[test]

@@ -98,7 +98,9 @@ def test_bad_input_raises_with_file_line_key(cli, tmp_path):
     assert err.override is None
     p = cli("run", path, "--out", tmp_path / "o", check=False)
     assert p.returncode == 2
-    assert p.stderr.strip() == f"error: {err}"
+    # the library names the override; the CLI says which flag gave it
+    assert str(err).startswith('override axes.pan.kc="fast"'), str(err)
+    assert p.stderr.strip() == "error: " + str(err).replace("override ", "--set ", 1)
     assert str(err).startswith(f"{path}:{line}: `axes.tilt.tc_s`: ")
 
 

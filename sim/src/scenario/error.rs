@@ -12,16 +12,26 @@ pub enum Origin {
     Override { text: String },
 }
 
-impl fmt::Display for Origin {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+/// How a message names an override: the library says `override KEY=VALUE`; a front end
+/// passes its own word for it (the CLI `--set`) to [`ScenarioError::worded`].
+pub const OVERRIDE_WORD: &str = "override";
+
+impl Origin {
+    fn describe(&self, override_word: &str) -> String {
         match self {
             Origin::File {
                 path,
                 line: Some(l),
-            } => write!(f, "{}:{l}", path.display()),
-            Origin::File { path, line: None } => write!(f, "{}", path.display()),
-            Origin::Override { text } => write!(f, "--set {text}"),
+            } => format!("{}:{l}", path.display()),
+            Origin::File { path, line: None } => path.display().to_string(),
+            Origin::Override { text } => format!("{override_word} {text}"),
         }
+    }
+}
+
+impl fmt::Display for Origin {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.describe(OVERRIDE_WORD))
     }
 }
 
@@ -47,11 +57,26 @@ pub enum ScenarioError {
         key: String,
         message: String,
     },
-    #[error("--set {text}: {message}")]
+    #[error("override {text}: {message}")]
     BadOverride { text: String, message: String },
 }
 
 impl ScenarioError {
+    /// The message with overrides named by `override_word` (the CLI's `--set`).
+    pub fn worded(&self, override_word: &str) -> String {
+        match self {
+            ScenarioError::Invalid {
+                origin,
+                key,
+                message,
+            } => format!("{}: `{key}`: {message}", origin.describe(override_word)),
+            ScenarioError::BadOverride { text, message } => {
+                format!("{override_word} {text}: {message}")
+            }
+            other => other.to_string(),
+        }
+    }
+
     /// The dotted key the error is about, when there is one.
     pub fn key(&self) -> Option<&str> {
         match self {
