@@ -14,7 +14,7 @@
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyType;
-use sim::control::{Arrival, Law, LawContext, LawError, LawKind, LawRegistry, LawSpec};
+use sim::control::{Arrival, Law, LawContext, LawError, LawKind, LawOutput, LawRegistry, LawSpec};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use vision::camera::HeadPose;
@@ -53,7 +53,8 @@ impl ErrorSlot {
 /// object (for a run) or not (for validation, where the law is built once and dropped).
 pub fn python_registry(law: Option<(Arc<Py<PyAny>>, Arc<ErrorSlot>)>) -> Arc<LawRegistry> {
     let mut r = LawRegistry::builtin();
-    r.register(PythonKind { law });
+    // `python` is no built-in's name, so the registration cannot be refused
+    let _ = r.register(PythonKind { law });
     Arc::new(r)
 }
 
@@ -92,8 +93,8 @@ impl LawKind for PythonKind {
 struct Unbound;
 
 impl Law for Unbound {
-    fn update(&mut self, _arrival: &Arrival) -> Option<[f64; 2]> {
-        None
+    fn update(&mut self, _arrival: &Arrival) -> LawOutput {
+        Ok(None)
     }
 }
 
@@ -153,23 +154,26 @@ impl PyLaw {
         &self,
         f: &Py<PyAny>,
         args: impl FnOnce(Python<'_>) -> PyResult<Bound<'_, pyo3::types::PyTuple>>,
-    ) -> Option<[f64; 2]> {
+    ) -> LawOutput {
         if self.slot.failed() {
-            return None;
+            return Err(raised());
         }
         Python::attach(|py| {
             let r = args(py)
                 .and_then(|a| f.bind(py).call1(a))
                 .and_then(|v| setpoints(&v));
-            match r {
-                Ok(v) => v,
-                Err(e) => {
-                    self.slot.set(e);
-                    None
-                }
-            }
+            r.map_err(|e| {
+                // the exception itself is raised by the driver; the run stops on the error
+                self.slot.set(e);
+                raised()
+            })
         })
     }
+}
+
+/// The law's error when the Python callable raised (the exception is in the slot).
+fn raised() -> LawError {
+    LawError::new("law", "the Python law raised an exception")
 }
 
 /// A law's answer: None (keep the setpoints) or two numbers (pan, tilt), rad.
@@ -191,15 +195,17 @@ fn setpoints(v: &Bound<'_, PyAny>) -> PyResult<Option<[f64; 2]>> {
 }
 
 impl Law for PyLaw {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+    fn update(&mut self, a: &Arrival) -> LawOutput {
         let arrival = PyArrival::from(a);
         self.call(&self.update, |py| {
             pyo3::types::PyTuple::new(py, [Bound::new(py, arrival)?])
         })
     }
 
-    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
-        let tick = self.tick.as_ref()?;
+    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> LawOutput {
+        let Some(tick) = self.tick.as_ref() else {
+            return Ok(None);
+        };
         let pose = PyPose::from(pose);
         self.call(tick, |py| {
             Ok(pyo3::types::PyTuple::new(

@@ -36,6 +36,13 @@ pub enum SimError {
     /// The outer law refused its parameters.
     #[error("outer law: {0}")]
     Law(#[from] crate::control::LawError),
+    /// The outer law failed while the loop ran (a plugin's error).
+    #[error("outer law at t = {t_s} s: {source}")]
+    LawFailed {
+        t_s: f64,
+        #[source]
+        source: crate::control::LawError,
+    },
     /// The vision stages cannot form a pipeline.
     #[error(transparent)]
     Pipeline(#[from] vision::registry::ConfigError),
@@ -124,6 +131,7 @@ impl SimError {
             SimError::NumericalBreakdown { .. }
             | SimError::TraceExhausted { .. }
             | SimError::Json(_)
+            | SimError::LawFailed { .. }
             | SimError::Observer(_)
             | SimError::Vision { .. }
             | SimError::Io { .. }

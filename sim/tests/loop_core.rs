@@ -109,7 +109,7 @@ fn every_built_in_law_is_a_registered_plugin() {
 #[test]
 fn a_custom_law_runs_from_a_scenario_file() {
     let mut laws = LawRegistry::builtin();
-    laws.register(dead_zone::DeadZoneKind);
+    laws.register(dead_zone::DeadZoneKind).unwrap();
     let laws = Arc::new(laws);
     let path = repo("sim/examples/custom_law/dead_zone.toml");
     let source = ScenarioSource::read(&path)
@@ -225,8 +225,8 @@ fn an_exposure_beyond_the_pose_history_bound_is_refused() {
 struct NotANumber;
 
 impl sim::control::Law for NotANumber {
-    fn update(&mut self, _: &sim::control::Arrival) -> Option<[f64; 2]> {
-        Some([f64::NAN, 0.0])
+    fn update(&mut self, _: &sim::control::Arrival) -> sim::control::LawOutput {
+        Ok(Some([f64::NAN, 0.0]))
     }
 }
 
@@ -251,7 +251,7 @@ impl sim::control::LawKind for NotANumberKind {
 #[test]
 fn a_numerical_breakdown_stops_at_the_step_that_went_bad() {
     let mut laws = LawRegistry::builtin();
-    laws.register(NotANumberKind);
+    laws.register(NotANumberKind).unwrap();
     let laws = Arc::new(laws);
     let sc = ScenarioSource::read(&repo("scenarios/paper_step.toml"))
         .unwrap()

@@ -41,14 +41,29 @@ pub enum LostReason {
     NoMatch,
     /// The pipeline ran to its end without producing a measurement.
     NoMeasurement,
-    /// An external program reported `found: false`.
-    External,
-    /// An external program failed on this frame (crash, timeout, bad answer) and
-    /// `on_failure = "lost"` counted the frame as lost.
-    ExternalFailed,
+    /// A plugin stage (e.g. `external`, a user's kind) found no target, or it failed on this
+    /// frame (a crashed or timed-out program) and `on_failure = "lost"` counted the frame as
+    /// lost.
+    Plugin { stage: &'static str, failed: bool },
 }
 
 impl LostReason {
+    /// The reason in words (the animation's frame label).
+    pub fn describe(self) -> std::borrow::Cow<'static, str> {
+        match self {
+            LostReason::Plugin {
+                stage,
+                failed: false,
+            } => format!("{stage} stage found nothing").into(),
+            LostReason::Plugin {
+                stage,
+                failed: true,
+            } => format!("{stage} stage failed (on_failure = \"lost\")").into(),
+            fixed => fixed.as_str().into(),
+        }
+    }
+
+    /// The built-in stages' reasons in words; a plugin's is its kind's name.
     pub fn as_str(self) -> &'static str {
         match self {
             LostReason::NoPixels => "no target-coloured pixels",
@@ -56,8 +71,7 @@ impl LostReason {
             LostReason::NoTarget => "no component passed selection",
             LostReason::NoMatch => "no stereo match",
             LostReason::NoMeasurement => "no measurement produced",
-            LostReason::External => "external stage found nothing",
-            LostReason::ExternalFailed => "external stage failed (on_failure = \"lost\")",
+            LostReason::Plugin { stage, .. } => stage,
         }
     }
 }

@@ -14,6 +14,15 @@ use vision::pipeline::{Pipeline, PipelineError};
 use vision::registry::Registry;
 use vision::stage::{LostReason, StageError};
 use vision::stages::external::ExternalError;
+
+const FAILED: LostReason = LostReason::Plugin {
+    stage: "external",
+    failed: true,
+};
+const FOUND_NOTHING: LostReason = LostReason::Plugin {
+    stage: "external",
+    failed: false,
+};
 use vision::synth::SynthScene;
 
 const W: u32 = 64;
@@ -74,10 +83,7 @@ fn the_example_child_measures_the_ball_and_its_time_is_the_stage_time() {
     for px in empty.left.pixels_mut() {
         px.0 = [0, 0, 0];
     }
-    assert_eq!(
-        p.process(&empty, None).unwrap().lost,
-        Some(LostReason::External)
-    );
+    assert_eq!(p.process(&empty, None).unwrap().lost, Some(FOUND_NOTHING));
 }
 
 fn external_error(e: PipelineError) -> ExternalError {
@@ -126,7 +132,7 @@ fn with_on_failure_lost_failures_are_lost_frames_and_the_child_restarts() {
     assert!(p.process(&ball(), None).unwrap().measurement.is_some());
     for _ in 0..2 {
         let rep = p.process(&ball(), None).unwrap();
-        assert_eq!(rep.lost, Some(LostReason::ExternalFailed));
+        assert_eq!(rep.lost, Some(FAILED));
     }
     // A child that never starts is an error at the first frame, or lost frames.
     let mut p = pipeline(&["--protocol", "7"], "");
@@ -134,10 +140,7 @@ fn with_on_failure_lost_failures_are_lost_frames_and_the_child_restarts() {
     assert!(e.to_string().contains("protocol 7"), "{e}");
     let text = "[[stages]]\nkind = \"external\"\ncommand = [\"/nonexistent/avsim-child\"]\non_failure = \"lost\"\n";
     let mut p = Pipeline::build(&specs(text), &Registry::builtin(), camera(W, H)).unwrap();
-    assert_eq!(
-        p.process(&ball(), None).unwrap().lost,
-        Some(LostReason::ExternalFailed)
-    );
+    assert_eq!(p.process(&ball(), None).unwrap().lost, Some(FAILED));
 }
 
 // ---- Faults of a misbehaving child (issue 15): each has the behaviour documented in
@@ -223,7 +226,7 @@ fn a_child_that_never_reads_its_input_is_stopped_within_two_frames_of_queue() {
     let mut error = None;
     for _ in 0..40 {
         match p.process(&ball(), None) {
-            Ok(rep) => assert_eq!(rep.lost, Some(LostReason::External)),
+            Ok(rep) => assert_eq!(rep.lost, Some(FOUND_NOTHING)),
             Err(e) => {
                 error = Some(external_error(e));
                 break;
@@ -270,7 +273,7 @@ fn answers_outside_the_documented_ranges_are_errors_or_lost_frames() {
         for _ in 0..2 {
             assert_eq!(
                 p.process(&ball(), None).unwrap().lost,
-                Some(LostReason::ExternalFailed),
+                Some(FAILED),
                 "{name}"
             );
         }
@@ -332,10 +335,7 @@ fn no_hello_in_time_is_a_timeout_and_the_child_is_killed() {
         "startup_timeout_s = 1.0\non_failure = \"lost\"",
     );
     for _ in 0..2 {
-        assert_eq!(
-            p.process(&ball(), None).unwrap().lost,
-            Some(LostReason::ExternalFailed)
-        );
+        assert_eq!(p.process(&ball(), None).unwrap().lost, Some(FAILED));
     }
 }
 
@@ -350,10 +350,7 @@ fn a_crash_with_on_failure_lost_loses_that_frame_and_the_restarted_child_answers
         marker.to_string_lossy()
     );
     let mut p = script_pipeline("crash_once", &body, "on_failure = \"lost\"");
-    assert_eq!(
-        p.process(&ball(), None).unwrap().lost,
-        Some(LostReason::ExternalFailed)
-    );
+    assert_eq!(p.process(&ball(), None).unwrap().lost, Some(FAILED));
     let m = p
         .process(&ball(), None)
         .unwrap()
@@ -413,9 +410,9 @@ fn a_failed_child_is_stopped_even_if_it_ignores_its_input_closing() {
     );
     let mut p = script_pipeline("garbage_then_sleep", &body, "on_failure = \"lost\"");
     let rep = p.process(&ball(), None).unwrap();
-    assert_eq!(rep.lost, Some(LostReason::ExternalFailed));
+    assert_eq!(rep.lost, Some(FAILED));
     assert_eq!(
-        LostReason::ExternalFailed.as_str(),
+        FAILED.describe(),
         "external stage failed (on_failure = \"lost\")"
     );
     assert!(!alive(&pid_file), "the failed child is still running");
@@ -428,10 +425,7 @@ fn dropping_the_stage_stops_its_child() {
         "hello()\nframe()\nanswer({'found': False})\ntime.sleep(60)",
     );
     let mut p = script_pipeline("answer_then_sleep", &body, "");
-    assert_eq!(
-        p.process(&ball(), None).unwrap().lost,
-        Some(LostReason::External)
-    );
+    assert_eq!(p.process(&ball(), None).unwrap().lost, Some(FOUND_NOTHING));
     assert!(alive(&pid_file));
     let t = Instant::now();
     drop(p);

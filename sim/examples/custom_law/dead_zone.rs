@@ -2,7 +2,7 @@
 //! `dead_zone_deg` leave the setpoints alone, so the head does not chase pixel noise. It is
 //! nonlinear, so it tells the analysis it has no linear model.
 
-use sim::control::{Arrival, Law, LawContext, LawError, LawKind, LawSpec};
+use sim::control::{Arrival, Law, LawContext, LawError, LawKind, LawOutput, LawSpec};
 
 /// The law's state: its gain and the dead zone, rad.
 pub struct DeadZone {
@@ -11,13 +11,15 @@ pub struct DeadZone {
 }
 
 impl Law for DeadZone {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
-        let e = a.error_rad?;
+    fn update(&mut self, a: &Arrival) -> LawOutput {
+        let Some(e) = a.error_rad else {
+            return Ok(None);
+        };
         if e[0].hypot(e[1]) < self.dead_zone_rad {
-            return None;
+            return Ok(None);
         }
         let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
-        Some([at[0] + self.kp * e[0], at[1] + self.kp * e[1]])
+        Ok(Some([at[0] + self.kp * e[0], at[1] + self.kp * e[1]]))
     }
 }
 

@@ -16,7 +16,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/custom_law/dead_zone.toml");
     let mut laws = LawRegistry::builtin();
-    laws.register(dead_zone::DeadZoneKind);
+    laws.register(dead_zone::DeadZoneKind)?;
     let laws = Arc::new(laws);
     let scenario = ScenarioSource::read(&path)?
         .with_law_registry(laws.clone())

@@ -441,7 +441,7 @@ impl<W: Write> Animation<W> {
         } else if !record.found {
             let why = view
                 .and_then(|v| v.pipeline.state().lost)
-                .map_or("not in view", |r| r.as_str());
+                .map_or("not in view".into(), |r| r.describe());
             (format!("lost ({why})"), colour::LOST)
         } else {
             ("found".to_string(), colour::TEXT)

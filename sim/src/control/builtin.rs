@@ -3,7 +3,7 @@
 //! * `look_at`: `u = y(t_capture) + kp e`, the head angle at capture plus the error;
 //! * `pi`: `u = kp e + ki sum(e T_frame)`, integrating only while `u` is inside the axis range.
 
-use super::law::{Arrival, Law, LawContext, LawError, LawKind};
+use super::law::{Arrival, Law, LawContext, LawError, LawKind, LawOutput};
 use crate::model::LawSpec;
 use crate::model::{AxisName, LinearLaw};
 
@@ -77,8 +77,8 @@ pub struct Paper {
 }
 
 impl Law for Paper {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
-        a.error_rad.map(|e| e.map(|e| self.kp * e))
+    fn update(&mut self, a: &Arrival) -> LawOutput {
+        Ok(a.error_rad.map(|e| e.map(|e| self.kp * e)))
     }
 }
 
@@ -89,10 +89,10 @@ pub struct LookAt {
 }
 
 impl Law for LookAt {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+    fn update(&mut self, a: &Arrival) -> LawOutput {
         let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
-        a.error_rad
-            .map(|e| [at[0] + self.kp * e[0], at[1] + self.kp * e[1]])
+        Ok(a.error_rad
+            .map(|e| [at[0] + self.kp * e[0], at[1] + self.kp * e[1]]))
     }
 }
 
@@ -109,8 +109,10 @@ pub struct Pi {
 }
 
 impl Law for Pi {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
-        let e = a.error_rad?;
+    fn update(&mut self, a: &Arrival) -> LawOutput {
+        let Some(e) = a.error_rad else {
+            return Ok(None);
+        };
         let mut out = [0.0; 2];
         for axis in 0..2 {
             let trial = self.integral[axis] + e[axis] * self.period_s;
@@ -122,7 +124,11 @@ impl Law for Pi {
             }
             out[axis] = held;
         }
-        Some(out)
+        Ok(Some(out))
+    }
+
+    fn reset(&mut self) {
+        self.integral = [0.0; 2];
     }
 }
 
@@ -246,14 +252,17 @@ mod tests {
         // A constant error e: after n arrivals u = kp e + ki n T e.
         let e = [0.1, -0.2];
         for n in 1..=10 {
-            let u = pi.update(&arrival(Some(e), still(), still())).unwrap();
+            let u = pi
+                .update(&arrival(Some(e), still(), still()))
+                .unwrap()
+                .unwrap();
             for axis in 0..2 {
                 let want = 0.5 * e[axis] + 2.0 * n as f64 * 0.04 * e[axis];
                 assert!((u[axis] - want).abs() < 1e-12, "n {n}: {u:?}");
             }
         }
         // A lost frame changes nothing.
-        assert_eq!(pi.update(&arrival(None, still(), still())), None);
+        assert_eq!(pi.update(&arrival(None, still(), still())), Ok(None));
         assert!((pi.integral[0] - 10.0 * 0.04 * 0.1).abs() < 1e-12);
     }
 
@@ -269,11 +278,13 @@ mod tests {
         // e = 0.5: u_free = 0.5 + 10 * 0.1 n 0.5 = 0.5 (1 + n): passes 1 at n = 2, is held
         // there, and the integral stays at its n = 1 value 0.05.
         for _ in 0..5 {
-            pi.update(&arrival(Some([0.5, 0.0]), still(), still()));
+            pi.update(&arrival(Some([0.5, 0.0]), still(), still()))
+                .unwrap();
         }
         assert!((pi.integral[0] - 0.05).abs() < 1e-12, "{:?}", pi.integral);
         let u = pi
             .update(&arrival(Some([-0.5, 0.0]), still(), still()))
+            .unwrap()
             .unwrap();
         // back inside: -0.5 + 10 (0.05 - 0.05) = -0.5, no wound-up integral to unwind.
         assert!((u[0] + 0.5).abs() < 1e-12, "{u:?}");
@@ -292,16 +303,16 @@ mod tests {
             zoom: 1.0,
         };
         let a = arrival(Some([0.1, 0.05]), at_capture, now);
-        let u = Paper { kp: 2.0 }.update(&a).unwrap();
+        let u = Paper { kp: 2.0 }.update(&a).unwrap().unwrap();
         assert_eq!(u, [0.2, 0.1]);
-        let u = LookAt { kp: 2.0 }.update(&a).unwrap();
+        let u = LookAt { kp: 2.0 }.update(&a).unwrap().unwrap();
         assert!(
             (u[0] - 0.5).abs() < 1e-12 && (u[1] + 0.1).abs() < 1e-12,
             "{u:?}"
         );
         assert_eq!(
             LookAt { kp: 2.0 }.update(&arrival(None, at_capture, now)),
-            None
+            Ok(None)
         );
     }
 

@@ -98,22 +98,32 @@ pub struct Arrival<'a> {
 /// An outer control law for pan and tilt.
 pub trait Law: Send {
     /// A measurement arrived (or a frame that lost the target did): the new pan and tilt
-    /// setpoints, or `None` to keep the ones in force.
-    fn update(&mut self, arrival: &Arrival) -> Option<[f64; 2]>;
+    /// setpoints, or `None` to keep the ones in force. An error stops the run (a plugin that
+    /// failed, e.g. a Python law that raised), as a vision stage's error does.
+    fn update(&mut self, arrival: &Arrival) -> LawOutput;
 
     /// Called every physics step before the axes integrate, with the head's pose now: a law
     /// that acts between measurements (prediction, feedforward) returns new setpoints here.
-    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> Option<[f64; 2]> {
-        None
+    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> LawOutput {
+        Ok(None)
     }
+
+    /// Back to the state it was built in (a new run), as a vision stage's `reset`.
+    fn reset(&mut self) {}
 }
 
+/// What a law answers: new setpoints, none (keep those in force), or its failure.
+pub type LawOutput = Result<Option<[f64; 2]>, LawError>;
+
 impl<L: Law + ?Sized> Law for Box<L> {
-    fn update(&mut self, arrival: &Arrival) -> Option<[f64; 2]> {
+    fn update(&mut self, arrival: &Arrival) -> LawOutput {
         (**self).update(arrival)
     }
-    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
+    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> LawOutput {
         (**self).tick(t_s, pose)
+    }
+    fn reset(&mut self) {
+        (**self).reset()
     }
 }
 

@@ -18,7 +18,7 @@ pub mod smith;
 pub use crate::model::{Horizon, LawSpec, PredictorKind, PredictorSpec};
 pub use builtin::{velocity_lag_s, LookAt, Paper, Pi};
 pub use law::{
-    angular_error, parse_params, Arrival, Law, LawContext, LawError, LawKind, Setpoints,
+    angular_error, parse_params, Arrival, Law, LawContext, LawError, LawKind, LawOutput, Setpoints,
 };
 pub use outer::OuterController;
 pub use predictor::Predicted;

@@ -1,7 +1,7 @@
 //! The framework around the law: the pixel error to angle conversion, the clamp into the
 //! axes' position ranges, and the zoom law.
 
-use super::law::{angular_error, Arrival, Law, Setpoints};
+use super::law::{angular_error, Arrival, Law, LawError, Setpoints};
 use crate::model::{Outer, ZoomModeKind};
 use vision::camera::{HeadPose, Intrinsics};
 use vision::measurement::Measurement;
@@ -26,6 +26,8 @@ impl OuterController {
         intrinsics: Intrinsics,
         object_radius_m: f64,
     ) -> Self {
+        let mut law = law;
+        law.reset();
         Self {
             config: config.clone(),
             law,
@@ -62,7 +64,7 @@ impl OuterController {
         pose_at_capture: &HeadPose,
         pose_now: &HeadPose,
         measurement: Option<&Measurement>,
-    ) {
+    ) -> Result<(), LawError> {
         let error_rad = measurement
             .map(|m| angular_error(&self.config, &self.intrinsics, pose_at_capture.zoom, m));
         let arrival = Arrival {
@@ -74,19 +76,21 @@ impl OuterController {
             measurement,
             error_rad,
         };
-        let update = self.law.update(&arrival);
+        let update = self.law.update(&arrival)?;
         self.apply(update);
         if let Some(z) = measurement.and_then(|m| self.desired_zoom(pose_at_capture.zoom, m)) {
             let (lo, hi) = self.limits[2];
             let zc = pose_at_capture.zoom;
             self.setpoints.zoom = (zc + self.config.zoom.kp * (z - zc)).clamp(lo, hi);
         }
+        Ok(())
     }
 
     /// Gives the law its per-step call.
-    pub fn tick(&mut self, t_s: f64, pose: &HeadPose) {
-        let update = self.law.tick(t_s, pose);
+    pub fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Result<(), LawError> {
+        let update = self.law.tick(t_s, pose)?;
         self.apply(update);
+        Ok(())
     }
 
     /// Zoom that would give the target its reference image radius.
@@ -160,7 +164,7 @@ mod tests {
     fn a_boxed_law_forwards_every_call() {
         use crate::control::Paper;
         let mut boxed: Box<dyn Law> = Box::new(Paper { kp: 0.7 });
-        assert_eq!(boxed.tick(0.0, &pose(0.0, 0.0, 1.0)), None);
+        assert_eq!(boxed.tick(0.0, &pose(0.0, 0.0, 1.0)), Ok(None));
     }
 
     #[test]
@@ -221,7 +225,8 @@ mod tests {
             &pose(0.0, 0.0, 2.0),
             &pose(0.0, 0.0, 3.0),
             Some(&m),
-        );
+        )
+        .unwrap();
         assert!(
             (c.setpoints().zoom - 5.0).abs() < 1e-12,
             "{:?}",
@@ -236,7 +241,8 @@ mod tests {
             &pose(0.0, 0.0, 4.0),
             &pose(0.0, 0.0, 1.0),
             Some(&m),
-        );
+        )
+        .unwrap();
         assert!(
             (c.setpoints().zoom - 3.0).abs() < 1e-12,
             "{:?}",
@@ -266,7 +272,8 @@ mod tests {
             &pose(0.0, 0.0, 2.0),
             &pose(0.0, 0.0, 3.0),
             Some(&m),
-        );
+        )
+        .unwrap();
         assert!(
             (c.setpoints().zoom - want).abs() < 1e-9,
             "{:?} vs {want}",
@@ -303,7 +310,8 @@ mod tests {
         let k = intrinsics();
         let m = seen(40.0, 20.0, 10.0);
         let (at_capture, now) = (pose(0.2, -0.1, 1.0), pose(0.7, 0.3, 1.0));
-        c.arrive(1.0, 0.6, 0.4, &at_capture, &now, Some(&m));
+        c.arrive(1.0, 0.6, 0.4, &at_capture, &now, Some(&m))
+            .unwrap();
         let f = k.focal_wide_px;
         let want_pan = 0.2 + 0.5 * (40.0 / f).atan();
         let want_tilt = -0.1 - 0.5 * (20.0 / f).atan();
@@ -311,7 +319,7 @@ mod tests {
         assert!((sp.pan - want_pan).abs() < 1e-12, "{sp:?} vs {want_pan}");
         assert!((sp.tilt - want_tilt).abs() < 1e-12, "{sp:?} vs {want_tilt}");
         // A lost frame keeps the setpoints.
-        c.arrive(2.0, 1.6, 0.4, &now, &now, None);
+        c.arrive(2.0, 1.6, 0.4, &now, &now, None).unwrap();
         assert_eq!(c.setpoints(), sp);
     }
 
@@ -326,7 +334,8 @@ mod tests {
             &pose(0.0, 0.0, 1.0),
             &pose(0.0, 0.0, 1.0),
             Some(&m),
-        );
+        )
+        .unwrap();
         let sp = c.setpoints();
         assert_eq!((sp.pan, sp.tilt), (3.0, 1.5));
         let m = seen(-300.0, 200.0, 10.0);
@@ -337,7 +346,8 @@ mod tests {
             &pose(0.0, 0.0, 1.0),
             &pose(0.0, 0.0, 1.0),
             Some(&m),
-        );
+        )
+        .unwrap();
         let sp = c.setpoints();
         assert_eq!((sp.pan, sp.tilt), (-3.0, -1.5));
     }

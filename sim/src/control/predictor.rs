@@ -27,7 +27,7 @@
 //! reference only, outside the feedback loop: the closed loop's margins are those of the law
 //! without predictor.
 
-use super::law::{Arrival, Law};
+use super::law::{Arrival, Law, LawOutput};
 use crate::model::{Horizon, PredictorKind, PredictorSpec};
 use vision::camera::HeadPose;
 
@@ -205,9 +205,9 @@ impl<L: Law> Predicted<L> {
 }
 
 impl<L: Law> Law for Predicted<L> {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
+    fn update(&mut self, a: &Arrival) -> LawOutput {
         let Some(e) = a.error_rad else {
-            return self.base.update(a).or(self.output(a.t_s));
+            return Ok(self.base.update(a)?.or(self.output(a.t_s)));
         };
         self.integrate_to(a.t_s);
         let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
@@ -220,7 +220,9 @@ impl<L: Law> Law for Predicted<L> {
             error_rad: Some([est[0][0] - at[0], est[1][0] - at[1]]),
             ..*a
         };
-        let out = self.base.update(&filtered)?;
+        let Some(out) = self.base.update(&filtered)? else {
+            return Ok(None);
+        };
         let h = match self.spec.horizon {
             Horizon::Latency => (a.t_s - a.t_capture_s).max(0.0),
             Horizon::Fixed(h) => h,
@@ -229,16 +231,25 @@ impl<L: Law> Law for Predicted<L> {
             self.interval_s = a.t_s - t_prev;
         }
         self.last = Some((a.t_s, out, [est[0][1], est[1][1]], h));
-        self.output(a.t_s)
+        Ok(self.output(a.t_s))
     }
 
-    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> Option<[f64; 2]> {
-        let base = self.base.tick(t_s, pose);
+    fn tick(&mut self, t_s: f64, pose: &HeadPose) -> LawOutput {
+        let base = self.base.tick(t_s, pose)?;
         if self.last.is_none() {
-            return base;
+            return Ok(base);
         }
         self.integrate_to(t_s);
-        self.output(t_s)
+        Ok(self.output(t_s))
+    }
+
+    fn reset(&mut self) {
+        self.base.reset();
+        self.filters = [Filter::new(self.spec.kind), Filter::new(self.spec.kind)];
+        self.last = None;
+        self.interval_s = 0.0;
+        self.integrated = [0.0; 2];
+        self.t_integrated = None;
     }
 }
 

@@ -33,11 +33,21 @@ impl LawRegistry {
         r
     }
 
-    /// Adds a kind; a kind of the same name is replaced (a crate may override a built-in).
-    pub fn register(&mut self, kind: impl LawKind + 'static) -> &mut Self {
-        self.kinds.retain(|k| k.name() != kind.name());
+    /// Adds a kind; a name that is taken (a built-in's included) is refused, as vision's
+    /// stage registry does.
+    pub fn register(&mut self, kind: impl LawKind + 'static) -> Result<&mut Self, LawError> {
+        if self.kinds.iter().any(|k| k.name() == kind.name()) {
+            return Err(LawError::new(
+                "law",
+                format!(
+                    "a law kind named `{}` is registered already (known laws: {})",
+                    kind.name(),
+                    self.names().join(", ")
+                ),
+            ));
+        }
         self.kinds.push(Box::new(kind));
-        self
+        Ok(self)
     }
 
     /// Names in registration order.

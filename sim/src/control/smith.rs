@@ -23,7 +23,7 @@
 //! the setpoints it is driven with are clamped into the axis ranges exactly as the outer loop
 //! clamps them.
 
-use super::law::{parse_params, Arrival, Law, LawContext, LawError, LawKind};
+use super::law::{parse_params, Arrival, Law, LawContext, LawError, LawKind, LawOutput};
 use crate::model::LawSpec;
 use crate::model::{AxisName, InnerLoop, LinearLaw};
 use nalgebra::{DMatrix, DVector, RowDVector};
@@ -134,6 +134,8 @@ pub struct Smith {
     out: [f64; 2],
     /// Physics steps the model has been advanced.
     steps: u64,
+    /// The models and setpoints the law was built with, for [`Law::reset`].
+    start: ([AxisModel; 2], [f64; 2]),
 }
 
 impl Smith {
@@ -162,6 +164,7 @@ impl Smith {
                 )
             })
         };
+        let models = [model(0)?, model(1)?];
         Ok(Self {
             kp: spec.kp,
             ki_per_s: spec.ki_per_s,
@@ -170,9 +173,10 @@ impl Smith {
             dt_s: ctx.dt_s,
             limits: ctx.limits,
             integral: [0.0; 2],
-            models: [model(0)?, model(1)?],
+            models: models.clone(),
             out: ctx.initial,
             steps: 0,
+            start: (models, ctx.initial),
         })
     }
 
@@ -183,8 +187,10 @@ impl Smith {
 }
 
 impl Law for Smith {
-    fn update(&mut self, a: &Arrival) -> Option<[f64; 2]> {
-        let e = a.error_rad?;
+    fn update(&mut self, a: &Arrival) -> LawOutput {
+        let Some(e) = a.error_rad else {
+            return Ok(None);
+        };
         let now = self.steps;
         let back = match self.params.assumed_delay_s {
             None => ((a.t_s - a.t_capture_s) / self.dt_s).round().max(0.0) as u64,
@@ -210,16 +216,22 @@ impl Law for Smith {
             }
             self.out[axis] = held;
         }
-        Some(self.out)
+        Ok(Some(self.out))
     }
 
-    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> Option<[f64; 2]> {
+    fn reset(&mut self) {
+        self.integral = [0.0; 2];
+        (self.models, self.out) = self.start.clone();
+        self.steps = 0;
+    }
+
+    fn tick(&mut self, _t_s: f64, _pose: &HeadPose) -> LawOutput {
         // the setpoints in force over [t, t + dt] drive the model to t + dt
         for axis in 0..2 {
             self.models[axis].step(self.out[axis]);
         }
         self.steps += 1;
-        None
+        Ok(None)
     }
 }
 

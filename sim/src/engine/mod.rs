@@ -331,8 +331,10 @@ impl<O: Observer> Loop<O> {
         if n == self.next_frame_step {
             self.capture(n, t, pose, object)?;
         }
-        self.deliver(n, t, &pose);
-        self.outer.tick(t, &pose);
+        self.deliver(n, t, &pose)?;
+        self.outer
+            .tick(t, &pose)
+            .map_err(|source| SimError::LawFailed { t_s: t, source })?;
         self.record(n, t, &pose, &object)?;
         if n == self.steps {
             self.finish();
@@ -483,7 +485,7 @@ impl<O: Observer> Loop<O> {
     }
 
     /// Hands every frame whose arrival step has come to the outer controller.
-    fn deliver(&mut self, n: u64, t: f64, pose: &HeadPose) {
+    fn deliver(&mut self, n: u64, t: f64, pose: &HeadPose) -> Result<(), SimError> {
         while let Some(item) = self.delay.pop_arrived(n) {
             if self
                 .last_applied_capture
@@ -495,14 +497,16 @@ impl<O: Observer> Loop<O> {
             self.last_applied_capture = Some(item.capture_step);
             self.stats.first_arrival_s.get_or_insert(t);
             let t_capture_s = item.capture_step as f64 * self.scenario.dt_s;
-            self.outer.arrive(
-                t,
-                t_capture_s,
-                item.latency_s,
-                &item.pose_at_capture,
-                pose,
-                item.measurement.as_ref(),
-            );
+            self.outer
+                .arrive(
+                    t,
+                    t_capture_s,
+                    item.latency_s,
+                    &item.pose_at_capture,
+                    pose,
+                    item.measurement.as_ref(),
+                )
+                .map_err(|source| SimError::LawFailed { t_s: t, source })?;
             let m = item.measurement.as_ref();
             self.in_use = Some(InUse {
                 frame: item.frame,
@@ -514,6 +518,7 @@ impl<O: Observer> Loop<O> {
                 ok: m.is_some(),
             });
         }
+        Ok(())
     }
 
     /// Keeps the step for the metrics and hands it to the observer if it is logged.

@@ -33,6 +33,9 @@ use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, SyncSender, TryS
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+/// The kind's name, as a scenario writes it.
+const KIND: &str = "external";
+
 /// Version of the stdin/stdout protocol this crate speaks.
 pub const PROTOCOL_VERSION: u32 = 1;
 
@@ -241,7 +244,7 @@ pub struct External;
 
 impl StageKind for External {
     fn name(&self) -> &'static str {
-        "external"
+        KIND
     }
     fn summary(&self) -> &'static str {
         "a user's program (any language) as a child process: JSON line + raw RGB in, JSON line out"
@@ -438,7 +441,10 @@ impl ExternalStage {
         }
         match self.on_failure {
             OnFailure::Error => Err(e.into()),
-            OnFailure::Lost => Ok(Flow::Lost(LostReason::ExternalFailed)),
+            OnFailure::Lost => Ok(Flow::Lost(LostReason::Plugin {
+                stage: KIND,
+                failed: true,
+            })),
         }
     }
 }
@@ -652,11 +658,17 @@ impl Stage for ExternalStage {
             Err(e) => return self.fail(e),
         };
         if !answer.found {
-            return Ok(Flow::Lost(LostReason::External));
+            return Ok(Flow::Lost(LostReason::Plugin {
+                stage: KIND,
+                failed: false,
+            }));
         }
         // `exchange` checked the answer's ranges: `left_px` is there.
         let Some(l) = answer.left_px else {
-            return Ok(Flow::Lost(LostReason::External));
+            return Ok(Flow::Lost(LostReason::Plugin {
+                stage: KIND,
+                failed: false,
+            }));
         };
         let right = answer.right_px;
         let left_px = Point2::new(l[0], l[1]);
