@@ -1,5 +1,5 @@
 //! The `python` law kind: a `sim::control::Law` around a Python object, registered in the
-//! scenario's `LawRegistry` next to `paper`, `look_at` and `pi`, so a scenario with
+//! scenario's `LawRegistry` next to `paper`, `look_at`, `pi` and `smith`, so a scenario with
 //! `[outer] law = "python"` runs the same loop (frames, measured latency, drops, clamps, zoom
 //! law) as one with a built-in law; only the pan/tilt update is Python.
 //!

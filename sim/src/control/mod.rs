@@ -1,8 +1,8 @@
 //! The outer (vision) loop as plugins: a [`Law`] turns an arriving, delayed measurement into
 //! pan and tilt setpoints for the inner axis loops, the way a vision stage turns a frame into
 //! a measurement. Laws are found by `[outer] law = "..."` in a [`LawRegistry`]; the built-in
-//! `paper`, `look_at` and `pi` are registered like any other (`builtin.rs`), and a crate of
-//! its own registers more (`sim/examples/custom_law.rs`).
+//! `paper`, `look_at`, `pi` and `smith` are registered like any other (`builtin.rs`), and a
+//! crate of its own registers more (`sim/examples/custom_law/`).
 //!
 //! The framework around the law ([`OuterController`]) does what every law shares: the pixel
 //! error to angle conversion, the clamp into the axes' position ranges, and the zoom law

@@ -179,11 +179,6 @@ impl Smith {
             start: (models, ctx.initial),
         })
     }
-
-    /// The model's output now, per axis.
-    pub fn model_output(&self) -> [f64; 2] {
-        [self.models[0].output(), self.models[1].output()]
-    }
 }
 
 impl Law for Smith {
