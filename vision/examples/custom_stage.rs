@@ -13,7 +13,7 @@ use serde::Deserialize;
 use vision::frame::StereoFrame;
 use vision::measurement::Measurement;
 use vision::pipeline::{Pipeline, PipelineConfig};
-use vision::registry::{parse_params, ParamError, Registry, StageKind};
+use vision::registry::{parse_params, Registry, StageKind, StageParamError};
 use vision::stage::{
     CameraModel, Flow, LostReason, PipelineState, Stage, StageContext, StageError,
 };
@@ -35,10 +35,10 @@ impl StageKind for BrightestPixel {
     fn summary(&self) -> &'static str {
         "the brightest pixel of the left image is the target (example of an outside stage)"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         if p.min_level > 765 {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "min_level",
                 format!("must be <= 765, got {}", p.min_level),
             ));

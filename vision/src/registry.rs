@@ -7,7 +7,7 @@
 //! adds its own kinds with [`Registry::register`] and uses them from a scenario like any other.
 
 use crate::stage::Stage;
-pub use crate::stage_kind::{parse_params, ParamError, StageKind};
+pub use crate::stage_kind::{parse_params, StageKind, StageParamError};
 
 /// Errors of building a pipeline from its configuration. Each names the stage by index and kind
 /// and lists the known kinds, so a typo can be fixed from the message alone.

@@ -9,13 +9,13 @@ use serde::de::DeserializeOwned;
 /// index and kind.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("`{field}`: {message}")]
-pub struct ParamError {
+pub struct StageParamError {
     /// Dotted path of the field inside the stage table (`.` for the table itself).
     pub field: String,
     pub message: String,
 }
 
-impl ParamError {
+impl StageParamError {
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self {
             field: field.into(),
@@ -26,7 +26,7 @@ impl ParamError {
 
 /// Deserializes a stage's parameters with the field path kept for the error (use
 /// `#[serde(deny_unknown_fields)]` on `T` so that typos are caught).
-pub fn parse_params<T: DeserializeOwned>(params: &toml::Table) -> Result<T, ParamError> {
+pub fn parse_params<T: DeserializeOwned>(params: &toml::Table) -> Result<T, StageParamError> {
     let value = toml::Value::Table(params.clone());
     serde_path_to_error::deserialize(value).map_err(|e| {
         let message = e.inner().to_string();
@@ -40,7 +40,7 @@ pub fn parse_params<T: DeserializeOwned>(params: &toml::Table) -> Result<T, Para
                 field = name.to_string();
             }
         }
-        ParamError { field, message }
+        StageParamError { field, message }
     })
 }
 
@@ -51,7 +51,7 @@ pub trait StageKind: Send + Sync {
     /// One line for listings.
     fn summary(&self) -> &'static str;
     /// Builds a stage from its table (everything but `kind` and `name`).
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError>;
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError>;
 }
 
 impl<K: StageKind + ?Sized> StageKind for &K {
@@ -61,7 +61,7 @@ impl<K: StageKind + ?Sized> StageKind for &K {
     fn summary(&self) -> &'static str {
         (**self).summary()
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         (**self).build(params)
     }
 }

@@ -3,6 +3,7 @@
 //! * `look_at`: `u = y(t_capture) + kp e`, the head angle at capture plus the error;
 //! * `pi`: `u = kp e + ki sum(e T_frame)`, integrating only while `u` is inside the axis range.
 
+use super::anti_windup::pi_step;
 use super::law::{Arrival, Law, LawContext, LawError, LawKind, LawOutput};
 use crate::model::LawSpec;
 use crate::model::{AxisName, LinearLaw};
@@ -113,18 +114,10 @@ impl Law for Pi {
         let Some(e) = a.error_rad else {
             return Ok(None);
         };
-        let mut out = [0.0; 2];
-        for axis in 0..2 {
-            let trial = self.integral[axis] + e[axis] * self.period_s;
-            let free = self.kp * e[axis] + self.ki_per_s * trial;
-            let (lo, hi) = self.limits[axis];
-            let held = free.clamp(lo, hi);
-            if held == free {
-                self.integral[axis] = trial;
-            }
-            out[axis] = held;
-        }
-        Ok(Some(out))
+        let gains = (self.kp, self.ki_per_s, self.period_s);
+        Ok(Some(std::array::from_fn(|axis| {
+            pi_step(&mut self.integral[axis], e[axis], gains, self.limits[axis])
+        })))
     }
 
     fn reset(&mut self) {

@@ -8,6 +8,7 @@
 //! error to angle conversion, the clamp into the axes' position ranges, and the zoom law
 //! (zoom keeps the target's image size, from stereo depth or apparent radius).
 
+pub mod anti_windup;
 mod builtin;
 pub mod law;
 pub mod outer;

@@ -23,6 +23,7 @@
 //! the setpoints it is driven with are clamped into the axis ranges exactly as the outer loop
 //! clamps them.
 
+use super::anti_windup::pi_step;
 use super::law::{parse_params, Arrival, Law, LawContext, LawError, LawKind, LawOutput};
 use crate::model::LawSpec;
 use crate::model::{AxisName, InnerLoop, LinearLaw};
@@ -51,7 +52,7 @@ pub const MAX_MODEL_HISTORY: usize = 1 << 22;
 
 /// One axis' internal model: `x+ = Phi x + Gamma u`, `ym = k C x`.
 #[derive(Debug, Clone)]
-struct AxisModel {
+struct InnerLoopModel {
     phi: DMatrix<f64>,
     gamma: DVector<f64>,
     c: RowDVector<f64>,
@@ -62,7 +63,7 @@ struct AxisModel {
     first: u64,
 }
 
-impl AxisModel {
+impl InnerLoopModel {
     fn new(inner: &InnerLoop, dt: f64, gain: f64, u0: f64) -> Result<Self, String> {
         let ss = inner.state_space().map_err(|e| e.to_string())?;
         let (phi, gamma) = ss.zoh(dt).map_err(|e| e.to_string())?;
@@ -129,13 +130,13 @@ pub struct Smith {
     dt_s: f64,
     limits: [(f64, f64); 2],
     integral: [f64; 2],
-    models: [AxisModel; 2],
+    models: [InnerLoopModel; 2],
     /// Setpoints commanded (held over the physics step).
     out: [f64; 2],
     /// Physics steps the model has been advanced.
     steps: u64,
     /// The models and setpoints the law was built with, for [`Law::reset`].
-    start: ([AxisModel; 2], [f64; 2]),
+    start: ([InnerLoopModel; 2], [f64; 2]),
 }
 
 impl Smith {
@@ -157,7 +158,7 @@ impl Smith {
             }
         }
         let model = |i: usize| {
-            AxisModel::new(&ctx.axes[i], ctx.dt_s, k, ctx.initial[i]).map_err(|m| {
+            InnerLoopModel::new(&ctx.axes[i], ctx.dt_s, k, ctx.initial[i]).map_err(|m| {
                 LawError::new(
                     "law",
                     format!("the Smith predictor cannot model the axis loop: {m}"),
@@ -202,14 +203,13 @@ impl Law for Smith {
             } else {
                 m.forget_before(then.saturating_sub(1));
             }
-            let trial = self.integral[axis] + corrected * self.period_s;
-            let free = self.kp * corrected + self.ki_per_s * trial;
-            let (lo, hi) = self.limits[axis];
-            let held = free.clamp(lo, hi);
-            if held == free {
-                self.integral[axis] = trial;
-            }
-            self.out[axis] = held;
+            let gains = (self.kp, self.ki_per_s, self.period_s);
+            self.out[axis] = pi_step(
+                &mut self.integral[axis],
+                corrected,
+                gains,
+                self.limits[axis],
+            );
         }
         Ok(Some(self.out))
     }

@@ -27,8 +27,9 @@ use crate::scenario::{AxisName, LatencySource, Override, Scenario, ScenarioSourc
 use critical::{Critical, CriticalSpec};
 pub use error::SweepError;
 use rayon::prelude::*;
-pub use result::{Budget, Line, PointResult, ScenarioInfo, SweepResult};
+pub use result::{Budget, Line, PointFailure, PointResult, ScenarioInfo, SweepResult};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use toml_edit::Value;
 pub use vary::Vary;
 
@@ -98,16 +99,20 @@ fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
 }
 
 /// Runs one scenario; run-time failures become the point's error, bad input ends the sweep.
-fn run_one(scenario: &Scenario) -> Result<Result<PointOutcome, String>, SweepError> {
+fn run_one(scenario: &Scenario) -> Result<Result<PointOutcome, PointFailure>, SweepError> {
     match evaluate(scenario) {
         Ok(o) => Ok(Ok(o)),
         Err(e) if e.is_input_error() => Err(e.into()),
-        Err(e) => Ok(Err(e.to_string())),
+        Err(e) => Ok(Err(PointFailure(Arc::new(e)))),
     }
 }
 
 /// The boundary test of a point; a run that failed (numerically) counts as unstable.
-fn unstable_point(o: &Result<PointOutcome, String>, spec: &CriticalSpec, s: &Scenario) -> bool {
+fn unstable_point(
+    o: &Result<PointOutcome, PointFailure>,
+    spec: &CriticalSpec,
+    s: &Scenario,
+) -> bool {
     match o {
         Ok(o) => critical::unstable(o, spec.growth_threshold_per_s, s.stability.settle_tol_rad),
         Err(_) => true,
@@ -221,7 +226,7 @@ impl<'a> SweepPlan<'a> {
 
     /// Runs every point on the pool, collected in point order.
     fn run_points(&self) -> Result<Vec<PointResult>, SweepError> {
-        let outcomes: Vec<Result<Result<PointOutcome, String>, SweepError>> = self
+        let outcomes: Vec<Result<Result<PointOutcome, PointFailure>, SweepError>> = self
             .pool
             .install(|| self.points.par_iter().map(|p| run_one(&p.built)).collect());
         let mut points = Vec::with_capacity(self.points.len());

@@ -75,7 +75,7 @@ pub fn csv(result: &SweepResult) -> String {
                 for _ in METRIC_NAMES {
                     out.push(',');
                 }
-                let _ = writeln!(out, ",{}", cell(e));
+                let _ = writeln!(out, ",{}", cell(&e.to_string()));
             }
         }
     }
@@ -109,7 +109,7 @@ pub fn json(result: &SweepResult) -> Json {
                 Err(e) => {
                     o["stable"] = false.into();
                     o["verdict"] = "error".into();
-                    o["error"] = e.clone().into();
+                    o["error"] = e.to_string().into();
                 }
             }
             o

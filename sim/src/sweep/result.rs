@@ -5,8 +5,10 @@ use super::critical::Critical;
 use super::margins::DelayMargins;
 use super::vary::{self, Vary};
 use crate::evaluate::PointOutcome;
+use crate::SimError;
 use serde::Serialize;
 use std::path::PathBuf;
+use std::sync::Arc;
 use toml_edit::Value;
 
 /// One scenario file of the sweep.
@@ -28,7 +30,18 @@ pub struct PointResult {
     pub values: Vec<Value>,
     /// The run, or the error it stopped with (a run-time failure such as a numerical
     /// breakdown; bad input ends the whole sweep before anything runs).
-    pub outcome: Result<PointOutcome, String>,
+    pub outcome: Result<PointOutcome, PointFailure>,
+}
+
+/// A point whose run failed at run time (a numerical breakdown, an exhausted trace): the
+/// error kept whole (its kind, its source); files show its message.
+#[derive(Debug, Clone)]
+pub struct PointFailure(pub Arc<SimError>);
+
+impl std::fmt::Display for PointFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
 }
 
 /// One line (see the module docs).

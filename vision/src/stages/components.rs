@@ -10,7 +10,7 @@
 
 use crate::frame::StereoFrame;
 use crate::label::{Connectivity, Labeller};
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
@@ -37,7 +37,7 @@ impl StageKind for Components {
     fn summary(&self) -> &'static str {
         "connected components with area, bounding box, centroid and moments (run-length union-find)"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         Ok(Box::new(ComponentsStage::new(p.connectivity, p.min_area)))
     }

@@ -22,7 +22,7 @@
 use crate::camera::Intrinsics;
 use crate::frame::StereoFrame;
 use crate::measurement::Measurement;
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, LostReason, PipelineState, Stage, StageContext, StageError};
 use nalgebra::Point2;
 use serde::{Deserialize, Serialize};
@@ -249,10 +249,10 @@ impl StageKind for External {
     fn summary(&self) -> &'static str {
         "a user's program (any language) as a child process: JSON line + raw RGB in, JSON line out"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         if p.command.is_empty() || p.command[0].is_empty() {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "command",
                 "must name a program: command = [\"python3\", \"my_tracker.py\"]",
             ));
@@ -262,7 +262,7 @@ impl StageKind for External {
             ("startup_timeout_s", p.startup_timeout_s),
         ] {
             if !(v > 0.0 && v <= 3600.0) {
-                return Err(ParamError::new(
+                return Err(StageParamError::new(
                     field,
                     format!("must be in (0, 3600] s, got {v}"),
                 ));

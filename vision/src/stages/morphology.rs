@@ -13,7 +13,7 @@
 
 use crate::frame::StereoFrame;
 use crate::morph::{self, MorphScratch, Shape, MAX_RADIUS};
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
@@ -51,10 +51,10 @@ impl StageKind for Morphology {
     fn summary(&self) -> &'static str {
         "binary open/close/erode/dilate of the masks (square or diamond element)"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         if p.radius > MAX_RADIUS {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "radius",
                 format!("must be in 0..={MAX_RADIUS}, got {}", p.radius),
             ));

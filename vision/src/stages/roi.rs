@@ -24,7 +24,7 @@
 use crate::camera::HeadPose;
 use crate::frame::StereoFrame;
 use crate::mask::Rect;
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, PipelineState, Prediction, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
@@ -75,7 +75,7 @@ impl StageKind for Roi {
     fn summary(&self) -> &'static str {
         "process only a window around the predicted target; whole frame after a loss"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         for (field, v) in [
             ("scale", p.scale),
@@ -84,7 +84,7 @@ impl StageKind for Roi {
             ("disparity_margin_px", p.disparity_margin_px),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(ParamError::new(
+                return Err(StageParamError::new(
                     field,
                     format!("must be a finite number >= 0, got {v}"),
                 ));
@@ -92,7 +92,7 @@ impl StageKind for Roi {
         }
         let [lo, hi] = p.disparity_px;
         if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "disparity_px",
                 format!("must be [min, max] with min <= max, got [{lo}, {hi}]"),
             ));

@@ -10,7 +10,7 @@
 
 use crate::colour::{ColourDistance, HsvRange, Segmenter};
 use crate::frame::StereoFrame;
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
@@ -44,25 +44,25 @@ impl StageKind for Segment {
     fn summary(&self) -> &'static str {
         "colour segmentation (HSV range or RGB distance) of both images into binary masks"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         let segmenter =
             match (&p.hsv, &p.distance) {
                 (Some(h), None) => {
                     h.check()
-                        .map_err(|(f, m)| ParamError::new(format!("hsv.{f}"), m))?;
+                        .map_err(|(f, m)| StageParamError::new(format!("hsv.{f}"), m))?;
                     Segmenter::hsv(h)
                 }
                 (None, Some(d)) => {
                     if !(d.max_distance >= 0.0 && d.max_distance.is_finite()) {
-                        return Err(ParamError::new(
+                        return Err(StageParamError::new(
                             "distance.max_distance",
                             format!("must be a finite number >= 0, got {}", d.max_distance),
                         ));
                     }
                     Segmenter::distance(d)
                 }
-                _ => return Err(ParamError::new(
+                _ => return Err(StageParamError::new(
                     "hsv",
                     "give exactly one colour model: `hsv = { h_min_deg, h_max_deg, s_min, s_max, \
                      v_min, v_max }` or `distance = { colour = [r, g, b], max_distance }`",

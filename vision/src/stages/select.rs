@@ -16,7 +16,7 @@
 
 use crate::frame::StereoFrame;
 use crate::label::Blob;
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
@@ -66,16 +66,16 @@ impl StageKind for Select {
     fn summary(&self) -> &'static str {
         "choose the target component: largest, most circular, or nearest to the prediction"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         if !(0.0..=1.0).contains(&p.min_circularity) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "min_circularity",
                 format!("must be in [0, 1], got {}", p.min_circularity),
             ));
         }
         if p.max_jump_px.is_nan() || p.max_jump_px <= 0.0 {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "max_jump_px",
                 format!("must be > 0, got {}", p.max_jump_px),
             ));

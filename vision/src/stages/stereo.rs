@@ -25,7 +25,7 @@
 use crate::frame::StereoFrame;
 use crate::label::Blob;
 use crate::mask::Rect;
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{
     Flow, ImageState, LostReason, PipelineState, Reads, Stage, StageContext, StageError,
     StereoMatch,
@@ -82,29 +82,29 @@ impl StageKind for Stereo {
     fn summary(&self) -> &'static str {
         "match the target in the right image on the same rows; sub-pixel disparity (centroid or SAD parabola)"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         let [lo, hi] = p.disparity_px;
         if !(lo.is_finite() && hi.is_finite() && 0.0 <= lo && lo <= hi) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "disparity_px",
                 format!("must be [min, max] with 0 <= min <= max, got [{lo}, {hi}]"),
             ));
         }
         if !(p.max_row_offset_px >= 0.0 && p.max_row_offset_px.is_finite()) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "max_row_offset_px",
                 format!("must be a finite number >= 0, got {}", p.max_row_offset_px),
             ));
         }
         if !(p.max_area_ratio >= 1.0 && p.max_area_ratio.is_finite()) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "max_area_ratio",
                 format!("must be a finite number >= 1, got {}", p.max_area_ratio),
             ));
         }
         if !(1..=16).contains(&p.sad_radius_px) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "sad_radius_px",
                 format!("must be in 1..=16, got {}", p.sad_radius_px),
             ));

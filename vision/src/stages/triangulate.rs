@@ -14,7 +14,7 @@
 
 use crate::frame::StereoFrame;
 use crate::measurement::Measurement;
-use crate::registry::{parse_params, ParamError, StageKind};
+use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, LostReason, PipelineState, Reads, Stage, StageContext, StageError};
 use serde::Deserialize;
 
@@ -39,10 +39,10 @@ impl StageKind for Triangulate {
     fn summary(&self) -> &'static str {
         "measurement from the target and its stereo match: pixel errors, disparity, X/Y/Z (eq. 8-11)"
     }
-    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, ParamError> {
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
         let p: Params = parse_params(params)?;
         if !(0.0..=1.0).contains(&p.mono_confidence) {
-            return Err(ParamError::new(
+            return Err(StageParamError::new(
                 "mono_confidence",
                 format!("must be in [0, 1], got {}", p.mono_confidence),
             ));
