@@ -116,8 +116,8 @@ impl<E: Into<anyhow::Error>> From<E> for Failure {
         let error = match (param, scenario) {
             (Some(p), _) => anyhow::anyhow!(p.shown_as(flag(p.param))),
             // the library names an override `override KEY=V`; the CLI's flag is --set
-            (None, Some(e)) => anyhow::anyhow!(e.worded("--set")),
-            (None, None) => error,
+            (None, Some(e)) if e.names_an_override() => anyhow::anyhow!(e.worded("--set")),
+            (None, _) => error,
         };
         Failure { kind, error }
     }

@@ -431,7 +431,7 @@ fn fuzz_set_parsing() {
             match t.parse::<Override>() {
                 Ok(o) => overrides.push(o),
                 Err(e) => {
-                    prop_assert!(e.to_string().starts_with(&format!("--set {t}")), "{e}");
+                    prop_assert!(e.to_string().starts_with(&format!("override {t}")), "{e}");
                     return Ok(());
                 }
             }
@@ -440,7 +440,9 @@ fn fuzz_set_parsing() {
             // Named: one of the overrides, or a line of the file.
             let m = e.to_string();
             prop_assert!(
-                texts.iter().any(|t| m.starts_with(&format!("--set {t}")))
+                texts
+                    .iter()
+                    .any(|t| m.starts_with(&format!("override {t}")))
                     || m.contains("paper_step.toml"),
                 "{m}"
             );

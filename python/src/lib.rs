@@ -443,6 +443,7 @@ impl PyRun {
                 w.frame(f, &Replay)?;
             }
             w.finish(&self.scenario, &self.outcome, &self.summary)
+                .map_err(|u| u.error)
         };
         py.detach(write).map_err(|e| sim_err(py, e))
     }

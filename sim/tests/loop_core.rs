@@ -101,7 +101,7 @@ fn every_built_in_law_is_a_registered_plugin() {
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("--set outer.law") && err.contains("known laws: paper, look_at, pi, smith"),
+        err.contains("override outer.law") && err.contains("known laws: paper, look_at, pi, smith"),
         "{err}"
     );
 }

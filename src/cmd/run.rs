@@ -62,7 +62,9 @@ pub fn main(mut args: Args) -> Result<(), Failure> {
         Err(e) => return Err(super::abandoned(writer.abandon(), e)),
     };
     let summary = sim::metrics::summarize(&scenario, &outcome);
-    writer.finish(&scenario, &outcome, &summary)?;
+    writer
+        .finish(&scenario, &outcome, &summary)
+        .map_err(|u| super::abandoned(u.kept, u.error))?;
     if args.json {
         let json = sim::output::summary_json(&scenario, &summary);
         super::print_json(&json)

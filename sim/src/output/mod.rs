@@ -256,14 +256,15 @@ impl RunWriter {
         self.dir.path()
     }
 
-    /// Flushes the CSVs, writes `summary.json`, the plots and `report.html`, and moves the
-    /// whole run into place.
+    /// Writes the rest (the files' ends, `summary.json`, plots, `report.html`) and puts the
+    /// directory in place. On failure nothing is put in place: the target stays as it was and
+    /// what was written is kept under `OUT.incomplete`, named in [`Unfinished::kept`].
     pub fn finish(
         self,
         scenario: &Scenario,
         outcome: &RunOutcome,
         summary: &Summary,
-    ) -> Result<(), SimError> {
+    ) -> Result<(), Unfinished> {
         let Self {
             dir,
             timeseries,
@@ -272,6 +273,62 @@ impl RunWriter {
             command,
         } = self;
         let work = dir.path().to_path_buf();
+        let files = RunFiles {
+            timeseries,
+            frames,
+            stages,
+        };
+        if let Err(error) = files.finish(&work, scenario, outcome, summary, &command) {
+            return Err(Unfinished {
+                error,
+                kept: dir.abandon(),
+            });
+        }
+        dir.commit().map_err(|e| Unfinished {
+            error: SimError::Io {
+                path: e.path,
+                source: e.source,
+            },
+            kept: None,
+        })
+    }
+
+    /// Gives up: the target stays as it was; what was written is kept under
+    /// `OUT.incomplete`, whose path is returned.
+    pub fn abandon(self) -> Option<PathBuf> {
+        let Self { dir, .. } = self;
+        dir.abandon()
+    }
+}
+
+/// A run whose files could not be finished: why, and where its partial files are kept.
+#[derive(Debug)]
+pub struct Unfinished {
+    pub error: SimError,
+    pub kept: Option<PathBuf>,
+}
+
+/// The run's open files, finished in the staging directory.
+struct RunFiles {
+    timeseries: StepWriter,
+    frames: CsvOut<BufWriter<File>>,
+    stages: Option<BufWriter<File>>,
+}
+
+impl RunFiles {
+    fn finish(
+        self,
+        work: &Path,
+        scenario: &Scenario,
+        outcome: &RunOutcome,
+        summary: &Summary,
+        command: &[String],
+    ) -> Result<(), SimError> {
+        let Self {
+            timeseries,
+            frames,
+            stages,
+        } = self;
         timeseries.finish()?;
         let path = work.join("frames.csv");
         frames
@@ -283,22 +340,12 @@ impl RunWriter {
         }
         crate::atomic::write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
         let figures = if scenario.log.plots {
-            plot_run(&work, outcome)?
+            plot_run(work, outcome)?
         } else {
             Vec::new()
         };
-        crate::report::run::write(&work, scenario, summary, &figures, &command)?;
-        dir.commit().map_err(|e| SimError::Io {
-            path: e.path,
-            source: e.source,
-        })
-    }
-
-    /// Gives up: the target stays as it was; what was written is kept under
-    /// `OUT.incomplete`, whose path is returned.
-    pub fn abandon(self) -> Option<PathBuf> {
-        let Self { dir, .. } = self;
-        dir.abandon()
+        crate::report::run::write(work, scenario, summary, &figures, command)?;
+        Ok(())
     }
 }
 

@@ -62,6 +62,18 @@ pub enum ScenarioError {
 }
 
 impl ScenarioError {
+    /// Whether the message names an override (the only part a front end words its own way).
+    pub fn names_an_override(&self) -> bool {
+        matches!(
+            self,
+            ScenarioError::BadOverride { .. }
+                | ScenarioError::Invalid {
+                    origin: Origin::Override { .. },
+                    ..
+                }
+        )
+    }
+
     /// The message with overrides named by `override_word` (the CLI's `--set`).
     pub fn worded(&self, override_word: &str) -> String {
         match self {
