@@ -167,3 +167,134 @@ fn every_kth_frame_and_bad_animation_keys() {
         assert!(stderr(&o).contains(key), "{set}: {}", stderr(&o));
     }
 }
+
+/// The animation of a run with `sets`, or its exit 2: it never panics.
+fn animate_or_refuse(name: &str, sets: &[&str]) -> Option<(usize, (u32, u32))> {
+    let out = out_dir(name);
+    let mut args = vec![
+        "run",
+        "scenarios/paper_step.toml",
+        "--animate",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "duration_s=0.2",
+    ];
+    for s in sets {
+        args.extend(["--set", s]);
+    }
+    let o = avsim(&args);
+    match o.status.code() {
+        Some(0) => {
+            let (frames, size, _) = decode(&std::fs::read(out.join("animation.gif")).unwrap());
+            Some((frames, size))
+        }
+        Some(2) => {
+            let e = stderr(&o);
+            assert!(e.contains("camera.") || e.contains("log.animation"), "{e}");
+            None
+        }
+        c => panic!("{sets:?}: exit {c:?}: {}", stderr(&o)),
+    }
+}
+
+#[test]
+fn narrow_and_tall_cameras_animate_scaled_to_fit() {
+    // 2 x 480: at 320 px per eye the eye would be 76,800 px tall (a GIF side is at most
+    // 65,535); it is scaled to at most 2048 px tall, 9 px wide.
+    let (frames, (w, h)) = animate_or_refuse("anim_narrow", &["camera.width_px=2"]).unwrap();
+    assert_eq!(frames, 6, "25 fps for 0.2 s");
+    assert!(h <= 2048 + 64 && w < 64, "{w} x {h}");
+    // 16 x 16384 at 2048 px per eye: 2048 px tall, 2 px wide.
+    let (_, (w, h)) = animate_or_refuse(
+        "anim_tall",
+        &[
+            "camera.width_px=16",
+            "camera.height_px=16384",
+            "log.animation_width_px=2048",
+        ],
+    )
+    .unwrap();
+    assert!(h <= 2048 + 64 && w == 2 * 2 + 4, "{w} x {h}");
+    // The extremes the schema accepts.
+    for (name, sets) in [
+        (
+            "anim_1x16384",
+            ["camera.width_px=1", "camera.height_px=16384"],
+        ),
+        (
+            "anim_16384x1",
+            ["camera.width_px=16384", "camera.height_px=1"],
+        ),
+        ("anim_1x1", ["camera.width_px=1", "camera.height_px=1"]),
+    ] {
+        if let Some((_, (w, h))) = animate_or_refuse(name, &sets) {
+            assert!(w <= 2 * 2048 + 4 && h <= 2048 + 64, "{sets:?}: {w} x {h}");
+        }
+    }
+}
+
+#[test]
+fn a_run_longer_than_the_frame_budget_is_decimated_and_the_report_says_so() {
+    let out = out_dir("anim_budget");
+    let o = avsim(&[
+        "run",
+        "scenarios/paper_step.toml",
+        "--animate",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "duration_s=2.0",
+        "--set",
+        "log.animation_max_frames=10",
+        "--set",
+        "log.animation_every_n_frames=2",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // 51 camera frames (0..=2 s at 25 fps), every 2nd is 26 > 10: every 6th (3 x 2), frames
+    // 0, 6, ..., 48.
+    let want = serde_json::json!({
+        "frames_kept": 9, "frames_total": 51, "every_nth": 6, "every_n_frames_asked": 2,
+        "max_frames": 10, "eye_width_px": 320, "eye_height_px": 240,
+    });
+    let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(printed["animation"], want);
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(written["animation"], want);
+    let (frames, _, _) = decode(&std::fs::read(out.join("animation.gif")).unwrap());
+    assert_eq!(frames, 9);
+    // The text report says which frames were kept.
+    let report = run(
+        "scenarios/paper_step.toml",
+        &out,
+        &["duration_s=2.0", "log.animation_max_frames=10"],
+    );
+    assert!(
+        report.contains("9 frames in")
+            && report.contains("camera frames 0, 6, 12, ... of 51")
+            && report.contains("budget of 10 frames"),
+        "{report}"
+    );
+    // Without --animate summary.json has no `animation`; a bad budget is an input error.
+    let o = avsim(&[
+        "run",
+        "scenarios/paper_step.toml",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "duration_s=0.2",
+    ]);
+    let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(printed.get("animation").is_none());
+    for bad in [
+        "log.animation_max_frames=0",
+        "log.animation_max_frames=100001",
+    ] {
+        let o = avsim(&["run", "scenarios/paper_step.toml", "--set", bad]);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(stderr(&o).contains("log.animation_max_frames"), "{bad}");
+    }
+}

@@ -154,16 +154,26 @@ pub fn abandoned(kept: Option<PathBuf>, e: sim::SimError) -> crate::Failure {
 }
 
 /// A progress bar on a terminal for runs long enough to need one (nothing otherwise).
-pub struct Progress(Option<indicatif::ProgressBar>);
+pub struct Progress(Option<indicatif::ProgressBar>, u64);
 
 impl Progress {
     /// Steps from which a run shows progress (about a second of work).
     const MIN_STEPS: u64 = 2_000_000;
+    /// The same for a run whose steps are slow (rendered frames, an animation).
+    const MIN_SLOW_STEPS: u64 = 20_000;
 
-    pub fn for_steps(steps: u64) -> Self {
+    /// A bar for a run of `steps` physics steps, `slow` when its frames are drawn (a rendered
+    /// camera or an animation): such a run shows progress from far fewer steps.
+    pub fn for_run(steps: u64, slow: bool) -> Self {
         use std::io::IsTerminal;
-        if steps < Self::MIN_STEPS || !std::io::stderr().is_terminal() {
-            return Self(None);
+        let min = if slow {
+            Self::MIN_SLOW_STEPS
+        } else {
+            Self::MIN_STEPS
+        };
+        let every = if slow { 1 << 10 } else { 1 << 16 };
+        if steps < min || !std::io::stderr().is_terminal() {
+            return Self(None, every);
         }
         let bar = indicatif::ProgressBar::new(steps);
         bar.set_style(
@@ -172,13 +182,13 @@ impl Progress {
             )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
-        Self(Some(bar))
+        Self(Some(bar), every)
     }
 
     /// The run is at step `n`.
     pub fn at(&mut self, n: u64) {
         if let Some(bar) = &self.0 {
-            if n.is_multiple_of(1 << 16) {
+            if n.is_multiple_of(self.1) {
                 bar.set_position(n);
             }
         }

@@ -40,7 +40,9 @@ pub fn main(mut args: Args) -> Result<(), Failure> {
         None
     };
     let mut lp = Loop::with_observer(scenario.clone(), source, (writer, animation))?;
-    let mut progress = super::Progress::for_steps(lp.total_steps());
+    let slow =
+        scenario.log.animation || scenario.camera.model != sim::model::CameraModelKind::Ideal;
+    let mut progress = super::Progress::for_run(lp.total_steps(), slow);
     let ran = loop {
         match lp.step() {
             Ok(true) => progress.at(lp.step_index()),
@@ -52,30 +54,47 @@ pub fn main(mut args: Args) -> Result<(), Failure> {
     let (outcome, (writer, animation)) = lp.into_outcome();
     let ran = ran.and_then(|()| match animation {
         Some(a) => {
-            let frames = a.frames_written();
-            a.finish().map(|_| Some(frames))
+            let notes = a.notes();
+            a.finish().map(|_| Some(notes))
         }
         None => Ok(None),
     });
     let animated = match ran {
-        Ok(frames) => frames,
+        Ok(notes) => notes,
         Err(e) => return Err(super::abandoned(writer.abandon(), e)),
     };
     let summary = sim::metrics::summarize(&scenario, &outcome);
-    writer.finish(&scenario, &outcome, &summary)?;
+    writer
+        .with_animation(animated)
+        .finish(&scenario, &outcome, &summary)?;
     if args.json {
-        let json = sim::output::summary_json(&scenario, &summary);
+        let mut json = sim::output::summary_json(&scenario, &summary);
+        sim::output::add_animation_notes(&mut json, animated.as_ref());
         super::print_json(&json)
     } else {
         let mut text = report(&scenario, &source_name, &summary, &args.out);
-        if let Some(frames) = animated {
-            text.push_str(&format!(
-                "animation       {frames} frames in {}\n",
-                args.out.join(sim::animation::FILE_NAME).display()
-            ));
+        if let Some(notes) = animated {
+            text.push_str(&animation_line(&notes, &args.out));
         }
         super::print_report(&text)
     }
+}
+
+/// The report's line on the animation: its frames, and which camera frames they are.
+fn animation_line(n: &sim::animation::Notes, out: &std::path::Path) -> String {
+    let decimated = if n.every_nth > n.every_n_frames_asked {
+        format!(", decimated to the budget of {} frames", n.max_frames)
+    } else {
+        String::new()
+    };
+    format!(
+        "animation       {} frames in {} (camera frames 0, {}, {}, ... of {}{decimated})\n",
+        n.frames_kept,
+        out.join(sim::animation::FILE_NAME).display(),
+        n.every_nth,
+        2 * u64::from(n.every_nth),
+        n.frames_total,
+    )
 }
 
 /// The short human-readable report of a run.

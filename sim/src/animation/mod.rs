@@ -1,5 +1,6 @@
 //! `animation.gif`: what the head saw, both eyes side by side, one animation frame every
-//! `log.animation_every_n_frames` camera frames, with overlays drawn by the project:
+//! `log.animation_every_n_frames` camera frames (at most `log.animation_max_frames` of them:
+//! a longer run is decimated evenly, see [`Settings`]), with overlays drawn by the project:
 //!
 //! | overlay | colour |
 //! |---|---|
@@ -43,7 +44,9 @@ use vision::camera::{Eye, StereoRig};
 
 /// Name of the file in a run's output directory.
 pub const FILE_NAME: &str = "animation.gif";
-pub use crate::model::log::{MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
+pub use crate::model::log::{
+    MAX_ANIMATION_PIXELS, MAX_EYE_HEIGHT_PX, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX,
+};
 /// Columns between the two eyes.
 pub const GAP_PX: u32 = 4;
 
@@ -95,11 +98,21 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// Eyes `eye_width` pixels wide with the camera's aspect ratio, scaled down to be at most
+    /// [`MAX_EYE_HEIGHT_PX`] tall (a tall or narrow camera); every side at least 1 pixel.
     pub fn new(camera_width: u32, camera_height: u32, eye_width: u32) -> Self {
-        let eye_height = ((u64::from(eye_width) * u64::from(camera_height)
-            + u64::from(camera_width) / 2)
-            / u64::from(camera_width))
-        .max(1) as u32;
+        let (cw, ch) = (
+            u64::from(camera_width.max(1)),
+            u64::from(camera_height.max(1)),
+        );
+        let mut eye_width = eye_width.max(1);
+        let mut eye_height = ((u64::from(eye_width) * ch + cw / 2) / cw).max(1);
+        if eye_height > u64::from(MAX_EYE_HEIGHT_PX) {
+            eye_height = u64::from(MAX_EYE_HEIGHT_PX);
+            let fitted = (eye_height * cw + ch / 2) / ch;
+            eye_width = fitted.clamp(1, u64::from(eye_width)) as u32;
+        }
+        let eye_height = eye_height as u32;
         let width = 2 * eye_width + GAP_PX;
         let text_scale = if width >= 900 { 2 } else { 1 };
         let bar_height = (font::HEIGHT + 4) * text_scale;
@@ -141,20 +154,69 @@ impl Layout {
     }
 }
 
-/// What the animation writes, from `[log]`.
+/// What the animation writes, from `[log]`: one frame every `every_n_frames` camera
+/// frames, `log.animation_every_n_frames` or, when that would give more than the budget, the
+/// smallest multiple of it that keeps at most `max_frames` frames. The budget is
+/// `log.animation_max_frames`, and fewer when the frames are large: at most
+/// [`MAX_ANIMATION_PIXELS`] pixels in all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Settings {
     pub every_n_frames: u32,
     pub eye_width_px: u32,
+    /// The frame budget.
+    pub max_frames: u64,
+    /// Camera frames the whole run captures.
+    pub camera_frames: u64,
 }
 
 impl Settings {
     pub fn of(scenario: &Scenario) -> Self {
+        let log = &scenario.log;
+        let k = &scenario.camera.rig.intrinsics;
+        let layout = Layout::new(k.width, k.height, log.animation_width_px);
+        let frame_px = u64::from(layout.width) * u64::from(layout.height);
+        let max_frames = u64::from(log.animation_max_frames.max(1))
+            .min(MAX_ANIMATION_PIXELS / frame_px.max(1))
+            .max(1);
+        let camera_frames = crate::model::frames_captured(
+            scenario.steps(),
+            scenario.dt_s,
+            scenario.camera.frame_period_s(),
+        );
+        let every = u64::from(log.animation_every_n_frames.max(1));
+        let shown = camera_frames.div_ceil(every);
+        let every_n_frames = every.saturating_mul(shown.div_ceil(max_frames).max(1));
         Self {
-            every_n_frames: scenario.log.animation_every_n_frames.max(1),
-            eye_width_px: scenario.log.animation_width_px,
+            every_n_frames: every_n_frames.min(u64::from(u32::MAX)) as u32,
+            eye_width_px: log.animation_width_px,
+            max_frames,
+            camera_frames,
         }
     }
+
+    /// Animation frames of a whole run: the camera frames `0, n, 2n, ...`.
+    pub fn frames_kept(&self) -> u64 {
+        self.camera_frames.div_ceil(u64::from(self.every_n_frames))
+    }
+}
+
+/// Which frames an animation kept, for the run's summary (`animation` in `summary.json`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Notes {
+    /// Animation frames written.
+    pub frames_kept: u64,
+    /// Camera frames of the run.
+    pub frames_total: u64,
+    /// One animation frame every this many camera frames (frames 0, n, 2n, ...).
+    pub every_nth: u32,
+    /// `log.animation_every_n_frames` as asked; `every_nth` is a multiple of it when the run
+    /// was decimated to its frame budget.
+    pub every_n_frames_asked: u32,
+    /// The frame budget (`log.animation_max_frames`, or fewer for large frames).
+    pub max_frames: u64,
+    /// Size of each eye's image in the animation, pixels.
+    pub eye_width_px: u32,
+    pub eye_height_px: u32,
 }
 
 /// Streams the animation of a run to a GIF (an [`Observer`]).
@@ -174,6 +236,8 @@ pub struct Animation<W: Write = BufWriter<File>> {
     box_x: Vec<(u32, u32)>,
     box_y: Vec<(u32, u32)>,
     shown: u64,
+    camera_frames: u64,
+    every_n_asked: u32,
     dropped: u64,
     lost: u64,
 }
@@ -195,6 +259,7 @@ impl<W: Write> Animation<W> {
         let settings = Settings::of(scenario);
         let k = &scenario.camera.rig.intrinsics;
         let layout = Layout::new(k.width, k.height, settings.eye_width_px);
+        let every_n_asked = scenario.log.animation_every_n_frames.max(1);
         let mut rig = scenario.camera.rig;
         rig.head_position = scenario.head_position_m;
         let mut encoder = gif::Encoder::new(
@@ -207,7 +272,7 @@ impl<W: Write> Animation<W> {
         encoder
             .set_repeat(gif::Repeat::Infinite)
             .map_err(gif_error(path))?;
-        let n = (layout.width * layout.height) as usize;
+        let n = layout.width as usize * layout.height as usize;
         let ranges = |src: u32, dst: u32| -> Vec<(u32, u32)> {
             (0..dst)
                 .map(|i| {
@@ -232,6 +297,8 @@ impl<W: Write> Animation<W> {
             previous: vec![colour::GAP; n],
             encoded: Vec::with_capacity(n),
             shown: 0,
+            camera_frames: 0,
+            every_n_asked,
             dropped: 0,
             lost: 0,
         })
@@ -244,6 +311,23 @@ impl<W: Write> Animation<W> {
     /// Animation frames written so far.
     pub fn frames_written(&self) -> u64 {
         self.shown
+    }
+
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Which frames were kept so far, of how many.
+    pub fn notes(&self) -> Notes {
+        Notes {
+            frames_kept: self.shown,
+            frames_total: self.camera_frames,
+            every_nth: self.settings.every_n_frames,
+            every_n_frames_asked: self.every_n_asked,
+            max_frames: self.settings.max_frames,
+            eye_width_px: self.layout.eye_width,
+            eye_height_px: self.layout.eye_height,
+        }
     }
 
     /// Ends the GIF and hands back the writer (flushed).
@@ -564,6 +648,7 @@ impl<W: Write> Observer for Animation<W> {
         record: &FrameRecord,
         source: &dyn MeasurementSource,
     ) -> Result<(), SimError> {
+        self.camera_frames += 1;
         if record.dropped {
             self.dropped += 1;
         } else if !record.found {

@@ -6,6 +6,15 @@ use serde::Serialize;
 /// Bounds of `log.animation_width_px`.
 pub const MIN_EYE_WIDTH_PX: u32 = 16;
 pub const MAX_EYE_WIDTH_PX: u32 = 2048;
+/// Tallest eye image in the animation, pixels: a camera taller than it is wide is scaled to
+/// fit (the eye then narrower than `log.animation_width_px`).
+pub const MAX_EYE_HEIGHT_PX: u32 = 2048;
+/// Default and bounds of `log.animation_max_frames`.
+pub const DEFAULT_ANIMATION_MAX_FRAMES: u32 = 600;
+pub const MAX_ANIMATION_MAX_FRAMES: u32 = 100_000;
+/// Most animation pixels in all (frames x frame pixels, about a GiB before compression): a
+/// run with large frames keeps fewer than `log.animation_max_frames`.
+pub const MAX_ANIMATION_PIXELS: u64 = 1 << 30;
 
 /// `[log]`, validated.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -20,6 +29,8 @@ pub struct Log {
     pub animation_every_n_frames: u32,
     /// Width of each eye's image in the animation, pixels.
     pub animation_width_px: u32,
+    /// Most animation frames; a longer run is decimated evenly.
+    pub animation_max_frames: u32,
 }
 
 impl Default for Log {
@@ -30,6 +41,7 @@ impl Default for Log {
             animation: false,
             animation_every_n_frames: 1,
             animation_width_px: 320,
+            animation_max_frames: DEFAULT_ANIMATION_MAX_FRAMES,
         }
     }
 }

@@ -17,4 +17,4 @@ pub use latency::{Latency, LatencySource, ProcessingKind};
 pub use log::{Log, StabilityRules};
 pub use outer::{LawSpec, LinearLaw, Outer, PixelToAngleKind, ZoomLaw, ZoomModeKind};
 pub use predictor::{Horizon, PredictorKind, PredictorSpec};
-pub use timebase::{frame_step, latency_steps, trace_values_needed};
+pub use timebase::{frame_step, frames_captured, latency_steps, trace_values_needed};

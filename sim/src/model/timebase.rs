@@ -10,6 +10,19 @@ pub fn frame_step(k: u64, frame_period_s: f64, dt_s: f64) -> u64 {
     ((k as f64 * frame_period_s) / dt_s - 1e-9).ceil() as u64
 }
 
+/// Frames a run of `steps` physics steps captures (those at steps `0..=steps`).
+pub fn frames_captured(steps: u64, dt_s: f64, frame_period_s: f64) -> u64 {
+    let guess = ((steps as f64 * dt_s) / frame_period_s).floor().max(0.0) as u64;
+    let mut f = guess.saturating_sub(2);
+    while f > 0 && frame_step(f - 1, frame_period_s, dt_s) > steps {
+        f -= 1;
+    }
+    while frame_step(f, frame_period_s, dt_s) <= steps {
+        f += 1;
+    }
+    f
+}
+
 /// How many latency values a run of `steps` physics steps draws from a trace: one per
 /// processed frame. Pipelined, every frame captured at a step `<= steps` is processed. With a
 /// single worker a frame captured while the previous one is in flight is dropped and draws
@@ -25,18 +38,7 @@ pub fn trace_values_needed(
     frame_period_s: f64,
     processing: ProcessingKind,
 ) -> Result<u64, u64> {
-    // Frames captured at steps 0..=steps.
-    let frames = {
-        let guess = ((steps as f64 * dt_s) / frame_period_s).floor().max(0.0) as u64;
-        let mut f = guess.saturating_sub(2);
-        while f > 0 && frame_step(f - 1, frame_period_s, dt_s) > steps {
-            f -= 1;
-        }
-        while frame_step(f, frame_period_s, dt_s) <= steps {
-            f += 1;
-        }
-        f
-    };
+    let frames = frames_captured(steps, dt_s, frame_period_s);
     match processing {
         ProcessingKind::Pipelined => {
             if frames <= values_s.len() as u64 {

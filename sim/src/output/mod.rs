@@ -213,6 +213,8 @@ pub struct RunWriter {
     stages: Option<BufWriter<File>>,
     /// The command line that made the run, for `report.html` (empty: not recorded).
     command: Vec<String>,
+    /// Which frames the animation kept (`animation` in `summary.json`), when there is one.
+    animation: Option<crate::animation::Notes>,
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SimError + '_ {
@@ -236,6 +238,7 @@ impl RunWriter {
                 .map_err(csv_io(&frames_path))?,
             stages: None,
             command: Vec::new(),
+            animation: None,
             dir,
         })
     }
@@ -243,6 +246,13 @@ impl RunWriter {
     /// Records the command line that made the run (shown, re-quoted, in `report.html`).
     pub fn with_command(mut self, command: crate::report::Invocation) -> Self {
         self.command = command.into_args();
+        self
+    }
+
+    /// Records which frames the run's animation kept (written as `animation` in
+    /// `summary.json`).
+    pub fn with_animation(mut self, notes: Option<crate::animation::Notes>) -> Self {
+        self.animation = notes;
         self
     }
 
@@ -271,6 +281,7 @@ impl RunWriter {
             frames,
             stages,
             command,
+            animation,
         } = self;
         let work = dir.path().to_path_buf();
         timeseries.finish()?;
@@ -282,7 +293,9 @@ impl RunWriter {
         if let Some(mut s) = stages {
             s.flush().map_err(io(&work.join("stages.csv")))?;
         }
-        atomic::write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
+        let mut json = summary_json(scenario, summary);
+        add_animation_notes(&mut json, animation.as_ref());
+        atomic::write_json(&work.join("summary.json"), &json)?;
         let figures = if scenario.log.plots {
             plot_run(&work, outcome)?
         } else {
@@ -359,6 +372,16 @@ pub fn summary_json(scenario: &Scenario, summary: &Summary) -> serde_json::Value
         );
     }
     v
+}
+
+/// Adds `animation` (which frames the animation kept) to a run's summary JSON.
+pub fn add_animation_notes(json: &mut serde_json::Value, notes: Option<&crate::animation::Notes>) {
+    if let (serde_json::Value::Object(m), Some(n)) = (json, notes) {
+        m.insert(
+            "animation".into(),
+            serde_json::to_value(n).unwrap_or_default(),
+        );
+    }
 }
 
 impl From<atomic::WriteError> for SimError {

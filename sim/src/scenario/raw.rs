@@ -443,6 +443,13 @@ pub struct LogFile {
         skip_serializing_if = "is_default_animation_width_px"
     )]
     pub animation_width_px: u32,
+    /// Most frames in the animation: a longer run is decimated evenly (every m-th of the
+    /// frames `animation_every_n_frames` picks), and the run's summary says which were kept.
+    #[serde(
+        default = "default_animation_max_frames",
+        skip_serializing_if = "is_default_animation_max_frames"
+    )]
+    pub animation_max_frames: u32,
 }
 
 impl Default for LogFile {
@@ -453,6 +460,7 @@ impl Default for LogFile {
             animation: false,
             animation_every_n_frames: default_animation_every_n_frames(),
             animation_width_px: default_animation_width_px(),
+            animation_max_frames: default_animation_max_frames(),
         }
     }
 }
@@ -474,6 +482,15 @@ fn is_default_animation_width_px(v: &u32) -> bool {
 /// Default of `log.animation_every_n_frames`.
 pub fn default_animation_every_n_frames() -> u32 {
     1
+}
+
+fn is_default_animation_max_frames(v: &u32) -> bool {
+    *v == default_animation_max_frames()
+}
+
+/// Default of `log.animation_max_frames`.
+pub fn default_animation_max_frames() -> u32 {
+    crate::model::log::DEFAULT_ANIMATION_MAX_FRAMES
 }
 
 /// Default of `log.animation_width_px`.

@@ -166,6 +166,7 @@ pub(super) fn validate(
             ),
         );
     }
+    animation_max_frames(&c, raw.log.animation_max_frames)?;
     let s = &raw.stability;
     c.positive("stability.growth_per_s", s.growth_per_s)?;
     c.positive("stability.settle_tol_deg", s.settle_tol_deg)?;
@@ -212,6 +213,7 @@ pub(super) fn validate(
             animation: raw.log.animation,
             animation_every_n_frames: raw.log.animation_every_n_frames,
             animation_width_px: raw.log.animation_width_px,
+            animation_max_frames: raw.log.animation_max_frames,
         },
         stability: StabilityRules {
             growth_per_s: raw.stability.growth_per_s,
@@ -224,6 +226,19 @@ pub(super) fn validate(
         resolved: raw,
         source_path: source.path().to_path_buf(),
     })
+}
+
+/// `log.animation_max_frames` is in `1..=MAX_ANIMATION_MAX_FRAMES`.
+fn animation_max_frames(c: &Checker, m: u32) -> Result<u32> {
+    let max = crate::model::log::MAX_ANIMATION_MAX_FRAMES;
+    if (1..=max).contains(&m) {
+        Ok(m)
+    } else {
+        c.fail(
+            "log.animation_max_frames",
+            format!("must be in 1..={max}, got {m}"),
+        )
+    }
 }
 
 /// FNV-1a, 64 bit: a hash that is stable across Rust versions and platforms.
