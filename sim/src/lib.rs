@@ -12,6 +12,7 @@ pub mod evaluate;
 pub mod latency;
 pub mod metrics;
 pub mod model;
+pub use model::fmt;
 pub mod output;
 pub mod param;
 pub mod plot;
@@ -34,7 +35,8 @@ use std::path::PathBuf;
 pub enum SimError {
     #[error(transparent)]
     Scenario(#[from] scenario::ScenarioError),
-    #[error("numerical breakdown at t = {t_s} s: {state}")]
+    /// `state` says in words which axis went bad and its values (see `engine`).
+    #[error("numerical breakdown at t = {} s: {state}", crate::fmt::short(*t_s))]
     NumericalBreakdown { t_s: f64, state: String },
     #[error("latency trace {} has {len} values; frame {frame} needs one more", path.display())]
     TraceExhausted {

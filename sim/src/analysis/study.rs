@@ -43,13 +43,7 @@ pub struct AnalyzeOptions {
 pub const MAX_ANALYSIS_DELAY_S: f64 = 1e4;
 
 /// A number for a message: plain when moderate, else in scientific notation.
-pub fn short(v: f64) -> String {
-    if v != 0.0 && !(1e-4..1e6).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
+pub use crate::fmt::short;
 
 /// Checks a delay against [`MAX_ANALYSIS_DELAY_S`] (and that it is finite and >= 0).
 pub fn check_analysis_delay(tau: f64) -> Result<f64> {

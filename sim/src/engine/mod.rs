@@ -347,7 +347,7 @@ impl<O: Observer> Loop<O> {
             if !s.is_finite() {
                 return Err(SimError::NumericalBreakdown {
                     t_s: t + dt,
-                    state: format!("{name} axis: {s:?} (setpoint {sp:?})"),
+                    state: breakdown_words(name, s, &sp),
                 });
             }
             if s.position.abs() > DIVERGENCE_LIMIT {
@@ -576,4 +576,41 @@ pub fn run<O: Observer>(
     observer: O,
 ) -> Result<(RunOutcome, O), SimError> {
     Loop::with_observer(scenario.clone(), source, observer)?.run()
+}
+
+/// A bad axis state in words: `pan axis: position NaN rad, error integral NaN rad s,
+/// setpoint NaN rad (setpoints pan NaN rad, tilt 0 rad, zoom 1)`; the DC motor's speed and
+/// current when it has them.
+fn breakdown_words(
+    name: &str,
+    s: &crate::axis::AxisState,
+    sp: &crate::control::Setpoints,
+) -> String {
+    use crate::fmt::Short;
+    let unit = if name == "zoom" { "" } else { " rad" };
+    let own = match name {
+        "pan" => sp.pan,
+        "tilt" => sp.tilt,
+        _ => sp.zoom,
+    };
+    let mut words = format!(
+        "{name} axis: position {}{unit}, error integral {}{unit} s",
+        Short(s.position),
+        Short(s.integral)
+    );
+    if s.motor_speed != 0.0 || s.current != 0.0 {
+        words += &format!(
+            ", motor speed {} rad/s, current {} A",
+            Short(s.motor_speed),
+            Short(s.current)
+        );
+    }
+    words += &format!(
+        ", setpoint {}{unit} (setpoints pan {} rad, tilt {} rad, zoom {})",
+        Short(own),
+        Short(sp.pan),
+        Short(sp.tilt),
+        Short(sp.zoom)
+    );
+    words
 }

@@ -151,7 +151,7 @@ impl DcMotor {
         let fail = |field, what: &str, v: f64| {
             Err(FieldError {
                 field,
-                message: format!("must be {what}, got {v}"),
+                message: format!("must be {what}, got {}", super::fmt::short(v)),
             })
         };
         for (field, v) in [

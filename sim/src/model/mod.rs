@@ -5,6 +5,7 @@
 
 pub mod axis;
 pub mod camera;
+pub mod fmt;
 pub mod latency;
 pub mod log;
 pub mod outer;

@@ -326,7 +326,10 @@ fn positive(field: &str, v: f64) -> Result<(), SceneError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
-        Err(SceneError::field(field, format!("must be > 0, got {v}")))
+        Err(SceneError::field(
+            field,
+            format!("must be > 0, got {}", crate::fmt::short(v)),
+        ))
     }
 }
 
@@ -334,7 +337,10 @@ fn non_negative(field: &str, v: f64) -> Result<(), SceneError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
-        Err(SceneError::field(field, format!("must be >= 0, got {v}")))
+        Err(SceneError::field(
+            field,
+            format!("must be >= 0, got {}", crate::fmt::short(v)),
+        ))
     }
 }
 

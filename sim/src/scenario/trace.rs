@@ -32,7 +32,11 @@ pub enum TraceError {
         line: u64,
         cell: String,
     },
-    #[error("{}:{line}: latency must be a finite number >= 0, got {value}", path.display())]
+    #[error(
+        "{}:{line}: latency must be a finite number >= 0, got {}",
+        path.display(),
+        crate::fmt::short(*value)
+    )]
     OutOfRange {
         path: PathBuf,
         line: u64,

@@ -4,6 +4,7 @@
 use super::load::{Override, ScenarioSource};
 use super::raw::{self, AxisFile, DriveKind, LatencyKind, ScenarioFile, TrajectoryFile};
 use super::*;
+use crate::fmt::short;
 use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
 use crate::model::{Horizon, PredictorKind, PredictorSpec};
 use crate::trajectory::{omega_from_period, Trajectory};
@@ -32,7 +33,7 @@ impl Checker<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            self.fail(key, format!("must be a finite number, got {v}"))
+            self.fail(key, format!("must be a finite number, got {}", short(v)))
         }
     }
 
@@ -40,7 +41,10 @@ impl Checker<'_> {
         if v > 0.0 && v.is_finite() {
             Ok(v)
         } else {
-            self.fail(key, format!("must be a finite number > 0, got {v}"))
+            self.fail(
+                key,
+                format!("must be a finite number > 0, got {}", short(v)),
+            )
         }
     }
 
@@ -51,7 +55,7 @@ impl Checker<'_> {
         } else {
             self.fail(
                 key,
-                format!("must be > 0 (or left out for no limit), got {v}"),
+                format!("must be > 0 (or left out for no limit), got {}", short(v)),
             )
         }
     }
@@ -60,7 +64,10 @@ impl Checker<'_> {
         if v >= 0.0 && v.is_finite() {
             Ok(v)
         } else {
-            self.fail(key, format!("must be a finite number >= 0, got {v}"))
+            self.fail(
+                key,
+                format!("must be a finite number >= 0, got {}", short(v)),
+            )
         }
     }
 
