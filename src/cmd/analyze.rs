@@ -124,11 +124,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
         written =
             sim::result_dirs::write_analysis_dir(dir, &report, &scenario, &super::invocation())?;
     }
-    let text = if args.json {
-        serde_json::to_string_pretty(&report)? + "\n"
-    } else {
-        table(&report, &written)
-    };
+    if args.json {
+        return super::print_json(&report);
+    }
+    let text = table(&report, &written);
     super::finish_output(std::io::stdout().lock().write_all(text.as_bytes()))
 }
 

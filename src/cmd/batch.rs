@@ -97,11 +97,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
     let bar = Bar::new("batch");
     let r = batch::run(spec, &bar)?;
     sim::result_dirs::write_batch_report(&args.out, &source, &set, &r, &super::invocation())?;
-    let mut out = std::io::stdout().lock();
     if args.json {
-        let text = serde_json::to_string_pretty(&r.summary)?;
-        return finish_output(writeln!(out, "{text}"));
+        return super::print_json(&r.summary);
     }
+    let mut out = std::io::stdout().lock();
     let m = &r.manifest;
     let mut lines = vec![
         format!(

@@ -105,7 +105,7 @@ fn batch_bench(args: BatchArgs) -> Result<(), Failure> {
         let v = serde_json::json!({ "scenario": args.scenario.scenario, "repeat": args.repeat,
             "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
             "results": figures });
-        return finish_output(writeln!(out, "{}", serde_json::to_string_pretty(&v)?));
+        return super::print_json(&v);
     }
     let mut lines = vec![format!(
         "batch of {} runs of {}, best of {}",

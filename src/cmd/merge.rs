@@ -87,11 +87,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
         r.figures.first(),
         &super::invocation(),
     )?;
-    let mut out = std::io::stdout().lock();
     if args.json {
-        let text = serde_json::to_string_pretty(&r.summary)?;
-        return finish_output(writeln!(out, "{text}"));
+        return super::print_json(&r.summary);
     }
+    let mut out = std::io::stdout().lock();
     let mut lines = vec![format!(
         "merged          {} shards of {} (hash {}): runs 0..{}",
         r.inputs, r.manifest.scenario_name, r.manifest.scenario_hash, r.manifest.runs

@@ -91,7 +91,7 @@ pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::Failure> 
 
 /// Prints a command's JSON on standard output. Unlike a text report, JSON that cannot be
 /// written (stdout closed or a broken pipe) is a failure: a script would lose its result.
-pub fn print_json(value: &serde_json::Value) -> Result<(), crate::Failure> {
+pub fn print_json(value: &impl serde::Serialize) -> Result<(), crate::Failure> {
     use std::io::Write;
     let text = serde_json::to_string_pretty(value)? + "\n";
     if stdout_was_closed() {

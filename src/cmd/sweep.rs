@@ -102,11 +102,10 @@ pub fn main(args: Args) -> Result<(), Failure> {
         &result,
         &super::invocation(),
     )?;
-    let mut out = std::io::stdout().lock();
     if args.json {
-        let text = serde_json::to_string_pretty(&report::json(&result))?;
-        return finish_output(writeln!(out, "{text}"));
+        return super::print_json(&report::json(&result));
     }
+    let mut out = std::io::stdout().lock();
     let stable = result
         .points
         .iter()
