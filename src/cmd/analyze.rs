@@ -31,7 +31,7 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     /// Write Bode and step plots, CSV data, the zoom x kp table and analysis.json here.
-    #[arg(long)]
+    #[arg(long, value_parser = super::out_dir_arg)]
     pub out: Option<PathBuf>,
 }
 

@@ -15,17 +15,17 @@ pub struct Args {
     pub scenario: super::ScenarioArgs,
     /// Runs of the whole batch (all shards), at most 1000000 [default: monte_carlo.runs of
     /// the scenario].
-    #[arg(long, value_parser = super::runs_arg)]
+    #[arg(long, value_parser = super::runs_arg, allow_negative_numbers = true)]
     pub runs: Option<u64>,
     /// Worker threads, at most 1024 [default: one per core]. Results do not depend on it.
-    #[arg(long, value_parser = super::threads_arg)]
+    #[arg(long, value_parser = super::threads_arg, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Run the I-th of N slices of the run indices, 0-based (`0/4` .. `3/4`); `auto/N` or
     /// `auto` take I from JOB_COMPLETION_INDEX (Kubernetes) or SLURM_ARRAY_TASK_ID (Slurm).
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
     /// Batch directory: created, or resumed if it holds this batch's unfinished runs.
-    #[arg(long, default_value = "out/batch")]
+    #[arg(long, value_parser = super::out_dir_arg, default_value = "out/batch")]
     pub out: PathBuf,
     /// Do not draw histograms.png.
     #[arg(long)]

@@ -30,14 +30,19 @@ pub struct BatchArgs {
     #[command(flatten)]
     pub scenario: super::ScenarioArgs,
     /// Runs per measurement (at most 1000000).
-    #[arg(long, default_value_t = 100, value_parser = super::runs_arg)]
+    #[arg(
+        long,
+        default_value_t = 100,
+        value_parser = super::runs_arg,
+        allow_negative_numbers = true
+    )]
     pub runs: u64,
     /// Thread counts to measure, comma-separated (each at most 1024); the ratio is against
     /// the first.
     #[arg(long, value_delimiter = ',', default_value = "1,2", value_parser = super::threads_arg)]
     pub threads: Vec<usize>,
     /// Measurements per thread count; the fastest counts.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, allow_negative_numbers = true)]
     pub repeat: u32,
     /// Print the figures as JSON.
     #[arg(long)]

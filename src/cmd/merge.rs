@@ -11,7 +11,7 @@ pub struct Args {
     #[arg(required = true)]
     pub dirs: Vec<PathBuf>,
     /// Directory for the merged batch.
-    #[arg(long)]
+    #[arg(long, value_parser = super::out_dir_arg)]
     pub out: PathBuf,
     /// Do not draw histograms.png.
     #[arg(long)]

@@ -27,6 +27,19 @@ pub fn threads_arg(text: &str) -> Result<usize, String> {
     }
 }
 
+/// `--out DIR`: a directory the command can create or replace, so not `.`, `..`, `/` or
+/// another path that ends in one of them (clap reports it with the flag, exit code 2).
+pub fn out_dir_arg(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    if path.file_name().is_none() {
+        return Err(format!(
+            "must name a directory to create or replace, not `{text}` (the current, parent \
+             or root directory); give a new or result directory such as out/run"
+        ));
+    }
+    Ok(path)
+}
+
 /// The flag that gives a library request's parameter.
 pub fn flag(param: sim::param::Param) -> &'static str {
     use sim::param::Param;

@@ -10,10 +10,10 @@ pub struct Args {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// Run the closed loop to this time, seconds, and render the frame there.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     pub at: f64,
     /// Output directory (created; files in it are replaced).
-    #[arg(long, default_value = "out/render")]
+    #[arg(long, value_parser = super::out_dir_arg, default_value = "out/render")]
     pub out: PathBuf,
     /// Leave the ground truth off the images.
     #[arg(long)]

@@ -11,7 +11,7 @@ pub struct Args {
     pub scenario: ScenarioArgs,
     /// Output directory (created; replaced only when the run is complete, earlier results
     /// stay untouched if it fails).
-    #[arg(long, default_value = "out/run")]
+    #[arg(long, value_parser = super::out_dir_arg, default_value = "out/run")]
     pub out: PathBuf,
     /// Print the summary as JSON on stdout instead of a short report.
     #[arg(long)]

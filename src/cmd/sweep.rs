@@ -24,14 +24,20 @@ pub struct Args {
     #[arg(long)]
     pub critical: bool,
     /// Bracket width the bisection stops at, s [default: the scenario's dt_s].
-    #[arg(long, value_name = "SECONDS", requires = "critical")]
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        requires = "critical",
+        allow_negative_numbers = true
+    )]
     pub tol: Option<f64>,
     /// Largest latency scanned when latency.tau_s is not varied, s.
     #[arg(
         long,
         value_name = "SECONDS",
         default_value_t = 2.0,
-        requires = "critical"
+        requires = "critical",
+        allow_negative_numbers = true
     )]
     pub critical_max: f64,
     /// Swing growth rate (1/s) above which a run counts as unstable in the boundary search:
@@ -40,7 +46,8 @@ pub struct Args {
         long,
         value_name = "PER_S",
         default_value_t = 0.0,
-        requires = "critical"
+        requires = "critical",
+        allow_negative_numbers = true
     )]
     pub growth_threshold: f64,
     /// Axis whose loop the analysis' delay margins are computed for.
@@ -51,10 +58,10 @@ pub struct Args {
     #[arg(long, value_name = "SUMMARY_JSON")]
     pub budget: Option<PathBuf>,
     /// Worker threads, at most 1024 [default: one per core].
-    #[arg(long, value_parser = super::threads_arg)]
+    #[arg(long, value_parser = super::threads_arg, allow_negative_numbers = true)]
     pub threads: Option<usize>,
     /// Output directory (created; sweep.csv, sweep.json and sweep.png in it are replaced).
-    #[arg(long, default_value = "out/sweep")]
+    #[arg(long, value_parser = super::out_dir_arg, default_value = "out/sweep")]
     pub out: PathBuf,
     /// Print sweep.json on stdout instead of a short report.
     #[arg(long)]
