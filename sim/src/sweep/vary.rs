@@ -2,7 +2,8 @@
 //!
 //! `SPEC` is either an inclusive range `start:stop:step` of numbers or a comma-separated list
 //! of values (`0.5,1,2`, `paper,look_at`). Each value is a TOML value as in `--set`, so a list
-//! may hold numbers, strings or booleans. Range values are computed as `start + i * step`
+//! may hold numbers, strings, booleans or arrays (`[0,0,1],[0,0,2]`: the list is split only at
+//! commas outside brackets, braces and quotes). Range values are computed as `start + i * step`
 //! (never accumulated) and rounded to the decimals written in `start` and `step`, so that
 //! `0:1.2:0.05` gives `0.15`, not `0.15000000000000002`, in files; a range of integers
 //! (`1:5:1`) gives integer values, as integer keys need.
@@ -138,6 +139,31 @@ fn is_integer_text(text: &str) -> bool {
             .all(|c| c.is_ascii_digit())
 }
 
+/// Splits a list at the commas outside `[...]`, `{...}` and quoted strings.
+pub fn split_list(spec: &str) -> Vec<&str> {
+    let (mut items, mut depth, mut quote, mut start) = (Vec::new(), 0usize, None, 0);
+    let mut chars = spec.char_indices();
+    while let Some((i, c)) = chars.next() {
+        match (quote, c) {
+            (Some('"'), '\\') => {
+                chars.next();
+            }
+            (Some(q), c) if c == q => quote = None,
+            (Some(_), _) => {}
+            (None, '"' | '\'') => quote = Some(c),
+            (None, '[' | '{') => depth += 1,
+            (None, ']' | '}') => depth = depth.saturating_sub(1),
+            (None, ',') if depth == 0 => {
+                items.push(&spec[start..i]);
+                start = i + 1;
+            }
+            _ => {}
+        }
+    }
+    items.push(&spec[start..]);
+    items
+}
+
 fn parse_value(text: &str) -> Value {
     let t = text.trim();
     t.parse::<Value>().unwrap_or_else(|_| Value::from(t))
@@ -164,14 +190,16 @@ impl std::str::FromStr for Vary {
             return Err(bad("no values given".into()));
         }
         let parts: Vec<&str> = spec.split(':').collect();
+        let items = split_list(spec);
         let values = if parts.len() == 3 && parts.iter().all(|p| p.trim().parse::<f64>().is_ok()) {
             range(parts[0], parts[1], parts[2]).map_err(bad)?
-        } else if parts.len() > 1 && !spec.contains(',') && !spec.starts_with('"') {
+        } else if parts.len() > 1 && items.len() == 1 && !spec.starts_with(['"', '[', '{']) {
             return Err(bad(format!(
                 "`{spec}` is neither start:stop:step (three numbers) nor a list v1,v2,..."
             )));
         } else {
-            spec.split(',')
+            items
+                .into_iter()
                 .map(|item| {
                     if item.trim().is_empty() {
                         Err(bad("empty item in the list".into()))
@@ -275,6 +303,24 @@ mod tests {
         assert!(!v.numeric());
         let v: Vary = "outer.kp=3".parse().unwrap();
         assert_eq!(floats(&v), vec![3.0]);
+    }
+
+    #[test]
+    fn arrays_are_split_at_the_top_level_only() {
+        let v: Vary = "head.position_m=[0,0,1],[0,0,2]".parse().unwrap();
+        assert_eq!(v.values.len(), 2);
+        assert!(v.values.iter().all(|v| matches!(v, Value::Array(_))));
+        assert_eq!(display(&v.values[1]), "[0,0,2]");
+        let v: Vary = "head.position_m=[0, 0, 1.5]".parse().unwrap();
+        assert_eq!(v.values.len(), 1);
+        let v: Vary = r#"name="a,b",'c,[d',"e\",f""#.parse().unwrap();
+        let words: Vec<String> = v.values.iter().map(display).collect();
+        assert_eq!(words, ["a,b", "c,[d", "e\",f"]);
+        assert_eq!(
+            split_list("{a = [1, 2]}, [[1, 2], [3]], x"),
+            ["{a = [1, 2]}", " [[1, 2], [3]]", " x"]
+        );
+        assert!("x=[0,0,1],,[1]".parse::<Vary>().is_err());
     }
 
     #[test]
