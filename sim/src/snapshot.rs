@@ -27,6 +27,31 @@ pub struct OutsideRun {
     pub duration_s: f64,
 }
 
+/// Most memory a snapshot may take, bytes: the stereo pair, its marked copies, the side by
+/// side image and their PNG encodings, about [`SNAPSHOT_BYTES_PER_PIXEL`] bytes per camera
+/// pixel (a 16384 x 16384 camera measured 5.5 GB).
+pub const MAX_SNAPSHOT_BYTES: u64 = 2 << 30;
+pub const SNAPSHOT_BYTES_PER_PIXEL: u64 = 24;
+
+/// Refuses a camera whose snapshot would take more than [`MAX_SNAPSHOT_BYTES`], before
+/// anything is allocated (an input error naming the keys).
+pub fn check_snapshot_size(scenario: &Scenario) -> Result<(), SimError> {
+    let k = &scenario.camera.rig.intrinsics;
+    let bytes = u64::from(k.width) * u64::from(k.height) * SNAPSHOT_BYTES_PER_PIXEL;
+    if bytes <= MAX_SNAPSHOT_BYTES {
+        return Ok(());
+    }
+    Err(SimError::Limit(format!(
+        "camera.width_px x camera.height_px = {} x {} would take about {:.1} GiB to render \
+         and write (about {SNAPSHOT_BYTES_PER_PIXEL} bytes per pixel), more than the limit of \
+         {} GiB for a snapshot: lower camera.width_px or camera.height_px",
+        k.width,
+        k.height,
+        bytes as f64 / f64::from(1u32 << 30),
+        MAX_SNAPSHOT_BYTES >> 30
+    )))
+}
+
 /// Runs `scenario` in closed loop (with its own measurement source) up to `t_s`, then renders
 /// the scene at `t_s` with the scenario's camera, scene and seed from the loop's own pose
 /// history. `t_s` must lie in `[0, duration_s]`.
@@ -50,6 +75,7 @@ pub fn run_and_render_with(
             .to_string(),
         ));
     }
+    check_snapshot_size(scenario)?;
     // The loop keeps the poses the exposure looks back on: the scene's, whatever the camera.
     let source = crate::make_source(scenario)?;
     let sensor = scenario.scene.sensor;
