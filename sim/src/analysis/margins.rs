@@ -700,11 +700,9 @@ mod props {
                     prop_assert!(m.gain_crossovers.is_empty(), "{:?}", m);
                 }
             }
-            if let Ok(c) = critical_delay(&g0) {
-                // finite when it is a value (the margin at tau = 0), else None
-                if let Some(t) = c {
-                    prop_assert!(t.is_finite() && t >= 0.0, "{}", t);
-                }
+            // finite when it is a value (the margin at tau = 0), else None
+            if let Ok(Some(t)) = critical_delay(&g0) {
+                prop_assert!(t.is_finite() && t >= 0.0, "{}", t);
             }
         }
     }
