@@ -832,11 +832,73 @@ mod tests {
     #[test]
     fn delays_keep_the_run_clock() {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper_step.toml");
-        let sets = ["camera.frame_rate_hz=30".parse().unwrap()];
+        // (1 s: within the frame budget, every frame kept)
+        let sets = [
+            "camera.frame_rate_hz=30".parse().unwrap(),
+            "duration_s=1".parse().unwrap(),
+        ];
         let scenario = Scenario::load(&path, &sets).unwrap();
         let a = Animation::new(Vec::new(), Path::new("mem.gif"), &scenario).unwrap();
         let total: u32 = (0..30).map(|i| u32::from(a.delay_cs(i))).sum();
         assert_eq!(total, 100, "30 frames at 30 fps last one second");
         assert!((0..30).all(|i| (3..=4).contains(&a.delay_cs(i))));
+    }
+
+    #[test]
+    fn a_run_past_the_budget_keeps_every_mth_frame_and_its_clock() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper_step.toml");
+        let sets = [
+            "camera.frame_rate_hz=30".parse().unwrap(),
+            "duration_s=10".parse().unwrap(),
+            "log.animation_max_frames=100".parse().unwrap(),
+        ];
+        let scenario = Scenario::load(&path, &sets).unwrap();
+        let a = Animation::new(Vec::new(), Path::new("mem.gif"), &scenario).unwrap();
+        // 301 frames, at most 100: every 4th (76 frames), each shown for 4 frame periods.
+        let s = a.settings();
+        assert_eq!(
+            (s.camera_frames, s.every_n_frames, s.frames_kept()),
+            (301, 4, 76)
+        );
+        let total: u32 = (0..30).map(|i| u32::from(a.delay_cs(i))).sum();
+        assert_eq!(
+            total, 400,
+            "30 frames of every 4th at 30 fps last four seconds"
+        );
+    }
+
+    #[test]
+    fn large_frames_get_a_smaller_budget() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper_step.toml");
+        let sets = [
+            "log.animation_width_px=2048".parse().unwrap(),
+            "duration_s=60".parse().unwrap(),
+        ];
+        let scenario = Scenario::load(&path, &sets).unwrap();
+        let s = Settings::of(&scenario);
+        let l = Layout::new(640, 480, 2048);
+        let px = u64::from(l.width) * u64::from(l.height);
+        assert!(s.max_frames < 600 && s.max_frames == MAX_ANIMATION_PIXELS / px);
+        assert!(s.frames_kept() * px <= MAX_ANIMATION_PIXELS);
+    }
+
+    #[test]
+    fn layouts_fit_every_camera_the_schema_accepts() {
+        for (w, h, eye) in [
+            (2, 480, 320),
+            (16, 16384, 2048),
+            (1, 16384, 16),
+            (16384, 1, 2048),
+            (1, 1, 2048),
+            (16384, 16384, 2048),
+        ] {
+            let l = Layout::new(w, h, eye);
+            assert!(
+                (1..=eye).contains(&l.eye_width) && (1..=MAX_EYE_HEIGHT_PX).contains(&l.eye_height),
+                "{w} x {h} at {eye}: {l:?}"
+            );
+            assert!(l.width <= u32::from(u16::MAX) && l.height <= u32::from(u16::MAX));
+        }
+        assert_eq!(Layout::new(2, 480, 320).eye_width, 9);
     }
 }
