@@ -73,3 +73,18 @@ def test_a_sweep_grid_past_its_point_limit_is_an_input_error_at_once(tmp_path):
             out=tmp_path / "sw",
         )
     assert not (tmp_path / "sw").exists()
+
+
+def test_array_values_can_be_swept(tmp_path):
+    # issue 24: a list of arrays is split only at the commas between them, as the CLI's --vary
+    for vary in (
+        {"head.position_m": [[0, 0, 1], [0, 0, 2]]},
+        ["head.position_m=[0,0,1],[0,0,2]"],
+    ):
+        res = avsim.sweep(
+            SCENARIOS / "paper_step.toml",
+            vary=vary,
+            set={"duration_s": 0.5},
+            threads=1,
+        )
+        assert len(res["points"]) == 2, vary
