@@ -265,8 +265,10 @@ pub struct PyMeasurement {
 impl PyMeasurement {
     fn __repr__(&self) -> String {
         format!(
-            "Measurement(err_x_px={}, err_y_px={}, depth_m={:?})",
-            self.err_x_px, self.err_y_px, self.depth_m
+            "Measurement(err_x_px={}, err_y_px={}, depth_m={})",
+            self.err_x_px,
+            self.err_y_px,
+            self.depth_m.map_or("None".to_string(), |d| d.to_string())
         )
     }
 }
@@ -320,8 +322,12 @@ impl From<&Arrival<'_>> for PyArrival {
 impl PyArrival {
     fn __repr__(&self) -> String {
         format!(
-            "Arrival(t_s={}, t_capture_s={}, latency_s={}, error_rad={:?})",
-            self.t_s, self.t_capture_s, self.latency_s, self.error_rad
+            "Arrival(t_s={}, t_capture_s={}, latency_s={}, error_rad={})",
+            self.t_s,
+            self.t_capture_s,
+            self.latency_s,
+            self.error_rad
+                .map_or("None".to_string(), |(x, y)| format!("({x}, {y})"))
         )
     }
 }

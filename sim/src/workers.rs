@@ -21,7 +21,10 @@ pub fn check_threads(threads: Option<usize>) -> Result<(), ParamError> {
 
 /// The operating system refused the worker threads.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot start {threads:?} threads: {source}")]
+#[error(
+    "cannot start {} threads: {source}",
+    threads.map_or("one per core".to_string(), |n| n.to_string())
+)]
 pub struct PoolError {
     /// The count asked for (`None`: one per core).
     pub threads: Option<usize>,

@@ -96,12 +96,15 @@ impl<W: Write> CsvOut<W> {
 }
 
 fn csv_io(path: &Path) -> impl FnOnce(csv::Error) -> SimError + '_ {
-    move |e| SimError::Io {
-        path: path.to_path_buf(),
-        source: match e.into_kind() {
-            csv::ErrorKind::Io(e) => e,
-            other => std::io::Error::other(format!("{other:?}")),
-        },
+    move |e| {
+        let text = e.to_string();
+        SimError::Io {
+            path: path.to_path_buf(),
+            source: match e.into_kind() {
+                csv::ErrorKind::Io(e) => e,
+                _ => std::io::Error::other(text),
+            },
+        }
     }
 }
 

@@ -505,8 +505,18 @@ impl SceneConfig {
             .chain(rig.head_position.iter())
             .all(|x| x.is_finite());
         if !finite || k.focal_wide_px <= 0.0 || rig.baseline_m < 0.0 {
+            let short = crate::fmt::short;
+            let head = rig.head_position;
             return Err(SceneError::UnsupportedCamera(format!(
-                "focal length must be > 0 and all parameters finite, got {rig:?}"
+                "focal length must be > 0 and all parameters finite, got focal length {} px, \
+                 principal point ({}, {}) px, baseline {} m, head at [{}, {}, {}] m",
+                short(k.focal_wide_px),
+                short(k.cx),
+                short(k.cy),
+                short(rig.baseline_m),
+                short(head.x),
+                short(head.y),
+                short(head.z)
             )));
         }
         if let BackgroundConfig::Room(r) = &self.background {
