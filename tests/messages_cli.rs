@@ -181,6 +181,17 @@ fn extreme_numbers_in_messages_are_in_exponent_form() {
             "{set}: digits spelled out: {err}"
         );
     }
+    for args in [
+        ["render", "scenarios/paper_step.toml", "--at", "1e300"],
+        ["analyze", "scenarios/paper_step.toml", "--delay", "-1e300"],
+        ["analyze", "scenarios/paper_step.toml", "--delay", "1e300"],
+    ] {
+        let o = avsim(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("1e300"), "{args:?}: {err}");
+        assert!(!err.contains("0000000000"), "{args:?}: {err}");
+    }
 }
 
 #[test]

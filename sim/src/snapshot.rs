@@ -21,7 +21,11 @@ pub struct Snapshot {
 
 /// The instant asked for lies outside the run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("the instant must lie within the run, 0..={duration_s} s, got {t_s}")]
+#[error(
+    "the instant must lie within the run, 0..={} s, got {}",
+    crate::fmt::short(*duration_s),
+    crate::fmt::short(*t_s)
+)]
 pub struct OutsideRun {
     pub t_s: f64,
     pub duration_s: f64,

@@ -22,8 +22,9 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<(), Failure> {
     let scenario = args.scenario.load()?;
-    let snap = sim::snapshot::run_and_render(&scenario, args.at)
-        .map_err(|e| anyhow::Error::from(e).context(format!("--at {}", args.at)))?;
+    let snap = sim::snapshot::run_and_render(&scenario, args.at).map_err(|e| {
+        anyhow::Error::from(e).context(format!("--at {}", sim::fmt::short(args.at)))
+    })?;
     let written = snap.write(&args.out, !args.no_marks)?;
     let t = &snap.truth;
     let px = |p: Option<[f64; 2]>| p.map_or("-".to_string(), |[x, y]| format!("({x:.2}, {y:.2})"));

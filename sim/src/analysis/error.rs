@@ -6,10 +6,10 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum AnalysisError {
     /// Dead time below zero: a vision system cannot answer before it captures.
-    #[error("delay must be >= 0 s, got {0} s")]
+    #[error("delay must be >= 0 s, got {} s", crate::fmt::short(*.0))]
     NegativeDelay(f64),
     /// A NaN or infinite number where a finite one is needed.
-    #[error("{what} must be a finite number, got {value}")]
+    #[error("{what} must be a finite number, got {}", crate::fmt::short(*value))]
     NonFinite {
         /// Which input was bad.
         what: &'static str,
@@ -67,7 +67,8 @@ pub fn positive_time(what: &'static str, value: f64) -> Result<f64> {
     finite(what, value)?;
     if value <= 0.0 {
         return Err(AnalysisError::InvalidInput(format!(
-            "{what} must be > 0 s, got {value}"
+            "{what} must be > 0 s, got {}",
+            crate::fmt::short(value)
         )));
     }
     Ok(value)

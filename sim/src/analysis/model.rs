@@ -29,7 +29,8 @@ fn positive(what: &'static str, v: f64) -> Result<f64> {
         Ok(v)
     } else {
         Err(AnalysisError::InvalidInput(format!(
-            "{what} must be > 0, got {v}"
+            "{what} must be > 0, got {}",
+            crate::fmt::short(v)
         )))
     }
 }

@@ -142,14 +142,17 @@ impl Smith {
         if !(k > 0.0 && k.is_finite()) {
             return Err(LawError::new(
                 "params.model_gain_factor",
-                format!("must be a finite number > 0, got {k}"),
+                format!("must be a finite number > 0, got {}", crate::fmt::short(k)),
             ));
         }
         if let Some(d) = params.assumed_delay_s {
             if !(0.0..=1e4).contains(&d) {
                 return Err(LawError::new(
                     "params.assumed_delay_s",
-                    format!("must be a number in [0, 1e4] s, got {d}"),
+                    format!(
+                        "must be a number in [0, 1e4] s, got {}",
+                        crate::fmt::short(d)
+                    ),
                 ));
             }
         }
