@@ -643,6 +643,14 @@ impl<W: Write> Animation<W> {
 pub const MAX_BLOBS_DRAWN: usize = 64;
 
 impl<W: Write> Observer for Animation<W> {
+    /// Only for the frames it keeps: the next frame is number `camera_frames` (the loop's
+    /// frames count from 0 and every one is shown to the observer), so a decimated run's
+    /// other frames stay drawn on demand.
+    fn reads_frames(&self) -> bool {
+        self.camera_frames
+            .is_multiple_of(u64::from(self.settings.every_n_frames))
+    }
+
     fn frame(
         &mut self,
         record: &FrameRecord,
@@ -865,6 +873,22 @@ mod tests {
             total, 400,
             "30 frames of every 4th at 30 fps last four seconds"
         );
+    }
+
+    #[test]
+    fn only_the_kept_frames_are_completed_for_it() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/paper_step.toml");
+        let sets = ["log.animation_every_n_frames=4".parse().unwrap()];
+        let scenario = Scenario::load(&path, &sets).unwrap();
+        let mut a = Animation::new(Vec::new(), Path::new("mem.gif"), &scenario).unwrap();
+        let wants: Vec<bool> = (0..9)
+            .map(|n| {
+                a.camera_frames = n;
+                a.reads_frames()
+            })
+            .collect();
+        let kept = [true, false, false, false, true, false, false, false, true];
+        assert_eq!(wants, kept);
     }
 
     #[test]

@@ -472,7 +472,9 @@ impl<O: Observer> Loop<O> {
                 self.steps,
             )?;
         }
-        if !record.dropped && self.observer.reads_frames() {
+        // (a dropped frame shows the last processed one: completing it again is free, and
+        // completes it if the observer skipped that frame)
+        if self.observer.reads_frames() {
             self.source.complete_frame();
         }
         self.observer.frame(&record, self.source.as_ref())?;

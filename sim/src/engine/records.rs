@@ -64,8 +64,10 @@ pub trait Observer {
     }
     /// Whether [`Observer::frame`] looks at the source's images
     /// ([`MeasurementSource::last_view`]): then the loop has the source complete each processed
-    /// frame first (a rendered camera draws on demand only what the pipeline reads). The
-    /// default, yes, is right for any observer; one that never looks says no.
+    /// frame first (a rendered camera draws on demand only what the pipeline reads; for a
+    /// dropped frame, the last processed one it still shows). Asked before each frame, so an
+    /// observer that looks at some frames only says yes for those. The default, yes, is right
+    /// for any observer; one that never looks says no.
     fn reads_frames(&self) -> bool {
         true
     }
