@@ -277,6 +277,11 @@ fn a_run_longer_than_the_frame_budget_is_decimated_and_the_report_says_so() {
             && report.contains("budget of 10 frames"),
         "{report}"
     );
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        page.contains("9 animation frames: camera frames 0, 6, 12, ... of the run"),
+        "report.html does not say which frames were kept"
+    );
     // Without --animate summary.json has no `animation`; a bad budget is an input error.
     let o = avsim(&[
         "run",

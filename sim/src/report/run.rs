@@ -18,6 +18,25 @@ fn name_of<T: serde::Serialize>(v: &T) -> String {
         .unwrap_or_default()
 }
 
+/// Which camera frames the animation kept, from `animation` in the run's `summary.json`.
+fn animation_frames_note(dir: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let json: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let a = json.get("animation")?;
+    let n = |k: &str| a.get(k).and_then(serde_json::Value::as_u64);
+    let (kept, total, every) = (n("frames_kept")?, n("frames_total")?, n("every_nth")?);
+    let decimated = match (n("every_n_frames_asked"), n("max_frames")) {
+        (Some(asked), Some(max)) if every > asked => {
+            format!(", decimated to the budget of {max} frames (log.animation_max_frames)")
+        }
+        _ => String::new(),
+    };
+    Some(format!(
+        "{kept} animation frames: camera frames 0, {every}, {}, ... of the run's {total}{decimated}.",
+        2 * every
+    ))
+}
+
 /// The page of a run in `dir`; `figures` are the plots the run drew (none when
 /// `log.plots = false`).
 pub fn page(
@@ -45,10 +64,12 @@ pub fn page(
         plots_section(figures),
     ];
     if let Some(b) = animation_block(dir) {
+        let mut blocks = vec![b];
+        blocks.extend(animation_frames_note(dir).map(Block::Text));
         sections.push(Section {
             id: "animation".into(),
             heading: "Animation".into(),
-            blocks: vec![b],
+            blocks,
         });
     }
     sections.push(resolved_scenario_section(scenario));
