@@ -8,7 +8,8 @@ use std::path::PathBuf;
 pub enum SimError {
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
-    #[error("numerical breakdown at t = {t_s} s: {state}")]
+    /// `state` says in words which axis went bad and its values (see `engine`).
+    #[error("numerical breakdown at t = {} s: {state}", crate::model::short(*t_s))]
     NumericalBreakdown { t_s: f64, state: String },
     #[error("latency trace {} has {len} values; frame {frame} needs one more", path.display())]
     TraceExhausted {
@@ -67,6 +68,16 @@ pub enum SimError {
         frame: u64,
         latency_s: f64,
     },
+    /// A `render --at` snapshot of this camera would take more memory than allowed.
+    #[error(
+        "camera.width_px x camera.height_px = {width} x {height} would take about {:.1} GiB to \
+         render and write (about {} bytes per pixel), more than the limit of {} GiB for a \
+         snapshot: lower camera.width_px or camera.height_px",
+        *bytes as f64 / f64::from(1u32 << 30),
+        crate::model::camera::SNAPSHOT_BYTES_PER_PIXEL,
+        crate::model::camera::MAX_SNAPSHOT_BYTES >> 30
+    )]
+    SnapshotTooLarge { width: u32, height: u32, bytes: u64 },
     /// An instant asked for lies outside the run.
     #[error(transparent)]
     OutsideRun(#[from] OutsideRun),
@@ -101,7 +112,11 @@ pub enum SimError {
 
 /// The instant asked for lies outside the run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("the instant must lie within the run, 0..={duration_s} s, got {t_s}")]
+#[error(
+    "the instant must lie within the run, 0..={} s, got {}",
+    crate::model::short(*duration_s),
+    crate::model::short(*t_s)
+)]
 pub struct OutsideRun {
     pub t_s: f64,
     pub duration_s: f64,
@@ -126,6 +141,7 @@ impl SimError {
             | SimError::Pipeline(_)
             | SimError::ExposureTooLong { .. }
             | SimError::TooManyInFlight { .. }
+            | SimError::SnapshotTooLarge { .. }
             | SimError::OutsideRun(_) => ErrorKind::Input,
             SimError::Analysis(e) => e.kind(),
             SimError::NumericalBreakdown { .. }

@@ -30,4 +30,5 @@ pub mod trajectory;
 pub mod workers;
 
 pub use error::{error_chain, ErrorKind, SimError};
+pub use model::fmt;
 pub use source::make_source;

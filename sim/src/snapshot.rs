@@ -21,6 +21,23 @@ pub struct Snapshot {
 
 pub use crate::error::OutsideRun;
 
+pub use crate::model::camera::{MAX_SNAPSHOT_BYTES, SNAPSHOT_BYTES_PER_PIXEL};
+
+/// Refuses a camera whose snapshot would take more than [`MAX_SNAPSHOT_BYTES`], before
+/// anything is allocated (an input error naming the keys).
+pub fn check_snapshot_size(scenario: &Scenario) -> Result<(), SimError> {
+    let k = &scenario.camera.rig.intrinsics;
+    let bytes = u64::from(k.width) * u64::from(k.height) * SNAPSHOT_BYTES_PER_PIXEL;
+    if bytes <= MAX_SNAPSHOT_BYTES {
+        return Ok(());
+    }
+    Err(SimError::SnapshotTooLarge {
+        width: k.width,
+        height: k.height,
+        bytes,
+    })
+}
+
 /// Runs `scenario` in closed loop (with its own measurement source) up to `t_s`, then renders
 /// the scene at `t_s` with the scenario's camera, scene and seed from the loop's own pose
 /// history. `t_s` must lie in `[0, duration_s]`.
@@ -42,6 +59,7 @@ pub fn run_and_render_with(
         }
         .into());
     }
+    check_snapshot_size(scenario)?;
     // The loop keeps the poses the exposure looks back on: the scene's, whatever the camera.
     let source = crate::make_source(scenario)?;
     let sensor = scenario.scene.sensor;

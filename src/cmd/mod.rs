@@ -24,6 +24,19 @@ pub fn threads_arg(text: &str) -> Result<usize, String> {
     }
 }
 
+/// `--out DIR`: a directory the command can create or replace, so not `.`, `..`, `/` or
+/// another path that ends in one of them (clap reports it with the flag, exit code 2).
+pub fn out_dir_arg(text: &str) -> Result<PathBuf, String> {
+    let path = PathBuf::from(text);
+    if path.file_name().is_none() {
+        return Err(format!(
+            "must name a directory to create or replace, not `{text}` (the current, parent \
+             or root directory); give a new or result directory such as out/run"
+        ));
+    }
+    Ok(path)
+}
+
 /// `--runs N`: a whole number in `1..=sim::batch::MAX_RUNS`.
 pub fn runs_arg(text: &str) -> Result<u64, String> {
     let max = sim::batch::MAX_RUNS;
@@ -73,7 +86,7 @@ pub fn finish_output(result: std::io::Result<()>) -> Result<(), crate::failure::
 
 /// Prints a command's JSON on standard output. Unlike a text report, JSON that cannot be
 /// written (stdout closed or a broken pipe) is a failure: a script would lose its result.
-pub fn print_json(value: &serde_json::Value) -> Result<(), crate::failure::Failure> {
+pub fn print_json(value: &impl serde::Serialize) -> Result<(), crate::failure::Failure> {
     use std::io::Write;
     let text = serde_json::to_string_pretty(value)? + "\n";
     if stdout_was_closed() {
@@ -136,16 +149,26 @@ pub fn abandoned(kept: Option<PathBuf>, e: sim::SimError) -> crate::failure::Fai
 }
 
 /// A progress bar on a terminal for runs long enough to need one (nothing otherwise).
-pub struct Progress(Option<indicatif::ProgressBar>);
+pub struct Progress(Option<indicatif::ProgressBar>, u64);
 
 impl Progress {
     /// Steps from which a run shows progress (about a second of work).
     const MIN_STEPS: u64 = 2_000_000;
+    /// The same for a run whose steps are slow (rendered frames, an animation).
+    const MIN_SLOW_STEPS: u64 = 20_000;
 
-    pub fn for_steps(steps: u64) -> Self {
+    /// A bar for a run of `steps` physics steps, `slow` when its frames are drawn (a rendered
+    /// camera or an animation): such a run shows progress from far fewer steps.
+    pub fn for_run(steps: u64, slow: bool) -> Self {
         use std::io::IsTerminal;
-        if steps < Self::MIN_STEPS || !std::io::stderr().is_terminal() {
-            return Self(None);
+        let min = if slow {
+            Self::MIN_SLOW_STEPS
+        } else {
+            Self::MIN_STEPS
+        };
+        let every = if slow { 1 << 10 } else { 1 << 16 };
+        if steps < min || !std::io::stderr().is_terminal() {
+            return Self(None, every);
         }
         let bar = indicatif::ProgressBar::new(steps);
         bar.set_style(
@@ -154,13 +177,13 @@ impl Progress {
             )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
-        Self(Some(bar))
+        Self(Some(bar), every)
     }
 
     /// The run is at step `n`.
     pub fn at(&mut self, n: u64) {
         if let Some(bar) = &self.0 {
-            if n.is_multiple_of(1 << 16) {
+            if n.is_multiple_of(self.1) {
                 bar.set_position(n);
             }
         }

@@ -10,10 +10,10 @@ pub struct Args {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// Run the closed loop to this time, seconds, and render the frame there.
-    #[arg(long, value_name = "T")]
+    #[arg(long, value_name = "T", allow_negative_numbers = true)]
     pub at: f64,
     /// Output directory (created; files in it are replaced).
-    #[arg(long, default_value = "out/render")]
+    #[arg(long, value_parser = super::out_dir_arg, default_value = "out/render")]
     pub out: PathBuf,
     /// Leave the ground truth off the images.
     #[arg(long)]
@@ -22,8 +22,9 @@ pub struct Args {
 
 pub fn main(args: Args) -> Result<(), Failure> {
     let scenario = args.scenario.load()?;
-    let snap = sim::snapshot::run_and_render(&scenario, args.at)
-        .map_err(|e| anyhow::Error::from(e).context(format!("--at {}", args.at)))?;
+    let snap = sim::snapshot::run_and_render(&scenario, args.at).map_err(|e| {
+        anyhow::Error::from(e).context(format!("--at {}", sim::fmt::short(args.at)))
+    })?;
     let written = snap.write(&args.out, !args.no_marks)?;
     let t = &snap.truth;
     let px = |p: Option<[f64; 2]>| p.map_or("-".to_string(), |[x, y]| format!("({x:.2}, {y:.2})"));

@@ -42,3 +42,9 @@ pub enum RenderMode {
     /// Every pixel of every frame, before the pipeline runs.
     Full,
 }
+
+/// Most memory a snapshot may take, bytes: the stereo pair, its marked copies, the side by
+/// side image and their PNG encodings, about [`SNAPSHOT_BYTES_PER_PIXEL`] bytes per camera
+/// pixel (a 16384 x 16384 camera measured 5.5 GB).
+pub const MAX_SNAPSHOT_BYTES: u64 = 2 << 30;
+pub const SNAPSHOT_BYTES_PER_PIXEL: u64 = 24;

@@ -6,9 +6,9 @@
 pub mod axis;
 pub mod camera;
 pub mod error_kind;
+pub mod fmt;
 pub mod latency;
 pub mod log;
-pub mod number;
 pub mod outer;
 pub mod predictor;
 pub mod timebase;
@@ -16,9 +16,11 @@ pub mod timebase;
 pub use axis::{Axes, Axis, AxisName, DcMotor, Drive, FieldError, InnerLoop, UnknownAxis};
 pub use camera::{Camera, CameraModelKind, RenderMode};
 pub use error_kind::ErrorKind;
+pub use fmt::short;
 pub use latency::{Latency, LatencySource, ProcessingKind};
 pub use log::{Log, StabilityRules};
-pub use number::short;
 pub use outer::{LawSpec, LinearLaw, Outer, PixelToAngleKind, ZoomLaw, ZoomModeKind};
 pub use predictor::{Horizon, PredictorKind, PredictorSpec};
-pub use timebase::{frame_step, latency_steps, steps_to_latency, trace_values_needed};
+pub use timebase::{
+    frame_step, frames_captured, latency_steps, steps_to_latency, trace_values_needed,
+};

@@ -95,12 +95,15 @@ impl<W: Write> CsvOut<W> {
 }
 
 fn csv_io(path: &Path) -> impl FnOnce(csv::Error) -> SimError + '_ {
-    move |e| SimError::Io {
-        path: path.to_path_buf(),
-        source: match e.into_kind() {
-            csv::ErrorKind::Io(e) => e,
-            other => std::io::Error::other(format!("{other:?}")),
-        },
+    move |e| {
+        let text = e.to_string();
+        SimError::Io {
+            path: path.to_path_buf(),
+            source: match e.into_kind() {
+                csv::ErrorKind::Io(e) => e,
+                _ => std::io::Error::other(text),
+            },
+        }
     }
 }
 
@@ -212,6 +215,8 @@ pub struct RunWriter {
     stages: Option<BufWriter<File>>,
     /// The command line that made the run, for `report.html` (empty: not recorded).
     command: Vec<String>,
+    /// Which frames the animation kept (`animation` in `summary.json`), when there is one.
+    animation: Option<crate::animation::Notes>,
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SimError + '_ {
@@ -235,6 +240,7 @@ impl RunWriter {
                 .map_err(csv_io(&frames_path))?,
             stages: None,
             command: Vec::new(),
+            animation: None,
             dir,
         })
     }
@@ -242,6 +248,13 @@ impl RunWriter {
     /// Records the command line that made the run (shown, re-quoted, in `report.html`).
     pub fn with_command(mut self, command: crate::report::Invocation) -> Self {
         self.command = command.into_args();
+        self
+    }
+
+    /// Records which frames the run's animation kept (written as `animation` in
+    /// `summary.json`).
+    pub fn with_animation(mut self, notes: Option<crate::animation::Notes>) -> Self {
+        self.animation = notes;
         self
     }
 
@@ -264,32 +277,36 @@ impl RunWriter {
         scenario: &Scenario,
         outcome: &RunOutcome,
         summary: &Summary,
-    ) -> Result<(), Unfinished> {
+    ) -> Result<(), Box<Unfinished>> {
         let Self {
             dir,
             timeseries,
             frames,
             stages,
             command,
+            animation,
         } = self;
         let work = dir.path().to_path_buf();
         let files = RunFiles {
             timeseries,
             frames,
             stages,
+            animation,
         };
         if let Err(error) = files.finish(&work, scenario, outcome, summary, &command) {
-            return Err(Unfinished {
+            return Err(Box::new(Unfinished {
                 error,
                 kept: dir.abandon(),
-            });
+            }));
         }
-        dir.commit().map_err(|e| Unfinished {
-            error: SimError::Io {
-                path: e.path,
-                source: e.source,
-            },
-            kept: None,
+        dir.commit().map_err(|e| {
+            Box::new(Unfinished {
+                error: SimError::Io {
+                    path: e.path,
+                    source: e.source,
+                },
+                kept: None,
+            })
         })
     }
 
@@ -313,6 +330,7 @@ struct RunFiles {
     timeseries: StepWriter,
     frames: CsvOut<BufWriter<File>>,
     stages: Option<BufWriter<File>>,
+    animation: Option<crate::animation::Notes>,
 }
 
 impl RunFiles {
@@ -328,6 +346,7 @@ impl RunFiles {
             timeseries,
             frames,
             stages,
+            animation,
         } = self;
         timeseries.finish()?;
         let path = work.join("frames.csv");
@@ -338,7 +357,9 @@ impl RunFiles {
         if let Some(mut s) = stages {
             s.flush().map_err(io(&work.join("stages.csv")))?;
         }
-        crate::atomic::write_json(&work.join("summary.json"), &summary_json(scenario, summary))?;
+        let mut json = summary_json(scenario, summary);
+        add_animation_notes(&mut json, animation.as_ref());
+        crate::atomic::write_json(&work.join("summary.json"), &json)?;
         let figures = if scenario.log.plots {
             plot_run(work, outcome)?
         } else {
@@ -405,6 +426,16 @@ pub fn summary_json(scenario: &Scenario, summary: &Summary) -> serde_json::Value
         );
     }
     v
+}
+
+/// Adds `animation` (which frames the animation kept) to a run's summary JSON.
+pub fn add_animation_notes(json: &mut serde_json::Value, notes: Option<&crate::animation::Notes>) {
+    if let (serde_json::Value::Object(m), Some(n)) = (json, notes) {
+        m.insert(
+            "animation".into(),
+            serde_json::to_value(n).unwrap_or_default(),
+        );
+    }
 }
 
 impl From<crate::atomic::WriteError> for SimError {

@@ -4,6 +4,7 @@
 use super::load::{Override, ScenarioSource};
 use super::raw::{self, AxisFile, DriveKind, LatencyKind, ScenarioFile, TrajectoryFile};
 use super::*;
+use crate::fmt::short;
 use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
 use crate::model::timebase::MAX_STEPS;
 use crate::model::{Horizon, PredictorKind, PredictorSpec};
@@ -52,7 +53,7 @@ impl Checker<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            self.fail(key, format!("must be a finite number, got {v}"))
+            self.fail(key, format!("must be a finite number, got {}", short(v)))
         }
     }
 
@@ -60,7 +61,10 @@ impl Checker<'_> {
         if v > 0.0 && v.is_finite() {
             Ok(v)
         } else {
-            self.fail(key, format!("must be a finite number > 0, got {v}"))
+            self.fail(
+                key,
+                format!("must be a finite number > 0, got {}", short(v)),
+            )
         }
     }
 
@@ -71,7 +75,7 @@ impl Checker<'_> {
         } else {
             self.fail(
                 key,
-                format!("must be > 0 (or left out for no limit), got {v}"),
+                format!("must be > 0 (or left out for no limit), got {}", short(v)),
             )
         }
     }
@@ -80,7 +84,10 @@ impl Checker<'_> {
         if v >= 0.0 && v.is_finite() {
             Ok(v)
         } else {
-            self.fail(key, format!("must be a finite number >= 0, got {v}"))
+            self.fail(
+                key,
+                format!("must be a finite number >= 0, got {}", short(v)),
+            )
         }
     }
 
@@ -179,6 +186,7 @@ pub(super) fn validate(
             animation: raw.log.animation,
             animation_every_n_frames: raw.log.animation_every_n_frames,
             animation_width_px: raw.log.animation_width_px,
+            animation_max_frames: raw.log.animation_max_frames,
         },
         stability: StabilityRules {
             growth_per_s: raw.stability.growth_per_s,
@@ -224,7 +232,8 @@ fn time_grid(c: &Checker, raw: &ScenarioFile) -> Result<(f64, f64)> {
     Ok((duration_s, dt_s))
 }
 
-/// The `[log]` table: intervals of at least 1 and an animation width the renderer supports.
+/// The `[log]` table: intervals of at least 1, an animation width the renderer supports and
+/// a frame budget in range.
 fn check_log(c: &Checker, raw: &ScenarioFile) -> Result<()> {
     if raw.log.every_n_steps == 0 {
         return c.fail("log.every_n_steps", "must be >= 1, got 0");
@@ -242,6 +251,7 @@ fn check_log(c: &Checker, raw: &ScenarioFile) -> Result<()> {
             ),
         );
     }
+    animation_max_frames(c, raw.log.animation_max_frames)?;
     Ok(())
 }
 
@@ -259,6 +269,19 @@ fn check_stability(c: &Checker, raw: &ScenarioFile) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `log.animation_max_frames` is in `1..=MAX_ANIMATION_MAX_FRAMES`.
+fn animation_max_frames(c: &Checker, m: u32) -> Result<u32> {
+    let max = crate::model::log::MAX_ANIMATION_MAX_FRAMES;
+    if (1..=max).contains(&m) {
+        Ok(m)
+    } else {
+        c.fail(
+            "log.animation_max_frames",
+            format!("must be in 1..={max}, got {m}"),
+        )
+    }
 }
 
 /// FNV-1a, 64 bit: a hash that is stable across Rust versions and platforms.
