@@ -28,6 +28,9 @@ mod objects;
 mod renderer;
 mod room;
 mod sampler;
+pub mod simd;
+#[doc(hidden)]
+pub mod simd_check;
 mod texture;
 mod truth;
 

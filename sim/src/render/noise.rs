@@ -1,6 +1,8 @@
 //! Counter-based sensor noise: the noise of a pixel depends only on (seed, frame, eye, pixel), so
 //! a frame is the same whatever the thread count or the order in which rows are rendered.
 
+use super::simd::{Rng, SimdLevel, Twin};
+
 /// 64-bit finaliser of MurmurHash3: a cheap bijective mix with good avalanche.
 #[inline]
 pub(crate) fn mix64(mut x: u64) -> u64 {
@@ -65,14 +67,26 @@ impl GaussianNoise {
     /// Adds the noise to the interleaved 8-bit channels of row `row` of the image keyed `key`,
     /// saturating at 0 and 255.
     pub(crate) fn add_to_row(&self, key: u64, row: u64, channels: &mut [u8]) {
+        self.add_to_row_with(SimdLevel::best(), key, row, channels);
+    }
+
+    /// [`Self::add_to_row`] compiled for `level` (the same bits on every level). Panics if the
+    /// level is not available here.
+    pub(crate) fn add_to_row_with(
+        &self,
+        level: SimdLevel,
+        key: u64,
+        row: u64,
+        channels: &mut [u8],
+    ) {
         let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { self.add_to_row_avx2(row_key, channels) };
-            return;
+        match level.twin() {
+            Twin::Scalar => self.add_blocks(row_key, channels, add_block),
+            // The AVX2 twin serves AVX-512 too.
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `twin` checked that the level is available: the CPU has AVX2.
+            _ => unsafe { self.add_to_row_avx2(row_key, channels) },
         }
-        self.add_blocks(row_key, channels, add_block);
     }
 
     /// [`Self::add_to_row`] on channels `c0..c1` of the row only (the same bits there): the
@@ -161,12 +175,42 @@ unsafe fn add_block_avx2(chunk: &mut [u8], window: &[i16]) {
     }
 }
 
-impl GaussianNoise {
-    #[cfg(test)]
-    fn add_to_row_scalar(&self, key: u64, row: u64, channels: &mut [u8]) {
-        let row_key = mix64(key ^ row.wrapping_mul(0xd6e8_feb8_6659_fd93));
-        self.add_blocks(row_key, channels, add_block);
+/// Compares [`GaussianNoise::add_to_row_with`] at `level` with the scalar twin, bit for bit,
+/// on seeded random rows of every length modulo the block (short rows, a short last block) and
+/// values near 0 and 255 (the saturation). Returns how many rows it compared, or the first
+/// mismatch.
+pub(crate) fn check_noise_kernel(level: SimdLevel) -> Result<usize, String> {
+    let mut rng = Rng::new(7);
+    let mut cases = 0;
+    for (t, sigma) in [3.0, 20.0, 120.0].into_iter().enumerate() {
+        let noise = GaussianNoise::new(sigma, rng.next_u64());
+        for case in 0..150 {
+            let key = GaussianNoise::frame_key(rng.next_u64(), case, case % 2);
+            let width = match case % 3 {
+                0 => 1 + case as usize,
+                1 => BLOCK * (1 + rng.below(30)) + rng.below(3),
+                _ => 1 + rng.below(4000),
+            };
+            let extreme = rng.below(3) == 0;
+            let row: Vec<u8> = (0..width)
+                .map(|_| match (extreme, rng.below(2)) {
+                    (true, 0) => rng.below(4) as u8,
+                    (true, _) => 252 + rng.below(4) as u8,
+                    _ => rng.below(256) as u8,
+                })
+                .collect();
+            let (mut want, mut got) = (row.clone(), row);
+            noise.add_to_row_with(SimdLevel::Scalar, key, case, &mut want);
+            noise.add_to_row_with(level, key, case, &mut got);
+            if got != want {
+                return Err(format!(
+                    "noise, table {t} row {case} width {width}, {level:?}: differs from scalar"
+                ));
+            }
+            cases += 1;
+        }
     }
+    Ok(cases)
 }
 
 /// Inverse of the standard normal CDF (Acklam's rational approximation, relative error below
@@ -228,8 +272,12 @@ mod tests {
             let row: Vec<u8> = (0..width).map(|k| (k * 37 % 256) as u8).collect();
             let (mut a, mut b) = (row.clone(), row);
             n.add_to_row(key, width as u64, &mut a);
-            n.add_to_row_scalar(key, width as u64, &mut b);
+            n.add_to_row_with(SimdLevel::Scalar, key, width as u64, &mut b);
             assert_eq!(a, b, "width {width}");
+        }
+        for level in SimdLevel::available() {
+            let cases = check_noise_kernel(level).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(cases, 450, "{level:?}");
         }
     }
 

@@ -7,6 +7,7 @@
 //! face has one colour.
 
 use super::conic::{Coverage, SphereImage};
+use super::simd::{Rng, SimdLevel, Twin};
 use super::texture::{pack, unpack};
 use nalgebra::{Point2, Rotation3, Vector3};
 
@@ -519,7 +520,7 @@ unsafe fn blend_span_avx2(o: &ViewObject, span: &BlendSpan, px: &mut [u32], alph
 }
 
 /// [`blend_span`] compiled for AVX-512.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl")]
 unsafe fn blend_span_avx512(o: &ViewObject, span: &BlendSpan, px: &mut [u32], alpha: &mut [f32]) {
     blend_span(o, span, px, alpha);
@@ -529,22 +530,28 @@ impl ViewObject {
     /// Blends this object over the pixels `px` of `span`, where it is the only object, and
     /// returns the covered pixels; `alpha` is scratch of at least `px.len()`.
     pub(crate) fn blend_alone(&self, span: &BlendSpan, px: &mut [u32], alpha: &mut [f32]) -> f64 {
+        self.blend_alone_with(SimdLevel::best(), span, px, alpha)
+    }
+
+    /// [`Self::blend_alone`] compiled for `level` (the same bits on every level). Panics if the
+    /// level is not available here.
+    pub(crate) fn blend_alone_with(
+        &self,
+        level: SimdLevel,
+        span: &BlendSpan,
+        px: &mut [u32],
+        alpha: &mut [f32],
+    ) -> f64 {
         let alpha = &mut alpha[..px.len()];
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx512f") && has!("avx512bw") && has!("avx512dq") && has!("avx512vl") {
-                // SAFETY: the CPU has these features, checked just above.
-                unsafe { blend_span_avx512(self, span, px, alpha) };
-            } else if has!("avx2") {
-                // SAFETY: as above.
-                unsafe { blend_span_avx2(self, span, px, alpha) };
-            } else {
-                blend_span(self, span, px, alpha);
-            }
+        match level.twin() {
+            Twin::Scalar => blend_span(self, span, px, alpha),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `twin` checked that the level is available: the CPU has AVX2.
+            Twin::Avx2 => unsafe { blend_span_avx2(self, span, px, alpha) },
+            #[cfg(all(target_arch = "x86_64", feature = "avx512"))]
+            // SAFETY: as above, AVX-512 F, BW, DQ and VL.
+            Twin::Avx512 => unsafe { blend_span_avx512(self, span, px, alpha) },
         }
-        #[cfg(not(target_arch = "x86_64"))]
-        blend_span(self, span, px, alpha);
         sum_coverage(alpha)
     }
 
@@ -678,6 +685,95 @@ fn polygon(px: &[Point2<f64>]) -> Option<Face> {
     (face.n_edges >= 3).then_some(face)
 }
 
+/// Seeded random objects in a 640 x 480 view (focal length 700): spheres near and far, on
+/// and off axis, some reaching past the image's borders, and boxes at random yaws.
+fn random_objects(rng: &mut Rng, n: usize) -> (Vec<ViewObject>, Pinhole) {
+    let g = ViewGeom {
+        width: 640,
+        height: 480,
+        f: 700.0,
+        cx: 320.0,
+        cy: 240.0,
+    };
+    let light = CamLight {
+        to_light: Vector3::new(rng.unit() - 0.5, rng.unit() - 0.5, -1.0).normalize(),
+        ambient: 0.2,
+        intensity: 0.8,
+    };
+    let mut objects = vec![];
+    while objects.len() < n {
+        let z = 0.6 + 4.0 * rng.unit();
+        let c = Vector3::new((rng.unit() - 0.5) * z, (rng.unit() - 0.5) * z, z);
+        let albedo = [
+            rng.below(256) as u8,
+            rng.below(256) as u8,
+            rng.below(256) as u8,
+        ];
+        let o = if objects.len() % 2 == 0 {
+            let r = (0.05 + 0.5 * rng.unit()).min(0.9 * z);
+            let img = SphereImage::new(&c, r, g.f, g.cx, g.cy);
+            ViewObject::sphere(&g, &img, &c, r, albedo, &light, true)
+        } else {
+            let yaw = Rotation3::from_axis_angle(&Vector3::y_axis(), 6.3 * rng.unit());
+            let half = Vector3::new(0.1 + 0.3 * rng.unit(), 0.1 + 0.3 * rng.unit(), 0.2);
+            let (eye, cam) = (Vector3::zeros(), Rotation3::identity());
+            ViewObject::upright_box(&g, &eye, &cam, &c, &yaw, &half, albedo, &light)
+        };
+        objects.extend(o);
+    }
+    let pin = Pinhole {
+        inv_f: 1.0 / 700.0,
+        cx: 320.0,
+        cy: 240.0,
+    };
+    (objects, pin)
+}
+
+/// Compares [`ViewObject::blend_alone_with`] at `level` with the scalar twin, bit for bit
+/// (pixels, per-pixel coverage and its sum), on seeded random spheres and boxes, rows of their
+/// boxes cut at random places (every length modulo the vector widths, the box's borders),
+/// with and without antialiasing. Returns how many spans it compared, or the first mismatch.
+pub(crate) fn check_blend_kernel(level: SimdLevel) -> Result<usize, String> {
+    let mut rng = Rng::new(24);
+    let (objects, pin) = random_objects(&mut rng, 24);
+    let mut cases = 0;
+    for (case, o) in objects.iter().enumerate() {
+        let b = o.bbox;
+        for j in (b.y0..b.y1).step_by(1 + (b.y1 - b.y0) / 40) {
+            let aa = rng.below(4) != 0;
+            let (i0, i1) = if rng.below(3) == 0 {
+                (b.x0, b.x1)
+            } else {
+                let i0 = b.x0 + rng.below(b.x1 - b.x0);
+                (i0, i0 + 1 + rng.below(b.x1 - i0))
+            };
+            let span = BlendSpan {
+                i0,
+                v: j as f32 + 0.5,
+                pin,
+                antialias: aa,
+                row: o.row_spans(j, 640, aa),
+            };
+            let bg: Vec<u32> = (i0..i1)
+                .map(|_| rng.next_u64() as u32 & 0xff_ffff)
+                .collect();
+            let (mut want, mut got) = (bg.clone(), bg);
+            let (mut wa, mut ga) = (vec![0f32; i1 - i0], vec![1f32; i1 - i0 + 3]);
+            let want_cov = o.blend_alone_with(SimdLevel::Scalar, &span, &mut want, &mut wa);
+            let got_cov = o.blend_alone_with(level, &span, &mut got, &mut ga);
+            let same_alpha = wa.iter().zip(&ga).all(|(a, b)| a.to_bits() == b.to_bits());
+            if got != want || !same_alpha || got_cov.to_bits() != want_cov.to_bits() {
+                return Err(format!(
+                    "object blend, object {case} row {j} cols {i0}..{i1} aa {aa}, {level:?}: \
+                     differs from scalar"
+                ));
+            }
+            cases += 1;
+        }
+    }
+    Ok(cases)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -716,6 +812,16 @@ mod tests {
     /// The vectorised blend of an object alone gives, bit for bit, what the per-pixel hit and
     /// the general blend give, and the same coverage, on every compiled path; for spheres
     /// (near, off-axis, large) and boxes (two and three faces visible).
+    /// The vector twins of the blend give the scalar twin's bits on random objects and spans,
+    /// on every level this CPU has.
+    #[test]
+    fn vector_and_scalar_blends_agree_bit_for_bit() {
+        for level in SimdLevel::available() {
+            let cases = check_blend_kernel(level).unwrap_or_else(|e| panic!("{e}"));
+            assert!(cases > 300, "{level:?}: {cases} spans");
+        }
+    }
+
     #[test]
     fn blending_an_object_alone_matches_the_per_pixel_path() {
         let g = geom();
@@ -775,15 +881,10 @@ mod tests {
                     let mut got = bg.clone();
                     let cov = o.blend_alone(&span, &mut got, &mut alpha);
                     let mut paths = vec![("dispatched", got, cov)];
-                    let mut got = bg.clone();
-                    blend_span(o, &span, &mut got, &mut alpha);
-                    paths.push(("scalar", got, alpha.iter().map(|&x| x as f64).sum()));
-                    #[cfg(target_arch = "x86_64")]
-                    if std::arch::is_x86_feature_detected!("avx2") {
+                    for level in SimdLevel::available() {
                         let mut got = bg.clone();
-                        // SAFETY: AVX2 checked just above.
-                        unsafe { blend_span_avx2(o, &span, &mut got, &mut alpha) };
-                        paths.push(("avx2", got, alpha.iter().map(|&x| x as f64).sum()));
+                        let cov = o.blend_alone_with(level, &span, &mut got, &mut alpha);
+                        paths.push((level.name(), got, cov));
                     }
                     for (name, got, cov) in paths {
                         assert_eq!(got, want, "case {case} row {j} aa {aa}: {name}");

@@ -11,6 +11,7 @@ use super::conic::SphereImage;
 use super::noise::GaussianNoise;
 use super::objects::{BlendSpan, CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
 use super::room::{Room, RowRays};
+use super::simd::{Rng, SimdLevel, Twin};
 use super::texture::{pack, unpack, Texture, MAX_SIDE};
 use super::truth::{EyeTruthAcc, GroundTruth};
 use super::RenderError;
@@ -949,25 +950,57 @@ struct RowObjects<'a> {
 
 /// Packed texels to interleaved 8-bit RGB.
 fn expand(px: &[u32], out: &mut [u8]) {
+    expand_with(SimdLevel::best(), px, out);
+}
+
+/// [`expand`] compiled for `level` (the same bytes on every level). Panics if the level is not
+/// available here.
+pub(crate) fn expand_with(level: SimdLevel, px: &[u32], out: &mut [u8]) {
     let n = px.len().min(out.len() / 3);
     let (px, out) = (&px[..n], &mut out[..3 * n]);
-    #[cfg(target_arch = "x86_64")]
-    let done = if std::arch::is_x86_feature_detected!("avx512vbmi") {
-        // SAFETY: the CPU supports AVX-512 VBMI (and so F and BW), checked just above.
-        unsafe { expand_avx512(px, out) }
-    } else if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        unsafe { expand_avx2(px, out) }
-    } else {
-        0
+    let done = match level.twin() {
+        Twin::Scalar => 0,
+        #[cfg(all(target_arch = "x86_64", feature = "avx512"))]
+        // SAFETY: `twin` checked that the level is available: the CPU has AVX-512 VBMI (and
+        // so F and BW).
+        Twin::Avx512 if level >= SimdLevel::Avx512Vbmi => unsafe { expand_avx512(px, out) },
+        // The AVX2 twin serves AVX-512 without VBMI.
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: as above, AVX2.
+        _ => unsafe { expand_avx2(px, out) },
     };
-    #[cfg(not(target_arch = "x86_64"))]
-    let done = 0;
     expand_scalar(&px[done..], &mut out[3 * done..]);
 }
 
+/// Compares [`expand_with`] at `level` with the scalar twin, byte for byte, on seeded random
+/// texels: every length up to 80 (each remainder modulo 8 and 16), longer rows, and output
+/// buffers longer than needed (left as they were past the texels) or shorter (fewer texels).
+/// Returns how many it compared, or the first mismatch.
+pub(crate) fn check_expand_kernel(level: SimdLevel) -> Result<usize, String> {
+    let mut rng = Rng::new(3);
+    let lengths: Vec<usize> = (0..=80).chain([640, 1279, 1920]).collect();
+    let mut cases = 0;
+    for n in lengths {
+        for extra in [0isize, 1, 2, 3, 5, 47, -1, -3] {
+            let px: Vec<u32> = (0..n).map(|_| rng.next_u64() as u32).collect();
+            let len = (3 * n as isize + extra).max(0) as usize;
+            let fill = rng.next_u64() as u8;
+            let (mut want, mut got) = (vec![fill; len], vec![fill; len]);
+            expand_with(SimdLevel::Scalar, &px, &mut want);
+            expand_with(level, &px, &mut got);
+            if got != want {
+                return Err(format!(
+                    "texel expand, {n} texels into {len} bytes, {level:?}: differs from scalar"
+                ));
+            }
+            cases += 1;
+        }
+    }
+    Ok(cases)
+}
+
 /// [`expand`] of the first `16 * (px.len() / 16)` texels, sixteen at once; returns how many.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[target_feature(enable = "avx512f,avx512bw,avx512vbmi")]
 unsafe fn expand_avx512(px: &[u32], out: &mut [u8]) -> usize {
     use std::arch::x86_64::*;
@@ -1052,14 +1085,10 @@ mod tests {
             expand(&px, &mut a);
             expand_scalar(&px, &mut b);
             assert_eq!(a, b, "{n}");
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                let mut c = vec![7u8; 3 * n];
-                // SAFETY: AVX2 checked just above.
-                let done = unsafe { expand_avx2(&px, &mut c) };
-                expand_scalar(&px[done..], &mut c[3 * done..]);
-                assert_eq!(c, b, "{n} (AVX2)");
-            }
+        }
+        for level in SimdLevel::available() {
+            let cases = check_expand_kernel(level).unwrap_or_else(|e| panic!("{e}"));
+            assert!(cases > 600, "{level:?}");
         }
     }
 }

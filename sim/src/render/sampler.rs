@@ -15,6 +15,7 @@
 //! lanes of the bilinear kernel, which gathers four texels per pixel and blends them with
 //! 16-bit `mulhrs` steps.
 
+use super::simd::{SimdLevel, Twin};
 use super::texture::{Texture, EDGE, MAX_LEVELS};
 use std::sync::atomic::Ordering::Relaxed;
 
@@ -78,37 +79,11 @@ struct Groups {
     dy: [i32; CHUNK_GROUPS],
 }
 
-/// Which twin runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Kernel {
-    Scalar,
-    #[cfg(target_arch = "x86_64")]
-    Avx2,
-    #[cfg(target_arch = "x86_64")]
-    Avx512,
-}
-
-impl Kernel {
-    fn best() -> Self {
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx512f") && has!("avx512bw") {
-                return Self::Avx512;
-            }
-            if has!("avx2") {
-                return Self::Avx2;
-            }
-        }
-        Self::Scalar
-    }
-}
-
 impl Texture {
     /// Writes the filtered texels along a span into `out`, whose element `k` is the pixel centred
     /// at `u = i0 + k + 0.5`.
     pub(crate) fn sample_span(&self, p: &Projective, i0: usize, out: &mut [u32]) {
-        self.sample_span_with(Kernel::best(), p, i0, out);
+        self.sample_span_with(SimdLevel::best(), p, i0, out);
     }
 
     /// [`Self::sample_span`] of the span starting at pixel `i0` (`span` is all of it), written
@@ -131,32 +106,40 @@ impl Texture {
         self.sample_span(p, i0 + first, &mut span[first..end]);
     }
 
-    fn sample_span_with(&self, kernel: Kernel, p: &Projective, i0: usize, out: &mut [u32]) {
+    /// [`Self::sample_span`] with the twin of `level` (scalar is the reference; all give the
+    /// same bits). Panics if the level is not available here.
+    pub(crate) fn sample_span_with(
+        &self,
+        level: SimdLevel,
+        p: &Projective,
+        i0: usize,
+        out: &mut [u32],
+    ) {
+        let twin = level.twin();
         for (c, chunk) in out.chunks_mut(CHUNK).enumerate() {
             let first = i0 + c * CHUNK;
             let mut g = Groups::default();
-            match kernel {
-                Kernel::Scalar => self.setup_scalar(p, first, chunk.len(), &mut g),
+            match twin {
+                Twin::Scalar => self.setup_scalar(p, first, chunk.len(), &mut g),
                 #[cfg(target_arch = "x86_64")]
-                // SAFETY: `Kernel::best` chose this kernel because the CPU has AVX2 (tests
-                // choose it only after the same check).
-                Kernel::Avx2 => unsafe {
+                // SAFETY: `twin` checked that the level is available: the CPU has AVX2.
+                Twin::Avx2 => unsafe {
                     self.setup_avx2(p, first, chunk.len(), &mut g, 0);
                     self.setup_avx2(p, first, chunk.len(), &mut g, 8);
                 },
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: as above, for AVX-512F and BW.
-                Kernel::Avx512 => unsafe { self.setup_avx512(p, first, chunk.len(), &mut g) },
+                #[cfg(all(target_arch = "x86_64", feature = "avx512"))]
+                // SAFETY: as above, AVX-512 F and BW.
+                Twin::Avx512 => unsafe { self.setup_avx512(p, first, chunk.len(), &mut g) },
             }
             self.ensure_groups(&g, chunk.len());
-            match kernel {
-                Kernel::Scalar => self.body_scalar(&g, chunk),
+            match twin {
+                Twin::Scalar => self.body_scalar(&g, chunk),
                 #[cfg(target_arch = "x86_64")]
                 // SAFETY: as above.
-                Kernel::Avx2 => unsafe { self.body_avx2(&g, chunk) },
-                #[cfg(target_arch = "x86_64")]
+                Twin::Avx2 => unsafe { self.body_avx2(&g, chunk) },
+                #[cfg(all(target_arch = "x86_64", feature = "avx512"))]
                 // SAFETY: as above.
-                Kernel::Avx512 => unsafe { self.body_avx512(&g, chunk) },
+                Twin::Avx512 => unsafe { self.body_avx512(&g, chunk) },
             }
         }
     }
@@ -245,7 +228,7 @@ impl Texture {
     }
 
     /// The AVX-512 twin of [`Self::setup_scalar`]: one group per lane.
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", feature = "avx512"))]
     #[target_feature(enable = "avx512f,avx512bw")]
     unsafe fn setup_avx512(&self, p: &Projective, first: usize, n: usize, g: &mut Groups) {
         use std::arch::x86_64::*;
@@ -319,7 +302,7 @@ impl Texture {
     }
 
     /// The AVX-512 twin of [`Self::body_scalar`]: sixteen pixels (one group) at once.
-    #[cfg(target_arch = "x86_64")]
+    #[cfg(all(target_arch = "x86_64", feature = "avx512"))]
     #[target_feature(enable = "avx512f,avx512bw")]
     unsafe fn body_avx512(&self, g: &Groups, out: &mut [u32]) {
         use std::arch::x86_64::*;
@@ -515,7 +498,7 @@ impl Texture {
 
 /// One mip level as the AVX-512 body reads it: its first texel, row width and last index a
 /// bilinear read may start at.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[derive(Clone, Copy)]
 struct Level512 {
     base: *const i32,
@@ -525,7 +508,7 @@ struct Level512 {
 
 /// The four texels of each lane's pixel, `((top left, top right), (bottom left, bottom
 /// right))`.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 type Quads512 = (
     (std::arch::x86_64::__m512i, std::arch::x86_64::__m512i),
     (std::arch::x86_64::__m512i, std::arch::x86_64::__m512i),
@@ -537,7 +520,7 @@ type Quads512 = (
 ///
 /// # Safety
 /// `level` is a level of the texture's data, and the CPU has AVX-512 F and BW.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[target_feature(enable = "avx512f,avx512bw")]
 #[inline]
 unsafe fn window_avx512(
@@ -588,7 +571,7 @@ unsafe fn window_avx512(
 ///
 /// # Safety
 /// `level` is a level of the texture's data, and the CPU has AVX-512 F and BW.
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[target_feature(enable = "avx512f,avx512bw")]
 #[inline]
 unsafe fn gather_avx512(
@@ -627,7 +610,7 @@ unsafe fn gather_avx512(
 
 /// The bilinear blend of each lane's four texels with 8-bit weights from the 16.16
 /// coordinates' fractions, in 16-bit `mulhrs` steps (as [`bilerp`]).
-#[cfg(target_arch = "x86_64")]
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
 #[target_feature(enable = "avx512f,avx512bw")]
 #[inline]
 fn blend_avx512(
@@ -795,6 +778,60 @@ pub(crate) mod probe {
     }
 }
 
+/// Compares [`Texture::sample_span_with`] at `level` with the scalar twin, bit for bit, on
+/// seeded random spans: perspective strong enough to change level along a span, magnified
+/// spans (the AVX-512 row-window path), spans reaching past the texture's borders, lengths of
+/// every remainder modulo the vector widths; and that no twin writes past its span. Returns
+/// how many spans it compared, or the first mismatch.
+pub(crate) fn check_span_kernel(level: SimdLevel) -> Result<usize, String> {
+    use super::texture::hash01;
+    let t = Texture::from_fn(301, 77, |i, j| {
+        let h = hash01(9, i as i64, j as i64) as f32;
+        [255.0 * h, 255.0 * (1.0 - h), (i * 7 % 256) as f32]
+    });
+    let cases = 400u64;
+    for case in 0..cases {
+        let r = |k| hash01(case, k, 0) as f32;
+        // Every third case magnified, so that most groups take the row-window path.
+        let k = if case % 3 == 0 { 0.05 } else { 1.0 };
+        let p = Projective {
+            b: 0.2 + r(0),
+            m: (r(1) - 0.5) * 0.004,
+            n: (r(10) - 0.5) * 0.004,
+            x0: 400.0 * r(2) - 50.0,
+            xa: k * (r(3) * 200.0 - 100.0),
+            xu: k * (r(4) - 0.5) * 3.0,
+            xv: k * (r(11) - 0.5) * 3.0,
+            y0: 100.0 * r(5) - 10.0,
+            ya: k * (r(6) * 100.0 - 50.0),
+            yu: k * (r(7) - 0.5) * 2.0,
+            yv: k * (r(12) - 0.5) * 4.0,
+        };
+        let i0 = (r(8) * 100.0) as usize;
+        // One case in four short (1 to 40 pixels: partial groups and chunks).
+        let n = if case % 4 == 1 {
+            1 + (case as usize / 4) % 40
+        } else {
+            1 + (r(9) * 700.0) as usize
+        };
+        let mut slow = vec![0u32; n];
+        t.sample_span_with(SimdLevel::Scalar, &p, i0, &mut slow);
+        let mut fast = vec![0xdead_beef; n + 5];
+        t.sample_span_with(level, &p, i0, &mut fast[..n]);
+        if fast[..n] != slow[..] {
+            return Err(format!(
+                "sampler span, case {case}, {level:?}: differs from scalar"
+            ));
+        }
+        if fast[n..].iter().any(|&v| v != 0xdead_beef) {
+            return Err(format!(
+                "sampler span, case {case}, {level:?}: wrote past the span"
+            ));
+        }
+    }
+    Ok(cases as usize)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -908,18 +945,7 @@ mod tests {
         };
         let (w, h) = (700, 300);
         let eager = Texture::from_fn(w, h, f);
-        let mut kernels = vec![Kernel::Scalar];
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx2") {
-                kernels.push(Kernel::Avx2);
-            }
-            if has!("avx512f") && has!("avx512bw") {
-                kernels.push(Kernel::Avx512);
-            }
-        }
-        for &k in &kernels {
+        for k in SimdLevel::available() {
             let lazy = Texture::lazy(w, h, Arc::new(f));
             let one = Projective {
                 b: 1.0,
@@ -972,55 +998,13 @@ mod tests {
         }
     }
 
-    /// The vector twins must give the scalar twin's bits (frames identical on every CPU).
+    /// The vector twins must give the scalar twin's bits (frames identical on every CPU), on
+    /// every level this CPU has.
     #[test]
     fn vector_and_scalar_spans_agree_bit_for_bit() {
-        let t = Texture::from_fn(301, 77, |i, j| {
-            let h = hash01(9, i as i64, j as i64) as f32;
-            [255.0 * h, 255.0 * (1.0 - h), (i * 7 % 256) as f32]
-        });
-        let mut kernels = vec![];
-        #[cfg(target_arch = "x86_64")]
-        {
-            use std::arch::is_x86_feature_detected as has;
-            if has!("avx2") {
-                kernels.push(Kernel::Avx2);
-            }
-            if has!("avx512f") && has!("avx512bw") {
-                kernels.push(Kernel::Avx512);
-            }
-        }
-        for case in 0..400u64 {
-            let r = |k| hash01(case, k, 0) as f32;
-            // Perspective strong enough to change level along the span, sometimes; every
-            // third case magnified, so that most groups take the row-window path.
-            let k = if case % 3 == 0 { 0.05 } else { 1.0 };
-            let p = Projective {
-                b: 0.2 + r(0),
-                m: (r(1) - 0.5) * 0.004,
-                n: (r(10) - 0.5) * 0.004,
-                x0: 400.0 * r(2) - 50.0,
-                xa: k * (r(3) * 200.0 - 100.0),
-                xu: k * (r(4) - 0.5) * 3.0,
-                xv: k * (r(11) - 0.5) * 3.0,
-                y0: 100.0 * r(5) - 10.0,
-                ya: k * (r(6) * 100.0 - 50.0),
-                yu: k * (r(7) - 0.5) * 2.0,
-                yv: k * (r(12) - 0.5) * 4.0,
-            };
-            let i0 = (r(8) * 100.0) as usize;
-            let n = 1 + (r(9) * 700.0) as usize;
-            let mut slow = vec![0u32; n];
-            t.sample_span_with(Kernel::Scalar, &p, i0, &mut slow);
-            for &k in &kernels {
-                let mut fast = vec![0xdead_beef; n + 5];
-                t.sample_span_with(k, &p, i0, &mut fast[..n]);
-                assert_eq!(fast[..n], slow[..], "case {case}, {k:?}");
-                assert!(
-                    fast[n..].iter().all(|&v| v == 0xdead_beef),
-                    "case {case}: wrote past the span"
-                );
-            }
+        for level in SimdLevel::available() {
+            let cases = check_span_kernel(level).unwrap_or_else(|e| panic!("{e}"));
+            assert!(cases >= 400, "{level:?}");
         }
     }
 }
