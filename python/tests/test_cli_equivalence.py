@@ -98,9 +98,7 @@ def test_bad_input_raises_with_file_line_key(cli, tmp_path):
     assert err.override is None
     p = cli("run", path, "--out", tmp_path / "o", check=False)
     assert p.returncode == 2
-    # the library names the override; the CLI says which flag gave it
-    assert str(err).startswith('override axes.pan.kc="fast"'), str(err)
-    assert p.stderr.strip() == "error: " + str(err).replace("override ", "--set ", 1)
+    assert p.stderr.strip() == f"error: {err}"
     assert str(err).startswith(f"{path}:{line}: `axes.tilt.tc_s`: ")
 
 
@@ -113,7 +111,9 @@ def test_bad_override_raises_with_key(cli, tmp_path):
     assert err.file is None and err.line is None
     p = cli("run", SCENARIOS / "paper_step.toml", "--set", 'axes.pan.kc="fast"', check=False)
     assert p.returncode == 2
-    assert p.stderr.strip() == f"error: {err}"
+    # the library names the override; the CLI says which flag gave it
+    assert str(err).startswith('override axes.pan.kc="fast"'), str(err)
+    assert p.stderr.strip() == "error: " + str(err).replace("override ", "--set ", 1)
 
 
 def test_malformed_toml_names_line_and_column(tmp_path):

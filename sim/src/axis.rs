@@ -284,12 +284,7 @@ mod tests {
             kc,
             tc_s: tc,
             drive: Drive::Pt1 { km, tm_s: tm },
-            u_max: f64::INFINITY,
-            anti_windup: true,
-            min: f64::NEG_INFINITY,
-            max: f64::INFINITY,
-            rate_max: f64::INFINITY,
-            initial: 0.0,
+            ..Axis::default()
         }
     }
 
