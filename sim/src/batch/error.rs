@@ -26,7 +26,7 @@ pub enum BatchError {
         message: String,
     },
     #[error("merge: {0}")]
-    Merge(String),
+    Merge(#[from] MergeError),
     /// Appending to `runs.jsonl` failed (disk full, I/O error): the batch stopped.
     #[error(
         "{}: {cause}: the batch stopped; the {kept} finished runs in it are kept, {} \
@@ -56,6 +56,53 @@ pub enum BatchError {
         #[source]
         source: std::io::Error,
     },
+}
+
+/// Why shards cannot be merged (each is the inputs' fault).
+#[derive(Debug, thiserror::Error)]
+pub enum MergeError {
+    #[error("no input directories given")]
+    NoInputs,
+    #[error("cannot merge into {}: give the merged batch a directory of its own", out.display())]
+    NoDirectoryName { out: PathBuf },
+    #[error("the output {} is one of the inputs; merge into a new directory", out.display())]
+    OutputIsInput { out: PathBuf },
+    #[error("{} has no batch.json: not a batch directory", dir.display())]
+    NotABatch { dir: PathBuf },
+    #[error(
+        "{} is a batch of scenario {} (hash {}), {} of {} (hash {}): shards of different \
+         scenarios cannot be merged",
+        dir.display(),
+        scenario.0,
+        scenario.1,
+        first.display(),
+        first_scenario.0,
+        first_scenario.1
+    )]
+    DifferentScenarios {
+        dir: PathBuf,
+        /// Name and hash.
+        scenario: (String, String),
+        first: PathBuf,
+        first_scenario: (String, String),
+    },
+    #[error("{} is a batch of {runs} runs, {} of {first_runs}", dir.display(), first.display())]
+    DifferentRuns {
+        dir: PathBuf,
+        runs: u64,
+        first: PathBuf,
+        first_runs: u64,
+    },
+    /// Pairs of inputs that hold the same runs, each said in words.
+    #[error("overlapping shards: {}", overlaps.join("; "))]
+    Overlapping { overlaps: Vec<String> },
+    #[error(
+        "{} of {runs} runs are in none of the inputs: {} (run or finish the shards that hold \
+         them, then merge again)",
+        missing.len(),
+        ranges_text(missing)
+    )]
+    MissingRuns { runs: u64, missing: Vec<u64> },
 }
 
 impl BatchError {

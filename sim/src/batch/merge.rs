@@ -11,7 +11,7 @@
 //! place, so a merge that fails (a full disk) or is killed leaves `out` as it was, and merging
 //! again succeeds; see `install` for an `out` that already holds the batch.
 
-use super::error::BatchError;
+use super::error::{BatchError, MergeError};
 use super::journal::{self, Entry};
 use super::manifest::Manifest;
 use super::report;
@@ -49,10 +49,9 @@ fn staging_dir(out: &Path) -> Result<PathBuf, BatchError> {
     // (`.` or `x/..` have no name of their own until resolved)
     let out = out.canonicalize().unwrap_or_else(|_| out.to_path_buf());
     let name = out.file_name().ok_or_else(|| {
-        BatchError::Merge(format!(
-            "cannot merge into {}: give the merged batch a directory of its own",
-            out.display()
-        ))
+        BatchError::from(MergeError::NoDirectoryName {
+            out: out.to_path_buf(),
+        })
     })?;
     let mut staging = std::ffi::OsString::from(".");
     staging.push(name);
@@ -142,7 +141,7 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 /// Merges batch directories into `out`.
 pub fn merge(inputs: &[PathBuf], out: &Path, plots: bool) -> Result<MergeReport, BatchError> {
     let Some(first_dir) = inputs.first() else {
-        return Err(BatchError::Merge("no input directories given".into()));
+        return Err(MergeError::NoInputs.into());
     };
     let manifests = read_manifests(inputs, out)?;
     let reference = &manifests[0];
@@ -174,16 +173,15 @@ fn read_manifests(inputs: &[PathBuf], out: &Path) -> Result<Vec<Manifest>, Batch
     let mut manifests = Vec::with_capacity(inputs.len());
     for dir in inputs {
         if same_dir(dir, out) {
-            return Err(BatchError::Merge(format!(
-                "the output {} is one of the inputs; merge into a new directory",
-                out.display()
-            )));
+            return Err(MergeError::OutputIsInput {
+                out: out.to_path_buf(),
+            }
+            .into());
         }
         let m = Manifest::read(dir)?.ok_or_else(|| {
-            BatchError::Merge(format!(
-                "{} has no batch.json: not a batch directory",
-                dir.display()
-            ))
+            BatchError::from(MergeError::NotABatch {
+                dir: dir.to_path_buf(),
+            })
         })?;
         manifests.push(m);
     }
@@ -200,25 +198,25 @@ fn check_same_batch(
     let reference = &manifests[0];
     for (dir, m) in inputs.iter().zip(manifests).skip(1) {
         if m.scenario_hash != reference.scenario_hash {
-            return Err(BatchError::Merge(format!(
-                "{} is a batch of scenario {} (hash {}), {} of {} (hash {}): shards of \
-                 different scenarios cannot be merged",
-                dir.display(),
-                m.scenario_name,
-                m.scenario_hash,
-                first_dir.display(),
-                reference.scenario_name,
-                reference.scenario_hash
-            )));
+            return Err(MergeError::DifferentScenarios {
+                dir: dir.to_path_buf(),
+                scenario: (m.scenario_name.clone(), m.scenario_hash.clone()),
+                first: first_dir.to_path_buf(),
+                first_scenario: (
+                    reference.scenario_name.clone(),
+                    reference.scenario_hash.clone(),
+                ),
+            }
+            .into());
         }
         if m.runs != reference.runs {
-            return Err(BatchError::Merge(format!(
-                "{} is a batch of {} runs, {} of {}",
-                dir.display(),
-                m.runs,
-                first_dir.display(),
-                reference.runs
-            )));
+            return Err(MergeError::DifferentRuns {
+                dir: dir.to_path_buf(),
+                runs: m.runs,
+                first: first_dir.to_path_buf(),
+                first_runs: reference.runs,
+            }
+            .into());
         }
     }
     Ok(())
@@ -262,19 +260,11 @@ fn collect_entries(
                 )
             })
             .collect();
-        return Err(BatchError::Merge(format!(
-            "overlapping shards: {}",
-            lines.join("; ")
-        )));
+        return Err(MergeError::Overlapping { overlaps: lines }.into());
     }
     let missing: Vec<u64> = (0..runs).filter(|r| !owner.contains_key(r)).collect();
     if !missing.is_empty() {
-        return Err(BatchError::Merge(format!(
-            "{} of {runs} runs are in none of the inputs: {} (run or finish the shards that \
-             hold them, then merge again)",
-            missing.len(),
-            ranges_text(&missing)
-        )));
+        return Err(MergeError::MissingRuns { runs, missing }.into());
     }
     Ok(entries)
 }

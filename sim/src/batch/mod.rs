@@ -35,7 +35,7 @@ use crate::param::{Param, ParamError};
 use crate::scenario::{Override, Scenario, ScenarioError, ScenarioSource};
 use crate::workers::check_threads;
 use error::io;
-pub use error::BatchError;
+pub use error::{BatchError, MergeError};
 use journal::{Journal, RunRecord};
 pub use manifest::{Manifest, FORMAT};
 use monte_carlo::{run_seed, MonteCarlo};
