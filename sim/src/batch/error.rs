@@ -26,7 +26,7 @@ pub enum BatchError {
         message: String,
     },
     #[error("merge: {0}")]
-    Merge(#[from] MergeError),
+    Merge(Box<MergeError>),
     /// Appending to `runs.jsonl` failed (disk full, I/O error): the batch stopped.
     #[error(
         "{}: {cause}: the batch stopped; the {kept} finished runs in it are kept, {} \
@@ -103,6 +103,12 @@ pub enum MergeError {
         ranges_text(missing)
     )]
     MissingRuns { runs: u64, missing: Vec<u64> },
+}
+
+impl From<MergeError> for BatchError {
+    fn from(e: MergeError) -> Self {
+        BatchError::Merge(Box::new(e))
+    }
 }
 
 impl BatchError {
