@@ -17,6 +17,7 @@ pub mod mask;
 pub mod measurement;
 pub mod morph;
 pub mod pipeline;
+pub mod rectify;
 pub mod registry;
 pub mod stage;
 pub mod stage_kind;
