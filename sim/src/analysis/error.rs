@@ -39,6 +39,9 @@ pub enum AnalysisError {
     /// Any other out-of-range or inconsistent input.
     #[error("invalid input: {0}")]
     InvalidInput(String),
+    /// A DC motor's parameter out of its range (the model's one check of a motor).
+    #[error("invalid input: motor {} {}", .0.field, .0.message)]
+    Motor(crate::model::FieldError),
     /// A numerical algorithm failed to converge (reported instead of returning garbage).
     #[error("numerical failure: {0}")]
     Numerical(String),
@@ -54,7 +57,8 @@ impl AnalysisError {
             | AnalysisError::UnknownAxis(_)
             | AnalysisError::LoopNotCovered(_)
             | AnalysisError::OutOfRange { .. }
-            | AnalysisError::InvalidInput(_) => ErrorKind::Input,
+            | AnalysisError::InvalidInput(_)
+            | AnalysisError::Motor(_) => ErrorKind::Input,
             AnalysisError::Numerical(_) => ErrorKind::Runtime,
         }
     }

@@ -46,9 +46,7 @@ impl InnerLoop {
                 finite("drive km", *km)?;
                 positive("drive tm_s", *tm_s)?;
             }
-            Drive::DcMotor(m) => m.check().map_err(|e| {
-                AnalysisError::InvalidInput(format!("motor {} {}", e.field, e.message))
-            })?,
+            Drive::DcMotor(m) => m.check().map_err(AnalysisError::Motor)?,
         }
         Ok(())
     }
