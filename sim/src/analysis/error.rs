@@ -39,9 +39,10 @@ pub enum AnalysisError {
     /// Any other out-of-range or inconsistent input.
     #[error("invalid input: {0}")]
     InvalidInput(String),
-    /// A DC motor's parameter out of its range (the model's one check of a motor).
-    #[error("invalid input: motor {} {}", .0.field, .0.message)]
-    Motor(crate::model::FieldError),
+    /// An inner loop's parameter out of its range (the model's one check,
+    /// [`crate::model::InnerLoop::check`], which the scenario's validation uses too).
+    #[error("invalid input: inner loop {} {}", .0.field, .0.message)]
+    InnerLoop(crate::model::FieldError),
     /// A numerical algorithm failed to converge (reported instead of returning garbage).
     #[error("numerical failure: {0}")]
     Numerical(String),
@@ -58,7 +59,7 @@ impl AnalysisError {
             | AnalysisError::LoopNotCovered(_)
             | AnalysisError::OutOfRange { .. }
             | AnalysisError::InvalidInput(_)
-            | AnalysisError::Motor(_) => ErrorKind::Input,
+            | AnalysisError::InnerLoop(_) => ErrorKind::Input,
             AnalysisError::Numerical(_) => ErrorKind::Runtime,
         }
     }

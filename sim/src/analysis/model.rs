@@ -36,19 +36,10 @@ fn positive(what: &'static str, v: f64) -> Result<f64> {
 }
 
 impl InnerLoop {
-    /// Checks every parameter (finite, physical sign); a DC motor by the scenario's own
-    /// check.
+    /// Checks every parameter by the model's one check ([`InnerLoop::check`], the
+    /// scenario's rules).
     pub fn validate(&self) -> Result<()> {
-        finite("inner kc", self.kc)?;
-        positive("inner tc_s", self.tc_s)?;
-        match &self.drive {
-            Drive::Pt1 { km, tm_s } => {
-                finite("drive km", *km)?;
-                positive("drive tm_s", *tm_s)?;
-            }
-            Drive::DcMotor(m) => m.check().map_err(AnalysisError::Motor)?,
-        }
-        Ok(())
+        self.check().map_err(AnalysisError::InnerLoop)
     }
 
     /// PI controller `Kc (Tc s + 1)/(Tc s)`.

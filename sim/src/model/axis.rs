@@ -210,6 +210,53 @@ pub struct InnerLoop {
     pub drive: Drive,
 }
 
+impl InnerLoop {
+    /// The one range check of an inner loop, which the scenario's validation and the analysis
+    /// both use: `kc`, `tc_s` and a PT1 drive's `km`, `tm_s` finite and > 0, a DC motor by
+    /// [`DcMotor::check`] (its fields named `dc_motor.FIELD`).
+    pub fn check(&self) -> std::result::Result<(), FieldError> {
+        let positive = |field, v: f64| {
+            if v > 0.0 && v.is_finite() {
+                Ok(())
+            } else {
+                Err(FieldError {
+                    field,
+                    message: format!("must be a finite number > 0, got {}", super::fmt::short(v)),
+                })
+            }
+        };
+        positive("kc", self.kc)?;
+        positive("tc_s", self.tc_s)?;
+        match &self.drive {
+            Drive::Pt1 { km, tm_s } => {
+                positive("km", *km)?;
+                positive("tm_s", *tm_s)
+            }
+            Drive::DcMotor(m) => m.check().map_err(|e| FieldError {
+                field: motor_field(e.field),
+                message: e.message,
+            }),
+        }
+    }
+}
+
+/// A motor field's name inside an axis (`dc_motor.FIELD`).
+fn motor_field(field: &'static str) -> &'static str {
+    match field {
+        "r_ohm" => "dc_motor.r_ohm",
+        "l_h" => "dc_motor.l_h",
+        "kt_nm_a" => "dc_motor.kt_nm_a",
+        "ke_v_s_rad" => "dc_motor.ke_v_s_rad",
+        "j_kg_m2" => "dc_motor.j_kg_m2",
+        "gear_ratio" => "dc_motor.gear_ratio",
+        "b_nm_s_rad" => "dc_motor.b_nm_s_rad",
+        "kv" => "dc_motor.kv",
+        "v_max" => "dc_motor.v_max",
+        "i_max_a" => "dc_motor.i_max_a",
+        _ => "dc_motor",
+    }
+}
+
 impl Axis {
     /// The axis' inner loop (PI and drive), what the analysis and the laws model.
     pub fn inner_loop(&self) -> InnerLoop {

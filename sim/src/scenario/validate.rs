@@ -7,7 +7,7 @@ use super::*;
 use crate::fmt::short;
 use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
 use crate::model::timebase::MAX_STEPS;
-use crate::model::{Horizon, PredictorKind, PredictorSpec};
+use crate::model::{Horizon, InnerLoop, PredictorKind, PredictorSpec};
 use crate::trajectory::{omega_from_period, Trajectory};
 use nalgebra::{Point3, Vector3};
 use vision::camera::{Intrinsics, StereoRig};
@@ -458,18 +458,13 @@ fn check_stages(
 
 fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
     let k = |field: &str| format!("{key}.{field}");
-    let kc = c.positive(&k("kc"), f.kc)?;
-    let tc_s = c.positive(&k("tc_s"), f.tc_s)?;
     let drive = match f.drive {
         DriveKind::Pt1 => {
             let why = "for drive = \"pt1\"";
             let km = c.required(&k("km"), f.km, why)?;
             let tm = c.required(&k("tm_s"), f.tm_s, why)?;
             c.absent(&k("dc_motor"), &f.dc_motor, "to drive = \"pt1\"")?;
-            Drive::Pt1 {
-                km: c.positive(&k("km"), km)?,
-                tm_s: c.positive(&k("tm_s"), tm)?,
-            }
+            Drive::Pt1 { km, tm_s: tm }
         }
         DriveKind::DcMotor => {
             let why = "to drive = \"dc_motor\" (it uses the [dc_motor] table)";
@@ -494,12 +489,15 @@ fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
                 i_max_a: m.i_max_a,
                 kv: m.kv,
             };
-            if let Err(e) = motor.check() {
-                return c.fail(&format!("{key}.dc_motor.{}", e.field), e.message);
-            }
             Drive::DcMotor(motor)
         }
     };
+    // the gains, time constants and motor by the model's one check
+    let (kc, tc_s) = (f.kc, f.tc_s);
+    let inner = InnerLoop { kc, tc_s, drive };
+    if let Err(e) = inner.check() {
+        return c.fail(&k(e.field), e.message);
+    }
     let u_max = c.positive_or_inf(&k("u_max"), f.u_max)?;
     // Pan and tilt are written in degrees; zoom is a unitless factor with the optics' range.
     let (to_si, default_min, default_max, default_initial): (f64, f64, f64, f64) = match name {
