@@ -328,11 +328,6 @@ fn check_dir(dir: &Path, want: &Manifest) -> Result<(), BatchError> {
     Ok(())
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, BatchError> {
-    check_threads(threads)?;
-    Ok(crate::workers::pool(threads)?)
-}
-
 /// Takes `dir/batch.lock` for this process: two batches appending to one journal (a
 /// scheduler's retry started while the first attempt still runs, a command typed twice) would
 /// run the same runs twice. The lock is the operating system's advisory file lock, so it goes
@@ -369,7 +364,8 @@ pub fn run_plan(plan: &Plan, progress: &dyn Progress) -> Result<BatchReport, Bat
     let journal_path = dir.join("runs.jsonl");
     // Read (and check) what is there before writing anything.
     journal::read(&journal_path, Some(&range))?;
-    let pool = pool(plan.spec.threads)?;
+    // the thread count was checked by `Plan::new`
+    let pool = crate::workers::pool(plan.spec.threads)?;
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let _lock = lock(dir)?;
     // Under the lock: what another process may have added before it let go.

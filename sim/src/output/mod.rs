@@ -210,9 +210,7 @@ impl StepWriter {
 /// [`RunWriter::finish`] succeeds.
 pub struct RunWriter {
     dir: StagedDir,
-    timeseries: StepWriter,
-    frames: CsvOut<BufWriter<File>>,
-    stages: Option<BufWriter<File>>,
+    files: RunFiles,
     /// The command line that made the run, for `report.html` (empty: not recorded).
     command: Vec<String>,
     /// Which frames the animation kept (`animation` in `summary.json`), when there is one.
@@ -235,10 +233,12 @@ impl RunWriter {
         let frames_path = dir.path().join("frames.csv");
         let frames_file = File::create(&frames_path).map_err(io(&frames_path))?;
         Ok(Self {
-            timeseries: StepWriter::create(dir.path().join("timeseries.csv"))?,
-            frames: CsvOut::new(BufWriter::new(frames_file), FRAMES_COLUMNS)
-                .map_err(csv_io(&frames_path))?,
-            stages: None,
+            files: RunFiles {
+                timeseries: StepWriter::create(dir.path().join("timeseries.csv"))?,
+                frames: CsvOut::new(BufWriter::new(frames_file), FRAMES_COLUMNS)
+                    .map_err(csv_io(&frames_path))?,
+                stages: None,
+            },
             command: Vec::new(),
             animation: None,
             dir,
@@ -280,20 +280,13 @@ impl RunWriter {
     ) -> Result<(), Box<Unfinished>> {
         let Self {
             dir,
-            timeseries,
-            frames,
-            stages,
+            files,
             command,
             animation,
         } = self;
         let work = dir.path().to_path_buf();
-        let files = RunFiles {
-            timeseries,
-            frames,
-            stages,
-            animation,
-        };
-        if let Err(error) = files.finish(&work, scenario, outcome, summary, &command) {
+        let written = files.finish(&work, (scenario, outcome, summary), &command, animation);
+        if let Err(error) = written {
             return Err(Box::new(Unfinished {
                 error,
                 kept: dir.abandon(),
@@ -325,28 +318,26 @@ pub struct Unfinished {
     pub kept: Option<PathBuf>,
 }
 
-/// The run's open files, finished in the staging directory.
+/// The run's open files in the staging directory.
 struct RunFiles {
     timeseries: StepWriter,
     frames: CsvOut<BufWriter<File>>,
     stages: Option<BufWriter<File>>,
-    animation: Option<crate::animation::Notes>,
 }
 
 impl RunFiles {
+    /// Ends the CSVs and writes `summary.json`, the plots and `report.html` beside them.
     fn finish(
         self,
         work: &Path,
-        scenario: &Scenario,
-        outcome: &RunOutcome,
-        summary: &Summary,
+        (scenario, outcome, summary): (&Scenario, &RunOutcome, &Summary),
         command: &[String],
+        animation: Option<crate::animation::Notes>,
     ) -> Result<(), SimError> {
         let Self {
             timeseries,
             frames,
             stages,
-            animation,
         } = self;
         timeseries.finish()?;
         let path = work.join("frames.csv");
@@ -372,7 +363,7 @@ impl RunFiles {
 
 impl Observer for RunWriter {
     fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
-        self.timeseries.push(r)
+        self.files.timeseries.push(r)
     }
     /// Writes records only.
     fn reads_frames(&self) -> bool {
@@ -381,7 +372,8 @@ impl Observer for RunWriter {
 
     fn frame(&mut self, r: &FrameRecord, _source: &dyn MeasurementSource) -> Result<(), SimError> {
         let path = self.dir.path().join("frames.csv");
-        self.frames
+        self.files
+            .frames
             .row(&[
                 Cell::Int(r.frame),
                 Cell::Num(r.t_capture_s),
@@ -400,12 +392,12 @@ impl Observer for RunWriter {
             .map_err(csv_io(&path))?;
         if !r.stage_times_s.is_empty() {
             let path = self.dir.path().join("stages.csv");
-            if self.stages.is_none() {
+            if self.files.stages.is_none() {
                 let mut w = BufWriter::new(File::create(&path).map_err(io(&path))?);
                 writeln!(w, "frame,stage,index,time_s").map_err(io(&path))?;
-                self.stages = Some(w);
+                self.files.stages = Some(w);
             }
-            let w = self.stages.as_mut().expect("created above");
+            let w = self.files.stages.as_mut().expect("created above");
             for (i, (name, t)) in r.stage_times_s.iter().enumerate() {
                 writeln!(w, "{},{name},{i},{t}", r.frame).map_err(io(&path))?;
             }

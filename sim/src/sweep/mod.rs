@@ -93,11 +93,6 @@ fn overrides(set: &[Override], vary: &[Vary], values: &[Value]) -> Vec<Override>
     o
 }
 
-fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool, SweepError> {
-    crate::workers::check_threads(threads)?;
-    Ok(crate::workers::pool(threads)?)
-}
-
 /// Runs one scenario; run-time failures become the point's error, bad input ends the sweep.
 fn run_one(scenario: &Scenario) -> Result<Result<PointOutcome, PointFailure>, SweepError> {
     match evaluate(scenario) {
@@ -160,7 +155,7 @@ impl<'a> SweepPlan<'a> {
     /// nothing.
     pub fn new(spec: &'a SweepSpec) -> Result<Self, SweepError> {
         check_spec(spec)?;
-        let pool = pool(spec.threads)?;
+        let pool = crate::workers::pool(spec.threads)?;
         let latency = spec.vary.iter().position(|v| v.key == LATENCY_KEY);
         let x = latency.or((!spec.vary.is_empty()).then_some(0));
 
@@ -303,10 +298,10 @@ fn check_spec(spec: &SweepSpec) -> Result<(), SweepError> {
             .into());
         }
     }
-    match &spec.critical {
-        Some(c) => check_critical(c),
-        None => Ok(()),
+    if let Some(c) = &spec.critical {
+        check_critical(c)?;
     }
+    Ok(crate::workers::check_threads(spec.threads)?)
 }
 
 /// The boundary search's tolerance, upper end and growth threshold.
