@@ -453,3 +453,56 @@ fn composed_observers_are_each_told_every_record_and_an_error_stops_the_run() {
         }
     }
 }
+
+/// A law's answers to a fixed sequence of arrivals and steps (the measured error a sine).
+fn answers(law: &mut dyn sim::control::Law) -> Vec<Option<[f64; 2]>> {
+    use vision::camera::HeadPose;
+    let pose = HeadPose {
+        pan: 0.01,
+        tilt: -0.02,
+        zoom: 1.0,
+    };
+    let mut out = Vec::new();
+    for k in 0..200u32 {
+        let t = f64::from(k) * 0.01;
+        out.push(law.tick(t, &pose).unwrap());
+        if k % 4 == 0 {
+            let arrival = sim::control::Arrival {
+                t_s: t,
+                t_capture_s: (t - 0.1).max(0.0),
+                latency_s: 0.1,
+                pose_at_capture: pose,
+                pose_now: pose,
+                measurement: None,
+                error_rad: Some([0.1 * (3.0 * t).sin(), 0.05 * (2.0 * t).cos()]),
+            };
+            out.push(law.update(&arrival).unwrap());
+        }
+    }
+    out
+}
+
+#[test]
+fn a_reset_law_answers_as_a_freshly_built_one() {
+    let laws = LawRegistry::builtin();
+    for (path, sets) in [
+        (
+            "scenarios/paper_step.toml",
+            &["outer.law=pi", "outer.ki_per_s=0.5"][..],
+        ),
+        ("scenarios/paper_smith.toml", &[][..]),
+        ("scenarios/evi_d70_circle_predict.toml", &[][..]),
+    ] {
+        let sc = load(path, sets);
+        let mut law = sc.build_law(&laws).unwrap();
+        let first = answers(law.as_mut());
+        let fresh = answers(sc.build_law(&laws).unwrap().as_mut());
+        assert_eq!(
+            first, fresh,
+            "{path}: the same law built twice answers alike"
+        );
+        law.reset();
+        let again = answers(law.as_mut());
+        assert_eq!(first, again, "{path}: after reset");
+    }
+}

@@ -26,8 +26,6 @@ impl OuterController {
         intrinsics: Intrinsics,
         object_radius_m: f64,
     ) -> Self {
-        let mut law = law;
-        law.reset();
         Self {
             config: config.clone(),
             law,
