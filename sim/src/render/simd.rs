@@ -6,8 +6,9 @@
 //! compare the twins with the scalar one (bit for bit: frames are identical on every CPU). A
 //! kernel runs the highest twin it has at or below the level it is given.
 //!
-//! The AVX-512 twins are compiled only with the `sim` crate's cargo feature `avx512` (on by
-//! default); without it the renderer is what it is on a CPU without AVX-512.
+//! The AVX-512 twins are compiled only with the `sim` crate's cargo feature `avx512` (off by
+//! default: a CI machine without AVX-512 could not test them); without it the renderer is what
+//! it is on a CPU without AVX-512.
 //! `simd_check::check_all` runs every comparison on every available level (the `simd_paths`
 //! test prints what it covered).
 
@@ -158,7 +159,7 @@ pub fn coverage_line() -> String {
     let mut why = vec![];
     for l in ALL_LEVELS.into_iter().filter(|l| !l.is_available()) {
         let reason = match (l.compiled(), l.on_cpu()) {
-            (false, true) => "compiled out: feature \"avx512\" of sim off (the CPU has it)",
+            (false, true) => "compiled out: feature \"avx512\" of sim off (the CPU has it: --features sim/avx512)",
             (false, false) => "compiled out, and not available on this CPU",
             _ => "not available on this CPU",
         };
