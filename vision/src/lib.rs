@@ -1,6 +1,7 @@
 //! Vision side of avsim: the camera model, stereo frames, what a pipeline measures, and the
 //! plugin stages that measure it. Knows nothing about motors or time steps.
 //!
+//! * [`head`]: the three heads (shared, independent, vergence) and each camera's pose.
 //! * [`stage`]: the [`stage::Stage`] trait and the [`stage::PipelineState`] stages share.
 //! * [`registry`]: stage kinds by name, as `kind = "..."` in a scenario refers to them.
 //! * [`pipeline`]: stages built from `[[vision.stages]]` tables, run and timed per frame.
@@ -12,6 +13,7 @@
 pub mod camera;
 pub mod colour;
 pub mod frame;
+pub mod head;
 pub mod label;
 pub mod mask;
 pub mod measurement;
