@@ -28,7 +28,8 @@ fn sample(zoom: f64) -> ExposureSample {
             pan: pan - 0.02,
             tilt: tilt + 0.01,
             zoom,
-        },
+        }
+        .into(),
     }
 }
 

@@ -36,7 +36,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     pan: pan + dpan,
                     tilt: tilt + dtilt,
                     zoom,
-                },
+                }
+                .into(),
             }];
             r.render(&s, k as u64, &mut frame);
             let mut h = DefaultHasher::new();

@@ -34,7 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut frame = StereoFrame::new(640, 480);
     let sample = ExposureSample {
         object: Point3::new(0.4, 3.0, -0.2),
-        pose,
+        pose: pose.into(),
     };
     let truth = r.render(&[sample], 0, &mut frame);
     std::fs::create_dir_all(out_dir)?;

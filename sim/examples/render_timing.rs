@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (pan, tilt) = bearing(&Point3::origin(), &object);
     let s = [ExposureSample {
         object,
-        pose: HeadPose { pan, tilt, zoom },
+        pose: HeadPose { pan, tilt, zoom }.into(),
     }];
     let mut frame = StereoFrame::new(640, 480);
     let mut time = |r: &mut Renderer| {

@@ -76,7 +76,7 @@ pub fn run_and_render_with(
         .sample_times(t_s)
         .map(|t| ExposureSample {
             object: scenario.object.trajectory.position(t.max(0.0)),
-            pose: lp.pose_at(t),
+            pose: lp.pose_at(t).into(),
         })
         .collect();
     let frame_index = (t_s / scenario.camera.frame_period_s() + 1e-9).floor() as u64;

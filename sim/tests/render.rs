@@ -57,10 +57,17 @@ fn weighted_centroid(img: &RgbImage) -> Option<(Point2<f64>, f64)> {
 }
 
 fn render_one(r: &mut Renderer, object: Point3<f64>, p: HeadPose) -> (StereoFrame, GroundTruth) {
-    let w = r.rig().intrinsics.width;
-    let h = r.rig().intrinsics.height;
+    let w = r.intrinsics().width;
+    let h = r.intrinsics().height;
     let mut frame = StereoFrame::new(w, h);
-    let truth = r.render(&[ExposureSample { object, pose: p }], 0, &mut frame);
+    let truth = r.render(
+        &[ExposureSample {
+            object,
+            pose: p.into(),
+        }],
+        0,
+        &mut frame,
+    );
     (frame, truth)
 }
 
@@ -145,10 +152,12 @@ fn disparity_is_f_t_over_z_and_the_images_agree() {
         let p = pose(pan, tilt, zoom);
         let (frame, truth) = render_one(&mut r, object, p);
         let z = truth.depth_m.unwrap();
-        let want = r.rig().disparity_at_depth(zoom, z);
+        let want = r.head().rig().unwrap().disparity_at_depth(zoom, z);
         assert!((truth.disparity_px.unwrap() - want).abs() < 1e-9);
         let z_left = r
+            .head()
             .rig()
+            .unwrap()
             .world_to_camera(&p, vision::camera::Eye::Left, &object)
             .z;
         assert!((z - z_left).abs() < 1e-12);
@@ -174,8 +183,8 @@ fn pan_and_tilt_move_the_image_the_right_way() {
             .0
     };
     let centred = centroid(&mut r, pose(pan, tilt, 1.0));
-    let cx = r.rig().intrinsics.cx;
-    let cy = r.rig().intrinsics.cy;
+    let cx = r.intrinsics().cx;
+    let cy = r.intrinsics().cy;
     // Looking at it: near the principal point (left eye sits left, so slightly right of it).
     assert!((centred.y - cy).abs() < 0.5 && centred.x > cx && centred.x < cx + 20.0);
     // Panning right moves the target left in the image; panning left, right.
@@ -206,7 +215,7 @@ fn moving_samples() -> Vec<ExposureSample> {
     (0..3)
         .map(|k| ExposureSample {
             object: Point3::new(0.3 + 0.02 * k as f64, 3.0, -0.1),
-            pose: pose(0.1 + 0.004 * k as f64, -0.02, 1.5),
+            pose: pose(0.1 + 0.004 * k as f64, -0.02, 1.5).into(),
         })
         .collect()
 }
@@ -267,7 +276,14 @@ fn odd_sizes_and_awkward_positions_do_not_panic_and_report_sensibly() {
                     pose(0.0, 0.0, 0.0),
                     pose(f64::INFINITY, 0.0, 1.0),
                 ] {
-                    let t = r.render(&[ExposureSample { object, pose: p }], 1, &mut frame);
+                    let t = r.render(
+                        &[ExposureSample {
+                            object,
+                            pose: p.into(),
+                        }],
+                        1,
+                        &mut frame,
+                    );
                     assert_eq!(frame.left.dimensions(), (w, h), "frame resized to the rig");
                     assert!(t.left.occluded_fraction.is_finite());
                 }
@@ -281,7 +297,7 @@ fn odd_sizes_and_awkward_positions_do_not_panic_and_report_sensibly() {
     let behind = r.render(
         &[ExposureSample {
             object: Point3::new(0.0, -3.0, 0.0),
-            pose: pose(0.0, 0.0, 1.0),
+            pose: pose(0.0, 0.0, 1.0).into(),
         }],
         0,
         &mut frame,
@@ -297,7 +313,7 @@ fn odd_sizes_and_awkward_positions_do_not_panic_and_report_sensibly() {
     let aside = r.render(
         &[ExposureSample {
             object: Point3::new(3.0, 3.0, 0.0),
-            pose: pose(0.0, 0.0, 1.0),
+            pose: pose(0.0, 0.0, 1.0).into(),
         }],
         0,
         &mut frame,
@@ -310,7 +326,7 @@ fn odd_sizes_and_awkward_positions_do_not_panic_and_report_sensibly() {
     let edge = r.render(
         &[ExposureSample {
             object: Point3::new(1.7, 3.0, 0.0),
-            pose: pose(0.0, 0.0, 1.0),
+            pose: pose(0.0, 0.0, 1.0).into(),
         }],
         0,
         &mut frame,
@@ -373,7 +389,7 @@ fn motion_blur_smears_the_target_and_its_centroid_stays_true() {
     let samples: Vec<ExposureSample> = (0..8)
         .map(|k| ExposureSample {
             object: Point3::new(-0.2 + 0.05 * k as f64, 3.0, 0.1),
-            pose: pose(0.0, 0.0, 1.0),
+            pose: pose(0.0, 0.0, 1.0).into(),
         })
         .collect();
     let mut frame = StereoFrame::new(640, 480);

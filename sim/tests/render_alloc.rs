@@ -54,7 +54,8 @@ fn rendering_into_an_existing_frame_does_not_allocate() {
                 pan: 0.01 * k as f64,
                 tilt: 0.0,
                 zoom: 1.5,
-            },
+            }
+            .into(),
         })
         .collect();
     // Warm-up: the thread pool starts and keeps its own bookkeeping.

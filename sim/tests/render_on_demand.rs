@@ -55,7 +55,8 @@ fn samples(n: usize, object: Point3<f64>, pan: f64, tilt: f64, zoom: f64) -> Vec
                 pan: pan + 0.004 * k as f64,
                 tilt,
                 zoom,
-            },
+            }
+            .into(),
         })
         .collect()
 }

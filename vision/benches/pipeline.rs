@@ -54,6 +54,7 @@ fn load(dir: &str) -> Vec<StereoFrame> {
                 tilt: 0.0,
                 zoom: 1.0,
             },
+            eyes: None,
         });
     }
     frames

@@ -5,6 +5,7 @@
 //! `StereoFrame` of the right size without allocating (see [`StereoFrame::ensure_size`]).
 
 use crate::camera::HeadPose;
+use crate::head::EyePose;
 use crate::mask::Rect;
 use image::RgbImage;
 
@@ -52,8 +53,12 @@ pub struct StereoFrame {
     pub right: RgbImage,
     /// Simulated capture instant, seconds (end of the exposure).
     pub t_capture_s: f64,
-    /// Head pose during the capture (mean over the exposure when the head moves).
+    /// Head pose during the capture (mean over the exposure when the head moves); the left
+    /// camera's axes on a head whose cameras move apart.
     pub pose: HeadPose,
+    /// Each camera's pose at that mean, when the source knows it (a rendered frame; what
+    /// rectification warps by).
+    pub eyes: Option<[EyePose; 2]>,
 }
 
 impl StereoFrame {
@@ -64,6 +69,7 @@ impl StereoFrame {
             right: RgbImage::new(width, height),
             t_capture_s: 0.0,
             pose: HeadPose::default(),
+            eyes: None,
         }
     }
 

@@ -18,6 +18,7 @@
 use crate::camera::{Eye, HeadPose, Intrinsics, StereoRig};
 use crate::rectify::PinholeCamera;
 use nalgebra::{Matrix3, Point2, Point3, Rotation3, Vector3};
+use serde::{Deserialize, Serialize};
 
 /// The axis positions of both cameras at one instant (radians, zoom factor). A shared head
 /// has `left == right`; a vergence head shares `tilt` and `zoom`.
@@ -45,8 +46,14 @@ impl PairPose {
     }
 }
 
+impl From<HeadPose> for PairPose {
+    fn from(pose: HeadPose) -> Self {
+        Self::shared(pose)
+    }
+}
+
 /// Where one camera is and where it looks: its optical centre, its orientation and its zoom.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct EyePose {
     /// Optical centre, world metres.
     pub centre: Point3<f64>,
@@ -131,12 +138,26 @@ pub enum Head {
     },
 }
 
+impl From<StereoRig> for Head {
+    fn from(rig: StereoRig) -> Self {
+        Head::Shared(rig)
+    }
+}
+
 impl Head {
     /// The cameras' intrinsics at zoom 1 (both cameras share them).
     pub fn intrinsics(&self) -> &Intrinsics {
         match self {
             Head::Shared(rig) => &rig.intrinsics,
             Head::Independent { intrinsics, .. } | Head::Vergence { intrinsics, .. } => intrinsics,
+        }
+    }
+
+    /// A shared head's rig (`None` for the heads whose cameras move apart).
+    pub fn rig(&self) -> Option<&StereoRig> {
+        match self {
+            Head::Shared(rig) => Some(rig),
+            _ => None,
         }
     }
 
@@ -248,7 +269,10 @@ mod tests {
         for eye in [Eye::Left, Eye::Right] {
             let e = head.eye(&PairPose::shared(p), eye);
             assert_eq!(e.centre, rig.optical_centre(&p, eye));
-            assert_eq!(e.world_to_camera(&object), rig.world_to_camera(&p, eye, &object));
+            assert_eq!(
+                e.world_to_camera(&object),
+                rig.world_to_camera(&p, eye, &object)
+            );
             assert_eq!(
                 e.project(&rig.intrinsics, &object),
                 rig.project(&p, eye, &object)

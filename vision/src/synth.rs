@@ -137,6 +137,7 @@ impl SynthScene {
                 tilt: 0.0,
                 zoom: 1.0,
             },
+            eyes: None,
         }
     }
 }

@@ -21,8 +21,9 @@ use crate::scenario::scene::{
 use nalgebra::{Point3, Rotation3, Vector3};
 use rayon::prelude::*;
 use std::path::Path;
-use vision::camera::{Eye, HeadPose, StereoRig};
+use vision::camera::{Eye, HeadPose, Intrinsics};
 use vision::frame::StereoFrame;
+use vision::head::{Head, PairPose};
 use vision::mask::Rect;
 
 /// Where the target is and where the head points at one instant of the exposure.
@@ -30,8 +31,8 @@ use vision::mask::Rect;
 pub struct ExposureSample {
     /// Centre of the target sphere, world metres.
     pub object: Point3<f64>,
-    /// Head pose (pan, tilt, zoom).
-    pub pose: HeadPose,
+    /// Each camera's axes (pan, tilt, zoom); [`PairPose::shared`] for a shared head.
+    pub pose: PairPose,
 }
 
 /// Rows per parallel work item.
@@ -85,10 +86,10 @@ enum Prop {
     },
 }
 
-/// Renders stereo frames of one scene seen by one rig.
+/// Renders stereo frames of one scene seen by the two cameras of one head.
 #[derive(Debug)]
 pub struct Renderer {
-    rig: StereoRig,
+    head: Head,
     width: usize,
     height: usize,
     seed: u64,
@@ -122,21 +123,22 @@ pub struct Renderer {
 type Jobs<'a> = Option<&'a [[(usize, usize); 2]]>;
 
 impl Renderer {
-    /// A renderer for `scene` seen by `rig`; `seed` drives the sensor noise. A backdrop image
-    /// path is resolved against the working directory.
-    pub fn new(scene: &SceneConfig, rig: StereoRig, seed: u64) -> Result<Self, RenderError> {
-        Self::with_asset_root(scene, rig, seed, Path::new(""))
+    /// A renderer for `scene` seen by `head` (a [`vision::camera::StereoRig`] is a shared head); `seed` drives
+    /// the sensor noise. A backdrop image path is resolved against the working directory.
+    pub fn new(scene: &SceneConfig, head: impl Into<Head>, seed: u64) -> Result<Self, RenderError> {
+        Self::with_asset_root(scene, head, seed, Path::new(""))
     }
 
     /// As [`Self::new`], resolving a backdrop image path against `root`.
     pub fn with_asset_root(
         scene: &SceneConfig,
-        rig: StereoRig,
+        head: impl Into<Head>,
         seed: u64,
         root: &Path,
     ) -> Result<Self, RenderError> {
-        scene.validate_for(&rig)?;
-        let k = &rig.intrinsics;
+        let head = head.into();
+        scene.validate_for(&head)?;
+        let k = head.intrinsics();
         let background = match &scene.background {
             BackgroundConfig::Room(cfg) => Background::Room(Room::shared(cfg, &scene.light)),
             BackgroundConfig::Image(cfg) => {
@@ -203,7 +205,7 @@ impl Renderer {
             [v.clone(), v]
         });
         Ok(Self {
-            rig,
+            head,
             width,
             height,
             seed,
@@ -226,9 +228,14 @@ impl Renderer {
         })
     }
 
-    /// The rig this renderer draws for.
-    pub fn rig(&self) -> &StereoRig {
-        &self.rig
+    /// The head this renderer draws for.
+    pub fn head(&self) -> &Head {
+        &self.head
+    }
+
+    /// The cameras' intrinsics at zoom 1.
+    pub fn intrinsics(&self) -> &Intrinsics {
+        self.head.intrinsics()
     }
 
     /// Renders the exposure `samples` (one sample: no motion blur; several: their average) into
@@ -341,7 +348,9 @@ impl Renderer {
             self.views.resize_with(n, Default::default);
         }
         self.average.set(n);
-        out.pose = mean_pose(samples);
+        let mean = mean_pose(samples);
+        out.pose = mean.left;
+        out.eyes = Some(self.head.eyes(&mean));
 
         let mut t = TruthAcc {
             eyes: [EyeTruthAcc::new(), EyeTruthAcc::new()],
@@ -355,9 +364,9 @@ impl Renderer {
                 let truth = self.prepare_view(k, e, eye, s);
                 if let Some((c_cam, image)) = truth {
                     let centre = self
-                        .rig
-                        .intrinsics
-                        .project(s.pose.zoom, &Point3::from(c_cam));
+                        .head
+                        .intrinsics()
+                        .project(s.pose.of(eye).zoom, &Point3::from(c_cam));
                     centre_u[e] = centre.map(|p| p.x);
                     t.eyes[e].add(centre, &image, w as f64, h as f64);
                     if e == 0 {
@@ -436,21 +445,21 @@ impl Renderer {
         eye: Eye,
         s: &ExposureSample,
     ) -> Option<(Vector3<f64>, SphereImage)> {
-        let rig = self.rig;
-        let intr = rig.intrinsics;
+        let intr = *self.head.intrinsics();
         let view = &mut self.views[k][e];
         view.objects.clear();
-        let p = s.pose;
+        let p = s.pose.of(eye);
         view.valid = p.zoom > 0.0 && [p.pan, p.tilt, p.zoom].iter().all(|x| x.is_finite());
         if !view.valid {
             return None;
         }
-        let r = p.camera_to_world();
-        let f = intr.focal_px(p.zoom);
+        let pose = self.head.eye(&s.pose, eye);
+        let r = pose.camera_to_world;
+        let f = intr.focal_px(pose.zoom);
         view.bu = r * Vector3::x() / f;
         view.bv = r * Vector3::y() / f;
         view.a = r * Vector3::z() - view.bu * intr.cx - view.bv * intr.cy;
-        view.centre = rig.optical_centre(&p, eye).coords;
+        view.centre = pose.centre.coords;
         view.pin = Some(Pinhole {
             inv_f: (1.0 / f) as f32,
             cx: intr.cx as f32,
@@ -1061,15 +1070,23 @@ fn expand_scalar(px: &[u32], out: &mut [u8]) {
     }
 }
 
-fn mean_pose(samples: &[ExposureSample]) -> HeadPose {
+/// Each camera's axes averaged over the exposure samples.
+fn mean_pose(samples: &[ExposureSample]) -> PairPose {
     let n = samples.len() as f64;
-    let sum = samples.iter().fold((0.0, 0.0, 0.0), |(p, t, z), s| {
-        (p + s.pose.pan, t + s.pose.tilt, z + s.pose.zoom)
-    });
-    HeadPose {
-        pan: sum.0 / n,
-        tilt: sum.1 / n,
-        zoom: sum.2 / n,
+    let mean = |eye: Eye| {
+        let sum = samples.iter().fold((0.0, 0.0, 0.0), |(p, t, z), s| {
+            let q = s.pose.of(eye);
+            (p + q.pan, t + q.tilt, z + q.zoom)
+        });
+        HeadPose {
+            pan: sum.0 / n,
+            tilt: sum.1 / n,
+            zoom: sum.2 / n,
+        }
+    };
+    PairPose {
+        left: mean(Eye::Left),
+        right: mean(Eye::Right),
     }
 }
 

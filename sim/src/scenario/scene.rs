@@ -10,7 +10,7 @@
 //! here so that a scenario is validated without the renderer.
 
 use serde::{Deserialize, Serialize};
-use vision::camera::StereoRig;
+use vision::head::Head;
 
 /// Largest side of a texture or backdrop image, pixels (the renderer's fixed-point sampler
 /// is exact up to this size).
@@ -499,9 +499,20 @@ impl SceneConfig {
     /// [`Self::validate`] plus what the renderer needs of the camera: an image of at least one
     /// pixel, no lens distortion (not rendered yet), finite parameters, and both optical centres
     /// inside the room (at least 1 cm from every face).
-    pub fn validate_for(&self, rig: &StereoRig) -> Result<(), SceneError> {
+    pub fn validate_for(&self, head: &Head) -> Result<(), SceneError> {
         self.validate()?;
-        let k = &rig.intrinsics;
+        let k = head.intrinsics();
+        // Where the cameras' axes are, and how far from there an optical centre can swing.
+        let (position, reach) = match head {
+            Head::Shared(rig) => (rig.head_position, 0.5 * rig.baseline_m),
+            Head::Vergence {
+                mount, baseline_m, ..
+            } => (mount.position, 0.5 * baseline_m),
+            Head::Independent { left, right, .. } => {
+                let mid = head.centre();
+                (mid, 0.5 * (left.position - right.position).norm())
+            }
+        };
         if k.width == 0 || k.height == 0 {
             return Err(SceneError::UnsupportedCamera(format!(
                 "image size must be at least 1x1, got {}x{}",
@@ -514,20 +525,20 @@ impl SceneConfig {
                 k.k1, k.k2
             )));
         }
-        let finite = [k.focal_wide_px, k.cx, k.cy, rig.baseline_m]
+        let finite = [k.focal_wide_px, k.cx, k.cy, reach]
             .iter()
-            .chain(rig.head_position.iter())
+            .chain(position.iter())
             .all(|x| x.is_finite());
-        if !finite || k.focal_wide_px <= 0.0 || rig.baseline_m < 0.0 {
+        if !finite || k.focal_wide_px <= 0.0 || reach < 0.0 {
             let short = crate::fmt::short;
-            let head = rig.head_position;
+            let head = position;
             return Err(SceneError::UnsupportedCamera(format!(
                 "focal length must be > 0 and all parameters finite, got focal length {} px, \
                  principal point ({}, {}) px, baseline {} m, head at [{}, {}, {}] m",
                 short(k.focal_wide_px),
                 short(k.cx),
                 short(k.cy),
-                short(rig.baseline_m),
+                short(2.0 * reach),
                 short(head.x),
                 short(head.y),
                 short(head.z)
@@ -535,10 +546,10 @@ impl SceneConfig {
         }
         if let BackgroundConfig::Room(r) = &self.background {
             // The optical centres stay within baseline / 2 of the head whatever the pose.
-            let margin = 0.5 * rig.baseline_m + 0.01;
+            let margin = reach + 0.01;
             let inside = (0..3).all(|i| {
                 let (c, h) = (r.centre_m[i], 0.5 * r.size_m[i]);
-                let p = rig.head_position[i];
+                let p = position[i];
                 p > c - h + margin && p < c + h - margin
             });
             if !inside {
@@ -547,7 +558,7 @@ impl SceneConfig {
                     format!(
                         "puts the cameras outside the room: the head at {:?} must be at least \
                          {margin:.3} m inside the box of size {:?} centred at {:?}",
-                        rig.head_position.coords.as_slice(),
+                        position.coords.as_slice(),
                         r.size_m,
                         r.centre_m
                     ),

@@ -389,7 +389,7 @@ fn rendering(
         }
         let mut rig = camera.rig;
         rig.head_position = head_position_m;
-        scene.validate_for(&rig)
+        scene.validate_for(&rig.into())
     } else {
         scene.validate()
     };

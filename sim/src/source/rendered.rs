@@ -84,7 +84,7 @@ impl RenderedPipelineSource {
         pipeline: Pipeline,
         sensor: crate::render::SensorConfig,
     ) -> Self {
-        let k = renderer.rig().intrinsics;
+        let k = *renderer.intrinsics();
         Self {
             principal: (k.cx, k.cy),
             frame: StereoFrame::new(k.width, k.height),
@@ -153,7 +153,7 @@ impl MeasurementSource for RenderedPipelineSource {
         for t in self.sensor.sample_times(capture.t_s) {
             self.samples.push(ExposureSample {
                 object: (capture.object_at)(t),
-                pose: (capture.pose_at)(t),
+                pose: (capture.pose_at)(t).into(),
             });
         }
         let t_render = Instant::now();
