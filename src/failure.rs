@@ -146,7 +146,9 @@ mod tests {
             state: "pan position NaN".into(),
         };
         assert_eq!(Failure::from(breakdown).code(), 1);
-        let numerical = sim::analysis::AnalysisError::Numerical("no convergence".into());
+        let numerical = sim::analysis::AnalysisError::Numerical(
+            sim::analysis::Breakdown::EigenvaluesNotConverged,
+        );
         assert_eq!(Failure::from(numerical).code(), 1);
         let refused = sim::analysis::AnalysisError::PadeOrder(0);
         assert_eq!(Failure::from(refused).code(), 2);

@@ -1,5 +1,13 @@
 //! Typed errors of the loop analysis: every user-reachable failure is one of these, never a panic.
 
+mod breakdown;
+mod refusal;
+mod uncovered;
+
+pub use breakdown::Breakdown;
+pub use refusal::{NumberStyle, Refusal};
+pub use uncovered::Uncovered;
+
 use crate::model::ErrorKind;
 use thiserror::Error;
 
@@ -25,7 +33,7 @@ pub enum AnalysisError {
     UnknownAxis(#[from] crate::model::UnknownAxis),
     /// A loop structure the linear analysis cannot represent.
     #[error("loop not covered by the analysis: {0}")]
-    LoopNotCovered(String),
+    LoopNotCovered(Uncovered),
     /// A number outside the range the analysis takes ([`super::inputs`]), by its key.
     #[error("{key} = {value} is outside the analysis' range {range}")]
     OutOfRange {
@@ -36,16 +44,16 @@ pub enum AnalysisError {
         /// The range taken, in words.
         range: String,
     },
-    /// Any other out-of-range or inconsistent input.
+    /// Any other out-of-range or inconsistent input, or a request too large to compute.
     #[error("invalid input: {0}")]
-    InvalidInput(String),
+    InvalidInput(Refusal),
     /// An inner loop's parameter out of its range (the model's one check,
     /// [`crate::model::InnerLoop::check`], which the scenario's validation uses too).
     #[error("invalid input: inner loop {} {}", .0.field, .0.message)]
     InnerLoop(crate::model::FieldError),
     /// A numerical algorithm failed to converge (reported instead of returning garbage).
     #[error("numerical failure: {0}")]
-    Numerical(String),
+    Numerical(Breakdown),
 }
 
 impl AnalysisError {
@@ -86,10 +94,12 @@ pub fn finite(what: &'static str, value: f64) -> Result<f64> {
 pub fn positive_time(what: &'static str, value: f64) -> Result<f64> {
     finite(what, value)?;
     if value <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "{what} must be > 0 s, got {}",
-            crate::fmt::short(value)
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+            what,
+            unit: "s",
+            value,
+            style: NumberStyle::Short,
+        }));
     }
     Ok(value)
 }
@@ -101,5 +111,106 @@ pub fn check_delay(tau: f64) -> Result<f64> {
         Err(AnalysisError::NegativeDelay(tau))
     } else {
         Ok(tau)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fmt::short;
+
+    #[test]
+    fn typed_messages_read_as_the_formatted_ones_did() {
+        let (tau, w_r, n, t, dt) = (-1e300, 12345.678, 6.5e7, 0.04, 0.001);
+        let cases: Vec<(AnalysisError, String)> = vec![
+            (
+                positive_time("frame period", tau).unwrap_err(),
+                format!(
+                    "invalid input: frame period must be > 0 s, got {}",
+                    short(tau)
+                ),
+            ),
+            (
+                AnalysisError::InvalidInput(Refusal::NotPositive {
+                    what: "phase tolerance",
+                    unit: "deg",
+                    value: tau,
+                    style: NumberStyle::Plain,
+                }),
+                format!("invalid input: phase tolerance must be > 0 deg, got {tau}"),
+            ),
+            (
+                AnalysisError::InvalidInput(Refusal::JitterGrid {
+                    tau_s: 2.5e-7,
+                    w_rad_s: w_r,
+                    needed: n,
+                    most: 50_000_000,
+                }),
+                format!(
+                    "invalid input: jitter margin at {} s: resolving the delay's ripple up to \
+                     {w_r:.3e} rad/s needs {n:.3e} frequencies (most 50000000)",
+                    short(2.5e-7)
+                ),
+            ),
+            (
+                AnalysisError::InvalidInput(Refusal::MethodOfSteps {
+                    tau_s: 1e-7,
+                    steps: n,
+                    t_end_s: 10.0,
+                    most: 5e7,
+                }),
+                format!(
+                    "invalid input: the method of steps needs steps no longer than the delay \
+                     ({} s): {n:.3e} steps over 10 s, more than {:.0e}",
+                    short(1e-7),
+                    5e7
+                ),
+            ),
+            (
+                AnalysisError::InvalidInput(Refusal::NoScheduleCycle {
+                    t_frame_s: t,
+                    dt_s: dt,
+                    most: 10_000,
+                }),
+                format!(
+                    "invalid input: the frame period {t} s does not repeat on the physics-step \
+                     grid ({dt} s) within 10000 frames"
+                ),
+            ),
+            (
+                AnalysisError::InvalidInput(Refusal::StepInfoLimits {
+                    threshold: 0.02,
+                    rise: (0.1, 0.9),
+                }),
+                "invalid input: bad step_info limits: threshold 0.02, rise (0.1, 0.9)".into(),
+            ),
+            (
+                AnalysisError::Numerical(Breakdown::AtDelay {
+                    tau_s: 1e-5,
+                    cause: Box::new(Breakdown::NoSignChange {
+                        a: 1.0,
+                        b: 2.0,
+                        fa: 0.5,
+                        fb: 0.25,
+                    }),
+                }),
+                format!(
+                    "numerical failure: at delay {} s: no sign change on [{:.6e}, {:.6e}] \
+                     (f = {:.3e}, {:.3e})",
+                    short(1e-5),
+                    1.0,
+                    2.0,
+                    0.5,
+                    0.25
+                ),
+            ),
+            (
+                AnalysisError::LoopNotCovered(Uncovered::NoLinearModel { law: "bang".into() }),
+                "loop not covered by the analysis: law `bang` has no linear model".into(),
+            ),
+        ];
+        for (e, want) in cases {
+            assert_eq!(e.to_string(), want);
+        }
     }
 }

@@ -2,7 +2,7 @@
 //! phase that needs no grid: the phase of G0 is the sum of the angles to its poles and zeros,
 //! continuous in w, then snapped to the directly evaluated principal value for full precision.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, NumberStyle, Refusal, Result};
 use super::tf::Tf;
 use nalgebra::Complex;
 use std::f64::consts::PI;
@@ -184,17 +184,18 @@ impl LoopFreq {
     /// Bode samples at the given frequencies (must be > 0).
     pub fn bode(&self, ws: &[f64]) -> Result<Vec<BodePoint>> {
         if self.g0.num.is_zero() {
-            return Err(AnalysisError::InvalidInput(
-                "Bode plot of an identically zero loop".into(),
-            ));
+            return Err(AnalysisError::InvalidInput(Refusal::ZeroLoopBode));
         }
         ws.iter()
             .map(|&w| {
                 finite("frequency", w)?;
                 if w <= 0.0 {
-                    return Err(AnalysisError::InvalidInput(format!(
-                        "Bode frequency must be > 0, got {w}"
-                    )));
+                    return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+                        what: "Bode frequency",
+                        unit: "",
+                        value: w,
+                        style: NumberStyle::Plain,
+                    }));
                 }
                 let mag = self.mag(w);
                 Ok(BodePoint {

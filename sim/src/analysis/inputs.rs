@@ -8,7 +8,7 @@
 //! products and `|G0(jw)|` on the searched frequency range are far from overflow; a delay
 //! up to 1e4 s keeps `w tau` and the frame counts of the sampled views precise.
 
-use super::error::{check_delay, AnalysisError, Result};
+use super::error::{check_delay, AnalysisError, Refusal, Result};
 use crate::model::{short, Axes, AxisName, Drive, LinearLaw, Outer, ZoomModeKind};
 
 /// Largest delay the analysis takes, s: far above any vision latency, and below where the
@@ -20,10 +20,10 @@ pub const MAX_ANALYSIS_DELAY_S: f64 = 1e4;
 pub fn check_analysis_delay(tau: f64) -> Result<f64> {
     check_delay(tau)?;
     if tau > MAX_ANALYSIS_DELAY_S {
-        return Err(AnalysisError::InvalidInput(format!(
-            "delay {} s is above the analysis' limit of {MAX_ANALYSIS_DELAY_S} s",
-            short(tau)
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::DelayAboveLimit {
+            tau_s: tau,
+            limit_s: MAX_ANALYSIS_DELAY_S,
+        }));
     }
     Ok(tau)
 }
@@ -96,9 +96,7 @@ pub fn check_delay_key(key: &str, v: f64) -> Result<()> {
 /// delay within the analysis' range (the first bad one named by its position, from 1).
 pub fn check_latency_samples(v: &[f64]) -> Result<()> {
     if v.is_empty() {
-        return Err(AnalysisError::InvalidInput(
-            "no latency values: there is no latency to analyse".into(),
-        ));
+        return Err(AnalysisError::InvalidInput(Refusal::NoLatencyValues));
     }
     for (i, &t) in v.iter().enumerate() {
         check_delay_key(&format!("latency value {} of {}", i + 1, v.len()), t)?;

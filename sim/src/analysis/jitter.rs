@@ -17,7 +17,7 @@
 //! `w_top` (`|G0| < 1e-8`) `w |T| <= w |G0| / (1 - |G0|)`, whose limit is `|b_m / a_n|` for a
 //! loop of relative degree one and 0 above; a biproper loop has `J = 0`.
 
-use super::error::{check_delay, AnalysisError, Result};
+use super::error::{check_delay, AnalysisError, Breakdown, Refusal, Result};
 use super::freq::logspace;
 use super::margins::all_margins;
 use super::tf::Tf;
@@ -103,9 +103,7 @@ fn scan_maxima(
     for w in ws {
         let v = val(w);
         if v.is_nan() {
-            return Err(AnalysisError::Numerical(
-                "jitter margin: |T(jw)| is not a number".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::JitterNan));
         }
         if !w1.is_nan() && v1 >= v0 && v1 >= v {
             cands.push((v1, if w0.is_nan() { w1 } else { w0 }, w));
@@ -213,11 +211,12 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     if tau0 > 0.0 && spacing <= w_r {
         let n = (w_r / spacing).ceil();
         if n > MAX_JITTER_GRID as f64 {
-            return Err(AnalysisError::InvalidInput(format!(
-                "jitter margin at {} s: resolving the delay's ripple up to {w_r:.3e} rad/s \
-                 needs {n:.3e} frequencies (most {MAX_JITTER_GRID})",
-                crate::model::short(tau0)
-            )));
+            return Err(AnalysisError::InvalidInput(Refusal::JitterGrid {
+                tau_s: tau0,
+                w_rad_s: w_r,
+                needed: n,
+                most: MAX_JITTER_GRID,
+            }));
         }
         // The ripple's grid where |G0| >= 0.1 first; above, only the bands where the bound
         // w |G0| / (1 - |G0|) (with 5 % for the coarse grid's step) reaches the best value
@@ -248,9 +247,7 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     let best = refine_maxima(cands, &val, tail_limit);
     let best = bound_tail(best, w_top, &mag);
     if !best.1.is_finite() {
-        return Err(AnalysisError::Numerical(
-            "jitter margin: sup of w |T(jw)| is not finite".into(),
-        ));
+        return Err(AnalysisError::Numerical(Breakdown::JitterSupNotFinite));
     }
     Ok(Some(JitterMargin {
         j_s: if best.1 > 0.0 {
@@ -272,9 +269,7 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
 /// of the first sign change of `J(a m) - (b - a) m` to 1e-9 s.
 pub fn jitter_limit(g0: &Tf, a: f64, b: f64) -> Result<Option<f64>> {
     if !(a > 0.0 && a <= 1.0 && b >= 1.0 && b.is_finite()) {
-        return Err(AnalysisError::InvalidInput(format!(
-            "jitter limit: the spread must be 0 < a <= 1 <= b, got a = {a}, b = {b}"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::JitterSpread { a, b }));
     }
     let Some(c) = super::margins::critical_delay(g0)? else {
         return Ok(None);

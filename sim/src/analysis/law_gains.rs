@@ -1,6 +1,6 @@
 //! The outer law as a sampled controller: the gains the frame-rate analyses read.
 
-use super::error::{AnalysisError, Result};
+use super::error::{AnalysisError, Refusal, Result};
 use super::model::LoopModel;
 use crate::model::LinearLaw;
 
@@ -23,13 +23,7 @@ pub struct LawGains {
 pub fn law_gains(model: &LoopModel, t: f64) -> Result<LawGains> {
     let s = model.error_scale;
     let (g, nc, cc, bc) = match model.outer {
-        LinearLaw::Smith { .. } => {
-            return Err(AnalysisError::InvalidInput(
-                "the sampled-data analysis does not cover law `smith` (its controller holds \
-                 a model delay)"
-                    .into(),
-            ))
-        }
+        LinearLaw::Smith { .. } => return Err(AnalysisError::InvalidInput(Refusal::SampledSmith)),
         LinearLaw::Paper { kp } => (kp * s, 0, 0.0, 0.0),
         LinearLaw::LookAt { kp } => (kp * s - 1.0, 0, 0.0, 0.0),
         LinearLaw::Pi { kp, ki_per_s } => (s * (kp + ki_per_s * t), 1, ki_per_s, s * t),

@@ -7,7 +7,7 @@
 //! crossover `PM_i / w_i` with `PM_i` in rad taken into (0, 2 pi], minimum over crossovers,
 //! 0 when the closed loop is already unstable, infinite without gain crossover.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, Breakdown, Refusal, Result, Uncovered};
 use super::freq::{logspace, LoopFreq};
 use super::pade::{check_order, pade};
 use super::roots1d::brent;
@@ -103,13 +103,9 @@ impl AllMargins {
 fn check_covered(g0: &Tf, tau: f64) -> Result<()> {
     match g0.relative_degree() {
         None => Ok(()),
-        Some(r) if r < 0 => Err(AnalysisError::LoopNotCovered(
-            "improper open loop (more zeros than poles)".into(),
-        )),
+        Some(r) if r < 0 => Err(AnalysisError::LoopNotCovered(Uncovered::Improper)),
         Some(0) if tau > 0.0 && (g0.num.leading() / g0.den.leading()).abs() >= 1.0 => {
-            Err(AnalysisError::LoopNotCovered(
-                "biproper loop with |L(inf)| >= 1 and a delay is of neutral type".into(),
-            ))
+            Err(AnalysisError::LoopNotCovered(Uncovered::Neutral))
         }
         Some(_) => Ok(()),
     }
@@ -256,9 +252,7 @@ pub fn all_margins_with(g0: &Tf, tau: f64, opts: &MarginOptions) -> Result<AllMa
     check_delay(tau)?;
     check_covered(g0, tau)?;
     if opts.points_per_decade < 10 || !opts.phase_floor_db.is_finite() || opts.xtol_rel <= 0.0 {
-        return Err(AnalysisError::InvalidInput(
-            "bad margin search options".into(),
-        ));
+        return Err(AnalysisError::InvalidInput(Refusal::MarginOptions));
     }
     let f = LoopFreq::new(g0, tau)?;
     let (lo, hi) = f.default_range();
@@ -365,9 +359,7 @@ fn stable_exact_with(f: &LoopFreq, wgc: &[f64]) -> Result<bool> {
                 return Ok(false); // a root sits on the imaginary axis
             }
             if k_max > 1e15 {
-                return Err(AnalysisError::Numerical(
-                    "too many axis crossings to count".into(),
-                ));
+                return Err(AnalysisError::Numerical(Breakdown::TooManyCrossings));
             }
             let dir = crossing_direction(g0, w, first);
             count += 2 * dir as i64 * (k_max as i64 + 1);

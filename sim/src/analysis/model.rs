@@ -1,7 +1,7 @@
 //! The linear model of one axis loop: inner PI + drive (PT1 or DC motor) closed into Gcl,
 //! and the outer law acting on the delayed camera measurement.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, NumberStyle, Refusal, Result, Uncovered};
 use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
@@ -28,10 +28,12 @@ fn positive(what: &'static str, v: f64) -> Result<f64> {
     if v > 0.0 {
         Ok(v)
     } else {
-        Err(AnalysisError::InvalidInput(format!(
-            "{what} must be > 0, got {}",
-            crate::fmt::short(v)
-        )))
+        Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+            what,
+            unit: "",
+            value: v,
+            style: NumberStyle::Short,
+        }))
     }
 }
 
@@ -229,9 +231,7 @@ impl LoopModel {
         let (law, scale) = match axis {
             AxisName::Zoom => {
                 if outer.zoom.mode == ZoomModeKind::Off {
-                    return Err(AnalysisError::LoopNotCovered(
-                        "the zoom axis has no vision feedback (outer.zoom.mode = \"off\")".into(),
-                    ));
+                    return Err(AnalysisError::LoopNotCovered(Uncovered::ZoomOff));
                 }
                 // setpoint = zoom at capture + kz (desired - zoom at capture): look_at
                 (LinearLaw::LookAt { kp: outer.zoom.kp }, 1.0)
@@ -239,19 +239,14 @@ impl LoopModel {
             AxisName::Pan | AxisName::Tilt => {
                 // The law's kind says what its linear form is; one without any is not analysed.
                 let law = outer.linear[(axis == AxisName::Tilt) as usize].ok_or_else(|| {
-                    AnalysisError::LoopNotCovered(format!(
-                        "law `{}` has no linear model",
-                        outer.law.kind
-                    ))
+                    AnalysisError::LoopNotCovered(Uncovered::NoLinearModel {
+                        law: outer.law.kind.clone(),
+                    })
                 })?;
                 let scale = pixel_error_scale(outer, intrinsics, zoom)?;
                 if outer.law.predictor.is_active() && scale != 1.0 {
                     return Err(AnalysisError::LoopNotCovered(
-                        "with a predictor and pixel_to_angle = \"calibrated\" away from the \
-                         calibration zoom the measured target angle depends on the head's, \
-                         which puts the predictor inside the feedback loop; analyse at \
-                         pixel_to_angle = \"current_focal\""
-                            .into(),
+                        Uncovered::PredictorCalibrated,
                     ));
                 }
                 (law, scale)

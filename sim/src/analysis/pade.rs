@@ -1,6 +1,6 @@
 //! Diagonal Pade approximant of the dead time, eq. (5) of the paper, and its phase error.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, Breakdown, NumberStyle, Refusal, Result};
 use super::poly::Poly;
 use super::tf::Tf;
 use nalgebra::Complex;
@@ -114,9 +114,12 @@ pub fn pade_accurate_bandwidth(tau: f64, r: usize, tol_deg: f64) -> Result<f64> 
     check_delay(tau)?;
     finite("phase tolerance", tol_deg)?;
     if tol_deg <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "phase tolerance must be > 0 deg, got {tol_deg}"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+            what: "phase tolerance",
+            unit: "deg",
+            value: tol_deg,
+            style: NumberStyle::Plain,
+        }));
     }
     if tau == 0.0 {
         return Ok(f64::INFINITY);
@@ -136,9 +139,7 @@ pub fn pade_accurate_bandwidth(tau: f64, r: usize, tol_deg: f64) -> Result<f64> 
         }
         a = b;
     }
-    Err(AnalysisError::Numerical(
-        "Pade phase error never reached the tolerance".into(),
-    ))
+    Err(AnalysisError::Numerical(Breakdown::PadeTolerance))
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! Real polynomials in ascending coefficient order, with roots from the balanced companion
 //! matrix (nalgebra Schur) polished by Newton steps on the original coefficients.
 
-use super::error::{AnalysisError, Result};
+use super::error::{AnalysisError, Breakdown, Refusal, Result};
 use nalgebra::{Complex, DMatrix};
 
 /// Relative margin by which a root must sit inside the stable region to count as stable:
@@ -171,9 +171,7 @@ impl Poly {
     /// come from the eigenvalues of the balanced companion matrix, then Newton-polished.
     pub fn roots(&self) -> Result<Vec<Complex<f64>>> {
         let Some(_) = self.degree() else {
-            return Err(AnalysisError::InvalidInput(
-                "roots of the zero polynomial are undefined".into(),
-            ));
+            return Err(AnalysisError::InvalidInput(Refusal::ZeroPolynomialRoots));
         };
         let nz = self.c.iter().take_while(|&&c| c == 0.0).count();
         let mut roots = vec![Complex::new(0.0, 0.0); nz];
@@ -195,24 +193,18 @@ impl Poly {
             m[(i, i - 1)] = 1.0;
         }
         if m.iter().any(|v| !v.is_finite()) {
-            return Err(AnalysisError::Numerical(
-                "polynomial coefficients overflow the companion matrix".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::CompanionOverflow));
         }
         balance(&mut m);
-        let schur =
-            nalgebra::linalg::Schur::try_new(m, f64::EPSILON, 10_000 * n).ok_or_else(|| {
-                AnalysisError::Numerical("companion-matrix eigenvalues did not converge".into())
-            })?;
+        let schur = nalgebra::linalg::Schur::try_new(m, f64::EPSILON, 10_000 * n)
+            .ok_or(AnalysisError::Numerical(Breakdown::CompanionNotConverged))?;
         let tail = Poly::from_trusted(c.to_vec());
         let dtail = tail.derivative();
         for z in schur.complex_eigenvalues().iter() {
             roots.push(polish(&tail, &dtail, *z));
         }
         if roots.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
-            return Err(AnalysisError::Numerical(
-                "non-finite polynomial root".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::NonFiniteRoot));
         }
         Ok(roots)
     }

@@ -20,7 +20,7 @@
 //! Mean-square stability is stronger than almost-sure stability: an MS-unstable loop can
 //! still have decaying sample paths while rare long delays make the mean square grow.
 
-use super::error::{check_delay, AnalysisError, Result};
+use super::error::{check_delay, AnalysisError, Refusal, Result};
 use super::jitter::jitter_margin;
 use super::model::LoopModel;
 use super::ss::spectral_radius;
@@ -81,7 +81,7 @@ fn std_normal_quantile(p: f64) -> f64 {
 impl LatencyDistribution {
     /// Checks the parameters.
     pub fn validate(&self) -> Result<()> {
-        let bad = |m: String| Err(AnalysisError::InvalidInput(m));
+        let bad = |why: Refusal| Err(AnalysisError::InvalidInput(why));
         match self {
             Self::Fixed(t) => {
                 check_delay(*t)?;
@@ -89,21 +89,25 @@ impl LatencyDistribution {
             Self::Lognormal { median_s, sigma } => {
                 if !(median_s.is_finite() && *median_s > 0.0 && sigma.is_finite() && *sigma >= 0.0)
                 {
-                    return bad(format!(
-                        "lognormal latency needs median > 0 and sigma >= 0, got {median_s}, {sigma}"
-                    ));
+                    return bad(Refusal::Lognormal {
+                        median_s: *median_s,
+                        sigma: *sigma,
+                    });
                 }
             }
             Self::Uniform { min_s, max_s } => {
                 check_delay(*min_s)?;
                 check_delay(*max_s)?;
                 if max_s < min_s {
-                    return bad(format!("uniform latency: max {max_s} < min {min_s}"));
+                    return bad(Refusal::UniformBounds {
+                        min_s: *min_s,
+                        max_s: *max_s,
+                    });
                 }
             }
             Self::Samples(v) => {
                 if v.is_empty() {
-                    return bad("latency sample is empty".into());
+                    return bad(Refusal::EmptyLatencySample);
                 }
                 for &t in v {
                     check_delay(t)?;
@@ -182,10 +186,11 @@ impl LatencyDistribution {
         let k_lo = crate::model::latency_steps(lo, grid);
         let k_hi = crate::model::latency_steps(hi, grid);
         if k_hi - k_lo + 1 > MAX_DELAY_BINS as u64 {
-            return Err(AnalysisError::InvalidInput(format!(
-                "{} delay bins of {grid} s (most {MAX_DELAY_BINS})",
-                k_hi - k_lo + 1
-            )));
+            return Err(AnalysisError::InvalidInput(Refusal::DelayBins {
+                bins: k_hi - k_lo + 1,
+                grid_s: grid,
+                most: MAX_DELAY_BINS,
+            }));
         }
         let mut out = Vec::new();
         if let Self::Samples(v) = self {
@@ -257,9 +262,9 @@ pub fn mean_square(
     dist.validate()?;
     let (lo, hi) = dist.support();
     if !hi.is_finite() || hi > 1e4 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "latencies up to {hi} s: the mean-square analysis takes delays up to 1e4 s"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::MeanSquareLatency {
+            hi_s: hi,
+        }));
     }
     let mut grid = dt;
     let span = (hi - lo) / dt;
@@ -285,7 +290,9 @@ pub fn mean_square(
             Some(acc) => acc + k,
         });
     }
-    let e = e.ok_or_else(|| AnalysisError::InvalidInput("empty latency distribution".into()))?;
+    let e = e.ok_or(AnalysisError::InvalidInput(
+        Refusal::EmptyLatencyDistribution,
+    ))?;
     let rho = spectral_radius(&e)?;
     Ok(Some(MeanSquare {
         spectral_radius: rho,

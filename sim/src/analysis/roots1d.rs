@@ -1,6 +1,6 @@
 //! Scalar root refinement on a sign-changing bracket: Brent (fast) and bisection (plain).
 
-use super::error::{AnalysisError, Result};
+use super::error::{AnalysisError, Breakdown, Result};
 
 /// Checks a bracket: `Some(end)` when `f` vanishes at an end, an error when the signs do not
 /// differ (or a value is not finite), `None` when the bracket holds a root inside.
@@ -12,9 +12,12 @@ fn bracket_end_root(a: f64, fa: f64, b: f64, fb: f64) -> Result<Option<f64>> {
         return Ok(Some(b));
     }
     if !(fa.is_finite() && fb.is_finite()) || fa.signum() == fb.signum() {
-        return Err(AnalysisError::Numerical(format!(
-            "no sign change on [{a:.6e}, {b:.6e}] (f = {fa:.3e}, {fb:.3e})"
-        )));
+        return Err(AnalysisError::Numerical(Breakdown::NoSignChange {
+            a,
+            b,
+            fa,
+            fb,
+        }));
     }
     Ok(None)
 }
@@ -109,7 +112,10 @@ pub fn brent(f: &impl Fn(f64) -> f64, a0: f64, b0: f64, xtol_rel: f64) -> Result
         b += if d.abs() > tol { d } else { tol.copysign(m) };
         fb = f(b);
         if !fb.is_finite() {
-            return Err(AnalysisError::Numerical(format!("f({b}) = {fb}")));
+            return Err(AnalysisError::Numerical(Breakdown::NotFiniteAt {
+                x: b,
+                fx: fb,
+            }));
         }
     }
     Ok(b)

@@ -12,7 +12,7 @@
 //! The PI law's integral accumulates `T e_k` at each arrival (`u_k = kp e_k + ki I_k`,
 //! `I_k = I_{k-1} + T e_k`).
 
-use super::error::{check_delay, AnalysisError, Result};
+use super::error::{check_delay, AnalysisError, Refusal, Result};
 pub use super::law_gains::{law_gains, LawGains};
 use super::margins::critical_delay;
 use super::model::LoopModel;
@@ -74,11 +74,12 @@ pub fn sampled_closed_loop_matrix(model: &LoopModel, t: f64, tau: f64) -> Result
     let LawGains { g, nc, cc, bc } = law_gains(model, t)?;
     let dim = n.saturating_add(nc).saturating_add(m).saturating_add(1);
     if dim > MAX_SAMPLED_STATES {
-        return Err(AnalysisError::InvalidInput(format!(
-            "delay {tau} s is {m} frames of {t} s: the lifted matrix is built for at most {} \
-             frames",
-            MAX_SAMPLED_STATES - n - nc - 1
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::LiftedFrames {
+            tau_s: tau,
+            frames: m,
+            t_frame_s: t,
+            most: MAX_SAMPLED_STATES - n - nc - 1,
+        }));
     }
     let np = m + 1;
     let (phi, g0, g1) = switched_hold(&ss.a, &ss.b, t, delta)?;

@@ -29,7 +29,7 @@
 //! e^{AT} X C^T` (Poisson summation of `r(nT) = C e^{A nT} X C^T`). The simulator's rounding
 //! of arrivals up to its physics step is not in it.
 
-use super::error::{check_delay, positive_time, AnalysisError, Result};
+use super::error::{check_delay, positive_time, AnalysisError, Breakdown, Refusal, Result};
 use super::jitter::golden_max;
 use super::model::LoopModel;
 use super::sampled::{law_gains, sampled_is_stable, split_delay, LawGains};
@@ -88,9 +88,10 @@ fn gramian(ss: &StateSpace) -> Result<DMatrix<f64>> {
     let k = eye.kronecker(&ss.a) + ss.a.kronecker(&eye);
     let bb = &ss.b * ss.b.transpose();
     let rhs = DVector::from_iterator(n * n, bb.iter().map(|v| -v));
-    let x = k.lu().solve(&rhs).ok_or_else(|| {
-        AnalysisError::InvalidInput("the inner loop's Gramian equation is singular".into())
-    })?;
+    let x = k
+        .lu()
+        .solve(&rhs)
+        .ok_or(AnalysisError::InvalidInput(Refusal::SingularGramian))?;
     Ok(DMatrix::from_column_slice(n, n, x.as_slice()))
 }
 
@@ -98,19 +99,11 @@ impl SampledLoop {
     fn new(model: &LoopModel, t: f64, tau0: f64) -> Result<Self> {
         let ss = model.inner.state_space()?;
         if ss.d.iter().any(|d| *d != 0.0) {
-            return Err(AnalysisError::InvalidInput(
-                "the inner loop passes its setpoint straight through (biproper): a jitter \
-                 pulse reaches the camera undamped, the sampled jitter margin is 0"
-                    .into(),
-            ));
+            return Err(AnalysisError::InvalidInput(Refusal::BiproperInnerLoop));
         }
         let eig = ss.a.clone().complex_eigenvalues();
         if eig.iter().any(|e| e.re >= 0.0) {
-            return Err(AnalysisError::InvalidInput(
-                "the inner loop is not asymptotically stable: its aliased spectrum is \
-                 unbounded"
-                    .into(),
-            ));
+            return Err(AnalysisError::InvalidInput(Refusal::UnstableInnerLoop));
         }
         let (frames, delta) = split_delay(tau0, t);
         let (phi, g0, g1) = switched_hold(&ss.a, &ss.b, t, delta)?;
@@ -186,19 +179,19 @@ pub fn sampled_jitter_margin(
     // least 4,000 in all.
     let points = 64usize.saturating_mul(lp.frames + 2).max(4000);
     if points > MAX_SAMPLED_JITTER_GRID {
-        return Err(AnalysisError::InvalidInput(format!(
-            "delay {tau0} s spans {} frames: the sampled jitter margin searches at most \
-             {MAX_SAMPLED_JITTER_GRID} frequencies",
-            lp.frames
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::SampledJitterGrid {
+            tau_s: tau0,
+            frames: lp.frames,
+            most: MAX_SAMPLED_JITTER_GRID,
+        }));
     }
     let step = PI / points as f64;
     let f = |theta: f64| lp.gain(theta);
     let values: Vec<f64> = (1..=points).map(|i| f(i as f64 * step)).collect();
     if values.iter().any(|v| v.is_nan()) {
-        return Err(AnalysisError::Numerical(format!(
-            "sampled jitter margin at delay {tau0} s: the loop's response is not a number"
-        )));
+        return Err(AnalysisError::Numerical(Breakdown::SampledJitterNan {
+            tau_s: tau0,
+        }));
     }
     // Refine the largest local maxima (and the end points) by golden section.
     let mut peaks: Vec<usize> = (0..points)

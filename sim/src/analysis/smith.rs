@@ -21,7 +21,7 @@
 //! infinity. Beyond the interval it may regain stability (stability switches); that is not
 //! followed.
 
-use super::error::{check_delay, AnalysisError, Result};
+use super::error::{check_delay, AnalysisError, Refusal, Result};
 use super::margins::is_stable_exact;
 use super::model::LoopModel;
 use super::roots1d::brent;
@@ -78,9 +78,7 @@ fn smith_parts(model: &LoopModel) -> Result<(Tf, f64, f64)> {
         model_gain_factor, ..
     } = model.outer
     else {
-        return Err(AnalysisError::InvalidInput(
-            "the fixed-model-delay analysis is for law `smith`".into(),
-        ));
+        return Err(AnalysisError::InvalidInput(Refusal::NotSmith));
     };
     let cg = model.smith_primary().series(&model.inner.closed_loop()?);
     Ok((cg, model_gain_factor, model.error_scale))
@@ -161,13 +159,12 @@ pub fn check_analysis_size(model: &LoopModel, tau_m: f64, tau: f64) -> Result<()
     if total <= MAX_SMITH_ANALYSIS_GRID {
         return Ok(());
     }
-    Err(AnalysisError::InvalidInput(format!(
-        "delay {} s: the Smith predictor's analysis (its loop and the mismatch region) \
-         resolves the model delay's ripple with about {total:.1e} frequencies, more than its \
-         limit of {MAX_SMITH_ANALYSIS_GRID:.1e}; this loop takes delays up to about {} s",
-        crate::model::short(tau.max(tau_m)),
-        crate::model::short((MAX_SMITH_ANALYSIS_GRID / per_second).floor())
-    )))
+    Err(AnalysisError::InvalidInput(Refusal::SmithAnalysisSize {
+        tau_s: tau.max(tau_m),
+        total,
+        most: MAX_SMITH_ANALYSIS_GRID,
+        max_delay_s: (MAX_SMITH_ANALYSIS_GRID / per_second).floor(),
+    }))
 }
 
 fn with_model_gain(model: &LoopModel, k: f64) -> LoopModel {
@@ -292,11 +289,10 @@ pub fn fixed_model_delay(model: &LoopModel, tau_m: f64) -> Result<FixedModelDela
         phase = phase_next;
         steps += 1;
         if steps > MAX_SMITH_GRID {
-            return Err(AnalysisError::InvalidInput(format!(
-                "model delay {} s: the Smith analysis resolves the model delay's ripple with \
-                 at most {MAX_SMITH_GRID} frequencies, fewer than this delay needs",
-                crate::model::short(tau_m)
-            )));
+            return Err(AnalysisError::InvalidInput(Refusal::SmithGrid {
+                tau_m_s: tau_m,
+                most: MAX_SMITH_GRID,
+            }));
         }
         if w >= top {
             // |G1| <= s_e |C Gcl| / (1 - 2 k |C Gcl|) stays below 1 from here when C Gcl

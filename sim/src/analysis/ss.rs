@@ -1,7 +1,7 @@
 //! Continuous state-space models and their exact discretisation (zero- and first-order hold)
 //! through the exponential of an augmented matrix (Van Loan), so no quadrature error enters.
 
-use super::error::{finite, AnalysisError, Result};
+use super::error::{finite, AnalysisError, Breakdown, NumberStyle, Refusal, Result};
 use nalgebra::{Complex, DMatrix, DVector, RowDVector};
 
 /// `x' = A x + B u`, `y = C x + D u` with one output and `B` having one column per input.
@@ -27,9 +27,7 @@ impl StateSpace {
     ) -> Result<Self> {
         let n = a.nrows();
         if a.ncols() != n || b.nrows() != n || c.ncols() != n || d.ncols() != b.ncols() {
-            return Err(AnalysisError::InvalidInput(
-                "state-space dimensions do not match".into(),
-            ));
+            return Err(AnalysisError::InvalidInput(Refusal::StateSpaceShape));
         }
         for v in a.iter().chain(b.iter()).chain(c.iter()).chain(d.iter()) {
             finite("state-space entry", *v)?;
@@ -55,10 +53,12 @@ impl StateSpace {
         });
         let rhs: DVector<Complex<f64>> =
             DVector::from_fn(n, |i, _| Complex::new(self.b[(i, input)], 0.0));
-        let x = m
-            .lu()
-            .solve(&rhs)
-            .ok_or_else(|| AnalysisError::Numerical(format!("j{w} is an eigenvalue of A")))?;
+        let x =
+            m.lu()
+                .solve(&rhs)
+                .ok_or(AnalysisError::Numerical(Breakdown::ImaginaryEigenvalue {
+                    w_rad_s: w,
+                }))?;
         let y: Complex<f64> = (0..n).map(|i| x[i] * self.c[i]).sum();
         Ok(y + self.d[input])
     }
@@ -73,9 +73,10 @@ impl StateSpace {
 pub fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, h: f64) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
     finite("time step", h)?;
     if h < 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "time step must be >= 0, got {h}"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::Negative {
+            what: "time step",
+            value: h,
+        }));
     }
     let (n, m) = (a.nrows(), b.ncols());
     if h == 0.0 {
@@ -119,9 +120,12 @@ pub fn foh(
 ) -> Result<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
     finite("time step", h)?;
     if h <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "time step must be > 0, got {h}"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+            what: "time step",
+            unit: "",
+            value: h,
+            style: NumberStyle::Plain,
+        }));
     }
     let (n, m) = (a.nrows(), b.ncols());
     let mut big = DMatrix::zeros(n + 2 * m, n + 2 * m);
@@ -142,9 +146,7 @@ fn checked_exp(m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     if e.iter().all(|v| v.is_finite()) {
         Ok(e)
     } else {
-        Err(AnalysisError::Numerical(
-            "matrix exponential overflowed".into(),
-        ))
+        Err(AnalysisError::Numerical(Breakdown::ExpOverflow))
     }
 }
 
@@ -154,11 +156,11 @@ pub fn spectral_radius(m: &DMatrix<f64>) -> Result<f64> {
         return Ok(0.0);
     }
     if m.iter().any(|v| !v.is_finite()) {
-        return Err(AnalysisError::Numerical("non-finite matrix entry".into()));
+        return Err(AnalysisError::Numerical(Breakdown::NonFiniteMatrix));
     }
     let n = m.nrows();
     let schur = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, 10_000 * n)
-        .ok_or_else(|| AnalysisError::Numerical("eigenvalues did not converge".into()))?;
+        .ok_or(AnalysisError::Numerical(Breakdown::EigenvaluesNotConverged))?;
     Ok(schur
         .complex_eigenvalues()
         .iter()

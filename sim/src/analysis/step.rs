@@ -11,7 +11,7 @@
 //! is off by at most 5e-8 / 7e-8 / 1.6e-7 at `h = 1 ms` for tau = 0.1 / 0.3 / 0.6 s, and by
 //! four times that at `h = 2 ms`.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, Breakdown, Refusal, Result};
 use super::model::LoopModel;
 use super::ss::{foh, zoh};
 use crate::model::LinearLaw;
@@ -40,13 +40,7 @@ fn augmented(model: &LoopModel) -> Result<(DMatrix<f64>, DMatrix<f64>, DVector<f
     let s = model.error_scale;
     // u = kr r_d - kf y_d + ki xi ;  xi' = s (r_d - y_d)
     let (kr, kf, ki) = match model.outer {
-        LinearLaw::Smith { .. } => {
-            return Err(AnalysisError::InvalidInput(
-                "the step response of law `smith` is not computed by the analysis (its \
-                 controller holds a model delay); run the scenario instead"
-                    .into(),
-            ))
-        }
+        LinearLaw::Smith { .. } => return Err(AnalysisError::InvalidInput(Refusal::SmithStep)),
         LinearLaw::Paper { kp } => (kp * s, kp * s, None),
         LinearLaw::LookAt { kp } => (kp * s, kp * s - 1.0, None),
         LinearLaw::Pi { kp, ki_per_s } => (kp * s, kp * s, Some(ki_per_s)),
@@ -84,15 +78,16 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
     finite("step end time", t_end)?;
     finite("step size", h)?;
     if t_end <= 0.0 || h <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "step response needs t_end > 0 and h > 0 (got {t_end}, {h})"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::StepHorizon {
+            t_end_s: t_end,
+            h_s: h,
+        }));
     }
     let nsteps = (t_end / h).ceil();
     if nsteps > MAX_STEP_RESPONSE_STEPS {
-        return Err(AnalysisError::InvalidInput(format!(
-            "{nsteps} integration steps requested: choose a larger step or shorter horizon"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::StepCount {
+            steps: nsteps,
+        }));
     }
     let final_value = model.closed_loop_dc_gain()?;
     let (a, b, c) = augmented(model)?;
@@ -123,11 +118,12 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
         let h = tau / m;
         let n = (t_end / h).ceil();
         if n > MAX_STEP_RESPONSE_STEPS {
-            return Err(AnalysisError::InvalidInput(format!(
-                "the method of steps needs steps no longer than the delay ({} s): {n:.3e} \
-                 steps over {t_end} s, more than {MAX_STEP_RESPONSE_STEPS:.0e}",
-                crate::model::short(tau)
-            )));
+            return Err(AnalysisError::InvalidInput(Refusal::MethodOfSteps {
+                tau_s: tau,
+                steps: n,
+                t_end_s: t_end,
+                most: MAX_STEP_RESPONSE_STEPS,
+            }));
         }
         let m = m as usize;
         let n = n as usize;
@@ -148,9 +144,7 @@ pub fn step_response(model: &LoopModel, tau: f64, t_end: f64, h: f64) -> Result<
         }
     }
     if y.iter().any(|v| !v.is_finite()) {
-        return Err(AnalysisError::Numerical(
-            "step response overflowed (unstable loop over a long horizon)".into(),
-        ));
+        return Err(AnalysisError::Numerical(Breakdown::StepOverflow));
     }
     Ok(StepResponse {
         tau,
@@ -187,7 +181,7 @@ fn short_delay_step(
     }
     let solve = lhs
         .try_inverse()
-        .ok_or_else(|| AnalysisError::Numerical("short-delay step matrix is singular".into()))?;
+        .ok_or(AnalysisError::Numerical(Breakdown::SingularStepMatrix))?;
     let step_phi = &solve * &phi;
     // the part of G1 (v1 - v0) known before a step: r_d stays 1, y_d gains alpha y_k
     let from_step = &solve * g0.column(0);
@@ -250,28 +244,26 @@ pub struct StepInfo {
 /// [`step_info`]'s input: equally long, finite, ascending samples and sensible limits.
 fn check_step_input(t: &[f64], y: &[f64], settling_threshold: f64, rise: (f64, f64)) -> Result<()> {
     if t.len() != y.len() || t.is_empty() {
-        return Err(AnalysisError::InvalidInput(format!(
-            "step_info needs equally long, non-empty t and y (got {} and {})",
-            t.len(),
-            y.len()
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::StepInfoLengths {
+            t_len: t.len(),
+            y_len: y.len(),
+        }));
     }
     for (&ti, &yi) in t.iter().zip(y) {
         finite("time sample", ti)?;
         finite("output sample", yi)?;
     }
     if t.windows(2).any(|w| w[1] < w[0]) {
-        return Err(AnalysisError::InvalidInput(
-            "time samples must be ascending".into(),
-        ));
+        return Err(AnalysisError::InvalidInput(Refusal::TimeNotAscending));
     }
     finite("settling threshold", settling_threshold)?;
     finite("rise limit", rise.0)?;
     finite("rise limit", rise.1)?;
     if settling_threshold <= 0.0 || !(0.0..=1.0).contains(&rise.0) || rise.1 < rise.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "bad step_info limits: threshold {settling_threshold}, rise {rise:?}"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::StepInfoLimits {
+            threshold: settling_threshold,
+            rise,
+        }));
     }
     Ok(())
 }
@@ -292,17 +284,15 @@ pub fn step_info(
         None => y[y.len() - 1],
     };
     if inf == 0.0 {
-        return Err(AnalysisError::InvalidInput(
-            "step_info is relative to the final value, which is 0".into(),
-        ));
+        return Err(AnalysisError::InvalidInput(Refusal::ZeroFinalValue));
     }
     let sgn = inf.signum();
     let first = |lim: f64| y.iter().position(|&v| sgn * (v - lim * inf) >= 0.0);
     let (Some(lo), Some(hi)) = (first(rise.0), first(rise.1)) else {
-        return Err(AnalysisError::InvalidInput(format!(
-            "response never reaches {} of the final value {inf}",
-            rise.1
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::NeverRises {
+            fraction: rise.1,
+            final_value: inf,
+        }));
     };
     let rise_time = t[hi] - t[lo];
     let settled = match y

@@ -1,6 +1,6 @@
 //! Rational transfer functions `num(s)/den(s)` of the delay-free loop parts.
 
-use super::error::{AnalysisError, Result};
+use super::error::{AnalysisError, Refusal, Result};
 use super::poly::Poly;
 use nalgebra::Complex;
 
@@ -17,9 +17,7 @@ impl Tf {
     /// Builds `num/den`; a zero denominator is an error.
     pub fn new(num: Poly, den: Poly) -> Result<Self> {
         if den.is_zero() {
-            return Err(AnalysisError::InvalidInput(
-                "transfer function denominator is zero".into(),
-            ));
+            return Err(AnalysisError::InvalidInput(Refusal::ZeroDenominator));
         }
         Ok(Self { num, den })
     }

@@ -26,7 +26,7 @@
 //! The spectral radius reported is per processed frame: the cycle's radius to the power
 //! `1 / cycle length`.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, Breakdown, NumberStyle, Refusal, Result};
 use super::margins::critical_delay;
 use super::model::LoopModel;
 use super::sampled::{
@@ -71,9 +71,12 @@ pub struct Interval {
 pub fn single_worker_cycle(t: f64, tau: f64, timing: Timing) -> Result<Vec<Interval>> {
     finite("frame period", t)?;
     if t <= 0.0 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "frame period must be > 0 s, got {t}"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+            what: "frame period",
+            unit: "s",
+            value: t,
+            style: NumberStyle::Plain,
+        }));
     }
     check_delay(tau)?;
     match timing {
@@ -81,9 +84,9 @@ pub fn single_worker_cycle(t: f64, tau: f64, timing: Timing) -> Result<Vec<Inter
             let q = tau / t;
             let n = (q - 1e-12).ceil().max(1.0);
             if n > 1e12 {
-                return Err(AnalysisError::InvalidInput(format!(
-                    "delay {tau} s spans more than 1e12 frames"
-                )));
+                return Err(AnalysisError::InvalidInput(Refusal::DelayFrames {
+                    tau_s: tau,
+                }));
             }
             Ok(vec![Interval {
                 h: n * t,
@@ -108,9 +111,11 @@ pub fn delay_steps(tau: f64, dt: f64) -> Result<u64> {
     check_dt(dt)?;
     let steps = (tau / dt - 1e-9).ceil();
     if steps > MAX_DELAY_STEPS as f64 {
-        return Err(AnalysisError::InvalidInput(format!(
-            "delay {tau} s is more than {MAX_DELAY_STEPS} physics steps of {dt} s"
-        )));
+        return Err(AnalysisError::InvalidInput(Refusal::DelaySteps {
+            tau_s: tau,
+            most: MAX_DELAY_STEPS,
+            dt_s: dt,
+        }));
     }
     Ok(crate::model::latency_steps(tau, dt))
 }
@@ -138,10 +143,11 @@ fn schedule_period(t: f64, dt: f64) -> Result<(u64, u64)> {
             return Ok((q, p));
         }
     }
-    Err(AnalysisError::InvalidInput(format!(
-        "the frame period {t} s does not repeat on the physics-step grid ({dt} s) within \
-         {MAX_SCHEDULE_CYCLE_FRAMES} frames"
-    )))
+    Err(AnalysisError::InvalidInput(Refusal::NoScheduleCycle {
+        t_frame_s: t,
+        dt_s: dt,
+        most: MAX_SCHEDULE_CYCLE_FRAMES,
+    }))
 }
 
 /// Processed intervals (in steps) of the engine's single worker with a delay of `d` steps,
@@ -238,7 +244,7 @@ pub fn single_worker_stability(
             Some(prev) => f * prev,
         });
     }
-    let m = m.ok_or_else(|| AnalysisError::Numerical("empty frame cycle".into()))?;
+    let m = m.ok_or(AnalysisError::Numerical(Breakdown::EmptyFrameCycle))?;
     let rho = spectral_radius(&m)?.powf(1.0 / cycle.len() as f64);
     let frames = (cycle.iter().map(|c| c.h).sum::<f64>() / (cycle.len() as f64 * t)).round();
     Ok(SampledStability {

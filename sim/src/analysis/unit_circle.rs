@@ -24,7 +24,7 @@
 //! (`w = z - 1`, `D`'s from `expm1(lambda T)`), so a fast frame rate, whose roots crowd
 //! around `z = 1`, keeps its precision.
 
-use super::error::{AnalysisError, Result};
+use super::error::{AnalysisError, Breakdown, Result};
 use super::law_gains::LawGains;
 use super::poly::Poly;
 use super::ss::{switched_hold, zoh, StateSpace};
@@ -80,9 +80,7 @@ impl FrameLoop {
             Some(_) => (numerator.leading(), numerator.roots()?),
         };
         if !gain.is_finite() || poles.iter().chain(&zeros).any(|w| !w.norm().is_finite()) {
-            return Err(AnalysisError::Numerical(
-                "the sampled loop's poles or zeros are not finite".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::SampledRootsNotFinite));
         }
         Ok(Self { gain, zeros, poles })
     }
@@ -240,9 +238,7 @@ impl Circle {
         let zeros: Vec<CRoot> = fl.zeros.iter().map(scale).collect();
         let poles: Vec<CRoot> = fl.poles.iter().map(scale).collect();
         if poles.iter().any(|p| p.side == Side::On) {
-            return Err(AnalysisError::Numerical(
-                "a pole of the sampled loop lies on the circle tested".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::PoleOnCircle));
         }
         let excess = zeros.len() as f64 - poles.len() as f64 - m as f64;
         let ln_gain = if fl.gain == 0.0 {
@@ -320,9 +316,7 @@ impl Circle {
         let grid = theta_grid(&roots);
         let values: Vec<f64> = grid.iter().map(|&th| self.ln_mag(th)).collect();
         if values.iter().any(|v| v.is_nan()) {
-            return Err(AnalysisError::Numerical(
-                "the sampled loop's gain is not a number on the unit circle".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::SampledGainNan));
         }
         let mut out = Vec::new();
         let mut open = (values[0] > 0.0).then_some(Edge::Zero);
@@ -468,9 +462,10 @@ impl Circle {
             }
             m = self.next_change(m);
         }
-        Err(AnalysisError::Numerical(format!(
-            "the sampled loop's stability changes more than {budget} times below {to} frames"
-        )))
+        Err(AnalysisError::Numerical(Breakdown::StabilityChanges {
+            budget,
+            frames: to,
+        }))
     }
 }
 
@@ -486,9 +481,7 @@ pub fn spectral_radius(fl: &FrameLoop, m: u64) -> Result<f64> {
     while !holds(hi)? {
         hi *= 2.0;
         if hi > 1e3 {
-            return Err(AnalysisError::Numerical(
-                "the sampled loop's spectral radius is beyond e^1000".into(),
-            ));
+            return Err(AnalysisError::Numerical(Breakdown::RadiusOverflow));
         }
     }
     while holds(lo)? {

@@ -4,7 +4,7 @@
 //! effective outer gain is `kp z / z_cal`; converted with the current focal length, the gain
 //! does not depend on zoom.
 
-use super::error::{check_delay, finite, AnalysisError, Result};
+use super::error::{check_delay, finite, AnalysisError, NumberStyle, Refusal, Result};
 use super::margins::{all_margins, critical_delay};
 use super::model::LoopModel;
 
@@ -25,17 +25,23 @@ impl PixelToAngle {
     pub fn error_scale(&self, z: f64) -> Result<f64> {
         finite("zoom", z)?;
         if z <= 0.0 {
-            return Err(AnalysisError::InvalidInput(format!(
-                "zoom must be > 0, got {z}"
-            )));
+            return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+                what: "zoom",
+                unit: "",
+                value: z,
+                style: NumberStyle::Plain,
+            }));
         }
         match *self {
             PixelToAngle::CalibratedAt { z_cal } => {
                 finite("calibration zoom", z_cal)?;
                 if z_cal <= 0.0 {
-                    return Err(AnalysisError::InvalidInput(format!(
-                        "calibration zoom must be > 0, got {z_cal}"
-                    )));
+                    return Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+                        what: "calibration zoom",
+                        unit: "",
+                        value: z_cal,
+                        style: NumberStyle::Plain,
+                    }));
                 }
                 Ok(z / z_cal)
             }

@@ -2,7 +2,7 @@
 //! their data, step responses, the zoom x kp margin table and plot, and the report as JSON.
 
 use super::study::{AnalysisReport, DelayPoint, ZoomKpRowOut, ZoomKpTableOut};
-use crate::analysis::error::AnalysisError;
+use crate::analysis::error::{AnalysisError, Uncovered};
 use crate::analysis::freq::{logspace, LoopFreq};
 use crate::analysis::pade::pade;
 use crate::atomic;
@@ -73,7 +73,7 @@ pub fn write_outputs(
 ) -> Result<(Vec<PathBuf>, Vec<Figure>), SimError> {
     atomic::create_dir_all(dir)?;
     let Some(model) = &report.model else {
-        return Err(AnalysisError::LoopNotCovered("the report has no loop model".into()).into());
+        return Err(AnalysisError::LoopNotCovered(Uncovered::NoLoopModel).into());
     };
     let g0 = model.open_loop()?;
     let mut out = Written::default();

@@ -4,7 +4,7 @@
 //! ([`crate::analysis::inputs`]). A refused request says which input it was refused for
 //! ([`RequestInput`]), so that each front end words the message with its own flag or argument.
 
-use crate::analysis::error::AnalysisError;
+use crate::analysis::error::{AnalysisError, Refusal};
 use crate::analysis::inputs::{check_analysis_delay, check_latency_samples, check_loop_inputs};
 use crate::analysis::pade::check_order;
 use crate::analysis::random::{LatencyDistribution, MAX_LATENCY_SAMPLES};
@@ -40,9 +40,7 @@ pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>), Anal
         LatencySource::Trace { values_s, .. } => {
             let max = values_s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
             if !max.is_finite() {
-                return Err(AnalysisError::InvalidInput(
-                    "latency trace is empty: there is no delay to analyse".into(),
-                ));
+                return Err(AnalysisError::InvalidInput(Refusal::EmptyLatencyTrace));
             }
             (
                 vec![max],
@@ -50,9 +48,7 @@ pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>), Anal
             )
         }
         LatencySource::Measured => {
-            return Err(AnalysisError::InvalidInput(
-                "latency.kind = \"measured\" has no delay before a run".into(),
-            ))
+            return Err(AnalysisError::InvalidInput(Refusal::MeasuredLatency))
         }
     })
 }
@@ -209,10 +205,10 @@ impl<'a> AnalyzeRequest<'a> {
 fn check_latency(latency: &LatencyDistribution) -> Result<(), AnalysisError> {
     match latency {
         LatencyDistribution::Samples(v) if v.len() > MAX_LATENCY_SAMPLES => {
-            Err(AnalysisError::InvalidInput(format!(
-                "{} latency values, more than the {MAX_LATENCY_SAMPLES} the analysis takes",
-                v.len()
-            )))
+            Err(AnalysisError::InvalidInput(Refusal::TooManyLatencyValues {
+                count: v.len(),
+                most: MAX_LATENCY_SAMPLES,
+            }))
         }
         LatencyDistribution::Samples(v) => check_latency_samples(v),
         d => d.validate(),

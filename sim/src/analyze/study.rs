@@ -2,7 +2,7 @@
 //! serialisable report (infinite margins are `None`, i.e. JSON `null`, with a note).
 
 use super::request::{AnalyzeOptions, AnalyzeRequest};
-use crate::analysis::error::{AnalysisError, Result};
+use crate::analysis::error::{AnalysisError, Breakdown, Result};
 use crate::analysis::inputs::MAX_ANALYSIS_DELAY_S;
 use crate::analysis::jitter::jitter_margin;
 use crate::analysis::margins::{all_margins, pade_critical_delay, AllMargins};
@@ -822,9 +822,10 @@ fn delay_points(
     for &tau in delays {
         let (point, step, m) =
             delay_point(sc, model, g0, pade_order, tau, notes).map_err(|e| match e {
-                AnalysisError::Numerical(m) => {
-                    AnalysisError::Numerical(format!("at delay {} s: {m}", short(tau)))
-                }
+                AnalysisError::Numerical(cause) => AnalysisError::Numerical(Breakdown::AtDelay {
+                    tau_s: tau,
+                    cause: Box::new(cause),
+                }),
                 e => e,
             })?;
         points.push(point);
