@@ -98,6 +98,12 @@ pub struct Pipeline {
     stages: Vec<Entry>,
     state: PipelineState,
     frame_index: u64,
+    /// The images a stage made for the later ones (a rectified pair), and the buffer the
+    /// next such stage writes into.
+    made: StereoFrame,
+    making: StereoFrame,
+    /// Whether the last frame's later stages read `made`.
+    images_made: bool,
 }
 
 impl std::fmt::Debug for Pipeline {
@@ -145,12 +151,21 @@ impl Pipeline {
         Self::from_parts(camera, stages)
     }
 
+    /// The images a stage made from the last frame for the stages after it (the rectified
+    /// pair of a `rectify` stage), if one did.
+    pub fn made_images(&self) -> Option<&StereoFrame> {
+        self.images_made.then_some(&self.made)
+    }
+
     fn from_parts(camera: CameraModel, stages: Vec<Entry>) -> Self {
         Self {
             camera,
             stages,
             state: PipelineState::default(),
             frame_index: 0,
+            made: StereoFrame::new(0, 0),
+            making: StereoFrame::new(0, 0),
+            images_made: false,
         }
     }
 
@@ -228,8 +243,9 @@ impl Pipeline {
         let mut stage_times_s = Vec::with_capacity(self.stages.len());
         let mut materialise_s = 0.0;
         let mut failure = None;
+        let mut images_made = false;
         for (index, e) in self.stages.iter_mut().enumerate() {
-            if on_demand {
+            if on_demand && !images_made {
                 let tm = Instant::now();
                 let reads = e.stage.reads(lazy.frame(), &ctx, &self.state);
                 if !reads.is_nothing() {
@@ -237,9 +253,20 @@ impl Pipeline {
                 }
                 materialise_s += tm.elapsed().as_secs_f64();
             }
+            let frame = if images_made {
+                &self.made
+            } else {
+                lazy.frame()
+            };
             let t = Instant::now();
-            let r = e.stage.process(lazy.frame(), &ctx, &mut self.state);
+            let r = e.stage.process(frame, &ctx, &mut self.state);
+            let made = matches!(r, Ok(Flow::Continue))
+                && e.stage.images(frame, &ctx, &self.state, &mut self.making);
             stage_times_s.push((e.name.clone(), t.elapsed().as_secs_f64()));
+            if made {
+                std::mem::swap(&mut self.made, &mut self.making);
+                images_made = true;
+            }
             match r {
                 Ok(Flow::Continue) => {}
                 Ok(Flow::Lost(reason)) => {
@@ -257,6 +284,7 @@ impl Pipeline {
                 }
             }
         }
+        self.images_made = images_made;
         if self.state.measurement.is_none() && self.state.lost.is_none() {
             self.state.lost = Some(LostReason::NoMeasurement);
         }

@@ -148,6 +148,9 @@ pub struct PipelineState {
     pub measurement: Option<Measurement>,
     /// Why the frame was lost, when it was.
     pub lost: Option<LostReason>,
+    /// The pair's rectification, when a `rectify` stage made the images the later stages see:
+    /// its homographies take each real image to the rectified one.
+    pub rectification: Option<crate::rectify::Rectification>,
 }
 
 impl PipelineState {
@@ -164,6 +167,7 @@ impl PipelineState {
         self.stereo = None;
         self.measurement = None;
         self.lost = None;
+        self.rectification = None;
     }
 
     /// Left target position: the refined one, else the blob centroid.
@@ -218,6 +222,20 @@ pub trait Stage: Send {
         Reads::whole(frame)
     }
 
+    /// New images for the stages after this one (a `rectify` stage warps the pair), written
+    /// into `out` after [`Stage::process`] continued; `false`, the default, leaves the images
+    /// as they are. Once a stage made images, the later stages read those (whole: a source
+    /// that draws on demand has drawn the frame for the stage that made them).
+    fn images(
+        &mut self,
+        _frame: &StereoFrame,
+        _ctx: &StageContext<'_>,
+        _state: &PipelineState,
+        _out: &mut StereoFrame,
+    ) -> bool {
+        false
+    }
+
     /// Forgets everything learnt from earlier frames.
     fn reset(&mut self) {}
 
@@ -238,6 +256,15 @@ impl<S: Stage + ?Sized> Stage for &mut S {
     fn reads(&self, frame: &StereoFrame, ctx: &StageContext<'_>, state: &PipelineState) -> Reads {
         (**self).reads(frame, ctx, state)
     }
+    fn images(
+        &mut self,
+        frame: &StereoFrame,
+        ctx: &StageContext<'_>,
+        state: &PipelineState,
+        out: &mut StereoFrame,
+    ) -> bool {
+        (**self).images(frame, ctx, state, out)
+    }
     fn reset(&mut self) {
         (**self).reset()
     }
@@ -257,6 +284,15 @@ impl<S: Stage + ?Sized> Stage for Box<S> {
     }
     fn reads(&self, frame: &StereoFrame, ctx: &StageContext<'_>, state: &PipelineState) -> Reads {
         (**self).reads(frame, ctx, state)
+    }
+    fn images(
+        &mut self,
+        frame: &StereoFrame,
+        ctx: &StageContext<'_>,
+        state: &PipelineState,
+        out: &mut StereoFrame,
+    ) -> bool {
+        (**self).images(frame, ctx, state, out)
     }
     fn reset(&mut self) {
         (**self).reset()

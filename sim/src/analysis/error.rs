@@ -5,7 +5,7 @@ mod refusal;
 mod uncovered;
 
 pub use breakdown::Breakdown;
-pub use refusal::{NumberStyle, Refusal};
+pub use refusal::Refusal;
 pub use uncovered::Uncovered;
 
 use crate::model::ErrorKind;
@@ -98,7 +98,6 @@ pub fn positive_time(what: &'static str, value: f64) -> Result<f64> {
             what,
             unit: "s",
             value,
-            style: NumberStyle::Short,
         }));
     }
     Ok(value)
@@ -135,9 +134,9 @@ mod tests {
                     what: "phase tolerance",
                     unit: "deg",
                     value: tau,
-                    style: NumberStyle::Plain,
                 }),
-                format!("invalid input: phase tolerance must be > 0 deg, got {tau}"),
+                // Extreme numbers in exponent form, as everywhere a person reads them.
+                "invalid input: phase tolerance must be > 0 deg, got -1e300".to_string(),
             ),
             (
                 AnalysisError::InvalidInput(Refusal::JitterGrid {

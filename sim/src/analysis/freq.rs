@@ -2,7 +2,7 @@
 //! phase that needs no grid: the phase of G0 is the sum of the angles to its poles and zeros,
 //! continuous in w, then snapped to the directly evaluated principal value for full precision.
 
-use super::error::{check_delay, finite, AnalysisError, NumberStyle, Refusal, Result};
+use super::error::{check_delay, finite, AnalysisError, Refusal, Result};
 use super::tf::Tf;
 use nalgebra::Complex;
 use std::f64::consts::PI;
@@ -194,7 +194,6 @@ impl LoopFreq {
                         what: "Bode frequency",
                         unit: "",
                         value: w,
-                        style: NumberStyle::Plain,
                     }));
                 }
                 let mag = self.mag(w);

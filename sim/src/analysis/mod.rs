@@ -26,5 +26,5 @@ pub mod unit_circle;
 pub mod zoom_kp;
 
 pub use crate::model::{AxisName, DcMotor, Drive, InnerLoop, LinearLaw};
-pub use error::{AnalysisError, Breakdown, NumberStyle, Refusal, Result, Uncovered};
+pub use error::{AnalysisError, Breakdown, Refusal, Result, Uncovered};
 pub use model::LoopModel;

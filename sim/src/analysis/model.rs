@@ -1,7 +1,7 @@
 //! The linear model of one axis loop: inner PI + drive (PT1 or DC motor) closed into Gcl,
 //! and the outer law acting on the delayed camera measurement.
 
-use super::error::{check_delay, finite, AnalysisError, NumberStyle, Refusal, Result, Uncovered};
+use super::error::{check_delay, finite, AnalysisError, Refusal, Result, Uncovered};
 use super::poly::Poly;
 use super::ss::StateSpace;
 use super::tf::Tf;
@@ -32,7 +32,6 @@ fn positive(what: &'static str, v: f64) -> Result<f64> {
             what,
             unit: "",
             value: v,
-            style: NumberStyle::Short,
         }))
     }
 }

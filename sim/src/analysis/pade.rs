@@ -1,6 +1,6 @@
 //! Diagonal Pade approximant of the dead time, eq. (5) of the paper, and its phase error.
 
-use super::error::{check_delay, finite, AnalysisError, Breakdown, NumberStyle, Refusal, Result};
+use super::error::{check_delay, finite, AnalysisError, Breakdown, Refusal, Result};
 use super::poly::Poly;
 use super::tf::Tf;
 use nalgebra::Complex;
@@ -118,7 +118,6 @@ pub fn pade_accurate_bandwidth(tau: f64, r: usize, tol_deg: f64) -> Result<f64> 
             what: "phase tolerance",
             unit: "deg",
             value: tol_deg,
-            style: NumberStyle::Plain,
         }));
     }
     if tau == 0.0 {

@@ -1,7 +1,7 @@
 //! Continuous state-space models and their exact discretisation (zero- and first-order hold)
 //! through the exponential of an augmented matrix (Van Loan), so no quadrature error enters.
 
-use super::error::{finite, AnalysisError, Breakdown, NumberStyle, Refusal, Result};
+use super::error::{finite, AnalysisError, Breakdown, Refusal, Result};
 use nalgebra::{Complex, DMatrix, DVector, RowDVector};
 
 /// `x' = A x + B u`, `y = C x + D u` with one output and `B` having one column per input.
@@ -124,7 +124,6 @@ pub fn foh(
             what: "time step",
             unit: "",
             value: h,
-            style: NumberStyle::Plain,
         }));
     }
     let (n, m) = (a.nrows(), b.ncols());

@@ -26,7 +26,7 @@
 //! The spectral radius reported is per processed frame: the cycle's radius to the power
 //! `1 / cycle length`.
 
-use super::error::{check_delay, finite, AnalysisError, Breakdown, NumberStyle, Refusal, Result};
+use super::error::{check_delay, finite, AnalysisError, Breakdown, Refusal, Result};
 use super::margins::critical_delay;
 use super::model::LoopModel;
 use super::sampled::{
@@ -75,7 +75,6 @@ pub fn single_worker_cycle(t: f64, tau: f64, timing: Timing) -> Result<Vec<Inter
             what: "frame period",
             unit: "s",
             value: t,
-            style: NumberStyle::Plain,
         }));
     }
     check_delay(tau)?;

@@ -4,7 +4,7 @@
 //! effective outer gain is `kp z / z_cal`; converted with the current focal length, the gain
 //! does not depend on zoom.
 
-use super::error::{check_delay, finite, AnalysisError, NumberStyle, Refusal, Result};
+use super::error::{check_delay, finite, AnalysisError, Refusal, Result};
 use super::margins::{all_margins, critical_delay};
 use super::model::LoopModel;
 
@@ -29,7 +29,6 @@ impl PixelToAngle {
                 what: "zoom",
                 unit: "",
                 value: z,
-                style: NumberStyle::Plain,
             }));
         }
         match *self {
@@ -40,7 +39,6 @@ impl PixelToAngle {
                         what: "calibration zoom",
                         unit: "",
                         value: z_cal,
-                        style: NumberStyle::Plain,
                     }));
                 }
                 Ok(z / z_cal)

@@ -4,6 +4,7 @@
 pub mod components;
 pub mod external;
 pub mod morphology;
+pub mod rectify;
 pub mod roi;
 pub mod segment;
 pub mod select;
@@ -14,6 +15,7 @@ use crate::registry::StageKind;
 
 /// Every kind this crate ships, in registration order.
 pub const BUILTIN: &[&dyn StageKind] = &[
+    &rectify::Rectify,
     &roi::Roi,
     &segment::Segment,
     &morphology::Morphology,

@@ -1,28 +1,8 @@
 //! Why the analysis refuses a request ([`super::AnalysisError::InvalidInput`]): each case with
 //! the numbers it was refused for, worded as the message a person reads.
 
-use crate::fmt::short;
+use crate::fmt::{short, Short};
 use thiserror::Error;
-
-/// How a refused number is written in its message: the checks that print it by
-/// [`crate::fmt::short`] and those that print every digit keep their own text.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum NumberStyle {
-    /// By [`crate::fmt::short`]: exponent form when very large or very small.
-    Short,
-    /// By `f64`'s `Display`: every digit.
-    Plain,
-}
-
-impl NumberStyle {
-    /// `v` as this style writes it.
-    pub fn show(self, v: f64) -> String {
-        match self {
-            NumberStyle::Short => short(v),
-            NumberStyle::Plain => v.to_string(),
-        }
-    }
-}
 
 /// ` unit` after a number, or nothing for a pure number.
 fn unit_suffix(unit: &str) -> String {
@@ -38,7 +18,7 @@ fn unit_suffix(unit: &str) -> String {
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum Refusal {
     /// A quantity that must be strictly positive (a period, a step, a zoom, a tolerance).
-    #[error("{what} must be > 0{}, got {}", unit_suffix(unit), style.show(*value))]
+    #[error("{what} must be > 0{}, got {}", unit_suffix(unit), short(*value))]
     NotPositive {
         /// The quantity, as named in the message.
         what: &'static str,
@@ -46,11 +26,9 @@ pub enum Refusal {
         unit: &'static str,
         /// The value received.
         value: f64,
-        /// How the value is written.
-        style: NumberStyle,
     },
     /// A quantity that must not be negative (a discretisation step, which may be 0).
-    #[error("{what} must be >= 0, got {value}")]
+    #[error("{what} must be >= 0, got {}", short(*value))]
     Negative {
         /// The quantity, as named in the message.
         what: &'static str,
@@ -58,7 +36,7 @@ pub enum Refusal {
         value: f64,
     },
     /// A delay above [`crate::analysis::inputs::MAX_ANALYSIS_DELAY_S`].
-    #[error("delay {} s is above the analysis' limit of {limit_s} s", short(*tau_s))]
+    #[error("delay {} s is above the analysis' limit of {limit_s} s", short(*tau_s), limit_s = Short(*limit_s))]
     DelayAboveLimit {
         /// The delay asked for, s.
         tau_s: f64,
@@ -89,7 +67,7 @@ pub enum Refusal {
     #[error("empty latency distribution")]
     EmptyLatencyDistribution,
     /// Lognormal latency parameters out of range.
-    #[error("lognormal latency needs median > 0 and sigma >= 0, got {median_s}, {sigma}")]
+    #[error("lognormal latency needs median > 0 and sigma >= 0, got {median_s}, {sigma}", median_s = Short(*median_s), sigma = Short(*sigma))]
     Lognormal {
         /// Median received, s.
         median_s: f64,
@@ -97,7 +75,7 @@ pub enum Refusal {
         sigma: f64,
     },
     /// A uniform latency whose bounds are the wrong way round.
-    #[error("uniform latency: max {max_s} < min {min_s}")]
+    #[error("uniform latency: max {max_s} < min {min_s}", max_s = Short(*max_s), min_s = Short(*min_s))]
     UniformBounds {
         /// Lower bound, s.
         min_s: f64,
@@ -105,7 +83,7 @@ pub enum Refusal {
         max_s: f64,
     },
     /// A latency distribution needing more delay bins than the mean-square analysis builds.
-    #[error("{bins} delay bins of {grid_s} s (most {most})")]
+    #[error("{bins} delay bins of {grid_s} s (most {most})", grid_s = Short(*grid_s))]
     DelayBins {
         /// Bins needed.
         bins: u64,
@@ -115,7 +93,7 @@ pub enum Refusal {
         most: usize,
     },
     /// Latencies beyond the mean-square analysis' delay range.
-    #[error("latencies up to {hi_s} s: the mean-square analysis takes delays up to 1e4 s")]
+    #[error("latencies up to {hi_s} s: the mean-square analysis takes delays up to 1e4 s", hi_s = Short(*hi_s))]
     MeanSquareLatency {
         /// Largest latency, s.
         hi_s: f64,
@@ -182,7 +160,7 @@ pub enum Refusal {
         most: usize,
     },
     /// A jitter spread outside `0 < a <= 1 <= b`.
-    #[error("jitter limit: the spread must be 0 < a <= 1 <= b, got a = {a}, b = {b}")]
+    #[error("jitter limit: the spread must be 0 < a <= 1 <= b, got a = {a}, b = {b}", a = Short(*a), b = Short(*b))]
     JitterSpread {
         /// Lower factor on the delay.
         a: f64,
@@ -204,8 +182,8 @@ pub enum Refusal {
     /// The sampled jitter margin's search would need more frequencies than it builds.
     #[error(
         "delay {tau_s} s spans {frames} frames: the sampled jitter margin searches at most \
-         {most} frequencies"
-    )]
+         {most} frequencies",
+        tau_s = Short(*tau_s))]
     SampledJitterGrid {
         /// Delay, s.
         tau_s: f64,
@@ -217,8 +195,8 @@ pub enum Refusal {
     /// A delay of more frames than the lifted sampled-data matrix is built for.
     #[error(
         "delay {tau_s} s is {frames} frames of {t_frame_s} s: the lifted matrix is built for at \
-         most {most} frames"
-    )]
+         most {most} frames",
+        tau_s = Short(*tau_s), t_frame_s = Short(*t_frame_s))]
     LiftedFrames {
         /// Delay, s.
         tau_s: f64,
@@ -245,7 +223,7 @@ pub enum Refusal {
     #[error("bad margin search options")]
     MarginOptions,
     /// A step response's horizon or step not positive.
-    #[error("step response needs t_end > 0 and h > 0 (got {t_end_s}, {h_s})")]
+    #[error("step response needs t_end > 0 and h > 0 (got {t_end_s}, {h_s})", t_end_s = Short(*t_end_s), h_s = Short(*h_s))]
     StepHorizon {
         /// End time, s.
         t_end_s: f64,
@@ -253,7 +231,7 @@ pub enum Refusal {
         h_s: f64,
     },
     /// A step response of more integration steps than it computes.
-    #[error("{steps} integration steps requested: choose a larger step or shorter horizon")]
+    #[error("{steps} integration steps requested: choose a larger step or shorter horizon", steps = Short(*steps))]
     StepCount {
         /// Steps the horizon needs.
         steps: f64,
@@ -263,7 +241,7 @@ pub enum Refusal {
         "the method of steps needs steps no longer than the delay ({} s): {steps:.3e} steps \
          over {t_end_s} s, more than {most:.0e}",
         short(*tau_s)
-    )]
+    , t_end_s = Short(*t_end_s))]
     MethodOfSteps {
         /// Delay, s.
         tau_s: f64,
@@ -286,7 +264,7 @@ pub enum Refusal {
     #[error("time samples must be ascending")]
     TimeNotAscending,
     /// Step metric limits out of range.
-    #[error("bad step_info limits: threshold {threshold}, rise {rise:?}")]
+    #[error("bad step_info limits: threshold {threshold}, rise {rise:?}", threshold = Short(*threshold))]
     StepInfoLimits {
         /// Settling band, relative.
         threshold: f64,
@@ -297,7 +275,7 @@ pub enum Refusal {
     #[error("step_info is relative to the final value, which is 0")]
     ZeroFinalValue,
     /// A response that never reaches the rise limit, so it has no rise time.
-    #[error("response never reaches {fraction} of the final value {final_value}")]
+    #[error("response never reaches {fraction} of the final value {final_value}", fraction = Short(*fraction), final_value = Short(*final_value))]
     NeverRises {
         /// The rise fraction not reached.
         fraction: f64,
@@ -305,13 +283,13 @@ pub enum Refusal {
         final_value: f64,
     },
     /// A delay of more frames than the ideal timing counts.
-    #[error("delay {tau_s} s spans more than 1e12 frames")]
+    #[error("delay {tau_s} s spans more than 1e12 frames", tau_s = Short(*tau_s))]
     DelayFrames {
         /// Delay, s.
         tau_s: f64,
     },
     /// A delay of more physics steps than the engine's timing counts.
-    #[error("delay {tau_s} s is more than {most} physics steps of {dt_s} s")]
+    #[error("delay {tau_s} s is more than {most} physics steps of {dt_s} s", tau_s = Short(*tau_s), dt_s = Short(*dt_s))]
     DelaySteps {
         /// Delay, s.
         tau_s: f64,
@@ -323,8 +301,8 @@ pub enum Refusal {
     /// A frame period whose phase on the physics-step grid does not repeat soon enough.
     #[error(
         "the frame period {t_frame_s} s does not repeat on the physics-step grid ({dt_s} s) \
-         within {most} frames"
-    )]
+         within {most} frames",
+        t_frame_s = Short(*t_frame_s), dt_s = Short(*dt_s))]
     NoScheduleCycle {
         /// Frame period, s.
         t_frame_s: f64,

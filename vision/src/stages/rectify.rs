@@ -1,0 +1,147 @@
+//! `kind = "rectify"`: turns a pair whose cameras point apart (two pan-tilt-zoom cameras, a
+//! vergence head) into a rectified pair, from the two cameras' poses at the frame
+//! ([`StereoFrame::eyes`]), so that the stages after it (segmentation, components, stereo,
+//! triangulation) work as on a rectified rig: a world point lands on the same row in both
+//! images, and depth is `Z = f B / d`.
+//!
+//! ```toml
+//! [[vision.stages]]
+//! kind = "rectify"   # first: every later stage sees the rectified images
+//! ```
+//!
+//! The rectification is Fusiello, Trucco & Verri (2000) ([`crate::rectify`]): both cameras
+//! turned about their own optical centres to one orientation whose x axis is the baseline,
+//! with the mean of their intrinsics. Each rectified pixel takes the bilinear interpolation of
+//! the real image at the point its homography maps back to (black outside the real image).
+//! The rectified frame's zoom is the common focal length over the wide one, its eye poses the
+//! rectified cameras'; [`PipelineState::rectification`] keeps the homographies and
+//! projections so that a caller can map the result back to each real image and the world.
+//! Reads the whole of both images (the warp moves pixels between rows).
+
+use crate::frame::StereoFrame;
+use crate::head::EyePose;
+use crate::rectify::{rectify, RectifyError};
+use crate::registry::{parse_params, StageKind, StageParamError};
+use crate::stage::{Flow, PipelineState, Stage, StageContext, StageError};
+use image::RgbImage;
+use nalgebra::{Matrix3, Point3, Rotation3};
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Params {}
+
+/// The kind.
+pub struct Rectify;
+
+impl StageKind for Rectify {
+    fn name(&self) -> &'static str {
+        "rectify"
+    }
+    fn summary(&self) -> &'static str {
+        "rectifies the pair from the two cameras' poses (Fusiello et al. 2000) for the later stages"
+    }
+    fn build(&self, params: &toml::Table) -> Result<Box<dyn Stage>, StageParamError> {
+        let _: Params = parse_params(params)?;
+        Ok(Box::new(RectifyStage))
+    }
+}
+
+/// Why a frame could not be rectified.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RectifyStageError {
+    /// The frame does not say where its cameras were (not a rendered frame).
+    #[error("the frame carries no camera poses: rectify needs a source that knows them")]
+    NoPoses,
+    /// The two poses have no rectification.
+    #[error(transparent)]
+    Pair(#[from] RectifyError),
+}
+
+/// Writes `state.rectification` and the rectified images.
+pub struct RectifyStage;
+
+impl Stage for RectifyStage {
+    fn process(
+        &mut self,
+        frame: &StereoFrame,
+        ctx: &StageContext<'_>,
+        state: &mut PipelineState,
+    ) -> Result<Flow, StageError> {
+        let fail = |e: RectifyStageError| StageError::Plugin(Box::new(e));
+        let eyes = frame.eyes.ok_or_else(|| fail(RectifyStageError::NoPoses))?;
+        let k = &ctx.camera.intrinsics;
+        let pair = rectify(&eyes[0].pinhole(k), &eyes[1].pinhole(k))
+            .map_err(|e| fail(RectifyStageError::Pair(e)))?;
+        state.rectification = Some(pair);
+        Ok(Flow::Continue)
+    }
+
+    fn images(
+        &mut self,
+        frame: &StereoFrame,
+        ctx: &StageContext<'_>,
+        state: &PipelineState,
+        out: &mut StereoFrame,
+    ) -> bool {
+        let Some(pair) = &state.rectification else {
+            return false;
+        };
+        let (w, h) = (frame.width(), frame.height());
+        out.ensure_size(w, h);
+        for (real, rectified, hom) in [
+            (&frame.left, &mut out.left, &pair.h_left),
+            (&frame.right, &mut out.right, &pair.h_right),
+        ] {
+            // A singular homography was refused by `rectify`; an inverse exists.
+            if let Some(back) = hom.try_inverse() {
+                warp(real, rectified, &back);
+            }
+        }
+        out.t_capture_s = frame.t_capture_s;
+        out.pose = frame.pose;
+        out.pose.zoom = pair.k[(0, 0)] / ctx.camera.intrinsics.focal_wide_px;
+        let orientation = Rotation3::from_matrix_unchecked(pair.r.transpose());
+        let eye = |centre: Point3<f64>| EyePose {
+            centre,
+            camera_to_world: orientation,
+            zoom: out.pose.zoom,
+        };
+        out.eyes = frame.eyes.map(|[l, r]| [eye(l.centre), eye(r.centre)]);
+        true
+    }
+}
+
+/// `out(u, v) = real(back * (u, v))`, bilinear, pixel centres at `+0.5`, black outside.
+fn warp(real: &RgbImage, out: &mut RgbImage, back: &Matrix3<f64>) {
+    let (w, h) = (real.width() as i64, real.height() as i64);
+    let src = real.as_raw();
+    let ow = out.width() as usize;
+    for (v, row) in out.as_mut().chunks_exact_mut(3 * ow).enumerate() {
+        let vc = v as f64 + 0.5;
+        for (u, px) in row.chunks_exact_mut(3).enumerate() {
+            let uc = u as f64 + 0.5;
+            let q = back * nalgebra::Vector3::new(uc, vc, 1.0);
+            let (x, y) = (q.x / q.z - 0.5, q.y / q.z - 0.5);
+            if !(q.z > 0.0 && x > -1.0 && y > -1.0 && x < w as f64 && y < h as f64) {
+                px.fill(0);
+                continue;
+            }
+            let (x0, y0) = (x.floor(), y.floor());
+            let (fx, fy) = (x - x0, y - y0);
+            let (x0, y0) = (x0 as i64, y0 as i64);
+            let at = |xi: i64, yi: i64, c: usize| -> f64 {
+                if xi < 0 || yi < 0 || xi >= w || yi >= h {
+                    0.0
+                } else {
+                    src[3 * (yi * w + xi) as usize + c] as f64
+                }
+            };
+            for (c, p) in px.iter_mut().enumerate() {
+                let top = at(x0, y0, c) * (1.0 - fx) + at(x0 + 1, y0, c) * fx;
+                let bottom = at(x0, y0 + 1, c) * (1.0 - fx) + at(x0 + 1, y0 + 1, c) * fx;
+                *p = (top * (1.0 - fy) + bottom * fy).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+}
