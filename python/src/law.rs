@@ -208,13 +208,13 @@ impl Law for PyLaw {
         };
         let pose = PyPose::from(pose);
         self.call(tick, |py| {
-            Ok(pyo3::types::PyTuple::new(
+            pyo3::types::PyTuple::new(
                 py,
                 [
                     t_s.into_pyobject(py)?.into_any(),
                     Bound::new(py, pose)?.into_any(),
                 ],
-            )?)
+            )
         })
     }
 }

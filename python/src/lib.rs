@@ -285,7 +285,7 @@ fn drive(
                 return Err(None);
             }
             k += 1;
-            if k % SIGNAL_CHECK_STEPS == 0 {
+            if k.is_multiple_of(SIGNAL_CHECK_STEPS) {
                 if let Err(e) = Python::attach(|py| py.check_signals()) {
                     slot.set(e);
                     return Err(None);
@@ -338,13 +338,16 @@ fn column<'py, T: numpy::Element, R>(
     PyArray1::from_vec(py, rows.iter().map(f).collect())
 }
 
+/// A `timeseries.csv` column: its name and how a step gives it.
+type Column = (&'static str, fn(&StepRecord) -> f64);
+
 #[pymethods]
 impl PyRun {
     /// `timeseries.csv` as columns (numpy arrays; flags as bool).
     fn timeseries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         let s = &self.recorder.steps;
-        let cols: [(&str, fn(&StepRecord) -> f64); 14] = [
+        let cols: [Column; 14] = [
             ("t_s", |r| r.t_s),
             ("pan_rad", |r| r.pan_rad),
             ("tilt_rad", |r| r.tilt_rad),
@@ -465,7 +468,7 @@ fn run(py: Python<'_>, scenario: &PyScenario, law: Option<Py<PyAny>>) -> PyResul
 /// The closed loop, stepped from Python.
 #[pyclass(name = "_Loop", module = "avsim._avsim")]
 pub struct PyLoop {
-    inner: Mutex<Option<(Loop<Recorder>, String)>>,
+    inner: Mutex<Option<NamedLoop>>,
     slot: Arc<ErrorSlot>,
 }
 
@@ -476,9 +479,12 @@ const LOOP_BUSY: &str = "the Loop is running (step, run or run_until has not ret
      or callback cannot read or step its own Loop; read what it needs from its argument, or \
      read the Loop after the call returns";
 
+/// A loop and its scenario's name.
+type NamedLoop = (Loop<Recorder>, String);
+
 impl PyLoop {
     /// The loop, if no call is using it; never waits.
-    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Option<(Loop<Recorder>, String)>>> {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Option<NamedLoop>>> {
         match self.inner.try_lock() {
             Ok(g) => Ok(g),
             Err(std::sync::TryLockError::WouldBlock) => Err(PyRuntimeError::new_err(LOOP_BUSY)),

@@ -15,7 +15,7 @@ mod validate;
 pub use crate::model::timebase::MAX_STEPS;
 pub use error::{Origin, ScenarioError};
 pub use load::{Override, ScenarioSource};
-pub use scene::{SceneConfig, SceneError};
+pub use scene::{CameraRefusal, SceneConfig, SceneError};
 
 use nalgebra::Point3;
 use serde::Serialize;

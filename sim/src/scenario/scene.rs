@@ -9,6 +9,7 @@
 //! The table is part of the scenario; [`crate::render`] draws what it describes. Its checks live
 //! here so that a scenario is validated without the renderer.
 
+use crate::fmt::Short;
 use serde::{Deserialize, Serialize};
 use vision::head::Head;
 
@@ -33,7 +34,33 @@ pub enum SceneError {
     },
     /// The camera cannot be rendered with this renderer.
     #[error("camera: {0}")]
-    UnsupportedCamera(String),
+    UnsupportedCamera(CameraRefusal),
+}
+
+/// Why the renderer cannot draw for a camera.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CameraRefusal {
+    /// An image without pixels.
+    #[error("image size must be at least 1x1, got {width}x{height}")]
+    NoPixels { width: u32, height: u32 },
+    /// Radial distortion, which the renderer does not draw.
+    #[error("lens distortion is not rendered yet (k1 = {}, k2 = {}); use k1 = k2 = 0", Short(*k1), Short(*k2))]
+    Distortion { k1: f64, k2: f64 },
+    /// A focal length that is not positive, or a parameter that is not finite.
+    #[error(
+        "focal length must be > 0 and all parameters finite, got focal length {} px, principal \
+         point ({}, {}) px, baseline {} m, head at [{}, {}, {}] m",
+        Short(*focal_px), Short(*cx), Short(*cy), Short(*baseline_m), Short(head[0]),
+        Short(head[1]), Short(head[2])
+    )]
+    Parameters {
+        focal_px: f64,
+        cx: f64,
+        cy: f64,
+        baseline_m: f64,
+        /// Where the cameras' axes are, world metres.
+        head: [f64; 3],
+    },
 }
 
 impl SceneError {
@@ -514,35 +541,29 @@ impl SceneConfig {
             }
         };
         if k.width == 0 || k.height == 0 {
-            return Err(SceneError::UnsupportedCamera(format!(
-                "image size must be at least 1x1, got {}x{}",
-                k.width, k.height
-            )));
+            return Err(SceneError::UnsupportedCamera(CameraRefusal::NoPixels {
+                width: k.width,
+                height: k.height,
+            }));
         }
         if k.k1 != 0.0 || k.k2 != 0.0 {
-            return Err(SceneError::UnsupportedCamera(format!(
-                "lens distortion is not rendered yet (k1 = {}, k2 = {}); use k1 = k2 = 0",
-                k.k1, k.k2
-            )));
+            return Err(SceneError::UnsupportedCamera(CameraRefusal::Distortion {
+                k1: k.k1,
+                k2: k.k2,
+            }));
         }
         let finite = [k.focal_wide_px, k.cx, k.cy, reach]
             .iter()
             .chain(position.iter())
             .all(|x| x.is_finite());
         if !finite || k.focal_wide_px <= 0.0 || reach < 0.0 {
-            let short = crate::fmt::short;
-            let head = position;
-            return Err(SceneError::UnsupportedCamera(format!(
-                "focal length must be > 0 and all parameters finite, got focal length {} px, \
-                 principal point ({}, {}) px, baseline {} m, head at [{}, {}, {}] m",
-                short(k.focal_wide_px),
-                short(k.cx),
-                short(k.cy),
-                short(2.0 * reach),
-                short(head.x),
-                short(head.y),
-                short(head.z)
-            )));
+            return Err(SceneError::UnsupportedCamera(CameraRefusal::Parameters {
+                focal_px: k.focal_wide_px,
+                cx: k.cx,
+                cy: k.cy,
+                baseline_m: 2.0 * reach,
+                head: [position.x, position.y, position.z],
+            }));
         }
         if let BackgroundConfig::Room(r) = &self.background {
             // The optical centres stay within baseline / 2 of the head whatever the pose.

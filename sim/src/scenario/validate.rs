@@ -396,7 +396,7 @@ fn rendering(
     if let Err(e) = checked {
         return match e {
             SceneError::InvalidScene { field, message } => c.fail(&field, message),
-            SceneError::UnsupportedCamera(message) => c.fail("camera", message),
+            SceneError::UnsupportedCamera(refusal) => c.fail("camera", refusal.to_string()),
         };
     }
     let stages = if raw.vision.stages.is_empty() {
