@@ -5,7 +5,9 @@ use crate::engine::Loop;
 use crate::render::{ExposureSample, GroundTruth, Renderer};
 use crate::scenario::Scenario;
 use crate::SimError;
+use vision::camera::Intrinsics;
 use vision::frame::StereoFrame;
+use vision::rectify::{rectify, warp, PinholeCamera};
 
 /// The frame at one instant of a run, with its truth.
 #[derive(Debug, Clone)]
@@ -17,6 +19,8 @@ pub struct Snapshot {
     pub frame_index: u64,
     pub frame: StereoFrame,
     pub truth: GroundTruth,
+    /// The cameras' intrinsics at zoom 1 (for their `K`).
+    pub intrinsics: Intrinsics,
 }
 
 pub use crate::error::OutsideRun;
@@ -89,13 +93,23 @@ pub fn run_and_render_with(
         frame_index,
         frame,
         truth,
+        intrinsics: k,
     })
 }
 
 impl Snapshot {
+    /// Both cameras as `K`, `R`, `t` at the frame (world -> camera, `x_cam = R X + t`).
+    fn cameras(&self) -> Option<[PinholeCamera; 2]> {
+        self.frame
+            .eyes
+            .map(|eyes| eyes.map(|e| e.pinhole(&self.intrinsics)))
+    }
+
     /// Writes `left.png`, `right.png` and `side_by_side.png` (truth marked unless `marks` is
-    /// false: centre cross green, centroid ring magenta) and `truth.json` into `dir`, creating
-    /// it; returns the files written.
+    /// false: centre cross green, centroid ring magenta), the rectified pair
+    /// `rectified_left.png` and `rectified_right.png` (unmarked; a shared head's rig is
+    /// rectified already, so they are its images up to interpolation) and `truth.json` into
+    /// `dir`, creating it; returns the files written.
     pub fn write(
         &self,
         dir: &std::path::Path,
@@ -109,11 +123,28 @@ impl Snapshot {
         };
         let both = crate::render::annotate::side_by_side(&left, &right);
         let mut written = Vec::new();
-        for (name, img) in [
+        let cameras = self.cameras();
+        let rectified = cameras.and_then(|[l, r]| rectify(&l, &r).ok());
+        let mut rectified_images = vec![];
+        if let Some(pair) = &rectified {
+            for (real, h) in [
+                (&self.frame.left, &pair.h_left),
+                (&self.frame.right, &pair.h_right),
+            ] {
+                let mut out = image::RgbImage::new(real.width(), real.height());
+                warp(real, &mut out, h);
+                rectified_images.push(out);
+            }
+        }
+        let mut images = vec![
             ("left.png", &left),
             ("right.png", &right),
             ("side_by_side.png", &both),
-        ] {
+        ];
+        if let [l, r] = &rectified_images[..] {
+            images.extend([("rectified_left.png", l), ("rectified_right.png", r)]);
+        }
+        for (name, img) in images {
             let path = dir.join(name);
             let mut png = Vec::new();
             img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
@@ -134,9 +165,31 @@ impl Snapshot {
                 "zoom": self.frame.pose.zoom,
             },
             "truth": self.truth,
+            "cameras": cameras.map(|[l, r]| serde_json::json!({
+                "left": camera_json(&l),
+                "right": camera_json(&r),
+            })),
+            "rectified": rectified.map(|p| serde_json::json!({
+                "P_left": rows(&p.p_left),
+                "P_right": rows(&p.p_right),
+            })),
         });
         crate::atomic::write_json(&path, &json)?;
         written.push(path);
         Ok(written)
     }
+}
+
+/// `{K, R, t}` of one camera, matrices as row-major nested lists.
+fn camera_json(c: &PinholeCamera) -> serde_json::Value {
+    serde_json::json!({
+        "K": rows(&c.k),
+        "R": rows(&c.r),
+        "t": [c.t.x, c.t.y, c.t.z],
+    })
+}
+
+/// A matrix as a list of its rows.
+fn rows<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> Vec<[f64; C]> {
+    (0..R).map(|i| std::array::from_fn(|j| m[(i, j)])).collect()
 }

@@ -5,6 +5,7 @@
 //! and depth follows from the column disparity (`Z = f B / d`). The real optical centres are
 //! kept. Convention: `x_cam = R X + t` (camera x right, y down, z forward), `K` in pixels.
 
+use image::RgbImage;
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, Point2, Point3, Vector3};
 
 /// A pinhole camera's pose and intrinsics.
@@ -149,4 +150,45 @@ pub fn triangulate(
         .map(|(i, _)| i)?;
     let h = v_t.row(i);
     (h[3] != 0.0).then(|| Point3::new(h[0] / h[3], h[1] / h[3], h[2] / h[3]))
+}
+
+/// Warps image `real` by homography `h` (real pixels -> `out`'s pixels, as
+/// [`Rectification::h_left`]): `out(u, v) = real(h^-1 (u, v))`, bilinear, pixel centres at
+/// `+0.5`, black outside `real`. A singular `h` (which [`rectify`] never returns) leaves `out`
+/// black.
+pub fn warp(real: &RgbImage, out: &mut RgbImage, h: &Matrix3<f64>) {
+    let Some(back) = h.try_inverse() else {
+        out.fill(0);
+        return;
+    };
+    let (w, h) = (real.width() as i64, real.height() as i64);
+    let src = real.as_raw();
+    let ow = out.width() as usize;
+    for (v, row) in out.as_mut().chunks_exact_mut(3 * ow).enumerate() {
+        let vc = v as f64 + 0.5;
+        for (u, px) in row.chunks_exact_mut(3).enumerate() {
+            let uc = u as f64 + 0.5;
+            let q = back * Vector3::new(uc, vc, 1.0);
+            let (x, y) = (q.x / q.z - 0.5, q.y / q.z - 0.5);
+            if !(q.z > 0.0 && x > -1.0 && y > -1.0 && x < w as f64 && y < h as f64) {
+                px.fill(0);
+                continue;
+            }
+            let (x0, y0) = (x.floor(), y.floor());
+            let (fx, fy) = (x - x0, y - y0);
+            let (x0, y0) = (x0 as i64, y0 as i64);
+            let at = |xi: i64, yi: i64, c: usize| -> f64 {
+                if xi < 0 || yi < 0 || xi >= w || yi >= h {
+                    0.0
+                } else {
+                    src[3 * (yi * w + xi) as usize + c] as f64
+                }
+            };
+            for (c, p) in px.iter_mut().enumerate() {
+                let top = at(x0, y0, c) * (1.0 - fx) + at(x0 + 1, y0, c) * fx;
+                let bottom = at(x0, y0 + 1, c) * (1.0 - fx) + at(x0 + 1, y0 + 1, c) * fx;
+                *p = (top * (1.0 - fy) + bottom * fy).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
 }

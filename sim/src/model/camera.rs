@@ -44,7 +44,8 @@ pub enum RenderMode {
 }
 
 /// Most memory a snapshot may take, bytes: the stereo pair, its marked copies, the side by
-/// side image and their PNG encodings, about [`SNAPSHOT_BYTES_PER_PIXEL`] bytes per camera
-/// pixel (a 16384 x 16384 camera measured 5.5 GB).
+/// side image, the rectified pair and their PNG encodings, about
+/// [`SNAPSHOT_BYTES_PER_PIXEL`] bytes per camera pixel (a 16384 x 16384 camera measured 5.5 GB
+/// before the rectified pair was added: 24 bytes a pixel, plus 6 for the pair and their PNGs).
 pub const MAX_SNAPSHOT_BYTES: u64 = 2 << 30;
-pub const SNAPSHOT_BYTES_PER_PIXEL: u64 = 24;
+pub const SNAPSHOT_BYTES_PER_PIXEL: u64 = 36;

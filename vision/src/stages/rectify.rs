@@ -20,11 +20,10 @@
 
 use crate::frame::StereoFrame;
 use crate::head::EyePose;
-use crate::rectify::{rectify, RectifyError};
+use crate::rectify::{rectify, warp, RectifyError};
 use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, PipelineState, Stage, StageContext, StageError};
-use image::RgbImage;
-use nalgebra::{Matrix3, Point3, Rotation3};
+use nalgebra::{Point3, Rotation3};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -93,10 +92,7 @@ impl Stage for RectifyStage {
             (&frame.left, &mut out.left, &pair.h_left),
             (&frame.right, &mut out.right, &pair.h_right),
         ] {
-            // A singular homography was refused by `rectify`; an inverse exists.
-            if let Some(back) = hom.try_inverse() {
-                warp(real, rectified, &back);
-            }
+            warp(real, rectified, hom);
         }
         out.t_capture_s = frame.t_capture_s;
         out.pose = frame.pose;
@@ -109,39 +105,5 @@ impl Stage for RectifyStage {
         };
         out.eyes = frame.eyes.map(|[l, r]| [eye(l.centre), eye(r.centre)]);
         true
-    }
-}
-
-/// `out(u, v) = real(back * (u, v))`, bilinear, pixel centres at `+0.5`, black outside.
-fn warp(real: &RgbImage, out: &mut RgbImage, back: &Matrix3<f64>) {
-    let (w, h) = (real.width() as i64, real.height() as i64);
-    let src = real.as_raw();
-    let ow = out.width() as usize;
-    for (v, row) in out.as_mut().chunks_exact_mut(3 * ow).enumerate() {
-        let vc = v as f64 + 0.5;
-        for (u, px) in row.chunks_exact_mut(3).enumerate() {
-            let uc = u as f64 + 0.5;
-            let q = back * nalgebra::Vector3::new(uc, vc, 1.0);
-            let (x, y) = (q.x / q.z - 0.5, q.y / q.z - 0.5);
-            if !(q.z > 0.0 && x > -1.0 && y > -1.0 && x < w as f64 && y < h as f64) {
-                px.fill(0);
-                continue;
-            }
-            let (x0, y0) = (x.floor(), y.floor());
-            let (fx, fy) = (x - x0, y - y0);
-            let (x0, y0) = (x0 as i64, y0 as i64);
-            let at = |xi: i64, yi: i64, c: usize| -> f64 {
-                if xi < 0 || yi < 0 || xi >= w || yi >= h {
-                    0.0
-                } else {
-                    src[3 * (yi * w + xi) as usize + c] as f64
-                }
-            };
-            for (c, p) in px.iter_mut().enumerate() {
-                let top = at(x0, y0, c) * (1.0 - fx) + at(x0 + 1, y0, c) * fx;
-                let bottom = at(x0, y0 + 1, c) * (1.0 - fx) + at(x0 + 1, y0 + 1, c) * fx;
-                *p = (top * (1.0 - fy) + bottom * fy).round().clamp(0.0, 255.0) as u8;
-            }
-        }
     }
 }
