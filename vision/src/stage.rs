@@ -179,9 +179,6 @@ impl PipelineState {
 /// Errors a stage can raise: a failure of the stage itself, not a lost target.
 #[derive(Debug, thiserror::Error)]
 pub enum StageError {
-    /// A stage could not do its work (the message says why).
-    #[error("{0}")]
-    Failed(String),
     /// A stage's own typed error (e.g. [`crate::stages::external::ExternalError`]), kept
     /// whole so a caller can downcast it.
     #[error(transparent)]

@@ -1,5 +1,6 @@
 //! The built-in stage kinds, one module each, gathered in [`BUILTIN`] in the order a typical
-//! pipeline uses them (that order is also how `avsim` lists them).
+//! pipeline uses them (that order is also how `avsim` lists them), `rectify` last because it
+//! came last (a pipeline runs it first).
 
 pub mod components;
 pub mod external;
@@ -15,7 +16,6 @@ use crate::registry::StageKind;
 
 /// Every kind this crate ships, in registration order.
 pub const BUILTIN: &[&dyn StageKind] = &[
-    &rectify::Rectify,
     &roi::Roi,
     &segment::Segment,
     &morphology::Morphology,
@@ -24,4 +24,6 @@ pub const BUILTIN: &[&dyn StageKind] = &[
     &stereo::Stereo,
     &triangulate::Triangulate,
     &external::External,
+    // Last, though a pipeline runs it first: kinds keep the order they were listed in.
+    &rectify::Rectify,
 ];
