@@ -93,7 +93,6 @@ fn external_error(e: PipelineError) -> ExternalError {
                 Ok(e) => *e,
                 Err(other) => panic!("not an external error: {other}"),
             },
-            other => panic!("not an external error: {other}"),
         },
         other => panic!("not a stage error: {other}"),
     }

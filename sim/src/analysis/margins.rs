@@ -362,7 +362,12 @@ fn stable_exact_with(f: &LoopFreq, wgc: &[f64]) -> Result<bool> {
                 return Err(AnalysisError::Numerical(Breakdown::TooManyCrossings));
             }
             let dir = crossing_direction(g0, w, first);
-            count += 2 * dir as i64 * (k_max as i64 + 1);
+            // Checked: many crossovers with up to 1e15 crossings each overflow an i64 (in a
+            // release build that wrapped silently into a wrong verdict).
+            count = (k_max as i64 + 1)
+                .checked_mul(2 * dir as i64)
+                .and_then(|n| count.checked_add(n))
+                .ok_or(AnalysisError::Numerical(Breakdown::TooManyCrossings))?;
         }
     }
     Ok(count == 0)
@@ -371,8 +376,11 @@ fn stable_exact_with(f: &LoopFreq, wgc: &[f64]) -> Result<bool> {
 /// The log grid of the margin search over the loop's default range.
 fn search_grid(f: &LoopFreq, opts: &MarginOptions) -> Vec<f64> {
     let (lo, hi) = f.default_range();
-    let n = ((hi / lo).log10() * opts.points_per_decade as f64).ceil() as usize + 1;
-    logspace(lo, hi, n.clamp(2, 2_000_000))
+    // In f64 until clamped: a range of more decades than a usize holds (hi / lo = inf) took
+    // the cast to usize::MAX, and the + 1 wrapped to a 2-point grid in a release build.
+    let n = ((hi / lo).log10() * opts.points_per_decade as f64).ceil() + 1.0;
+    let n = if n.is_nan() { 2.0 } else { n.clamp(2.0, 2e6) };
+    logspace(lo, hi, n as usize)
 }
 
 /// Closed-loop stability of `1 + G0 e^{-s tau} = 0` with the exact delay, as
