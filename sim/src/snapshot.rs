@@ -7,7 +7,8 @@ use crate::scenario::Scenario;
 use crate::SimError;
 use vision::camera::Intrinsics;
 use vision::frame::StereoFrame;
-use vision::rectify::{rectify, warp, PinholeCamera};
+use vision::rectify::PinholeCamera;
+use vision::stages::rectify::{rectification_of, warp_frame};
 
 /// The frame at one instant of a run, with its truth.
 #[derive(Debug, Clone)]
@@ -123,26 +124,26 @@ impl Snapshot {
         };
         let both = crate::render::annotate::side_by_side(&left, &right);
         let mut written = Vec::new();
-        let cameras = self.cameras();
-        let rectified = cameras.and_then(|[l, r]| rectify(&l, &r).ok());
-        let mut rectified_images = vec![];
+        let rectified = rectification_of(&self.frame, &self.intrinsics).ok();
+        let mut rectified_frame = StereoFrame::new(0, 0);
         if let Some(pair) = &rectified {
-            for (real, h) in [
-                (&self.frame.left, &pair.h_left),
-                (&self.frame.right, &pair.h_right),
-            ] {
-                let mut out = image::RgbImage::new(real.width(), real.height());
-                warp(real, &mut out, h);
-                rectified_images.push(out);
-            }
+            warp_frame(
+                &self.frame,
+                pair,
+                self.intrinsics.focal_wide_px,
+                &mut rectified_frame,
+            );
         }
         let mut images = vec![
             ("left.png", &left),
             ("right.png", &right),
             ("side_by_side.png", &both),
         ];
-        if let [l, r] = &rectified_images[..] {
-            images.extend([("rectified_left.png", l), ("rectified_right.png", r)]);
+        if rectified.is_some() {
+            images.extend([
+                ("rectified_left.png", &rectified_frame.left),
+                ("rectified_right.png", &rectified_frame.right),
+            ]);
         }
         for (name, img) in images {
             let path = dir.join(name);
@@ -165,7 +166,7 @@ impl Snapshot {
                 "zoom": self.frame.pose.zoom,
             },
             "truth": self.truth,
-            "cameras": cameras.map(|[l, r]| serde_json::json!({
+            "cameras": self.cameras().map(|[l, r]| serde_json::json!({
                 "left": camera_json(&l),
                 "right": camera_json(&r),
             })),

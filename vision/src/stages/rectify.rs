@@ -18,9 +18,10 @@
 //! projections so that a caller can map the result back to each real image and the world.
 //! Reads the whole of both images (the warp moves pixels between rows).
 
+use crate::camera::Intrinsics;
 use crate::frame::StereoFrame;
 use crate::head::EyePose;
-use crate::rectify::{rectify, warp, RectifyError};
+use crate::rectify::{rectify, warp, Rectification, RectifyError};
 use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, PipelineState, Stage, StageContext, StageError};
 use nalgebra::{Point3, Rotation3};
@@ -67,11 +68,8 @@ impl Stage for RectifyStage {
         ctx: &StageContext<'_>,
         state: &mut PipelineState,
     ) -> Result<Flow, StageError> {
-        let fail = |e: RectifyStageError| StageError::Plugin(Box::new(e));
-        let eyes = frame.eyes.ok_or_else(|| fail(RectifyStageError::NoPoses))?;
-        let k = &ctx.camera.intrinsics;
-        let pair = rectify(&eyes[0].pinhole(k), &eyes[1].pinhole(k))
-            .map_err(|e| fail(RectifyStageError::Pair(e)))?;
+        let pair = rectification_of(frame, &ctx.camera.intrinsics)
+            .map_err(|e| StageError::Plugin(Box::new(e)))?;
         state.rectification = Some(pair);
         Ok(Flow::Continue)
     }
@@ -86,24 +84,40 @@ impl Stage for RectifyStage {
         let Some(pair) = &state.rectification else {
             return false;
         };
-        let (w, h) = (frame.width(), frame.height());
-        out.ensure_size(w, h);
-        for (real, rectified, hom) in [
-            (&frame.left, &mut out.left, &pair.h_left),
-            (&frame.right, &mut out.right, &pair.h_right),
-        ] {
-            warp(real, rectified, hom);
-        }
-        out.t_capture_s = frame.t_capture_s;
-        out.pose = frame.pose;
-        out.pose.zoom = pair.k[(0, 0)] / ctx.camera.intrinsics.focal_wide_px;
-        let orientation = Rotation3::from_matrix_unchecked(pair.r.transpose());
-        let eye = |centre: Point3<f64>| EyePose {
-            centre,
-            camera_to_world: orientation,
-            zoom: out.pose.zoom,
-        };
-        out.eyes = frame.eyes.map(|[l, r]| [eye(l.centre), eye(r.centre)]);
+        warp_frame(frame, pair, ctx.camera.intrinsics.focal_wide_px, out);
         true
     }
+}
+
+/// The rectification of `frame`'s pair from the camera poses it carries (`k`: the cameras'
+/// intrinsics at zoom 1).
+pub fn rectification_of(
+    frame: &StereoFrame,
+    k: &Intrinsics,
+) -> Result<Rectification, RectifyStageError> {
+    let eyes = frame.eyes.ok_or(RectifyStageError::NoPoses)?;
+    Ok(rectify(&eyes[0].pinhole(k), &eyes[1].pinhole(k))?)
+}
+
+/// `frame` rectified by `pair` into `out`: both images warped, the pose's zoom the common
+/// focal length over the wide one (`focal_wide_px`), the eye poses the rectified cameras'.
+pub fn warp_frame(
+    frame: &StereoFrame,
+    pair: &Rectification,
+    focal_wide_px: f64,
+    out: &mut StereoFrame,
+) {
+    out.ensure_size(frame.width(), frame.height());
+    warp(&frame.left, &mut out.left, &pair.h_left);
+    warp(&frame.right, &mut out.right, &pair.h_right);
+    out.t_capture_s = frame.t_capture_s;
+    out.pose = frame.pose;
+    out.pose.zoom = pair.k[(0, 0)] / focal_wide_px;
+    let orientation = Rotation3::from_matrix_unchecked(pair.r.transpose());
+    let eye = |centre: Point3<f64>| EyePose {
+        centre,
+        camera_to_world: orientation,
+        zoom: out.pose.zoom,
+    };
+    out.eyes = frame.eyes.map(|[l, r]| [eye(l.centre), eye(r.centre)]);
 }
