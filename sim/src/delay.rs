@@ -5,7 +5,6 @@ pub use crate::model::latency_steps;
 use crate::model::ProcessingKind;
 use crate::SimError;
 use std::collections::VecDeque;
-use vision::camera::HeadPose;
 use vision::measurement::Measurement;
 
 /// A processed frame waiting for its arrival.
@@ -16,7 +15,7 @@ pub struct InFlight {
     pub arrival_step: u64,
     pub latency_s: f64,
     /// Head pose when the frame was captured (the `look_at` law needs it).
-    pub pose_at_capture: HeadPose,
+    pub pose_at_capture: vision::head::PairPose,
     pub measurement: Option<Measurement>,
 }
 
@@ -92,7 +91,7 @@ mod tests {
             capture_step,
             arrival_step,
             latency_s: 0.0,
-            pose_at_capture: HeadPose::default(),
+            pose_at_capture: vision::head::PairPose::default(),
             measurement: None,
         }
     }

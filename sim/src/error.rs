@@ -37,6 +37,12 @@ pub enum SimError {
     /// The outer law refused its parameters.
     #[error("outer law: {0}")]
     Law(#[from] crate::control::LawError),
+    /// A loop was given laws in code for a number of cameras its head does not have.
+    #[error(
+        "{given} laws were given for a head with {cameras} camera drive(s): give one per camera \
+         (left first), or none for the scenario's law"
+    )]
+    LawCount { given: usize, cameras: usize },
     /// The outer law failed while the loop ran (a plugin's error).
     #[error("outer law at t = {t_s} s: {source}")]
     LawFailed {
@@ -148,6 +154,7 @@ impl SimError {
             | SimError::TraceExhausted { .. }
             | SimError::Json(_)
             | SimError::LawFailed { .. }
+            | SimError::LawCount { .. }
             | SimError::Observer(_)
             | SimError::Vision { .. }
             | SimError::Io { .. }

@@ -482,6 +482,7 @@ mod judge_tests {
             frames,
             errors: ErrorStats::default(),
             diverged_at_s: None,
+            cameras: None,
         }
     }
 

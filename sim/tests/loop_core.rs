@@ -324,7 +324,8 @@ impl MeasurementSource for Probing {
         let mut obs = self.inner.observe(capture)?;
         let mut seen = self.seen.lock().unwrap();
         let back = capture.t_s - self.back_s;
-        seen.looked_back.push((back, (capture.pose_at)(back).pan));
+        seen.looked_back
+            .push((back, (capture.pose_at)(back).left.pan));
         if seen.found.len() % 2 == 1 {
             obs.measurement = None;
         }

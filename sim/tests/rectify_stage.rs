@@ -106,9 +106,11 @@ fn a_rectified_pair_of_two_ptz_cameras_measures_the_rendered_target() {
         );
         let mut p = pipeline();
         let report = p.process(&frame, None).unwrap();
-        let m = report
+        let real = report
             .measurement
             .unwrap_or_else(|| panic!("case {k}: lost ({:?})", report.lost));
+        // The stages' own measurement, on the rectified pair.
+        let m = p.state().measurement.expect("measured");
         let made = p.made_images().expect("rectify made the images");
         let rect = p.state().rectification.expect("rectified");
 
@@ -139,7 +141,8 @@ fn a_rectified_pair_of_two_ptz_cameras_measures_the_rendered_target() {
         let f = rect.k[(0, 0)];
         assert_eq!(made.pose.zoom, f / intrinsics().focal_wide_px);
         let p_cam = m.position_m.expect("triangulated");
-        let centre_left = frame.eyes.unwrap()[0].centre;
+        let eyes = frame.eyes.unwrap();
+        let centre_left = eyes[0].centre;
         let world = Point3::from(rect.r.transpose() * p_cam.coords + centre_left.coords);
         let z = (rect.r * (target - centre_left)).z;
         let bound = z * z * 0.5 / (f * BASELINE_M);
@@ -152,6 +155,24 @@ fn a_rectified_pair_of_two_ptz_cameras_measures_the_rendered_target() {
             (world - target).norm() <= bound + 0.01,
             "case {k}: {world:?} vs {target:?}"
         );
+
+        // What the pipeline reports is in the real images and the real left camera: each
+        // image position where that camera sees the target, the same world point.
+        let k_real = intrinsics();
+        for (eye, px) in [(0, real.left_px), (1, real.right_px.expect("matched"))] {
+            let truth = eyes[eye].project(&k_real, &target).unwrap();
+            assert!(
+                (px - truth).norm() < 1.0,
+                "case {k}: camera {eye} at {px:?}, the target at {truth:?}"
+            );
+        }
+        let in_left = real.position_m.expect("triangulated");
+        let world_real = eyes[0].centre + eyes[0].camera_to_world * in_left.coords;
+        assert!(
+            (world_real - world).norm() < 1e-9,
+            "case {k}: {world_real:?} vs {world:?}"
+        );
+        assert_eq!(real.disparity_px, m.disparity_px);
     }
 }
 

@@ -77,11 +77,11 @@ fn pixel_error_and_depth_on_noisy_rendered_frames() {
             (0.25, 4.0, 1.35),
         ] {
             let object = Point3::new(x, y, z);
-            let pose = HeadPose {
+            let pose = vision::head::PairPose::shared(HeadPose {
                 pan: 0.02,
                 tilt: -0.01,
                 zoom,
-            };
+            });
             let object_at = move |_t: f64| object;
             let pose_at = move |_t: f64| pose;
             let capture = Capture {

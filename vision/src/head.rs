@@ -16,6 +16,7 @@
 //! vergence head tilts its bar first and pans each camera about the tilted up axis.
 
 use crate::camera::{Eye, HeadPose, Intrinsics, StereoRig};
+use crate::measurement::Measurement;
 use crate::rectify::PinholeCamera;
 use nalgebra::{Matrix3, Point2, Point3, Rotation3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -113,8 +114,19 @@ impl Mount {
             * Rotation3::from_axis_angle(&Vector3::y_axis(), self.roll_rad)
     }
 
-    fn is_upright(&self) -> bool {
+    /// Whether the mount stands in its zero pose (its axes the world's).
+    pub fn is_upright(&self) -> bool {
         self.yaw_rad == 0.0 && self.pitch_rad == 0.0 && self.roll_rad == 0.0
+    }
+
+    /// A world point in the frame of an upright mount at the same position: the point whose
+    /// bearing from `position` is the pan and tilt that aim this mount's camera at `p`.
+    pub fn upright_view(&self, p: &Point3<f64>) -> Point3<f64> {
+        if self.is_upright() {
+            *p
+        } else {
+            self.position + self.rotation().inverse() * (p - self.position)
+        }
     }
 }
 
@@ -229,6 +241,45 @@ impl Head {
     /// Both cameras' poses.
     pub fn eyes(&self, pose: &PairPose) -> [EyePose; 2] {
         [self.eye(pose, Eye::Left), self.eye(pose, Eye::Right)]
+    }
+
+    /// What camera `eye` saw of a pair's measurement `m` (taken at `pose`), for the law that
+    /// moves that camera alone: the pixel error in its own image and the target in its own
+    /// frame. A shared head's cameras move together, so its law gets `m` as it is (the
+    /// cyclopean error); the right camera of the other heads sees nothing when the pair has no
+    /// match.
+    pub fn measurement_for(
+        &self,
+        eye: Eye,
+        pose: &PairPose,
+        m: &Measurement,
+    ) -> Option<Measurement> {
+        if self.is_rectified() {
+            return Some(*m);
+        }
+        let k = self.intrinsics();
+        let own_px = match eye {
+            Eye::Left => m.left_px,
+            Eye::Right => m.right_px?,
+        };
+        let mut seen = *m;
+        seen.err_x_px = own_px.x - k.cx;
+        seen.err_y_px = own_px.y - k.cy;
+        if eye == Eye::Right {
+            let [left, right] = self.eyes(pose);
+            let focal_ratio = k.focal_px(right.zoom) / k.focal_px(left.zoom);
+            seen.position_m = m.position_m.map(|x| {
+                let world = left.centre + left.camera_to_world * x.coords;
+                right.world_to_camera(&world)
+            });
+            // The target's apparent radius goes as f / range.
+            let range_ratio = match (m.position_m, seen.position_m) {
+                (Some(l), Some(r)) => l.coords.norm() / r.coords.norm(),
+                _ => 1.0,
+            };
+            seen.radius_px = m.radius_px * focal_ratio * range_ratio;
+        }
+        Some(seen)
     }
 }
 

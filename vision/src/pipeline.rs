@@ -212,6 +212,23 @@ impl Pipeline {
         self.run(frame, true, hint)
     }
 
+    /// The frame's measurement in its real images: the stages' own when they worked on the
+    /// frame as given, taken back through the rectification when a `rectify` stage warped it.
+    fn real_measurement(&self, frame: &StereoFrame) -> Option<Measurement> {
+        let m = self.state.measurement?;
+        match (&self.state.rectification, &frame.eyes) {
+            (Some(pair), Some(eyes)) if self.images_made => {
+                Some(crate::stages::rectify::measurement_in_real_images(
+                    pair,
+                    &m,
+                    eyes,
+                    &self.camera.intrinsics,
+                ))
+            }
+            _ => Some(m),
+        }
+    }
+
     fn run(
         &mut self,
         lazy: &mut dyn LazyFrame,
@@ -296,7 +313,7 @@ impl Pipeline {
             return Err(f);
         }
         Ok(FrameReport {
-            measurement: self.state.measurement,
+            measurement: self.real_measurement(lazy.frame()),
             lost: self.state.lost,
             stage_times_s,
             total_s: (t0.elapsed().as_secs_f64() - materialise_s).max(0.0),

@@ -9,7 +9,7 @@
 //! ... step), while the RMS, maximum and final errors, the frame counters and the latency
 //! mean and maximum stay exact (they are accumulated online).
 
-use vision::camera::HeadPose;
+use vision::head::PairPose;
 
 /// Samples a decimated buffer holds at most (per field of the trace, per frame statistic).
 pub const TRACE_CAPACITY: usize = 1 << 18;
@@ -238,7 +238,7 @@ impl FrameStats {
 /// back in time (motion blur).
 #[derive(Debug, Clone)]
 pub struct PoseHistory {
-    poses: std::collections::VecDeque<HeadPose>,
+    poses: std::collections::VecDeque<PairPose>,
     /// Step index of `poses[0]`.
     first_step: u64,
     capacity: usize,
@@ -254,7 +254,7 @@ impl PoseHistory {
     }
 
     /// Records the pose of the next step.
-    pub fn push(&mut self, pose: HeadPose) {
+    pub fn push(&mut self, pose: PairPose) {
         if self.poses.len() == self.capacity {
             self.poses.pop_front();
             self.first_step += 1;
@@ -263,7 +263,7 @@ impl PoseHistory {
     }
 
     /// Pose of step `step`, held at the oldest and newest ones kept.
-    pub fn at_step(&self, step: u64) -> HeadPose {
+    pub fn at_step(&self, step: u64) -> PairPose {
         let i = step.saturating_sub(self.first_step) as usize;
         self.poses[i.min(self.poses.len() - 1)]
     }
@@ -272,6 +272,13 @@ impl PoseHistory {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn panned(pan: f64) -> PairPose {
+        PairPose::shared(vision::camera::HeadPose {
+            pan,
+            ..Default::default()
+        })
+    }
 
     #[test]
     fn decimation_keeps_evenly_spaced_samples_within_capacity() {
@@ -321,19 +328,16 @@ mod tests {
     fn pose_history_forgets_old_steps() {
         let mut h = PoseHistory::new(3);
         for i in 0..10 {
-            h.push(HeadPose {
-                pan: i as f64,
-                ..HeadPose::default()
-            });
+            h.push(panned(i as f64));
         }
-        assert_eq!(h.at_step(9).pan, 9.0);
-        assert_eq!(h.at_step(7).pan, 7.0);
+        assert_eq!(h.at_step(9).left.pan, 9.0);
+        assert_eq!(h.at_step(7).left.pan, 7.0);
         assert_eq!(
-            h.at_step(2).pan,
+            h.at_step(2).left.pan,
             7.0,
             "older steps are held at the oldest kept"
         );
-        assert_eq!(h.at_step(20).pan, 9.0);
+        assert_eq!(h.at_step(20).left.pan, 9.0);
     }
 
     /// A trace sample whose every field is a different function of `i`.
@@ -447,26 +451,21 @@ mod tests {
     #[test]
     fn a_pose_history_holds_at_least_one_pose() {
         let mut h = PoseHistory::new(0);
-        h.push(HeadPose {
-            pan: 1.0,
-            ..HeadPose::default()
-        });
-        h.push(HeadPose {
-            pan: 2.0,
-            ..HeadPose::default()
-        });
-        assert_eq!(h.at_step(0).pan, 2.0);
-        assert_eq!(h.at_step(1).pan, 2.0);
+        h.push(panned(1.0));
+        h.push(panned(2.0));
+        assert_eq!(h.at_step(0).left.pan, 2.0);
+        assert_eq!(h.at_step(1).left.pan, 2.0);
         let mut h = PoseHistory::new(2);
         for i in 0..3 {
-            h.push(HeadPose {
-                pan: i as f64,
-                ..HeadPose::default()
-            });
+            h.push(panned(i as f64));
         }
         // steps 1 and 2 kept
         assert_eq!(
-            [h.at_step(0).pan, h.at_step(1).pan, h.at_step(2).pan],
+            [
+                h.at_step(0).left.pan,
+                h.at_step(1).left.pan,
+                h.at_step(2).left.pan
+            ],
             [1.0, 1.0, 2.0]
         );
     }

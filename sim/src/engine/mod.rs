@@ -8,24 +8,27 @@
 //! not grow with the run's duration (see [`history`]); what a run logs goes to its
 //! [`Observer`].
 
+mod drive;
 mod gaze;
 pub mod history;
 mod records;
 
 pub use gaze::gaze_error;
 pub use history::{ErrorStats, FrameStats, Trace};
-pub use records::{FrameRecord, Observer, StepRecord};
+pub use records::{CameraFrame, CameraStep, FrameRecord, Observer, StepRecord};
 
 use crate::axis::AxisModel;
-use crate::control::{Law, LawRegistry, OuterController, Setpoints};
+use crate::control::{Law, LawRegistry, Setpoints};
 use crate::delay::{latency_steps, DelayLine, InFlight};
 use crate::latency::LatencyModel;
 use crate::scenario::Scenario;
 use crate::source::{Capture, FrameTruth, MeasurementSource};
 use crate::SimError;
-use history::{PoseHistory, ProcessedFrame, TraceSample};
+use drive::{CameraDrive, Pivot};
+use history::{PoseHistory, ProcessedFrame};
 use nalgebra::Point3;
-use vision::camera::{HeadPose, StereoRig};
+use vision::camera::{Eye, HeadPose};
+use vision::head::{Head, PairPose};
 
 /// A position beyond this magnitude (rad or zoom) is called diverged; the run stops there
 /// before the numbers overflow.
@@ -42,6 +45,16 @@ pub struct RunOutcome {
     pub errors: ErrorStats,
     /// The run was stopped early because a state grew past [`DIVERGENCE_LIMIT`].
     pub diverged_at_s: Option<f64>,
+    /// Each camera's trace and errors, left then right, for a head whose cameras move apart
+    /// (`trace` and `errors` above are then the left camera's); `None` for a shared head.
+    pub cameras: Option<[CameraOutcome; 2]>,
+}
+
+/// One camera's part of a run's outcome.
+#[derive(Debug, Clone)]
+pub struct CameraOutcome {
+    pub trace: Trace,
+    pub errors: ErrorStats,
 }
 
 /// The measurement the outer loop last received.
@@ -57,6 +70,9 @@ pub struct InUse {
     pub depth_m: f64,
     /// The frame found the target.
     pub ok: bool,
+    /// Each camera's pixel error in its own image, left then right, for a head whose cameras
+    /// move apart (NaN where that camera saw nothing); `None` for a shared head.
+    pub cameras_err_px: Option<[(f64, f64); 2]>,
 }
 
 /// The closed loop of one scenario: head axes, outer controller, latency model, delay line
@@ -67,9 +83,10 @@ pub struct Loop<O: Observer = ()> {
     scenario: Scenario,
     source: Box<dyn MeasurementSource>,
     observer: O,
-    rig: StereoRig,
-    axes: [AxisModel; 3],
-    outer: OuterController,
+    head: Head,
+    /// One per camera that moves on its own: the head's for a shared head, left then right
+    /// for one whose cameras move apart.
+    drives: Vec<CameraDrive>,
     latency: LatencyModel,
     delay: DelayLine,
     poses: PoseHistory,
@@ -81,31 +98,29 @@ pub struct Loop<O: Observer = ()> {
     next_frame_step: u64,
     last_applied_capture: Option<u64>,
     in_use: Option<InUse>,
-    trace: Trace,
     stats: FrameStats,
-    errors: ErrorStats,
     diverged_at_s: Option<f64>,
     finished: bool,
     /// Steps until the next logged one (counts down: no division per step).
     until_logged: u32,
-    /// The last step's bearing and gaze trigonometry, reused where nothing moved.
-    geometry: gaze::StepGeometry,
 }
 
-/// What a [`Loop`] is built from: the scenario and its measurement source, the pan/tilt law
-/// (by default the scenario's law from the built-in kinds) and the observer (by default none).
+/// What a [`Loop`] is built from: the scenario and its measurement source, the pan/tilt laws
+/// (by default the scenario's law from the built-in kinds, one per camera that moves on its
+/// own) and the observer (by default none).
 pub struct LoopBuilder<O: Observer = ()> {
     scenario: Scenario,
     source: Box<dyn MeasurementSource>,
-    law: Option<Box<dyn Law>>,
+    laws: Vec<Box<dyn Law>>,
     observer: O,
 }
 
 impl<O: Observer> LoopBuilder<O> {
     /// Runs `law` instead of building the scenario's law from the built-in kinds (a law of a
-    /// kind registered elsewhere, a Python law, a law under test).
+    /// kind registered elsewhere, a Python law, a law under test). A head whose cameras move
+    /// apart takes one law per camera: call this twice, left first.
     pub fn law(mut self, law: Box<dyn Law>) -> Self {
-        self.law = Some(law);
+        self.laws.push(law);
         self
     }
 
@@ -114,17 +129,21 @@ impl<O: Observer> LoopBuilder<O> {
         LoopBuilder {
             scenario: self.scenario,
             source: self.source,
-            law: self.law,
+            laws: self.laws,
             observer,
         }
     }
 
     pub fn build(self) -> Result<Loop<O>, SimError> {
-        let law = match self.law {
-            Some(law) => law,
-            None => self.scenario.build_law(&LawRegistry::builtin())?,
+        let cameras = self.scenario.layout.units().len().max(1);
+        let laws = match self.laws.len() {
+            0 => (0..cameras)
+                .map(|i| self.scenario.build_camera_law(i, &LawRegistry::builtin()))
+                .collect::<Result<Vec<_>, _>>()?,
+            n if n == cameras => self.laws,
+            given => return Err(SimError::LawCount { given, cameras }),
         };
-        Loop::assemble(self.scenario, self.source, law, self.observer)
+        Loop::assemble(self.scenario, self.source, laws, self.observer)
     }
 }
 
@@ -134,7 +153,7 @@ impl Loop<()> {
         LoopBuilder {
             scenario,
             source,
-            law: None,
+            laws: Vec::new(),
             observer: (),
         }
     }
@@ -159,34 +178,30 @@ impl<O: Observer> Loop<O> {
     fn assemble(
         scenario: Scenario,
         source: Box<dyn MeasurementSource>,
-        law: Box<dyn Law>,
+        laws: Vec<Box<dyn Law>>,
         observer: O,
     ) -> Result<Self, SimError> {
         let dt = scenario.dt_s;
-        let mut rig = scenario.camera.rig;
-        rig.head_position = scenario.head_position_m;
-        let axes = [
-            AxisModel::new(&scenario.axes.pan),
-            AxisModel::new(&scenario.axes.tilt),
-            AxisModel::new(&scenario.axes.zoom),
-        ];
-        let a = &scenario.axes;
-        let outer = OuterController::new(
-            &scenario.outer,
-            law,
-            [
-                (a.pan.min, a.pan.max),
-                (a.tilt.min, a.tilt.max),
-                (a.zoom.min, a.zoom.max),
-            ],
-            Setpoints {
-                pan: a.pan.initial,
-                tilt: a.tilt.initial,
-                zoom: a.zoom.initial,
-            },
-            rig.intrinsics,
-            scenario.object.radius_m,
-        );
+        let head = scenario.head();
+        let k = *head.intrinsics();
+        let radius = scenario.object.radius_m;
+        let drives = match scenario.layout.units() {
+            [] => laws
+                .into_iter()
+                .map(|law| {
+                    let pivot = Pivot::Head(scenario.head_position_m);
+                    CameraDrive::new(&scenario.axes, &scenario.outer, law, k, radius, pivot)
+                })
+                .collect(),
+            units => units
+                .iter()
+                .zip(laws)
+                .map(|(unit, law)| {
+                    let pivot = Pivot::Mount(unit.mount);
+                    CameraDrive::new(&unit.axes, &scenario.outer, law, k, radius, pivot)
+                })
+                .collect(),
+        };
         let lookback_steps = (source.lookback_s() / dt).ceil() + 2.0;
         // NaN (an unreadable exposure) is refused as well.
         if lookback_steps.is_nan() || lookback_steps > MAX_POSE_HISTORY as f64 {
@@ -207,19 +222,15 @@ impl<O: Observer> Loop<O> {
             next_frame_step: 0,
             last_applied_capture: None,
             in_use: None,
-            trace: Trace::default(),
             stats: FrameStats::default(),
-            errors: ErrorStats::default(),
             diverged_at_s: None,
             finished: false,
             until_logged: 0,
-            geometry: gaze::StepGeometry::default(),
             scenario,
             source,
             observer,
-            rig,
-            axes,
-            outer,
+            head,
+            drives,
         })
     }
 
@@ -248,34 +259,70 @@ impl<O: Observer> Loop<O> {
         self.finished
     }
 
-    /// Head pose now.
+    /// Head pose now (the left camera's for a head whose cameras move apart).
     pub fn pose(&self) -> HeadPose {
-        HeadPose {
-            pan: self.axes[0].position(),
-            tilt: self.axes[1].position(),
-            zoom: self.axes[2].position(),
+        self.drives[0].pose()
+    }
+
+    /// Both cameras' axes now.
+    pub fn pair_pose(&self) -> PairPose {
+        match &self.drives[..] {
+            [left, right] => PairPose {
+                left: left.pose(),
+                right: right.pose(),
+            },
+            _ => PairPose::shared(self.pose()),
         }
+    }
+
+    /// The head: where its cameras are for a pose (see [`vision::head::Head`]).
+    pub fn head(&self) -> &Head {
+        &self.head
     }
 
     /// Pose at an earlier time of the run (the physics step at or before `t_s`), as far back
     /// as the camera's exposure needs; the pose now for `t_s` at or after [`Self::time_s`].
+    /// The left camera's for a head whose cameras move apart.
     pub fn pose_at(&self, t_s: f64) -> HeadPose {
+        self.pair_pose_at(t_s).left
+    }
+
+    /// Both cameras' axes at an earlier time of the run, as [`Self::pose_at`].
+    pub fn pair_pose_at(&self, t_s: f64) -> PairPose {
         let step = (t_s / self.scenario.dt_s).floor().max(0.0);
         if step >= self.n as f64 {
-            self.pose()
+            self.pair_pose()
         } else {
             self.poses.at_step(step as u64)
         }
     }
 
-    /// The pan, tilt and zoom axes (state, saturation).
+    /// The pan, tilt and zoom axes (state, saturation); the left camera's for a head whose
+    /// cameras move apart.
     pub fn axes(&self) -> &[AxisModel; 3] {
-        &self.axes
+        &self.drives[0].axes
     }
 
-    /// Setpoints in force.
+    /// Camera `eye`'s axes (a shared head's for either eye).
+    pub fn camera_axes(&self, eye: Eye) -> &[AxisModel; 3] {
+        &self.drive_of(eye).axes
+    }
+
+    /// Setpoints in force (the left camera's for a head whose cameras move apart).
     pub fn setpoints(&self) -> Setpoints {
-        self.outer.setpoints()
+        self.drives[0].outer.setpoints()
+    }
+
+    /// Camera `eye`'s setpoints (a shared head's for either eye).
+    pub fn camera_setpoints(&self, eye: Eye) -> Setpoints {
+        self.drive_of(eye).outer.setpoints()
+    }
+
+    fn drive_of(&self, eye: Eye) -> &CameraDrive {
+        match (eye, &self.drives[..]) {
+            (Eye::Right, [_, right]) => right,
+            _ => &self.drives[0],
+        }
     }
 
     /// The measurement the outer loop last received.
@@ -293,9 +340,9 @@ impl<O: Observer> Loop<O> {
         &self.stats
     }
 
-    /// The (decimated) trace so far.
+    /// The (decimated) trace so far (the left camera's for a head whose cameras move apart).
     pub fn trace(&self) -> &Trace {
-        &self.trace
+        &self.drives[0].trace
     }
 
     /// The measurement source.
@@ -325,35 +372,44 @@ impl<O: Observer> Loop<O> {
         let dt = self.scenario.dt_s;
         let n = self.n;
         let t = n as f64 * dt;
-        let pose = self.pose();
+        let pose = self.pair_pose();
         self.poses.push(pose);
         let object = self.object_at(t);
         if n == self.next_frame_step {
             self.capture(n, t, pose, object)?;
         }
         self.deliver(n, t, &pose)?;
-        self.outer
-            .tick(t, &pose)
-            .map_err(|source| SimError::LawFailed { t_s: t, source })?;
+        for (drive, eye) in self.drives.iter_mut().zip([Eye::Left, Eye::Right]) {
+            drive
+                .outer
+                .tick(t, pose.of(eye))
+                .map_err(|source| SimError::LawFailed { t_s: t, source })?;
+        }
         self.record(n, t, &pose, &object)?;
         if n == self.steps {
             self.finish();
             return Ok(false);
         }
-        let sp = self.outer.setpoints();
-        for (axis, setpoint) in self.axes.iter_mut().zip([sp.pan, sp.tilt, sp.zoom]) {
-            axis.step(setpoint, dt);
-        }
-        for (axis, name) in self.axes.iter().zip(["pan", "tilt", "zoom"]) {
-            let s = axis.state();
-            if !s.is_finite() {
-                return Err(SimError::NumericalBreakdown {
-                    t_s: t + dt,
-                    state: breakdown_words(name, s, &sp),
-                });
-            }
-            if s.position.abs() > DIVERGENCE_LIMIT {
-                self.diverged_at_s = Some(t + dt);
+        let two = self.drives.len() == 2;
+        for (drive, camera) in self.drives.iter_mut().zip(["left", "right"]) {
+            drive.step_axes(dt);
+            let sp = drive.outer.setpoints();
+            for (axis, name) in drive.axes.iter().zip(["pan", "tilt", "zoom"]) {
+                let s = axis.state();
+                if !s.is_finite() {
+                    let words = breakdown_words(name, s, &sp);
+                    return Err(SimError::NumericalBreakdown {
+                        t_s: t + dt,
+                        state: if two {
+                            format!("the {camera} camera's {words}")
+                        } else {
+                            words
+                        },
+                    });
+                }
+                if s.position.abs() > DIVERGENCE_LIMIT {
+                    self.diverged_at_s = Some(t + dt);
+                }
             }
         }
         self.n += 1;
@@ -382,13 +438,22 @@ impl<O: Observer> Loop<O> {
 
     /// The outcome so far (the trace ends with the last step run) and the observer.
     pub fn into_outcome(mut self) -> (RunOutcome, O) {
-        self.trace.finish();
+        for drive in &mut self.drives {
+            drive.trace.finish();
+        }
+        let mut cameras = self.drives.into_iter().map(|d| CameraOutcome {
+            trace: d.trace,
+            errors: d.errors,
+        });
+        let first = cameras.next().expect("a loop drives at least one camera");
+        let cameras = cameras.next().map(|right| [first.clone(), right]);
         (
             RunOutcome {
-                trace: self.trace,
+                trace: first.trace,
                 frames: self.stats,
-                errors: self.errors,
+                errors: first.errors,
                 diverged_at_s: self.diverged_at_s,
+                cameras,
             },
             self.observer,
         )
@@ -396,7 +461,9 @@ impl<O: Observer> Loop<O> {
 
     fn finish(&mut self) {
         self.finished = true;
-        self.trace.finish();
+        for drive in &mut self.drives {
+            drive.trace.finish();
+        }
     }
 
     /// A frame tick: capture, measure, queue (or drop), and tell the observer.
@@ -404,7 +471,7 @@ impl<O: Observer> Loop<O> {
         &mut self,
         n: u64,
         t: f64,
-        pose: HeadPose,
+        pose: PairPose,
         object: Point3<f64>,
     ) -> Result<(), SimError> {
         let dt = self.scenario.dt_s;
@@ -420,9 +487,10 @@ impl<O: Observer> Loop<O> {
             err_x_px: f64::NAN,
             err_y_px: f64::NAN,
             depth_m: f64::NAN,
-            truth: FrameTruth::of(&self.rig, &pose, &object),
+            truth: FrameTruth::of(&self.head, &pose, &object),
             stage_times_s: Vec::new(),
-            pose,
+            pose: pose.left,
+            cameras: None,
         };
         if self.delay.busy(n) {
             self.stats.dropped += 1;
@@ -462,6 +530,7 @@ impl<O: Observer> Loop<O> {
             }
             record.truth = obs.truth;
             record.stage_times_s = obs.stage_times_s;
+            record.cameras = self.camera_frames(&pose, obs.measurement.as_ref(), &obs.truth);
             self.delay.push(
                 InFlight {
                     frame,
@@ -476,6 +545,9 @@ impl<O: Observer> Loop<O> {
         }
         // (a dropped frame shows the last processed one: completing it again is free, and
         // completes it if the observer skipped that frame)
+        if record.dropped && self.drives.len() == 2 {
+            record.cameras = self.camera_frames(&pose, None, &record.truth);
+        }
         if self.observer.reads_frames() {
             self.source.complete_frame();
         }
@@ -486,8 +558,34 @@ impl<O: Observer> Loop<O> {
         Ok(())
     }
 
-    /// Hands every frame whose arrival step has come to the outer controller.
-    fn deliver(&mut self, n: u64, t: f64, pose: &HeadPose) -> Result<(), SimError> {
+    /// Each camera's part of a frame, for a head whose cameras move apart.
+    fn camera_frames(
+        &self,
+        pose: &PairPose,
+        m: Option<&vision::measurement::Measurement>,
+        truth: &FrameTruth,
+    ) -> Option<[CameraFrame; 2]> {
+        if self.drives.len() != 2 {
+            return None;
+        }
+        let k = self.head.intrinsics();
+        let frame = |eye: Eye| {
+            let seen = m.and_then(|m| self.head.measurement_for(eye, pose, m));
+            let (tx, ty) = truth.eye_err_px(k, eye);
+            CameraFrame {
+                pose: *pose.of(eye),
+                err_x_px: seen.map_or(f64::NAN, |m| m.err_x_px),
+                err_y_px: seen.map_or(f64::NAN, |m| m.err_y_px),
+                truth_err_x_px: tx,
+                truth_err_y_px: ty,
+            }
+        };
+        Some([frame(Eye::Left), frame(Eye::Right)])
+    }
+
+    /// Hands every frame whose arrival step has come to the outer controller(s): each
+    /// camera's law gets what its own camera saw ([`Head::measurement_for`]).
+    fn deliver(&mut self, n: u64, t: f64, pose: &PairPose) -> Result<(), SimError> {
         while let Some(item) = self.delay.pop_arrived(n) {
             if self
                 .last_applied_capture
@@ -499,16 +597,28 @@ impl<O: Observer> Loop<O> {
             self.last_applied_capture = Some(item.capture_step);
             self.stats.first_arrival_s.get_or_insert(t);
             let t_capture_s = item.capture_step as f64 * self.scenario.dt_s;
-            self.outer
-                .arrive(
-                    t,
-                    t_capture_s,
-                    item.latency_s,
-                    &item.pose_at_capture,
-                    pose,
-                    item.measurement.as_ref(),
-                )
-                .map_err(|source| SimError::LawFailed { t_s: t, source })?;
+            let mut cameras_err_px = [(f64::NAN, f64::NAN); 2];
+            for (drive, eye) in self.drives.iter_mut().zip([Eye::Left, Eye::Right]) {
+                let at = &item.pose_at_capture;
+                let seen = match &item.measurement {
+                    Some(m) => self.head.measurement_for(eye, at, m),
+                    None => None,
+                };
+                if let Some(m) = &seen {
+                    cameras_err_px[eye as usize] = (m.err_x_px, m.err_y_px);
+                }
+                drive
+                    .outer
+                    .arrive(
+                        t,
+                        t_capture_s,
+                        item.latency_s,
+                        at.of(eye),
+                        pose.of(eye),
+                        seen.as_ref(),
+                    )
+                    .map_err(|source| SimError::LawFailed { t_s: t, source })?;
+            }
             let m = item.measurement.as_ref();
             self.in_use = Some(InUse {
                 frame: item.frame,
@@ -518,6 +628,7 @@ impl<O: Observer> Loop<O> {
                 latency_s: item.latency_s,
                 depth_m: m.and_then(|m| m.depth_m()).unwrap_or(f64::NAN),
                 ok: m.is_some(),
+                cameras_err_px: (self.drives.len() == 2).then_some(cameras_err_px),
             });
         }
         Ok(())
@@ -528,23 +639,22 @@ impl<O: Observer> Loop<O> {
         &mut self,
         n: u64,
         t: f64,
-        pose: &HeadPose,
+        pose: &PairPose,
         object: &Point3<f64>,
     ) -> Result<(), SimError> {
-        let head = &self.scenario.head_position_m;
-        let (target_pan, target_tilt) = self.geometry.bearing(head, object);
-        let gaze_error = self.geometry.gaze_error(pose, head, object);
-        let saturated = self.axes.iter().any(AxisModel::saturated);
-        self.trace.push(TraceSample {
-            t_s: t,
-            pan_rad: pose.pan,
-            tilt_rad: pose.tilt,
-            target_pan_rad: target_pan,
-            target_tilt_rad: target_tilt,
-            gaze_error_rad: gaze_error,
-            saturated,
-        });
-        self.errors.push(gaze_error);
+        let mut sights = [None; 2];
+        for ((drive, eye), sight) in self
+            .drives
+            .iter_mut()
+            .zip([Eye::Left, Eye::Right])
+            .zip(&mut sights)
+        {
+            let own = pose.of(eye);
+            let seen = drive.sight(own, object);
+            let saturated = drive.saturated();
+            drive.keep(t, own, &seen, saturated);
+            *sight = Some((seen, saturated));
+        }
         let logged = self.until_logged == 0 || n == self.steps;
         self.until_logged = match self.until_logged {
             0 => self.scenario.log.every_n_steps - 1,
@@ -553,15 +663,43 @@ impl<O: Observer> Loop<O> {
         if !logged {
             return Ok(());
         }
-        let sp = self.outer.setpoints();
+        let (sight, saturated) = sights[0].expect("a loop drives at least one camera");
+        let sp = self.setpoints();
         let m = self.in_use.as_ref();
+        let cameras = match (sights, m.and_then(|m| m.cameras_err_px)) {
+            ([Some(left), Some(right)], errs) => {
+                let errs = errs.unwrap_or([(f64::NAN, f64::NAN); 2]);
+                let step = |eye: Eye, (sight, saturated): (drive::Sight, bool)| {
+                    let own = pose.of(eye);
+                    let sp = self.camera_setpoints(eye);
+                    let (ex, ey) = errs[eye as usize];
+                    CameraStep {
+                        pan_rad: own.pan,
+                        tilt_rad: own.tilt,
+                        zoom: own.zoom,
+                        target_pan_rad: sight.target_pan_rad,
+                        target_tilt_rad: sight.target_tilt_rad,
+                        pan_setpoint_rad: sp.pan,
+                        tilt_setpoint_rad: sp.tilt,
+                        zoom_setpoint: sp.zoom,
+                        err_x_px: ex,
+                        err_y_px: ey,
+                        gaze_error_rad: sight.gaze_error_rad,
+                        saturated,
+                    }
+                };
+                Some([step(Eye::Left, left), step(Eye::Right, right)])
+            }
+            _ => None,
+        };
+        let p = &pose.left;
         self.observer.step(&StepRecord {
             t_s: t,
-            pan_rad: pose.pan,
-            tilt_rad: pose.tilt,
-            zoom: pose.zoom,
-            target_pan_rad: target_pan,
-            target_tilt_rad: target_tilt,
+            pan_rad: p.pan,
+            tilt_rad: p.tilt,
+            zoom: p.zoom,
+            target_pan_rad: sight.target_pan_rad,
+            target_tilt_rad: sight.target_tilt_rad,
             pan_setpoint_rad: sp.pan,
             tilt_setpoint_rad: sp.tilt,
             zoom_setpoint: sp.zoom,
@@ -569,9 +707,10 @@ impl<O: Observer> Loop<O> {
             err_y_px: m.map_or(f64::NAN, |m| m.err_y_px),
             latency_s: m.map_or(f64::NAN, |m| m.latency_s),
             measurement_ok: m.is_some_and(|m| m.ok),
-            gaze_error_rad: gaze_error,
+            gaze_error_rad: sight.gaze_error_rad,
             depth_m: m.map_or(f64::NAN, |m| m.depth_m),
             saturated,
+            cameras,
         })
     }
 }

@@ -32,6 +32,29 @@ pub struct StepRecord {
     pub depth_m: f64,
     /// Some axis limit was active during this step.
     pub saturated: bool,
+    /// Each camera's own, left then right, for a head whose cameras move apart (the fields
+    /// above are then the left camera's); `None` for a shared head.
+    pub cameras: Option<[CameraStep; 2]>,
+}
+
+/// One camera's part of a logged step (`timeseries.csv`'s `left_*` and `right_*` columns).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraStep {
+    pub pan_rad: f64,
+    pub tilt_rad: f64,
+    pub zoom: f64,
+    /// True bearings of the object from the camera's mount, in the mount's frame.
+    pub target_pan_rad: f64,
+    pub target_tilt_rad: f64,
+    pub pan_setpoint_rad: f64,
+    pub tilt_setpoint_rad: f64,
+    pub zoom_setpoint: f64,
+    /// The pixel error in this camera's image of the measurement in use (NaN when none).
+    pub err_x_px: f64,
+    pub err_y_px: f64,
+    /// Angle between this camera's optical axis and the direction to the object, rad.
+    pub gaze_error_rad: f64,
+    pub saturated: bool,
 }
 
 /// One camera frame as logged (`frames.csv`).
@@ -51,8 +74,24 @@ pub struct FrameRecord {
     pub depth_m: f64,
     pub truth: FrameTruth,
     pub stage_times_s: Vec<(String, f64)>,
-    /// Head pose at the capture (for observers that draw what the head saw).
+    /// Head pose at the capture (for observers that draw what the head saw); the left
+    /// camera's for a head whose cameras move apart.
     pub pose: HeadPose,
+    /// Each camera's own, left then right, for a head whose cameras move apart; `None` for a
+    /// shared head.
+    pub cameras: Option<[CameraFrame; 2]>,
+}
+
+/// One camera's part of a frame (`frames.csv`'s `left_*` and `right_*` columns).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraFrame {
+    pub pose: HeadPose,
+    /// Measured pixel error in this camera's image (NaN when dropped or not found there).
+    pub err_x_px: f64,
+    pub err_y_px: f64,
+    /// True pixel error of the object centre in this camera's image (NaN outside it).
+    pub truth_err_x_px: f64,
+    pub truth_err_y_px: f64,
 }
 
 /// Receives the run as it happens: the CLI writes files, batches keep nothing, an animation

@@ -7,6 +7,7 @@ pub mod axis;
 pub mod camera;
 pub mod error_kind;
 pub mod fmt;
+pub mod head;
 pub mod latency;
 pub mod log;
 pub mod outer;
@@ -17,6 +18,7 @@ pub use axis::{Axes, Axis, AxisName, DcMotor, Drive, FieldError, InnerLoop, Unkn
 pub use camera::{Camera, CameraModelKind, RenderMode};
 pub use error_kind::ErrorKind;
 pub use fmt::short;
+pub use head::{CameraUnit, HeadLayout};
 pub use latency::{Latency, LatencySource, ProcessingKind};
 pub use log::{Log, StabilityRules};
 pub use outer::{LawSpec, LinearLaw, Outer, PixelToAngleKind, ZoomLaw, ZoomModeKind};

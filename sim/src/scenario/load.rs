@@ -198,6 +198,7 @@ impl ScenarioSource {
             drop_variant_keys(&mut doc, o, overrides);
             set_path(&mut doc, o)?;
         }
+        inherit_camera_axes(&mut doc);
         let text = doc.to_string();
         let de = toml::Deserializer::new(&text);
         serde_path_to_error::deserialize(de).map_err(|e| {
@@ -366,6 +367,57 @@ fn drop_variant_keys(doc: &mut DocumentMut, o: &Override, all: &[Override]) {
         let full = format!("{table_key}.{name}");
         if belongs && !all.iter().any(|x| x.key == full) {
             table.remove(&name);
+        }
+    }
+}
+
+/// The axis tables of an independent head's cameras: each `[cameras.SIDE.axes.AXIS]` is the
+/// shared `[axes.AXIS]` with the camera's keys written over it (a camera that changes `drive`
+/// drops the shared drive's keys it does not give itself). Done on the document, after the
+/// overrides, so that `--set axes.pan.kc=2` reaches both cameras unless one sets its own.
+fn inherit_camera_axes(doc: &mut DocumentMut) {
+    let Some(shared) = doc.get("axes").and_then(Item::as_table_like) else {
+        return;
+    };
+    let shared: Vec<(String, toml_edit::Table)> = ["pan", "tilt", "zoom"]
+        .iter()
+        .filter_map(|name| {
+            let t = shared.get(name)?.as_table_like()?;
+            let mut table = toml_edit::Table::new();
+            for (k, v) in t.iter() {
+                table.insert(k, v.clone());
+            }
+            Some((name.to_string(), table))
+        })
+        .collect();
+    let Some(cameras) = doc.get_mut("cameras").and_then(Item::as_table_like_mut) else {
+        return;
+    };
+    for side in ["left", "right"] {
+        let Some(camera) = cameras.get_mut(side).and_then(Item::as_table_like_mut) else {
+            continue;
+        };
+        let axes = camera
+            .entry("axes")
+            .or_insert_with(|| Item::Table(toml_edit::Table::new()));
+        let Some(axes) = axes.as_table_like_mut() else {
+            continue; // not a table: reported by the schema
+        };
+        for (name, base) in &shared {
+            let own = axes
+                .entry(name)
+                .or_insert_with(|| Item::Table(toml_edit::Table::new()));
+            let Some(own) = own.as_table_like_mut() else {
+                continue;
+            };
+            let drive_changed = own.contains_key("drive");
+            for (k, v) in base.iter() {
+                let of_shared_drive = ["km", "tm_s", "dc_motor"].contains(&k);
+                let own_or_dropped = own.contains_key(k) || (drive_changed && of_shared_drive);
+                if !own_or_dropped {
+                    own.insert(k, v.clone());
+                }
+            }
         }
     }
 }

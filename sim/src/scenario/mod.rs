@@ -38,7 +38,11 @@ pub struct Scenario {
     pub dt_s: f64,
     pub seed: u64,
     pub head_position_m: Point3<f64>,
+    /// The axes of a shared head; the defaults each camera of another head starts from.
     pub axes: Axes,
+    /// How the head carries its cameras (`[head] kind`, `[cameras.*]`).
+    #[serde(skip)]
+    pub layout: crate::model::HeadLayout,
     pub outer: Outer,
     pub latency: Latency,
     pub camera: Camera,
@@ -88,6 +92,22 @@ impl Scenario {
         laws.build(&self.outer.law, &self.law_context())
     }
 
+    /// The law of camera `index` (0 for a shared head's; 0 left, 1 right for a head whose
+    /// cameras move apart), fresh for one run: the scenario's law over that camera's axes.
+    pub fn build_camera_law(
+        &self,
+        index: usize,
+        laws: &crate::control::LawRegistry,
+    ) -> Result<Box<dyn crate::control::Law>, crate::control::LawError> {
+        match self.layout.units().get(index) {
+            Some(unit) => laws.build(
+                &self.outer.law,
+                &crate::control::LawContext::of_head(&unit.axes, &self.camera, self.dt_s),
+            ),
+            None => self.build_law(laws),
+        }
+    }
+
     /// The linear model of one axis' loop at the head's initial zoom (the analysis').
     pub fn loop_model(
         &self,
@@ -109,6 +129,13 @@ impl Scenario {
     /// What the outer law knows of the head.
     pub fn law_context(&self) -> crate::control::LawContext {
         crate::control::LawContext::of_head(&self.axes, &self.camera, self.dt_s)
+    }
+
+    /// The head as the renderer and the ideal camera see it, at the scenario's position.
+    pub fn head(&self) -> vision::head::Head {
+        let mut rig = self.camera.rig;
+        rig.head_position = self.head_position_m;
+        self.layout.head(&rig)
     }
 
     /// Number of physics steps in the run.

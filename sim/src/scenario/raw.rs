@@ -23,6 +23,9 @@ pub struct ScenarioFile {
     #[serde(default)]
     pub head: HeadFile,
     pub axes: AxesFile,
+    /// The two cameras of an `independent` head (`[cameras.left]`, `[cameras.right]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cameras: Option<CamerasFile>,
     pub outer: OuterFile,
     pub latency: LatencyFile,
     #[serde(default)]
@@ -92,13 +95,62 @@ mod defaults {
     }
 }
 
-/// Where the pan-tilt head stands.
+/// Where the pan-tilt head stands, and how it carries its cameras.
 #[derive(Debug, Clone, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct HeadFile {
     /// Intersection of the pan and tilt axes, world metres.
     #[serde(default)]
     pub position_m: [f64; 3],
+    /// Written only when it is not the default, so that a shared head's hash stays as it was.
+    #[serde(default, skip_serializing_if = "HeadKind::is_shared")]
+    pub kind: HeadKind,
+}
+
+/// `[head] kind`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum HeadKind {
+    /// One pan-tilt-zoom unit carrying a rectified rig (`camera.baseline_m`).
+    #[default]
+    Shared,
+    /// Two pan-tilt-zoom cameras, each on its own mount (`[cameras.left]`, `[cameras.right]`).
+    Independent,
+}
+
+impl HeadKind {
+    pub fn is_shared(&self) -> bool {
+        *self == HeadKind::Shared
+    }
+}
+
+/// `[cameras.left]` and `[cameras.right]` of an independent head.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CamerasFile {
+    pub left: CameraMountFile,
+    pub right: CameraMountFile,
+}
+
+/// One camera of an independent head: where its mount stands and how it is turned, and its
+/// axes. `[cameras.left.axes.pan]` (and so on) lists only what differs from `[axes.pan]`: the
+/// reader fills in the rest from the shared table before this is read.
+#[derive(Debug, Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraMountFile {
+    /// Where the camera's pan and tilt axes cross, world metres.
+    pub position_m: [f64; 3],
+    /// The mount's zero pose turned right (about world up), degrees.
+    #[serde(default)]
+    pub yaw_deg: f64,
+    /// ... then up (about the mount's right axis), degrees.
+    #[serde(default)]
+    pub pitch_deg: f64,
+    /// ... then clockwise about its forward axis, degrees.
+    #[serde(default)]
+    pub roll_deg: f64,
+    /// The shared `[axes]` with this camera's differences applied.
+    pub axes: AxesFile,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

@@ -7,8 +7,8 @@ use super::*;
 use crate::fmt::short;
 use crate::model::log::{Log, StabilityRules, MAX_EYE_WIDTH_PX, MIN_EYE_WIDTH_PX};
 use crate::model::timebase::MAX_STEPS;
-use crate::model::{Horizon, InnerLoop, PredictorKind, PredictorSpec};
-use crate::trajectory::{omega_from_period, Trajectory};
+use crate::model::{CameraUnit, HeadLayout, Horizon, InnerLoop, PredictorKind, PredictorSpec};
+use crate::trajectory::{omega_from_period, Trajectory, WORLD_LIMIT_M};
 use nalgebra::{Point3, Vector3};
 use vision::camera::{Intrinsics, StereoRig};
 
@@ -128,6 +128,7 @@ pub(super) fn validate(
         zoom: axis(&c, "axes.zoom", &raw.axes.zoom, AxisName::Zoom)?,
     };
     let outer = outer(&c, &raw.outer, &axes, &camera, dt_s)?;
+    let layout = head_layout(&c, &raw)?;
     let latency = latency(&c, &raw.latency, source.path())?;
     trace_length(&c, &latency, duration_s, dt_s, camera.frame_period_s())?;
     let head_position_m = c.point("head.position_m", raw.head.position_m)?;
@@ -141,14 +142,10 @@ pub(super) fn validate(
             raw.seed,
         )?,
     };
-    let (scene, vision_stages) = rendering(
-        &c,
-        &raw,
-        &camera,
-        &latency,
-        object.radius_m,
-        head_position_m,
-    )?;
+    let mut rig = camera.rig;
+    rig.head_position = head_position_m;
+    let head = layout.head(&rig);
+    let (scene, vision_stages) = rendering(&c, &raw, &camera, &latency, object.radius_m, &head)?;
     check_log(&c, &raw)?;
     check_stability(&c, &raw)?;
     let monte_carlo = match &raw.monte_carlo {
@@ -173,6 +170,7 @@ pub(super) fn validate(
         seed: raw.seed,
         head_position_m,
         axes,
+        layout,
         outer,
         latency,
         camera,
@@ -342,7 +340,7 @@ fn rendering(
     camera: &Camera,
     latency: &Latency,
     object_radius_m: f64,
-    head_position_m: Point3<f64>,
+    head: &vision::head::Head,
 ) -> Result<(SceneConfig, Vec<vision::pipeline::StageSpec>)> {
     use vision::pipeline::default_specs;
     let rendered = camera.model == CameraModelKind::Rendered;
@@ -387,9 +385,7 @@ fn rendering(
                 );
             }
         }
-        let mut rig = camera.rig;
-        rig.head_position = head_position_m;
-        scene.validate_for(&rig.into())
+        scene.validate_for(head)
     } else {
         scene.validate()
     };
@@ -454,6 +450,67 @@ fn check_stages(
         return c.fail(&key, message);
     }
     Ok(())
+}
+
+/// `[head] kind` and, for an independent head, `[cameras.left]` and `[cameras.right]`.
+fn head_layout(c: &Checker, raw: &ScenarioFile) -> Result<HeadLayout> {
+    let independent = "head.kind = \"independent\"";
+    let (raw::HeadKind::Independent, Some(cameras)) = (raw.head.kind, &raw.cameras) else {
+        return match raw.head.kind {
+            raw::HeadKind::Shared if raw.cameras.is_some() => c.fail(
+                "cameras",
+                format!("applies only to {independent} (a shared head's cameras are `camera`)"),
+            ),
+            raw::HeadKind::Shared => Ok(HeadLayout::Shared),
+            raw::HeadKind::Independent => c.fail(
+                "cameras",
+                format!(
+                    "is required for {independent}: [cameras.left] and [cameras.right], each \
+                     with position_m"
+                ),
+            ),
+        };
+    };
+    let unit = |side: &str, f: &raw::CameraMountFile| -> Result<CameraUnit> {
+        let key = |field: &str| format!("cameras.{side}.{field}");
+        let position = c.point(&key("position_m"), f.position_m)?;
+        if position.coords.norm() > WORLD_LIMIT_M {
+            return c.fail(
+                &key("position_m"),
+                format!("must lie within {WORLD_LIMIT_M:e} m of the world origin, got {position}"),
+            );
+        }
+        let angle =
+            |field: &str, deg: f64| -> Result<f64> { Ok(c.finite(&key(field), deg)?.to_radians()) };
+        let axes = |name: &str, f: &AxisFile, axis_name| {
+            axis(c, &key(&format!("axes.{name}")), f, axis_name)
+        };
+        Ok(CameraUnit {
+            mount: vision::head::Mount {
+                position,
+                yaw_rad: angle("yaw_deg", f.yaw_deg)?,
+                pitch_rad: angle("pitch_deg", f.pitch_deg)?,
+                roll_rad: angle("roll_deg", f.roll_deg)?,
+            },
+            axes: Axes {
+                pan: axes("pan", &f.axes.pan, AxisName::Pan)?,
+                tilt: axes("tilt", &f.axes.tilt, AxisName::Tilt)?,
+                zoom: axes("zoom", &f.axes.zoom, AxisName::Zoom)?,
+            },
+        })
+    };
+    let left = unit("left", &cameras.left)?;
+    let right = unit("right", &cameras.right)?;
+    if left.mount.position == right.mount.position {
+        return c.fail(
+            "cameras.right.position_m",
+            format!(
+                "is the left camera's position ({}): two cameras at one point have no baseline",
+                left.mount.position
+            ),
+        );
+    }
+    Ok(HeadLayout::Independent(Box::new([left, right])))
 }
 
 fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
@@ -855,7 +912,6 @@ fn trajectory(
     duration_s: f64,
     seed: u64,
 ) -> Result<Trajectory> {
-    use crate::trajectory::WORLD_LIMIT_M;
     // Finite coordinates (checked above): the norm is a number, at worst inf.
     if head.coords.norm() > WORLD_LIMIT_M {
         return c.fail(

@@ -3,30 +3,117 @@
 
 use super::interface::{Capture, FrameTruth, MeasurementSource, Observation};
 use crate::SimError;
+use nalgebra::Point2;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use vision::camera::{Eye, StereoRig};
+use vision::head::{Head, PairPose};
 use vision::measurement::Measurement;
 
 /// Analytic pinhole projection of the object centre into both cameras, with optional
 /// Gaussian pixel noise; no measurement outside the field of view.
 pub struct IdealCamera {
-    rig: StereoRig,
+    head: Head,
     object_radius_m: f64,
     noise: Option<Normal<f64>>,
     rng: ChaCha8Rng,
 }
 
 impl IdealCamera {
-    pub fn new(rig: StereoRig, object_radius_m: f64, pixel_noise_px: f64, seed: u64) -> Self {
+    /// The ideal camera of `head` (a [`StereoRig`] for a shared head).
+    pub fn new(
+        head: impl Into<Head>,
+        object_radius_m: f64,
+        pixel_noise_px: f64,
+        seed: u64,
+    ) -> Self {
         Self {
-            rig,
+            head: head.into(),
             object_radius_m,
             noise: (pixel_noise_px > 0.0)
                 .then(|| Normal::new(0.0, pixel_noise_px).expect("sigma > 0")),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6964_6561_6c63_616d),
         }
+    }
+
+    fn jitter(&mut self) -> f64 {
+        match &self.noise {
+            Some(n) => n.sample(&mut self.rng),
+            None => 0.0,
+        }
+    }
+
+    /// The target's apparent radius in the left image, pixels.
+    fn radius_px(&self, pose: &PairPose, object: &nalgebra::Point3<f64>) -> f64 {
+        let left = self.head.eye(pose, Eye::Left);
+        let range = (object - left.centre).norm();
+        let f = self.head.intrinsics().focal_px(left.zoom);
+        f * self.object_radius_m
+            / (range * range - self.object_radius_m.powi(2))
+                .max(1e-12)
+                .sqrt()
+    }
+
+    /// A rectified rig's measurement: noise on the left image and the right column, the
+    /// right row the left's (as a stereo matcher along rows finds it).
+    fn rectified(&mut self, rig: &StereoRig, capture: &Capture) -> Measurement {
+        let pose = &capture.pose.left;
+        let mut l = rig
+            .project(pose, Eye::Left, &capture.object)
+            .expect("in view");
+        let mut r = rig
+            .project(pose, Eye::Right, &capture.object)
+            .expect("in view");
+        l.x += self.jitter();
+        l.y += self.jitter();
+        r.x += self.jitter();
+        r.y = l.y;
+        Measurement::from_stereo(
+            &rig.intrinsics,
+            pose.zoom,
+            rig.baseline_m,
+            l,
+            Some(r),
+            self.radius_px(&capture.pose, &capture.object),
+            1.0,
+        )
+    }
+
+    /// A pair whose cameras point apart: noise on both coordinates of both images, then the
+    /// measurement as the pipeline makes it, on the pair rectified from the two poses and taken
+    /// back to the real images (`None` if the poses cannot be rectified).
+    fn unrectified(&mut self, capture: &Capture, truth: &FrameTruth) -> Option<Measurement> {
+        let [Some(l), Some(r)] = truth.eyes_px else {
+            return None;
+        };
+        let mut noisy = |p: Point2<f64>| Point2::new(p.x + self.jitter(), p.y + self.jitter());
+        let (l, r) = (noisy(l), noisy(r));
+        let k = *self.head.intrinsics();
+        let eyes = self.head.eyes(&capture.pose);
+        let pair = vision::rectify::rectify(&eyes[0].pinhole(&k), &eyes[1].pinhole(&k)).ok()?;
+        let to_rectified = |h: &nalgebra::Matrix3<f64>, p: Point2<f64>| {
+            let q = h * p.to_homogeneous();
+            Point2::new(q.x / q.z, q.y / q.z)
+        };
+        let rl = to_rectified(&pair.h_left, l);
+        let mut rr = to_rectified(&pair.h_right, r);
+        rr.y = rl.y;
+        let rectified_zoom = pair.k[(0, 0)] / k.focal_wide_px;
+        let radius_rectified = self.radius_px(&capture.pose, &capture.object) * pair.k[(0, 0)]
+            / k.focal_px(eyes[0].zoom);
+        let m = Measurement::from_stereo(
+            &k,
+            rectified_zoom,
+            pair.baseline_m,
+            rl,
+            Some(rr),
+            radius_rectified,
+            1.0,
+        );
+        Some(vision::stages::rectify::measurement_in_real_images(
+            &pair, &m, &eyes, &k,
+        ))
     }
 }
 
@@ -36,41 +123,11 @@ impl MeasurementSource for IdealCamera {
     }
 
     fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError> {
-        let truth = FrameTruth::of(&self.rig, &capture.pose, &capture.object);
-        let measurement = if truth.in_view {
-            let mut jitter = || match &self.noise {
-                Some(n) => n.sample(&mut self.rng),
-                None => 0.0,
-            };
-            let mut l = self
-                .rig
-                .project(&capture.pose, Eye::Left, &capture.object)
-                .expect("in view");
-            let mut r = self
-                .rig
-                .project(&capture.pose, Eye::Right, &capture.object)
-                .expect("in view");
-            l.x += jitter();
-            l.y += jitter();
-            r.x += jitter();
-            r.y = l.y;
-            let range = (capture.object - self.rig.optical_centre(&capture.pose, Eye::Left)).norm();
-            let f = self.rig.intrinsics.focal_px(capture.pose.zoom);
-            let radius_px = f * self.object_radius_m
-                / (range * range - self.object_radius_m.powi(2))
-                    .max(1e-12)
-                    .sqrt();
-            Some(Measurement::from_stereo(
-                &self.rig.intrinsics,
-                capture.pose.zoom,
-                self.rig.baseline_m,
-                l,
-                Some(r),
-                radius_px,
-                1.0,
-            ))
-        } else {
-            None
+        let truth = FrameTruth::of(&self.head, &capture.pose, &capture.object);
+        let measurement = match (truth.in_view, self.head) {
+            (false, _) => None,
+            (true, Head::Shared(rig)) => Some(self.rectified(&rig, capture)),
+            (true, _) => self.unrectified(capture, &truth),
         };
         Ok(Observation {
             measurement,

@@ -3,8 +3,9 @@
 //! observation with its ground truth).
 
 use crate::SimError;
-use nalgebra::Point3;
-use vision::camera::{Eye, HeadPose, StereoRig};
+use nalgebra::{Point2, Point3};
+use vision::camera::{Eye, Intrinsics};
+use vision::head::{Head, PairPose};
 use vision::measurement::Measurement;
 
 /// The world as a camera sees it at one frame's capture.
@@ -12,11 +13,12 @@ pub struct Capture<'a> {
     pub frame: u64,
     pub t_s: f64,
     pub object: Point3<f64>,
-    pub pose: HeadPose,
+    /// Both cameras' axes (one pose twice for a shared head).
+    pub pose: PairPose,
     /// Object centre at any time (for exposure sampling).
     pub object_at: &'a dyn Fn(f64) -> Point3<f64>,
-    /// Head pose at any earlier time of the run (for exposure sampling).
-    pub pose_at: &'a dyn Fn(f64) -> HeadPose,
+    /// Both cameras' axes at any earlier time of the run (for exposure sampling).
+    pub pose_at: &'a dyn Fn(f64) -> PairPose,
 }
 
 /// Ground truth of one frame, from the analytic camera model.
@@ -29,29 +31,50 @@ pub struct FrameTruth {
     pub depth_m: f64,
     /// Object centre in front of both cameras and inside both images.
     pub in_view: bool,
+    /// The object centre in each image, left then right (`None` behind the camera).
+    pub eyes_px: [Option<Point2<f64>>; 2],
 }
 
 impl FrameTruth {
     /// Truth from the analytic projection of the object centre.
-    pub fn of(rig: &StereoRig, pose: &HeadPose, object: &Point3<f64>) -> Self {
-        let l = rig.project(pose, Eye::Left, object);
-        let r = rig.project(pose, Eye::Right, object);
-        let k = &rig.intrinsics;
-        let depth_m = rig.world_to_camera(pose, Eye::Left, object).z;
-        match (l, r) {
-            (Some(l), Some(r)) => FrameTruth {
+    pub fn of(head: &Head, pose: &PairPose, object: &Point3<f64>) -> Self {
+        let [left, right] = head.eyes(pose);
+        let k = head.intrinsics();
+        let depth_m = left.world_to_camera(object).z;
+        Self::from_points(
+            k,
+            [left.project(k, object), right.project(k, object)],
+            depth_m,
+        )
+    }
+
+    /// Truth from the object centre's image in each camera (`eyes_px`) and its depth.
+    pub fn from_points(k: &Intrinsics, eyes_px: [Option<Point2<f64>>; 2], depth_m: f64) -> Self {
+        match eyes_px {
+            [Some(l), Some(r)] => FrameTruth {
                 err_x_px: 0.5 * (l.x + r.x) - k.cx,
                 err_y_px: 0.5 * (l.y + r.y) - k.cy,
                 depth_m,
                 in_view: k.in_image(&l) && k.in_image(&r),
+                eyes_px,
             },
             _ => FrameTruth {
                 err_x_px: f64::NAN,
                 err_y_px: f64::NAN,
                 depth_m,
                 in_view: false,
+                eyes_px,
             },
         }
+    }
+
+    /// The object centre's pixel error in camera `eye`'s image (NaN when it has none).
+    pub fn eye_err_px(&self, k: &Intrinsics, eye: Eye) -> (f64, f64) {
+        let p = match eye {
+            Eye::Left => self.eyes_px[0],
+            Eye::Right => self.eyes_px[1],
+        };
+        p.map_or((f64::NAN, f64::NAN), |p| (p.x - k.cx, p.y - k.cy))
     }
 }
 

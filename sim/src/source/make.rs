@@ -10,11 +10,9 @@ use crate::SimError;
 
 /// Builds the measurement source a scenario asks for.
 pub fn make_source(scenario: &Scenario) -> Result<Box<dyn MeasurementSource>, SimError> {
-    let mut rig = scenario.camera.rig;
-    rig.head_position = scenario.head_position_m;
     match scenario.camera.model {
         CameraModelKind::Ideal => Ok(Box::new(IdealCamera::new(
-            rig,
+            scenario.head(),
             scenario.object.radius_m,
             scenario.camera.pixel_noise_px,
             scenario.seed,

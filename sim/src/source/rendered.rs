@@ -33,7 +33,6 @@ pub struct RenderedPipelineSource {
     sensor: crate::render::SensorConfig,
     frame: StereoFrame,
     samples: Vec<ExposureSample>,
-    principal: (f64, f64),
     mode: RenderMode,
     /// Ground truth of the last frame, for tests and diagnostics.
     pub last_truth: GroundTruth,
@@ -58,11 +57,10 @@ impl LazyFrame for OnDemand<'_> {
 impl RenderedPipelineSource {
     /// Builds the renderer for the scenario's scene and rig, and its pipeline.
     pub fn new(scenario: &Scenario) -> Result<Self, SimError> {
-        let mut rig = scenario.camera.rig;
-        rig.head_position = scenario.head_position_m;
         // A backdrop path (under assets/) is resolved against the working directory, as
         // `avsim render` does.
-        let renderer = Renderer::new(&scenario.scene, rig, scenario.seed)?;
+        let renderer = Renderer::new(&scenario.scene, scenario.head(), scenario.seed)?;
+        let rig = &scenario.camera.rig;
         let camera = CameraModel {
             intrinsics: rig.intrinsics,
             baseline_m: rig.baseline_m,
@@ -86,7 +84,6 @@ impl RenderedPipelineSource {
     ) -> Self {
         let k = *renderer.intrinsics();
         Self {
-            principal: (k.cx, k.cy),
             frame: StereoFrame::new(k.width, k.height),
             renderer,
             pipeline,
@@ -111,23 +108,16 @@ impl RenderedPipelineSource {
     /// Frame truth for the logs: the true centroid of the rendered disk (what a blob detector
     /// should find), cyclopean, from the principal point.
     fn truth(&self, g: &GroundTruth) -> FrameTruth {
-        let (cx, cy) = self.principal;
-        let depth_m = g.depth_m.unwrap_or(f64::NAN);
         let point = |e: &crate::render::EyeTruth| e.centroid_px.or(e.centre_px);
-        match (point(&g.left), point(&g.right)) {
-            (Some(l), Some(r)) => FrameTruth {
-                err_x_px: 0.5 * (l.x + r.x) - cx,
-                err_y_px: 0.5 * (l.y + r.y) - cy,
-                depth_m,
-                in_view: g.left.in_view && g.right.in_view,
-            },
-            _ => FrameTruth {
-                err_x_px: f64::NAN,
-                err_y_px: f64::NAN,
-                depth_m,
-                in_view: false,
-            },
-        }
+        let mut truth = FrameTruth::from_points(
+            self.renderer.intrinsics(),
+            [point(&g.left), point(&g.right)],
+            g.depth_m.unwrap_or(f64::NAN),
+        );
+        // In view as the renderer says (the disk, not its centre, decides).
+        truth.in_view =
+            truth.eyes_px.iter().all(Option::is_some) && g.left.in_view && g.right.in_view;
+        truth
     }
 }
 
@@ -153,7 +143,7 @@ impl MeasurementSource for RenderedPipelineSource {
         for t in self.sensor.sample_times(capture.t_s) {
             self.samples.push(ExposureSample {
                 object: (capture.object_at)(t),
-                pose: (capture.pose_at)(t).into(),
+                pose: (capture.pose_at)(t),
             });
         }
         let t_render = Instant::now();

@@ -21,10 +21,11 @@
 use crate::camera::Intrinsics;
 use crate::frame::StereoFrame;
 use crate::head::EyePose;
+use crate::measurement::Measurement;
 use crate::rectify::{rectify, warp, Rectification, RectifyError};
 use crate::registry::{parse_params, StageKind, StageParamError};
 use crate::stage::{Flow, PipelineState, Stage, StageContext, StageError};
-use nalgebra::{Point3, Rotation3};
+use nalgebra::{Matrix3, Point2, Point3, Rotation3};
 use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -120,4 +121,47 @@ pub fn warp_frame(
         zoom: out.pose.zoom,
     };
     out.eyes = frame.eyes.map(|[l, r]| [eye(l.centre), eye(r.centre)]);
+}
+
+/// A measurement made on the rectified pair `pair` (pixels of the rectified images, position in
+/// the rectified left camera) in the real cameras `real` (intrinsics `k` at zoom 1): each image
+/// position through its homography's inverse, the position in the real left camera (same
+/// optical centre, turned back), the radius scaled by the real over the rectified focal length,
+/// the errors the cyclopean mean of the real images' (the left image's alone without a match).
+/// The disparity stays the rectified one, the one depth came from.
+pub fn measurement_in_real_images(
+    pair: &Rectification,
+    m: &Measurement,
+    real: &[EyePose; 2],
+    k: &Intrinsics,
+) -> Measurement {
+    let back = |h: &Matrix3<f64>, p: &Point2<f64>| {
+        let q = h.try_inverse()? * p.to_homogeneous();
+        (q.z != 0.0).then(|| Point2::new(q.x / q.z, q.y / q.z))
+    };
+    let Some(left_px) = back(&pair.h_left, &m.left_px) else {
+        return *m;
+    };
+    let right_px = m.right_px.and_then(|r| back(&pair.h_right, &r));
+    let (err_x_px, err_y_px) = match right_px {
+        Some(r) => (
+            0.5 * (left_px.x + r.x) - k.cx,
+            0.5 * (left_px.y + r.y) - k.cy,
+        ),
+        None => (left_px.x - k.cx, left_px.y - k.cy),
+    };
+    let position_m = m.position_m.map(|x| {
+        let world = real[0].centre + pair.r.transpose() * x.coords;
+        real[0].world_to_camera(&world)
+    });
+    Measurement {
+        left_px,
+        right_px,
+        err_x_px,
+        err_y_px,
+        disparity_px: m.disparity_px,
+        position_m,
+        radius_px: m.radius_px * k.focal_px(real[0].zoom) / pair.k[(0, 0)],
+        confidence: m.confidence,
+    }
 }

@@ -83,10 +83,15 @@ impl Stage for TriangulateStage {
         if right_px.is_none() {
             confidence *= self.mono_confidence;
         }
+        // A rectified pair's baseline is its cameras' distance, not the rig's.
+        let baseline_m = state
+            .rectification
+            .as_ref()
+            .map_or(ctx.camera.baseline_m, |r| r.baseline_m);
         state.measurement = Some(Measurement::from_stereo(
             &ctx.camera.intrinsics,
             frame.pose.zoom,
-            ctx.camera.baseline_m,
+            baseline_m,
             left_px,
             right_px,
             target.equivalent_radius(),
