@@ -31,7 +31,7 @@ def camera(k, centre, r):
 
 
 def rectify(left, right):
-    """Fusiello et al. 2000, Fig. 1 (rectify.m), in numpy."""
+    """Fusiello et al. 2000, Fig. 1 (rectify.m), in numpy, centred by one common shift."""
     c1 = -left["R"].T @ left["t"]
     c2 = -right["R"].T @ right["t"]
     v1 = c2 - c1
@@ -40,6 +40,15 @@ def rectify(left, right):
     r = np.vstack([v1 / np.linalg.norm(v1), v2 / np.linalg.norm(v2), v3 / np.linalg.norm(v3)])
     k = (left["K"] + right["K"]) / 2
     k[0, 1] = 0.0
+    # Centring (as in Fusiello's rectify.m): the displacement that brings each real principal
+    # point to its image centre; one shift for both images, their mean, keeps one K.
+    def centring(cam):
+        p = np.array([cam["K"][0, 2], cam["K"][1, 2], 1.0])
+        q = k @ r @ np.linalg.inv(cam["K"] @ cam["R"]) @ p
+        return p[:2] - q[:2] / q[2]
+    d = (centring(left) + centring(right)) / 2
+    k[0, 2] += d[0]
+    k[1, 2] += d[1]
     pn1 = k @ np.hstack([r, (-r @ c1)[:, None]])
     pn2 = k @ np.hstack([r, (-r @ c2)[:, None]])
     return pn1, pn2

@@ -438,7 +438,7 @@ impl PyRun {
     /// Writes the run's files into `dir` as `avsim run --out DIR` does.
     fn save(&self, py: Python<'_>, dir: PathBuf) -> PyResult<()> {
         let write = || -> Result<(), SimError> {
-            let mut w = sim::output::RunWriter::create(&dir)?;
+            let mut w = sim::output::RunWriter::create(&dir, &self.scenario)?;
             for r in &self.recorder.steps {
                 w.step(r)?;
             }

@@ -124,6 +124,82 @@ pub struct Summary {
     pub stability: Verdict,
     pub diverged_at_s: Option<f64>,
     pub simulated_s: f64,
+    /// Each camera's errors and verdict, for a head whose cameras move apart (the figures
+    /// above are then the left camera's, except `stable`: both cameras'). Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cameras: Option<CamerasSummary>,
+    /// Stereo depth against the truth, for a head whose cameras move apart (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub depth_error: Option<DepthErrorSummary>,
+}
+
+/// `summary.json` `cameras`.
+#[derive(Debug, Clone, Serialize)]
+pub struct CamerasSummary {
+    pub left: CameraSummary,
+    pub right: CameraSummary,
+}
+
+/// One camera's tracking: its gaze error (degrees, over every step) and its loop's verdict.
+#[derive(Debug, Clone, Serialize)]
+pub struct CameraSummary {
+    pub rms_error_deg: f64,
+    pub max_error_deg: f64,
+    pub final_error_deg: f64,
+    pub stable: bool,
+    pub stability: Verdict,
+}
+
+/// `summary.json` `depth_error`: measured minus true depth (left camera, m) over the frames
+/// that measured one, and the largest error over its frame's disparity-quantisation bound
+/// `Z^2 * 0.5 px / (f B)` (at most 1: within the bound).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DepthErrorSummary {
+    pub frames: u64,
+    pub mean_m: Option<f64>,
+    pub rms_m: Option<f64>,
+    pub max_abs_m: Option<f64>,
+    pub max_over_bound: Option<f64>,
+}
+
+impl DepthErrorSummary {
+    fn of(d: &crate::engine::DepthErrors) -> Self {
+        let n = d.frames as f64;
+        let some = |v: f64| (d.frames > 0).then_some(v);
+        Self {
+            frames: d.frames,
+            mean_m: some(d.sum_m / n),
+            rms_m: some((d.sum_sq_m2 / n).sqrt()),
+            max_abs_m: some(d.max_abs_m),
+            max_over_bound: some(d.max_over_bound),
+        }
+    }
+}
+
+/// Each camera's summary, judged on its own trace with the run's frames.
+fn cameras_summary(scenario: &Scenario, outcome: &RunOutcome) -> Option<CamerasSummary> {
+    let [left, right] = outcome.cameras.as_ref()?;
+    let camera = |c: &crate::engine::CameraOutcome| {
+        let own = RunOutcome {
+            trace: c.trace.clone(),
+            frames: outcome.frames.clone(),
+            errors: c.errors,
+            diverged_at_s: outcome.diverged_at_s,
+            cameras: None,
+        };
+        let stability = judge(&own, &scenario.stability);
+        CameraSummary {
+            rms_error_deg: c.errors.rms_deg(),
+            max_error_deg: c.errors.max_deg,
+            final_error_deg: c.errors.last_deg.unwrap_or(f64::NAN),
+            stable: stability.stable,
+            stability,
+        }
+    };
+    Some(CamerasSummary {
+        left: camera(left),
+        right: camera(right),
+    })
 }
 
 pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
@@ -145,6 +221,10 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         (r != 0.0).then(|| (s.final_value - s.initial) / r)
     });
     let stability = judge(outcome, &scenario.stability);
+    let cameras = cameras_summary(scenario, outcome);
+    let both_stable = cameras
+        .as_ref()
+        .is_none_or(|c| c.left.stable && c.right.stable);
     Summary {
         rms_error_deg: errors.rms_deg(),
         max_error_deg: errors.max_deg,
@@ -161,9 +241,13 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         first_measurement_s: outcome.frames.first_arrival_s,
         latency: LatencyStats::of_sample(&outcome.frames.latencies_s),
         processing: LatencyStats::of_sample(&outcome.frames.processing_s),
-        stable: stability.stable,
+        stable: stability.stable && both_stable,
         stability,
         diverged_at_s: outcome.diverged_at_s,
         simulated_s: tr.t_s.last().copied().unwrap_or(0.0),
+        depth_error: cameras
+            .is_some()
+            .then(|| DepthErrorSummary::of(&outcome.frames.depth_errors)),
+        cameras,
     }
 }

@@ -47,14 +47,22 @@ pub fn check_snapshot_size(scenario: &Scenario) -> Result<(), SimError> {
 /// the scene at `t_s` with the scenario's camera, scene and seed from the loop's own pose
 /// history. `t_s` must lie in `[0, duration_s]`.
 pub fn run_and_render(scenario: &Scenario, t_s: f64) -> Result<Snapshot, SimError> {
-    let law = scenario.build_law(&crate::control::LawRegistry::builtin())?;
-    run_and_render_with(scenario, law, t_s)
+    run_and_render_with_laws(scenario, Vec::new(), t_s)
 }
 
 /// As [`run_and_render`] with the pan/tilt law given (one of a kind registered elsewhere).
 pub fn run_and_render_with(
     scenario: &Scenario,
     law: Box<dyn crate::control::Law>,
+    t_s: f64,
+) -> Result<Snapshot, SimError> {
+    run_and_render_with_laws(scenario, vec![law], t_s)
+}
+
+/// As [`run_and_render`] with one law per camera drive (none: the scenario's own).
+fn run_and_render_with_laws(
+    scenario: &Scenario,
+    laws: Vec<Box<dyn crate::control::Law>>,
     t_s: f64,
 ) -> Result<Snapshot, SimError> {
     if !(0.0..=scenario.duration_s).contains(&t_s) {
@@ -71,21 +79,22 @@ pub fn run_and_render_with(
     // (an ideal camera does not look back, but the snapshot renders the scene's exposure)
     let lookback_s = sensor.sample_times(0.0).fold(0.0_f64, |m, t| m.max(-t));
     let source = Box::new(crate::source::WithLookback::new(source, lookback_s));
-    let mut lp = Loop::builder(scenario.clone(), source).law(law).build()?;
+    let builder = laws
+        .into_iter()
+        .fold(Loop::builder(scenario.clone(), source), |b, law| b.law(law));
+    let mut lp = builder.build()?;
     lp.run_until(t_s)?;
 
-    let mut rig = scenario.camera.rig;
-    rig.head_position = scenario.head_position_m;
-    let mut renderer = Renderer::new(&scenario.scene, rig, scenario.seed)?;
+    let mut renderer = Renderer::new(&scenario.scene, scenario.head(), scenario.seed)?;
     let samples: Vec<ExposureSample> = sensor
         .sample_times(t_s)
         .map(|t| ExposureSample {
             object: scenario.object.trajectory.position(t.max(0.0)),
-            pose: lp.pose_at(t).into(),
+            pose: lp.pair_pose_at(t),
         })
         .collect();
     let frame_index = (t_s / scenario.camera.frame_period_s() + 1e-9).floor() as u64;
-    let k = rig.intrinsics;
+    let k = scenario.camera.rig.intrinsics;
     let mut frame = StereoFrame::new(k.width, k.height);
     let truth = renderer.render(&samples, frame_index, &mut frame);
     frame.t_capture_s = t_s;

@@ -38,7 +38,7 @@ fn load(path: &Path, extra: &str, overrides: &[&str]) -> Scenario {
 /// A run through the CLI's writer into `dir`.
 fn run_to(scenario: &Scenario, dir: &Path) {
     let source = sim::make_source(scenario).unwrap();
-    let w = RunWriter::create(dir).unwrap();
+    let w = RunWriter::create(dir, scenario).unwrap();
     let (outcome, w) = sim::engine::run(scenario, source, w).unwrap();
     let summary = sim::metrics::summarize(scenario, &outcome);
     w.finish(scenario, &outcome, &summary).unwrap();

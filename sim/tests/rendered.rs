@@ -53,7 +53,7 @@ fn track_as_shipped(extra: &str, overrides: &[&str]) -> Scenario {
 
 fn run_to(scenario: &Scenario, dir: &Path) -> RunOutcome {
     let source = sim::make_source(scenario).unwrap();
-    let w = RunWriter::create(dir).unwrap();
+    let w = RunWriter::create(dir, scenario).unwrap();
     let (outcome, w) = run(scenario, source, w).unwrap();
     let summary = sim::metrics::summarize(scenario, &outcome);
     w.finish(scenario, &outcome, &summary).unwrap();

@@ -29,7 +29,8 @@ pub fn main(mut args: Args) -> Result<(), Failure> {
     let scenario = args.scenario.load()?;
     let source = sim::make_source(&scenario)?;
     let source_name = source.name().to_string();
-    let writer = sim::output::RunWriter::create(&args.out)?.with_command(super::invocation());
+    let writer =
+        sim::output::RunWriter::create(&args.out, &scenario)?.with_command(super::invocation());
     let animation = if scenario.log.animation {
         let path = writer.staging_dir().join(sim::animation::FILE_NAME);
         match sim::animation::Animation::create(&path, &scenario) {

@@ -5,6 +5,7 @@
 //! and depth follows from the column disparity (`Z = f B / d`). The real optical centres are
 //! kept. Convention: `x_cam = R X + t` (camera x right, y down, z forward), `K` in pixels.
 
+use crate::camera::Intrinsics;
 use image::RgbImage;
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, Point2, Point3, Vector3};
 
@@ -70,6 +71,18 @@ pub struct Rectification {
     pub baseline_m: f64,
 }
 
+impl Rectification {
+    /// The rectified cameras as [`Intrinsics`]: `real`'s size and wide focal length with the
+    /// rectified principal point (their zoom is `k[(0, 0)] / real.focal_wide_px`).
+    pub fn intrinsics(&self, real: &Intrinsics) -> Intrinsics {
+        Intrinsics {
+            cx: self.k[(0, 2)],
+            cy: self.k[(1, 2)],
+            ..*real
+        }
+    }
+}
+
 fn rectified_projection(k: &Matrix3<f64>, r: &Matrix3<f64>, c: &Vector3<f64>) -> Matrix3x4<f64> {
     PinholeCamera {
         k: *k,
@@ -79,7 +92,29 @@ fn rectified_projection(k: &Matrix3<f64>, r: &Matrix3<f64>, c: &Vector3<f64>) ->
     .projection()
 }
 
-/// Rectifies the pair `left`, `right` (Fusiello et al. 2000, their Fig. 1).
+/// How far the rectified image must move for `real`'s principal point, where the camera looks,
+/// to land at its centre (Fusiello et al.'s centring); zero when that ray points away from
+/// the rectified camera.
+fn centring(real: &PinholeCamera, k: &Matrix3<f64>, r: &Matrix3<f64>) -> Vector3<f64> {
+    let p = Vector3::new(real.k[(0, 2)], real.k[(1, 2)], 1.0);
+    let Some(back) = (real.k * real.r).try_inverse() else {
+        return Vector3::zeros();
+    };
+    let q = k * r * back * p;
+    if q.z > 0.0 {
+        Vector3::new(p.x - q.x / q.z, p.y - q.y / q.z, 0.0)
+    } else {
+        Vector3::zeros()
+    }
+}
+
+/// Rectifies the pair `left`, `right` (Fusiello et al. 2000, their Fig. 1), centred: both
+/// rectified images are shifted by the mean of the two displacements that would bring each
+/// camera's principal point to its image centre. One shift for both keeps one intrinsic
+/// matrix, so rows stay aligned and depth stays `Z = f B / d` (their centring moves the two
+/// images apart horizontally, which offsets the disparity); without it, cameras that pan
+/// together towards a target off to the side would see it outside the rectified images,
+/// whose optical axes stay perpendicular to the baseline.
 pub fn rectify(left: &PinholeCamera, right: &PinholeCamera) -> Result<Rectification, RectifyError> {
     let (c1, c2) = (left.centre(), right.centre());
     let v1 = c2 - c1;
@@ -101,6 +136,9 @@ pub fn rectify(left: &PinholeCamera, right: &PinholeCamera) -> Result<Rectificat
     ]);
     let mut k = (left.k + right.k) / 2.0;
     k[(0, 1)] = 0.0;
+    let shift = 0.5 * (centring(left, &k, &r) + centring(right, &k, &r));
+    k[(0, 2)] += shift.x;
+    k[(1, 2)] += shift.y;
     let p_left = rectified_projection(&k, &r, &c1);
     let p_right = rectified_projection(&k, &r, &c2);
     let homography = |real: &PinholeCamera, new: &Matrix3x4<f64>, which| {

@@ -188,6 +188,33 @@ impl Sample {
     }
 }
 
+/// Stereo depth against the truth over the frames that measured one (exact, every frame).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct DepthErrors {
+    pub frames: u64,
+    /// Sum of measured minus true depth, m.
+    pub sum_m: f64,
+    pub sum_sq_m2: f64,
+    pub max_abs_m: f64,
+    /// Largest error over its frame's disparity-quantisation bound `Z^2 * 0.5 px / (f B)`.
+    pub max_over_bound: f64,
+}
+
+impl DepthErrors {
+    /// A frame's measured and true depth and the bound its disparity quantisation sets.
+    pub fn push(&mut self, measured_m: f64, true_m: f64, bound_m: f64) {
+        let e = measured_m - true_m;
+        if !e.is_finite() {
+            return;
+        }
+        self.frames += 1;
+        self.sum_m += e;
+        self.sum_sq_m2 += e * e;
+        self.max_abs_m = self.max_abs_m.max(e.abs());
+        self.max_over_bound = self.max_over_bound.max(e.abs() / bound_m);
+    }
+}
+
 /// A processed frame as the lost-target fraction of the verdict needs it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ProcessedFrame {
@@ -213,6 +240,8 @@ pub struct FrameStats {
     pub processing_s: Sample,
     /// Time the first measurement arrived, s.
     pub first_arrival_s: Option<f64>,
+    /// Measured stereo depth against the truth.
+    pub depth_errors: DepthErrors,
 }
 
 impl FrameStats {

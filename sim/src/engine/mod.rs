@@ -14,7 +14,7 @@ pub mod history;
 mod records;
 
 pub use gaze::gaze_error;
-pub use history::{ErrorStats, FrameStats, Trace};
+pub use history::{DepthErrors, ErrorStats, FrameStats, Trace};
 pub use records::{CameraFrame, CameraStep, FrameRecord, Observer, StepRecord};
 
 use crate::axis::AxisModel;
@@ -529,6 +529,10 @@ impl<O: Observer> Loop<O> {
                 record.depth_m = m.depth_m().unwrap_or(f64::NAN);
             }
             record.truth = obs.truth;
+            let bound_m = self.depth_bound_m(&pose, obs.truth.depth_m);
+            self.stats
+                .depth_errors
+                .push(record.depth_m, obs.truth.depth_m, bound_m);
             record.stage_times_s = obs.stage_times_s;
             record.cameras = self.camera_frames(&pose, obs.measurement.as_ref(), &obs.truth);
             self.delay.push(
@@ -556,6 +560,15 @@ impl<O: Observer> Loop<O> {
         let period = self.scenario.camera.frame_period_s();
         self.next_frame_step = crate::model::frame_step(self.frame, period, dt);
         Ok(())
+    }
+
+    /// The depth error a half-pixel disparity error makes at depth `z_m`: `Z^2 * 0.5 / (f B)`
+    /// with the cameras' mean focal length and their distance.
+    fn depth_bound_m(&self, pose: &PairPose, z_m: f64) -> f64 {
+        let [left, right] = self.head.eyes(pose);
+        let k = self.head.intrinsics();
+        let f = 0.5 * (k.focal_px(left.zoom) + k.focal_px(right.zoom));
+        z_m * z_m * 0.5 / (f * (right.centre - left.centre).norm())
     }
 
     /// Each camera's part of a frame, for a head whose cameras move apart.

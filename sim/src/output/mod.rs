@@ -32,6 +32,50 @@ gaze_error_rad,depth_m,saturated";
 pub const FRAMES_COLUMNS: &str = "frame,t_capture_s,dropped,latency_s,processing_s,found,\
 err_x_px,err_y_px,depth_m,true_err_x_px,true_err_y_px,true_depth_m,in_view";
 
+/// Each camera's columns of `timeseries.csv` for a head whose cameras move apart, after the
+/// shared ones, once with the prefix `left_` and once with `right_` (the unprefixed columns
+/// are then the left camera's; target bearings are from each camera's mount).
+pub const TIMESERIES_CAMERA_COLUMNS: &[&str] = &[
+    "pan_rad",
+    "tilt_rad",
+    "zoom",
+    "target_pan_rad",
+    "target_tilt_rad",
+    "pan_setpoint_rad",
+    "tilt_setpoint_rad",
+    "zoom_setpoint",
+    "err_x_px",
+    "err_y_px",
+    "gaze_error_rad",
+    "saturated",
+];
+
+/// Each camera's columns of `frames.csv`, as [`TIMESERIES_CAMERA_COLUMNS`]: its pose at the
+/// capture, the pixel error it measured in its own image and the true one.
+pub const FRAMES_CAMERA_COLUMNS: &[&str] = &[
+    "pan_rad",
+    "tilt_rad",
+    "zoom",
+    "err_x_px",
+    "err_y_px",
+    "true_err_x_px",
+    "true_err_y_px",
+];
+
+/// A CSV header: `shared`, then for a head whose cameras move apart each of `per_camera`
+/// prefixed by `left_`, then by `right_`.
+fn header(shared: &str, per_camera: &[&str], cameras: bool) -> String {
+    let mut out = shared.to_string();
+    if cameras {
+        for side in ["left", "right"] {
+            for c in per_camera {
+                out.push_str(&format!(",{side}_{c}"));
+            }
+        }
+    }
+    out
+}
+
 /// Files `avsim run` writes (an output directory holding only these is replaced whole).
 pub const RUN_FILES: &[&str] = &[
     "timeseries.csv",
@@ -75,6 +119,12 @@ impl<W: Write> CsvOut<W> {
     }
 
     fn row(&mut self, cells: &[Cell]) -> csv::Result<()> {
+        self.fields(cells)?;
+        self.csv.write_record(None::<&[u8]>)
+    }
+
+    /// Writes cells of the current row without ending it.
+    fn fields(&mut self, cells: &[Cell]) -> csv::Result<()> {
         for c in cells {
             match *c {
                 Cell::Num(v) if v.is_nan() => self.csv.write_field([])?,
@@ -86,7 +136,7 @@ impl<W: Write> CsvOut<W> {
                 Cell::Flag(b) => self.csv.write_field(if b { "1" } else { "0" })?,
             }
         }
-        self.csv.write_record(None::<&[u8]>)
+        Ok(())
     }
 
     fn finish(self) -> std::io::Result<W> {
@@ -128,6 +178,44 @@ fn step_cells(r: &StepRecord) -> [Cell; 16] {
     ]
 }
 
+fn camera_step_cells(c: &crate::engine::CameraStep) -> [Cell; 12] {
+    [
+        Cell::Num(c.pan_rad),
+        Cell::Num(c.tilt_rad),
+        Cell::Num(c.zoom),
+        Cell::Num(c.target_pan_rad),
+        Cell::Num(c.target_tilt_rad),
+        Cell::Num(c.pan_setpoint_rad),
+        Cell::Num(c.tilt_setpoint_rad),
+        Cell::Num(c.zoom_setpoint),
+        Cell::Num(c.err_x_px),
+        Cell::Num(c.err_y_px),
+        Cell::Num(c.gaze_error_rad),
+        Cell::Flag(c.saturated),
+    ]
+}
+
+fn camera_frame_cells(c: &crate::engine::CameraFrame) -> [Cell; 7] {
+    [
+        Cell::Num(c.pose.pan),
+        Cell::Num(c.pose.tilt),
+        Cell::Num(c.pose.zoom),
+        Cell::Num(c.err_x_px),
+        Cell::Num(c.err_y_px),
+        Cell::Num(c.truth_err_x_px),
+        Cell::Num(c.truth_err_y_px),
+    ]
+}
+
+/// One step's row: the shared columns, then each camera's.
+fn write_step<W: Write>(out: &mut CsvOut<W>, r: &StepRecord) -> csv::Result<()> {
+    out.fields(&step_cells(r))?;
+    for c in r.cameras.iter().flatten() {
+        out.fields(&camera_step_cells(c))?;
+    }
+    out.row(&[])
+}
+
 /// Step rows handed to the writer thread at a time.
 const STEP_BATCH: usize = 4096;
 
@@ -140,10 +228,10 @@ struct StepWriter {
 }
 
 impl StepWriter {
-    fn create(path: PathBuf) -> Result<Self, SimError> {
+    fn create(path: PathBuf, header: &str) -> Result<Self, SimError> {
         let file = File::create(&path).map_err(io(&path))?;
-        let mut out = CsvOut::new(BufWriter::with_capacity(1 << 16, file), TIMESERIES_COLUMNS)
-            .map_err(csv_io(&path))?;
+        let mut out =
+            CsvOut::new(BufWriter::with_capacity(1 << 16, file), header).map_err(csv_io(&path))?;
         let (tx, rx) = mpsc::sync_channel::<Vec<StepRecord>>(4);
         let thread_path = path.clone();
         let thread = std::thread::Builder::new()
@@ -151,7 +239,7 @@ impl StepWriter {
             .spawn(move || {
                 for batch in rx {
                     for r in &batch {
-                        out.row(&step_cells(r)).map_err(csv_io(&thread_path))?;
+                        write_step(&mut out, r).map_err(csv_io(&thread_path))?;
                     }
                 }
                 out.finish()
@@ -225,17 +313,22 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SimError + '_ {
 }
 
 impl RunWriter {
-    pub fn create(dir: &Path) -> Result<Self, SimError> {
+    /// A writer of `scenario`'s run into `dir` (its columns: each camera's too for a head
+    /// whose cameras move apart).
+    pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self, SimError> {
         let dir = StagedDir::create(dir, RUN_FILES).map_err(|e| SimError::Io {
             path: e.path,
             source: e.source,
         })?;
+        let cameras = !scenario.layout.units().is_empty();
         let frames_path = dir.path().join("frames.csv");
         let frames_file = File::create(&frames_path).map_err(io(&frames_path))?;
+        let steps_header = header(TIMESERIES_COLUMNS, TIMESERIES_CAMERA_COLUMNS, cameras);
+        let frames_header = header(FRAMES_COLUMNS, FRAMES_CAMERA_COLUMNS, cameras);
         Ok(Self {
             files: RunFiles {
-                timeseries: StepWriter::create(dir.path().join("timeseries.csv"))?,
-                frames: CsvOut::new(BufWriter::new(frames_file), FRAMES_COLUMNS)
+                timeseries: StepWriter::create(dir.path().join("timeseries.csv"), &steps_header)?,
+                frames: CsvOut::new(BufWriter::new(frames_file), &frames_header)
                     .map_err(csv_io(&frames_path))?,
                 stages: None,
             },
@@ -372,9 +465,9 @@ impl Observer for RunWriter {
 
     fn frame(&mut self, r: &FrameRecord, _source: &dyn MeasurementSource) -> Result<(), SimError> {
         let path = self.dir.path().join("frames.csv");
-        self.files
-            .frames
-            .row(&[
+        let frames = &mut self.files.frames;
+        frames
+            .fields(&[
                 Cell::Int(r.frame),
                 Cell::Num(r.t_capture_s),
                 Cell::Flag(r.dropped),
@@ -390,6 +483,12 @@ impl Observer for RunWriter {
                 Cell::Flag(r.truth.in_view),
             ])
             .map_err(csv_io(&path))?;
+        for c in r.cameras.iter().flatten() {
+            frames
+                .fields(&camera_frame_cells(c))
+                .map_err(csv_io(&path))?;
+        }
+        frames.row(&[]).map_err(csv_io(&path))?;
         if !r.stage_times_s.is_empty() {
             let path = self.dir.path().join("stages.csv");
             if self.files.stages.is_none() {

@@ -396,14 +396,39 @@ fn rendering(
         };
     }
     let stages = if raw.vision.stages.is_empty() {
-        default_specs(true)
+        let mut stages = default_specs(true);
+        if !head.is_rectified() {
+            stages.insert(0, rectify_spec());
+        }
+        stages
     } else {
         raw.vision.stages.clone()
     };
+    if rendered && !head.is_rectified() && !stages.iter().any(|s| s.kind == RECTIFY) {
+        return c.fail(
+            "vision.stages",
+            format!(
+                "has no `kind = \"{RECTIFY}\"` stage: the two cameras of {} point apart, so the \
+                 stages need their pair rectified (list it first)",
+                "head.kind = \"independent\""
+            ),
+        );
+    }
     if rendered {
         check_stages(c, &stages, camera)?;
     }
     Ok((scene, stages))
+}
+
+/// The stage kind that rectifies a pair from its cameras' poses.
+const RECTIFY: &str = "rectify";
+
+fn rectify_spec() -> vision::pipeline::StageSpec {
+    vision::pipeline::StageSpec {
+        kind: RECTIFY.into(),
+        name: None,
+        params: toml::Table::new(),
+    }
 }
 
 /// Builds the vision pipeline once for a rendered camera, so that an unknown stage kind or a

@@ -103,7 +103,7 @@ impl IdealCamera {
         let radius_rectified = self.radius_px(&capture.pose, &capture.object) * pair.k[(0, 0)]
             / k.focal_px(eyes[0].zoom);
         let m = Measurement::from_stereo(
-            &k,
+            &pair.intrinsics(&k),
             rectified_zoom,
             pair.baseline_m,
             rl,

@@ -83,13 +83,13 @@ impl Stage for TriangulateStage {
         if right_px.is_none() {
             confidence *= self.mono_confidence;
         }
-        // A rectified pair's baseline is its cameras' distance, not the rig's.
-        let baseline_m = state
-            .rectification
-            .as_ref()
-            .map_or(ctx.camera.baseline_m, |r| r.baseline_m);
+        // A rectified pair has its own principal point and baseline (its cameras' distance).
+        let (k, baseline_m) = match &state.rectification {
+            Some(r) => (r.intrinsics(&ctx.camera.intrinsics), r.baseline_m),
+            None => (ctx.camera.intrinsics, ctx.camera.baseline_m),
+        };
         state.measurement = Some(Measurement::from_stereo(
-            &ctx.camera.intrinsics,
+            &k,
             frame.pose.zoom,
             baseline_m,
             left_px,

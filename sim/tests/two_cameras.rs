@@ -1,0 +1,217 @@
+//! Heads whose two cameras move apart (issue 23): `[head] kind = "independent"` with its
+//! `[cameras.*]` tables, each camera's own loop, the depth of the rectified pair against the
+//! rendered truth, and the summary's per-camera figures. Every run here has a fixed latency,
+//! so nothing depends on the machine's speed.
+
+use sim::engine::{FrameRecord, Loop, Observer, StepRecord};
+use sim::metrics::summarize;
+use sim::scenario::{Override, Scenario, ScenarioError};
+use sim::source::MeasurementSource;
+use sim::SimError;
+use std::path::{Path, PathBuf};
+use vision::camera::Eye;
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+fn load(path: &str, sets: &[&str]) -> Result<Scenario, ScenarioError> {
+    let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+    Scenario::load(&repo(path), &overrides)
+}
+
+/// Keeps every frame record.
+#[derive(Default)]
+struct Frames(Vec<FrameRecord>);
+
+impl Observer for Frames {
+    fn step(&mut self, _: &StepRecord) -> Result<(), SimError> {
+        Ok(())
+    }
+    fn reads_frames(&self) -> bool {
+        false
+    }
+    fn frame(&mut self, r: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
+        self.0.push(r.clone());
+        Ok(())
+    }
+}
+
+/// `evi_d70_pair.toml` as shipped (4 s, fixed 80 ms latency): the rendered pair, rectified from
+/// the two poses every frame, gives the depth of the ball within the disparity-quantisation
+/// bound `Z^2 * 0.5 px / (f B)` once the cameras are on it, and both cameras' loops are stable
+/// with their own errors in the summary.
+#[test]
+fn a_pair_of_ptz_cameras_tracks_the_ball_and_measures_its_depth_within_the_bound() {
+    let scenario = load("scenarios/evi_d70_pair.toml", &[]).unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let (outcome, Frames(frames)) =
+        Loop::with_observer(scenario.clone(), source, Frames::default())
+            .unwrap()
+            .run()
+            .unwrap();
+    let k = scenario.camera.rig.intrinsics;
+    let baseline_m = 0.3;
+    // The acquisition slew (the first 0.3 s, both cameras turning at up to 100 deg/s) blurs
+    // the ball by pixels; from then on the cameras follow it.
+    let tracking: Vec<&FrameRecord> = frames
+        .iter()
+        .filter(|f| f.t_capture_s >= 0.3 && f.depth_m.is_finite())
+        .collect();
+    assert!(
+        tracking.len() >= 40,
+        "{} frames with a depth",
+        tracking.len()
+    );
+    for f in &tracking {
+        let [left, right] = f.cameras.expect("per-camera records");
+        let focal = 0.5 * (k.focal_px(left.pose.zoom) + k.focal_px(right.pose.zoom));
+        let z = f.truth.depth_m;
+        let bound = z * z * 0.5 / (focal * baseline_m);
+        assert!(
+            (f.depth_m - z).abs() <= bound,
+            "frame {}: depth {} m, truth {z} m, bound {bound} m",
+            f.frame,
+            f.depth_m
+        );
+    }
+    let summary = summarize(&scenario, &outcome);
+    let cameras = summary.cameras.as_ref().expect("per-camera summary");
+    for (name, c) in [("left", &cameras.left), ("right", &cameras.right)] {
+        assert!(c.stable, "{name}: {:?}", c.stability);
+        assert!(
+            c.rms_error_deg.is_finite() && c.rms_error_deg < 6.0,
+            "{name}: rms {}",
+            c.rms_error_deg
+        );
+    }
+    assert!(summary.stable);
+    let depth = summary.depth_error.expect("depth error");
+    assert!(depth.frames >= 45, "{depth:?}");
+    assert!(depth.rms_m.unwrap() < 0.1, "{depth:?}");
+    // The two cameras' errors are their own: the right camera looks from 0.3 m further right.
+    assert_ne!(cameras.left.rms_error_deg, cameras.right.rms_error_deg);
+}
+
+/// Each camera's law centres the target in its own image: with the ideal camera and a target
+/// at rest, both optical axes end on the target (the cameras converge on it).
+#[test]
+fn each_camera_of_an_independent_head_centres_a_still_target_in_its_own_image() {
+    let scenario = load(
+        "scenarios/evi_d70_pair.toml",
+        &[
+            "camera.model=ideal",
+            "vision.stages=[]",
+            "duration_s=6",
+            "object.trajectory.kind=static",
+            "object.trajectory.position_m=[0.8, 3.0, 1.5]",
+        ],
+    )
+    .unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let mut lp = Loop::new(scenario.clone(), source).unwrap();
+    lp.run_until(6.0).unwrap();
+    let target = nalgebra::Point3::new(0.8, 3.0, 1.5);
+    let eyes = lp.head().eyes(&lp.pair_pose());
+    for (eye, e) in [Eye::Left, Eye::Right].into_iter().zip(eyes) {
+        let to = (target - e.centre).normalize();
+        let off = e.gaze().cross(&to).norm();
+        assert!(off < 1e-3, "{eye:?} camera off the target by {off} rad");
+        // (the two look along different directions: they converge)
+        let pose = lp.camera_axes(eye)[0].position();
+        assert!(pose.is_finite());
+    }
+    let pans = [Eye::Left, Eye::Right].map(|e| lp.camera_axes(e)[0].position());
+    assert!(
+        pans[0] > pans[1] + 0.05,
+        "the left camera turns further right: {pans:?}"
+    );
+}
+
+#[test]
+fn a_cameras_axis_table_lists_only_what_differs_from_the_shared_one() {
+    let s = load(
+        "scenarios/evi_d70_pair.toml",
+        &[
+            "cameras.right.axes.pan.kc=7.5",
+            "cameras.right.axes.tilt.drive=dc_motor",
+            "cameras.right.axes.tilt.dc_motor={ r_ohm = 2.0, l_h = 0.001, kt_nm_a = 0.05, ke_v_s_rad = 0.05, j_kg_m2 = 1e-5, b_nm_s_rad = 1e-5, gear_ratio = 100.0 }",
+            "axes.zoom.rate_max=5",
+        ],
+    )
+    .unwrap();
+    let units = s.layout.units();
+    assert_eq!(units.len(), 2);
+    let (left, right) = (&units[0].axes, &units[1].axes);
+    assert_eq!(left.pan.kc, 4.0, "inherited");
+    assert_eq!(right.pan.kc, 7.5, "the camera's own");
+    assert_eq!(right.pan.tc_s, left.pan.tc_s, "the rest inherited");
+    assert!(
+        matches!(right.tilt.drive, sim::model::Drive::DcMotor(_)),
+        "a camera that changes drive does not inherit the shared drive's km and tm_s"
+    );
+    assert!(matches!(left.tilt.drive, sim::model::Drive::Pt1 { .. }));
+    assert_eq!(left.zoom.rate_max, 5.0, "a --set of [axes.*] reaches both");
+    assert_eq!(right.zoom.rate_max, 5.0);
+}
+
+fn refusal(sets: &[&str]) -> String {
+    match load("scenarios/evi_d70_pair.toml", sets) {
+        Ok(_) => panic!("{sets:?} accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn a_head_that_does_not_fit_its_cameras_tables_is_refused_by_key() {
+    let m = refusal(&["head.kind=shared"]);
+    assert!(
+        m.contains("cameras") && m.contains("head.kind = \"independent\""),
+        "{m}"
+    );
+    let m = load("scenarios/paper_step.toml", &["head.kind=independent"])
+        .unwrap_err()
+        .to_string();
+    assert!(m.contains("cameras") && m.contains("is required"), "{m}");
+    let m = refusal(&["cameras.right.position_m=[-0.15, 0.0, 1.2]"]);
+    assert!(
+        m.contains("cameras.right.position_m") && m.contains("no baseline"),
+        "{m}"
+    );
+    let m = refusal(&["cameras.left.yaw_deg=nan"]);
+    assert!(m.contains("cameras.left.yaw_deg"), "{m}");
+    let m = refusal(&["cameras.left.axes.pan.kc=-1"]);
+    assert!(m.contains("cameras.left.axes.pan.kc"), "{m}");
+    let m = refusal(&["cameras.left.lens=1"]);
+    assert!(m.contains("lens"), "{m}");
+    let m = refusal(&["vision.stages=[{ kind = \"segment\" }]"]);
+    assert!(m.contains("vision.stages") && m.contains("rectify"), "{m}");
+}
+
+#[test]
+fn a_law_given_in_code_must_come_one_per_camera() {
+    let scenario = load(
+        "scenarios/evi_d70_pair.toml",
+        &["camera.model=ideal", "vision.stages=[]"],
+    )
+    .unwrap();
+    let law = scenario
+        .build_law(&sim::control::LawRegistry::builtin())
+        .unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let e = Loop::builder(scenario, source)
+        .law(law)
+        .build()
+        .err()
+        .expect("one law for two cameras");
+    assert!(
+        matches!(
+            e,
+            SimError::LawCount {
+                given: 1,
+                cameras: 2
+            }
+        ),
+        "{e}"
+    );
+}
