@@ -501,3 +501,45 @@ fn submit_sh_passes_sbatch_options_the_shard_count_and_checks_the_array() {
         assert!(!stderr(&o).contains("sbatch "), "{}", stderr(&o));
     }
 }
+
+/// A Monte Carlo batch over the two cameras' yaw calibration errors (evi_d70_pair.toml's
+/// `[monte_carlo]`, ideal camera for speed): the depth error is in every run's metrics and in
+/// the batch's statistics, and spreads with the drawn errors.
+#[test]
+fn pose_errors_drawn_by_a_batch_show_as_depth_error() {
+    let out = out_dir("batch_pose_errors");
+    let o = avsim(&[
+        "batch",
+        "scenarios/evi_d70_pair.toml",
+        "--runs",
+        "6",
+        "--set",
+        "camera.model=ideal",
+        "--set",
+        "vision.stages=[]",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rms: Vec<f64> = journal(&out)
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            assert!(
+                v["values"]["cameras.right.pose_error.yaw_deg"].is_f64(),
+                "{l}"
+            );
+            v["metrics"]["depth_error_rms_m"]
+                .as_f64()
+                .expect("depth error")
+        })
+        .collect();
+    assert_eq!(rms.len(), 6);
+    let spread = rms.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - rms.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(spread > 0.01, "{rms:?}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["metrics"]["depth_error_rms_m"]["n"], 6);
+    assert!(out.join("histograms.png").exists());
+}

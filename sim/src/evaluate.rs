@@ -36,7 +36,24 @@ pub struct RunMetrics {
     pub final_amplitude_deg: f64,
     pub saturated_fraction: f64,
     pub lost_fraction: f64,
+    /// Stereo depth minus the truth (`summary.json` `depth_error`), for a head whose cameras
+    /// move apart; absent otherwise (not in [`METRIC_NAMES`]: see [`DEPTH_METRIC_NAMES`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_error_mean_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_error_rms_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_error_max_abs_m: Option<f64>,
 }
+
+/// The depth metrics of a head whose cameras move apart, in [`RunMetrics::depth_values`]
+/// order: in `runs.jsonl` and a batch's statistics and histograms when some run has them
+/// (a sweep's CSV keeps its columns).
+pub const DEPTH_METRIC_NAMES: [&str; 3] = [
+    "depth_error_mean_m",
+    "depth_error_rms_m",
+    "depth_error_max_abs_m",
+];
 
 /// Names of the metrics in [`RunMetrics`] order (CSV columns and batch statistics).
 pub const METRIC_NAMES: [&str; 17] = [
@@ -81,7 +98,19 @@ impl RunMetrics {
             final_amplitude_deg: summary.stability.final_amplitude_deg,
             saturated_fraction: summary.stability.saturated_fraction,
             lost_fraction: summary.stability.lost_fraction,
+            depth_error_mean_m: summary.depth_error.and_then(|d| d.mean_m),
+            depth_error_rms_m: summary.depth_error.and_then(|d| d.rms_m),
+            depth_error_max_abs_m: summary.depth_error.and_then(|d| d.max_abs_m),
         }
+    }
+
+    /// The depth metrics in [`DEPTH_METRIC_NAMES`] order.
+    pub fn depth_values(&self) -> [Option<f64>; 3] {
+        [
+            self.depth_error_mean_m,
+            self.depth_error_rms_m,
+            self.depth_error_max_abs_m,
+        ]
     }
 
     /// The metrics as numbers in [`METRIC_NAMES`] order (`None` where absent).
@@ -189,6 +218,9 @@ mod tests {
             final_amplitude_deg: 0.0,
             saturated_fraction: 0.0,
             lost_fraction: 0.0,
+            depth_error_mean_m: None,
+            depth_error_rms_m: None,
+            depth_error_max_abs_m: None,
         };
         let v = serde_json::to_value(&m).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();

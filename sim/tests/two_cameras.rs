@@ -184,6 +184,18 @@ fn a_head_that_does_not_fit_its_cameras_tables_is_refused_by_key() {
     assert!(m.contains("cameras.left.axes.pan.kc"), "{m}");
     let m = refusal(&["cameras.left.lens=1"]);
     assert!(m.contains("lens"), "{m}");
+    let m = refusal(&["cameras.right.pose_error.yaw_deg=20"]);
+    assert!(
+        m.contains("cameras.right.pose_error.yaw_deg") && m.contains("[-10, 10]"),
+        "{m}"
+    );
+    let m = refusal(&["cameras.left.pose_error.encoder_step_deg=-0.1"]);
+    assert!(
+        m.contains("cameras.left.pose_error.encoder_step_deg"),
+        "{m}"
+    );
+    let m = refusal(&["cameras.left.pose_error.position_m=[2.0, 0.0, 0.0]"]);
+    assert!(m.contains("cameras.left.pose_error.position_m"), "{m}");
     let m = refusal(&["vision.stages=[{ kind = \"segment\" }]"]);
     assert!(m.contains("vision.stages") && m.contains("rectify"), "{m}");
 }
@@ -214,4 +226,84 @@ fn a_law_given_in_code_must_come_one_per_camera() {
         ),
         "{e}"
     );
+}
+
+/// A calibration error in one camera's yaw becomes depth error as the disparity shift says:
+/// the believed ray turns by `d_psi`, the disparity moves by `f d_psi`, so `Z' = Z / (1 - Z
+/// d_psi / B)`, to first order `dZ ~ Z^2 d_psi / B` (larger depth for a right camera believed
+/// turned further right). Ideal camera (no rendering noise): the mean error over the frames
+/// agrees with that at the frames' true depths to 3 % (what is left: the rays are not exactly
+/// on the rectified baseline's plane, and the zoom law moves the focal length).
+#[test]
+fn a_yaw_calibration_error_makes_the_depth_error_of_the_first_order_bound() {
+    let yaw_deg = 0.2;
+    let scenario = load(
+        "scenarios/evi_d70_pair.toml",
+        &[
+            "camera.model=ideal",
+            "vision.stages=[]",
+            &format!("cameras.right.pose_error.yaw_deg={yaw_deg}"),
+        ],
+    )
+    .unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let (outcome, Frames(frames)) =
+        Loop::with_observer(scenario.clone(), source, Frames::default())
+            .unwrap()
+            .run()
+            .unwrap();
+    let d_psi = f64::to_radians(yaw_deg);
+    let (mut measured, mut predicted, mut n) = (0.0, 0.0, 0.0);
+    for f in frames.iter().filter(|f| f.depth_m.is_finite()) {
+        let z = f.truth.depth_m;
+        measured += f.depth_m - z;
+        predicted += z / (1.0 - z * d_psi / 0.3) - z;
+        n += 1.0;
+    }
+    assert!(n >= 45.0);
+    let (measured, predicted) = (measured / n, predicted / n);
+    assert!(
+        (measured - predicted).abs() <= 0.03 * predicted,
+        "mean depth error {measured} m, from the disparity shift {predicted} m"
+    );
+    let summary = summarize(&scenario, &outcome);
+    let d = summary.depth_error.unwrap();
+    assert!((d.mean_m.unwrap() - measured).abs() < 1e-12);
+}
+
+/// Encoders that read in whole steps are believed, not rendered: the loop runs as without them
+/// (each camera's law sees the error in its own image, which a believed pose only takes through
+/// a homography and back: equal to 1e-12), the depth error grows.
+#[test]
+fn encoder_steps_change_the_depth_not_the_tracking() {
+    let run = |step: f64| {
+        let sets = [
+            "camera.model=ideal".to_string(),
+            "vision.stages=[]".to_string(),
+            "outer.zoom.mode=off".to_string(),
+            format!("cameras.left.pose_error.encoder_step_deg={step}"),
+            format!("cameras.right.pose_error.encoder_step_deg={step}"),
+        ];
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let scenario = load("scenarios/evi_d70_pair.toml", &sets).unwrap();
+        let source = sim::make_source(&scenario).unwrap();
+        let (outcome, _) = Loop::new(scenario.clone(), source)
+            .unwrap()
+            .run()
+            .map(|o| (o, ()))
+            .unwrap()
+            .0;
+        summarize(&scenario, &outcome)
+    };
+    let exact = run(0.0);
+    let stepped = run(0.5);
+    let rel = (exact.rms_error_deg - stepped.rms_error_deg).abs() / exact.rms_error_deg;
+    assert!(
+        rel < 1e-12,
+        "{} vs {}",
+        exact.rms_error_deg,
+        stepped.rms_error_deg
+    );
+    let (e, s) = (exact.depth_error.unwrap(), stepped.depth_error.unwrap());
+    assert!(s.rms_m.unwrap() > 10.0 * e.rms_m.unwrap(), "{e:?} vs {s:?}");
 }

@@ -10,7 +10,7 @@ use super::error::BatchError;
 use super::journal::Entry;
 use super::manifest::Manifest;
 use super::stats::{Fraction, MetricStats, CONFIDENCE};
-use crate::evaluate::METRIC_NAMES;
+use crate::evaluate::{DEPTH_METRIC_NAMES, METRIC_NAMES};
 use crate::plot::{self, Band, Figure, Marker, Panel, Quantity, Series};
 use serde_json::{json, Value as Json};
 use std::collections::BTreeMap;
@@ -29,7 +29,7 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
     for e in entries {
         *verdicts.entry(e.record.verdict.clone()).or_default() += 1;
     }
-    let metrics: serde_json::Map<String, Json> = METRIC_NAMES
+    let mut metrics: serde_json::Map<String, Json> = METRIC_NAMES
         .iter()
         .enumerate()
         .map(|(i, name)| {
@@ -40,6 +40,14 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
             )
         })
         .collect();
+    for (i, name) in DEPTH_METRIC_NAMES.iter().enumerate() {
+        if let Some(s) = MetricStats::of(depth_values(valid.iter().copied(), i)) {
+            metrics.insert(
+                name.to_string(),
+                serde_json::to_value(s).unwrap_or_default(),
+            );
+        }
+    }
     let values: serde_json::Map<String, Json> = drawn_values(entries)
         .into_iter()
         .filter_map(|(k, (xs, _))| {
@@ -88,6 +96,16 @@ fn metric_values<'a, I: IntoIterator<Item = &'a Entry>>(
     entries
         .into_iter()
         .filter_map(move |e| e.record.metrics.as_ref().and_then(|m| m.values()[i]))
+}
+
+/// The values of depth metric `i` ([`DEPTH_METRIC_NAMES`]) over the runs that have it.
+fn depth_values<'a, I: IntoIterator<Item = &'a Entry>>(
+    entries: I,
+    i: usize,
+) -> impl Iterator<Item = f64> + use<'a, I> {
+    entries
+        .into_iter()
+        .filter_map(move |e| e.record.metrics.as_ref().and_then(|m| m.depth_values()[i]))
 }
 
 /// Each drawn key of any run (sorted), with its numeric values over the runs and the values
@@ -171,6 +189,11 @@ fn histograms(entries: &[Entry]) -> Vec<Histogram> {
     .iter()
     .map(|(k, label)| (k.to_string(), label.to_string(), metric(k), None))
     .collect();
+    let depth_rms: Vec<f64> = depth_values(entries, 1).collect();
+    if !depth_rms.is_empty() {
+        let label = "RMS depth error (stereo minus truth) [m]".to_string();
+        data.push((DEPTH_METRIC_NAMES[1].to_string(), label, depth_rms, None));
+    }
     for (k, (xs, unstable)) in drawn_values(entries).into_iter().take(6) {
         if !xs.is_empty() {
             let label = format!("drawn {}", plot::key_axis_label(k));

@@ -1,8 +1,9 @@
 //! How the scenario's head carries its two cameras (`[head] kind`), validated.
 
 use super::axis::Axes;
-use vision::camera::StereoRig;
-use vision::head::{Head, Mount};
+use nalgebra::Vector3;
+use vision::camera::{HeadPose, StereoRig};
+use vision::head::{EyePose, Head, Mount, PairPose};
 
 /// The cameras and the axes that move them.
 #[derive(Debug, Clone, PartialEq)]
@@ -14,11 +15,79 @@ pub enum HeadLayout {
     Independent(Box<[CameraUnit; 2]>),
 }
 
-/// One camera of a head whose cameras move apart: its mount and its axes.
+/// One camera of a head whose cameras move apart: its mount, its axes, and how wrong what the
+/// software knows of its pose is.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CameraUnit {
     pub mount: Mount,
     pub axes: Axes,
+    pub pose_error: PoseError,
+}
+
+/// What the software gets wrong about one camera's pose (`[cameras.*.pose_error]`): the mount's
+/// calibration (its position and orientation as believed minus as built) and the encoders'
+/// resolution (pan and tilt read in whole steps). The renderer draws from the true pose; the
+/// rectification and triangulation work from the believed one.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PoseError {
+    pub position_m: Vector3<f64>,
+    pub yaw_rad: f64,
+    pub pitch_rad: f64,
+    pub roll_rad: f64,
+    /// Pan and tilt encoder step, rad (0: exact readings).
+    pub encoder_step_rad: f64,
+}
+
+impl PoseError {
+    pub fn is_none(&self) -> bool {
+        *self == PoseError::default()
+    }
+
+    /// The mount as the software believes it.
+    fn believed(&self, mount: &Mount) -> Mount {
+        Mount {
+            position: mount.position + self.position_m,
+            yaw_rad: mount.yaw_rad + self.yaw_rad,
+            pitch_rad: mount.pitch_rad + self.pitch_rad,
+            roll_rad: mount.roll_rad + self.roll_rad,
+        }
+    }
+
+    /// The axes as the encoders read them (pan and tilt to the nearest step).
+    fn read(&self, pose: &HeadPose) -> HeadPose {
+        let step = self.encoder_step_rad;
+        let q = |x: f64| {
+            if step > 0.0 {
+                (x / step).round() * step
+            } else {
+                x
+            }
+        };
+        HeadPose {
+            pan: q(pose.pan),
+            tilt: q(pose.tilt),
+            zoom: pose.zoom,
+        }
+    }
+}
+
+/// Where the software believes a head's cameras are: the mounts as calibrated, the axes as
+/// read (see [`PoseError`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Belief {
+    head: Head,
+    errors: [PoseError; 2],
+}
+
+impl Belief {
+    /// Both cameras as believed at the true axis positions `pose`.
+    pub fn eyes(&self, pose: &PairPose) -> [EyePose; 2] {
+        let read = PairPose {
+            left: self.errors[0].read(&pose.left),
+            right: self.errors[1].read(&pose.right),
+        };
+        self.head.eyes(&read)
+    }
 }
 
 impl HeadLayout {
@@ -33,6 +102,26 @@ impl HeadLayout {
                 right: units[1].mount,
             },
         }
+    }
+
+    /// What the software believes of the cameras' poses, when some camera has a pose error
+    /// (`None`: it knows them exactly).
+    pub fn belief(&self, rig: &StereoRig) -> Option<Belief> {
+        let units = self.units();
+        if units.iter().all(|u| u.pose_error.is_none()) {
+            return None;
+        }
+        let Head::Independent { intrinsics, .. } = self.head(rig) else {
+            return None;
+        };
+        Some(Belief {
+            head: Head::Independent {
+                intrinsics,
+                left: units[0].pose_error.believed(&units[0].mount),
+                right: units[1].pose_error.believed(&units[1].mount),
+            },
+            errors: [units[0].pose_error, units[1].pose_error],
+        })
     }
 
     /// The cameras that have axes of their own (none for a shared head).

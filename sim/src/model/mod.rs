@@ -18,7 +18,7 @@ pub use axis::{Axes, Axis, AxisName, DcMotor, Drive, FieldError, InnerLoop, Unkn
 pub use camera::{Camera, CameraModelKind, RenderMode};
 pub use error_kind::ErrorKind;
 pub use fmt::short;
-pub use head::{CameraUnit, HeadLayout};
+pub use head::{Belief, CameraUnit, HeadLayout, PoseError};
 pub use latency::{Latency, LatencySource, ProcessingKind};
 pub use log::{Log, StabilityRules};
 pub use outer::{LawSpec, LinearLaw, Outer, PixelToAngleKind, ZoomLaw, ZoomModeKind};

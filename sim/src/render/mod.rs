@@ -41,5 +41,5 @@ pub use crate::scenario::scene::{
 };
 pub use conic::{Ellipse, SphereImage};
 pub use error::RenderError;
-pub use renderer::{ExposureSample, Renderer};
+pub use renderer::{mean_pose, ExposureSample, Renderer};
 pub use truth::{EyeTruth, GroundTruth};

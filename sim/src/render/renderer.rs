@@ -1071,7 +1071,8 @@ fn expand_scalar(px: &[u32], out: &mut [u8]) {
 }
 
 /// Each camera's axes averaged over the exposure samples.
-fn mean_pose(samples: &[ExposureSample]) -> PairPose {
+/// The mean of an exposure's poses: the pose a blurred frame's cameras are taken to be at.
+pub fn mean_pose(samples: &[ExposureSample]) -> PairPose {
     let n = samples.len() as f64;
     let mean = |eye: Eye| {
         let sum = samples.iter().fold((0.0, 0.0, 0.0), |(p, t, z), s| {

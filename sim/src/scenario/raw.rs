@@ -151,6 +151,26 @@ pub struct CameraMountFile {
     pub roll_deg: f64,
     /// The shared `[axes]` with this camera's differences applied.
     pub axes: AxesFile,
+    /// What the software gets wrong about this camera's pose (none by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_error: Option<PoseErrorFile>,
+}
+
+/// `[cameras.SIDE.pose_error]`: believed minus true mount position and orientation, and the
+/// pan and tilt encoders' step.
+#[derive(Debug, Clone, Copy, Default, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseErrorFile {
+    #[serde(default)]
+    pub position_m: [f64; 3],
+    #[serde(default)]
+    pub yaw_deg: f64,
+    #[serde(default)]
+    pub pitch_deg: f64,
+    #[serde(default)]
+    pub roll_deg: f64,
+    #[serde(default)]
+    pub encoder_step_deg: f64,
 }
 
 #[derive(Debug, Clone, Deserialize, Serialize)]

@@ -15,6 +15,8 @@ use vision::measurement::Measurement;
 /// Gaussian pixel noise; no measurement outside the field of view.
 pub struct IdealCamera {
     head: Head,
+    /// Where the measurement is told the cameras are, when that is not where they are.
+    belief: Option<crate::model::Belief>,
     object_radius_m: f64,
     noise: Option<Normal<f64>>,
     rng: ChaCha8Rng,
@@ -30,11 +32,18 @@ impl IdealCamera {
     ) -> Self {
         Self {
             head: head.into(),
+            belief: None,
             object_radius_m,
             noise: (pixel_noise_px > 0.0)
                 .then(|| Normal::new(0.0, pixel_noise_px).expect("sigma > 0")),
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x6964_6561_6c63_616d),
         }
+    }
+
+    /// Measures with the cameras believed where `belief` puts them (pose errors).
+    pub fn with_belief(mut self, belief: Option<crate::model::Belief>) -> Self {
+        self.belief = belief;
+        self
     }
 
     fn jitter(&mut self) -> f64 {
@@ -90,7 +99,10 @@ impl IdealCamera {
         let mut noisy = |p: Point2<f64>| Point2::new(p.x + self.jitter(), p.y + self.jitter());
         let (l, r) = (noisy(l), noisy(r));
         let k = *self.head.intrinsics();
-        let eyes = self.head.eyes(&capture.pose);
+        let eyes = match &self.belief {
+            Some(b) => b.eyes(&capture.pose),
+            None => self.head.eyes(&capture.pose),
+        };
         let pair = vision::rectify::rectify(&eyes[0].pinhole(&k), &eyes[1].pinhole(&k)).ok()?;
         let to_rectified = |h: &nalgebra::Matrix3<f64>, p: Point2<f64>| {
             let q = h * p.to_homogeneous();

@@ -11,12 +11,15 @@ use crate::SimError;
 /// Builds the measurement source a scenario asks for.
 pub fn make_source(scenario: &Scenario) -> Result<Box<dyn MeasurementSource>, SimError> {
     match scenario.camera.model {
-        CameraModelKind::Ideal => Ok(Box::new(IdealCamera::new(
-            scenario.head(),
-            scenario.object.radius_m,
-            scenario.camera.pixel_noise_px,
-            scenario.seed,
-        ))),
+        CameraModelKind::Ideal => Ok(Box::new(
+            IdealCamera::new(
+                scenario.head(),
+                scenario.object.radius_m,
+                scenario.camera.pixel_noise_px,
+                scenario.seed,
+            )
+            .with_belief(scenario.layout.belief(&scenario.camera.rig)),
+        )),
         CameraModelKind::Rendered => Ok(Box::new(RenderedPipelineSource::new(scenario)?)),
     }
 }

@@ -34,6 +34,8 @@ pub struct RenderedPipelineSource {
     frame: StereoFrame,
     samples: Vec<ExposureSample>,
     mode: RenderMode,
+    /// Where the pipeline is told the cameras are, when that is not where they are.
+    belief: Option<crate::model::Belief>,
     /// Ground truth of the last frame, for tests and diagnostics.
     pub last_truth: GroundTruth,
 }
@@ -68,6 +70,7 @@ impl RenderedPipelineSource {
         let pipeline = Pipeline::build(&scenario.vision_stages, &scenario.stage_registry, camera)?;
         let mut source = Self::from_parts(renderer, pipeline, scenario.scene.sensor);
         source.set_render_mode(scenario.camera.render);
+        source.belief = scenario.layout.belief(rig);
         Ok(source)
     }
 
@@ -90,6 +93,7 @@ impl RenderedPipelineSource {
             sensor,
             samples: Vec::new(),
             mode: RenderMode::default(),
+            belief: None,
             last_truth: GroundTruth::default(),
         }
     }
@@ -158,6 +162,10 @@ impl MeasurementSource for RenderedPipelineSource {
         };
         let mut render_s = t_render.elapsed().as_secs_f64();
         self.frame.t_capture_s = capture.t_s;
+        if let Some(belief) = &self.belief {
+            // Drawn from the true poses, measured from the believed ones.
+            self.frame.eyes = Some(belief.eyes(&crate::render::mean_pose(&self.samples)));
+        }
         let t0 = Instant::now();
         let report = match self.mode {
             RenderMode::Full => self.pipeline.process(&self.frame, None),
