@@ -131,6 +131,10 @@ pub struct Summary {
     /// Stereo depth against the truth, for a head whose cameras move apart (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub depth_error: Option<DepthErrorSummary>,
+    /// A vergence head's depth from its vergence angle at each processed frame's capture
+    /// against the truth, with the stereo depth's bound (absent for the other heads).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub vergence_depth_error: Option<DepthErrorSummary>,
 }
 
 /// `summary.json` `cameras`.
@@ -248,6 +252,8 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         depth_error: cameras
             .is_some()
             .then(|| DepthErrorSummary::of(&outcome.frames.depth_errors)),
+        vergence_depth_error: matches!(scenario.layout, crate::model::HeadLayout::Vergence)
+            .then(|| DepthErrorSummary::of(&outcome.frames.vergence_depth_errors)),
         cameras,
     }
 }

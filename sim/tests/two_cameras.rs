@@ -307,3 +307,118 @@ fn encoder_steps_change_the_depth_not_the_tracking() {
     let (e, s) = (exact.depth_error.unwrap(), stepped.depth_error.unwrap());
     assert!(s.rms_m.unwrap() > 10.0 * e.rms_m.unwrap(), "{e:?} vs {s:?}");
 }
+
+/// Keeps every logged step and every frame record.
+#[derive(Default)]
+struct Records {
+    steps: Vec<StepRecord>,
+    frames: Vec<FrameRecord>,
+}
+
+impl Observer for Records {
+    fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
+        self.steps.push(*r);
+        Ok(())
+    }
+    fn reads_frames(&self) -> bool {
+        false
+    }
+    fn frame(&mut self, r: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
+        self.frames.push(r.clone());
+        Ok(())
+    }
+}
+
+/// `vergence_head.toml` as shipped (8 s, rendered room, fixed 80 ms latency): from 3 s on, the
+/// version law keeps the drifting ball in the cyclopean image centre and the vergence law
+/// keeps both optical axes on it, each passing within 1 cm of the ball's centre (the distance
+/// from the ball's centre to the camera's optical axis, exactly).
+#[test]
+fn a_vergence_head_fixates_a_drifting_ball_with_both_optical_axes_within_1_cm() {
+    let scenario = load("scenarios/vergence_head.toml", &[]).unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let head = scenario.head();
+    let (outcome, records) = Loop::with_observer(scenario.clone(), source, Records::default())
+        .unwrap()
+        .run()
+        .unwrap();
+    let mut worst = [0.0f64; 2];
+    for r in records.steps.iter().filter(|r| r.t_s >= 3.0) {
+        let [l, rr] = r.cameras.expect("a vergence head logs each camera");
+        let at = |c: &sim::engine::CameraStep| vision::camera::HeadPose {
+            pan: c.pan_rad,
+            tilt: c.tilt_rad,
+            zoom: c.zoom,
+        };
+        let pose = vision::head::PairPose {
+            left: at(&l),
+            right: at(&rr),
+        };
+        assert_eq!(pose.left.tilt, pose.right.tilt, "one tilt for both");
+        let object = scenario.object.trajectory.position(r.t_s);
+        for (i, e) in head.eyes(&pose).iter().enumerate() {
+            let off_m = e.gaze().cross(&(object - e.centre)).norm();
+            worst[i] = worst[i].max(off_m);
+        }
+    }
+    assert!(
+        worst.iter().all(|w| *w < 0.01),
+        "optical axes off the ball by {worst:?} m"
+    );
+    let summary = summarize(&scenario, &outcome);
+    let cameras = summary.cameras.expect("per-camera figures");
+    assert!(cameras.left.stable && cameras.right.stable && summary.stable);
+    assert!(summary.vergence_depth_error.is_some());
+}
+
+/// The depth from the vergence angle (the fixation point's depth in the left camera) against
+/// the rectified pair's stereo depth, on the same frames of the run above from 3 s on. The
+/// stereo depth is within its disparity-quantisation bound `b = Z^2 * 0.5 px / (f B)` of the
+/// truth; the vergence depth is off the truth by what the vergence has not yet removed, the
+/// true disparity `d` of the real images at the capture (`Z^2 d / (f B) = 2 b d`, first
+/// order), so the two agree within `b (1 + 2 |d|)`. Measured (seeds 11, 1, 2, 3): at most
+/// 0.98 b, median 0.1 b.
+#[test]
+fn vergence_depth_agrees_with_the_rectified_pairs_depth_within_the_bound() {
+    let scenario = load("scenarios/vergence_head.toml", &[]).unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let (_, records) = Loop::with_observer(scenario.clone(), source, Records::default())
+        .unwrap()
+        .run()
+        .unwrap();
+    let k = scenario.camera.rig.intrinsics;
+    let baseline_m = scenario.camera.rig.baseline_m;
+    let mut compared = 0;
+    for f in records.frames.iter().filter(|f| f.t_capture_s >= 3.0) {
+        if !f.depth_m.is_finite() {
+            continue;
+        }
+        let [l, r] = f
+            .cameras
+            .expect("a vergence head's frames list each camera");
+        let z = f.truth.depth_m;
+        let bound = z * z * 0.5 / (k.focal_px(l.pose.zoom) * baseline_m);
+        let d_px = l.truth_err_x_px - r.truth_err_x_px;
+        let vergence = f.vergence_depth_m.expect("a vergence head's depth");
+        assert!(
+            (f.depth_m - z).abs() <= bound,
+            "frame {}: stereo depth {} vs truth {z} (bound {bound})",
+            f.frame,
+            f.depth_m
+        );
+        assert!(
+            (vergence - f.depth_m).abs() <= bound * (1.0 + 2.0 * d_px.abs()),
+            "frame {}: vergence depth {vergence} vs stereo {} (bound {bound}, d {d_px} px)",
+            f.frame,
+            f.depth_m
+        );
+        compared += 1;
+    }
+    assert!(compared > 50, "{compared} frames compared");
+}
+
+#[test]
+fn a_vergence_head_takes_no_cameras_tables() {
+    let m = refusal(&["head.kind=vergence"]);
+    assert!(m.contains("`cameras`") && m.contains("vergence"), "{m}");
+}

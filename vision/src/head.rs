@@ -243,6 +243,33 @@ impl Head {
         [self.eye(pose, Eye::Left), self.eye(pose, Eye::Right)]
     }
 
+    /// Where the two optical axes meet (the midpoint of their closest approach), when it lies
+    /// ahead of both cameras: a vergence head's fixation point. `None` for parallel or
+    /// diverging axes.
+    pub fn fixation(&self, pose: &PairPose) -> Option<Point3<f64>> {
+        let [l, r] = self.eyes(pose);
+        let (gl, gr) = (l.gaze(), r.gaze());
+        let w = l.centre - r.centre;
+        let b = gl.dot(&gr);
+        let denom = 1.0 - b * b;
+        if denom <= 1e-15 {
+            return None;
+        }
+        let (d, e) = (gl.dot(&w), gr.dot(&w));
+        let s = (b * e - d) / denom;
+        let u = (e - b * d) / denom;
+        (s > 0.0 && u > 0.0)
+            .then(|| Point3::from(0.5 * ((l.centre + gl * s).coords + (r.centre + gr * u).coords)))
+    }
+
+    /// The fixation point's depth in the left camera (as a measurement's `depth_m`): depth
+    /// from the vergence angle, `B cos(pan_right) / sin(pan_left - pan_right)` on a vergence
+    /// head at any tilt.
+    pub fn fixation_depth_m(&self, pose: &PairPose) -> Option<f64> {
+        let fixation = self.fixation(pose)?;
+        Some(self.eye(pose, Eye::Left).world_to_camera(&fixation).z)
+    }
+
     /// What camera `eye` saw of a pair's measurement `m` (taken at `pose`), for the law that
     /// moves that camera alone: the pixel error in its own image and the target in its own
     /// frame. A shared head's cameras move together, so its law gets `m` as it is (the
@@ -407,6 +434,40 @@ mod tests {
             assert!((m.transpose() * m - Matrix3::identity()).norm() < 1e-12);
             assert!((m.determinant() - 1.0).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn vergence_depth_is_the_law_of_sines_at_any_tilt() {
+        let head = Head::Vergence {
+            intrinsics: intrinsics(),
+            mount: Mount {
+                position: Point3::new(0.3, -0.1, 1.0),
+                ..Mount::default()
+            },
+            baseline_m: 0.25,
+        };
+        for (pl, pr, tilt) in [(0.05, -0.04, 0.0), (0.2, 0.1, 0.3), (-0.1, -0.15, -0.2)] {
+            let pose = PairPose {
+                left: pose(pl, tilt, 1.0),
+                right: pose(pr, tilt, 1.0),
+            };
+            let z = head.fixation_depth_m(&pose).unwrap();
+            let expected = 0.25 * f64::cos(pr) / f64::sin(pl - pr);
+            assert!((z - expected).abs() < 1e-12 * expected, "{z} vs {expected}");
+            // The fixation point lies on both optical axes.
+            let f = head.fixation(&pose).unwrap();
+            for e in head.eyes(&pose) {
+                let to = f - e.centre;
+                assert!(e.gaze().cross(&to).norm() < 1e-12);
+            }
+        }
+        let parallel = PairPose::shared(pose(0.1, 0.2, 1.0));
+        assert_eq!(head.fixation(&parallel), None);
+        let diverged = PairPose {
+            left: pose(-0.1, 0.0, 1.0),
+            right: pose(0.1, 0.0, 1.0),
+        };
+        assert_eq!(head.fixation_depth_m(&diverged), None);
     }
 
     #[test]

@@ -1,6 +1,7 @@
-//! One camera's drive: its pan, tilt and zoom axes, the outer law that moves them, and what
-//! the loop keeps of how well it looks at the target. A shared head has one drive (the
-//! head's); a head whose cameras move apart has one per camera.
+//! One camera's drive: its pan, tilt and zoom axes and what the loop keeps of how well it
+//! looks at the target. A shared head has one drive (the head's); a head whose cameras move
+//! apart has one per camera. The outer laws that give the drives their setpoints are the
+//! loop's (see [`super::coupling`]).
 
 use super::gaze::StepGeometry;
 use super::history::{ErrorStats, Trace, TraceSample};
@@ -8,8 +9,8 @@ use crate::axis::AxisModel;
 use crate::control::{Law, OuterController, Setpoints};
 use crate::model::{Axes, Outer};
 use nalgebra::Point3;
-use vision::camera::{HeadPose, Intrinsics};
-use vision::head::Mount;
+use vision::camera::{Eye, HeadPose, Intrinsics};
+use vision::head::{Head, Mount, PairPose};
 
 /// Where a drive's pan and tilt turn about: the point and, for a turned mount, the mount.
 #[derive(Debug, Clone, Copy)]
@@ -18,6 +19,9 @@ pub(super) enum Pivot {
     Head(Point3<f64>),
     /// A camera's own mount.
     Mount(Mount),
+    /// A camera on a vergence head's bar: it tilts with the bar, then pans (its bearing is
+    /// tilt-then-pan, from its optical centre).
+    Bar(Eye),
 }
 
 /// Where a drive's camera points, and how far from the target, at one step.
@@ -30,7 +34,6 @@ pub(super) struct Sight {
 
 pub(super) struct CameraDrive {
     pub axes: [AxisModel; 3],
-    pub outer: OuterController,
     pub trace: Trace,
     pub errors: ErrorStats,
     pivot: Pivot,
@@ -38,39 +41,41 @@ pub(super) struct CameraDrive {
     geometry: StepGeometry,
 }
 
+/// An outer law over `axes` (their ranges and starting setpoints).
+pub(super) fn outer_controller(
+    axes: &Axes,
+    outer: &Outer,
+    law: Box<dyn Law>,
+    intrinsics: Intrinsics,
+    object_radius_m: f64,
+) -> OuterController {
+    let a = axes;
+    OuterController::new(
+        outer,
+        law,
+        [
+            (a.pan.min, a.pan.max),
+            (a.tilt.min, a.tilt.max),
+            (a.zoom.min, a.zoom.max),
+        ],
+        Setpoints {
+            pan: a.pan.initial,
+            tilt: a.tilt.initial,
+            zoom: a.zoom.initial,
+        },
+        intrinsics,
+        object_radius_m,
+    )
+}
+
 impl CameraDrive {
-    pub fn new(
-        axes: &Axes,
-        outer: &Outer,
-        law: Box<dyn Law>,
-        intrinsics: Intrinsics,
-        object_radius_m: f64,
-        pivot: Pivot,
-    ) -> Self {
-        let a = axes;
-        let outer = OuterController::new(
-            outer,
-            law,
-            [
-                (a.pan.min, a.pan.max),
-                (a.tilt.min, a.tilt.max),
-                (a.zoom.min, a.zoom.max),
-            ],
-            Setpoints {
-                pan: a.pan.initial,
-                tilt: a.tilt.initial,
-                zoom: a.zoom.initial,
-            },
-            intrinsics,
-            object_radius_m,
-        );
+    pub fn new(axes: &Axes, pivot: Pivot) -> Self {
         Self {
             axes: [
-                AxisModel::new(&a.pan),
-                AxisModel::new(&a.tilt),
-                AxisModel::new(&a.zoom),
+                AxisModel::new(&axes.pan),
+                AxisModel::new(&axes.tilt),
+                AxisModel::new(&axes.zoom),
             ],
-            outer,
             trace: Trace::default(),
             errors: ErrorStats::default(),
             pivot,
@@ -92,11 +97,19 @@ impl CameraDrive {
         self.axes.iter().any(AxisModel::saturated)
     }
 
-    /// The target's bearing from the pivot (in the mount's frame) and the gaze error of `pose`.
-    pub fn sight(&mut self, pose: &HeadPose, object: &Point3<f64>) -> Sight {
+    /// The target's bearing from the pivot (in the mount's frame) and the gaze error of `pose`
+    /// (this camera's axes of `pair`, on `head`).
+    pub fn sight(
+        &mut self,
+        head: &Head,
+        pair: &PairPose,
+        pose: &HeadPose,
+        object: &Point3<f64>,
+    ) -> Sight {
         let (at, object) = match &self.pivot {
             Pivot::Head(at) => (*at, *object),
             Pivot::Mount(m) => (m.position, m.upright_view(object)),
+            Pivot::Bar(eye) => return bar_sight(head, pair, *eye, object),
         };
         let (target_pan_rad, target_tilt_rad) = self.geometry.bearing(&at, &object);
         Sight {
@@ -120,11 +133,23 @@ impl CameraDrive {
         self.errors.push(sight.gaze_error_rad);
     }
 
-    /// Moves the axes one step towards the law's setpoints.
-    pub fn step_axes(&mut self, dt: f64) {
-        let sp = self.outer.setpoints();
+    /// Moves the axes one step towards `setpoints`.
+    pub fn step_axes(&mut self, setpoints: Setpoints, dt: f64) {
+        let sp = setpoints;
         for (axis, setpoint) in self.axes.iter_mut().zip([sp.pan, sp.tilt, sp.zoom]) {
             axis.step(setpoint, dt);
         }
+    }
+}
+
+/// A vergence head's camera: the bar's tilt and the camera's pan that aim it at `object` from
+/// its optical centre (the bar upright in the world), and its gaze error.
+fn bar_sight(head: &Head, pair: &PairPose, eye: Eye, object: &Point3<f64>) -> Sight {
+    let camera = head.eye(pair, eye);
+    let to = object - camera.centre;
+    Sight {
+        target_pan_rad: to.x.atan2(to.y.hypot(to.z)),
+        target_tilt_rad: to.z.atan2(to.y),
+        gaze_error_rad: super::gaze::angle_to(&camera.gaze(), &camera.centre, object),
     }
 }

@@ -10,7 +10,8 @@ pub fn gaze_error(pose: &HeadPose, head: &Point3<f64>, object: &Point3<f64>) -> 
     angle_to(&pose.gaze(), head, object)
 }
 
-fn angle_to(gaze: &Vector3<f64>, head: &Point3<f64>, object: &Point3<f64>) -> f64 {
+/// Angle between `gaze` and the direction from `head` to `object`, rad.
+pub(super) fn angle_to(gaze: &Vector3<f64>, head: &Point3<f64>, object: &Point3<f64>) -> f64 {
     let to = object - head;
     // atan2 of the cross and dot products keeps precision near zero (acos does not).
     gaze.cross(&to).norm().atan2(gaze.dot(&to))

@@ -242,6 +242,9 @@ pub struct FrameStats {
     pub first_arrival_s: Option<f64>,
     /// Measured stereo depth against the truth.
     pub depth_errors: DepthErrors,
+    /// A vergence head's depth from its vergence angle at each processed frame's capture,
+    /// against the truth (the bound is the stereo depth's, to compare them).
+    pub vergence_depth_errors: DepthErrors,
 }
 
 impl FrameStats {

@@ -8,6 +8,7 @@
 //! not grow with the run's duration (see [`history`]); what a run logs goes to its
 //! [`Observer`].
 
+mod coupling;
 mod drive;
 mod gaze;
 pub mod history;
@@ -18,13 +19,15 @@ pub use history::{DepthErrors, ErrorStats, FrameStats, Trace};
 pub use records::{CameraFrame, CameraStep, FrameRecord, Observer, StepRecord};
 
 use crate::axis::AxisModel;
-use crate::control::{Law, LawRegistry, Setpoints};
+use crate::control::{Law, LawRegistry, OuterController, Setpoints};
 use crate::delay::{latency_steps, DelayLine, InFlight};
 use crate::latency::LatencyModel;
+use crate::model::HeadLayout;
 use crate::scenario::Scenario;
 use crate::source::{Capture, FrameTruth, MeasurementSource};
 use crate::SimError;
-use drive::{CameraDrive, Pivot};
+use coupling::Coupling;
+use drive::{outer_controller, CameraDrive, Pivot};
 use history::{PoseHistory, ProcessedFrame};
 use nalgebra::Point3;
 use vision::camera::{Eye, HeadPose};
@@ -87,6 +90,9 @@ pub struct Loop<O: Observer = ()> {
     /// One per camera that moves on its own: the head's for a shared head, left then right
     /// for one whose cameras move apart.
     drives: Vec<CameraDrive>,
+    /// The outer laws, in the order [`Coupling`] reads them.
+    laws: Vec<OuterController>,
+    coupling: Coupling,
     latency: LatencyModel,
     delay: DelayLine,
     poses: PoseHistory,
@@ -118,7 +124,8 @@ pub struct LoopBuilder<O: Observer = ()> {
 impl<O: Observer> LoopBuilder<O> {
     /// Runs `law` instead of building the scenario's law from the built-in kinds (a law of a
     /// kind registered elsewhere, a Python law, a law under test). A head whose cameras move
-    /// apart takes one law per camera: call this twice, left first.
+    /// apart takes two laws: call this twice, left first (an independent head's cameras), or
+    /// version first, then vergence (a vergence head).
     pub fn law(mut self, law: Box<dyn Law>) -> Self {
         self.laws.push(law);
         self
@@ -135,7 +142,7 @@ impl<O: Observer> LoopBuilder<O> {
     }
 
     pub fn build(self) -> Result<Loop<O>, SimError> {
-        let cameras = self.scenario.layout.units().len().max(1);
+        let cameras = self.scenario.layout.law_count();
         let laws = match self.laws.len() {
             0 => (0..cameras)
                 .map(|i| self.scenario.build_camera_law(i, &LawRegistry::builtin()))
@@ -185,23 +192,27 @@ impl<O: Observer> Loop<O> {
         let head = scenario.head();
         let k = *head.intrinsics();
         let radius = scenario.object.radius_m;
-        let drives = match scenario.layout.units() {
-            [] => laws
-                .into_iter()
-                .map(|law| {
-                    let pivot = Pivot::Head(scenario.head_position_m);
-                    CameraDrive::new(&scenario.axes, &scenario.outer, law, k, radius, pivot)
-                })
-                .collect(),
-            units => units
+        let drives = match (&scenario.layout, scenario.layout.units()) {
+            (HeadLayout::Vergence, _) => [Eye::Left, Eye::Right]
+                .map(|eye| CameraDrive::new(&scenario.axes, Pivot::Bar(eye)))
+                .into(),
+            (_, []) => vec![CameraDrive::new(
+                &scenario.axes,
+                Pivot::Head(scenario.head_position_m),
+            )],
+            (_, units) => units
                 .iter()
-                .zip(laws)
-                .map(|(unit, law)| {
-                    let pivot = Pivot::Mount(unit.mount);
-                    CameraDrive::new(&unit.axes, &scenario.outer, law, k, radius, pivot)
-                })
+                .map(|unit| CameraDrive::new(&unit.axes, Pivot::Mount(unit.mount)))
                 .collect(),
         };
+        let laws = laws
+            .into_iter()
+            .enumerate()
+            .map(|(i, law)| {
+                let axes = scenario.law_axes(i);
+                outer_controller(&axes, &scenario.outer, law, k, radius)
+            })
+            .collect();
         let lookback_steps = (source.lookback_s() / dt).ceil() + 2.0;
         // NaN (an unreadable exposure) is refused as well.
         if lookback_steps.is_nan() || lookback_steps > MAX_POSE_HISTORY as f64 {
@@ -226,11 +237,13 @@ impl<O: Observer> Loop<O> {
             diverged_at_s: None,
             finished: false,
             until_logged: 0,
+            coupling: Coupling::of(&scenario.layout),
             scenario,
             source,
             observer,
             head,
             drives,
+            laws,
         })
     }
 
@@ -267,10 +280,7 @@ impl<O: Observer> Loop<O> {
     /// Both cameras' axes now.
     pub fn pair_pose(&self) -> PairPose {
         match &self.drives[..] {
-            [left, right] => PairPose {
-                left: left.pose(),
-                right: right.pose(),
-            },
+            [left, right] => self.coupling.pair_pose(left.pose(), right.pose()),
             _ => PairPose::shared(self.pose()),
         }
     }
@@ -310,12 +320,13 @@ impl<O: Observer> Loop<O> {
 
     /// Setpoints in force (the left camera's for a head whose cameras move apart).
     pub fn setpoints(&self) -> Setpoints {
-        self.drives[0].outer.setpoints()
+        self.camera_setpoints(Eye::Left)
     }
 
-    /// Camera `eye`'s setpoints (a shared head's for either eye).
+    /// Camera `eye`'s axes' setpoints (a shared head's for either eye; a vergence head's
+    /// pans at version plus or minus half-vergence).
     pub fn camera_setpoints(&self, eye: Eye) -> Setpoints {
-        self.drive_of(eye).outer.setpoints()
+        self.coupling.axis_setpoints(eye, &self.laws)
     }
 
     fn drive_of(&self, eye: Eye) -> &CameraDrive {
@@ -379,10 +390,8 @@ impl<O: Observer> Loop<O> {
             self.capture(n, t, pose, object)?;
         }
         self.deliver(n, t, &pose)?;
-        for (drive, eye) in self.drives.iter_mut().zip([Eye::Left, Eye::Right]) {
-            drive
-                .outer
-                .tick(t, pose.of(eye))
+        for (i, law) in self.laws.iter_mut().enumerate() {
+            law.tick(t, &self.coupling.law_pose(i, &pose))
                 .map_err(|source| SimError::LawFailed { t_s: t, source })?;
         }
         self.record(n, t, &pose, &object)?;
@@ -391,9 +400,14 @@ impl<O: Observer> Loop<O> {
             return Ok(false);
         }
         let two = self.drives.len() == 2;
-        for (drive, camera) in self.drives.iter_mut().zip(["left", "right"]) {
-            drive.step_axes(dt);
-            let sp = drive.outer.setpoints();
+        for (i, (eye, camera)) in [(Eye::Left, "left"), (Eye::Right, "right")]
+            .into_iter()
+            .enumerate()
+            .take(self.drives.len())
+        {
+            let sp = self.camera_setpoints(eye);
+            let drive = &mut self.drives[i];
+            drive.step_axes(sp, dt);
             for (axis, name) in drive.axes.iter().zip(["pan", "tilt", "zoom"]) {
                 let s = axis.state();
                 if !s.is_finite() {
@@ -491,6 +505,7 @@ impl<O: Observer> Loop<O> {
             stage_times_s: Vec::new(),
             pose: pose.left,
             cameras: None,
+            vergence_depth_m: self.vergence_depth_m(&pose),
         };
         if self.delay.busy(n) {
             self.stats.dropped += 1;
@@ -533,6 +548,11 @@ impl<O: Observer> Loop<O> {
             self.stats
                 .depth_errors
                 .push(record.depth_m, obs.truth.depth_m, bound_m);
+            if let Some(z) = record.vergence_depth_m {
+                self.stats
+                    .vergence_depth_errors
+                    .push(z, obs.truth.depth_m, bound_m);
+            }
             record.stage_times_s = obs.stage_times_s;
             record.cameras = self.camera_frames(&pose, obs.measurement.as_ref(), &obs.truth);
             self.delay.push(
@@ -569,6 +589,13 @@ impl<O: Observer> Loop<O> {
         let k = self.head.intrinsics();
         let f = 0.5 * (k.focal_px(left.zoom) + k.focal_px(right.zoom));
         z_m * z_m * 0.5 / (f * (right.centre - left.centre).norm())
+    }
+
+    /// A vergence head's depth from its vergence angle at `pose` (NaN when the optical axes do
+    /// not meet ahead); `None` for the other heads.
+    fn vergence_depth_m(&self, pose: &PairPose) -> Option<f64> {
+        matches!(self.head, Head::Vergence { .. })
+            .then(|| self.head.fixation_depth_m(pose).unwrap_or(f64::NAN))
     }
 
     /// Each camera's part of a frame, for a head whose cameras move apart.
@@ -610,27 +637,29 @@ impl<O: Observer> Loop<O> {
             self.last_applied_capture = Some(item.capture_step);
             self.stats.first_arrival_s.get_or_insert(t);
             let t_capture_s = item.capture_step as f64 * self.scenario.dt_s;
+            let at = &item.pose_at_capture;
             let mut cameras_err_px = [(f64::NAN, f64::NAN); 2];
-            for (drive, eye) in self.drives.iter_mut().zip([Eye::Left, Eye::Right]) {
-                let at = &item.pose_at_capture;
-                let seen = match &item.measurement {
-                    Some(m) => self.head.measurement_for(eye, at, m),
-                    None => None,
-                };
-                if let Some(m) = &seen {
-                    cameras_err_px[eye as usize] = (m.err_x_px, m.err_y_px);
+            if let Some(m) = &item.measurement {
+                for eye in [Eye::Left, Eye::Right] {
+                    if let Some(seen) = self.head.measurement_for(eye, at, m) {
+                        cameras_err_px[eye as usize] = (seen.err_x_px, seen.err_y_px);
+                    }
                 }
-                drive
-                    .outer
-                    .arrive(
-                        t,
-                        t_capture_s,
-                        item.latency_s,
-                        at.of(eye),
-                        pose.of(eye),
-                        seen.as_ref(),
-                    )
-                    .map_err(|source| SimError::LawFailed { t_s: t, source })?;
+            }
+            for (i, law) in self.laws.iter_mut().enumerate() {
+                let seen = item
+                    .measurement
+                    .as_ref()
+                    .and_then(|m| self.coupling.law_measurement(&self.head, i, at, m));
+                law.arrive(
+                    t,
+                    t_capture_s,
+                    item.latency_s,
+                    &self.coupling.law_pose(i, at),
+                    &self.coupling.law_pose(i, pose),
+                    seen.as_ref(),
+                )
+                .map_err(|source| SimError::LawFailed { t_s: t, source })?;
             }
             let m = item.measurement.as_ref();
             self.in_use = Some(InUse {
@@ -663,7 +692,7 @@ impl<O: Observer> Loop<O> {
             .zip(&mut sights)
         {
             let own = pose.of(eye);
-            let seen = drive.sight(own, object);
+            let seen = drive.sight(&self.head, pose, own, object);
             let saturated = drive.saturated();
             drive.keep(t, own, &seen, saturated);
             *sight = Some((seen, saturated));
@@ -724,6 +753,7 @@ impl<O: Observer> Loop<O> {
             depth_m: m.map_or(f64::NAN, |m| m.depth_m),
             saturated,
             cameras,
+            vergence_depth_m: self.vergence_depth_m(pose),
         })
     }
 }

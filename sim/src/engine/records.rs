@@ -35,6 +35,9 @@ pub struct StepRecord {
     /// Each camera's own, left then right, for a head whose cameras move apart (the fields
     /// above are then the left camera's); `None` for a shared head.
     pub cameras: Option<[CameraStep; 2]>,
+    /// A vergence head's depth from its vergence angle now (the fixation point's depth in the
+    /// left camera; NaN while the optical axes do not meet ahead); `None` for the other heads.
+    pub vergence_depth_m: Option<f64>,
 }
 
 /// One camera's part of a logged step (`timeseries.csv`'s `left_*` and `right_*` columns).
@@ -80,6 +83,9 @@ pub struct FrameRecord {
     /// Each camera's own, left then right, for a head whose cameras move apart; `None` for a
     /// shared head.
     pub cameras: Option<[CameraFrame; 2]>,
+    /// A vergence head's depth from its vergence angle at the capture, as
+    /// [`StepRecord::vergence_depth_m`].
+    pub vergence_depth_m: Option<f64>,
 }
 
 /// One camera's part of a frame (`frames.csv`'s `left_*` and `right_*` columns).

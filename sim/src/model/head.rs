@@ -13,6 +13,10 @@ pub enum HeadLayout {
     /// Two pan-tilt-zoom cameras on their own mounts, left then right, each with its own
     /// axes (and, in the loop, its own outer law).
     Independent(Box<[CameraUnit; 2]>),
+    /// A bar of length `camera.baseline_m` at the head's position that the tilt axis turns,
+    /// carrying one pan axis per camera (one zoom for both); the scenario's `axes` are the bar's
+    /// tilt, both pans and both zooms. Its laws drive version and vergence.
+    Vergence,
 }
 
 /// One camera of a head whose cameras move apart: its mount, its axes, and how wrong what the
@@ -101,6 +105,28 @@ impl HeadLayout {
                 left: units[0].mount,
                 right: units[1].mount,
             },
+            HeadLayout::Vergence => Head::Vergence {
+                intrinsics: rig.intrinsics,
+                mount: vision::head::Mount {
+                    position: rig.head_position,
+                    ..Default::default()
+                },
+                baseline_m: rig.baseline_m,
+            },
+        }
+    }
+
+    /// Whether one pan-tilt unit carries both cameras (today's head).
+    pub fn is_shared(&self) -> bool {
+        matches!(self, HeadLayout::Shared)
+    }
+
+    /// How many outer laws the loop runs: one for a shared head, one per camera for an
+    /// independent one, version and vergence for a vergence head.
+    pub fn law_count(&self) -> usize {
+        match self {
+            HeadLayout::Shared => 1,
+            HeadLayout::Independent(_) | HeadLayout::Vergence => 2,
         }
     }
 
@@ -124,10 +150,10 @@ impl HeadLayout {
         })
     }
 
-    /// The cameras that have axes of their own (none for a shared head).
+    /// The cameras that have a mount and axes of their own (an independent head's).
     pub fn units(&self) -> &[CameraUnit] {
         match self {
-            HeadLayout::Shared => &[],
+            HeadLayout::Shared | HeadLayout::Vergence => &[],
             HeadLayout::Independent(units) => &units[..],
         }
     }

@@ -62,16 +62,23 @@ pub const FRAMES_CAMERA_COLUMNS: &[&str] = &[
     "true_err_y_px",
 ];
 
+/// The last column of `timeseries.csv` and `frames.csv` for a vergence head: the depth from
+/// its vergence angle (the fixation point's depth in the left camera), m.
+pub const VERGENCE_DEPTH_COLUMN: &str = "vergence_depth_m";
+
 /// A CSV header: `shared`, then for a head whose cameras move apart each of `per_camera`
-/// prefixed by `left_`, then by `right_`.
-fn header(shared: &str, per_camera: &[&str], cameras: bool) -> String {
+/// prefixed by `left_`, then by `right_`, then for a vergence head its vergence depth.
+fn header(shared: &str, per_camera: &[&str], layout: &crate::model::HeadLayout) -> String {
     let mut out = shared.to_string();
-    if cameras {
+    if !layout.is_shared() {
         for side in ["left", "right"] {
             for c in per_camera {
                 out.push_str(&format!(",{side}_{c}"));
             }
         }
+    }
+    if matches!(layout, crate::model::HeadLayout::Vergence) {
+        out.push_str(&format!(",{VERGENCE_DEPTH_COLUMN}"));
     }
     out
 }
@@ -213,7 +220,8 @@ fn write_step<W: Write>(out: &mut CsvOut<W>, r: &StepRecord) -> csv::Result<()> 
     for c in r.cameras.iter().flatten() {
         out.fields(&camera_step_cells(c))?;
     }
-    out.row(&[])
+    let vergence = r.vergence_depth_m.map(Cell::Num);
+    out.row(vergence.as_slice())
 }
 
 /// Step rows handed to the writer thread at a time.
@@ -320,11 +328,11 @@ impl RunWriter {
             path: e.path,
             source: e.source,
         })?;
-        let cameras = !scenario.layout.units().is_empty();
         let frames_path = dir.path().join("frames.csv");
         let frames_file = File::create(&frames_path).map_err(io(&frames_path))?;
-        let steps_header = header(TIMESERIES_COLUMNS, TIMESERIES_CAMERA_COLUMNS, cameras);
-        let frames_header = header(FRAMES_COLUMNS, FRAMES_CAMERA_COLUMNS, cameras);
+        let layout = &scenario.layout;
+        let steps_header = header(TIMESERIES_COLUMNS, TIMESERIES_CAMERA_COLUMNS, layout);
+        let frames_header = header(FRAMES_COLUMNS, FRAMES_CAMERA_COLUMNS, layout);
         Ok(Self {
             files: RunFiles {
                 timeseries: StepWriter::create(dir.path().join("timeseries.csv"), &steps_header)?,
@@ -488,7 +496,8 @@ impl Observer for RunWriter {
                 .fields(&camera_frame_cells(c))
                 .map_err(csv_io(&path))?;
         }
-        frames.row(&[]).map_err(csv_io(&path))?;
+        let vergence = r.vergence_depth_m.map(Cell::Num);
+        frames.row(vergence.as_slice()).map_err(csv_io(&path))?;
         if !r.stage_times_s.is_empty() {
             let path = self.dir.path().join("stages.csv");
             if self.files.stages.is_none() {

@@ -92,19 +92,38 @@ impl Scenario {
         laws.build(&self.outer.law, &self.law_context())
     }
 
-    /// The law of camera `index` (0 for a shared head's; 0 left, 1 right for a head whose
-    /// cameras move apart), fresh for one run: the scenario's law over that camera's axes.
+    /// The law of camera `index` (0 for a shared head's; 0 left, 1 right for an independent
+    /// head; 0 version, 1 vergence for a vergence head), fresh for one run: the scenario's law
+    /// over the axes it moves ([`Scenario::law_axes`]).
     pub fn build_camera_law(
         &self,
         index: usize,
         laws: &crate::control::LawRegistry,
     ) -> Result<Box<dyn crate::control::Law>, crate::control::LawError> {
-        match self.layout.units().get(index) {
-            Some(unit) => laws.build(
-                &self.outer.law,
-                &crate::control::LawContext::of_head(&unit.axes, &self.camera, self.dt_s),
-            ),
-            None => self.build_law(laws),
+        let axes = self.law_axes(index);
+        laws.build(
+            &self.outer.law,
+            &crate::control::LawContext::of_head(&axes, &self.camera, self.dt_s),
+        )
+    }
+
+    /// The axes outer law `index` moves: an independent camera's own; for a vergence head's
+    /// vergence law (index 1) the half-vergence angle, `(pan_left - pan_right) / 2`, which
+    /// starts at 0 (both pans start at `axes.pan.initial`), ranges over half the pan range
+    /// either way and follows the pan axes' dynamics (both pans are alike); the scenario's
+    /// axes otherwise.
+    pub fn law_axes(&self, index: usize) -> crate::model::Axes {
+        match (&self.layout, index) {
+            (crate::model::HeadLayout::Independent(units), i) => units[i].axes.clone(),
+            (crate::model::HeadLayout::Vergence, 1) => {
+                let mut axes = self.axes.clone();
+                let half_range = 0.5 * (axes.pan.max - axes.pan.min);
+                axes.pan.initial = 0.0;
+                axes.pan.min = -half_range;
+                axes.pan.max = half_range;
+                axes
+            }
+            _ => self.axes.clone(),
         }
     }
 

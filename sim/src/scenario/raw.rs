@@ -116,6 +116,8 @@ pub enum HeadKind {
     Shared,
     /// Two pan-tilt-zoom cameras, each on its own mount (`[cameras.left]`, `[cameras.right]`).
     Independent,
+    /// One tilting bar of length `camera.baseline_m` carrying a pan axis per camera.
+    Vergence,
 }
 
 impl HeadKind {

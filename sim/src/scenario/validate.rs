@@ -408,9 +408,12 @@ fn rendering(
         return c.fail(
             "vision.stages",
             format!(
-                "has no `kind = \"{RECTIFY}\"` stage: the two cameras of {} point apart, so the \
-                 stages need their pair rectified (list it first)",
-                "head.kind = \"independent\""
+                "has no `kind = \"{RECTIFY}\"` stage: the two cameras of a {} head point \
+                 apart, so the stages need their pair rectified (list it first)",
+                match head {
+                    vision::head::Head::Vergence { .. } => "vergence",
+                    _ => "independent",
+                }
             ),
         );
     }
@@ -482,11 +485,15 @@ fn head_layout(c: &Checker, raw: &ScenarioFile) -> Result<HeadLayout> {
     let independent = "head.kind = \"independent\"";
     let (raw::HeadKind::Independent, Some(cameras)) = (raw.head.kind, &raw.cameras) else {
         return match raw.head.kind {
-            raw::HeadKind::Shared if raw.cameras.is_some() => c.fail(
+            raw::HeadKind::Shared | raw::HeadKind::Vergence if raw.cameras.is_some() => c.fail(
                 "cameras",
-                format!("applies only to {independent} (a shared head's cameras are `camera`)"),
+                format!(
+                    "applies only to {independent} (a shared or vergence head's cameras are \
+                     `camera`, moved by `axes`)"
+                ),
             ),
             raw::HeadKind::Shared => Ok(HeadLayout::Shared),
+            raw::HeadKind::Vergence => Ok(HeadLayout::Vergence),
             raw::HeadKind::Independent => c.fail(
                 "cameras",
                 format!(
