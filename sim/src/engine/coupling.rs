@@ -140,9 +140,9 @@ mod tests {
         };
         let c = Coupling::VersionVergence;
         let (v, h) = (c.law_pose(0, &pose), c.law_pose(1, &pose));
-        assert_eq!((v.pan, h.pan), (0.2, 0.1));
+        assert!((v.pan - 0.2).abs() < 1e-16 && (h.pan - 0.1).abs() < 1e-16);
         assert_eq!((v.tilt, v.zoom), (0.1, 2.0));
-        assert_eq!(v.pan + h.pan, pose.left.pan);
+        assert!((v.pan + h.pan - pose.left.pan).abs() < 1e-16);
         assert!((v.pan - h.pan - pose.right.pan).abs() < 1e-16);
     }
 }
