@@ -158,3 +158,60 @@ fn writes_plots_and_data() {
     assert!(csv.lines().count() > 500);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn analyze_json(args: &[&str]) -> Value {
+    let out = avsim(&[&["analyze"], args, &["--json"]].concat());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+/// `--camera` picks an independent camera's own axes: a right camera with a slower pan drive
+/// has its own open loop, the left one keeps the shared axes'; the report names the camera.
+#[test]
+fn each_camera_of_an_independent_head_is_analysed_on_its_own_axes() {
+    let pair = "scenarios/evi_d70_pair.toml";
+    let slow = "cameras.right.axes.pan.tm_s=0.4";
+    let left = analyze_json(&[pair, "--set", slow, "--camera", "left"]);
+    let right = analyze_json(&[pair, "--set", slow, "--camera", "right"]);
+    let shared = analyze_json(&[pair]);
+    assert_eq!((&left["camera"], &right["camera"]), (&"left".into(), &"right".into()));
+    assert_eq!(left["open_loop_den"], shared["open_loop_den"]);
+    assert_ne!(left["open_loop_den"], right["open_loop_den"]);
+    // Tm enters the inner loop's s^2 coefficient.
+    let lead = |j: &Value| num(&j["open_loop_den"][0]);
+    assert!(lead(&right) > lead(&left), "{right} vs {left}");
+    let notes = right["notes"].to_string();
+    assert!(notes.contains("camera right: its own axes"), "{notes}");
+}
+
+/// A vergence head's vergence loop is the half-vergence angle through the pan axis model and
+/// the scenario's law: the same linear loop as version (the two pans are alike), named
+/// `vergence` in the report with what it ignores; heads without one refuse it (exit 2), as
+/// they refuse a camera they do not have.
+#[test]
+fn a_vergence_heads_vergence_loop_has_its_own_report() {
+    let head = "scenarios/vergence_head.toml";
+    let version = analyze_json(&[head]);
+    let vergence = analyze_json(&[head, "--axis", "vergence"]);
+    assert_eq!(vergence["axis"], "vergence");
+    assert_eq!(version["axis"], "pan");
+    assert_eq!(vergence["open_loop_num"], version["open_loop_num"]);
+    assert_eq!(vergence["open_loop_den"], version["open_loop_den"]);
+    assert_eq!(vergence["delay_margin_s"], version["delay_margin_s"]);
+    assert!(vergence["notes"].to_string().contains("half-vergence loop"));
+    assert!(version["notes"].to_string().contains("the version loop"));
+    for (scenario, flag, value, says) in [
+        ("scenarios/evi_d70_pair.toml", "--axis", "vergence", "this head is independent"),
+        ("scenarios/paper_step.toml", "--axis", "vergence", "this head is shared"),
+        (head, "--camera", "middle", "--camera: unknown camera `middle`"),
+    ] {
+        let out = avsim(&["analyze", scenario, flag, value]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(says), "{err}");
+    }
+}

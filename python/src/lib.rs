@@ -710,9 +710,10 @@ fn render<'py>(
 }
 
 /// The frequency-domain analysis as the JSON `avsim analyze --json` prints; with `out`, the
-/// files of `--out` too.
+/// files of `--out` too; `camera` as `--camera` (a two-camera head's left or right).
 #[pyfunction]
-#[pyo3(signature = (scenario, axis="pan", delays=None, pade_order=3, latency=None, out=None))]
+#[pyo3(signature = (scenario, axis="pan", delays=None, pade_order=3, latency=None, out=None, camera=None))]
+#[allow(clippy::too_many_arguments)]
 fn analyze(
     py: Python<'_>,
     scenario: &PyScenario,
@@ -721,6 +722,7 @@ fn analyze(
     pade_order: i64,
     latency: Option<Vec<f64>>,
     out: Option<PathBuf>,
+    camera: Option<&str>,
 ) -> PyResult<String> {
     use sim::analysis::random::LatencyDistribution;
     use sim::analyze::request::{AnalyzeRequest, RequestInput};
@@ -734,13 +736,28 @@ fn analyze(
     let pade_order = usize::try_from(pade_order).map_err(|_| {
         InputError::new_err(format!("pade_order must be in 1..=20, got {pade_order}"))
     })?;
-    let sc = &scenario.scenario;
     let file = scenario.source.path().display().to_string();
+    let head_loop = sim::analyze::head_loop(&scenario.scenario, camera, axis).map_err(|e| {
+        let what = match e.input {
+            RequestInput::Camera => "camera: ",
+            _ => "axis: ",
+        };
+        input(&e.error, what.to_string())
+    })?;
+    let sc = &head_loop.scenario;
     let latency = latency.map(|v| (LatencyDistribution::Samples(v), "latency=".to_string()));
-    let req = AnalyzeRequest::new(sc, axis, delays.unwrap_or_default(), pade_order, latency)
-        .map_err(|e| {
+    let req = AnalyzeRequest::new(
+        sc,
+        &head_loop.axis,
+        delays.unwrap_or_default(),
+        pade_order,
+        latency,
+    )
+    .map(|req| head_loop.label(req))
+    .map_err(|e| {
             let what = match e.input {
                 RequestInput::Axis => "axis: ".into(),
+                RequestInput::Camera => "camera: ".into(),
                 RequestInput::PadeOrder => "pade_order: ".into(),
                 RequestInput::Delay { index, value } => format!("delays[{index}] = {value}: "),
                 RequestInput::Latency => "latency: ".into(),

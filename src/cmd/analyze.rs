@@ -1,5 +1,5 @@
-//! `avsim analyze SCENARIO [--axis A] [--delay S]... [--pade-order N] [--latency FILE] [--json]
-//! [--out DIR]`
+//! `avsim analyze SCENARIO [--axis A] [--camera C] [--delay S]... [--pade-order N]
+//! [--latency FILE] [--json] [--out DIR]`
 
 use super::ScenarioArgs;
 use crate::failure::Failure;
@@ -15,9 +15,12 @@ use std::path::{Path, PathBuf};
 pub struct Args {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Axis to analyse: pan, tilt or zoom.
+    /// Axis to analyse: pan, tilt or zoom; `vergence` for a vergence head's vergence loop.
     #[arg(long, default_value = "pan")]
     pub axis: String,
+    /// Camera whose loops to analyse, for a head with two: left or right (default left).
+    #[arg(long)]
+    pub camera: Option<String>,
     /// Dead time to analyse, s (repeatable); default: the scenario's latency.
     #[arg(long = "delay", value_name = "S", allow_negative_numbers = true)]
     pub delays: Vec<f64>,
@@ -50,6 +53,7 @@ fn refused(e: &RequestError, args: &Args, latency_path: Option<&Path>) -> Failur
     let err = &e.error;
     let message = match &e.input {
         RequestInput::Axis | RequestInput::PadeOrder => err.to_string(),
+        RequestInput::Camera => format!("--camera: {err}"),
         RequestInput::Delay { value, .. } => format!("--delay {}: {err}", short(*value)),
         RequestInput::Latency => match latency_path {
             Some(path) => format!("--latency {}: {err}", path.display()),
@@ -101,13 +105,16 @@ pub fn main(args: Args) -> Result<(), Failure> {
         None => None,
     };
     let scenario = args.scenario.load()?;
+    let head_loop = sim::analyze::head_loop(&scenario, args.camera.as_deref(), &args.axis)
+        .map_err(|e| refused(&e, &args, None))?;
     let req = AnalyzeRequest::new(
-        &scenario,
-        &args.axis,
+        &head_loop.scenario,
+        &head_loop.axis,
         args.delays.clone(),
         pade_order,
         latency,
     )
+    .map(|req| head_loop.label(req))
     .map_err(|e| refused(&e, &args, args.latency.as_deref()))?;
     let report = req.run().map_err(|e| {
         failure_msg(
@@ -178,8 +185,9 @@ fn margins_text(r: &AnalysisReport) -> String {
         Some(ki) => format!("kp {} ki {} 1/s", r.kp, ki),
         None => format!("kp {}", r.kp),
     };
+    let camera = r.camera.map_or(String::new(), |c| format!("  camera {c}"));
     s += &format!(
-        "scenario {}  axis {}  law {} ({gain}, error scale {})\n",
+        "scenario {}{camera}  axis {}  law {} ({gain}, error scale {})\n",
         r.scenario, r.axis, r.law, r.error_scale
     );
     s += &format!(

@@ -31,6 +31,9 @@ pub enum AnalysisError {
     /// Axis name that the head does not have.
     #[error(transparent)]
     UnknownAxis(#[from] crate::model::UnknownAxis),
+    /// A camera or loop the scenario's head does not have (`--camera`, `--axis vergence`).
+    #[error("{0}")]
+    NotOnThisHead(String),
     /// A loop structure the linear analysis cannot represent.
     #[error("loop not covered by the analysis: {0}")]
     LoopNotCovered(Uncovered),
@@ -64,6 +67,7 @@ impl AnalysisError {
             | AnalysisError::NonFinite { .. }
             | AnalysisError::PadeOrder(_)
             | AnalysisError::UnknownAxis(_)
+            | AnalysisError::NotOnThisHead(_)
             | AnalysisError::LoopNotCovered(_)
             | AnalysisError::OutOfRange { .. }
             | AnalysisError::InvalidInput(_)

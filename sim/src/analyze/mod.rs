@@ -4,8 +4,10 @@
 //! scenario, beside the sweep and the batch.
 
 pub mod files;
+pub mod head_loop;
 pub mod request;
 pub mod study;
 
+pub use head_loop::{head_loop, HeadLoop};
 pub use request::{scenario_delays, AnalyzeOptions, AnalyzeRequest, RequestError, RequestInput};
 pub use study::{analyze, AnalysisReport, DelayPoint, SmithReport};

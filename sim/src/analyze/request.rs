@@ -58,6 +58,8 @@ pub fn scenario_delays(sc: &Scenario) -> Result<(Vec<f64>, Option<String>), Anal
 pub enum RequestInput {
     /// The axis named.
     Axis,
+    /// The camera named (`--camera`).
+    Camera,
     /// The Pade order.
     PadeOrder,
     /// The delay at `index` of the delays given.
@@ -84,6 +86,7 @@ pub struct RequestError {
 fn describe(input: &RequestInput) -> String {
     match input {
         RequestInput::Axis => "axis".into(),
+        RequestInput::Camera => "camera".into(),
         RequestInput::PadeOrder => "pade_order".into(),
         RequestInput::Delay { index, value } => format!("delays[{index}] = {}", short(*value)),
         RequestInput::Latency => "latency".into(),
@@ -122,6 +125,18 @@ pub struct AnalyzeRequest<'a> {
     pub(super) options: AnalyzeOptions,
     pub(super) delays: Vec<f64>,
     pub(super) delay_note: Option<String>,
+    /// Which of the head's loops it is, when the head has more than one kind.
+    pub(super) head_loop: Option<HeadLoopLabel>,
+}
+
+/// How a report names a loop of a two-camera head, with what its model leaves out.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct HeadLoopLabel {
+    /// The camera, for a head with two.
+    pub camera: Option<&'static str>,
+    /// The loop's name where it is not the analysed axis' (`vergence`).
+    pub axis: Option<&'static str>,
+    pub notes: Vec<String>,
 }
 
 impl<'a> AnalyzeRequest<'a> {
@@ -176,6 +191,7 @@ impl<'a> AnalyzeRequest<'a> {
             options,
             delays,
             delay_note,
+            head_loop: None,
         })
     }
 

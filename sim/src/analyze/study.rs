@@ -138,8 +138,11 @@ pub struct DelayPoint {
 pub struct AnalysisReport {
     /// Scenario name.
     pub scenario: String,
-    /// Axis.
+    /// Axis (`vergence`: a vergence head's vergence loop).
     pub axis: &'static str,
+    /// The camera analysed, for a head with two (`left`, `right`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub camera: Option<&'static str>,
     /// Outer law (`look_at` for zoom).
     pub law: &'static str,
     /// Outer proportional gain.
@@ -318,7 +321,9 @@ impl AnalyzeRequest<'_> {
 fn run(req: &AnalyzeRequest) -> Result<AnalysisReport> {
     let (sc, opts, delays) = (req.scenario, &req.options, &req.delays);
     let model = sc.loop_model(opts.axis)?;
-    let mut notes: Vec<String> = req.delay_note.iter().cloned().collect();
+    let label = req.head_loop.as_ref();
+    let mut notes: Vec<String> = label.iter().flat_map(|l| l.notes.iter().cloned()).collect();
+    notes.extend(req.delay_note.iter().cloned());
     if let LinearLaw::Smith {
         assumed_delay_s, ..
     } = model.outer
@@ -375,7 +380,8 @@ fn run(req: &AnalyzeRequest) -> Result<AnalysisReport> {
     };
     Ok(AnalysisReport {
         scenario: sc.name.clone(),
-        axis: opts.axis.as_str(),
+        axis: label.and_then(|l| l.axis).unwrap_or(opts.axis.as_str()),
+        camera: label.and_then(|l| l.camera),
         law,
         kp,
         ki_per_s: ki,
