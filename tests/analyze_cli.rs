@@ -178,7 +178,10 @@ fn each_camera_of_an_independent_head_is_analysed_on_its_own_axes() {
     let left = analyze_json(&[pair, "--set", slow, "--camera", "left"]);
     let right = analyze_json(&[pair, "--set", slow, "--camera", "right"]);
     let shared = analyze_json(&[pair]);
-    assert_eq!((&left["camera"], &right["camera"]), (&"left".into(), &"right".into()));
+    assert_eq!(
+        (&left["camera"], &right["camera"]),
+        (&"left".into(), &"right".into())
+    );
     assert_eq!(left["open_loop_den"], shared["open_loop_den"]);
     assert_ne!(left["open_loop_den"], right["open_loop_den"]);
     // Tm enters the inner loop's s^2 coefficient.
@@ -205,9 +208,24 @@ fn a_vergence_heads_vergence_loop_has_its_own_report() {
     assert!(vergence["notes"].to_string().contains("half-vergence loop"));
     assert!(version["notes"].to_string().contains("the version loop"));
     for (scenario, flag, value, says) in [
-        ("scenarios/evi_d70_pair.toml", "--axis", "vergence", "this head is independent"),
-        ("scenarios/paper_step.toml", "--axis", "vergence", "this head is shared"),
-        (head, "--camera", "middle", "--camera: unknown camera `middle`"),
+        (
+            "scenarios/evi_d70_pair.toml",
+            "--axis",
+            "vergence",
+            "this head is independent",
+        ),
+        (
+            "scenarios/paper_step.toml",
+            "--axis",
+            "vergence",
+            "this head is shared",
+        ),
+        (
+            head,
+            "--camera",
+            "middle",
+            "--camera: unknown camera `middle`",
+        ),
     ] {
         let out = avsim(&["analyze", scenario, flag, value]);
         let err = String::from_utf8_lossy(&out.stderr);

@@ -441,13 +441,15 @@ def analyze(
     latency: Optional[Sequence[float]] = None,
     set: Overrides = None,
     out: Optional[PathLike] = None,
+    camera: Optional[str] = None,
 ) -> Dict[str, Any]:
     """The frequency-domain analysis of one axis loop: what ``avsim analyze --json`` prints
     (margins with the exact delay, delay margin, Pade critical delay, sampled-data limits,
     jitter margins, random-latency verdict, ``points`` per delay), numeric lists as numpy
     arrays. ``delays``: dead times to analyse, s (default: the scenario's latency);
     ``latency``: latency samples, s, for the random-latency section (``--latency FILE``);
-    ``out``: also write the files of ``--out DIR``."""
+    ``out``: also write the files of ``--out DIR``; ``camera``: ``"left"`` or ``"right"`` of a
+    two-camera head (``--camera``); ``axis="vergence"``: a vergence head's vergence loop."""
     sc = _scenario(scenario, set)
     text = _avsim.analyze(
         sc._inner,
@@ -456,6 +458,7 @@ def analyze(
         int(pade_order),
         None if latency is None else [float(x) for x in np.asarray(latency).ravel()],
         None if out is None else os.fspath(out),
+        camera,
     )
     return _numeric(json.loads(text))
 

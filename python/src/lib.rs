@@ -232,16 +232,22 @@ fn runnable(
     }
 }
 
-/// Builds the scenario's law; a Python law whose constructor raised raises that exception.
-fn built_law(
+/// Builds the scenario's laws, one per law the head runs (an instance of a Python law class
+/// each; a function or an object serves them all); a Python law whose constructor raised
+/// raises that exception.
+fn built_laws(
     py: Python<'_>,
     scenario: &Scenario,
     laws: &LawRegistry,
     slot: &ErrorSlot,
-) -> PyResult<Box<dyn sim::control::Law>> {
-    scenario
-        .build_law(laws)
-        .map_err(|e| slot.take().unwrap_or_else(|| sim_err(py, e.into())))
+) -> PyResult<Vec<Box<dyn sim::control::Law>>> {
+    (0..scenario.layout.law_count())
+        .map(|i| {
+            scenario
+                .build_camera_law(i, laws)
+                .map_err(|e| slot.take().unwrap_or_else(|| sim_err(py, e.into())))
+        })
+        .collect()
 }
 
 /// Builds a loop around the scenario's law.
@@ -251,11 +257,12 @@ fn make_loop(
     laws: &LawRegistry,
     slot: &ErrorSlot,
 ) -> PyResult<(Loop<Recorder>, String)> {
-    let law = built_law(py, &scenario, laws, slot)?;
+    let built = built_laws(py, &scenario, laws, slot)?;
     let source = sim::make_source(&scenario).map_err(|e| sim_err(py, e))?;
     let name = source.name().to_string();
-    let lp = Loop::builder(scenario, source)
-        .law(law)
+    let lp = built
+        .into_iter()
+        .fold(Loop::builder(scenario, source), |b, law| b.law(law))
         .observer(Recorder::default())
         .build()
         .map_err(|e| sim_err(py, e))?;
@@ -338,6 +345,52 @@ fn column<'py, T: numpy::Element, R>(
     PyArray1::from_vec(py, rows.iter().map(f).collect())
 }
 
+/// The columns `timeseries.csv` and `frames.csv` add for a head whose cameras move apart: each
+/// camera's (`left_*`, `right_*`, as `cells` gives a row's camera `0` or `1`) and a vergence
+/// head's `vergence_depth_m`.
+fn camera_columns<R>(
+    py: Python<'_>,
+    d: &Bound<'_, PyDict>,
+    layout: &sim::model::HeadLayout,
+    names: &[&str],
+    rows: &[R],
+    cells: impl Fn(&R, usize) -> Option<Vec<sim::output::Cell>>,
+    vergence_depth_m: impl Fn(&R) -> Option<f64>,
+) -> PyResult<()> {
+    use sim::output::Cell;
+    if layout.is_shared() {
+        return Ok(());
+    }
+    for (i, side) in ["left", "right"].into_iter().enumerate() {
+        let table: Vec<Vec<Cell>> = rows.iter().map(|r| cells(r, i).unwrap_or_default()).collect();
+        for (j, name) in names.iter().enumerate() {
+            let key = format!("{side}_{name}");
+            let cell = |row: &Vec<Cell>| row.get(j).copied();
+            match table.first().and_then(cell) {
+                Some(Cell::Flag(_)) => d.set_item(
+                    key,
+                    column(py, &table, |row| matches!(cell(row), Some(Cell::Flag(true)))),
+                )?,
+                _ => d.set_item(
+                    key,
+                    column(py, &table, |row| match cell(row) {
+                        Some(Cell::Num(v)) => v,
+                        Some(Cell::Int(v)) => v as f64,
+                        _ => f64::NAN,
+                    }),
+                )?,
+            }
+        }
+    }
+    if matches!(layout, sim::model::HeadLayout::Vergence) {
+        d.set_item(
+            sim::output::VERGENCE_DEPTH_COLUMN,
+            column(py, rows, |r| vergence_depth_m(r).unwrap_or(f64::NAN)),
+        )?;
+    }
+    Ok(())
+}
+
 /// A `timeseries.csv` column: its name and how a step gives it.
 type Column = (&'static str, fn(&StepRecord) -> f64);
 
@@ -377,6 +430,15 @@ impl PyRun {
                 }
             }
         }
+        camera_columns(
+            py,
+            &d,
+            &self.scenario.layout,
+            sim::output::TIMESERIES_CAMERA_COLUMNS,
+            s,
+            |r, i| r.cameras.map(|c| sim::output::camera_step_cells(&c[i]).to_vec()),
+            |r| r.vergence_depth_m,
+        )?;
         Ok(d)
     }
 
@@ -402,6 +464,15 @@ impl PyRun {
                 other => return Err(PyRuntimeError::new_err(format!("no column {other}"))),
             }
         }
+        camera_columns(
+            py,
+            &d,
+            &self.scenario.layout,
+            sim::output::FRAMES_CAMERA_COLUMNS,
+            f,
+            |r, i| r.cameras.map(|c| sim::output::camera_frame_cells(&c[i]).to_vec()),
+            |r| r.vergence_depth_m,
+        )?;
         Ok(d)
     }
 
@@ -698,8 +769,8 @@ fn render<'py>(
     law: Option<Py<PyAny>>,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let (scenario, slot, laws) = runnable(py, scenario, law)?;
-    let law = built_law(py, &scenario, &laws, &slot)?;
-    let snap = py.detach(|| sim::snapshot::run_and_render_with(&scenario, law, at));
+    let built = built_laws(py, &scenario, &laws, &slot)?;
+    let snap = py.detach(|| sim::snapshot::run_and_render_with_laws(&scenario, built, at));
     if let Some(e) = slot.take() {
         return Err(e);
     }

@@ -50,17 +50,9 @@ pub fn run_and_render(scenario: &Scenario, t_s: f64) -> Result<Snapshot, SimErro
     run_and_render_with_laws(scenario, Vec::new(), t_s)
 }
 
-/// As [`run_and_render`] with the pan/tilt law given (one of a kind registered elsewhere).
-pub fn run_and_render_with(
-    scenario: &Scenario,
-    law: Box<dyn crate::control::Law>,
-    t_s: f64,
-) -> Result<Snapshot, SimError> {
-    run_and_render_with_laws(scenario, vec![law], t_s)
-}
-
-/// As [`run_and_render`] with one law per camera drive (none: the scenario's own).
-fn run_and_render_with_laws(
+/// As [`run_and_render`] with the pan/tilt laws given (of a kind registered elsewhere), as
+/// many as the head runs ([`crate::engine::LoopBuilder::law`]; none: the scenario's own).
+pub fn run_and_render_with_laws(
     scenario: &Scenario,
     laws: Vec<Box<dyn crate::control::Law>>,
     t_s: f64,

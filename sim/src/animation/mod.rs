@@ -352,14 +352,28 @@ impl<W: Write> Animation<W> {
         let layout = self.layout;
         self.canvas.fill(colour::GAP);
         // Back to front: the images, the crosshair, the pipeline's boxes, the truth, the
-        // measurement.
+        // measurement. A pair the pipeline rectified is shown as its stages saw it (the
+        // rectified images, where its boxes are), with each camera's image centre and the truth
+        // carried through the rectification.
+        let warp = view.as_ref().and_then(|v| {
+            let r = v.pipeline.state().rectification.as_ref()?;
+            Some((v.pipeline.made_images()?, [r.h_left, r.h_right]))
+        });
+        let through = |eye: Eye, p: Point2<f64>| match &warp {
+            Some((_, h)) => {
+                let q = h[eye as usize] * p.to_homogeneous();
+                Point2::new(q.x / q.z, q.y / q.z)
+            }
+            None => p,
+        };
         match &view {
             Some(v) => {
                 // A dropped frame was not rendered: the source still holds the last one.
+                let frame = warp.as_ref().map_or(v.frame, |(made, _)| *made);
                 for eye in [Eye::Left, Eye::Right] {
                     let img = match eye {
-                        Eye::Left => &v.frame.left,
-                        Eye::Right => &v.frame.right,
+                        Eye::Left => &frame.left,
+                        Eye::Right => &frame.right,
                     };
                     self.downscale(img, eye, record.dropped);
                 }
@@ -369,7 +383,7 @@ impl<W: Write> Animation<W> {
         let k = self.rig.intrinsics;
         let centre = Point2::new(k.cx, k.cy);
         for eye in [Eye::Left, Eye::Right] {
-            let (x, y) = layout.to_frame(eye, &centre);
+            let (x, y) = layout.to_frame(eye, &through(eye, centre));
             self.painter(eye).crosshair(x, y, 6, colour::CROSSHAIR);
         }
         let processed = view.as_ref().filter(|_| !record.dropped);
@@ -395,7 +409,7 @@ impl<W: Write> Animation<W> {
             .zip(truth.unwrap_or_default())
         {
             if let Some(c) = t.filter(finite) {
-                let (x, y) = layout.to_frame(eye, &c);
+                let (x, y) = layout.to_frame(eye, &through(eye, c));
                 self.painter(eye).ring(x, y, 4, colour::TRUTH);
             }
         }

@@ -98,7 +98,8 @@ pub const RUN_FILES: &[&str] = &[
 ];
 
 /// One CSV cell.
-enum Cell {
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Cell {
     Num(f64),
     Int(u64),
     Flag(bool),
@@ -185,7 +186,8 @@ fn step_cells(r: &StepRecord) -> [Cell; 16] {
     ]
 }
 
-fn camera_step_cells(c: &crate::engine::CameraStep) -> [Cell; 12] {
+/// A camera's `timeseries.csv` cells, in [`TIMESERIES_CAMERA_COLUMNS`] order.
+pub fn camera_step_cells(c: &crate::engine::CameraStep) -> [Cell; 12] {
     [
         Cell::Num(c.pan_rad),
         Cell::Num(c.tilt_rad),
@@ -202,7 +204,8 @@ fn camera_step_cells(c: &crate::engine::CameraStep) -> [Cell; 12] {
     ]
 }
 
-fn camera_frame_cells(c: &crate::engine::CameraFrame) -> [Cell; 7] {
+/// A camera's `frames.csv` cells, in [`FRAMES_CAMERA_COLUMNS`] order.
+pub fn camera_frame_cells(c: &crate::engine::CameraFrame) -> [Cell; 7] {
     [
         Cell::Num(c.pose.pan),
         Cell::Num(c.pose.tilt),
