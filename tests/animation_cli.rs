@@ -303,3 +303,20 @@ fn a_run_longer_than_the_frame_budget_is_decimated_and_the_report_says_so() {
         assert!(stderr(&o).contains("log.animation_max_frames"), "{bad}");
     }
 }
+
+/// Heads whose cameras move apart animate their rectified pair (the images the stages read,
+/// with the boxes where the stages drew them): one GIF frame per camera frame, both cameras.
+#[test]
+fn two_camera_heads_animate_their_rectified_pairs() {
+    for name in ["evi_d70_pair", "vergence_head"] {
+        let out = out_dir(&format!("animation_two_cameras_{name}"));
+        run(&format!("scenarios/{name}.toml"), &out, &["duration_s=0.4"]);
+        let (frames, (w, h), first) = decode(&std::fs::read(out.join("animation.gif")).unwrap());
+        assert_eq!(
+            frames, 11,
+            "{name}: one per camera frame of 0.4 s at 25 fps"
+        );
+        assert!(w > 2 * h, "{name}: two images side by side, {w} x {h}");
+        assert!(first.iter().any(|&c| c > 0), "{name}: drawn");
+    }
+}
