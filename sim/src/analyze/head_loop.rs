@@ -93,37 +93,8 @@ pub fn head_loop(
             if vergence {
                 scenario.axes = sc.law_axes(1);
                 label_axis = Some(VERGENCE_AXIS);
-                notes.push(
-                    "vergence: the half-vergence loop, (pan_left - pan_right) / 2, driven by half \
-                     the real images' disparity through the scenario's law and the pan axis \
-                     model; the two pans are alike, so version and vergence decouple exactly in \
-                     the linear model (ignored: each pan's limits, which act on version plus or \
-                     minus half-vergence)"
-                        .to_string(),
-                );
-            } else {
-                notes.push(
-                    match axis {
-                        "pan" => {
-                            "pan of a vergence head: the version loop, (pan_left + pan_right) / 2 \
-                             on the cyclopean error (--axis vergence for the vergence loop)"
-                        }
-                        "tilt" => {
-                            "tilt of a vergence head: the bar's one tilt, driven by the cyclopean \
-                             error (the mean of the two images' rows)"
-                        }
-                        _ => "zoom of a vergence head: one zoom for both cameras",
-                    }
-                    .to_string(),
-                );
             }
-            if camera.is_some() {
-                notes.push(
-                    "a vergence head's cameras share the tilt and the zoom and their pans are \
-                     alike: --camera left and right analyse the same loops"
-                        .to_string(),
-                );
-            }
+            notes.extend(vergence_notes(axis, camera.is_some()));
         }
     }
     if !sc.layout.is_shared() && sc.outer.zoom.mode == ZoomModeKind::Depth {
@@ -145,4 +116,35 @@ pub fn head_loop(
         axis: if vergence { "pan".into() } else { axis.into() },
         label,
     })
+}
+
+/// What the one-axis model of a vergence head's loop `axis` leaves out (`camera_named`: the
+/// user asked for a camera, which changes nothing on this head).
+fn vergence_notes(axis: &str, camera_named: bool) -> Vec<String> {
+    let own = match axis {
+        VERGENCE_AXIS => {
+            "vergence: the half-vergence loop, (pan_left - pan_right) / 2, driven by half the \
+             real images' disparity through the scenario's law and the pan axis model; the two \
+             pans are alike, so version and vergence decouple exactly in the linear model \
+             (ignored: each pan's limits, which act on version plus or minus half-vergence)"
+        }
+        "pan" => {
+            "pan of a vergence head: the version loop, (pan_left + pan_right) / 2 on the \
+             cyclopean error (--axis vergence for the vergence loop)"
+        }
+        "tilt" => {
+            "tilt of a vergence head: the bar's one tilt, driven by the cyclopean error (the \
+             mean of the two images' rows)"
+        }
+        _ => "zoom of a vergence head: one zoom for both cameras",
+    };
+    let mut notes = vec![own.to_string()];
+    if camera_named {
+        notes.push(
+            "a vergence head's cameras share the tilt and the zoom and their pans are alike: \
+             --camera left and right analyse the same loops"
+                .to_string(),
+        );
+    }
+    notes
 }

@@ -519,42 +519,7 @@ fn head_layout(c: &Checker, raw: &ScenarioFile) -> Result<HeadLayout> {
         };
         let pose_error = match &f.pose_error {
             None => crate::model::PoseError::default(),
-            Some(e) => {
-                let key = |field: &str| key(&format!("pose_error.{field}"));
-                let offset = c.point(&key("position_m"), e.position_m)?.coords;
-                if offset.norm() > 1.0 {
-                    return c.fail(
-                        &key("position_m"),
-                        format!("must be within 1 m (a calibration error), got {offset:?}"),
-                    );
-                }
-                let small_angle = |field: &str, deg: f64| -> Result<f64> {
-                    let deg = c.finite(&key(field), deg)?;
-                    if deg.abs() > 10.0 {
-                        return c.fail(
-                            &key(field),
-                            format!(
-                                "must lie in [-10, 10] degrees (a calibration error), got {deg}"
-                            ),
-                        );
-                    }
-                    Ok(deg.to_radians())
-                };
-                let step = c.non_negative(&key("encoder_step_deg"), e.encoder_step_deg)?;
-                if step > 10.0 {
-                    return c.fail(
-                        &key("encoder_step_deg"),
-                        format!("must lie in [0, 10] degrees, got {step}"),
-                    );
-                }
-                crate::model::PoseError {
-                    position_m: offset,
-                    yaw_rad: small_angle("yaw_deg", e.yaw_deg)?,
-                    pitch_rad: small_angle("pitch_deg", e.pitch_deg)?,
-                    roll_rad: small_angle("roll_deg", e.roll_deg)?,
-                    encoder_step_rad: step.to_radians(),
-                }
-            }
+            Some(e) => pose_error(c, &key("pose_error"), e)?,
         };
         Ok(CameraUnit {
             pose_error,
@@ -583,6 +548,42 @@ fn head_layout(c: &Checker, raw: &ScenarioFile) -> Result<HeadLayout> {
         );
     }
     Ok(HeadLayout::Independent(Box::new([left, right])))
+}
+
+/// `[cameras.SIDE.pose_error]` (`table` is its key): what the software gets wrong of the pose.
+fn pose_error(c: &Checker, table: &str, e: &raw::PoseErrorFile) -> Result<crate::model::PoseError> {
+    let key = |field: &str| format!("{table}.{field}");
+    let offset = c.point(&key("position_m"), e.position_m)?.coords;
+    if offset.norm() > 1.0 {
+        return c.fail(
+            &key("position_m"),
+            format!("must be within 1 m (a calibration error), got {offset:?}"),
+        );
+    }
+    let small_angle = |field: &str, deg: f64| -> Result<f64> {
+        let deg = c.finite(&key(field), deg)?;
+        if deg.abs() > 10.0 {
+            return c.fail(
+                &key(field),
+                format!("must lie in [-10, 10] degrees (a calibration error), got {deg}"),
+            );
+        }
+        Ok(deg.to_radians())
+    };
+    let step = c.non_negative(&key("encoder_step_deg"), e.encoder_step_deg)?;
+    if step > 10.0 {
+        return c.fail(
+            &key("encoder_step_deg"),
+            format!("must lie in [0, 10] degrees, got {step}"),
+        );
+    }
+    Ok(crate::model::PoseError {
+        position_m: offset,
+        yaw_rad: small_angle("yaw_deg", e.yaw_deg)?,
+        pitch_rad: small_angle("pitch_deg", e.pitch_deg)?,
+        roll_rad: small_angle("roll_deg", e.roll_deg)?,
+        encoder_step_rad: step.to_radians(),
+    })
 }
 
 fn axis(c: &Checker, key: &str, f: &AxisFile, name: AxisName) -> Result<Axis> {
