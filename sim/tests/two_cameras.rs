@@ -422,3 +422,27 @@ fn a_vergence_head_takes_no_cameras_tables() {
     let m = refusal(&["head.kind=vergence"]);
     assert!(m.contains("`cameras`") && m.contains("vergence"), "{m}");
 }
+
+/// One element of an array value can be set (`position_m[0]`, so that a Monte Carlo batch
+/// draws a mount's or a calibration's coordinate); an index past the end, or into a value that
+/// is not an array in the file, is refused by name.
+#[test]
+fn one_element_of_a_mounts_position_can_be_set() {
+    let s = load(
+        "scenarios/evi_d70_pair.toml",
+        &[
+            "cameras.right.position_m[0]=0.25",
+            "cameras.right.pose_error.position_m[2]=0.001",
+        ],
+    )
+    .unwrap();
+    let sim::model::HeadLayout::Independent(units) = &s.layout else {
+        panic!("an independent head");
+    };
+    assert_eq!(units[1].mount.position, nalgebra::Point3::new(0.25, 0.0, 1.2));
+    assert_eq!(units[1].pose_error.position_m.z, 0.001);
+    let m = refusal(&["cameras.right.position_m[3]=1"]);
+    assert!(m.contains("`position_m` has 3 elements; index 3"), "{m}");
+    let m = refusal(&["outer.kp[0]=1"]);
+    assert!(m.contains("`outer.kp` is not an array"), "{m}");
+}

@@ -458,9 +458,29 @@ fn set_path(doc: &mut DocumentMut, o: &Override) -> Result<(), ScenarioError> {
         };
         table = item;
     }
-    if last.1.is_some() {
-        return Err(bad("the last part of the key cannot be indexed".into()));
-    }
-    table.insert(last.0, Item::Value(o.value.clone()));
+    let Some(n) = last.1 else {
+        table.insert(last.0, Item::Value(o.value.clone()));
+        return Ok(());
+    };
+    // One element of an array value (`cameras.left.position_m[0]`: a Monte Carlo draw of one
+    // coordinate), the array as written in the file.
+    let array = table
+        .get_mut(last.0)
+        .and_then(|item| item.as_array_mut())
+        .ok_or_else(|| {
+            bad(format!(
+                "`{}` is not an array written in the file: only an array value's element can \
+                 be indexed",
+                o.key.split('[').next().unwrap_or(&o.key)
+            ))
+        })?;
+    let len = array.len();
+    let element = array.get_mut(n).ok_or_else(|| {
+        bad(format!(
+            "`{}` has {len} elements; index {n} is out of range",
+            last.0
+        ))
+    })?;
+    *element = o.value.clone();
     Ok(())
 }
