@@ -439,7 +439,10 @@ fn one_element_of_a_mounts_position_can_be_set() {
     let sim::model::HeadLayout::Independent(units) = &s.layout else {
         panic!("an independent head");
     };
-    assert_eq!(units[1].mount.position, nalgebra::Point3::new(0.25, 0.0, 1.2));
+    assert_eq!(
+        units[1].mount.position,
+        nalgebra::Point3::new(0.25, 0.0, 1.2)
+    );
     assert_eq!(units[1].pose_error.position_m.z, 0.001);
     let m = refusal(&["cameras.right.position_m[3]=1"]);
     assert!(m.contains("`position_m` has 3 elements; index 3"), "{m}");
