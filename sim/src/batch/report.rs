@@ -33,7 +33,7 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
         .iter()
         .enumerate()
         .map(|(i, name)| {
-            let s = MetricStats::of(metric_values(valid.iter().copied(), i));
+            let s = MetricStats::of(run_values(valid.iter().copied(), |m| m.values()[i]));
             (
                 name.to_string(),
                 serde_json::to_value(s).unwrap_or_default(),
@@ -41,7 +41,8 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
         })
         .collect();
     for (i, name) in DEPTH_METRIC_NAMES.iter().enumerate() {
-        if let Some(s) = MetricStats::of(depth_values(valid.iter().copied(), i)) {
+        if let Some(s) = MetricStats::of(run_values(valid.iter().copied(), |m| m.depth_values()[i]))
+        {
             metrics.insert(
                 name.to_string(),
                 serde_json::to_value(s).unwrap_or_default(),
@@ -88,24 +89,16 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
     })
 }
 
-/// Metric `i` (of [`METRIC_NAMES`]) of each run that has metrics.
-fn metric_values<'a, I: IntoIterator<Item = &'a Entry>>(
-    entries: I,
-    i: usize,
-) -> impl Iterator<Item = f64> + use<'a, I> {
+/// One figure of each run that has it (`pick` reads it from the run's metrics: metric `i` of
+/// [`METRIC_NAMES`], `m.values()[i]`, or of [`DEPTH_METRIC_NAMES`], `m.depth_values()[i]`).
+fn run_values<'a, I, F>(entries: I, pick: F) -> impl Iterator<Item = f64> + use<'a, I, F>
+where
+    I: IntoIterator<Item = &'a Entry>,
+    F: Fn(&crate::evaluate::RunMetrics) -> Option<f64>,
+{
     entries
         .into_iter()
-        .filter_map(move |e| e.record.metrics.as_ref().and_then(|m| m.values()[i]))
-}
-
-/// The values of depth metric `i` ([`DEPTH_METRIC_NAMES`]) over the runs that have it.
-fn depth_values<'a, I: IntoIterator<Item = &'a Entry>>(
-    entries: I,
-    i: usize,
-) -> impl Iterator<Item = f64> + use<'a, I> {
-    entries
-        .into_iter()
-        .filter_map(move |e| e.record.metrics.as_ref().and_then(|m| m.depth_values()[i]))
+        .filter_map(move |e| e.record.metrics.as_ref().and_then(&pick))
 }
 
 /// Each drawn key of any run (sorted), with its numeric values over the runs and the values
@@ -178,7 +171,7 @@ type Histogram = (String, String, Vec<f64>, Option<Vec<f64>>);
 fn histograms(entries: &[Entry]) -> Vec<Histogram> {
     let metric = |name: &str| -> Vec<f64> {
         let i = METRIC_NAMES.iter().position(|m| *m == name).unwrap_or(0);
-        metric_values(entries, i).collect()
+        run_values(entries, |m| m.values()[i]).collect()
     };
     let mut data: Vec<Histogram> = [
         ("rms_error_deg", "RMS tracking error [deg]"),
@@ -189,7 +182,7 @@ fn histograms(entries: &[Entry]) -> Vec<Histogram> {
     .iter()
     .map(|(k, label)| (k.to_string(), label.to_string(), metric(k), None))
     .collect();
-    let depth_rms: Vec<f64> = depth_values(entries, 1).collect();
+    let depth_rms: Vec<f64> = run_values(entries, |m| m.depth_values()[1]).collect();
     if !depth_rms.is_empty() {
         let label = "RMS depth error (stereo minus truth) [m]".to_string();
         data.push((DEPTH_METRIC_NAMES[1].to_string(), label, depth_rms, None));
