@@ -382,7 +382,7 @@ fn camera_columns<R>(
             }
         }
     }
-    if matches!(layout, sim::model::HeadLayout::Vergence) {
+    if matches!(layout, sim::model::HeadLayout::Vergence { .. }) {
         d.set_item(
             sim::output::VERGENCE_DEPTH_COLUMN,
             column(py, rows, |r| vergence_depth_m(r).unwrap_or(f64::NAN)),

@@ -252,7 +252,7 @@ pub fn summarize(scenario: &Scenario, outcome: &RunOutcome) -> Summary {
         depth_error: cameras
             .is_some()
             .then(|| DepthErrorSummary::of(&outcome.frames.depth_errors)),
-        vergence_depth_error: matches!(scenario.layout, crate::model::HeadLayout::Vergence)
+        vergence_depth_error: matches!(scenario.layout, crate::model::HeadLayout::Vergence { .. })
             .then(|| DepthErrorSummary::of(&outcome.frames.vergence_depth_errors)),
         cameras,
     }

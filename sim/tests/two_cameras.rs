@@ -449,3 +449,56 @@ fn one_element_of_a_mounts_position_can_be_set() {
     let m = refusal(&["outer.kp[0]=1"]);
     assert!(m.contains("`outer.kp` is not an array"), "{m}");
 }
+
+/// A vergence head's `[head.pose_error]`: a calibration error of the whole bar turns (or moves)
+/// both cameras alike, so the believed pair is the true one moved rigidly and the depth in the
+/// left camera is unchanged (to rounding); encoders that read the pans in steps change the
+/// believed vergence angle, so the depth error grows while the tracking, driven by the images,
+/// changes only by what the believed rectification moves: a matcher along rows puts the right
+/// image's point on the left one's row of the believed rectified pair, which moves the right
+/// image's row by the residual vertical disparity and the version law averages that into the
+/// tilt (measured 1.8e-7 of the RMS error; asserted below 1e-5) (ideal camera).
+#[test]
+fn a_vergence_bars_pose_error_moves_depth_only_through_its_vergence() {
+    let run = |extra: &[&str]| {
+        let mut sets = vec!["camera.model=ideal", "vision.stages=[]", "duration_s=4"];
+        sets.extend_from_slice(extra);
+        let scenario = load("scenarios/vergence_head.toml", &sets).unwrap();
+        let source = sim::make_source(&scenario).unwrap();
+        let (outcome, _) = Loop::new(scenario.clone(), source).unwrap().run().unwrap();
+        summarize(&scenario, &outcome)
+    };
+    let exact = run(&[]);
+    let turned = run(&[
+        "head.pose_error.yaw_deg=2.0",
+        "head.pose_error.pitch_deg=-1.0",
+        "head.pose_error.position_m=[0.05, 0.0, 0.02]",
+    ]);
+    let stepped = run(&["head.pose_error.encoder_step_deg=0.2"]);
+    let rms = |s: &sim::metrics::Summary| s.depth_error.unwrap().rms_m.unwrap();
+    assert!(
+        (rms(&turned) - rms(&exact)).abs() < 1e-9,
+        "{} vs {}",
+        rms(&turned),
+        rms(&exact)
+    );
+    assert_eq!(turned.rms_error_deg, exact.rms_error_deg);
+    let rel = (stepped.rms_error_deg - exact.rms_error_deg).abs() / exact.rms_error_deg;
+    assert!(
+        rel < 1e-5,
+        "{} vs {}",
+        stepped.rms_error_deg,
+        exact.rms_error_deg
+    );
+    assert!(
+        rms(&stepped) > 10.0 * rms(&exact),
+        "{} vs {}",
+        rms(&stepped),
+        rms(&exact)
+    );
+    let m = refusal(&["head.pose_error.yaw_deg=1"]);
+    assert!(
+        m.contains("head.pose_error") && m.contains("vergence"),
+        "{m}"
+    );
+}

@@ -57,9 +57,9 @@ pub fn head_loop(
     let head_kind = match sc.layout {
         HeadLayout::Shared => "shared",
         HeadLayout::Independent(_) => "independent",
-        HeadLayout::Vergence => "vergence",
+        HeadLayout::Vergence { .. } => "vergence",
     };
-    if vergence && !matches!(sc.layout, HeadLayout::Vergence) {
+    if vergence && !matches!(sc.layout, HeadLayout::Vergence { .. }) {
         return Err(refuse(
             RequestInput::Axis,
             format!(
@@ -89,7 +89,7 @@ pub fn head_loop(
                  and its own law on its own image; the other camera's loop does not enter it"
             ));
         }
-        HeadLayout::Vergence => {
+        HeadLayout::Vergence { .. } => {
             if vergence {
                 scenario.axes = sc.law_axes(1);
                 label_axis = Some(VERGENCE_AXIS);

@@ -35,7 +35,7 @@ fn eye_of(i: usize) -> Eye {
 impl Coupling {
     pub fn of(layout: &HeadLayout) -> Self {
         match layout {
-            HeadLayout::Vergence => Coupling::VersionVergence,
+            HeadLayout::Vergence { .. } => Coupling::VersionVergence,
             HeadLayout::Shared | HeadLayout::Independent(_) => Coupling::PerCamera,
         }
     }

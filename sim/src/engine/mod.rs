@@ -193,7 +193,7 @@ impl<O: Observer> Loop<O> {
         let k = *head.intrinsics();
         let radius = scenario.object.radius_m;
         let drives = match (&scenario.layout, scenario.layout.units()) {
-            (HeadLayout::Vergence, _) => [Eye::Left, Eye::Right]
+            (HeadLayout::Vergence { .. }, _) => [Eye::Left, Eye::Right]
                 .map(|eye| CameraDrive::new(&scenario.axes, Pivot::Bar(eye)))
                 .into(),
             (_, []) => vec![CameraDrive::new(

@@ -15,8 +15,9 @@ pub enum HeadLayout {
     Independent(Box<[CameraUnit; 2]>),
     /// A bar of length `camera.baseline_m` at the head's position that the tilt axis turns,
     /// carrying one pan axis per camera (one zoom for both); the scenario's `axes` are the bar's
-    /// tilt, both pans and both zooms. Its laws drive version and vergence.
-    Vergence,
+    /// tilt, both pans and both zooms. Its laws drive version and vergence. `pose_error`: what
+    /// the software gets wrong of the bar (its calibration; the pans' and the tilt's encoders).
+    Vergence { pose_error: PoseError },
 }
 
 /// One camera of a head whose cameras move apart: its mount, its axes, and how wrong what the
@@ -105,7 +106,7 @@ impl HeadLayout {
                 left: units[0].mount,
                 right: units[1].mount,
             },
-            HeadLayout::Vergence => Head::Vergence {
+            HeadLayout::Vergence { .. } => Head::Vergence {
                 intrinsics: rig.intrinsics,
                 mount: vision::head::Mount {
                     position: rig.head_position,
@@ -113,6 +114,16 @@ impl HeadLayout {
                 },
                 baseline_m: rig.baseline_m,
             },
+        }
+    }
+
+    /// Each camera's pose error, left then right (none for a shared head; a vergence head's
+    /// bar error for both of its cameras).
+    fn pose_errors(&self) -> Option<[PoseError; 2]> {
+        match self {
+            HeadLayout::Shared => None,
+            HeadLayout::Independent(units) => Some([units[0].pose_error, units[1].pose_error]),
+            HeadLayout::Vergence { pose_error } => Some([*pose_error; 2]),
         }
     }
 
@@ -126,34 +137,45 @@ impl HeadLayout {
     pub fn law_count(&self) -> usize {
         match self {
             HeadLayout::Shared => 1,
-            HeadLayout::Independent(_) | HeadLayout::Vergence => 2,
+            HeadLayout::Independent(_) | HeadLayout::Vergence { .. } => 2,
         }
     }
 
     /// What the software believes of the cameras' poses, when some camera has a pose error
     /// (`None`: it knows them exactly).
     pub fn belief(&self, rig: &StereoRig) -> Option<Belief> {
-        let units = self.units();
-        if units.iter().all(|u| u.pose_error.is_none()) {
+        let errors = self.pose_errors()?;
+        if errors.iter().all(PoseError::is_none) {
             return None;
         }
-        let Head::Independent { intrinsics, .. } = self.head(rig) else {
-            return None;
-        };
-        Some(Belief {
-            head: Head::Independent {
+        let head = match self.head(rig) {
+            Head::Independent {
                 intrinsics,
-                left: units[0].pose_error.believed(&units[0].mount),
-                right: units[1].pose_error.believed(&units[1].mount),
+                left,
+                right,
+            } => Head::Independent {
+                intrinsics,
+                left: errors[0].believed(&left),
+                right: errors[1].believed(&right),
             },
-            errors: [units[0].pose_error, units[1].pose_error],
-        })
+            Head::Vergence {
+                intrinsics,
+                mount,
+                baseline_m,
+            } => Head::Vergence {
+                intrinsics,
+                mount: errors[0].believed(&mount),
+                baseline_m,
+            },
+            Head::Shared(_) => return None,
+        };
+        Some(Belief { head, errors })
     }
 
     /// The cameras that have a mount and axes of their own (an independent head's).
     pub fn units(&self) -> &[CameraUnit] {
         match self {
-            HeadLayout::Shared | HeadLayout::Vergence => &[],
+            HeadLayout::Shared | HeadLayout::Vergence { .. } => &[],
             HeadLayout::Independent(units) => &units[..],
         }
     }

@@ -77,7 +77,7 @@ fn header(shared: &str, per_camera: &[&str], layout: &crate::model::HeadLayout) 
             }
         }
     }
-    if matches!(layout, crate::model::HeadLayout::Vergence) {
+    if matches!(layout, crate::model::HeadLayout::Vergence { .. }) {
         out.push_str(&format!(",{VERGENCE_DEPTH_COLUMN}"));
     }
     out

@@ -115,7 +115,7 @@ impl Scenario {
     pub fn law_axes(&self, index: usize) -> crate::model::Axes {
         match (&self.layout, index) {
             (crate::model::HeadLayout::Independent(units), i) => units[i].axes.clone(),
-            (crate::model::HeadLayout::Vergence, 1) => {
+            (crate::model::HeadLayout::Vergence { .. }, 1) => {
                 let mut axes = self.axes.clone();
                 let half_range = 0.5 * (axes.pan.max - axes.pan.min);
                 axes.pan.initial = 0.0;

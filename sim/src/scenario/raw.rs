@@ -105,6 +105,9 @@ pub struct HeadFile {
     /// Written only when it is not the default, so that a shared head's hash stays as it was.
     #[serde(default, skip_serializing_if = "HeadKind::is_shared")]
     pub kind: HeadKind,
+    /// What the software gets wrong of a vergence head's bar (`[head.pose_error]`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_error: Option<PoseErrorFile>,
 }
 
 /// `[head] kind`.

@@ -482,6 +482,13 @@ fn check_stages(
 
 /// `[head] kind` and, for an independent head, `[cameras.left]` and `[cameras.right]`.
 fn head_layout(c: &Checker, raw: &ScenarioFile) -> Result<HeadLayout> {
+    if raw.head.pose_error.is_some() && raw.head.kind != raw::HeadKind::Vergence {
+        return c.fail(
+            "head.pose_error",
+            "applies only to head.kind = \"vergence\" (an independent head's cameras have \
+             [cameras.left.pose_error] and [cameras.right.pose_error])",
+        );
+    }
     let independent = "head.kind = \"independent\"";
     let (raw::HeadKind::Independent, Some(cameras)) = (raw.head.kind, &raw.cameras) else {
         return match raw.head.kind {
@@ -493,7 +500,12 @@ fn head_layout(c: &Checker, raw: &ScenarioFile) -> Result<HeadLayout> {
                 ),
             ),
             raw::HeadKind::Shared => Ok(HeadLayout::Shared),
-            raw::HeadKind::Vergence => Ok(HeadLayout::Vergence),
+            raw::HeadKind::Vergence => Ok(HeadLayout::Vergence {
+                pose_error: match &raw.head.pose_error {
+                    None => crate::model::PoseError::default(),
+                    Some(e) => pose_error(c, "head.pose_error", e)?,
+                },
+            }),
             raw::HeadKind::Independent => c.fail(
                 "cameras",
                 format!(
