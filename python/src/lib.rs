@@ -473,6 +473,15 @@ impl PyRun {
             |r, i| r.cameras.map(|c| sim::output::camera_frame_cells(&c[i]).to_vec()),
             |r| r.vergence_depth_m,
         )?;
+        if !self.scenario.layout.is_shared() {
+            for (j, name) in sim::output::FRAMES_TARGET_COLUMNS.iter().enumerate() {
+                let cell = |r: &FrameRecord| match sim::output::target_cells(r)[j] {
+                    sim::output::Cell::Num(v) => v,
+                    _ => f64::NAN,
+                };
+                d.set_item(*name, column(py, f, cell))?;
+            }
+        }
         Ok(d)
     }
 

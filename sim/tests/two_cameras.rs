@@ -39,7 +39,8 @@ impl Observer for Frames {
 
 /// `evi_d70_pair.toml` as shipped (4 s, fixed 80 ms latency): the rendered pair, rectified from
 /// the two poses every frame, gives the depth of the ball within the disparity-quantisation
-/// bound `Z^2 * 0.5 px / (f B)` once the cameras are on it, and both cameras' loops are stable
+/// bound `Z^2 * 0.5 px / (f B)` once the cameras are on it (and its centre in the world within
+/// that distance), and both cameras' loops are stable
 /// with their own errors in the summary.
 #[test]
 fn a_pair_of_ptz_cameras_tracks_the_ball_and_measures_its_depth_within_the_bound() {
@@ -74,6 +75,10 @@ fn a_pair_of_ptz_cameras_tracks_the_ball_and_measures_its_depth_within_the_bound
             f.frame,
             f.depth_m
         );
+        // Triangulated in the world: off the ball's centre by about the depth error (the
+        // lateral error, a fraction of a pixel at Z / f, is far smaller; measured <= 0.44 b).
+        let off_m = (f.target_world_m - f.object_world_m).norm();
+        assert!(off_m <= bound, "frame {}: {off_m} m from the ball", f.frame);
     }
     let summary = summarize(&scenario, &outcome);
     let cameras = summary.cameras.as_ref().expect("per-camera summary");

@@ -506,6 +506,8 @@ impl<O: Observer> Loop<O> {
             pose: pose.left,
             cameras: None,
             vergence_depth_m: self.vergence_depth_m(&pose),
+            target_world_m: Point3::new(f64::NAN, f64::NAN, f64::NAN),
+            object_world_m: object,
         };
         if self.delay.busy(n) {
             self.stats.dropped += 1;
@@ -542,6 +544,10 @@ impl<O: Observer> Loop<O> {
                 record.err_x_px = m.err_x_px;
                 record.err_y_px = m.err_y_px;
                 record.depth_m = m.depth_m().unwrap_or(f64::NAN);
+                if let Some(p) = m.position_m {
+                    let [left, _] = obs.eyes.unwrap_or_else(|| self.head.eyes(&pose));
+                    record.target_world_m = left.centre + left.camera_to_world * p.coords;
+                }
             }
             record.truth = obs.truth;
             let bound_m = self.depth_bound_m(&pose, obs.truth.depth_m);

@@ -4,6 +4,7 @@
 
 use crate::source::{FrameTruth, MeasurementSource};
 use crate::SimError;
+use nalgebra::Point3;
 use vision::camera::HeadPose;
 
 /// One physics step as logged (`timeseries.csv`).
@@ -86,6 +87,11 @@ pub struct FrameRecord {
     /// A vergence head's depth from its vergence angle at the capture, as
     /// [`StepRecord::vergence_depth_m`].
     pub vergence_depth_m: Option<f64>,
+    /// The measured target centre in the world, m (triangulated in the left camera the
+    /// measurement was made in, then through its pose; NaN when none).
+    pub target_world_m: Point3<f64>,
+    /// The object's centre at the capture, world m.
+    pub object_world_m: Point3<f64>,
 }
 
 /// One camera's part of a frame (`frames.csv`'s `left_*` and `right_*` columns).

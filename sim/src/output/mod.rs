@@ -62,19 +62,39 @@ pub const FRAMES_CAMERA_COLUMNS: &[&str] = &[
     "true_err_y_px",
 ];
 
+/// `frames.csv`'s columns after the cameras' for a head whose cameras move apart: the measured
+/// target centre in the world and the object's true centre at the capture, m.
+pub const FRAMES_TARGET_COLUMNS: &[&str] = &[
+    "target_x_m",
+    "target_y_m",
+    "target_z_m",
+    "true_target_x_m",
+    "true_target_y_m",
+    "true_target_z_m",
+];
+
 /// The last column of `timeseries.csv` and `frames.csv` for a vergence head: the depth from
 /// its vergence angle (the fixation point's depth in the left camera), m.
 pub const VERGENCE_DEPTH_COLUMN: &str = "vergence_depth_m";
 
 /// A CSV header: `shared`, then for a head whose cameras move apart each of `per_camera`
-/// prefixed by `left_`, then by `right_`, then for a vergence head its vergence depth.
-fn header(shared: &str, per_camera: &[&str], layout: &crate::model::HeadLayout) -> String {
+/// prefixed by `left_`, then by `right_`, then `per_pair`, then for a vergence head its
+/// vergence depth.
+fn header(
+    shared: &str,
+    per_camera: &[&str],
+    per_pair: &[&str],
+    layout: &crate::model::HeadLayout,
+) -> String {
     let mut out = shared.to_string();
     if !layout.is_shared() {
         for side in ["left", "right"] {
             for c in per_camera {
                 out.push_str(&format!(",{side}_{c}"));
             }
+        }
+        for c in per_pair {
+            out.push_str(&format!(",{c}"));
         }
     }
     if matches!(layout, crate::model::HeadLayout::Vergence { .. }) {
@@ -202,6 +222,12 @@ pub fn camera_step_cells(c: &crate::engine::CameraStep) -> [Cell; 12] {
         Cell::Num(c.gaze_error_rad),
         Cell::Flag(c.saturated),
     ]
+}
+
+/// A frame's measured and true target centre, in [`FRAMES_TARGET_COLUMNS`] order.
+pub fn target_cells(r: &FrameRecord) -> [Cell; 6] {
+    let (m, t) = (&r.target_world_m, &r.object_world_m);
+    [m.x, m.y, m.z, t.x, t.y, t.z].map(Cell::Num)
 }
 
 /// A camera's `frames.csv` cells, in [`FRAMES_CAMERA_COLUMNS`] order.
@@ -334,8 +360,13 @@ impl RunWriter {
         let frames_path = dir.path().join("frames.csv");
         let frames_file = File::create(&frames_path).map_err(io(&frames_path))?;
         let layout = &scenario.layout;
-        let steps_header = header(TIMESERIES_COLUMNS, TIMESERIES_CAMERA_COLUMNS, layout);
-        let frames_header = header(FRAMES_COLUMNS, FRAMES_CAMERA_COLUMNS, layout);
+        let steps_header = header(TIMESERIES_COLUMNS, TIMESERIES_CAMERA_COLUMNS, &[], layout);
+        let frames_header = header(
+            FRAMES_COLUMNS,
+            FRAMES_CAMERA_COLUMNS,
+            FRAMES_TARGET_COLUMNS,
+            layout,
+        );
         Ok(Self {
             files: RunFiles {
                 timeseries: StepWriter::create(dir.path().join("timeseries.csv"), &steps_header)?,
@@ -498,6 +529,9 @@ impl Observer for RunWriter {
             frames
                 .fields(&camera_frame_cells(c))
                 .map_err(csv_io(&path))?;
+        }
+        if r.cameras.is_some() {
+            frames.fields(&target_cells(r)).map_err(csv_io(&path))?;
         }
         let vergence = r.vergence_depth_m.map(Cell::Num);
         frames.row(vergence.as_slice()).map_err(csv_io(&path))?;

@@ -46,6 +46,14 @@ impl IdealCamera {
         self
     }
 
+    /// The cameras a measurement is made in: the poses believed, or the true ones.
+    fn measured_eyes(&self, pose: &PairPose) -> [vision::head::EyePose; 2] {
+        match &self.belief {
+            Some(b) => b.eyes(pose),
+            None => self.head.eyes(pose),
+        }
+    }
+
     fn jitter(&mut self) -> f64 {
         match &self.noise {
             Some(n) => n.sample(&mut self.rng),
@@ -99,10 +107,7 @@ impl IdealCamera {
         let mut noisy = |p: Point2<f64>| Point2::new(p.x + self.jitter(), p.y + self.jitter());
         let (l, r) = (noisy(l), noisy(r));
         let k = *self.head.intrinsics();
-        let eyes = match &self.belief {
-            Some(b) => b.eyes(&capture.pose),
-            None => self.head.eyes(&capture.pose),
-        };
+        let eyes = self.measured_eyes(&capture.pose);
         let pair = vision::rectify::rectify(&eyes[0].pinhole(&k), &eyes[1].pinhole(&k)).ok()?;
         let to_rectified = |h: &nalgebra::Matrix3<f64>, p: Point2<f64>| {
             let q = h * p.to_homogeneous();
@@ -146,6 +151,7 @@ impl MeasurementSource for IdealCamera {
             processing_s: None,
             stage_times_s: Vec::new(),
             truth,
+            eyes: Some(self.measured_eyes(&capture.pose)),
         })
     }
 }

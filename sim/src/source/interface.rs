@@ -88,6 +88,10 @@ pub struct Observation {
     /// Per-stage wall-clock times, s, in pipeline order.
     pub stage_times_s: Vec<(String, f64)>,
     pub truth: FrameTruth,
+    /// The cameras the measurement's `position_m` is in (its left one), when they are not the
+    /// head's at the capture pose: the poses believed, at an exposure's mean time. `None`: the
+    /// head's at the capture.
+    pub eyes: Option<[vision::head::EyePose; 2]>,
 }
 
 /// Something that measures the target in a frame.

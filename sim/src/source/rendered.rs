@@ -191,6 +191,7 @@ impl MeasurementSource for RenderedPipelineSource {
             processing_s: Some(processing_s),
             stage_times_s,
             truth: self.truth(&self.last_truth),
+            eyes: self.frame.eyes,
         })
     }
 
