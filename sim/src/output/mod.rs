@@ -586,9 +586,26 @@ impl From<crate::atomic::WriteError> for SimError {
 
 /// `angles.png` (head vs true bearings) and `tracking_error.png`, each with its SVG.
 pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<Vec<Figure>, SimError> {
-    let tr = &outcome.trace;
-    let stride = (tr.t_s.len() / 4000).max(1);
-    let series = |label, y: &[f64], color| Series {
+    use crate::engine::Trace;
+    // A head whose cameras move apart: each camera's angles, and both errors in one panel.
+    // (titles, gaze-error label, trace) per camera.
+    let traces: Vec<([&str; 2], &str, &Trace)> = match &outcome.cameras {
+        Some([left, right]) => vec![
+            (
+                ["Left camera pan", "Left camera tilt"],
+                "left gaze error",
+                &left.trace,
+            ),
+            (
+                ["Right camera pan", "Right camera tilt"],
+                "right gaze error",
+                &right.trace,
+            ),
+        ],
+        None => vec![(["Pan", "Tilt"], "gaze error", &outcome.trace)],
+    };
+    let stride = (outcome.trace.t_s.len() / 4000).max(1);
+    let series = |tr: &Trace, label, y: &[f64], color| Series {
         label,
         points: tr
             .t_s
@@ -599,60 +616,45 @@ pub fn plot_run(dir: &Path, outcome: &RunOutcome) -> Result<Vec<Figure>, SimErro
             .collect(),
         color,
     };
-    let angles = plot::draw(
-        &dir.join("angles.png"),
-        &[
-            Panel {
-                title: "Pan",
-                x_label: "t [s]",
-                y_label: "angle [deg]",
-                log_x: false,
-                series: vec![
-                    series(
-                        "target bearing",
-                        &tr.target_pan_rad,
-                        Quantity::Target.color(),
-                    ),
-                    series("head pan", &tr.pan_rad, Quantity::Response.color()),
+    let panel = |title, y_label, series| Panel {
+        title,
+        x_label: "t [s]",
+        y_label,
+        log_x: false,
+        series,
+        markers: vec![],
+        bands: vec![],
+    };
+    let mut angle_panels = Vec::new();
+    for (titles, _, tr) in &traces {
+        for (title, (label, target, own)) in titles.iter().zip([
+            ("head pan", &tr.target_pan_rad, &tr.pan_rad),
+            ("head tilt", &tr.target_tilt_rad, &tr.tilt_rad),
+        ]) {
+            angle_panels.push(panel(
+                *title,
+                "angle [deg]",
+                vec![
+                    series(tr, "target bearing", target, Quantity::Target.color()),
+                    series(tr, label, own, Quantity::Response.color()),
                 ],
-                markers: vec![],
-                bands: vec![],
-            },
-            Panel {
-                title: "Tilt",
-                x_label: "t [s]",
-                y_label: "angle [deg]",
-                log_x: false,
-                series: vec![
-                    series(
-                        "target bearing",
-                        &tr.target_tilt_rad,
-                        Quantity::Target.color(),
-                    ),
-                    series("head tilt", &tr.tilt_rad, Quantity::Response.color()),
-                ],
-                markers: vec![],
-                bands: vec![],
-            },
-        ],
-        1000,
-        350,
-    )?;
+            ));
+        }
+    }
+    let angles = plot::draw(&dir.join("angles.png"), &angle_panels, 1000, 350)?;
+    let colors = [Quantity::TrackingError.color(), Quantity::Response.color()];
+    let errors = traces
+        .iter()
+        .zip(colors)
+        .map(|((_, label, tr), color)| series(tr, label, &tr.gaze_error_rad, color))
+        .collect();
     let error = plot::draw(
         &dir.join("tracking_error.png"),
-        &[Panel {
-            title: "Tracking error (angle between gaze and target)",
-            x_label: "t [s]",
-            y_label: "error [deg]",
-            log_x: false,
-            series: vec![series(
-                "gaze error",
-                &tr.gaze_error_rad,
-                Quantity::TrackingError.color(),
-            )],
-            markers: vec![],
-            bands: vec![],
-        }],
+        &[panel(
+            "Tracking error (angle between gaze and target)",
+            "error [deg]",
+            errors,
+        )],
         1000,
         400,
     )?;
