@@ -356,3 +356,29 @@ fn json_that_cannot_be_written_is_a_failure() {
     // The run itself is complete: only printing its summary failed.
     assert!(out.join("summary.json").is_file());
 }
+
+/// A head whose cameras move apart plots each camera's angles and both gaze errors.
+#[test]
+fn a_two_camera_run_plots_each_camera() {
+    let out = out_dir("run_two_camera_plots");
+    run_json(
+        "scenarios/vergence_head.toml",
+        &out,
+        &[
+            "duration_s=0.4".into(),
+            "camera.model=ideal".into(),
+            "vision.stages=[]".into(),
+        ],
+    );
+    let angles = std::fs::read_to_string(out.join("angles.svg")).unwrap();
+    for title in [
+        "Left camera pan",
+        "Left camera tilt",
+        "Right camera pan",
+        "Right camera tilt",
+    ] {
+        assert!(angles.contains(title), "{title}");
+    }
+    let error = std::fs::read_to_string(out.join("tracking_error.svg")).unwrap();
+    assert!(error.contains("left gaze error") && error.contains("right gaze error"));
+}
