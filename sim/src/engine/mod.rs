@@ -24,7 +24,7 @@ use crate::delay::{latency_steps, DelayLine, InFlight};
 use crate::latency::LatencyModel;
 use crate::model::HeadLayout;
 use crate::scenario::Scenario;
-use crate::source::{Capture, FrameTruth, MeasurementSource};
+use crate::source::{Capture, FrameTruth, MeasurementSource, Observation};
 use crate::SimError;
 use coupling::Coupling;
 use drive::{outer_controller, CameraDrive, Pivot};
@@ -540,25 +540,7 @@ impl<O: Observer> Loop<O> {
             record.latency_s = tau;
             record.processing_s = obs.processing_s.unwrap_or(f64::NAN);
             record.found = !lost;
-            if let Some(m) = &obs.measurement {
-                record.err_x_px = m.err_x_px;
-                record.err_y_px = m.err_y_px;
-                record.depth_m = m.depth_m().unwrap_or(f64::NAN);
-                if let Some(p) = m.position_m {
-                    let [left, _] = obs.eyes.unwrap_or_else(|| self.head.eyes(&pose));
-                    record.target_world_m = left.centre + left.camera_to_world * p.coords;
-                }
-            }
-            record.truth = obs.truth;
-            let bound_m = self.depth_bound_m(&pose, obs.truth.depth_m);
-            self.stats
-                .depth_errors
-                .push(record.depth_m, obs.truth.depth_m, bound_m);
-            if let Some(z) = record.vergence_depth_m {
-                self.stats
-                    .vergence_depth_errors
-                    .push(z, obs.truth.depth_m, bound_m);
-            }
+            self.measured(&mut record, &obs, &pose);
             record.stage_times_s = obs.stage_times_s;
             record.cameras = self.camera_frames(&pose, obs.measurement.as_ref(), &obs.truth);
             self.delay.push(
@@ -586,6 +568,31 @@ impl<O: Observer> Loop<O> {
         let period = self.scenario.camera.frame_period_s();
         self.next_frame_step = crate::model::frame_step(self.frame, period, dt);
         Ok(())
+    }
+
+    /// What a processed frame measured, into its record and the depth statistics: the pixel
+    /// error, the depths against the truth, the target in the world (through the left camera
+    /// the source measured in).
+    fn measured(&mut self, record: &mut FrameRecord, obs: &Observation, pose: &PairPose) {
+        if let Some(m) = &obs.measurement {
+            record.err_x_px = m.err_x_px;
+            record.err_y_px = m.err_y_px;
+            record.depth_m = m.depth_m().unwrap_or(f64::NAN);
+            if let Some(p) = m.position_m {
+                let [left, _] = obs.eyes.unwrap_or_else(|| self.head.eyes(pose));
+                record.target_world_m = left.centre + left.camera_to_world * p.coords;
+            }
+        }
+        record.truth = obs.truth;
+        let bound_m = self.depth_bound_m(pose, obs.truth.depth_m);
+        self.stats
+            .depth_errors
+            .push(record.depth_m, obs.truth.depth_m, bound_m);
+        if let Some(z) = record.vergence_depth_m {
+            self.stats
+                .vergence_depth_errors
+                .push(z, obs.truth.depth_m, bound_m);
+        }
     }
 
     /// The depth error a half-pixel disparity error makes at depth `z_m`: `Z^2 * 0.5 / (f B)`
