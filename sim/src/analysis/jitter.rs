@@ -310,6 +310,113 @@ pub fn jitter_limit(g0: &Tf, a: f64, b: f64) -> Result<Option<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::cell::RefCell;
+
+    /// `f`, with every point it was asked for kept.
+    fn recorded(f: impl Fn(f64) -> f64) -> (impl Fn(f64) -> f64, std::rc::Rc<RefCell<Vec<f64>>>) {
+        let seen = std::rc::Rc::new(RefCell::new(Vec::new()));
+        let keep = seen.clone();
+        (
+            move |x| {
+                keep.borrow_mut().push(x);
+                f(x)
+            },
+            seen,
+        )
+    }
+
+    /// Golden-section search: the maximiser of a smooth peak to the bracket's 1e-13 relative
+    /// width, in as many evaluations as that width takes (two to start, one per step of ratio
+    /// `r = 0.618`: `ceil(ln(1e-13 x / W) / ln r)` steps for a maximum at `x` in a bracket of
+    /// width `W`), the best of every point it evaluated, and on a flat top the bracket's high
+    /// end (a tie moves the bracket right) with the highest point evaluated.
+    #[test]
+    fn golden_section_finds_the_peak_in_the_steps_its_tolerance_takes() {
+        let (f, seen) = recorded(|x: f64| -(x - 3.5).powi(2));
+        let (w, v) = golden_max(&f, 1.0, 4.0);
+        assert!((w - 3.5).abs() < 1e-6, "{w}");
+        assert_eq!(v, f(w));
+        let r = 0.5 * (5f64.sqrt() - 1.0);
+        let steps = ((1e-13 * 3.5 / 3.0f64).ln() / r.ln()).ceil() as i64;
+        let evaluations = seen.borrow().len() as i64 - 1;
+        assert!(
+            (evaluations - (2 + steps)).abs() <= 1,
+            "{evaluations} vs {}",
+            2 + steps
+        );
+        // Falling over the bracket: the maximum is at its low end, the best point evaluated.
+        let (f, seen) = recorded(|x: f64| -x);
+        let (w, v) = golden_max(&f, 0.0, 1.0);
+        let best = seen.borrow().iter().copied().fold(f64::INFINITY, f64::min);
+        assert_eq!((w, v), (best, -best));
+        // Rising: the high end.
+        let (f, seen) = recorded(|x: f64| x);
+        let (w, _) = golden_max(&f, 0.0, 1.0);
+        let best = seen
+            .borrow()
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(w, best);
+        // Flat: ties move the bracket right, and the highest point is reported.
+        let (f, seen) = recorded(|_| 1.0);
+        let (w, v) = golden_max(&f, 0.0, 1.0);
+        let highest = seen
+            .borrow()
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!((w, v), (highest, 1.0));
+        assert!(w > 1.0 - 1e-12, "{w}");
+    }
+
+    fn scanned(values: &[f64]) -> Vec<(f64, f64, f64)> {
+        let mut cands = Vec::new();
+        let val = |w: f64| values[w as usize - 1];
+        let mut ws = (1..=values.len()).map(|i| i as f64);
+        scan_maxima(&mut cands, &val, &mut ws).unwrap();
+        cands
+    }
+
+    /// Grid maxima as brackets `(value, neighbour before, neighbour after)`: interior peaks,
+    /// plateaus (each point not below both neighbours), an end that is highest, none from an
+    /// empty grid, and every candidate kept up to 400.
+    #[test]
+    fn grid_maxima_are_bracketed_by_their_neighbours() {
+        assert_eq!(
+            scanned(&[0.0, 1.0, 0.0, 2.0, 0.5]),
+            vec![(1.0, 1.0, 3.0), (2.0, 3.0, 5.0)]
+        );
+        // Falling steps are not maxima; a rising end is one.
+        assert_eq!(scanned(&[0.0, 1.0, 2.0, 1.0, 0.0]), vec![(2.0, 2.0, 4.0)]);
+        assert_eq!(scanned(&[0.0, 1.0, 2.0]), vec![(2.0, 2.0, 3.0)]);
+        assert_eq!(scanned(&[3.0, 2.0]), vec![(3.0, 1.0, 2.0)]);
+        assert_eq!(scanned(&[]), vec![]);
+        let teeth: Vec<f64> = (0..201).map(|i| (i % 2) as f64).collect();
+        assert_eq!(scanned(&teeth).len(), 100);
+    }
+
+    /// Refining: a candidate whose grid value beats its golden-section search keeps the grid
+    /// value at its bracket's middle; a tie between them keeps the search's point; of equal
+    /// candidates the largest-valued first (in sorted order) stays; the tail limit wins when
+    /// nothing exceeds it.
+    #[test]
+    fn refined_maxima_keep_the_better_of_grid_and_search() {
+        let bowl = |w: f64| -(w - 1.0).powi(2);
+        assert_eq!(
+            refine_maxima(vec![(10.0, 0.0, 2.0)], &bowl, 0.0),
+            (Some(1.0), 10.0)
+        );
+        let flat = |_: f64| 3.0;
+        let (w, v) = refine_maxima(vec![(3.0, 0.0, 2.0)], &flat, 0.0);
+        assert!(w.unwrap() > 1.5 && v == 3.0, "{w:?}");
+        let (w, _) = refine_maxima(vec![(3.0, 0.0, 2.0), (3.0, 4.0, 6.0)], &flat, 0.0);
+        assert!(w.unwrap() < 2.0, "{w:?}");
+        assert_eq!(
+            refine_maxima(vec![(1.0, 0.0, 2.0)], &bowl, 5.0),
+            (None, 5.0)
+        );
+    }
 
     fn paper() -> Tf {
         Tf::from_descending(&[0.1, 0.5], &[0.2, 0.3, 0.5]).unwrap()
