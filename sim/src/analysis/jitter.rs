@@ -396,6 +396,25 @@ mod tests {
         assert_eq!(scanned(&teeth).len(), 100);
     }
 
+    /// The tail above `w_top` (six decades of it) bounds the supremum by `w m / (1 - m)`:
+    /// raised to that bound where it is larger, at its frequency, infinite where `m >= 1`, and
+    /// left alone where the bound is not larger (a zero tail).
+    #[test]
+    fn the_tail_bound_raises_the_supremum_where_it_is_larger() {
+        let half = |_: f64| 0.5;
+        let (w, b) = bound_tail((None, 0.0), 10.0, &half);
+        assert!((w.unwrap() - 1e7).abs() < 1e-6 * 1e7 && (b - 1e7).abs() < 1e-6 * 1e7);
+        assert_eq!(bound_tail((Some(3.0), 2e7), 10.0, &half), (Some(3.0), 2e7));
+        let zero = |_: f64| 0.0;
+        assert_eq!(bound_tail((None, 0.0), 10.0, &zero), (None, 0.0));
+        // |G0| >= 1 from w_top up to 20: infinite, first met at w_top.
+        let (w, b) = bound_tail((None, 0.0), 10.0, &|w: f64| 20.0 / w);
+        assert!(
+            (w.unwrap() - 10.0).abs() < 1e-9 && b == f64::INFINITY,
+            "{w:?} {b}"
+        );
+    }
+
     /// Refining: a candidate whose grid value beats its golden-section search keeps the grid
     /// value at its bracket's middle; a tie between them keeps the search's point; of equal
     /// candidates the largest-valued first (in sorted order) stays; the tail limit wins when
