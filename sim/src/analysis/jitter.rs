@@ -396,6 +396,17 @@ mod tests {
         assert_eq!(scanned(&teeth).len(), 100);
     }
 
+    /// A loop of relative degree one: `w |T|` rises towards `|b_m / a_n|` at infinite
+    /// frequency: for `G0 = 4 / (2 s + 20)`, `T = 4 / (2 s + 24)`, `w |T| = 4 w / |2 j w + 24|
+    /// < 2`, so `J` is just under `1/2`: the tail's bound `w |G0| / (1 - |G0|)` at `w_top`
+    /// (where `|G0| < 1e-8`) exceeds 2 by about `2 |G0|`, a conservative 1e-8 relative.
+    #[test]
+    fn a_relative_degree_one_loop_has_its_supremum_at_infinity() {
+        let g = Tf::from_descending(&[4.0], &[2.0, 20.0]).unwrap();
+        let m = jitter_margin(&g, 0.0).unwrap().unwrap();
+        assert!(m.j_s <= 0.5 && m.j_s > 0.5 * (1.0 - 1e-7), "{m:?}");
+    }
+
     /// The tail above `w_top` (six decades of it) bounds the supremum by `w m / (1 - m)`:
     /// raised to that bound where it is larger, at its frequency, infinite where `m >= 1`, and
     /// left alone where the bound is not larger (a zero tail).
