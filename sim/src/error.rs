@@ -37,10 +37,11 @@ pub enum SimError {
     /// The outer law refused its parameters.
     #[error("outer law: {0}")]
     Law(#[from] crate::control::LawError),
-    /// A loop was given laws in code for a number of cameras its head does not have.
+    /// A loop was given laws in code for a number of laws its head does not run (`cameras`:
+    /// how many it runs).
     #[error(
-        "{given} laws were given for a head with {cameras} camera drive(s): give one per camera \
-         (left first), or none for the scenario's law"
+        "{given} laws were given for a head that runs {cameras}: one per camera (left first; \
+         a vergence head's version, then vergence), or none for the scenario's law"
     )]
     LawCount { given: usize, cameras: usize },
     /// The outer law failed while the loop ran (a plugin's error).
