@@ -228,6 +228,34 @@ pub fn sampled_jitter_margin(
 mod tests {
     use super::*;
 
+    /// The controllability Gramian solves `A X + X A^T + B B^T = 0`, and for a first-order
+    /// lag `1 / (s + a)` it is `1 / (2 a)`; a two-state system with two inputs checks the
+    /// Kronecker form (both `B B^T` and the sum of the two Kronecker products).
+    #[test]
+    fn the_gramian_solves_the_lyapunov_equation() {
+        let lag = StateSpace::new(
+            DMatrix::from_element(1, 1, -4.0),
+            DMatrix::from_element(1, 1, 1.0),
+            nalgebra::RowDVector::from_element(1, 1.0),
+            nalgebra::RowDVector::from_element(1, 0.0),
+        )
+        .unwrap();
+        assert!((gramian(&lag).unwrap()[(0, 0)] - 0.125).abs() < 1e-15);
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 2.0, -0.5, -3.0]);
+        let b = DMatrix::from_row_slice(2, 2, &[1.0, 0.5, -0.2, 2.0]);
+        let ss = StateSpace::new(
+            a.clone(),
+            b.clone(),
+            nalgebra::RowDVector::from_row_slice(&[1.0, 0.0]),
+            nalgebra::RowDVector::from_row_slice(&[0.0, 0.0]),
+        )
+        .unwrap();
+        let x = gramian(&ss).unwrap();
+        let residual = &a * &x + &x * a.transpose() + &b * b.transpose();
+        assert!(residual.norm() < 1e-12, "{residual}");
+        assert!((&x - x.transpose()).norm() < 1e-12);
+    }
+
     #[test]
     fn the_pulse_bound_and_its_inverse_agree() {
         let t = 0.04;
