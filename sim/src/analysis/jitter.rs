@@ -396,6 +396,37 @@ mod tests {
         assert_eq!(scanned(&teeth).len(), 100);
     }
 
+    /// The supremum of `w |T|` against a brute-force scan of the same function (2e6 points over
+    /// six decades, then 1e4 across the best point's neighbours: steps of 1.4e-9 relative), for
+    /// delays whose ripple the search must resolve, up to near the delay margin (0.99 s), where
+    /// the peak is sharp: the search's supremum is never below the scan's and exceeds it by less
+    /// than 1e-9 relative.
+    #[test]
+    fn the_supremum_is_the_brute_force_one() {
+        let g = paper();
+        for tau in [0.3, 0.6, 0.9] {
+            let m = jitter_margin(&g, tau).unwrap().unwrap();
+            let sup = 1.0 / m.j_s;
+            let coarse = logspace(1e-3, 1e3, 2_000_001);
+            let at = |w: f64| w_t(&g, tau, w);
+            let (i, _) = coarse
+                .iter()
+                .enumerate()
+                .map(|(i, w)| (i, at(*w)))
+                .fold((0, 0.0), |b, c| if c.1 > b.1 { c } else { b });
+            // then 10^4 points across the best point's two neighbours
+            let (a, b) = (
+                coarse[i.saturating_sub(1)],
+                coarse[(i + 1).min(coarse.len() - 1)],
+            );
+            let scan = (0..=10_000)
+                .map(|k| at(a + (b - a) * k as f64 / 10_000.0))
+                .fold(0.0, f64::max);
+            assert!(sup >= scan, "tau {tau}: {sup} < {scan}");
+            assert!((sup - scan) / scan < 1e-9, "tau {tau}: {sup} vs {scan}");
+        }
+    }
+
     /// A loop of relative degree one: `w |T|` rises towards `|b_m / a_n|` at infinite
     /// frequency: for `G0 = 4 / (2 s + 20)`, `T = 4 / (2 s + 24)`, `w |T| = 4 w / |2 j w + 24|
     /// < 2`, so `J` is just under `1/2`: the tail's bound `w |G0| / (1 - |G0|)` at `w_top`
