@@ -20,19 +20,23 @@ fn load(path: &str, sets: &[&str]) -> Result<Scenario, ScenarioError> {
     Scenario::load(&repo(path), &overrides)
 }
 
-/// Keeps every frame record.
+/// Keeps every logged step and every frame record.
 #[derive(Default)]
-struct Frames(Vec<FrameRecord>);
+struct Records {
+    steps: Vec<StepRecord>,
+    frames: Vec<FrameRecord>,
+}
 
-impl Observer for Frames {
-    fn step(&mut self, _: &StepRecord) -> Result<(), SimError> {
+impl Observer for Records {
+    fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
+        self.steps.push(*r);
         Ok(())
     }
     fn reads_frames(&self) -> bool {
         false
     }
     fn frame(&mut self, r: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
-        self.0.push(r.clone());
+        self.frames.push(r.clone());
         Ok(())
     }
 }
@@ -46,8 +50,8 @@ impl Observer for Frames {
 fn a_pair_of_ptz_cameras_tracks_the_ball_and_measures_its_depth_within_the_bound() {
     let scenario = load("scenarios/evi_d70_pair.toml", &[]).unwrap();
     let source = sim::make_source(&scenario).unwrap();
-    let (outcome, Frames(frames)) =
-        Loop::with_observer(scenario.clone(), source, Frames::default())
+    let (outcome, Records { frames, .. }) =
+        Loop::with_observer(scenario.clone(), source, Records::default())
             .unwrap()
             .run()
             .unwrap();
@@ -252,8 +256,8 @@ fn a_yaw_calibration_error_makes_the_depth_error_of_the_first_order_bound() {
     )
     .unwrap();
     let source = sim::make_source(&scenario).unwrap();
-    let (outcome, Frames(frames)) =
-        Loop::with_observer(scenario.clone(), source, Frames::default())
+    let (outcome, Records { frames, .. }) =
+        Loop::with_observer(scenario.clone(), source, Records::default())
             .unwrap()
             .run()
             .unwrap();
@@ -311,27 +315,6 @@ fn encoder_steps_change_the_depth_not_the_tracking() {
     );
     let (e, s) = (exact.depth_error.unwrap(), stepped.depth_error.unwrap());
     assert!(s.rms_m.unwrap() > 10.0 * e.rms_m.unwrap(), "{e:?} vs {s:?}");
-}
-
-/// Keeps every logged step and every frame record.
-#[derive(Default)]
-struct Records {
-    steps: Vec<StepRecord>,
-    frames: Vec<FrameRecord>,
-}
-
-impl Observer for Records {
-    fn step(&mut self, r: &StepRecord) -> Result<(), SimError> {
-        self.steps.push(*r);
-        Ok(())
-    }
-    fn reads_frames(&self) -> bool {
-        false
-    }
-    fn frame(&mut self, r: &FrameRecord, _: &dyn MeasurementSource) -> Result<(), SimError> {
-        self.frames.push(r.clone());
-        Ok(())
-    }
 }
 
 /// `vergence_head.toml` as shipped (8 s, rendered room, fixed 80 ms latency): from 3 s on, the
