@@ -292,3 +292,53 @@ fn the_latency_budget_can_come_from_a_measured_run() {
     assert!((b["margin_left_p99_s"].as_f64().unwrap() - (limit - p99)).abs() < 1e-12);
     assert_eq!(b["within_budget"], p99 < limit);
 }
+
+/// A sweep over a head whose cameras move apart ends each row with its depth error and each
+/// camera's gaze error (`PAIR_METRIC_NAMES`), the summary's figures; a shared head's rows do
+/// not have those columns.
+#[test]
+fn a_two_camera_sweep_lists_each_cameras_figures() {
+    let out = out_dir("sweep_two_cameras");
+    let v = sweep_json(&[
+        "sweep",
+        "scenarios/evi_d70_pair.toml",
+        "--set",
+        "camera.model=ideal",
+        "--set",
+        "vision.stages=[]",
+        "--set",
+        "duration_s=2",
+        "--vary",
+        "outer.kp=0.3,0.6",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let tail = &header[header.len() - sim::evaluate::PAIR_METRIC_NAMES.len()..];
+    assert_eq!(tail, sim::evaluate::PAIR_METRIC_NAMES);
+    let row: Vec<&str> = csv.lines().nth(2).unwrap().split(',').collect();
+    assert_eq!(row.len(), header.len());
+    let at = |name: &str| row[header.iter().position(|h| *h == name).unwrap()];
+    let metrics = &v["points"][1]["metrics"];
+    for name in ["left_rms_error_deg", "right_rms_error_deg"] {
+        assert_eq!(
+            at(name).parse::<f64>().unwrap(),
+            metrics[name].as_f64().unwrap()
+        );
+    }
+    assert_ne!(at("left_rms_error_deg"), at("right_rms_error_deg"));
+    let shared = out_dir("sweep_shared_columns");
+    sweep_json(&[
+        "sweep",
+        "scenarios/paper_sweep.toml",
+        "--vary",
+        "outer.kp=0.5,1",
+        "--json",
+        "--out",
+        shared.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(shared.join("sweep.csv")).unwrap();
+    assert!(csv.lines().next().unwrap().ends_with(",error"));
+}

@@ -37,22 +37,36 @@ pub struct RunMetrics {
     pub saturated_fraction: f64,
     pub lost_fraction: f64,
     /// Stereo depth minus the truth (`summary.json` `depth_error`), for a head whose cameras
-    /// move apart; absent otherwise (not in [`METRIC_NAMES`]: see [`DEPTH_METRIC_NAMES`]).
+    /// move apart; absent otherwise (not in [`METRIC_NAMES`]: see [`PAIR_METRIC_NAMES`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_error_mean_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_error_rms_m: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_error_max_abs_m: Option<f64>,
+    /// Each camera's gaze error (`summary.json` `cameras`), for a head whose cameras move
+    /// apart; absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub left_rms_error_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub right_rms_error_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub left_max_error_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub right_max_error_deg: Option<f64>,
 }
 
-/// The depth metrics of a head whose cameras move apart, in [`RunMetrics::depth_values`]
-/// order: in `runs.jsonl` and a batch's statistics and histograms when some run has them
-/// (a sweep's CSV keeps its columns).
-pub const DEPTH_METRIC_NAMES: [&str; 3] = [
+/// The metrics of a head whose cameras move apart, in [`RunMetrics::pair_values`] order: in
+/// `runs.jsonl`, a batch's statistics (and the depth RMS's histogram) and a sweep's files when
+/// some run has them (`sweep.csv` then ends with these columns).
+pub const PAIR_METRIC_NAMES: [&str; 7] = [
     "depth_error_mean_m",
     "depth_error_rms_m",
     "depth_error_max_abs_m",
+    "left_rms_error_deg",
+    "right_rms_error_deg",
+    "left_max_error_deg",
+    "right_max_error_deg",
 ];
 
 /// Names of the metrics in [`RunMetrics`] order (CSV columns and batch statistics).
@@ -101,15 +115,23 @@ impl RunMetrics {
             depth_error_mean_m: summary.depth_error.and_then(|d| d.mean_m),
             depth_error_rms_m: summary.depth_error.and_then(|d| d.rms_m),
             depth_error_max_abs_m: summary.depth_error.and_then(|d| d.max_abs_m),
+            left_rms_error_deg: summary.cameras.as_ref().map(|c| c.left.rms_error_deg),
+            right_rms_error_deg: summary.cameras.as_ref().map(|c| c.right.rms_error_deg),
+            left_max_error_deg: summary.cameras.as_ref().map(|c| c.left.max_error_deg),
+            right_max_error_deg: summary.cameras.as_ref().map(|c| c.right.max_error_deg),
         }
     }
 
-    /// The depth metrics in [`DEPTH_METRIC_NAMES`] order.
-    pub fn depth_values(&self) -> [Option<f64>; 3] {
+    /// The metrics of a head whose cameras move apart, in [`PAIR_METRIC_NAMES`] order.
+    pub fn pair_values(&self) -> [Option<f64>; 7] {
         [
             self.depth_error_mean_m,
             self.depth_error_rms_m,
             self.depth_error_max_abs_m,
+            self.left_rms_error_deg,
+            self.right_rms_error_deg,
+            self.left_max_error_deg,
+            self.right_max_error_deg,
         ]
     }
 
@@ -221,6 +243,10 @@ mod tests {
             depth_error_mean_m: None,
             depth_error_rms_m: None,
             depth_error_max_abs_m: None,
+            left_rms_error_deg: None,
+            right_rms_error_deg: None,
+            left_max_error_deg: None,
+            right_max_error_deg: None,
         };
         let v = serde_json::to_value(&m).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();

@@ -10,7 +10,7 @@ use super::error::BatchError;
 use super::journal::Entry;
 use super::manifest::Manifest;
 use super::stats::{Fraction, MetricStats, CONFIDENCE};
-use crate::evaluate::{DEPTH_METRIC_NAMES, METRIC_NAMES};
+use crate::evaluate::{METRIC_NAMES, PAIR_METRIC_NAMES};
 use crate::plot::{self, Band, Figure, Marker, Panel, Quantity, Series};
 use serde_json::{json, Value as Json};
 use std::collections::BTreeMap;
@@ -40,8 +40,8 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
             )
         })
         .collect();
-    for (i, name) in DEPTH_METRIC_NAMES.iter().enumerate() {
-        if let Some(s) = MetricStats::of(run_values(valid.iter().copied(), |m| m.depth_values()[i]))
+    for (i, name) in PAIR_METRIC_NAMES.iter().enumerate() {
+        if let Some(s) = MetricStats::of(run_values(valid.iter().copied(), |m| m.pair_values()[i]))
         {
             metrics.insert(
                 name.to_string(),
@@ -90,7 +90,7 @@ pub fn summary(manifest: &Manifest, entries: &[Entry]) -> Json {
 }
 
 /// One figure of each run that has it (`pick` reads it from the run's metrics: metric `i` of
-/// [`METRIC_NAMES`], `m.values()[i]`, or of [`DEPTH_METRIC_NAMES`], `m.depth_values()[i]`).
+/// [`METRIC_NAMES`], `m.values()[i]`, or of [`PAIR_METRIC_NAMES`], `m.pair_values()[i]`).
 fn run_values<'a, I, F>(entries: I, pick: F) -> impl Iterator<Item = f64> + use<'a, I, F>
 where
     I: IntoIterator<Item = &'a Entry>,
@@ -182,10 +182,10 @@ fn histograms(entries: &[Entry]) -> Vec<Histogram> {
     .iter()
     .map(|(k, label)| (k.to_string(), label.to_string(), metric(k), None))
     .collect();
-    let depth_rms: Vec<f64> = run_values(entries, |m| m.depth_values()[1]).collect();
+    let depth_rms: Vec<f64> = run_values(entries, |m| m.pair_values()[1]).collect();
     if !depth_rms.is_empty() {
         let label = "RMS depth error (stereo minus truth) [m]".to_string();
-        data.push((DEPTH_METRIC_NAMES[1].to_string(), label, depth_rms, None));
+        data.push((PAIR_METRIC_NAMES[1].to_string(), label, depth_rms, None));
     }
     for (k, (xs, unstable)) in drawn_values(entries).into_iter().take(6) {
         if !xs.is_empty() {

@@ -3,14 +3,15 @@
 //!
 //! `sweep.csv` columns (a contract: add at the end, never rename): `point,scenario`, one
 //! column per `--vary` key named by the key, then `stable,verdict`, then the metrics of
-//! [`crate::evaluate::METRIC_NAMES`], then `error`. Missing values are empty cells; numbers are
+//! [`crate::evaluate::METRIC_NAMES`], then `error`, then for a head whose cameras move apart
+//! those of [`crate::evaluate::PAIR_METRIC_NAMES`]. Missing values are empty cells; numbers are
 //! Rust's shortest round-trip form.
 
 use super::error::SweepError;
 use super::result::{Line, PointResult, SweepResult};
 use super::{vary, LATENCY_KEY};
 use crate::atomic;
-use crate::evaluate::METRIC_NAMES;
+use crate::evaluate::{METRIC_NAMES, PAIR_METRIC_NAMES};
 use crate::plot::{self, family, Band, Figure, Marker, Panel, Quantity, Series};
 use plotters::style::RGBColor;
 use serde_json::{json, Value as Json};
@@ -47,7 +48,20 @@ pub fn csv(result: &SweepResult) -> String {
         out.push(',');
         out.push_str(m);
     }
-    out.push_str(",error\n");
+    out.push_str(",error");
+    // A head whose cameras move apart: its depth and per-camera figures after `error`.
+    let pair = result.points.iter().any(|p| {
+        p.outcome
+            .as_ref()
+            .is_ok_and(|o| o.metrics.pair_values().iter().any(Option::is_some))
+    });
+    if pair {
+        for m in PAIR_METRIC_NAMES {
+            out.push(',');
+            out.push_str(m);
+        }
+    }
+    out.push('\n');
     for p in &result.points {
         let _ = write!(
             out,
@@ -62,20 +76,31 @@ pub fn csv(result: &SweepResult) -> String {
         match &p.outcome {
             Ok(o) => {
                 let _ = write!(out, ",{},{}", o.stable, o.verdict_name());
-                for v in o.metrics.values() {
-                    out.push(',');
-                    if let Some(v) = v.filter(|v| !v.is_nan()) {
-                        let _ = write!(out, "{v}");
+                let numbers = |out: &mut String, values: &[Option<f64>]| {
+                    for v in values {
+                        out.push(',');
+                        if let Some(v) = v.filter(|v| !v.is_nan()) {
+                            let _ = write!(out, "{v}");
+                        }
                     }
+                };
+                numbers(&mut out, &o.metrics.values());
+                out.push(',');
+                if pair {
+                    numbers(&mut out, &o.metrics.pair_values());
                 }
-                out.push_str(",\n");
+                out.push('\n');
             }
             Err(e) => {
                 out.push_str(",false,error");
                 for _ in METRIC_NAMES {
                     out.push(',');
                 }
-                let _ = writeln!(out, ",{}", cell(&e.to_string()));
+                let _ = write!(out, ",{}", cell(&e.to_string()));
+                if pair {
+                    out.push_str(&",".repeat(PAIR_METRIC_NAMES.len()));
+                }
+                out.push('\n');
             }
         }
     }
