@@ -82,12 +82,13 @@ fn on_demand_and_full_give_the_same_outputs_for_every_shipped_rendered_scenario(
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| {
-            let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            name.starts_with("rendered") && name.ends_with(".toml")
+            p.extension().is_some_and(|e| e == "toml")
+                && load(p, "", &[]).camera.model == sim::model::CameraModelKind::Rendered
         })
         .collect();
     shipped.sort();
-    assert!(shipped.len() >= 5, "{shipped:?}");
+    // (the rendered_*.toml files, evi_d70_pair.toml and vergence_head.toml)
+    assert!(shipped.len() >= 7, "{shipped:?}");
     for path in &shipped {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
         let mut dirs = Vec::new();
