@@ -84,3 +84,15 @@ def test_analyze_takes_a_camera():
     assert vergence["axis"] == "vergence"
     with pytest.raises(avsim.InputError, match="camera: unknown camera"):
         avsim.analyze(SCENARIOS / "evi_d70_pair.toml", camera="middle")
+
+
+def test_render_runs_a_python_law_per_law_of_the_head(tmp_path):
+    path = without_predictor("vergence_head.toml", tmp_path)
+    builtin = avsim.render(path, 0.5)
+    LookAt.instances = 0
+    left, right = avsim.render(path, 0.5, law=LookAt)
+    assert LookAt.instances == 2
+    assert left.shape == (480, 640, 3) and right.shape == left.shape
+    # the same loop, so the same pose, so the same pixels
+    assert np.array_equal(left, builtin[0]) and np.array_equal(right, builtin[1])
+    assert not np.array_equal(left, right)
