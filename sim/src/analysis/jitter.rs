@@ -396,6 +396,31 @@ mod tests {
         assert_eq!(scanned(&teeth).len(), 100);
     }
 
+    /// A lightly damped resonance (`z = 1e-3`: `T`'s peak is 0.2 % wide, narrower than the
+    /// coarse grid's 1.2 % step) is found, against the brute-force scan of
+    /// `the_supremum_is_the_brute_force_one` (5e6 points over five decades, then 1e4 across the
+    /// best one's neighbours), to 1e-9 relative: `sup w |T| = 1750` at 8.573 rad/s.
+    #[test]
+    fn a_sharp_resonance_is_found() {
+        let (w0, z) = (7.0f64, 1e-3);
+        let g = Tf::from_descending(&[0.5 * w0 * w0], &[1.0, 2.0 * z * w0, w0 * w0]).unwrap();
+        let m = jitter_margin(&g, 0.0).unwrap().unwrap();
+        let sup = 1.0 / m.j_s;
+        let at = |w: f64| w_t(&g, 0.0, w);
+        let coarse = logspace(1e-2, 1e3, 5_000_001);
+        let (i, _) = coarse
+            .iter()
+            .enumerate()
+            .map(|(i, w)| (i, at(*w)))
+            .fold((0, 0.0), |b, c| if c.1 > b.1 { c } else { b });
+        let (a, b) = (coarse[i - 1], coarse[i + 1]);
+        let scan = (0..=10_000)
+            .map(|k| at(a + (b - a) * k as f64 / 10_000.0))
+            .fold(0.0, f64::max);
+        assert!(sup >= scan && (sup - scan) / scan < 1e-9, "{sup} vs {scan}");
+        assert!((m.w_rad_s.unwrap() - 8.5732).abs() < 1e-3, "{m:?}");
+    }
+
     /// The supremum of `w |T|` against a brute-force scan of the same function (2e6 points over
     /// six decades, then 1e4 across the best point's neighbours: steps of 1.4e-9 relative), for
     /// delays whose ripple the search must resolve, up to near the delay margin (0.99 s), where
