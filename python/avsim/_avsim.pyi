@@ -161,6 +161,7 @@ def analyze(
     pade_order: int = 3,
     latency: Optional[List[float]] = None,
     out: Optional[str] = None,
+    camera: Optional[str] = None,
 ) -> str: ...
 def sweep(
     paths: List[str],
