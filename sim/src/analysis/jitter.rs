@@ -421,6 +421,21 @@ mod tests {
         assert!((m.w_rad_s.unwrap() - 8.5732).abs() < 1e-3, "{m:?}");
     }
 
+    /// A delay whose ripple would need more than `MAX_JITTER_GRID` points is refused before
+    /// any is computed: `0.5 / (s + 1)` (stable for every delay) keeps `|G0| >= 1e-4` up to
+    /// `w ~ 5e3`, and the ripple's spacing `2 pi / (60 tau)` at `tau = 2000 s` needs ~1e8
+    /// points.
+    #[test]
+    fn a_ripple_grid_past_its_limit_is_refused_first() {
+        let g = Tf::from_descending(&[0.5], &[1.0, 1.0]).unwrap();
+        match jitter_margin(&g, 2000.0) {
+            Err(AnalysisError::InvalidInput(Refusal::JitterGrid { needed, most, .. })) => {
+                assert!(needed > most as f64 && most == MAX_JITTER_GRID, "{needed}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
     /// The supremum of `w |T|` against a brute-force scan of the same function (2e6 points over
     /// six decades, then 1e4 across the best point's neighbours: steps of 1.4e-9 relative), for
     /// delays whose ripple the search must resolve, up to near the delay margin (0.99 s), where
