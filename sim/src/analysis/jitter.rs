@@ -444,11 +444,25 @@ mod tests {
     #[test]
     fn the_supremum_is_the_brute_force_one() {
         let g = paper();
-        for tau in [0.3, 0.6, 0.9] {
-            let m = jitter_margin(&g, tau).unwrap().unwrap();
+        // and a quiet loop whose supremum lies where |G0| ~ 0.005, in the bands scanned only
+        // where the tail bound reaches the best value (a 10 % wide resonance at 100 rad/s,
+        // rippled by 0.5 % every 6.3 rad/s by the 1 s delay)
+        let quiet = Tf::from_descending(
+            &[0.05 * 1e4],
+            &[1.0, 1.0 + 2.0 * 0.05 * 100.0, 2.0 * 0.05 * 100.0 + 1e4, 1e4],
+        )
+        .unwrap();
+        for (g, tau) in [
+            (&g, 0.3),
+            (&g, 0.6),
+            (&g, 0.9),
+            (&quiet, 1.0),
+            (&quiet, 10.0),
+        ] {
+            let m = jitter_margin(g, tau).unwrap().unwrap();
             let sup = 1.0 / m.j_s;
             let coarse = logspace(1e-3, 1e3, 2_000_001);
-            let at = |w: f64| w_t(&g, tau, w);
+            let at = |w: f64| w_t(g, tau, w);
             let (i, _) = coarse
                 .iter()
                 .enumerate()
