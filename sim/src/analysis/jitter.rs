@@ -396,6 +396,21 @@ mod tests {
         assert_eq!(scanned(&teeth).len(), 100);
     }
 
+    /// The largest of `f` on `n` log-spaced points from `lo` to `hi`, then on 10^4 points
+    /// across the best one's two neighbours: an independent estimate of `sup f`.
+    fn brute_force_sup(f: &dyn Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
+        let grid = logspace(lo, hi, n);
+        let (i, _) = grid
+            .iter()
+            .enumerate()
+            .map(|(i, w)| (i, f(*w)))
+            .fold((0, 0.0), |b, c| if c.1 > b.1 { c } else { b });
+        let (a, b) = (grid[i.saturating_sub(1)], grid[(i + 1).min(n - 1)]);
+        (0..=10_000)
+            .map(|k| f(a + (b - a) * k as f64 / 10_000.0))
+            .fold(0.0, f64::max)
+    }
+
     /// A lightly damped resonance (`z = 1e-3`: `T`'s peak is 0.2 % wide, narrower than the
     /// coarse grid's 1.2 % step) is found, against the brute-force scan of
     /// `the_supremum_is_the_brute_force_one` (5e6 points over five decades, then 1e4 across the
@@ -406,17 +421,7 @@ mod tests {
         let g = Tf::from_descending(&[0.5 * w0 * w0], &[1.0, 2.0 * z * w0, w0 * w0]).unwrap();
         let m = jitter_margin(&g, 0.0).unwrap().unwrap();
         let sup = 1.0 / m.j_s;
-        let at = |w: f64| w_t(&g, 0.0, w);
-        let coarse = logspace(1e-2, 1e3, 5_000_001);
-        let (i, _) = coarse
-            .iter()
-            .enumerate()
-            .map(|(i, w)| (i, at(*w)))
-            .fold((0, 0.0), |b, c| if c.1 > b.1 { c } else { b });
-        let (a, b) = (coarse[i - 1], coarse[i + 1]);
-        let scan = (0..=10_000)
-            .map(|k| at(a + (b - a) * k as f64 / 10_000.0))
-            .fold(0.0, f64::max);
+        let scan = brute_force_sup(&|w| w_t(&g, 0.0, w), 1e-2, 1e3, 5_000_001);
         assert!(sup >= scan && (sup - scan) / scan < 1e-9, "{sup} vs {scan}");
         assert!((m.w_rad_s.unwrap() - 8.5732).abs() < 1e-3, "{m:?}");
     }
@@ -461,21 +466,7 @@ mod tests {
         ] {
             let m = jitter_margin(g, tau).unwrap().unwrap();
             let sup = 1.0 / m.j_s;
-            let coarse = logspace(1e-3, 1e3, 2_000_001);
-            let at = |w: f64| w_t(g, tau, w);
-            let (i, _) = coarse
-                .iter()
-                .enumerate()
-                .map(|(i, w)| (i, at(*w)))
-                .fold((0, 0.0), |b, c| if c.1 > b.1 { c } else { b });
-            // then 10^4 points across the best point's two neighbours
-            let (a, b) = (
-                coarse[i.saturating_sub(1)],
-                coarse[(i + 1).min(coarse.len() - 1)],
-            );
-            let scan = (0..=10_000)
-                .map(|k| at(a + (b - a) * k as f64 / 10_000.0))
-                .fold(0.0, f64::max);
+            let scan = brute_force_sup(&|w| w_t(g, tau, w), 1e-3, 1e3, 2_000_001);
             assert!(sup >= scan, "tau {tau}: {sup} < {scan}");
             assert!((sup - scan) / scan < 1e-9, "tau {tau}: {sup} vs {scan}");
         }
