@@ -362,14 +362,19 @@ fn camera_columns<R>(
         return Ok(());
     }
     for (i, side) in ["left", "right"].into_iter().enumerate() {
-        let table: Vec<Vec<Cell>> = rows.iter().map(|r| cells(r, i).unwrap_or_default()).collect();
+        let table: Vec<Vec<Cell>> = rows
+            .iter()
+            .map(|r| cells(r, i).unwrap_or_default())
+            .collect();
         for (j, name) in names.iter().enumerate() {
             let key = format!("{side}_{name}");
             let cell = |row: &Vec<Cell>| row.get(j).copied();
             match table.first().and_then(cell) {
                 Some(Cell::Flag(_)) => d.set_item(
                     key,
-                    column(py, &table, |row| matches!(cell(row), Some(Cell::Flag(true)))),
+                    column(py, &table, |row| {
+                        matches!(cell(row), Some(Cell::Flag(true)))
+                    }),
                 )?,
                 _ => d.set_item(
                     key,
@@ -436,7 +441,10 @@ impl PyRun {
             &self.scenario.layout,
             sim::output::TIMESERIES_CAMERA_COLUMNS,
             s,
-            |r, i| r.cameras.map(|c| sim::output::camera_step_cells(&c[i]).to_vec()),
+            |r, i| {
+                r.cameras
+                    .map(|c| sim::output::camera_step_cells(&c[i]).to_vec())
+            },
             |r| r.vergence_depth_m,
         )?;
         Ok(d)
@@ -470,7 +478,10 @@ impl PyRun {
             &self.scenario.layout,
             sim::output::FRAMES_CAMERA_COLUMNS,
             f,
-            |r, i| r.cameras.map(|c| sim::output::camera_frame_cells(&c[i]).to_vec()),
+            |r, i| {
+                r.cameras
+                    .map(|c| sim::output::camera_frame_cells(&c[i]).to_vec())
+            },
             |r| r.vergence_depth_m,
         )?;
         if !self.scenario.layout.is_shared() {
@@ -835,20 +846,20 @@ fn analyze(
     )
     .map(|req| head_loop.label(req))
     .map_err(|e| {
-            let what = match e.input {
-                RequestInput::Axis => "axis: ".into(),
-                RequestInput::Camera => "camera: ".into(),
-                RequestInput::PadeOrder => "pade_order: ".into(),
-                RequestInput::Delay { index, value } => format!("delays[{index}] = {value}: "),
-                RequestInput::Latency => "latency: ".into(),
-                RequestInput::ScenarioLatency => format!("{file}: latency: "),
-                RequestInput::ScenarioDelay { .. } => {
-                    format!("{file}: the scenario's latency ([latency]): give delays=[...]: ")
-                }
-                RequestInput::Scenario => format!("{file} (axis {axis}): "),
-            };
-            input(&e.error, what)
-        })?;
+        let what = match e.input {
+            RequestInput::Axis => "axis: ".into(),
+            RequestInput::Camera => "camera: ".into(),
+            RequestInput::PadeOrder => "pade_order: ".into(),
+            RequestInput::Delay { index, value } => format!("delays[{index}] = {value}: "),
+            RequestInput::Latency => "latency: ".into(),
+            RequestInput::ScenarioLatency => format!("{file}: latency: "),
+            RequestInput::ScenarioDelay { .. } => {
+                format!("{file}: the scenario's latency ([latency]): give delays=[...]: ")
+            }
+            RequestInput::Scenario => format!("{file} (axis {axis}): "),
+        };
+        input(&e.error, what)
+    })?;
     let report = py
         .detach(|| req.run())
         .map_err(|e| input(&e, format!("{file} (axis {}): ", req.axis().as_str())))?;
