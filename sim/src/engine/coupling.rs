@@ -12,7 +12,7 @@
 use crate::control::{OuterController, Setpoints};
 use crate::model::HeadLayout;
 use vision::camera::{Eye, HeadPose};
-use vision::head::{Head, PairPose};
+use vision::head::PairPose;
 use vision::measurement::Measurement;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,20 +56,19 @@ impl Coupling {
         }
     }
 
-    /// What law `i` sees of a pair's measurement `m` taken at `pose` (`None`: the target is
-    /// lost to it; the vergence law needs both images).
+    /// What law `i` sees of a pair's measurement, from what each camera saw of it
+    /// (`seen_by`, left then right: [`vision::head::Head::measurement_for`]); `None`: the target is lost to
+    /// it (the vergence law needs both images).
     pub fn law_measurement(
         self,
-        head: &Head,
         i: usize,
-        pose: &PairPose,
-        m: &Measurement,
+        seen_by: &[Option<Measurement>; 2],
     ) -> Option<Measurement> {
         match self {
-            Coupling::PerCamera => head.measurement_for(eye_of(i), pose, m),
+            Coupling::PerCamera => seen_by[eye_of(i) as usize],
             Coupling::VersionVergence => {
-                let left = head.measurement_for(Eye::Left, pose, m)?;
-                let right = head.measurement_for(Eye::Right, pose, m);
+                let left = seen_by[0]?;
+                let right = seen_by[1];
                 let mut seen = left;
                 match (i, right) {
                     (0, Some(r)) => {

@@ -651,19 +651,15 @@ impl<O: Observer> Loop<O> {
             self.stats.first_arrival_s.get_or_insert(t);
             let t_capture_s = item.capture_step as f64 * self.scenario.dt_s;
             let at = &item.pose_at_capture;
-            let mut cameras_err_px = [(f64::NAN, f64::NAN); 2];
-            if let Some(m) = &item.measurement {
-                for eye in [Eye::Left, Eye::Right] {
-                    if let Some(seen) = self.head.measurement_for(eye, at, m) {
-                        cameras_err_px[eye as usize] = (seen.err_x_px, seen.err_y_px);
-                    }
-                }
-            }
+            // What each camera saw, once: the laws' views and the logged errors come from it.
+            let seen_by = [Eye::Left, Eye::Right].map(|eye| {
+                let m = item.measurement.as_ref()?;
+                self.head.measurement_for(eye, at, m)
+            });
+            let cameras_err_px =
+                seen_by.map(|s| s.map_or((f64::NAN, f64::NAN), |m| (m.err_x_px, m.err_y_px)));
             for (i, law) in self.laws.iter_mut().enumerate() {
-                let seen = item
-                    .measurement
-                    .as_ref()
-                    .and_then(|m| self.coupling.law_measurement(&self.head, i, at, m));
+                let seen = self.coupling.law_measurement(i, &seen_by);
                 law.arrive(
                     t,
                     t_capture_s,
