@@ -472,6 +472,26 @@ mod tests {
         }
     }
 
+    /// A delay so long that the coarse grid's step spans many ripple lobes: the quiet loop of
+    /// `the_supremum_is_the_brute_force_one` under 100 s, whose lobes are 0.063 rad/s apart
+    /// where the coarse grid steps by 1.2 rad/s, so a bracket of it holds some 36 lobes and
+    /// its golden-section search ends on any of them. Only the ripple grid's bands (where
+    /// `|G0| < 0.1`, picked by the tail bound) find the highest one. Reference: a scan of
+    /// 4e6 points over 80..120 rad/s (some 6,000 a lobe), then 1e4 across the best one's
+    /// neighbours, good to ~1e-9 relative; asserted to 1e-8 (a missed lobe costs ~1e-4).
+    #[test]
+    fn a_fine_ripple_on_a_quiet_resonance_is_found_in_its_bands() {
+        let quiet = Tf::from_descending(
+            &[0.05 * 1e4],
+            &[1.0, 1.0 + 2.0 * 0.05 * 100.0, 2.0 * 0.05 * 100.0 + 1e4, 1e4],
+        )
+        .unwrap();
+        let tau = 100.0;
+        let sup = 1.0 / jitter_margin(&quiet, tau).unwrap().unwrap().j_s;
+        let scan = brute_force_sup(&|w| w_t(&quiet, tau, w), 80.0, 120.0, 4_000_001);
+        assert!((sup - scan).abs() / scan < 1e-8, "{sup} vs {scan}");
+    }
+
     /// A loop of relative degree one: `w |T|` rises towards `|b_m / a_n|` at infinite
     /// frequency: for `G0 = 4 / (2 s + 20)`, `T = 4 / (2 s + 24)`, `w |T| = 4 w / |2 j w + 24|
     /// < 2`, so `J` is just under `1/2`: the tail's bound `w |G0| / (1 - |G0|)` at `w_top`
