@@ -9,6 +9,7 @@
 //! a loaded machine.
 
 use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
 use sim::analysis::AnalysisError;
 use sim::analyze::{analyze, AnalyzeOptions};
 use sim::scenario::{AxisName, Override, Scenario};
@@ -64,35 +65,48 @@ fn case(rng: &mut impl Rng) -> (Vec<String>, AnalyzeOptions) {
     (sets, opts)
 }
 
+/// What became of one case.
+enum Outcome {
+    Answered,
+    Refused,
+}
+
+fn run_case(i: usize, sets: &[String], opts: &AnalyzeOptions) -> Outcome {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper_step.toml");
+    let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
+    let Ok(sc) = Scenario::load(std::path::Path::new(path), &overrides) else {
+        return Outcome::Refused;
+    };
+    let start = Instant::now();
+    let result = analyze(&sc, opts);
+    let took = start.elapsed();
+    assert!(took < GENEROUS, "case {i} took {took:?}: {sets:?} {opts:?}");
+    match result {
+        Ok(_) => Outcome::Answered,
+        Err(AnalysisError::Numerical(m)) => {
+            panic!("case {i}: numerical failure `{m}` on {sets:?} {opts:?}")
+        }
+        Err(_) => Outcome::Refused,
+    }
+}
+
+/// The cases are drawn in order from one seed, then run in parallel (each is independent).
 #[test]
 fn analyze_answers_or_refuses_its_input_in_bounded_time() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../scenarios/paper_step.toml");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(25);
-    let (mut answered, mut refused) = (0, 0);
-    for i in 0..CASES {
-        let (sets, opts) = case(&mut rng);
-        let overrides: Vec<Override> = sets.iter().map(|s| s.parse().unwrap()).collect();
-        let sc = match Scenario::load(std::path::Path::new(path), &overrides) {
-            Ok(sc) => sc,
-            Err(_) => {
-                refused += 1;
-                continue;
-            }
-        };
-        let start = Instant::now();
-        let result = analyze(&sc, &opts);
-        let took = start.elapsed();
-        assert!(took < GENEROUS, "case {i} took {took:?}: {sets:?} {opts:?}");
-        match result {
-            Ok(_) => answered += 1,
-            Err(AnalysisError::Numerical(m)) => {
-                panic!("case {i}: numerical failure `{m}` on {sets:?} {opts:?}")
-            }
-            Err(_) => refused += 1,
-        }
-    }
+    let cases: Vec<_> = (0..CASES).map(|_| case(&mut rng)).collect();
+    let outcomes: Vec<Outcome> = cases
+        .par_iter()
+        .enumerate()
+        .map(|(i, (sets, opts))| run_case(i, sets, opts))
+        .collect();
+    let answered = outcomes
+        .iter()
+        .filter(|o| matches!(o, Outcome::Answered))
+        .count();
     assert!(
         answered >= CASES * 3 / 4,
-        "{answered} answered, {refused} refused"
+        "{answered} answered, {} refused",
+        CASES - answered
     );
 }
