@@ -472,24 +472,36 @@ mod tests {
         }
     }
 
-    /// A delay so long that the coarse grid's step spans many ripple lobes: the quiet loop of
-    /// `the_supremum_is_the_brute_force_one` under 100 s, whose lobes are 0.063 rad/s apart
-    /// where the coarse grid steps by 1.2 rad/s, so a bracket of it holds some 36 lobes and
-    /// its golden-section search ends on any of them. Only the ripple grid's bands (where
-    /// `|G0| < 0.1`, picked by the tail bound) find the highest one. Reference: a scan of
-    /// 4e6 points over 80..120 rad/s (some 6,000 a lobe), then 1e4 across the best one's
-    /// neighbours, good to ~1e-9 relative; asserted to 1e-8 (a missed lobe costs ~1e-4).
+    /// A delay so long that the coarse grid's step spans many ripple lobes: 100 s, whose lobes
+    /// are 0.063 rad/s apart where the coarse grid steps by 1.2 rad/s, so a bracket of it
+    /// holds some 36 lobes and its golden-section search ends on any of them. Three loops with
+    /// a 10 % wide resonance at 100 rad/s, each small-gain stable for any delay, put the
+    /// highest lobe in each part of the ripple grid:
+    /// - a band-pass whose peak `|G0| = 0.5` lies where `|G0| >= 0.1` (the grid scanned whole);
+    /// - the quiet loop of `the_supremum_is_the_brute_force_one`, `|G0| = 0.005` at its peak;
+    /// - ten times that loop, `|G0| = 0.05` at its peak, where the bands' bound
+    ///   `1.05 w |G0| / (1 - |G0|)` passes the best value by 0.3 % only.
+    ///
+    /// Reference: a scan of 4e6 points over 90..110 rad/s (some 12,000 a lobe), then 1e4
+    /// across the best one's neighbours, good to ~1e-9 relative; asserted to 1e-8 (a lobe
+    /// missed costs ~1e-4 and more).
     #[test]
-    fn a_fine_ripple_on_a_quiet_resonance_is_found_in_its_bands() {
-        let quiet = Tf::from_descending(
-            &[0.05 * 1e4],
-            &[1.0, 1.0 + 2.0 * 0.05 * 100.0, 2.0 * 0.05 * 100.0 + 1e4, 1e4],
-        )
-        .unwrap();
+    fn a_ripple_finer_than_the_coarse_grid_is_found_on_the_ripple_grid() {
+        let resonance = |num: &[f64]| {
+            let den = [1.0, 1.0 + 2.0 * 0.05 * 100.0, 2.0 * 0.05 * 100.0 + 1e4, 1e4];
+            Tf::from_descending(num, &den).unwrap()
+        };
+        let loops = [
+            ("band-pass", resonance(&[500.0, 0.0])),
+            ("quiet", resonance(&[0.05 * 1e4])),
+            ("louder", resonance(&[0.5 * 1e4])),
+        ];
         let tau = 100.0;
-        let sup = 1.0 / jitter_margin(&quiet, tau).unwrap().unwrap().j_s;
-        let scan = brute_force_sup(&|w| w_t(&quiet, tau, w), 80.0, 120.0, 4_000_001);
-        assert!((sup - scan).abs() / scan < 1e-8, "{sup} vs {scan}");
+        for (name, g) in &loops {
+            let sup = 1.0 / jitter_margin(g, tau).unwrap().unwrap().j_s;
+            let scan = brute_force_sup(&|w| w_t(g, tau, w), 90.0, 110.0, 4_000_001);
+            assert!((sup - scan).abs() / scan < 1e-8, "{name}: {sup} vs {scan}");
+        }
     }
 
     /// A loop of relative degree one: `w |T|` rises towards `|b_m / a_n|` at infinite
