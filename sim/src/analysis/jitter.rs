@@ -479,8 +479,9 @@ mod tests {
     /// highest lobe in each part of the ripple grid:
     /// - a band-pass whose peak `|G0| = 0.5` lies where `|G0| >= 0.1` (the grid scanned whole);
     /// - the quiet loop of `the_supremum_is_the_brute_force_one`, `|G0| = 0.005` at its peak;
-    /// - ten times that loop, `|G0| = 0.05` at its peak, where the bands' bound
-    ///   `1.05 w |G0| / (1 - |G0|)` passes the best value by 0.3 % only.
+    /// - 18 times that loop, `|G0| = 0.09` at its peak (just under the 0.1 where the bands
+    ///   start), where the bands' bound `1.05 w |G0| / (1 - |G0|)` passes the best value of
+    ///   the coarse grid by a few percent only.
     ///
     /// Reference: a scan of 4e6 points over 90..110 rad/s (some 12,000 a lobe), then 1e4
     /// across the best one's neighbours, good to ~1e-9 relative; asserted to 1e-8 (a lobe
@@ -494,7 +495,7 @@ mod tests {
         let loops = [
             ("band-pass", resonance(&[500.0, 0.0])),
             ("quiet", resonance(&[0.05 * 1e4])),
-            ("louder", resonance(&[0.5 * 1e4])),
+            ("louder", resonance(&[0.9 * 1e4])),
         ];
         let tau = 100.0;
         for (name, g) in &loops {
