@@ -812,3 +812,52 @@ fn breakdown_words(
     );
     words
 }
+
+#[cfg(test)]
+mod tests {
+    use super::breakdown_words;
+    use crate::axis::AxisState;
+    use crate::control::Setpoints;
+
+    /// Each axis names its own setpoint and unit; the motor's speed and current are added
+    /// when either is non-zero (a DC motor's state), and left out for a first-order axis.
+    #[test]
+    fn a_breakdown_names_the_axis_its_own_setpoint_and_the_motor_state_it_has() {
+        let sp = Setpoints {
+            pan: 0.25,
+            tilt: 0.5,
+            zoom: 3.0,
+        };
+        let bad = AxisState {
+            position: f64::NAN,
+            integral: 2.0,
+            ..AxisState::default()
+        };
+        let words = |name| breakdown_words(name, &bad, &sp);
+        assert_eq!(
+            words("pan"),
+            "pan axis: position NaN rad, error integral 2 rad s, setpoint 0.25 rad \
+             (setpoints pan 0.25 rad, tilt 0.5 rad, zoom 3)"
+        );
+        assert!(
+            words("tilt").contains(", setpoint 0.5 rad ("),
+            "{}",
+            words("tilt")
+        );
+        assert_eq!(
+            words("zoom"),
+            "zoom axis: position NaN, error integral 2 s, setpoint 3 \
+             (setpoints pan 0.25 rad, tilt 0.5 rad, zoom 3)"
+        );
+        for (speed, current) in [(4.0, 0.0), (0.0, -1.5)] {
+            let dc = AxisState {
+                motor_speed: speed,
+                current,
+                ..bad
+            };
+            let w = breakdown_words("pan", &dc, &sp);
+            let motor = format!(", motor speed {speed} rad/s, current {current} A, setpoint");
+            assert!(w.contains(&motor), "{w}");
+        }
+    }
+}
