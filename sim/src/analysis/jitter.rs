@@ -628,7 +628,45 @@ mod tests {
         assert!(m < c && b * m < c, "{m}");
         let wider = jitter_limit(&g, a * a, b * b).unwrap().unwrap();
         assert!(wider < m, "{wider} {m}");
-        assert!(jitter_limit(&g, 1.5, 2.0).is_err());
+        // a spread below the nominal only (delays in [0.3 m, m]): the limit lies past
+        // a c, where the scan would stop if it ended there rather than at c / a
+        let (a, b) = (0.3, 1.0);
+        let m = jitter_limit(&g, a, b).unwrap().unwrap();
+        let j = jitter_margin(&g, a * m).unwrap().unwrap().j_s;
+        assert!(
+            (j - (b - a) * m).abs() < 1e-6,
+            "J {j} spread {}",
+            (b - a) * m
+        );
+        assert!(m > a * c, "{m} vs {}", a * c);
+        for (a, b) in [(1.5, 2.0), (0.0, 2.0), (0.5, 0.9), (0.5, f64::INFINITY)] {
+            let err = jitter_limit(&g, a, b).unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    AnalysisError::InvalidInput(Refusal::JitterSpread { .. })
+                ),
+                "{a} {b}: {err}"
+            );
+        }
+    }
+
+    /// A loop with stability switches: `0.3 / (s^2 + 0.1 s + 1)` is stable up to
+    /// c = 0.342 s, again in 3.39..5.90 s and 10.84..11.46 s (scanned with `all_margins`).
+    /// The limit without spread is the first: the scan finds the first change, and the
+    /// bisection never sees the pockets (a bisection of `[0, 64 c]` would end at 11.46 s).
+    #[test]
+    fn the_jitter_limit_is_the_first_delay_the_loop_stops_being_covered() {
+        let g = Tf::from_descending(&[0.3], &[1.0, 0.1, 1.0]).unwrap();
+        assert!(all_margins(&g, 11.0).unwrap().stable);
+        let c = crate::analysis::margins::critical_delay(&g)
+            .unwrap()
+            .unwrap();
+        let l = jitter_limit(&g, 1.0, 1.0).unwrap().unwrap();
+        assert!(
+            (l - c).abs() < 1e-6 && (c - 0.3418).abs() < 1e-3,
+            "{l} vs {c}"
+        );
     }
 
     #[test]
