@@ -171,15 +171,15 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     Ok(search(g0, tau0)?.map(|(m, _)| m))
 }
 
-/// [`jitter_margin`], and how many points of the delay's ripple grid it evaluated (what the
-/// bands save, tested).
-fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, usize)>> {
+/// [`jitter_margin`], and the index ranges of the delay's ripple grid it evaluated (what the
+/// bands save, and that no point is evaluated twice: tested).
+fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, Vec<(usize, usize)>)>> {
     check_delay(tau0)?;
     if !all_margins(g0, tau0)?.stable {
         return Ok(None);
     }
     if let Some(m) = trivial_margin(g0) {
-        return Ok(Some((m, 0)));
+        return Ok(Some((m, Vec::new())));
     }
     let rel = g0.relative_degree().unwrap_or(1);
     let tail_limit = if rel == 1 {
@@ -212,7 +212,7 @@ fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, usize)>> {
     };
     scan(&mut cands, &mut coarse[..=top_i].iter().copied())?;
     let spacing = 2.0 * std::f64::consts::PI / tau0 / 60.0;
-    let mut ripple_points = 0;
+    let mut ripple = Vec::new();
     // a ripple slower than the whole range where |G0| >= 1e-4 is resolved by the coarse grid
     // (and a negligible delay's first ripple point would lie where |G0| overflows)
     if tau0 > 0.0 && spacing <= w_r {
@@ -231,7 +231,7 @@ fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, usize)>> {
         let w_loud = coarse[above(0.1)].min(w_r);
         let n_loud = (w_loud / spacing).ceil().min(n) as usize;
         scan(&mut cands, &mut (1..=n_loud).map(|i| i as f64 * spacing))?;
-        ripple_points = n_loud;
+        ripple.push((1, n_loud));
         let best = cands.iter().map(|c| c.0).fold(tail_limit, f64::max);
         let reach = |w: f64| {
             let m = mag(w);
@@ -248,7 +248,7 @@ fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, usize)>> {
             let first = i.max((a / spacing).floor() as usize);
             if first <= last {
                 scan(&mut cands, &mut (first..=last).map(|k| k as f64 * spacing))?;
-                ripple_points += last + 1 - first;
+                ripple.push((first, last));
                 i = last + 1;
             }
         }
@@ -266,7 +266,7 @@ fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, usize)>> {
         },
         w_rad_s: best.0,
     };
-    Ok(Some((margin, ripple_points)))
+    Ok(Some((margin, ripple)))
 }
 
 /// The largest nominal delay `m` whose spread `[a m, b m]` (`0 < a <= 1 <= b`: a delay
@@ -513,10 +513,18 @@ mod tests {
             let scan = brute_force_sup(&|w| w_t(g, tau, w), 90.0, 110.0, 4_000_001);
             assert!((sup - scan).abs() / scan < 1e-8, "{name}: {sup} vs {scan}");
         }
-        // The bands are worth having: the quiet loop's ripple grid, to w_r ~ 171 rad/s (where
-        // |G0| < 1e-4), has some 163,000 points; the bands where the bound reaches the best
-        // value (about 4.6 rad/s around the peak) hold 4,374 of them.
-        let (_, points) = search(&loops[1].1, tau).unwrap().unwrap();
+        // Each ripple point is evaluated once: the ranges scanned rise and do not overlap.
+        // And the bands are worth having: the quiet loop's ripple grid, to w_r ~ 171 rad/s
+        // (where |G0| < 1e-4), has some 163,000 points; the bands where the bound reaches the
+        // best value (about 4.6 rad/s around the peak) hold 4,374 of them.
+        for (name, g) in &loops {
+            let (_, ranges) = search(g, tau).unwrap().unwrap();
+            for pair in ranges.windows(2) {
+                assert!(pair[0].1 < pair[1].0, "{name}: {ranges:?}");
+            }
+        }
+        let (_, ranges) = search(&loops[1].1, tau).unwrap().unwrap();
+        let points: usize = ranges.iter().map(|(a, b)| b + 1 - a).sum();
         assert!((2_000..=10_000).contains(&points), "{points} ripple points");
     }
 
