@@ -171,9 +171,12 @@ pub fn jitter_margin(g0: &Tf, tau0: f64) -> Result<Option<JitterMargin>> {
     Ok(search(g0, tau0)?.map(|(m, _)| m))
 }
 
-/// [`jitter_margin`], and the index ranges of the delay's ripple grid it evaluated (what the
-/// bands save, and that no point is evaluated twice: tested).
-fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, Vec<(usize, usize)>)>> {
+/// Index ranges `(first, last)` of the delay's ripple grid, in the order scanned.
+type Scanned = Vec<(usize, usize)>;
+
+/// [`jitter_margin`], and the ranges of the delay's ripple grid it evaluated (what the bands
+/// save, and that no point is evaluated twice: tested).
+fn search(g0: &Tf, tau0: f64) -> Result<Option<(JitterMargin, Scanned)>> {
     check_delay(tau0)?;
     if !all_margins(g0, tau0)?.stable {
         return Ok(None);
