@@ -417,6 +417,66 @@ pub fn random_latency_report(
 mod tests {
     use super::*;
 
+    /// Each parameter out of its range is refused as that distribution's refusal; the edges
+    /// of each range are accepted (sigma 0, min = max, a one-value sample).
+    #[test]
+    fn each_distribution_refuses_parameters_out_of_range_and_takes_its_edges() {
+        use LatencyDistribution::*;
+        let lognormal = |median_s, sigma| Lognormal { median_s, sigma };
+        for d in [
+            lognormal(0.0, 0.2),
+            lognormal(-0.1, 0.2),
+            lognormal(f64::NAN, 0.2),
+            lognormal(f64::INFINITY, 0.2),
+            lognormal(0.1, -0.01),
+            lognormal(0.1, f64::NAN),
+            lognormal(0.1, f64::INFINITY),
+        ] {
+            let err = d.validate().unwrap_err();
+            assert!(
+                matches!(err, AnalysisError::InvalidInput(Refusal::Lognormal { .. })),
+                "{d:?}: {err}"
+            );
+        }
+        let backwards = Uniform {
+            min_s: 0.2,
+            max_s: 0.1,
+        };
+        assert!(matches!(
+            backwards.validate(),
+            Err(AnalysisError::InvalidInput(Refusal::UniformBounds { .. }))
+        ));
+        assert!(matches!(
+            Samples(vec![]).validate(),
+            Err(AnalysisError::InvalidInput(Refusal::EmptyLatencySample))
+        ));
+        for d in [
+            Fixed(-0.1),
+            Uniform {
+                min_s: -0.1,
+                max_s: 0.1,
+            },
+            Uniform {
+                min_s: 0.1,
+                max_s: f64::NAN,
+            },
+            Samples(vec![0.1, f64::NAN]),
+        ] {
+            assert!(d.validate().is_err(), "{d:?}");
+        }
+        for d in [
+            lognormal(0.1, 0.0),
+            Uniform {
+                min_s: 0.1,
+                max_s: 0.1,
+            },
+            Samples(vec![0.1]),
+            Fixed(0.0),
+        ] {
+            assert!(d.validate().is_ok(), "{d:?}");
+        }
+    }
+
     #[test]
     fn a_fixed_delay_is_the_constant_delay_analysis() {
         // mean-square radius of a point mass = (spectral radius of F)^2
