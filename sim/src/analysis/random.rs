@@ -508,6 +508,69 @@ mod tests {
         }
     }
 
+    /// Quantiles and the CDF of each distribution at interior points and at the edges:
+    /// `cdf(quantile(p)) = p` where the distribution is continuous, clamped outside [0, 1].
+    #[test]
+    fn quantiles_and_cdfs_of_each_distribution() {
+        use LatencyDistribution::*;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        let uniform = Uniform {
+            min_s: 0.1,
+            max_s: 0.3,
+        };
+        assert!(
+            close(uniform.quantile(0.25), 0.15),
+            "{}",
+            uniform.quantile(0.25)
+        );
+        assert_eq!((uniform.quantile(-1.0), uniform.quantile(2.0)), (0.1, 0.3));
+        assert!(close(uniform.cdf(0.15), 0.25));
+        assert_eq!((uniform.cdf(0.05), uniform.cdf(0.4)), (0.0, 1.0));
+        let point = Uniform {
+            min_s: 0.2,
+            max_s: 0.2,
+        };
+        assert_eq!((point.cdf(0.199), point.cdf(0.2)), (0.0, 1.0));
+        let fixed = Fixed(0.2);
+        assert_eq!(
+            (fixed.quantile(0.7), fixed.cdf(0.199), fixed.cdf(0.2)),
+            (0.2, 0.0, 1.0)
+        );
+        let lognormal = Lognormal {
+            median_s: 0.1,
+            sigma: 0.3,
+        };
+        assert_eq!(
+            (lognormal.quantile(0.0), lognormal.quantile(1.0)),
+            (0.0, f64::INFINITY)
+        );
+        assert_eq!((lognormal.cdf(0.0), lognormal.cdf(-1.0)), (0.0, 0.0));
+        for p in [1e-6, 0.01, 0.3, 0.5, 0.9, 0.999] {
+            let x = lognormal.quantile(p);
+            assert!(
+                (lognormal.cdf(x) - p).abs() < 1e-12 * p.max(1e-3),
+                "{p}: {x}"
+            );
+        }
+        let sharp = Lognormal {
+            median_s: 0.1,
+            sigma: 0.0,
+        };
+        assert_eq!(
+            (sharp.cdf(0.0999), sharp.cdf(0.1), sharp.quantile(0.9)),
+            (0.0, 1.0, 0.1)
+        );
+        // numpy: np.quantile([0.4, 0.1, 0.3, 0.2], [0, 0.4, 1]) = [0.1, 0.22, 0.4]
+        let samples = Samples(vec![0.4, 0.1, 0.3, 0.2]);
+        assert_eq!((samples.quantile(0.0), samples.quantile(1.0)), (0.1, 0.4));
+        assert!(
+            close(samples.quantile(0.4), 0.22),
+            "{}",
+            samples.quantile(0.4)
+        );
+        assert_eq!((samples.cdf(0.25), samples.cdf(0.4)), (0.5, 1.0));
+    }
+
     #[test]
     fn quantiles_and_bins() {
         let d = LatencyDistribution::Lognormal {
