@@ -571,6 +571,104 @@ mod tests {
         assert_eq!((samples.cdf(0.25), samples.cdf(0.4)), (0.5, 1.0));
     }
 
+    /// Bins of each kind: a delay in `((k-1) grid, k grid]` lands on `k grid`; the mass of a
+    /// continuous distribution is its CDF's step between edges (the last bin takes the rest);
+    /// samples are counted, empty bins left out; too many bins are refused before any work.
+    #[test]
+    fn delays_are_binned_up_to_the_grid() {
+        use LatencyDistribution::*;
+        let close = |a: &[(f64, f64)], b: &[(f64, f64)]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| (x.0 - y.0).abs() < 1e-12 && (x.1 - y.1).abs() < 1e-12)
+        };
+        let uniform = Uniform {
+            min_s: 0.1,
+            max_s: 0.3,
+        };
+        let b = uniform.binned(0.1).unwrap();
+        assert!(close(&b, &[(0.2, 0.5), (0.3, 0.5)]), "{b:?}");
+        let b = uniform.binned(0.08).unwrap();
+        // edges 0.16 (cdf 0.3), 0.24 (0.7), 0.32 (the rest)
+        assert!(close(&b, &[(0.16, 0.3), (0.24, 0.4), (0.32, 0.3)]), "{b:?}");
+        let b = Samples(vec![0.1, 0.3, 0.1, 0.25]).binned(0.1).unwrap();
+        assert!(close(&b, &[(0.1, 0.5), (0.3, 0.5)]), "{b:?}");
+        let b = Fixed(0.25).binned(0.1).unwrap();
+        assert!(close(&b, &[(0.3, 1.0)]), "{b:?}");
+        let wide = Uniform {
+            min_s: 0.0,
+            max_s: 1.0,
+        };
+        assert_eq!(
+            wide.binned(1.0 / (MAX_DELAY_BINS - 1) as f64)
+                .unwrap()
+                .len(),
+            MAX_DELAY_BINS - 1
+        );
+        assert!(matches!(
+            wide.binned(1.0 / MAX_DELAY_BINS as f64 / 2.0),
+            Err(AnalysisError::InvalidInput(Refusal::DelayBins { .. }))
+        ));
+    }
+
+    /// A single worker's interval is the delay rounded up to whole frame periods (at least
+    /// one); a pipeline takes a frame every period while the delay is under one.
+    #[test]
+    fn the_interval_of_a_processed_frame() {
+        let at = |p, tau| interval(p, 0.04, tau).map(|iv| (iv.h, iv.delay));
+        let close = |a: Option<(f64, f64)>, h: f64, d: f64| {
+            a.is_some_and(|(x, y)| (x - h).abs() < 1e-15 && y == d)
+        };
+        assert!(close(at(ProcessingKind::SingleWorker, 0.01), 0.04, 0.01));
+        assert!(close(at(ProcessingKind::SingleWorker, 0.04), 0.04, 0.04));
+        assert!(close(at(ProcessingKind::SingleWorker, 0.05), 0.08, 0.05));
+        assert!(close(at(ProcessingKind::SingleWorker, 0.0), 0.04, 0.0));
+        assert!(close(at(ProcessingKind::Pipelined, 0.03), 0.04, 0.03));
+        assert_eq!(at(ProcessingKind::Pipelined, 0.04), None);
+    }
+
+    /// A spread too wide for `dt` is binned on a coarser multiple of it; the mean interval is
+    /// the bins' mean; an unbounded or huge delay and a pipelined frame-long delay are not
+    /// analysed.
+    #[test]
+    fn mean_square_bins_coarsely_when_it_must_and_says_what_it_cannot_cover() {
+        let m = LoopModel::paper_reference();
+        let worker = ProcessingKind::SingleWorker;
+        let uniform = LatencyDistribution::Uniform {
+            min_s: 0.0,
+            max_s: 1.0,
+        };
+        let ms = mean_square(&m, worker, 0.04, 1e-4, &uniform)
+            .unwrap()
+            .unwrap();
+        // 1 s in 1e-4 s steps is 10,000 bins; the grid becomes 3 dt (3,334 bins)
+        assert!((ms.grid_s - 3e-4).abs() < 1e-15, "{ms:?}");
+        assert!(ms.bins <= MAX_DELAY_BINS && ms.bins > 3000, "{ms:?}");
+        let two = LatencyDistribution::Samples(vec![0.01, 0.05]);
+        let ms = mean_square(&m, worker, 0.04, 1e-3, &two).unwrap().unwrap();
+        assert!((ms.mean_interval_s - 0.06).abs() < 1e-12, "{ms:?}");
+        assert_eq!((ms.bins, ms.grid_s), (2, 1e-3));
+        assert_eq!(ms.stable, ms.spectral_radius < 1.0);
+        for far in [
+            LatencyDistribution::Fixed(2e4),
+            LatencyDistribution::Lognormal {
+                median_s: 1e3,
+                sigma: 1.0,
+            },
+        ] {
+            assert!(matches!(
+                mean_square(&m, worker, 0.04, 1e-3, &far),
+                Err(AnalysisError::InvalidInput(
+                    Refusal::MeanSquareLatency { .. }
+                ))
+            ));
+        }
+        let long = LatencyDistribution::Fixed(0.05);
+        let piped = mean_square(&m, ProcessingKind::Pipelined, 0.04, 1e-3, &long);
+        assert_eq!(piped.unwrap(), None);
+    }
+
     #[test]
     fn quantiles_and_bins() {
         let d = LatencyDistribution::Lognormal {
