@@ -606,10 +606,16 @@ mod tests {
                 .len(),
             MAX_DELAY_BINS - 1
         );
-        assert!(matches!(
-            wide.binned(1.0 / MAX_DELAY_BINS as f64 / 2.0),
-            Err(AnalysisError::InvalidInput(Refusal::DelayBins { .. }))
-        ));
+        // 1 s in 1/8000 s steps: the edges 0, 1/8000, .., 1 are 8001 bins
+        let fine = 1.0 / MAX_DELAY_BINS as f64 / 2.0;
+        assert_eq!(
+            wide.binned(fine).unwrap_err(),
+            AnalysisError::InvalidInput(Refusal::DelayBins {
+                bins: 8001,
+                grid_s: fine,
+                most: MAX_DELAY_BINS,
+            })
+        );
     }
 
     /// A single worker's interval is the delay rounded up to whole frame periods (at least
