@@ -675,6 +675,75 @@ mod tests {
         assert_eq!(piped.unwrap(), None);
     }
 
+    /// The report's figures for each kind, and the notes that say what was not computed.
+    #[test]
+    fn the_report_gives_each_kinds_figures_and_says_what_it_left_out() {
+        use LatencyDistribution::*;
+        let m = LoopModel::paper_reference();
+        let worker = ProcessingKind::SingleWorker;
+        let report = |d: &LatencyDistribution, p, dt, limit| {
+            random_latency_report(&m, p, 0.04, dt, d, "test".into(), limit).unwrap()
+        };
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        let uniform = Uniform {
+            min_s: 0.02,
+            max_s: 0.06,
+        };
+        let r = report(&uniform, worker, 1e-3, Some(0.05));
+        assert_eq!(
+            (r.kind, r.samples, r.max_s, r.limit_s),
+            ("uniform", None, Some(0.06), Some(0.05))
+        );
+        assert!(
+            close(r.p50_s, 0.04) && close(r.p90_s, 0.056) && close(r.p99_s, 0.0596),
+            "{r:?}"
+        );
+        assert!(close(r.jitter_p50_to_p99_s, 0.0196), "{r:?}");
+        assert!(close(r.fraction_above_limit.unwrap(), 0.25), "{r:?}");
+        assert!(
+            r.jitter_margin_at_median_s.is_some_and(|j| j > 0.0),
+            "{r:?}"
+        );
+        assert_eq!(r.mean_square.as_ref().map(|ms| ms.grid_s), Some(1e-3));
+        assert_eq!(r.notes.len(), 1, "{:?}", r.notes);
+        let lognormal = Lognormal {
+            median_s: 0.05,
+            sigma: 0.2,
+        };
+        let r = report(&lognormal, worker, 1e-3, None);
+        assert_eq!(
+            (r.kind, r.max_s, r.fraction_above_limit),
+            ("lognormal", None, None)
+        );
+        let r = report(&Samples(vec![0.03, 0.05, 0.04]), worker, 1e-3, None);
+        assert_eq!(
+            (r.kind, r.samples, r.max_s),
+            ("samples", Some(3), Some(0.05))
+        );
+        assert_eq!(report(&Fixed(0.03), worker, 1e-3, None).kind, "fixed");
+        let note = |r: &RandomLatencyReport, text: &str| r.notes.iter().any(|n| n.contains(text));
+        let wide = Uniform {
+            min_s: 0.0,
+            max_s: 1.0,
+        };
+        assert!(note(
+            &report(&wide, worker, 1e-4, None),
+            "delays binned to 0.0003"
+        ));
+        let long = report(&Fixed(0.05), ProcessingKind::Pipelined, 1e-3, None);
+        assert!(long.mean_square.is_none() && note(&long, "pipelined and delays of a frame"));
+        let far = Lognormal {
+            median_s: 1e3,
+            sigma: 1.0,
+        };
+        let r = report(&far, worker, 1e-3, None);
+        assert!(
+            r.mean_square.is_none() && note(&r, "mean square not computed: "),
+            "{:?}",
+            r.notes
+        );
+    }
+
     #[test]
     fn quantiles_and_bins() {
         let d = LatencyDistribution::Lognormal {
