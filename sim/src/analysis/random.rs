@@ -606,6 +606,20 @@ mod tests {
                 .len(),
             MAX_DELAY_BINS - 1
         );
+        // the limit exactly: 4000 bins pass, 4001 do not (from 0, and from 1 s on)
+        let from_one = Uniform {
+            min_s: 1.0,
+            max_s: 2.0,
+        };
+        let at_limit = 1.0 / (MAX_DELAY_BINS - 1) as f64;
+        assert_eq!(from_one.binned(at_limit).unwrap().len(), MAX_DELAY_BINS - 1);
+        for (d, bins) in [(&wide, 4001), (&from_one, 4001)] {
+            let err = d.binned(1.0 / MAX_DELAY_BINS as f64).unwrap_err();
+            assert!(
+                matches!(err, AnalysisError::InvalidInput(Refusal::DelayBins { bins: b, .. }) if b == bins),
+                "{err}"
+            );
+        }
         // 1 s in 1/8000 s steps: the edges 0, 1/8000, .., 1 are 8001 bins
         let fine = 1.0 / MAX_DELAY_BINS as f64 / 2.0;
         assert_eq!(
@@ -651,6 +665,36 @@ mod tests {
         // 1 s in 1e-4 s steps is 10,000 bins; the grid becomes 3 dt (3,334 bins)
         assert!((ms.grid_s - 3e-4).abs() < 1e-15, "{ms:?}");
         assert!(ms.bins <= MAX_DELAY_BINS && ms.bins > 3000, "{ms:?}");
+        // the coarser grid counts the spread, not where it starts: 1 s from 0.5 s on alike,
+        // and a spread of 4,000 steps (just past the 3,998 that fit) takes 2 dt
+        let later = LatencyDistribution::Uniform {
+            min_s: 0.5,
+            max_s: 1.5,
+        };
+        let ms = mean_square(&m, worker, 0.04, 1e-4, &later)
+            .unwrap()
+            .unwrap();
+        assert!((ms.grid_s - 3e-4).abs() < 1e-15, "{ms:?}");
+        let just_past = LatencyDistribution::Uniform {
+            min_s: 0.0,
+            max_s: 0.4,
+        };
+        let ms = mean_square(&m, worker, 0.04, 1e-4, &just_past)
+            .unwrap()
+            .unwrap();
+        assert!((ms.grid_s - 2e-4).abs() < 1e-15, "{ms:?}");
+        // a mixture is weighted by its masses: two nearly equal delays of mass 1/2 each have
+        // about the mean-square radius of either alone
+        let alone = mean_square(&m, worker, 0.04, 1e-4, &LatencyDistribution::Fixed(0.01))
+            .unwrap()
+            .unwrap();
+        let pair = LatencyDistribution::Samples(vec![0.01, 0.0101]);
+        let mix = mean_square(&m, worker, 0.04, 1e-4, &pair).unwrap().unwrap();
+        assert_eq!(mix.bins, 2);
+        assert!(
+            (mix.spectral_radius - alone.spectral_radius).abs() < 0.01 * alone.spectral_radius,
+            "{mix:?} vs {alone:?}"
+        );
         let two = LatencyDistribution::Samples(vec![0.01, 0.05]);
         let ms = mean_square(&m, worker, 0.04, 1e-3, &two).unwrap().unwrap();
         assert!((ms.mean_interval_s - 0.06).abs() < 1e-12, "{ms:?}");
