@@ -278,6 +278,32 @@ pub(super) fn bisect_delay(
 mod tests {
     use super::*;
 
+    /// Every entry refuses a frame period that is not a positive number of seconds, naming
+    /// it, before any work.
+    #[test]
+    fn a_bad_frame_period_is_refused_by_every_entry() {
+        let m = LoopModel::paper_reference();
+        for t in [0.0, -0.04, f64::NAN, f64::INFINITY] {
+            let results = [
+                sampled_closed_loop_matrix(&m, t, 0.1).map(|_| ()),
+                sampled_stability(&m, t, 0.1).map(|_| ()),
+                sampled_scan_limit(&m, t).map(|_| ()),
+                sampled_is_stable(&m, t, 0.1).map(|_| ()),
+                sampled_delay_margin(&m, t).map(|_| ()),
+            ];
+            for (i, r) in results.into_iter().enumerate() {
+                let err = r.unwrap_err();
+                assert!(
+                    matches!(
+                        err,
+                        AnalysisError::InvalidInput(_) | AnalysisError::NonFinite { .. }
+                    ) && err.to_string().contains("frame period"),
+                    "entry {i}, period {t}: {err}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn split_is_exact_at_frame_boundaries() {
         assert_eq!(split_delay(0.12, 0.04), (3, 0.0));
