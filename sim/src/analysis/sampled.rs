@@ -311,6 +311,11 @@ mod tests {
         assert_eq!(m, 3);
         assert!((d - 0.01).abs() < 1e-12);
         assert_eq!(split_delay(0.0, 0.04), (0, 0.0));
+        // 0.3 / 0.1 is 2.9999999999999996 in floating point: snapped to the boundary; a
+        // delay 1e-9 s short of it is not
+        assert_eq!(split_delay(0.3, 0.1), (3, 0.0));
+        let (m, d) = split_delay(0.3 - 1e-9, 0.1);
+        assert!(m == 2 && (d - (0.1 - 1e-9)).abs() < 1e-15, "{m} {d}");
     }
 
     #[test]
