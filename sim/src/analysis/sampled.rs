@@ -304,6 +304,26 @@ mod tests {
         }
     }
 
+    /// The lifted state grows by one per frame of delay: the refusal says how many frames
+    /// fit, and exactly that many do (a 64-state matrix) while one more is refused.
+    #[test]
+    fn the_lifted_state_is_refused_one_frame_past_its_limit() {
+        let m = LoopModel::paper_reference();
+        let t = 0.04;
+        let err = sampled_closed_loop_matrix(&m, t, 100.0 * t).unwrap_err();
+        let AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, most, .. }) = err else {
+            panic!("{err}");
+        };
+        assert_eq!(frames, 100);
+        let fits = sampled_closed_loop_matrix(&m, t, most as f64 * t).unwrap();
+        assert_eq!(fits.nrows(), MAX_SAMPLED_STATES);
+        let past = sampled_closed_loop_matrix(&m, t, (most + 1) as f64 * t).unwrap_err();
+        assert!(
+            matches!(past, AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, .. }) if frames == most + 1),
+            "{past}"
+        );
+    }
+
     #[test]
     fn split_is_exact_at_frame_boundaries() {
         assert_eq!(split_delay(0.12, 0.04), (3, 0.0));
