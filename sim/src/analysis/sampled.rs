@@ -277,6 +277,7 @@ pub(super) fn bisect_delay(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::LinearLaw;
 
     /// Every entry refuses a frame period that is not a positive number of seconds, naming
     /// it, before any work.
@@ -308,7 +309,21 @@ mod tests {
     /// fit, and exactly that many do (a 64-state matrix) while one more is refused.
     #[test]
     fn the_lifted_state_is_refused_one_frame_past_its_limit() {
-        let m = LoopModel::paper_reference();
+        let paper = LoopModel::paper_reference();
+        let pi = LoopModel {
+            outer: LinearLaw::Pi {
+                kp: 1.0,
+                ki_per_s: 0.5,
+            },
+            ..paper.clone()
+        };
+        // the PI law's integral is one more state, so one frame less fits
+        let most: Vec<usize> = [paper, pi].iter().map(lifted_limit).collect();
+        assert_eq!(most[0], most[1] + 1);
+    }
+
+    /// The frames of delay that fit `m`'s lifted state, checked at and one past the limit.
+    fn lifted_limit(m: &LoopModel) -> usize {
         let t = 0.04;
         let err = sampled_closed_loop_matrix(&m, t, 100.0 * t).unwrap_err();
         let AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, most, .. }) = err else {
@@ -322,6 +337,7 @@ mod tests {
             matches!(past, AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, .. }) if frames == most + 1),
             "{past}"
         );
+        most
     }
 
     #[test]
