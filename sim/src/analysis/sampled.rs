@@ -325,14 +325,14 @@ mod tests {
     /// The frames of delay that fit `m`'s lifted state, checked at and one past the limit.
     fn lifted_limit(m: &LoopModel) -> usize {
         let t = 0.04;
-        let err = sampled_closed_loop_matrix(&m, t, 100.0 * t).unwrap_err();
+        let err = sampled_closed_loop_matrix(m, t, 100.0 * t).unwrap_err();
         let AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, most, .. }) = err else {
             panic!("{err}");
         };
         assert_eq!(frames, 100);
-        let fits = sampled_closed_loop_matrix(&m, t, most as f64 * t).unwrap();
+        let fits = sampled_closed_loop_matrix(m, t, most as f64 * t).unwrap();
         assert_eq!(fits.nrows(), MAX_SAMPLED_STATES);
-        let past = sampled_closed_loop_matrix(&m, t, (most + 1) as f64 * t).unwrap_err();
+        let past = sampled_closed_loop_matrix(m, t, (most + 1) as f64 * t).unwrap_err();
         assert!(
             matches!(past, AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, .. }) if frames == most + 1),
             "{past}"
