@@ -337,7 +337,41 @@ mod tests {
             matches!(past, AnalysisError::InvalidInput(Refusal::LiftedFrames { frames, .. }) if frames == most + 1),
             "{past}"
         );
+        // sampled_stability takes the matrix up to the limit and the unit circle past it:
+        // both answer at either side, and agree where both apply
+        for frames in [most, most + 1] {
+            let tau = frames as f64 * t;
+            let r = sampled_stability(m, t, tau).unwrap();
+            assert_eq!(r.frames, frames);
+            let on_circle =
+                unit_circle::spectral_radius(&frame_loop(m, t, 0.0).unwrap(), frames as u64)
+                    .unwrap();
+            assert!(
+                (r.spectral_radius - on_circle).abs() < 1e-9,
+                "{r:?} vs {on_circle}"
+            );
+        }
         most
+    }
+
+    /// The scan's upper end: twice the continuous critical delay plus two frames, or 50
+    /// frames for a loop that tolerates any constant delay.
+    #[test]
+    fn the_scan_ends_past_twice_the_continuous_limit() {
+        let paper = LoopModel::paper_reference();
+        let c = critical_delay(&paper.open_loop().unwrap())
+            .unwrap()
+            .unwrap();
+        assert_eq!(
+            sampled_scan_limit(&paper, 0.04).unwrap(),
+            2.0 * c + 2.0 * 0.04
+        );
+        let gentle = LoopModel {
+            outer: LinearLaw::Paper { kp: 1e-3 },
+            ..paper
+        };
+        assert_eq!(critical_delay(&gentle.open_loop().unwrap()).unwrap(), None);
+        assert_eq!(sampled_scan_limit(&gentle, 0.04).unwrap(), 50.0 * 0.04);
     }
 
     #[test]
