@@ -616,6 +616,19 @@ mod tests {
         );
     }
 
+    /// `jitter_limit(g, a, b)`, checked to be where the margin at the low end of the spread
+    /// equals the spread (to 1e-6 s).
+    fn limit_where_the_margin_meets_the_spread(g: &Tf, a: f64, b: f64) -> f64 {
+        let m = jitter_limit(g, a, b).unwrap().unwrap();
+        let j = jitter_margin(g, a * m).unwrap().unwrap().j_s;
+        assert!(
+            (j - (b - a) * m).abs() < 1e-6,
+            "J {j} spread {}",
+            (b - a) * m
+        );
+        m
+    }
+
     #[test]
     fn the_jitter_limit_is_where_the_margin_meets_the_spread() {
         let g = paper();
@@ -629,26 +642,14 @@ mod tests {
         // spread at the limit, and the limit is below the constant-delay margin
         let z = 2.326_347_874_040_841;
         let (a, b) = ((-z * 0.2f64).exp(), (z * 0.2f64).exp());
-        let m = jitter_limit(&g, a, b).unwrap().unwrap();
-        let j = jitter_margin(&g, a * m).unwrap().unwrap().j_s;
-        assert!(
-            (j - (b - a) * m).abs() < 1e-6,
-            "J {j} spread {}",
-            (b - a) * m
-        );
+        let m = limit_where_the_margin_meets_the_spread(&g, a, b);
         assert!(m < c && b * m < c, "{m}");
         let wider = jitter_limit(&g, a * a, b * b).unwrap().unwrap();
         assert!(wider < m, "{wider} {m}");
         // a spread below the nominal only (delays in [0.3 m, m]): the limit lies past
         // a c, where the scan would stop if it ended there rather than at c / a
         let (a, b) = (0.3, 1.0);
-        let m = jitter_limit(&g, a, b).unwrap().unwrap();
-        let j = jitter_margin(&g, a * m).unwrap().unwrap().j_s;
-        assert!(
-            (j - (b - a) * m).abs() < 1e-6,
-            "J {j} spread {}",
-            (b - a) * m
-        );
+        let m = limit_where_the_margin_meets_the_spread(&g, a, b);
         assert!(m > a * c, "{m} vs {}", a * c);
         for (a, b) in [(1.5, 2.0), (0.0, 2.0), (0.5, 0.9), (0.5, f64::INFINITY)] {
             let err = jitter_limit(&g, a, b).unwrap_err();

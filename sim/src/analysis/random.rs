@@ -655,34 +655,16 @@ mod tests {
     fn mean_square_bins_coarsely_when_it_must_and_says_what_it_cannot_cover() {
         let m = LoopModel::paper_reference();
         let worker = ProcessingKind::SingleWorker;
-        let uniform = LatencyDistribution::Uniform {
-            min_s: 0.0,
-            max_s: 1.0,
-        };
-        let ms = mean_square(&m, worker, 0.04, 1e-4, &uniform)
-            .unwrap()
-            .unwrap();
-        // 1 s in 1e-4 s steps is 10,000 bins; the grid becomes 3 dt (3,334 bins)
-        assert!((ms.grid_s - 3e-4).abs() < 1e-15, "{ms:?}");
-        assert!(ms.bins <= MAX_DELAY_BINS && ms.bins > 3000, "{ms:?}");
-        // the coarser grid counts the spread, not where it starts: 1 s from 0.5 s on alike,
-        // and a spread of 4,000 steps (just past the 3,998 that fit) takes 2 dt
-        let later = LatencyDistribution::Uniform {
-            min_s: 0.5,
-            max_s: 1.5,
-        };
-        let ms = mean_square(&m, worker, 0.04, 1e-4, &later)
-            .unwrap()
-            .unwrap();
-        assert!((ms.grid_s - 3e-4).abs() < 1e-15, "{ms:?}");
-        let just_past = LatencyDistribution::Uniform {
-            min_s: 0.0,
-            max_s: 0.4,
-        };
-        let ms = mean_square(&m, worker, 0.04, 1e-4, &just_past)
-            .unwrap()
-            .unwrap();
-        assert!((ms.grid_s - 2e-4).abs() < 1e-15, "{ms:?}");
+        // 1 s in 1e-4 s steps is 10,000 bins: the grid becomes 3 dt (3,334 bins), from 0 or
+        // from 0.5 s on alike (the spread counts, not where it starts); a spread of 4,000
+        // steps (just past the 3,998 that fit) takes 2 dt
+        for (min_s, max_s, grid_s) in [(0.0, 1.0, 3e-4), (0.5, 1.5, 3e-4), (0.0, 0.4, 2e-4)] {
+            let d = LatencyDistribution::Uniform { min_s, max_s };
+            let ms = mean_square(&m, worker, 0.04, 1e-4, &d).unwrap().unwrap();
+            assert!((ms.grid_s - grid_s).abs() < 1e-15, "{ms:?}");
+            let span = ((max_s - min_s) / grid_s).round() as usize;
+            assert!(ms.bins <= MAX_DELAY_BINS && ms.bins >= span, "{ms:?}");
+        }
         // a mixture is weighted by its masses: two nearly equal delays of mass 1/2 each have
         // about the mean-square radius of either alone
         let alone = mean_square(&m, worker, 0.04, 1e-4, &LatencyDistribution::Fixed(0.01))
