@@ -20,7 +20,14 @@ BUSY = "the Loop is running"
 
 def in_child(code: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess:
     """Runs `code` (with avsim imported and STEP the paper step scenario) in a fresh Python."""
-    prelude = f"import avsim, signal, os, sys, threading\nSTEP = {str(STEP)!r}\n"
+    # Python's own Ctrl-C handler, even when this test runs where SIGINT is ignored (a
+    # background job of a shell without job control starts with it ignored, and Python then
+    # keeps it so)
+    prelude = (
+        "import avsim, signal, os, sys, threading\n"
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
+        f"STEP = {str(STEP)!r}\n"
+    )
     return subprocess.run(
         [sys.executable, "-c", prelude + textwrap.dedent(code)],
         capture_output=True,
