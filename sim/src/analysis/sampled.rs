@@ -412,4 +412,18 @@ mod tests {
         assert!(sampled_delay_margin(&m, -1.0).is_err());
         assert!(sampled_stability(&m, 0.04, -0.1).is_err());
     }
+
+    /// The margin is the stability boundary to the bisection's 1e-7 s: stable 1e-6 s below
+    /// it, unstable 1e-6 s above, by the unit-circle count and by the lifted matrix alike.
+    #[test]
+    fn the_sampled_margin_is_the_stability_boundary() {
+        let m = LoopModel::paper_reference();
+        for t in [0.04, 0.02, 0.1] {
+            let margin = sampled_delay_margin(&m, t).unwrap().unwrap();
+            for (tau, stable) in [(margin - 1e-6, true), (margin + 1e-6, false)] {
+                assert_eq!(sampled_is_stable(&m, t, tau).unwrap(), stable, "{t} {tau}");
+                assert_eq!(sampled_stability(&m, t, tau).unwrap().stable, stable);
+            }
+        }
+    }
 }
