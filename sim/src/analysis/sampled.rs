@@ -413,6 +413,23 @@ mod tests {
         assert!(sampled_stability(&m, 0.04, -0.1).is_err());
     }
 
+    /// The last scan index strictly below the cap, in floating point as the scan computes
+    /// its delays (`3 * 0.1` is 0.30000000000000004, past a cap of 0.3).
+    #[test]
+    fn the_scan_stops_at_the_last_delay_below_its_cap() {
+        for (cap, step, k) in [
+            (1.0, 0.1, 9),
+            (1.05, 0.1, 10),
+            (0.3, 0.1, 2),
+            (0.31, 0.1, 3),
+            (0.05, 0.1, 0),
+            (0.0, 0.1, 0),
+            (2.0 * 0.6 + 0.08, 0.002, 639),
+        ] {
+            assert_eq!(last_scan_index_below(cap, step), k, "{cap} {step}");
+        }
+    }
+
     /// The margin is the stability boundary to the bisection's 1e-7 s: stable 1e-6 s below
     /// it, unstable 1e-6 s above, by the unit-circle count and by the lifted matrix alike.
     #[test]
