@@ -414,7 +414,8 @@ mod tests {
     }
 
     /// The last scan index strictly below the cap, in floating point as the scan computes
-    /// its delays (`3 * 0.1` is 0.30000000000000004, past a cap of 0.3).
+    /// its delays (`3 * 0.1` is 0.30000000000000004, past a cap of 0.3), also where the first
+    /// guess `ceil(cap / step) - 1` is off by one either way.
     #[test]
     fn the_scan_stops_at_the_last_delay_below_its_cap() {
         for (cap, step, k) in [
@@ -425,6 +426,9 @@ mod tests {
             (0.05, 0.1, 0),
             (0.0, 0.1, 0),
             (2.0 * 0.6 + 0.08, 0.002, 639),
+            // where cap / step rounds so that the first guess is one too high, or one low
+            (0.300_000_000_000_000_04, 0.1, 2),
+            (0.900_000_000_000_000_1, 0.1, 9),
         ] {
             assert_eq!(last_scan_index_below(cap, step), k, "{cap} {step}");
         }
