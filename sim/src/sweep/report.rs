@@ -93,9 +93,7 @@ pub fn csv(result: &SweepResult) -> String {
             }
             Err(e) => {
                 out.push_str(",false,error");
-                for _ in METRIC_NAMES {
-                    out.push(',');
-                }
+                out.push_str(&",".repeat(METRIC_NAMES.len()));
                 let _ = write!(out, ",{}", cell(&e.to_string()));
                 if pair {
                     out.push_str(&",".repeat(PAIR_METRIC_NAMES.len()));
