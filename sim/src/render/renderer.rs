@@ -571,7 +571,7 @@ impl Renderer {
         let pixels: usize = jobs.map_or(usize::MAX, |jobs| {
             jobs.iter().map(|[l, r]| (l.1 - l.0) + (r.1 - r.0)).sum()
         });
-        if pixels < PARALLEL_PIXELS {
+        if pixels.saturating_mul(n) < PARALLEL_SAMPLES {
             let left = out.left.chunks_mut(chunk).zip(bl.iter_mut());
             let right = out.right.chunks_mut(chunk).zip(br.iter_mut());
             for (b, ((lp, lb), (rp, rb))) in left.zip(right).enumerate() {
@@ -592,8 +592,11 @@ impl Renderer {
     }
 }
 
-/// Fewer pixels than this to draw are drawn on the calling thread (waking the pool costs more).
-const PARALLEL_PIXELS: usize = 128 * 1024;
+/// Fewer pixel samples than this to draw (pixels times exposure samples) are drawn on the
+/// calling thread: waking the pool costs more than it saves. Measured on the 60 s rendered
+/// scenarios (BENCHMARKS.md): ~26 K samples a frame gain nothing from two threads, ~96 K gain
+/// about a sixth of the run.
+const PARALLEL_SAMPLES: usize = 64 * 1024;
 
 /// Bits `a..b` of a row's tile mask.
 fn tile_bits(a: usize, b: usize) -> u64 {
