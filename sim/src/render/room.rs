@@ -7,9 +7,10 @@
 //! (one division per pixel) and the texel already holds the lit colour.
 
 use super::sampler::Projective;
-use super::texture::{fbm, floor, hash01, value_noise, wrap, Texture};
+use super::texture::{fbm, floor, hash01, value_noise, wrap, Block, Texture};
 use crate::scenario::scene::{LightConfig, RoomConfig};
 use nalgebra::Vector3;
+use std::cell::Cell;
 use std::sync::{Arc, Mutex};
 
 /// One face: the plane `x[axis] = bound`, its texture and how world points map onto it.
@@ -137,33 +138,115 @@ fn face_specs(min: Vector3<f64>, max: Vector3<f64>) -> [FaceSpec; 6] {
 /// One face's texture, `w_m` by `h_m` metres lit at `lit`: painted tile by tile as the
 /// sampler first reads it, so a run that never looks at the back wall never paints it.
 fn face_texture(cfg: &RoomConfig, surface: Surface, (w_m, h_m): (f64, f64), lit: f64) -> Texture {
-    let tpm = cfg.texels_per_m;
-    let seed = cfg
-        .texture_seed
-        .wrapping_mul(31)
-        .wrapping_add(surface as u64);
-    let (tw, th) = ((w_m * tpm).ceil() as usize, (h_m * tpm).ceil() as usize);
-    let paint_texel = move |i: usize, j: usize| {
-        // Each texel averages 3 x 3 samples, so features thinner than a texel (grout,
-        // frames) stay visible instead of aliasing away.
-        // Smooth terms (noise, ambient occlusion) are taken once, at the centre.
+    let paint = FacePaint {
+        surface,
+        seed: cfg
+            .texture_seed
+            .wrapping_mul(31)
+            .wrapping_add(surface as u64),
+        tpm: cfg.texels_per_m,
+        w_m,
+        h_m,
+        lit,
+    };
+    let (tw, th) = (
+        (w_m * paint.tpm).ceil() as usize,
+        (h_m * paint.tpm).ceil() as usize,
+    );
+    Texture::lazy(tw, th, Arc::new(move |block, out| paint.block(block, out)))
+}
+
+/// What paints one face: its pattern, lighting and size.
+#[derive(Debug, Clone, Copy)]
+struct FacePaint {
+    surface: Surface,
+    seed: u64,
+    /// Texels per metre.
+    tpm: f64,
+    w_m: f64,
+    h_m: f64,
+    lit: f64,
+}
+
+/// A texel's subsample offsets along each axis, in texels ([`SUBSAMPLES`] is their grid).
+const OFFSETS: [f64; 3] = [1.0 / 6.0, 0.5, 5.0 / 6.0];
+
+impl FacePaint {
+    /// Texel `(i, j)` by its definition: the mean of its 3 x 3 subsamples' lit albedo, so that
+    /// features thinner than a texel (grout, frames) stay visible instead of aliasing away;
+    /// smooth terms (noise, ambient occlusion) are taken once, at the centre. [`Self::block`]
+    /// paints the same bits faster.
+    #[cfg(test)]
+    fn texel(&self, i: usize, j: usize) -> [f32; 3] {
+        let (w_m, h_m, tpm) = (self.w_m, self.h_m, self.tpm);
         let (sc, tc) = ((i as f64 + 0.5) / tpm, (j as f64 + 0.5) / tpm);
-        let noise = TexelNoise::new(seed, sc, tc, h_m);
+        let noise = TexelNoise::new(self.seed, sc, tc, h_m);
         // Darkening toward the room's edges and corners (ambient occlusion).
         let ao = 1.0 - 0.35 * (-sc.min(w_m - sc).min(tc).min(h_m - tc) / 0.15).exp();
         let mut sum = [0f64; 3];
         for (a, b) in SUBSAMPLES {
             let sm = (i as f64 + a) / tpm;
             let tm = (j as f64 + b) / tpm;
-            let (albedo, emissive) = paint(surface, &noise, sm, tm, w_m, h_m);
-            let k = if emissive { 1.0 } else { lit * ao };
+            let (albedo, emissive) = paint(self.surface, &noise, sm, tm, w_m, h_m);
+            let k = if emissive { 1.0 } else { self.lit * ao };
             for c in 0..3 {
                 sum[c] += albedo[c] * k / SUBSAMPLES.len() as f64;
             }
         }
         sum.map(|x| x as f32)
-    };
-    Texture::lazy(tw, th, Arc::new(paint_texel))
+    }
+
+    /// The texels of `block`, each the bits of [`Self::texel`], with the work neighbours share
+    /// done once: subsample coordinates per row and column, the occlusion's exponential per row
+    /// and column (it is that of the nearer edge), and a subsample's share of the mean when it
+    /// repeats the previous subsample's colour.
+    fn block(&self, block: Block, out: &mut [[f32; 3]]) {
+        let (w_m, h_m, tpm) = (self.w_m, self.h_m, self.tpm);
+        let at = |i: usize| OFFSETS.map(|a| (i as f64 + a) / tpm);
+        let edge = |m: f64| (-m / 0.15).exp();
+        let cols: Vec<([f64; 3], f64, f64)> = (block.i0..block.i1)
+            .map(|i| {
+                let s = at(i);
+                let ms = s[1].min(w_m - s[1]);
+                (s, ms, edge(ms))
+            })
+            .collect();
+        let rows = (block.j0..block.j1).zip(out.chunks_exact_mut(block.width()));
+        for (j, row) in rows {
+            let t = at(j);
+            let mt = t[1].min(h_m - t[1]);
+            let row_edge = edge(mt);
+            for (&(s, ms, col_edge), texel) in cols.iter().zip(row) {
+                let ao = 1.0 - 0.35 * if ms <= mt { col_edge } else { row_edge };
+                let noise = TexelNoise::new(self.seed, s[1], t[1], h_m);
+                let mut sum = [0f64; 3];
+                let mut last: Option<([f64; 3], f64, [f64; 3])> = None;
+                for tm in t {
+                    for sm in s {
+                        let (albedo, emissive) = paint(self.surface, &noise, sm, tm, w_m, h_m);
+                        let k = if emissive { 1.0 } else { self.lit * ao };
+                        let share = match last {
+                            Some((a, lk, q))
+                                if same_bits(&a, &albedo) && lk.to_bits() == k.to_bits() =>
+                            {
+                                q
+                            }
+                            _ => albedo.map(|x| x * k / SUBSAMPLES.len() as f64),
+                        };
+                        last = Some((albedo, k, share));
+                        for c in 0..3 {
+                            sum[c] += share[c];
+                        }
+                    }
+                }
+                *texel = sum.map(|x| x as f32);
+            }
+        }
+    }
+}
+
+fn same_bits(a: &[f64; 3], b: &[f64; 3]) -> bool {
+    a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// Rooms painted lately in this process, by their configuration (its `Debug` text: exact).
@@ -335,6 +418,7 @@ fn argmax_at(b: &[f64; 6], m: &[f64; 6], u: f64) -> usize {
 
 /// Albedo (0..=255) at `(s, t)` metres on a surface of `w x h` metres, and whether it glows
 /// (windows, lamps: not lit by the scene light). `t` runs down from the ceiling on walls.
+#[inline(never)]
 fn paint(surface: Surface, n: &TexelNoise, s: f64, t: f64, w: f64, h: f64) -> ([f64; 3], bool) {
     match surface {
         Surface::Floor => (floor_tiles(n, s, t), false),
@@ -343,14 +427,17 @@ fn paint(surface: Surface, n: &TexelNoise, s: f64, t: f64, w: f64, h: f64) -> ([
     }
 }
 
-/// The smooth noise terms of one texel, evaluated at its centre on first use.
+/// The smooth noise terms of one texel, evaluated at its centre on first use, and the tone of
+/// the floor tile last asked for.
 struct TexelNoise {
     seed: u64,
     s: f64,
     t: f64,
     /// Height above the floor of the centre, on walls.
     z: f64,
-    memo: [std::cell::Cell<f64>; 6],
+    memo: [Cell<f64>; 6],
+    /// Floor tile `(i, j)` and its tone.
+    tone: Cell<(i64, i64, f64)>,
 }
 
 #[derive(Clone, Copy)]
@@ -371,6 +458,7 @@ impl TexelNoise {
             t,
             z: h - t,
             memo: Default::default(),
+            tone: Cell::new((i64::MIN, 0, 0.0)),
         }
     }
 
@@ -393,6 +481,17 @@ impl TexelNoise {
         }
         cell.get()
     }
+
+    /// The tone of floor tile `(ti, tj)`, a hash kept while the subsamples stay on one tile.
+    fn tile_tone(&self, ti: i64, tj: i64) -> f64 {
+        let (i, j, tone) = self.tone.get();
+        if (i, j) == (ti, tj) {
+            return tone;
+        }
+        let tone = 0.9 + 0.14 * hash01(self.seed ^ 0x55, ti, tj);
+        self.tone.set((ti, tj, tone));
+        tone
+    }
 }
 
 fn scale(c: [f64; 3], k: f64) -> [f64; 3] {
@@ -412,7 +511,7 @@ fn floor_tiles(n: &TexelNoise, s: f64, t: f64) -> [f64; 3] {
     if fs < 0.008 || ft < 0.008 {
         return scale([120.0, 116.0, 110.0], speckle);
     }
-    let tone = 0.9 + 0.14 * hash01(n.seed ^ 0x55, ti as i64, tj as i64);
+    let tone = n.tile_tone(ti as i64, tj as i64);
     scale([188.0, 176.0, 158.0], tone * speckle)
 }
 
@@ -608,6 +707,73 @@ mod tests {
             face.texture = Texture::from_fn(w, h, |i, j| [i as f32, j as f32, 40.0 * f as f32]);
         }
         room
+    }
+
+    /// Painting a block at once gives every texel the bits of its definition, texel by texel:
+    /// whole faces of a coarse room (every feature's edges fall inside some texel) and blocks of
+    /// odd sizes and places in the default one.
+    #[test]
+    fn blocks_paint_the_texels_of_their_definition() {
+        let coarse = RoomConfig {
+            texels_per_m: 16.0,
+            texture_seed: 7,
+            ..RoomConfig::default()
+        };
+        let light = LightConfig::default();
+        let check = |cfg: &RoomConfig, blocks: &dyn Fn(usize, usize) -> Vec<Block>| {
+            let size = Vector3::from(cfg.size_m);
+            for (surface, _, _, _, s, t) in face_specs(-0.5 * size, 0.5 * size) {
+                let paint = FacePaint {
+                    surface,
+                    seed: cfg
+                        .texture_seed
+                        .wrapping_mul(31)
+                        .wrapping_add(surface as u64),
+                    tpm: cfg.texels_per_m,
+                    w_m: size[s.axis],
+                    h_m: size[t.axis],
+                    lit: 0.8,
+                };
+                let w = (paint.w_m * paint.tpm).ceil() as usize;
+                let h = (paint.h_m * paint.tpm).ceil() as usize;
+                for b in blocks(w, h) {
+                    let mut out = vec![[0f32; 3]; b.width() * (b.j1 - b.j0)];
+                    paint.block(b, &mut out);
+                    for (k, got) in out.iter().enumerate() {
+                        let (i, j) = (b.i0 + k % b.width(), b.j0 + k / b.width());
+                        let want = paint.texel(i, j);
+                        assert_eq!(
+                            got.map(f32::to_bits),
+                            want.map(f32::to_bits),
+                            "{surface:?} texel ({i}, {j}) of {b:?}"
+                        );
+                    }
+                }
+            }
+        };
+        check(&coarse, &|w, h| {
+            vec![Block {
+                i0: 0,
+                i1: w,
+                j0: 0,
+                j1: h,
+            }]
+        });
+        check(&RoomConfig::default(), &|w, h| {
+            let block = |i0: usize, j0: usize, bw: usize, bh: usize| Block {
+                i0: i0.min(w - 1),
+                i1: (i0 + bw).min(w),
+                j0: j0.min(h - 1),
+                j1: (j0 + bh).min(h),
+            };
+            vec![
+                block(0, 0, 1, 1),
+                block(w / 2 - 40, h / 2 - 20, 130, 70),
+                block(w / 3, 10, 97, 3),
+                block(w - 50, h - 30, 50, 30),
+                block(200, 60, 5, 140),
+            ]
+        });
     }
 
     /// Reference: intersect every face by brute force and take the nearest positive hit.

@@ -946,7 +946,7 @@ mod tests {
         let (w, h) = (700, 300);
         let eager = Texture::from_fn(w, h, f);
         for k in SimdLevel::available() {
-            let lazy = Texture::lazy(w, h, Arc::new(f));
+            let lazy = Texture::lazy(w, h, Arc::new(super::super::texture::texel_by_texel(f)));
             let one = Projective {
                 b: 1.0,
                 xu: 1.0,

@@ -42,8 +42,43 @@ pub(crate) struct Texture {
 /// Level-0 texels per tile side (the coarsest level, 7, is 128 x coarser).
 pub(super) const TILE: usize = 1 << (MAX_LEVELS - 1);
 
-/// Texel `(i, j)` of level 0 as painted, from the coordinates clamped to the size asked for.
-pub(crate) type Painter = Arc<dyn Fn(usize, usize) -> [f32; 3] + Send + Sync>;
+/// Paints the level-0 texels of a block: `paint(block, out)` writes texel `(i, j)` to
+/// `out[(j - block.j0) * block.width() + i - block.i0]`. A texel must be a function of its
+/// coordinates alone, whichever block it is painted in; painting a block at once lets a painter
+/// share work between neighbouring texels (see [`super::room`]).
+pub(crate) type Painter = Arc<dyn Fn(Block, &mut [[f32; 3]]) + Send + Sync>;
+
+/// Columns `i0..i1` of rows `j0..j1` of level 0, inside the size asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Block {
+    pub(crate) i0: usize,
+    pub(crate) i1: usize,
+    pub(crate) j0: usize,
+    pub(crate) j1: usize,
+}
+
+impl Block {
+    pub(crate) fn width(&self) -> usize {
+        self.i1 - self.i0
+    }
+
+    fn len(&self) -> usize {
+        self.width() * (self.j1 - self.j0)
+    }
+}
+
+/// A painter of blocks from a painter of single texels.
+pub(crate) fn texel_by_texel(
+    f: impl Fn(usize, usize) -> [f32; 3] + Sync,
+) -> impl Fn(Block, &mut [[f32; 3]]) + Sync {
+    move |b: Block, out: &mut [[f32; 3]]| {
+        for (j, row) in (b.j0..b.j1).zip(out.chunks_exact_mut(b.width())) {
+            for (i, texel) in (b.i0..b.i1).zip(row) {
+                *texel = f(i, j);
+            }
+        }
+    }
+}
 
 /// Which tiles of a texture are painted.
 struct Tiles {
@@ -193,9 +228,10 @@ impl Texture {
     /// parallel). Panics on a side above [`MAX_SIDE`]: callers validate sizes first.
     pub(crate) fn from_fn(w: usize, h: usize, f: impl Fn(usize, usize) -> [f32; 3] + Sync) -> Self {
         let t = Self::unpainted(w, h, None);
+        let paint = texel_by_texel(f);
         (0..t.tiles.done.len())
             .into_par_iter()
-            .for_each(|k| t.paint_tile(k, &f));
+            .for_each(|k| t.paint_tile(k, &paint));
         t
     }
 
@@ -256,7 +292,7 @@ impl Texture {
     /// Paints tile `k` (row-major) with `f` unless it is painted: its level-0 texels, then its
     /// part of every other level, halving the level to the left across or the one above down
     /// (both already painted in this tile). Waits while another thread paints it.
-    fn paint_tile(&self, k: usize, f: &(dyn Fn(usize, usize) -> [f32; 3] + Sync)) {
+    fn paint_tile(&self, k: usize, paint: &(dyn Fn(Block, &mut [[f32; 3]]) + Sync)) {
         self.tiles.done[k].get_or_init(|| {
             let (tx, ty) = (k % self.tiles.across, k / self.tiles.across);
             let (w0, h0) = self.tiles.asked;
@@ -268,9 +304,19 @@ impl Texture {
                 let (i0, i1) = (tx * sx, ((tx + 1) * sx).min(lv.w));
                 let (j0, j1) = (ty * sy, ((ty + 1) * sy).min(lv.h));
                 if l == 0 {
+                    // Texels past the size asked for (a side raised to 2) repeat its edge.
+                    let asked = Block {
+                        i0,
+                        i1: i1.min(w0),
+                        j0,
+                        j1: j1.min(h0),
+                    };
+                    let mut texels = vec![[0f32; 3]; asked.len()];
+                    paint(asked, &mut texels);
                     for j in j0..j1 {
+                        let row = (j.min(h0 - 1) - j0) * asked.width();
                         for i in i0..i1 {
-                            let c = f(i.min(w0 - 1), j.min(h0 - 1));
+                            let c = texels[row + i.min(w0 - 1) - i0];
                             put(j * lv.w + i, pack([to_u8(c[0]), to_u8(c[1]), to_u8(c[2])]));
                         }
                     }
