@@ -429,8 +429,19 @@ mod tests {
             // where cap / step rounds so that the first guess is one too high, or one low
             (0.300_000_000_000_000_04, 0.1, 2),
             (0.900_000_000_000_000_1, 0.1, 9),
+            // the same 16 times over (exact in binary): steps longer than a second
+            (16.0 * 0.300_000_000_000_000_04, 1.6, 2),
+            (16.0 * 0.900_000_000_000_000_1, 1.6, 9),
         ] {
             assert_eq!(last_scan_index_below(cap, step), k, "{cap} {step}");
+        }
+        // A scan of ~1e12 steps: the first guess lands next to the answer (a walk from a
+        // poor guess would not end in a test's time), which meets the definition.
+        for (cap, step) in [(1e6, 1e-6), (3.7e5, 2.9e-7), (1e12, 1.0)] {
+            let k = last_scan_index_below(cap, step);
+            assert!(k as f64 * step < cap, "{cap} {step}: {k}");
+            assert!((k + 1) as f64 * step >= cap, "{cap} {step}: {k}");
+            assert!(k > 900_000_000_000, "{cap} {step}: {k}");
         }
     }
 
