@@ -299,6 +299,49 @@ mod tests {
         }
     }
 
+    /// The supremum and its frequency are those of a 25 x finer scan of the gain, refined the
+    /// same way: on a loop whose 10 frames of delay make the gain ripple in `theta`.
+    #[test]
+    fn the_margin_is_set_at_the_highest_ripple_of_a_finer_scan() {
+        let (m, t, tau0) = (LoopModel::paper_reference(), 0.04, 0.41);
+        let got = sampled_jitter_margin(&m, t, tau0).unwrap().unwrap();
+        let lp = SampledLoop::new(&m, t, tau0).unwrap();
+        assert_eq!(lp.frames, 10);
+        let f = |theta: f64| lp.gain(theta);
+        let n = 100_000;
+        let step = PI / n as f64;
+        let best = (1..=n)
+            .map(|i| i as f64 * step)
+            .max_by(|a, b| f(*a).total_cmp(&f(*b)))
+            .unwrap();
+        let (theta, sup) = golden_max(&f, best - step, (best + step).min(PI));
+        // Off the grid's highest point: the refinement is what reaches the supremum.
+        assert!(sup - f(best) > 1e-9 * sup, "{sup} {}", f(best));
+        assert!((got.w_rad_s * t - theta).abs() < 1e-6, "{got:?} theta {theta}");
+        let bound = pulse_energy_bound(got.j_s, t);
+        assert!((bound * sup - 1.0).abs() < 1e-10, "{got:?}: K(J) sup = {}", bound * sup);
+    }
+
+    /// The grid has 64 points per ripple of the delay's frames (plus two), at least 4,000: at
+    /// most [`MAX_SAMPLED_JITTER_GRID`], which 6,248 frames reach exactly and 6,249 pass.
+    #[test]
+    fn the_grid_follows_the_frames_of_delay_up_to_its_bound() {
+        // A slow loop (kp 0.1) stays stable over seconds of delay; frames of 1 ms.
+        let (m, t) = (LoopModel::paper_reference().with_kp(0.1), 0.001);
+        let frames = |tau0: f64| SampledLoop::new(&m, t, tau0).unwrap().frames;
+        let refused = |tau0: f64| match sampled_jitter_margin(&m, t, tau0) {
+            Err(AnalysisError::InvalidInput(Refusal::SampledJitterGrid { frames, most, .. })) => {
+                assert_eq!(most, MAX_SAMPLED_JITTER_GRID);
+                Some(frames)
+            }
+            Ok(Some(_)) => None,
+            other => panic!("{tau0}: {other:?}"),
+        };
+        assert_eq!((frames(6.2495), refused(6.2495)), (6249, Some(6249)));
+        assert_eq!((frames(6.2485), refused(6.2485)), (6248, None));
+        assert_eq!((frames(3.2005), refused(3.2005)), (3200, None));
+    }
+
     #[test]
     fn an_unstable_nominal_loop_has_no_margin() {
         let m = LoopModel::paper_reference();
