@@ -317,9 +317,16 @@ mod tests {
         let (theta, sup) = golden_max(&f, best - step, (best + step).min(PI));
         // Off the grid's highest point: the refinement is what reaches the supremum.
         assert!(sup - f(best) > 1e-9 * sup, "{sup} {}", f(best));
-        assert!((got.w_rad_s * t - theta).abs() < 1e-6, "{got:?} theta {theta}");
+        assert!(
+            (got.w_rad_s * t - theta).abs() < 1e-6,
+            "{got:?} theta {theta}"
+        );
         let bound = pulse_energy_bound(got.j_s, t);
-        assert!((bound * sup - 1.0).abs() < 1e-10, "{got:?}: K(J) sup = {}", bound * sup);
+        assert!(
+            (bound * sup - 1.0).abs() < 1e-10,
+            "{got:?}: K(J) sup = {}",
+            bound * sup
+        );
     }
 
     /// The grid has 64 points per ripple of the delay's frames (plus two), at least 4,000: at
@@ -330,7 +337,9 @@ mod tests {
         let (m, t) = (LoopModel::paper_reference().with_kp(0.1), 0.001);
         let frames = |tau0: f64| SampledLoop::new(&m, t, tau0).unwrap().frames;
         let refused = |tau0: f64| match sampled_jitter_margin(&m, t, tau0) {
-            Err(AnalysisError::InvalidInput(Refusal::SampledJitterGrid { frames, most, .. })) => {
+            Err(AnalysisError::InvalidInput(Refusal::SampledJitterGrid {
+                frames, most, ..
+            })) => {
                 assert_eq!(most, MAX_SAMPLED_JITTER_GRID);
                 Some(frames)
             }

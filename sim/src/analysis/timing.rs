@@ -422,6 +422,66 @@ mod tests {
         assert!(at(engine) && !at(engine + 0.001));
     }
 
+    /// The bounds on a delay hold at their values: 1e12 frames (ideal timing) and
+    /// [`MAX_DELAY_STEPS`] physics steps (the engine's rule), one more refused.
+    #[test]
+    fn delays_are_bounded_in_frames_and_in_steps_at_their_limits() {
+        let frames = |tau: f64| single_worker_cycle(1.0, tau, Timing::Ideal);
+        assert_eq!(frames(1e12).unwrap()[0].h, 1e12);
+        assert!(matches!(
+            frames(1e12 + 1.0),
+            Err(AnalysisError::InvalidInput(Refusal::DelayFrames { .. }))
+        ));
+        let most = MAX_DELAY_STEPS as f64;
+        for dt in [1.0, 0.5, 1e-3] {
+            assert_eq!(
+                delay_steps(most * dt, dt).unwrap(),
+                MAX_DELAY_STEPS,
+                "dt {dt}"
+            );
+            // one step more, and well past the limit
+            for tau in [(most + 2.0) * dt, 4.0 * most * dt] {
+                assert!(
+                    matches!(
+                        delay_steps(tau, dt),
+                        Err(AnalysisError::InvalidInput(Refusal::DelaySteps { most: m, .. }))
+                            if m == MAX_DELAY_STEPS
+                    ),
+                    "dt {dt}, tau {tau}"
+                );
+            }
+        }
+        // ordinary delays count their steps, an exact multiple not rounded up
+        assert_eq!(delay_steps(1.2, 1e-3).unwrap(), 1200);
+        assert_eq!(delay_steps(0.1, 0.001).unwrap(), 100);
+        assert_eq!(delay_steps(0.1005, 0.001).unwrap(), 101);
+    }
+
+    /// A physics step that is not a positive time is refused as such, by every entry that
+    /// takes one (not by what a zero or negative step would make of the delay).
+    #[test]
+    fn a_physics_step_that_is_not_positive_is_named() {
+        let named = |r: Result<()>| {
+            matches!(
+                r,
+                Err(AnalysisError::InvalidInput(Refusal::NotPositive {
+                    what: "physics step",
+                    ..
+                }))
+            )
+        };
+        for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            if dt.is_finite() {
+                assert!(named(delay_steps(0.1, dt).map(drop)), "{dt}");
+                assert!(named(engine_cycle_steps(0.04, dt, 3).map(drop)), "{dt}");
+                let cycle = single_worker_cycle(0.04, 0.1, Timing::Engine { dt });
+                assert!(named(cycle.map(drop)), "{dt}");
+            } else {
+                assert!(delay_steps(0.1, dt).is_err(), "{dt}");
+            }
+        }
+    }
+
     #[test]
     fn bad_inputs_are_errors() {
         assert!(single_worker_cycle(0.0, 0.1, Timing::Ideal).is_err());
