@@ -719,7 +719,6 @@ mod tests {
             texture_seed: 7,
             ..RoomConfig::default()
         };
-        let light = LightConfig::default();
         let check = |cfg: &RoomConfig, blocks: &dyn Fn(usize, usize) -> Vec<Block>| {
             let size = Vector3::from(cfg.size_m);
             for (surface, _, _, _, s, t) in face_specs(-0.5 * size, 0.5 * size) {
