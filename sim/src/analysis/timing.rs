@@ -451,6 +451,13 @@ mod tests {
                 );
             }
         }
+        // the longest delay's cycle: the first frame captured at or after the arrival, found
+        // from the frame the arrival falls in (not by walking ~2.7e10 frames to it)
+        let d = MAX_DELAY_STEPS;
+        assert_eq!(
+            engine_cycle_steps(0.04, 0.001, d).unwrap(),
+            vec![d.div_ceil(40) * 40]
+        );
         // ordinary delays count their steps, an exact multiple not rounded up
         assert_eq!(delay_steps(1.2, 1e-3).unwrap(), 1200);
         assert_eq!(delay_steps(0.1, 0.001).unwrap(), 100);
