@@ -489,6 +489,46 @@ mod tests {
         }
     }
 
+    /// A single worker's stability reports the frames its cycle spans on average and the
+    /// delay of its first interval; the modes dispatch to their own analyses by name.
+    #[test]
+    fn single_worker_stability_reports_its_cycle_and_modes_dispatch() {
+        let m = LoopModel::paper_reference();
+        let s = single_worker_stability(&m, 0.04, 0.1, Timing::Ideal).unwrap();
+        assert_eq!((s.tau, s.frames, s.delta_s), (0.1, 3, 0.1));
+        // 30 fps at 1 ms, 150 steps: a cycle of intervals of 5 frames each on average
+        let e =
+            single_worker_stability(&m, 1.0 / 30.0, 0.15, Timing::Engine { dt: 0.001 }).unwrap();
+        assert_eq!((e.frames, e.delta_s), (5, 0.15));
+        assert_eq!(
+            processing_name(ProcessingKind::SingleWorker),
+            "single_worker"
+        );
+        assert_eq!(processing_name(ProcessingKind::Pipelined), "pipelined");
+        let (t, dt, tau) = (0.04, 0.001, 0.3);
+        assert_eq!(
+            mode_delay_margin(&m, ProcessingKind::Pipelined, t, dt).unwrap(),
+            sampled_delay_margin(&m, t).unwrap()
+        );
+        assert_eq!(
+            mode_delay_margin(&m, ProcessingKind::SingleWorker, t, dt).unwrap(),
+            single_worker_delay_margin(&m, t, Timing::Engine { dt }).unwrap()
+        );
+        assert_eq!(
+            mode_stability(&m, ProcessingKind::Pipelined, t, dt, tau).unwrap(),
+            sampled_stability(&m, t, tau).unwrap()
+        );
+        assert_eq!(
+            mode_stability(&m, ProcessingKind::SingleWorker, t, dt, tau).unwrap(),
+            single_worker_stability(&m, t, tau, Timing::Engine { dt }).unwrap()
+        );
+        // the two modes differ here, so the dispatch is seen
+        assert_ne!(
+            mode_delay_margin(&m, ProcessingKind::Pipelined, t, dt).unwrap(),
+            mode_delay_margin(&m, ProcessingKind::SingleWorker, t, dt).unwrap()
+        );
+    }
+
     #[test]
     fn bad_inputs_are_errors() {
         assert!(single_worker_cycle(0.0, 0.1, Timing::Ideal).is_err());
