@@ -458,6 +458,12 @@ mod tests {
             engine_cycle_steps(0.04, 0.001, d).unwrap(),
             vec![d.div_ceil(40) * 40]
         );
+        // and at 30 fps (captures at 0, 34, 67, 100, ... steps: a schedule of three frames),
+        // with a delay of 2^50 steps: each interval is the delay up to the next capture
+        let d = 1u64 << 50;
+        let cycle = engine_cycle_steps(1.0 / 30.0, 0.001, d).unwrap();
+        // (2^50 = 24 mod 100: from 0 the next capture is at +10, from 34 and 67 at +9)
+        assert_eq!(cycle, vec![d + 10, d + 9, d + 9]);
         // ordinary delays count their steps, an exact multiple not rounded up
         assert_eq!(delay_steps(1.2, 1e-3).unwrap(), 1200);
         assert_eq!(delay_steps(0.1, 0.001).unwrap(), 100);
