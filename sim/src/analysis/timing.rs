@@ -387,16 +387,50 @@ mod tests {
         );
     }
 
+    /// Below one frame every frame is processed, so the single worker is the pipelined loop:
+    /// for the paper's law and for a PI law (whose integral is one more state).
     #[test]
     fn below_one_frame_single_worker_is_the_pipelined_loop() {
-        let m = LoopModel::paper_reference();
-        for tau in [0.0, 0.013, 0.039] {
-            let a = single_worker_stability(&m, 0.04, tau, Timing::Ideal)
-                .unwrap()
-                .spectral_radius;
-            let b = sampled_stability(&m, 0.04, tau).unwrap().spectral_radius;
-            assert!((a - b).abs() < 1e-9, "tau {tau}: {a} vs {b}");
+        let paper = LoopModel::paper_reference();
+        let pi = LoopModel {
+            outer: crate::model::LinearLaw::Pi {
+                kp: 1.0,
+                ki_per_s: 0.5,
+            },
+            ..paper.clone()
+        };
+        for m in [paper, pi] {
+            for tau in [0.0, 0.013, 0.039] {
+                let a = single_worker_stability(&m, 0.04, tau, Timing::Ideal)
+                    .unwrap()
+                    .spectral_radius;
+                let b = sampled_stability(&m, 0.04, tau).unwrap().spectral_radius;
+                assert!((a - b).abs() < 1e-9, "{:?} tau {tau}: {a} vs {b}", m.outer);
+            }
         }
+    }
+
+    /// A cycle of several intervals is judged on the product of their transition matrices
+    /// (the latest on the left), its spectral radius taken per interval.
+    #[test]
+    fn a_cycle_of_intervals_is_judged_on_their_product() {
+        let m = LoopModel::paper_reference();
+        let (t, dt, tau) = (1.0 / 30.0, 0.001, 0.15);
+        let cycle = single_worker_cycle(t, tau, Timing::Engine { dt }).unwrap();
+        assert!(cycle.len() > 1, "{cycle:?}");
+        let matrices = cycle
+            .iter()
+            .map(|&iv| single_worker_interval_matrix(&m, t, iv).unwrap());
+        let product = matrices.reduce(|earlier, f| f * earlier).unwrap();
+        let want = spectral_radius(&product)
+            .unwrap()
+            .powf(1.0 / cycle.len() as f64);
+        let got = single_worker_stability(&m, t, tau, Timing::Engine { dt }).unwrap();
+        assert!(
+            (got.spectral_radius - want).abs() < 1e-12,
+            "{got:?} vs {want}"
+        );
+        assert_eq!(got.stable, want < 1.0);
     }
 
     #[test]
