@@ -569,6 +569,27 @@ mod tests {
         );
     }
 
+    /// The single worker's scan ends where the pipelined one does: past twice the continuous
+    /// limit plus two frames, or at 50 frames for a loop that tolerates any constant delay.
+    #[test]
+    fn the_single_worker_scan_ends_past_twice_the_continuous_limit() {
+        let paper = LoopModel::paper_reference();
+        let c = critical_delay(&paper.open_loop().unwrap())
+            .unwrap()
+            .unwrap();
+        let limit = single_worker_scan_limit(&paper, 0.04).unwrap();
+        assert_eq!(limit, 2.0 * c + 2.0 * 0.04);
+        let gentle = paper.with_kp(1e-3);
+        assert_eq!(
+            single_worker_scan_limit(&gentle, 0.04).unwrap(),
+            50.0 * 0.04
+        );
+        assert_eq!(
+            single_worker_delay_margin(&gentle, 0.04, Timing::Ideal).unwrap(),
+            None
+        );
+    }
+
     #[test]
     fn bad_inputs_are_errors() {
         assert!(single_worker_cycle(0.0, 0.1, Timing::Ideal).is_err());
