@@ -454,6 +454,23 @@ mod tests {
                 .stable
         };
         assert!(at(engine) && !at(engine + 0.001));
+        // the engine rule's limit is a whole step count: stable there, unstable one step more
+        for (t, dt) in [
+            (1.0 / 30.0, 0.001),
+            (0.05, 0.002),
+            (0.04, 0.0005),
+            (0.025, 0.001),
+        ] {
+            let limit = single_worker_delay_margin(&m, t, Timing::Engine { dt })
+                .unwrap()
+                .unwrap();
+            let at = |tau: f64| {
+                single_worker_stability(&m, t, tau, Timing::Engine { dt })
+                    .unwrap()
+                    .stable
+            };
+            assert!(at(limit) && !at(limit + dt), "t {t} dt {dt}: {limit}");
+        }
     }
 
     /// The bounds on a delay hold at their values: 1e12 frames (ideal timing) and
