@@ -582,18 +582,15 @@ impl Renderer {
             return;
         }
         // Both eyes' bands of the same rows in one work item, row after row: the two rows read
-        // nearly the same texels, so the second finds them in cache. The bands with work are
-        // split between the threads, not the image's bands (a region in the top half would
-        // leave one thread idle).
-        let left = out.left.chunks_mut(chunk).zip(bl.iter_mut());
-        let right = out.right.chunks_mut(chunk).zip(br.iter_mut());
-        let items: Vec<_> = left
-            .zip(right)
+        // nearly the same texels, so the second finds them in cache. Each band is a job of its
+        // own, so the threads share the bands with work: split in halves of the image, a region
+        // in the top half would leave one thread idle.
+        let left = out.left.par_chunks_mut(chunk).zip(bl.par_iter_mut());
+        let right = out.right.par_chunks_mut(chunk).zip(br.par_iter_mut());
+        left.zip(right)
             .enumerate()
+            .with_max_len(1)
             .filter(|(b, _)| busy(b))
-            .collect();
-        items
-            .into_par_iter()
             .for_each(|(b, ((lp, lb), (rp, rb)))| work(b, lp, lb, rp, rb));
     }
 }
