@@ -137,21 +137,11 @@ fn face_specs(min: Vector3<f64>, max: Vector3<f64>) -> [FaceSpec; 6] {
 
 /// One face's texture, `w_m` by `h_m` metres lit at `lit`: painted tile by tile as the
 /// sampler first reads it, so a run that never looks at the back wall never paints it.
-fn face_texture(cfg: &RoomConfig, surface: Surface, (w_m, h_m): (f64, f64), lit: f64) -> Texture {
-    let paint = FacePaint {
-        surface,
-        seed: cfg
-            .texture_seed
-            .wrapping_mul(31)
-            .wrapping_add(surface as u64),
-        tpm: cfg.texels_per_m,
-        w_m,
-        h_m,
-        lit,
-    };
+fn face_texture(cfg: &RoomConfig, surface: Surface, size_m: (f64, f64), lit: f64) -> Texture {
+    let paint = FacePaint::new(cfg, surface, size_m, lit);
     let (tw, th) = (
-        (w_m * paint.tpm).ceil() as usize,
-        (h_m * paint.tpm).ceil() as usize,
+        (paint.w_m * paint.tpm).ceil() as usize,
+        (paint.h_m * paint.tpm).ceil() as usize,
     );
     Texture::lazy(tw, th, Arc::new(move |block, out| paint.block(block, out)))
 }
@@ -172,6 +162,20 @@ struct FacePaint {
 const OFFSETS: [f64; 3] = [1.0 / 6.0, 0.5, 5.0 / 6.0];
 
 impl FacePaint {
+    fn new(cfg: &RoomConfig, surface: Surface, (w_m, h_m): (f64, f64), lit: f64) -> Self {
+        Self {
+            surface,
+            seed: cfg
+                .texture_seed
+                .wrapping_mul(31)
+                .wrapping_add(surface as u64),
+            tpm: cfg.texels_per_m,
+            w_m,
+            h_m,
+            lit,
+        }
+    }
+
     /// Texel `(i, j)` by its definition: the mean of its 3 x 3 subsamples' lit albedo, so that
     /// features thinner than a texel (grout, frames) stay visible instead of aliasing away;
     /// smooth terms (noise, ambient occlusion) are taken once, at the centre. [`Self::block`]
@@ -722,17 +726,7 @@ mod tests {
         let check = |cfg: &RoomConfig, blocks: &dyn Fn(usize, usize) -> Vec<Block>| {
             let size = Vector3::from(cfg.size_m);
             for (surface, _, _, _, s, t) in face_specs(-0.5 * size, 0.5 * size) {
-                let paint = FacePaint {
-                    surface,
-                    seed: cfg
-                        .texture_seed
-                        .wrapping_mul(31)
-                        .wrapping_add(surface as u64),
-                    tpm: cfg.texels_per_m,
-                    w_m: size[s.axis],
-                    h_m: size[t.axis],
-                    lit: 0.8,
-                };
+                let paint = FacePaint::new(cfg, surface, (size[s.axis], size[t.axis]), 0.8);
                 let w = (paint.w_m * paint.tpm).ceil() as usize;
                 let h = (paint.h_m * paint.tpm).ceil() as usize;
                 for b in blocks(w, h) {
