@@ -98,6 +98,10 @@ fn a_pair_of_ptz_cameras_tracks_the_ball_and_measures_its_depth_within_the_bound
     let depth = summary.depth_error.expect("depth error");
     assert!(depth.frames >= 45, "{depth:?}");
     assert!(depth.rms_m.unwrap() < 0.1, "{depth:?}");
+    // The largest error over its frame's bound `Z^2 * 0.5 px / (f B)` (2.37 here, from the
+    // first frames, before the cameras are on the ball): a finite multiple of the bound.
+    let over = depth.max_over_bound.expect("errors over their bounds");
+    assert!(over > 0.5 && over < 5.0, "{depth:?}");
     // The two cameras' errors are their own: the right camera looks from 0.3 m further right.
     assert_ne!(cameras.left.rms_error_deg, cameras.right.rms_error_deg);
 }
