@@ -27,11 +27,10 @@
 //! `1 / cycle length`.
 
 use super::error::{check_delay, finite, AnalysisError, Breakdown, Refusal, Result};
-use super::margins::critical_delay;
 use super::model::LoopModel;
 use super::sampled::{
-    bisect_delay, first_unstable_delay, law_gains, sampled_delay_margin, sampled_stability,
-    LawGains, SampledStability, SCAN_STEPS_PER_FRAME,
+    bisect_delay, first_unstable_delay, law_gains, sampled_delay_margin, sampled_scan_limit,
+    sampled_stability, LawGains, SampledStability, SCAN_STEPS_PER_FRAME,
 };
 use super::ss::{spectral_radius, switched_hold, StateSpace};
 use crate::model::ProcessingKind;
@@ -255,14 +254,10 @@ pub fn single_worker_stability(
     })
 }
 
-/// Upper end of the single-worker scan: twice the continuous critical delay plus two frames,
-/// or 50 frames without one.
+/// Upper end of the single-worker scan: the pipelined scan's ([`sampled_scan_limit`]), twice
+/// the continuous critical delay plus two frames, or 50 frames without one.
 pub fn single_worker_scan_limit(model: &LoopModel, t: f64) -> Result<f64> {
-    finite("frame period", t)?;
-    Ok(match critical_delay(&model.open_loop()?)? {
-        Some(c) => 2.0 * c + 2.0 * t,
-        None => 50.0 * t,
-    })
+    sampled_scan_limit(model, t)
 }
 
 /// Most delays of the single-worker scan: its step is `T / 20`, or `1 / 4000` of the scanned
@@ -342,6 +337,7 @@ pub fn mode_stability(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::margins::critical_delay;
 
     #[test]
     fn ideal_cycle_takes_every_nth_frame() {
