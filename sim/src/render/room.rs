@@ -139,10 +139,7 @@ fn face_specs(min: Vector3<f64>, max: Vector3<f64>) -> [FaceSpec; 6] {
 /// sampler first reads it, so a run that never looks at the back wall never paints it.
 fn face_texture(cfg: &RoomConfig, surface: Surface, size_m: (f64, f64), lit: f64) -> Texture {
     let paint = FacePaint::new(cfg, surface, size_m, lit);
-    let (tw, th) = (
-        (paint.w_m * paint.tpm).ceil() as usize,
-        (paint.h_m * paint.tpm).ceil() as usize,
-    );
+    let (tw, th) = paint.texels();
     Texture::lazy(tw, th, Arc::new(move |block, out| paint.block(block, out)))
 }
 
@@ -174,6 +171,12 @@ impl FacePaint {
             h_m,
             lit,
         }
+    }
+
+    /// The face's size in texels, across and down.
+    fn texels(&self) -> (usize, usize) {
+        let side = |m: f64| (m * self.tpm).ceil() as usize;
+        (side(self.w_m), side(self.h_m))
     }
 
     /// Texel `(i, j)` by its definition: the mean of its 3 x 3 subsamples' lit albedo, so that
@@ -727,10 +730,9 @@ mod tests {
             let size = Vector3::from(cfg.size_m);
             for (surface, _, _, _, s, t) in face_specs(-0.5 * size, 0.5 * size) {
                 let paint = FacePaint::new(cfg, surface, (size[s.axis], size[t.axis]), 0.8);
-                let w = (paint.w_m * paint.tpm).ceil() as usize;
-                let h = (paint.h_m * paint.tpm).ceil() as usize;
+                let (w, h) = paint.texels();
                 for b in blocks(w, h) {
-                    let mut out = vec![[0f32; 3]; b.width() * (b.j1 - b.j0)];
+                    let mut out = vec![[0f32; 3]; b.len()];
                     paint.block(b, &mut out);
                     for (k, got) in out.iter().enumerate() {
                         let (i, j) = (b.i0 + k % b.width(), b.j0 + k / b.width());

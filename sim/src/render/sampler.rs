@@ -835,7 +835,7 @@ pub(crate) fn check_span_kernel(level: SimdLevel) -> Result<usize, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::texture::{hash01, pack, unpack};
+    use crate::render::texture::{hash01, pack, texel_by_texel, unpack};
 
     fn at(t: &Texture, x: f32, y: f32) -> [f32; 3] {
         let mut out = [0u32];
@@ -946,7 +946,7 @@ mod tests {
         let (w, h) = (700, 300);
         let eager = Texture::from_fn(w, h, f);
         for k in SimdLevel::available() {
-            let lazy = Texture::lazy(w, h, Arc::new(super::super::texture::texel_by_texel(f)));
+            let lazy = Texture::lazy(w, h, Arc::new(texel_by_texel(f)));
             let one = Projective {
                 b: 1.0,
                 xu: 1.0,

@@ -62,7 +62,7 @@ impl Block {
         self.i1 - self.i0
     }
 
-    fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.width() * (self.j1 - self.j0)
     }
 }
