@@ -106,6 +106,65 @@ fn a_pair_of_ptz_cameras_tracks_the_ball_and_measures_its_depth_within_the_bound
     assert_ne!(cameras.left.rms_error_deg, cameras.right.rms_error_deg);
 }
 
+/// Every frame of a two-camera run has each camera's part, a dropped frame too (it shows the
+/// last processed one: the poses and the truth, no measurement), and every logged step that
+/// has a measurement in use carries each camera's own pixel error of it. (80 ms of latency
+/// with one worker at 25 fps: every other frame is dropped.)
+#[test]
+fn every_frame_and_logged_step_of_a_pair_has_each_cameras_part() {
+    let scenario = load(
+        "scenarios/evi_d70_pair.toml",
+        &["camera.model=ideal", "vision.stages=[]", "duration_s=2"],
+    )
+    .unwrap();
+    let source = sim::make_source(&scenario).unwrap();
+    let (_, Records { steps, frames }) = Loop::with_observer(scenario, source, Records::default())
+        .unwrap()
+        .run()
+        .unwrap();
+    let dropped = frames.iter().filter(|f| f.dropped).count();
+    assert!(
+        dropped >= 20 && dropped < frames.len(),
+        "{dropped} of {}",
+        frames.len()
+    );
+    for f in &frames {
+        let cameras = f
+            .cameras
+            .unwrap_or_else(|| panic!("frame {}: no per-camera part", f.frame));
+        for c in cameras {
+            assert!(
+                c.truth_err_x_px.is_finite() && c.pose.zoom >= 1.0,
+                "frame {}",
+                f.frame
+            );
+            let measured = c.err_x_px.is_finite() && c.err_y_px.is_finite();
+            assert_eq!(
+                measured, f.found,
+                "frame {} (dropped: {})",
+                f.frame, f.dropped
+            );
+        }
+    }
+    let in_use: Vec<&StepRecord> = steps.iter().filter(|s| s.measurement_ok).collect();
+    assert!(
+        in_use.len() > steps.len() / 2,
+        "{} of {}",
+        in_use.len(),
+        steps.len()
+    );
+    for s in in_use {
+        let cameras = s.cameras.expect("per-camera steps");
+        assert!(
+            cameras
+                .iter()
+                .all(|c| c.err_x_px.is_finite() && c.err_y_px.is_finite()),
+            "t = {} s: {cameras:?}",
+            s.t_s
+        );
+    }
+}
+
 /// Each camera's law centres the target in its own image: with the ideal camera and a target
 /// at rest, both optical axes end on the target (the cameras converge on it).
 #[test]

@@ -815,9 +815,47 @@ fn breakdown_words(
 
 #[cfg(test)]
 mod tests {
-    use super::breakdown_words;
+    use super::{breakdown_words, Loop};
     use crate::axis::AxisState;
     use crate::control::Setpoints;
+    use crate::scenario::{Override, Scenario};
+    use vision::camera::HeadPose;
+    use vision::head::PairPose;
+
+    /// A frame's depth bound is what half a pixel of disparity makes at its depth,
+    /// `Z^2 * 0.5 px / (f B)`, with the two cameras' mean focal length. Worked by hand for the
+    /// shipped pair (0.3 m apart; 640 px across 48 deg, so f = 320 / tan 24 deg px at zoom 1)
+    /// with the cameras at zooms 1 and 3 (mean focal length 2 f) and the target 4 m away:
+    /// 16 * 0.5 / (2 f * 0.3) = 0.018551 m, to 1e-12 of it (the two sides round differently
+    /// by a few 1e-16).
+    #[test]
+    fn the_depth_bound_is_half_a_pixel_of_disparity_at_the_mean_focal_length() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/evi_d70_pair.toml");
+        let sets: Vec<Override> = ["camera.model=ideal", "vision.stages=[]"]
+            .iter()
+            .map(|s| s.parse().unwrap())
+            .collect();
+        let scenario = Scenario::load(&path, &sets).unwrap();
+        let source = crate::make_source(&scenario).unwrap();
+        let lp = Loop::new(scenario, source).unwrap();
+        let at = |zoom| HeadPose {
+            pan: 0.2,
+            tilt: -0.1,
+            zoom,
+        };
+        let pose = PairPose {
+            left: at(1.0),
+            right: at(3.0),
+        };
+        let f = 320.0 / 24f64.to_radians().tan();
+        let want = 4.0 * 4.0 * 0.5 / (2.0 * f * 0.3);
+        let got = lp.depth_bound_m(&pose, 4.0);
+        assert!(
+            (got - want).abs() <= 1e-12 * want,
+            "{got} m, by hand {want} m"
+        );
+    }
 
     /// Each axis names its own setpoint and unit; the motor's speed and current are added
     /// when either is non-zero (a DC motor's state), and left out for a first-order axis.
