@@ -507,3 +507,46 @@ fn a_reset_law_answers_as_a_freshly_built_one() {
         assert_eq!(first, again, "{path}: after reset");
     }
 }
+
+/// A logged step is `saturated` while an axis is at a limit: a turn of 20 deg onto a still
+/// target saturates the pan axis's 100 deg/s from the first frame's arrival (40 ms) to about
+/// 0.12 s, and the loop stays off the limit once the camera has closed in (fixed latency:
+/// nothing depends on the machine).
+#[test]
+fn a_step_is_saturated_while_the_axis_slews_at_its_rate_limit_and_not_after() {
+    let bearing = 20f64.to_radians();
+    let at = format!(
+        "object.trajectory.position_m=[{}, {}, 1.2]",
+        3.0 * bearing.sin(),
+        3.0 * bearing.cos()
+    );
+    let sc = load(
+        "scenarios/evi_d70_circle.toml",
+        &[
+            "object.trajectory.kind=static",
+            &at,
+            "latency.kind=fixed",
+            "latency.tau_s=0.04",
+            "duration_s=4",
+        ],
+    );
+    let steps = run_through(&sc).steps;
+    let during = |a: f64, b: f64| {
+        let s: Vec<_> = steps.iter().filter(|s| s.t_s >= a && s.t_s < b).collect();
+        let n = s.iter().filter(|s| s.saturated).count();
+        (n, s.len())
+    };
+    let (slewing, of) = during(0.05, 0.1);
+    assert!(
+        slewing == of && of >= 40,
+        "{slewing} of {of} steps saturated"
+    );
+    let (settled, of) = during(0.5, 4.0);
+    assert_eq!(settled, 0, "{settled} of {of} steps saturated once close");
+    let last = steps.last().unwrap();
+    assert!(
+        (last.pan_rad - bearing).abs() < 5e-3,
+        "{} rad",
+        last.pan_rad
+    );
+}
