@@ -211,3 +211,42 @@ impl<O: Observer> Observer for Option<O> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Observer;
+
+    /// An observer that says whether it reads frames as told.
+    struct Reads(bool);
+
+    impl Observer for Reads {
+        fn reads_frames(&self) -> bool {
+            self.0
+        }
+    }
+
+    /// One that leaves `reads_frames` to the trait.
+    struct TraitDefault;
+
+    impl Observer for TraitDefault {}
+
+    /// Whether the loop completes a frame for its observer: yes by default (right for any
+    /// observer), no for `()`, and for the wrappers what is inside says (either of a pair,
+    /// nothing for `None`).
+    #[test]
+    fn the_wrappers_read_frames_when_what_they_hold_does() {
+        assert!(TraitDefault.reads_frames());
+        assert!(!().reads_frames());
+        for inner in [false, true] {
+            assert_eq!((&mut Reads(inner)).reads_frames(), inner);
+            assert_eq!(Box::new(Reads(inner)).reads_frames(), inner);
+            let boxed: Box<dyn Observer> = Box::new(Reads(inner));
+            assert_eq!(boxed.reads_frames(), inner);
+            assert_eq!(Some(Reads(inner)).reads_frames(), inner);
+            for other in [false, true] {
+                assert_eq!((Reads(inner), Reads(other)).reads_frames(), inner || other);
+            }
+        }
+        assert!(!None::<Reads>.reads_frames());
+    }
+}
