@@ -181,3 +181,62 @@ impl<K: LawKind + ?Sized> LawKind for &K {
         (**self).takes_predictor()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Arrival, Law, LawOutput};
+    use vision::camera::HeadPose;
+
+    /// Counts what it is asked.
+    #[derive(Default)]
+    struct Counting {
+        updates: u32,
+        ticks: u32,
+        resets: u32,
+    }
+
+    impl Law for Counting {
+        fn update(&mut self, _: &Arrival) -> LawOutput {
+            self.updates += 1;
+            Ok(Some([1.0, 2.0]))
+        }
+        fn tick(&mut self, _: f64, _: &HeadPose) -> LawOutput {
+            self.ticks += 1;
+            Ok(Some([3.0, 4.0]))
+        }
+        fn reset(&mut self) {
+            self.resets += 1;
+        }
+    }
+
+    /// Asks a law everything once, as the loop does, through `L`'s own impl.
+    fn ask<L: Law>(law: &mut L, arrival: &Arrival) -> [LawOutput; 2] {
+        let out = [law.update(arrival), law.tick(0.5, &arrival.pose_now)];
+        law.reset();
+        out
+    }
+
+    /// A boxed law (how the loop holds every law) passes each call to the law inside,
+    /// `reset` included: a new run of a batch starts the law afresh.
+    #[test]
+    fn a_boxed_law_passes_every_call_on() {
+        let pose = HeadPose {
+            pan: 0.1,
+            tilt: 0.2,
+            zoom: 1.0,
+        };
+        let arrival = Arrival {
+            t_s: 1.0,
+            t_capture_s: 0.9,
+            latency_s: 0.1,
+            pose_at_capture: pose,
+            pose_now: pose,
+            measurement: None,
+            error_rad: None,
+        };
+        let mut boxed = Box::new(Counting::default());
+        let [update, tick] = ask(&mut boxed, &arrival);
+        assert_eq!((update, tick), (Ok(Some([1.0, 2.0])), Ok(Some([3.0, 4.0]))));
+        assert_eq!((boxed.updates, boxed.ticks, boxed.resets), (1, 1, 1));
+    }
+}
