@@ -11,6 +11,7 @@ use sim::source::MeasurementSource;
 use sim::SimError;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use vision::camera::Eye;
 
 fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
@@ -549,4 +550,27 @@ fn a_step_is_saturated_while_the_axis_slews_at_its_rate_limit_and_not_after() {
         "{} rad",
         last.pan_rad
     );
+}
+
+/// A shared head's two cameras are one: either eye's axes and setpoints are the head's (the
+/// public `camera_*` calls take either eye for any head).
+#[test]
+fn a_shared_heads_cameras_both_have_the_heads_axes_and_setpoints() {
+    let sc = load(
+        "scenarios/evi_d70_circle.toml",
+        &["latency.kind=fixed", "latency.tau_s=0.04", "duration_s=1"],
+    );
+    let mut lp = Loop::new(sc.clone(), sim::make_source(&sc).unwrap()).unwrap();
+    lp.run_until(1.0).unwrap();
+    let sp = lp.setpoints();
+    assert!(sp.pan != 0.0 && sp.tilt != 0.0, "{sp:?}");
+    for eye in [Eye::Left, Eye::Right] {
+        assert_eq!(lp.camera_setpoints(eye), sp, "{eye:?}");
+        let positions = lp.camera_axes(eye).each_ref().map(|a| a.position());
+        assert_eq!(
+            positions,
+            lp.axes().each_ref().map(|a| a.position()),
+            "{eye:?}"
+        );
+    }
 }
