@@ -68,6 +68,28 @@ fn matched_smith_step_is_the_undelayed_step_shifted_by_the_delay() {
     }
 }
 
+/// A model delay given as a number (`assumed_delay_s`) equal to the measurements' own is the
+/// matched model: the same run, bit for bit, at 0.4 s (whole physics steps) and at 0.4005 s
+/// (rounded up to 401 steps, as the delay line rounds the latency).
+#[test]
+fn a_smith_model_delay_given_as_the_true_one_is_the_matched_model() {
+    for tau in ["0.4", "0.4005"] {
+        let t = format!("latency.tau_s={tau}");
+        let d = format!("outer.params.assumed_delay_s={tau}");
+        let mut sets = FAR.to_vec();
+        sets.extend([t.as_str(), "duration_s=6"]);
+        let matched = run(&load("scenarios/paper_smith.toml", &sets));
+        sets.push(&d);
+        let assumed = run(&load("scenarios/paper_smith.toml", &sets));
+        assert!(
+            matched.iter().any(|r| r.pan_rad > 0.01),
+            "tau {tau}: nothing moved"
+        );
+        let pan = |r: &[StepRecord]| r.iter().map(|r| r.pan_rad.to_bits()).collect::<Vec<_>>();
+        assert_eq!(pan(&matched), pan(&assumed), "tau {tau}");
+    }
+}
+
 #[test]
 fn uncompensated_loop_at_that_delay_is_unstable() {
     // the same 1.5 s without the Smith predictor: the paper law diverges (a sanity check that

@@ -61,6 +61,8 @@ struct InnerLoopModel {
     /// `ym` at steps `first..first + len`.
     history: VecDeque<f64>,
     first: u64,
+    /// Most outputs kept ([`MAX_MODEL_HISTORY`]; a test's own, smaller).
+    cap: usize,
 }
 
 impl InnerLoopModel {
@@ -83,6 +85,7 @@ impl InnerLoopModel {
             gain,
             history: VecDeque::new(),
             first: 0,
+            cap: MAX_MODEL_HISTORY,
         };
         let y = me.output();
         me.history.push_back(y);
@@ -93,7 +96,8 @@ impl InnerLoopModel {
         self.gain * (&self.c * &self.x)[0]
     }
 
-    /// Output at step `n` (the oldest kept before it: the model rests before the run).
+    /// Output at step `n`: the oldest kept before it (the model rests before the run), the
+    /// newest after it.
     fn at(&self, n: u64) -> f64 {
         let i = n.saturating_sub(self.first) as usize;
         self.history
@@ -106,7 +110,7 @@ impl InnerLoopModel {
         self.x = &self.phi * &self.x + &self.gamma * u;
         let y = self.output();
         self.history.push_back(y);
-        if self.history.len() > MAX_MODEL_HISTORY {
+        if self.history.len() > self.cap {
             self.history.pop_front();
             self.first += 1;
         }
@@ -254,5 +258,82 @@ impl LawKind for SmithKind {
             model_gain_factor: params.model_gain_factor,
             assumed_delay_s: params.assumed_delay_s,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{parse_params, InnerLoopModel, SmithParams};
+    use crate::model::{Drive, InnerLoop};
+
+    /// The paper's axis loop (`Kc Km = 0.5`, `Tc = 0.2 s`, `Tm = 1 s`) as a model of gain 2,
+    /// at rest at 0.3 rad.
+    fn model() -> InnerLoopModel {
+        let inner = InnerLoop {
+            kc: 0.5,
+            tc_s: 0.2,
+            drive: Drive::Pt1 { km: 1.0, tm_s: 1.0 },
+        };
+        InnerLoopModel::new(&inner, 1e-3, 2.0, 0.3).unwrap()
+    }
+
+    /// The outputs of steps `0..=n` driven by a setpoint that moves every step.
+    fn driven(m: &mut InnerLoopModel, n: u64) -> Vec<f64> {
+        for k in 0..n {
+            m.step(0.3 + 0.01 * (k % 7) as f64);
+        }
+        (0..=n).map(|k| m.at(k)).collect()
+    }
+
+    /// The axis loop has unit DC gain, so a model of gain `k` at rest at `u0` reads `k u0`, and
+    /// stays there while the setpoint does (to 1e-12: the ZOH matrices are rounded).
+    #[test]
+    fn the_model_rests_at_its_gain_times_the_setpoint() {
+        let mut m = model();
+        assert!((m.output() - 0.6).abs() < 1e-12, "{}", m.output());
+        for _ in 0..1000 {
+            m.step(0.3);
+        }
+        assert!((m.output() - 0.6).abs() < 1e-12, "{}", m.output());
+    }
+
+    /// Forgetting the outputs before a step keeps that step's and the later ones; a step
+    /// before reads the oldest kept, a step after the newest.
+    #[test]
+    fn forgetting_keeps_the_outputs_from_that_step_on() {
+        let mut m = model();
+        let all = driven(&mut m, 100);
+        assert_ne!(all[59], all[60]);
+        m.forget_before(60);
+        assert_eq!((m.first, m.history.len()), (60, 41));
+        for k in 0..=100u64 {
+            assert_eq!(m.at(k), all[k.max(60) as usize], "step {k}");
+        }
+        assert_eq!(m.at(1000), all[100]);
+        // and never the newest: it is the model's state now
+        m.forget_before(1000);
+        assert_eq!((m.first, m.history.len()), (100, 1));
+    }
+
+    /// Past its cap the history drops its oldest output at each step: the newest `cap` are
+    /// those of a model without one.
+    #[test]
+    fn the_history_keeps_its_newest_outputs_up_to_its_cap() {
+        let all = driven(&mut model(), 20);
+        let mut m = model();
+        m.cap = 8;
+        driven(&mut m, 20);
+        assert_eq!((m.first, m.history.len()), (13, 8));
+        for k in 13..=20u64 {
+            assert_eq!(m.at(k), all[k as usize], "step {k}");
+        }
+    }
+
+    /// `[outer.params]` left out: the model is the axis loop itself (`k = 1`), the delay each
+    /// measurement's own.
+    #[test]
+    fn the_params_default_to_a_matched_model() {
+        let p: SmithParams = parse_params(&toml::Table::new()).unwrap();
+        assert_eq!((p.model_gain_factor, p.assumed_delay_s), (1.0, None));
     }
 }
