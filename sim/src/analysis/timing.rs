@@ -254,12 +254,6 @@ pub fn single_worker_stability(
     })
 }
 
-/// Upper end of the single-worker scan: the pipelined scan's ([`sampled_scan_limit`]), twice
-/// the continuous critical delay plus two frames, or 50 frames without one.
-pub fn single_worker_scan_limit(model: &LoopModel, t: f64) -> Result<f64> {
-    sampled_scan_limit(model, t)
-}
-
 /// Most delays of the single-worker scan: its step is `T / 20`, or `1 / 4000` of the scanned
 /// range where that is longer (a limit of more than 200 frames), so the scan's cost does not
 /// grow with the frames; an instability window narrower than the step may then be missed.
@@ -275,7 +269,8 @@ pub fn single_worker_delay_margin(
     t: f64,
     timing: Timing,
 ) -> Result<Option<f64>> {
-    let cap = single_worker_scan_limit(model, t)?;
+    // the pipelined scan's range: twice the continuous limit plus two frames, or 50 frames
+    let cap = sampled_scan_limit(model, t)?;
     let unstable =
         |tau: f64| -> Result<bool> { Ok(!single_worker_stability(model, t, tau, timing)?.stable) };
     let step = (t / SCAN_STEPS_PER_FRAME as f64).max(cap / f64::from(MAX_SINGLE_WORKER_SCAN));
@@ -337,7 +332,6 @@ pub fn mode_stability(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::margins::critical_delay;
 
     #[test]
     fn ideal_cycle_takes_every_nth_frame() {
@@ -582,21 +576,11 @@ mod tests {
         );
     }
 
-    /// The single worker's scan ends where the pipelined one does: past twice the continuous
-    /// limit plus two frames, or at 50 frames for a loop that tolerates any constant delay.
+    /// The single worker scans the pipelined range ([`sampled_scan_limit`], whose test pins
+    /// its ends): a loop that tolerates any constant delay is stable over all of it.
     #[test]
     fn the_single_worker_scan_ends_past_twice_the_continuous_limit() {
-        let paper = LoopModel::paper_reference();
-        let c = critical_delay(&paper.open_loop().unwrap())
-            .unwrap()
-            .unwrap();
-        let limit = single_worker_scan_limit(&paper, 0.04).unwrap();
-        assert_eq!(limit, 2.0 * c + 2.0 * 0.04);
-        let gentle = paper.with_kp(1e-3);
-        assert_eq!(
-            single_worker_scan_limit(&gentle, 0.04).unwrap(),
-            50.0 * 0.04
-        );
+        let gentle = LoopModel::paper_reference().with_kp(1e-3);
         assert_eq!(
             single_worker_delay_margin(&gentle, 0.04, Timing::Ideal).unwrap(),
             None

@@ -17,7 +17,7 @@ use crate::analysis::smith::{
 };
 use crate::analysis::step::{step_response, StepInfo, StepResponse, DEFAULT_STEP_H};
 use crate::analysis::timing::{
-    mode_stability, processing_name, single_worker_delay_margin, single_worker_scan_limit, Timing,
+    mode_stability, processing_name, single_worker_delay_margin, Timing,
 };
 use crate::analysis::zoom_kp::{zoom_kp_table, PixelToAngle, ZoomKpTable};
 use crate::model::{short, LinearLaw};
@@ -681,12 +681,8 @@ fn sampled_margins(
         });
     }
     if sampled.is_none() && !matches!(model.outer, LinearLaw::Smith { .. }) {
-        let scanned = match processing {
-            ProcessingKind::Pipelined => {
-                crate::analysis::sampled::sampled_scan_limit(model, t_frame)?
-            }
-            ProcessingKind::SingleWorker => single_worker_scan_limit(model, t_frame)?,
-        };
+        // both processing modes scan the same range
+        let scanned = crate::analysis::sampled::sampled_scan_limit(model, t_frame)?;
         notes.push(format!(
             "sampled_delay_margin_s = null: the sampled loop stays stable for every delay up \
              to {scanned:.3} s (the scanned range)"
