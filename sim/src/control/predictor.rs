@@ -63,11 +63,6 @@ impl Filter {
         (self.n > 0).then_some(self.x)
     }
 
-    /// Time of the last measurement taken in.
-    pub fn last_time(&self) -> Option<f64> {
-        (self.n > 0).then_some(self.t_last)
-    }
-
     /// Takes in the target angle `z` seen at time `t`; a measurement not after the last one
     /// is ignored.
     pub fn update(&mut self, t: f64, z: f64) {
@@ -169,11 +164,6 @@ impl<L: Law> Predicted<L> {
             integrated: [0.0; 2],
             t_integrated: None,
         }
-    }
-
-    /// The per-axis filters.
-    pub fn filters(&self) -> &[Filter; 2] {
-        &self.filters
     }
 
     /// How long past the last arrival the estimate keeps coasting, s.
@@ -287,6 +277,120 @@ mod tests {
             let [x, v] = run(kind, &times, target);
             assert!((x - target(t_end)).abs() < 1e-9, "{kind:?}: x {x}");
             assert!((v - 0.5).abs() < 1e-9, "{kind:?}: v {v}");
+        }
+    }
+
+    const ALPHA_BETA: PredictorKind = PredictorKind::AlphaBeta {
+        alpha: 0.5,
+        beta: 0.2,
+    };
+
+    fn assert_close(got: [f64; 2], want: [f64; 2], tol: f64) {
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                (g - w).abs() <= tol * (1.0 + w.abs()),
+                "{got:?} != {want:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_first_measurement_is_taken_at_any_time_and_later_ones_only_if_after_it() {
+        let kalman = PredictorKind::Kalman {
+            accel_sigma_rad_s2: 1.0,
+            meas_sigma_rad: 1e-3,
+        };
+        for kind in [PredictorKind::None, ALPHA_BETA, kalman] {
+            let mut f = Filter::new(kind);
+            assert_eq!(f.estimate(), None, "{kind:?}");
+            // a first capture at t = 0 (the filter's initial t_last) counts
+            f.update(0.0, 0.25);
+            assert_eq!(f.estimate(), Some([0.25, 0.0]), "{kind:?}");
+            let after_one = f.clone();
+            // neither the same time again nor an earlier one changes anything
+            f.update(0.0, 0.5);
+            f.update(-0.1, 0.5);
+            assert_eq!(f, after_one, "{kind:?}");
+        }
+    }
+
+    #[test]
+    fn no_prediction_takes_the_measurement_as_it_is() {
+        let mut f = Filter::new(PredictorKind::None);
+        f.update(1.0, 0.25);
+        f.update(1.5, -0.75);
+        assert_eq!(f.estimate(), Some([-0.75, 0.0]));
+    }
+
+    #[test]
+    fn alpha_beta_follows_its_update_rule_step_by_step() {
+        // worked by hand (alpha 0.5, beta 0.2), irregular intervals 0.1, 0.2, 0.1 from t = 1:
+        // the second point sets the two-point rate 10; then at 1.3 the prediction 3 misses
+        // z = 2 by -1: x = 3 - 0.5 = 2.5, v = 10 - 0.2 / 0.2 = 9; at 1.4 the prediction 3.4
+        // misses 2.5 by -0.9: x = 2.95, v = 9 - 0.2 * 0.9 / 0.1 = 7.2
+        let mut f = Filter::new(ALPHA_BETA);
+        let mut seen = Vec::new();
+        for (t, z) in [(1.0, 0.0), (1.1, 1.0), (1.3, 2.0), (1.4, 2.5)] {
+            f.update(t, z);
+            seen.push(f.estimate().unwrap());
+        }
+        let want = [[0.0, 0.0], [1.0, 10.0], [2.5, 9.0], [2.95, 7.2]];
+        for (got, want) in seen.into_iter().zip(want) {
+            assert_close(got, want, 1e-12);
+        }
+    }
+
+    /// The textbook Kalman filter in matrix form (nalgebra), beside the filter's expanded
+    /// scalar arithmetic.
+    fn kalman_reference(q: f64, rs: f64, points: &[(f64, f64)]) -> Vec<[f64; 2]> {
+        use nalgebra::{Matrix1x2, Matrix2, Vector2};
+        let (t0, z0) = points[0];
+        let mut x = Vector2::new(z0, 0.0);
+        let mut p = Matrix2::new(rs * rs, 0.0, 0.0, RATE_PRIOR_SIGMA * RATE_PRIOR_SIGMA);
+        let mut t_last = t0;
+        let hm = Matrix1x2::new(1.0, 0.0);
+        let mut out = vec![[x[0], x[1]]];
+        for &(t, z) in &points[1..] {
+            let h = t - t_last;
+            let f = Matrix2::new(1.0, h, 0.0, 1.0);
+            let g = Vector2::new(h * h / 2.0, h);
+            x = f * x;
+            p = f * p * f.transpose() + g * g.transpose() * (q * q);
+            let s = (hm * p * hm.transpose())[0] + rs * rs;
+            let k = p * hm.transpose() / s;
+            x += k * (z - x[0]);
+            p = (Matrix2::identity() - k * hm) * p;
+            t_last = t;
+            out.push([x[0], x[1]]);
+        }
+        out
+    }
+
+    #[test]
+    fn kalman_matches_the_matrix_form_on_irregular_noisy_captures() {
+        // a start away from t = 0, intervals from 0.03 to 0.17 s, a target that accelerates
+        // and measurements off it by a few mrad: every state differs from the two-point start
+        let mut t = 0.7;
+        let points: Vec<(f64, f64)> = (0..12)
+            .map(|k| {
+                t += 0.03 + 0.035 * ((k * k) % 5) as f64;
+                (
+                    t,
+                    0.2 + 0.4 * t - 0.3 * t * t + 0.004 * ((k * 7) % 3) as f64,
+                )
+            })
+            .collect();
+        for (q, rs) in [(0.5, 0.01), (20.0, 0.002)] {
+            let mut f = Filter::new(PredictorKind::Kalman {
+                accel_sigma_rad_s2: q,
+                meas_sigma_rad: rs,
+            });
+            for (&(t, z), want) in points.iter().zip(kalman_reference(q, rs, &points)) {
+                f.update(t, z);
+                // the two forms round differently: 1e-9 relative is far above that and far
+                // below any change of the model (a prior, a noise or an interval)
+                assert_close(f.estimate().unwrap(), want, 1e-9);
+            }
         }
     }
 
