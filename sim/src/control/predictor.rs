@@ -325,16 +325,17 @@ mod tests {
     #[test]
     fn alpha_beta_follows_its_update_rule_step_by_step() {
         // worked by hand (alpha 0.5, beta 0.2), irregular intervals 0.1, 0.2, 0.1 from t = 1:
-        // the second point sets the two-point rate 10; then at 1.3 the prediction 3 misses
-        // z = 2 by -1: x = 3 - 0.5 = 2.5, v = 10 - 0.2 / 0.2 = 9; at 1.4 the prediction 3.4
-        // misses 2.5 by -0.9: x = 2.95, v = 9 - 0.2 * 0.9 / 0.1 = 7.2
+        // the second point sets the two-point rate (2 - 1) / 0.1 = 10 (from a first angle
+        // that is not 0, so that a sum in place of the difference shows); then at 1.3 the
+        // prediction 4 misses z = 3 by -1: x = 4 - 0.5 = 3.5, v = 10 - 0.2 / 0.2 = 9; at 1.4
+        // the prediction 4.4 misses 3.5 by -0.9: x = 3.95, v = 9 - 0.2 * 0.9 / 0.1 = 7.2
         let mut f = Filter::new(ALPHA_BETA);
         let mut seen = Vec::new();
-        for (t, z) in [(1.0, 0.0), (1.1, 1.0), (1.3, 2.0), (1.4, 2.5)] {
+        for (t, z) in [(1.0, 1.0), (1.1, 2.0), (1.3, 3.0), (1.4, 3.5)] {
             f.update(t, z);
             seen.push(f.estimate().unwrap());
         }
-        let want = [[0.0, 0.0], [1.0, 10.0], [2.5, 9.0], [2.95, 7.2]];
+        let want = [[1.0, 0.0], [2.0, 10.0], [3.5, 9.0], [3.95, 7.2]];
         for (got, want) in seen.into_iter().zip(want) {
             assert_close(got, want, 1e-12);
         }
