@@ -897,6 +897,30 @@ mod judge_tests {
     }
 
     #[test]
+    fn swings_all_of_one_size_are_not_growth() {
+        // A triangle wave whose peaks (every second, +-0.5 rad) are sampled exactly: every
+        // swing is the same 1 rad, so the fitted rate and its standard error are exactly 0 and
+        // the lower bound of the growth is 0. Growth "beyond doubt" needs it above 0: a
+        // sustained oscillation of constant size is bounded tracking, not slow growth.
+        let triangle = |t: f64| {
+            let k = t.floor();
+            let frac = t - k;
+            let sign = if k as i64 % 2 == 0 { 1.0 } else { -1.0 };
+            if frac < 1e-9 {
+                0.5 * sign
+            } else {
+                0.5 * sign * (1.0 - 2.0 * frac)
+            }
+        };
+        let out = run(triangle, |_| false, |_| false);
+        let fit = oscillation_fits(&out).next().unwrap();
+        assert_eq!((fit.rate, fit.std_err), (0.0, 0.0), "{fit:?}");
+        let v = judged(&out);
+        assert_eq!(v.verdict, VerdictKind::Tracking, "{v:?}");
+        assert!(v.stable);
+    }
+
+    #[test]
     fn a_window_of_four_samples_is_judged() {
         // Eight steps of 10 ms: the judged window (from 35 ms) holds the last four, which
         // swing by 0.1 rad; one frame arrived in it.
