@@ -341,6 +341,49 @@ mod tests {
         }
     }
 
+    #[test]
+    fn the_estimate_coasts_for_four_intervals_between_arrivals_then_holds() {
+        // `look_at` (kp 1) with the two-point rate: the target at 0.1 rad/s, seen at 0 and
+        // 0.5 s by a still head (no latency, no horizon, no lead), so the setpoint is
+        // 0.05 + 0.1 (t - 0.5) while it coasts. Arrivals 0.5 s apart coast for
+        // max(1 s, 4 x 0.5 s) = 2 s, to 0.25 rad at 2.5 s, and hold there.
+        let spec = PredictorSpec {
+            kind: ALPHA_BETA,
+            horizon: Horizon::Fixed(0.0),
+            lead_s: Some(0.0),
+        };
+        let base = crate::control::builtin::LookAt { kp: 1.0 };
+        let mut law = Predicted::new(base, spec, Feedforward::SinceCapture, [0.0; 2]);
+        let still = HeadPose {
+            pan: 0.0,
+            tilt: 0.0,
+            zoom: 1.0,
+        };
+        for t in [0.0, 0.5] {
+            let a = Arrival {
+                t_s: t,
+                t_capture_s: t,
+                latency_s: 0.0,
+                pose_at_capture: still,
+                pose_now: still,
+                measurement: None,
+                error_rad: Some([0.1 * t, 0.0]),
+            };
+            law.update(&a).unwrap();
+        }
+        let pan_at = |law: &mut Predicted<_>, t: f64| law.tick(t, &still).unwrap().unwrap()[0];
+        for (t, want) in [
+            (1.0, 0.1),
+            (2.0, 0.2),
+            (2.5, 0.25),
+            (3.0, 0.25),
+            (9.0, 0.25),
+        ] {
+            let got = pan_at(&mut law, t);
+            assert!((got - want).abs() < 1e-12, "at {t} s: {got} (want {want})");
+        }
+    }
+
     /// The textbook Kalman filter in matrix form (nalgebra), beside the filter's expanded
     /// scalar arithmetic.
     fn kalman_reference(q: f64, rs: f64, points: &[(f64, f64)]) -> Vec<[f64; 2]> {
