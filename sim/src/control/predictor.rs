@@ -246,6 +246,7 @@ impl<L: Law> Law for Predicted<L> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::builtin::LookAt;
 
     fn run(kind: PredictorKind, times: &[f64], f: impl Fn(f64) -> f64) -> [f64; 2] {
         let mut flt = Filter::new(kind);
@@ -341,47 +342,70 @@ mod tests {
         }
     }
 
-    #[test]
-    fn the_estimate_coasts_for_four_intervals_between_arrivals_then_holds() {
-        // `look_at` (kp 1) with the two-point rate: the target at 0.1 rad/s, seen at 0 and
-        // 0.5 s by a still head (no latency, no horizon, no lead), so the setpoint is
-        // 0.05 + 0.1 (t - 0.5) while it coasts. Arrivals 0.5 s apart coast for
-        // max(1 s, 4 x 0.5 s) = 2 s, to 0.25 rad at 2.5 s, and hold there.
+    const STILL: HeadPose = HeadPose {
+        pan: 0.0,
+        tilt: 0.0,
+        zoom: 1.0,
+    };
+
+    /// `look_at` (kp 1) behind the two-point rate, after a target moving at 0.1 rad/s in pan
+    /// was seen at 0 and 0.5 s by a still head with no latency: the law's output is 0.05
+    /// rad and the rate 0.1 rad/s; arrivals 0.5 s apart coast for max(1 s, 4 x 0.5 s) = 2 s.
+    fn after_two_arrivals(mode: Feedforward, horizon_s: f64, lead_s: f64) -> Predicted<LookAt> {
         let spec = PredictorSpec {
             kind: ALPHA_BETA,
-            horizon: Horizon::Fixed(0.0),
-            lead_s: Some(0.0),
+            horizon: Horizon::Fixed(horizon_s),
+            lead_s: Some(lead_s),
         };
-        let base = crate::control::builtin::LookAt { kp: 1.0 };
-        let mut law = Predicted::new(base, spec, Feedforward::SinceCapture, [0.0; 2]);
-        let still = HeadPose {
-            pan: 0.0,
-            tilt: 0.0,
-            zoom: 1.0,
-        };
+        let mut law = Predicted::new(LookAt { kp: 1.0 }, spec, mode, [0.0; 2]);
         for t in [0.0, 0.5] {
             let a = Arrival {
                 t_s: t,
                 t_capture_s: t,
                 latency_s: 0.0,
-                pose_at_capture: still,
-                pose_now: still,
+                pose_at_capture: STILL,
+                pose_now: STILL,
                 measurement: None,
                 error_rad: Some([0.1 * t, 0.0]),
             };
             law.update(&a).unwrap();
         }
-        let pan_at = |law: &mut Predicted<_>, t: f64| law.tick(t, &still).unwrap().unwrap()[0];
-        for (t, want) in [
+        law
+    }
+
+    /// The pan setpoint of `law` ticked at each time in turn, against the wanted values.
+    fn assert_ticks(law: &mut Predicted<LookAt>, want: &[(f64, f64)]) {
+        for &(t, want) in want {
+            let got = law.tick(t, &STILL).unwrap().unwrap()[0];
+            assert!((got - want).abs() < 1e-12, "at {t} s: {got} (want {want})");
+        }
+    }
+
+    #[test]
+    fn the_estimate_coasts_for_four_intervals_between_arrivals_then_holds() {
+        // no horizon, no lead: the setpoint is 0.05 + 0.1 (t - 0.5) while it coasts, to 0.25
+        // rad at 2.5 s, and holds there
+        let mut law = after_two_arrivals(Feedforward::SinceCapture, 0.0, 0.0);
+        let want = [
             (1.0, 0.1),
             (2.0, 0.2),
             (2.5, 0.25),
             (3.0, 0.25),
             (9.0, 0.25),
-        ] {
-            let got = pan_at(&mut law, t);
-            assert!((got - want).abs() < 1e-12, "at {t} s: {got} (want {want})");
-        }
+        ];
+        assert_ticks(&mut law, &want);
+    }
+
+    #[test]
+    fn the_integrated_feedforward_adds_the_rates_integral_and_its_lead() {
+        // `pi`'s form: output + integral of v since the last arrival (while it coasts) +
+        // v (h + lead), with h = 0.1 s and lead 0.2 s: 0.05 + 0.1 (t - 0.5) + 0.03 up to 2.5 s
+        let mut law = after_two_arrivals(Feedforward::Integrated, 0.1, 0.2);
+        let want = [(1.0, 0.13), (2.0, 0.23), (3.0, 0.28), (9.0, 0.28)];
+        assert_ticks(&mut law, &want);
+        // the since-capture form takes the same horizon and lead: 0.05 + 0.1 (h + since + lead)
+        let mut law = after_two_arrivals(Feedforward::SinceCapture, 0.1, 0.2);
+        assert_ticks(&mut law, &[(1.0, 0.13), (9.0, 0.28)]);
     }
 
     /// The textbook Kalman filter in matrix form (nalgebra), beside the filter's expanded
