@@ -63,11 +63,11 @@ impl Filter {
         (self.n > 0).then_some(self.x)
     }
 
-    /// Takes in the target angle `z` seen at time `t`; a measurement not after the last one
-    /// is ignored.
-    pub fn update(&mut self, t: f64, z: f64) {
+    /// Takes in the target angle `z` seen at time `t` and returns the estimate (angle, rate)
+    /// after it; a measurement not after the last one is ignored (the estimate stays).
+    pub fn update(&mut self, t: f64, z: f64) -> [f64; 2] {
         if self.n > 0 && t <= self.t_last {
-            return;
+            return self.x;
         }
         match self.kind {
             PredictorKind::None => {
@@ -119,6 +119,7 @@ impl Filter {
         }
         self.t_last = t;
         self.n = self.n.saturating_add(1);
+        self.x
     }
 }
 
@@ -201,11 +202,8 @@ impl<L: Law> Law for Predicted<L> {
         };
         self.integrate_to(a.t_s);
         let at = [a.pose_at_capture.pan, a.pose_at_capture.tilt];
-        let mut est = [[0.0; 2]; 2];
-        for i in 0..2 {
-            self.filters[i].update(a.t_capture_s, at[i] + e[i]);
-            est[i] = self.filters[i].estimate().unwrap_or([at[i] + e[i], 0.0]);
-        }
+        let est: [[f64; 2]; 2] =
+            std::array::from_fn(|i| self.filters[i].update(a.t_capture_s, at[i] + e[i]));
         let filtered = Arrival {
             error_rad: Some([est[0][0] - at[0], est[1][0] - at[1]]),
             ..*a
@@ -359,18 +357,27 @@ mod tests {
         };
         let mut law = Predicted::new(LookAt { kp: 1.0 }, spec, mode, [0.0; 2]);
         for t in [0.0, 0.5] {
-            let a = Arrival {
-                t_s: t,
-                t_capture_s: t,
-                latency_s: 0.0,
-                pose_at_capture: STILL,
-                pose_now: STILL,
-                measurement: None,
-                error_rad: Some([0.1 * t, 0.0]),
-            };
-            law.update(&a).unwrap();
+            law.update(&arrival(t, 0.0, 0.1 * t)).unwrap();
         }
         law
+    }
+
+    /// An arrival at `t` (captured then) with the head at pan `head_pan` and the pan error
+    /// `e_pan`.
+    fn arrival(t: f64, head_pan: f64, e_pan: f64) -> Arrival<'static> {
+        let head = HeadPose {
+            pan: head_pan,
+            ..STILL
+        };
+        Arrival {
+            t_s: t,
+            t_capture_s: t,
+            latency_s: 0.0,
+            pose_at_capture: head,
+            pose_now: head,
+            measurement: None,
+            error_rad: Some([e_pan, 0.0]),
+        }
     }
 
     /// The pan setpoint of `law` ticked at each time in turn, against the wanted values.
@@ -394,6 +401,18 @@ mod tests {
             (9.0, 0.25),
         ];
         assert_ticks(&mut law, &want);
+    }
+
+    #[test]
+    fn the_law_sees_the_filtered_error_at_capture() {
+        // At 1 s the head has turned to pan 0.3 and sees the target at -0.1 from it (z = 0.2);
+        // the prediction 0.1 misses by 0.1, so alpha-beta (0.5, 0.2) estimates 0.15 at 0.14
+        // rad/s. `look_at` gets the filtered error 0.15 - 0.3 and sets 0.3 - 0.15 = 0.15 (not
+        // 0.2, as from the raw error), then coasts at the new rate.
+        let mut law = after_two_arrivals(Feedforward::SinceCapture, 0.0, 0.0);
+        let out = law.update(&arrival(1.0, 0.3, -0.1)).unwrap().unwrap()[0];
+        assert!((out - 0.15).abs() < 1e-12, "{out}");
+        assert_ticks(&mut law, &[(1.5, 0.15 + 0.14 * 0.5)]);
     }
 
     #[test]
