@@ -269,9 +269,9 @@ impl Texture {
                 len += lw * lh;
             }
         }
-        let data = (0..len + w + WINDOW_PAD)
-            .map(|_| AtomicU32::new(0))
-            .collect();
+        // Allocated zeroed, not written: the pages of tiles never painted are never touched
+        // (writing zeros over every level was most of a rendered run's page faults).
+        let data = bytemuck::allocation::zeroed_slice_box::<AtomicU32>(len + w + WINDOW_PAD);
         let (across, down) = (w.div_ceil(TILE), h.div_ceil(TILE));
         Self {
             table: Box::new(LevelTable::new(&levels, nx, ny)),
