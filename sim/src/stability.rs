@@ -904,13 +904,8 @@ mod judge_tests {
         // sustained oscillation of constant size is bounded tracking, not slow growth.
         let triangle = |t: f64| {
             let k = t.floor();
-            let frac = t - k;
             let sign = if k as i64 % 2 == 0 { 1.0 } else { -1.0 };
-            if frac < 1e-9 {
-                0.5 * sign
-            } else {
-                0.5 * sign * (1.0 - 2.0 * frac)
-            }
+            0.5 * sign * (1.0 - 2.0 * (t - k))
         };
         let out = run(triangle, |_| false, |_| false);
         let fit = oscillation_fits(&out).next().unwrap();
