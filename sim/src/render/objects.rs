@@ -7,8 +7,8 @@
 //! face has one colour.
 
 use super::conic::{Coverage, SphereImage};
-use super::simd::{Rng, SimdLevel, Twin};
-use super::texture::{pack, unpack};
+use super::simd::{in_blocks, Rng, SimdLevel, Twin};
+use super::texture::{pack, saturate_u8, unpack};
 use nalgebra::{Point2, Rotation3, Vector3};
 
 /// Depth of the near clipping plane, metres (boxes only; spheres need none).
@@ -420,17 +420,19 @@ impl SphereView {
         px: &mut [u32],
         alpha: &mut [f32],
     ) {
-        for (k, (p, a)) in px.iter_mut().zip(alpha.iter_mut()).enumerate() {
-            let u = (i0 as i32 + k as i32) as f32 + 0.5;
-            let al = self.coverage.at(u, v, aa);
-            let (_, c) = self.surface(u, v, pin);
-            let t = 1.0 - al;
-            let bg = unpack(*p);
-            let mix = |k: usize| (al * c[k] + t * bg[k] + 0.5) as u8;
-            let blended = pack([mix(0), mix(1), mix(2)]);
-            *p = if al > 0.0 { blended } else { *p };
-            *a = al.max(0.0);
-        }
+        in_blocks!(px, alpha, |k0, px, alpha| {
+            for (k, (p, a)) in px.iter_mut().zip(alpha.iter_mut()).enumerate() {
+                let u = (i0 as i32 + (k0 + k) as i32) as f32 + 0.5;
+                let al = self.coverage.at(u, v, aa);
+                let (_, c) = self.surface(u, v, pin);
+                let t = 1.0 - al;
+                let bg = unpack(*p);
+                let mix = |k: usize| saturate_u8(al * c[k] + t * bg[k] + 0.5);
+                let blended = pack([mix(0), mix(1), mix(2)]);
+                *p = if al > 0.0 { blended } else { *p };
+                *a = al.max(0.0);
+            }
+        });
     }
 }
 
@@ -456,35 +458,37 @@ impl BoxView {
         }
         let range = |r: (usize, usize)| (r.0 as i32, r.1 as i32);
         let (full, any) = (row.full.map(range), row.any.map(range));
-        for (k, (p, a)) in px.iter_mut().zip(alpha.iter_mut()).enumerate() {
-            let i = i0 as i32 + k as i32;
-            let u = i as f32 + 0.5;
-            let (mut sum, mut colour) = (0f32, [0f32; 3]);
-            for f in 0..3 {
-                let mut dist = f32::MAX;
-                for e in &edges[f] {
-                    dist = dist.min(e[0] * u + e[1] * v + e[2]);
+        in_blocks!(px, alpha, |k0, px, alpha| {
+            for (k, (p, a)) in px.iter_mut().zip(alpha.iter_mut()).enumerate() {
+                let i = i0 as i32 + (k0 + k) as i32;
+                let u = i as f32 + 0.5;
+                let (mut sum, mut colour) = (0f32, [0f32; 3]);
+                for f in 0..3 {
+                    let mut dist = f32::MAX;
+                    for e in &edges[f] {
+                        dist = dist.min(e[0] * u + e[1] * v + e[2]);
+                    }
+                    let cov = if full[f].0 <= i && i < full[f].1 {
+                        1.0
+                    } else if i < any[f].0 || i >= any[f].1 {
+                        0.0
+                    } else {
+                        edge_coverage(dist, aa)
+                    };
+                    sum += cov;
+                    for (c, fc) in colour.iter_mut().zip(self.faces[f].colour) {
+                        *c += cov * fc;
+                    }
                 }
-                let cov = if full[f].0 <= i && i < full[f].1 {
-                    1.0
-                } else if i < any[f].0 || i >= any[f].1 {
-                    0.0
-                } else {
-                    edge_coverage(dist, aa)
-                };
-                sum += cov;
-                for (c, fc) in colour.iter_mut().zip(self.faces[f].colour) {
-                    *c += cov * fc;
-                }
+                let al = sum.min(1.0);
+                let t = 1.0 - al;
+                let bg = unpack(*p);
+                let mix = |k: usize| saturate_u8(al * (colour[k] / sum) + t * bg[k] + 0.5);
+                let blended = pack([mix(0), mix(1), mix(2)]);
+                *p = if sum > 0.0 { blended } else { *p };
+                *a = al.max(0.0);
             }
-            let al = sum.min(1.0);
-            let t = 1.0 - al;
-            let bg = unpack(*p);
-            let mix = |k: usize| (al * (colour[k] / sum) + t * bg[k] + 0.5) as u8;
-            let blended = pack([mix(0), mix(1), mix(2)]);
-            *p = if sum > 0.0 { blended } else { *p };
-            *a = al.max(0.0);
-        }
+        });
     }
 }
 
@@ -597,10 +601,12 @@ impl ViewObject {
 /// it), inlined into each compiled path below.
 #[inline(always)]
 fn coverage_span(s: &SphereView, span: &BlendSpan, alpha: &mut [f32]) {
-    for (k, a) in alpha.iter_mut().enumerate() {
-        let u = (span.i0 as i32 + k as i32) as f32 + 0.5;
-        *a = s.coverage.at(u, span.v, span.antialias).max(0.0);
-    }
+    in_blocks!(alpha, |k0, alpha| {
+        for (k, a) in alpha.iter_mut().enumerate() {
+            let u = (span.i0 as i32 + (k0 + k) as i32) as f32 + 0.5;
+            *a = s.coverage.at(u, span.v, span.antialias).max(0.0);
+        }
+    });
 }
 
 /// [`coverage_span`] compiled for AVX2.

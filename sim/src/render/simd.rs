@@ -171,6 +171,70 @@ pub fn coverage_line() -> String {
     line
 }
 
+/// Pixels a kernel's loop body takes at once: one AVX-512 register of `f32`s (two of AVX2).
+pub(crate) const LANES: usize = 16;
+
+/// Runs `$body` on the slice `$a` (and `$b` beside it, of at least its length) in blocks of
+/// [`LANES`] items, with `$k0` the block's first index and `$x` (`$y`) the block as
+/// `&mut [_; LANES]`; the last, short block is padded with defaults and copied back. Every item
+/// then goes through the same fully vectorised body, not a scalar remainder loop, and since a
+/// kernel computes each lane alone, the padding changes no bit of the real items. (A macro, not
+/// a function taking a closure: a closure is a function of its own, compiled without the
+/// calling twin's target features unless it happens to be inlined.)
+macro_rules! in_blocks {
+    ($a:expr, |$k0:ident, $x:ident| $body:block) => {{
+        let a = $a;
+        let mut blocks = a.chunks_exact_mut($crate::render::simd::LANES);
+        let mut $k0 = 0usize;
+        for block in &mut blocks {
+            let $x: &mut [_; $crate::render::simd::LANES] =
+                block.try_into().expect("a block of LANES");
+            $body
+            $k0 += $crate::render::simd::LANES;
+        }
+        let rest = blocks.into_remainder();
+        if !rest.is_empty() {
+            let mut block = [Default::default(); $crate::render::simd::LANES];
+            block[..rest.len()].copy_from_slice(rest);
+            {
+                let $x = &mut block;
+                $body
+            }
+            rest.copy_from_slice(&block[..rest.len()]);
+        }
+    }};
+    ($a:expr, $b:expr, |$k0:ident, $x:ident, $y:ident| $body:block) => {{
+        let (a, b) = ($a, $b);
+        let n = a.len();
+        let b = &mut b[..n];
+        let mut blocks_a = a.chunks_exact_mut($crate::render::simd::LANES);
+        let mut blocks_b = b.chunks_exact_mut($crate::render::simd::LANES);
+        let mut $k0 = 0usize;
+        for (block_a, block_b) in (&mut blocks_a).zip(&mut blocks_b) {
+            let $x: &mut [_; $crate::render::simd::LANES] =
+                block_a.try_into().expect("a block of LANES");
+            let $y: &mut [_; $crate::render::simd::LANES] =
+                block_b.try_into().expect("a block of LANES");
+            $body
+            $k0 += $crate::render::simd::LANES;
+        }
+        let (rest_a, rest_b) = (blocks_a.into_remainder(), blocks_b.into_remainder());
+        if !rest_a.is_empty() {
+            let mut block_a = [Default::default(); $crate::render::simd::LANES];
+            let mut block_b = [Default::default(); $crate::render::simd::LANES];
+            block_a[..rest_a.len()].copy_from_slice(rest_a);
+            block_b[..rest_b.len()].copy_from_slice(rest_b);
+            {
+                let ($x, $y) = (&mut block_a, &mut block_b);
+                $body
+            }
+            rest_a.copy_from_slice(&block_a[..rest_a.len()]);
+            rest_b.copy_from_slice(&block_b[..rest_b.len()]);
+        }
+    }};
+}
+pub(crate) use in_blocks;
+
 /// A small deterministic generator (SplitMix64) for the kernels' seeded comparisons.
 #[derive(Debug, Clone)]
 pub(crate) struct Rng(u64);

@@ -164,6 +164,19 @@ pub(crate) fn pack(c: [u8; 3]) -> u32 {
     c[0] as u32 | (c[1] as u32) << 8 | (c[2] as u32) << 16
 }
 
+/// `x as u8` (truncated, saturating at 0 and 255, NaN to 0) written so that it vectorises: a
+/// clamp, then an unchecked conversion of the value in range. (Rust's saturating float casts,
+/// `as u8` or `as i32`, become a scalar conversion and two fix-ups per lane in the blend
+/// kernels.)
+#[inline(always)]
+pub(crate) fn saturate_u8(x: f32) -> u8 {
+    // Not `clamp`, which keeps a NaN: `max` makes it 0, so the value is finite and in 0..=255.
+    #[allow(clippy::manual_clamp)]
+    let clamped = x.max(0.0).min(255.0);
+    // SAFETY: a finite value in 0..=255 truncates to an `i32` without overflow.
+    unsafe { clamped.to_int_unchecked::<i32>() as u8 }
+}
+
 /// Unpacks a texel into `f32` channels.
 #[inline]
 pub(crate) fn unpack(t: u32) -> [f32; 3] {
@@ -556,6 +569,27 @@ pub(crate) fn fbm(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn saturate_u8_is_the_cast() {
+        let edges = [
+            f32::NAN,
+            -f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            0.0,
+            -0.5,
+            0.5,
+        ]
+        .into_iter()
+        .chain([254.99, 255.0, 255.5, 256.0, 1e30, -1e30, f32::MIN_POSITIVE]);
+        // And every 4,099th bit pattern: all signs, exponents, NaN payloads.
+        let sweep = (0..=u32::MAX).step_by(4099).map(f32::from_bits);
+        for x in edges.chain(sweep) {
+            assert_eq!(saturate_u8(x), x as u8, "{x:e} ({:#x})", x.to_bits());
+        }
+    }
 
     #[test]
     fn each_level_halves_its_neighbour_across_or_down() {
