@@ -162,6 +162,24 @@ impl BitMask {
         }
     }
 
+    /// `len` (at most 64) pixels of row `y` from column `x` on as bits (bit `i`: column
+    /// `x + i`); columns and rows outside the mask read 0.
+    pub fn bits(&self, x: i64, y: i64, len: u32) -> u64 {
+        if y < 0 || y >= i64::from(self.height) || len == 0 {
+            return 0;
+        }
+        let row = self.row(y as u32);
+        let word = |k: i64| usize::try_from(k).ok().and_then(|k| row.get(k)).copied();
+        let (k, offset) = (x.div_euclid(64), x.rem_euclid(64) as u32);
+        let low = word(k).unwrap_or(0) >> offset;
+        let high = match offset {
+            0 => 0,
+            _ => word(k + 1).unwrap_or(0) << (64 - offset),
+        };
+        // (Past the width the padding bits are zero.)
+        (low | high) & (u64::MAX >> (64 - len.min(64)))
+    }
+
     /// Number of set pixels.
     pub fn count_ones(&self) -> u64 {
         self.words.iter().map(|w| u64::from(w.count_ones())).sum()
@@ -210,6 +228,33 @@ mod tests {
         assert_eq!(m.tail_mask(), (1 << 6) - 1);
         let g = m.to_gray();
         assert_eq!(BitMask::from_gray(&g), m);
+    }
+
+    #[test]
+    fn bits_are_the_pixels_and_zero_outside() {
+        let mut m = BitMask::new(150, 4);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for y in 0..4 {
+            for x in 0..150 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                m.set(x, y, state % 3 == 0);
+            }
+        }
+        for y in -2..6i64 {
+            for x in -70..220i64 {
+                for len in [1, 7, 31, 62, 63, 64] {
+                    let want = (0..len).fold(0u64, |w, i| {
+                        let (xx, yy) = (x + i64::from(i), y);
+                        let inside = xx >= 0 && yy >= 0 && xx < 150 && yy < 4;
+                        w | u64::from(inside && m.get(xx as u32, yy as u32)) << i
+                    });
+                    assert_eq!(m.bits(x, y, len), want, "x {x} y {y} len {len}");
+                }
+            }
+        }
+        assert_eq!(m.bits(0, 0, 0), 0);
     }
 
     #[test]

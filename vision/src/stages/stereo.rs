@@ -117,7 +117,8 @@ impl StageKind for Stereo {
             sad_radius_px: p.sad_radius_px,
             required: p.required,
             sad: Vec::new(),
-            pixels: Vec::new(),
+            left_grey: Vec::new(),
+            weight: Vec::new(),
             right_grey: Vec::new(),
         }))
     }
@@ -131,8 +132,12 @@ pub struct StereoStage {
     pub refine: Refine,
     pub sad_radius_px: u32,
     pub required: bool,
+    /// Scratch of [`Self::sad_disparity`]: the sums per tested disparity, and one row of the
+    /// left region's grey levels, its weights (all ones for a pixel that takes part, else
+    /// zero) and the right region's grey levels.
     sad: Vec<u64>,
-    pixels: Vec<(u32, u32)>,
+    left_grey: Vec<u32>,
+    weight: Vec<u32>,
     right_grey: Vec<u32>,
 }
 
@@ -204,18 +209,15 @@ impl StereoStage {
         target: &Blob,
         d_centroid: f64,
     ) -> Option<f64> {
-        let ([x0, y0, x1, y1], [rx0, _, rx1, _]) =
+        let ([x0, y0, x1, y1], [rx0, ..]) =
             self.sad_regions(left.width(), left.height(), target, d_centroid)?;
         let rad = i64::from(self.sad_radius_px);
         let d0 = d_centroid.round() as i64;
         // The pixels that take part: the target's mask pixels and a one-pixel ring (4-neighbours
-        // of the mask), with their left grey level. Collected once, then every tested
-        // disparity is a tight loop over them against a grey copy of the right region.
-        let win = mask.window;
-        let on = |xx: i64, yy: i64| {
-            let (mx, my) = (xx - i64::from(win.x), yy - i64::from(win.y));
-            mx >= 0 && my >= 0 && mask.mask.get(mx as u32, my as u32)
-        };
+        // of the mask), found from the mask's words. Every tested disparity is then a dense,
+        // vectorised pass over each row: the absolute differences of all the row's left
+        // pixels, weighted by 0 or all ones, against the right row shifted.
+        let (win, mask) = (mask.window, &mask.mask);
         let (lr, rr) = (left.as_raw(), right.as_raw());
         let stride = left.width() as usize * 3;
         let grey = |raw: &[u8], x: i64, y: i64| {
@@ -224,31 +226,45 @@ impl StereoStage {
         };
         let n = (2 * rad + 3) as usize;
         let d_lo = d0 - rad - 1;
-        let rw = rx1 - rx0;
-        self.pixels.clear();
-        self.right_grey.clear();
-        for y in y0..y1 {
-            for x in rx0..rx0 + rw {
-                self.right_grey.push(grey(rr, x, y));
-            }
-            for x in x0..x1 {
-                if on(x, y) || on(x - 1, y) || on(x + 1, y) || on(x, y - 1) || on(x, y + 1) {
-                    // Index of (x - d_lo, y) in the right region; disparity d_lo + k reads
-                    // index - k.
-                    let idx = (y - y0) * rw + (x - d_lo - rx0);
-                    self.pixels.push((idx as u32, grey(lr, x, y)));
-                }
-            }
-        }
+        let width = (x1 - x0) as usize;
         self.sad.clear();
         self.sad.resize(n, 0);
-        for (k, s) in self.sad.iter_mut().enumerate() {
-            let rg = &self.right_grey;
-            *s = self
-                .pixels
-                .iter()
-                .map(|&(idx, g)| u64::from(g.abs_diff(rg[idx as usize - k])))
-                .sum();
+        self.left_grey.resize(width, 0);
+        self.weight.resize(width, 0);
+        self.right_grey.resize(width + n - 1, 0);
+        let (mx, my) = (i64::from(win.x), i64::from(win.y));
+        for y in y0..y1 {
+            let mut any = false;
+            for (c, weights) in self.weight.chunks_mut(62).enumerate() {
+                // Columns x0 + 62 c .. of this row and their neighbours, in mask coordinates.
+                let (x, yy, len) = (x0 + 62 * c as i64 - mx, y - my, weights.len() as u32);
+                // Bit i: column i - 1 of the chunk, so bits i, i + 1, i + 2 are its left
+                // neighbour, itself and its right neighbour.
+                let row = mask.bits(x - 1, yy, len + 2);
+                let vertical = mask.bits(x, yy - 1, len) | mask.bits(x, yy + 1, len);
+                let taking = (row | row >> 1 | row >> 2 | vertical) & (u64::MAX >> (64 - len));
+                any |= taking != 0;
+                for (i, w) in weights.iter_mut().enumerate() {
+                    *w = 0u32.wrapping_sub(((taking >> i) & 1) as u32);
+                }
+            }
+            if !any {
+                continue;
+            }
+            for (i, g) in self.left_grey.iter_mut().enumerate() {
+                *g = grey(lr, x0 + i as i64, y);
+            }
+            for (i, g) in self.right_grey.iter_mut().enumerate() {
+                *g = grey(rr, rx0 + i as i64, y);
+            }
+            // Disparity d_lo + k matches left column x0 + i with right column x0 + i - d_lo - k,
+            // index i + n - 1 - k of the right row. A row's sum is below 765 * width < 2^32.
+            for (k, sad) in self.sad.iter_mut().enumerate() {
+                let right = &self.right_grey[n - 1 - k..][..width];
+                let pixels = self.left_grey.iter().zip(right).zip(&self.weight);
+                let row: u32 = pixels.map(|((&l, &r), &w)| l.abs_diff(r) & w).sum();
+                *sad += u64::from(row);
+            }
         }
         let (kmin, _) = self.sad.iter().enumerate().min_by_key(|(_, s)| **s)?;
         if kmin == 0 || kmin == n - 1 {
@@ -327,5 +343,108 @@ impl Stage for StereoStage {
             cost,
         });
         Ok(Flow::Continue)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mask::BitMask;
+
+    /// The SAD sums by their definition: every pixel of the target's box and ring whose mask
+    /// bit or a 4-neighbour's is set, against the right pixel `disparity` to its left.
+    fn reference_sad(
+        left: &RgbImage,
+        right: &RgbImage,
+        mask: &ImageState,
+        [x0, y0, x1, y1]: [i64; 4],
+        disparities: std::ops::Range<i64>,
+    ) -> Vec<u64> {
+        let on = |x: i64, y: i64| {
+            let (mx, my) = (x - i64::from(mask.window.x), y - i64::from(mask.window.y));
+            mx >= 0 && my >= 0 && mask.mask.get(mx as u32, my as u32)
+        };
+        let grey = |img: &RgbImage, x: i64, y: i64| {
+            img.get_pixel(x as u32, y as u32)
+                .0
+                .iter()
+                .map(|&c| u64::from(c))
+                .sum::<u64>()
+        };
+        disparities
+            .map(|d| {
+                let mut sum = 0;
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        if on(x, y) || on(x - 1, y) || on(x + 1, y) || on(x, y - 1) || on(x, y + 1)
+                        {
+                            sum += grey(left, x, y).abs_diff(grey(right, x - d, y));
+                        }
+                    }
+                }
+                sum
+            })
+            .collect()
+    }
+
+    #[test]
+    fn dense_sad_rows_give_the_sums_of_their_definition() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let (w, h) = (200, 70);
+        for case in 0..12 {
+            let left = RgbImage::from_fn(w, h, |_, _| image::Rgb([0, 1, 2].map(|_| next() as u8)));
+            let right = RgbImage::from_fn(w, h, |_, _| image::Rgb([0, 1, 2].map(|_| next() as u8)));
+            // The box starts at the window's edge in half the cases (its ring leaves the mask),
+            // and is up to 130 columns wide (several 62-column chunks).
+            let bbox = Rect::new(60 + (next() % 5) as u32, 8, 10 + (next() % 120) as u32, 30);
+            let window = if case % 2 == 0 {
+                Rect::new(bbox.x, bbox.y, bbox.width, bbox.height)
+            } else {
+                Rect::new(bbox.x - 3, 2, bbox.width + 6, 60)
+            };
+            let mut mask = BitMask::new(window.width, window.height);
+            for y in 0..window.height {
+                for x in 0..window.width {
+                    mask.set(x, y, next() % 4 == 0);
+                }
+            }
+            let state = ImageState {
+                window,
+                mask,
+                blobs: vec![],
+            };
+            let target = Blob {
+                area: 1,
+                bbox,
+                centroid: Point2::new(100.0, 20.0),
+                cov: [1.0, 0.0, 1.0],
+                first_pixel: 0,
+            };
+            let mut stage = StereoStage {
+                disparity_px: [0.0, 100.0],
+                max_row_offset_px: 2.0,
+                max_area_ratio: 2.0,
+                refine: Refine::Sad,
+                sad_radius_px: 1 + (case % 4) as u32,
+                required: false,
+                sad: vec![],
+                left_grey: vec![],
+                weight: vec![],
+                right_grey: vec![],
+            };
+            let d_centroid = 20.3 + case as f64;
+            let (boxes, _) = stage.sad_regions(w, h, &target, d_centroid).expect("fits");
+            let rad = i64::from(stage.sad_radius_px);
+            let d_lo = d_centroid.round() as i64 - rad - 1;
+            let want = reference_sad(&left, &right, &state, boxes, d_lo..d_lo + 2 * rad + 3);
+            let _ = stage.sad_disparity(&left, &right, &state, &target, d_centroid);
+            assert_eq!(stage.sad, want, "case {case}");
+        }
     }
 }
