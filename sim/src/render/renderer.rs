@@ -1046,20 +1046,33 @@ unsafe fn expand_avx512(px: &[u32], out: &mut [u8]) -> usize {
     use std::arch::x86_64::*;
     assert!(out.len() >= 3 * px.len());
     let full = px.len() / 16 * 16;
-    // Byte `3 k + c` of the output is byte `4 k + c` of the input.
-    let mut idx = [0u8; 64];
-    for (j, x) in idx.iter_mut().enumerate().take(48) {
-        *x = (4 * (j / 3) + j % 3) as u8;
-    }
-    // SAFETY: `idx` holds 64 bytes.
-    let idx = unsafe { _mm512_loadu_si512(idx.as_ptr() as *const _) };
+    // Byte `3 k + c` of the output is byte `4 k + c` of the input (a constant: built per call,
+    // the table cost more than the expansion of a short span).
+    const IDX: [u8; 64] = {
+        let mut idx = [0u8; 64];
+        let mut j = 0;
+        while j < 48 {
+            idx[j] = (4 * (j / 3) + j % 3) as u8;
+            j += 1;
+        }
+        idx
+    };
+    // SAFETY: `IDX` holds 64 bytes.
+    let idx = unsafe { _mm512_loadu_si512(IDX.as_ptr() as *const _) };
     for k in (0..full).step_by(16) {
-        // SAFETY: `k + 16 <= px.len()` and `3 k + 48 <= out.len()` (asserted); the store
-        // writes only the 48 bytes its mask selects.
+        // SAFETY: `k + 16 <= px.len()` and `3 k + 48 <= out.len()` (asserted). Every group but
+        // the last stores 64 bytes (a masked store is slower): the 16 past its own 48 are the
+        // next group's, which rewrites them, and inside `out`, which holds that group. The
+        // last group stores only the 48 bytes its mask selects.
         unsafe {
             let v = _mm512_loadu_si512(px.as_ptr().add(k) as *const _);
             let rgb = _mm512_permutexvar_epi8(idx, v);
-            _mm512_mask_storeu_epi8(out.as_mut_ptr().add(3 * k) as *mut i8, (1 << 48) - 1, rgb);
+            let o = out.as_mut_ptr().add(3 * k);
+            if k + 16 < full {
+                _mm512_storeu_si512(o as *mut _, rgb);
+            } else {
+                _mm512_mask_storeu_epi8(o as *mut i8, (1 << 48) - 1, rgb);
+            }
         }
     }
     full
