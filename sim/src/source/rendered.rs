@@ -17,6 +17,7 @@
 use super::interface::{Capture, FrameTruth, MeasurementSource, Observation};
 use crate::render::{ExposureSample, GroundTruth, Renderer};
 use crate::scenario::{RenderMode, Scenario};
+use crate::workers::PoolWarmer;
 use crate::SimError;
 use std::time::Instant;
 use vision::frame::{LazyFrame, StereoFrame};
@@ -38,6 +39,8 @@ pub struct RenderedPipelineSource {
     belief: Option<crate::model::Belief>,
     /// Ground truth of the last frame, for tests and diagnostics.
     pub last_truth: GroundTruth,
+    /// Keeps the pool's other thread ready for the next frame.
+    warmer: PoolWarmer,
 }
 
 /// The frame being processed, drawn by the renderer as the stages ask.
@@ -95,6 +98,7 @@ impl RenderedPipelineSource {
             mode: RenderMode::default(),
             belief: None,
             last_truth: GroundTruth::default(),
+            warmer: PoolWarmer::default(),
         }
     }
 
@@ -143,6 +147,7 @@ impl MeasurementSource for RenderedPipelineSource {
     }
 
     fn observe(&mut self, capture: &Capture) -> Result<Observation, SimError> {
+        self.warmer.cool();
         self.samples.clear();
         for t in self.sensor.sample_times(capture.t_s) {
             self.samples.push(ExposureSample {
@@ -186,6 +191,7 @@ impl MeasurementSource for RenderedPipelineSource {
         render_s += report.materialise_s;
         let mut stage_times_s = report.stage_times_s;
         stage_times_s.push((RENDER_ROW.to_string(), render_s));
+        self.warmer.keep_warm();
         Ok(Observation {
             measurement: report.measurement,
             processing_s: Some(processing_s),
