@@ -131,6 +131,9 @@ type LutMemo = std::sync::Mutex<Vec<([u64; 6], std::sync::Arc<ColourLut>)>>;
 #[derive(Debug)]
 pub struct ColourLut {
     range: HsvRange,
+    /// Rejects most pixels outside the range before the table is read, when the range bounds
+    /// the saturation or the value.
+    bounds: Option<SvBounds>,
     fine: Box<[AtomicU64]>,
     coarse: Box<[AtomicU8]>,
 }
@@ -145,6 +148,7 @@ impl ColourLut {
     fn new(range: HsvRange) -> Self {
         Self {
             range,
+            bounds: SvBounds::of(&range),
             fine: bytemuck::zeroed_slice_box((1 << 24) / 64),
             coarse: bytemuck::zeroed_slice_box(1 << 15),
         }
@@ -203,6 +207,86 @@ impl ColourLut {
         }
         self.coarse[c].store(state, Release);
         state
+    }
+}
+
+/// A necessary condition of an HSV range's saturation and value bounds, in 16-bit integers so
+/// that a whole word of 64 pixels is tested in vector lanes: a pixel it rejects is outside the
+/// range; one it keeps goes to the table. In a tracked window most pixels are background of low
+/// saturation, so most never read the table.
+///
+/// With `M` and `m` a pixel's largest and smallest channel and `d = M - m`, the range needs
+/// `v = M / 255` within its value bounds, exactly the integers `v_lo..=v_hi` (found with the
+/// predicate's own arithmetic), and `s = d / M` within its saturation bounds, tested as
+/// `256 d + 128 >= s_lo M` and `256 d <= s_hi M + 128` with `s_lo = floor(256 s_min)` and
+/// `s_hi = ceil(256 s_max)`: half a count of slack, so no rounding of the predicate's `f64`
+/// division can make it keep a pixel these reject.
+#[derive(Debug, Clone, Copy)]
+struct SvBounds {
+    v_lo: u16,
+    v_hi: u16,
+    s_lo: u16,
+    s_hi: u16,
+}
+
+impl SvBounds {
+    /// The bounds of `range`, or `None` when they reject nothing (no saturation or value bound).
+    fn of(range: &HsvRange) -> Option<Self> {
+        let value = |m: u16| f64::from(m) / 255.0;
+        let v_lo = (0..=255).find(|&m| value(m) >= range.v_min).unwrap_or(256);
+        let v_hi = (0..=255)
+            .rev()
+            .find(|&m| value(m) <= range.v_max)
+            .unwrap_or(0);
+        let s_lo = (range.s_min * 256.0).floor().clamp(0.0, 256.0) as u16;
+        let s_hi = (range.s_max * 256.0).ceil().clamp(0.0, 256.0) as u16;
+        (v_lo > 0 || v_hi < 255 || s_lo > 0 || s_hi < 256).then_some(Self {
+            v_lo,
+            v_hi,
+            s_lo,
+            s_hi,
+        })
+    }
+
+    /// Whether the pixel may be in the range.
+    #[inline(always)]
+    fn keeps(&self, p: &[u8]) -> bool {
+        let (r, g, b) = (u16::from(p[0]), u16::from(p[1]), u16::from(p[2]));
+        let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+        let d = 256 * (max - min);
+        (self.v_lo <= max && max <= self.v_hi)
+            & (d + 128 >= self.s_lo * max)
+            & (d <= self.s_hi * max + 128)
+    }
+
+    /// [`Self::keeps_word`] compiled for AVX2 when the CPU has it (the same bits).
+    #[inline(always)]
+    fn keeps_word_best(&self, chunk: &[u8]) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2.
+            return unsafe { self.keeps_word_avx2(chunk) };
+        }
+        self.keeps_word(chunk)
+    }
+
+    /// [`Self::keeps_word`] compiled for AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn keeps_word_avx2(&self, chunk: &[u8]) -> u64 {
+        self.keeps_word(chunk)
+    }
+
+    /// Bit `i` set where pixel `i` of `chunk` (at most 64 RGB pixels) may be in the range.
+    #[inline(always)]
+    fn keeps_word(&self, chunk: &[u8]) -> u64 {
+        let mut keep = [false; 64];
+        for (k, p) in keep.iter_mut().zip(chunk.chunks_exact(3)) {
+            *k = self.keeps(p);
+        }
+        keep.iter()
+            .enumerate()
+            .fold(0, |word, (i, &k)| word | u64::from(k) << i)
     }
 }
 
@@ -297,7 +381,10 @@ impl Segmenter {
             let px = &raw[row_start..row_start + window.width as usize * 3];
             let words = out.row_mut(y);
             match self {
-                Segmenter::Lut(lut) => pack(px, words, |p| lut.bit(p)),
+                Segmenter::Lut(lut) => match &lut.bounds {
+                    Some(bounds) => pack_kept(px, words, bounds, |p| lut.bit(p)),
+                    None => pack(px, words, |p| lut.bit(p)),
+                },
                 Segmenter::Separable { tables, max_d2 } => pack(px, words, |p| {
                     let d = tables[0][usize::from(p[0])]
                         + tables[1][usize::from(p[1])]
@@ -316,6 +403,22 @@ fn pack(px: &[u8], words: &mut [u64], f: impl Fn(&[u8]) -> u64) {
         let mut w = 0u64;
         for (bit, p) in chunk.chunks_exact(3).enumerate() {
             w |= f(p) << bit;
+        }
+        *word = w;
+    }
+}
+
+/// [`pack`] with a cheap necessary condition first: only the pixels `bounds` keeps are
+/// classified (the others are 0).
+#[inline(always)]
+fn pack_kept(px: &[u8], words: &mut [u64], bounds: &SvBounds, f: impl Fn(&[u8]) -> u64) {
+    for (word, chunk) in words.iter_mut().zip(px.chunks(64 * 3)) {
+        let mut keep = bounds.keeps_word_best(chunk);
+        let mut w = 0u64;
+        while keep != 0 {
+            let bit = keep.trailing_zeros() as usize;
+            w |= f(&chunk[3 * bit..3 * bit + 3]) << bit;
+            keep &= keep - 1;
         }
         *word = w;
     }
@@ -388,6 +491,71 @@ mod tests {
                 }
             }
             prop_assert_eq!(m.row(0).len(), (window.width as usize).div_ceil(64));
+        }
+    }
+
+    /// Ranges whose saturation and value bounds sit on and between the 8-bit steps.
+    fn bounded_ranges() -> [HsvRange; 4] {
+        let r = |s_min, s_max, v_min, v_max| HsvRange {
+            h_min_deg: 0.0,
+            h_max_deg: 360.0,
+            s_min,
+            s_max,
+            v_min,
+            v_max,
+        };
+        [
+            r(0.45, 1.0, 0.12, 1.0),
+            r(0.5, 0.75, 0.0, 1.0),
+            r(0.0, 0.3, 0.2, 0.8),
+            r(1.0 / 3.0, 2.0 / 3.0, 51.0 / 255.0, 204.0 / 255.0),
+        ]
+    }
+
+    #[test]
+    fn saturation_and_value_bounds_never_reject_a_colour_in_range() {
+        for range in bounded_ranges() {
+            let bounds = SvBounds::of(&range).expect("bounded");
+            let (mut kept, mut inside) = (0u32, 0u32);
+            for c in 0..1u32 << 24 {
+                let p = [(c >> 16) as u8, (c >> 8) as u8, c as u8];
+                let keeps = bounds.keeps(&p);
+                assert!(keeps || !range.contains(p), "{range:?} rejects {p:?}");
+                kept += u32::from(keeps);
+                inside += u32::from(range.contains(p));
+            }
+            // Nearly exact: at most a few per cent kept that the range then rejects.
+            assert!(
+                kept < inside + inside / 25,
+                "{range:?}: {kept} kept, {inside} inside"
+            );
+        }
+        let all = HsvRange {
+            s_min: 0.0,
+            v_min: 0.0,
+            ..bounded_ranges()[0]
+        };
+        assert!(SvBounds::of(&all).is_none(), "no bound, no test");
+    }
+
+    #[test]
+    fn word_of_bounds_is_each_pixel_s_on_every_path() {
+        let bounds = SvBounds::of(&bounded_ranges()[0]).expect("bounded");
+        let mut state = 0x0bad_cafe_f00d_u64;
+        for len in (0..=64).chain([64, 64, 64]) {
+            let chunk: Vec<u8> = (0..3 * len)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    state as u8
+                })
+                .collect();
+            let want = (0..len).fold(0u64, |w, i| {
+                w | u64::from(bounds.keeps(&chunk[3 * i..3 * i + 3])) << i
+            });
+            assert_eq!(bounds.keeps_word(&chunk), want, "{len} pixels");
+            assert_eq!(bounds.keeps_word_best(&chunk), want, "{len} pixels");
         }
     }
 
