@@ -623,11 +623,21 @@ unsafe fn coverage_span_avx512(s: &SphereView, span: &BlendSpan, alpha: &mut [f3
     coverage_span(s, span, alpha);
 }
 
-/// Four partial sums in a fixed order: deterministic, and no long dependency chain.
+/// Four partial sums in a fixed order (sum `j` takes items `j, j + 4, ...`): deterministic,
+/// no long dependency chain, and written by groups of four so that the four sums are one
+/// vector register.
+#[inline(always)]
 fn sum_coverage(alpha: &[f32]) -> f64 {
     let mut sum = [0f64; 4];
-    for (k, &a) in alpha.iter().enumerate() {
-        sum[k % 4] += a as f64;
+    let groups = alpha.chunks_exact(4);
+    let rest = groups.remainder();
+    for group in groups {
+        for (s, &a) in sum.iter_mut().zip(group) {
+            *s += a as f64;
+        }
+    }
+    for (s, &a) in sum.iter_mut().zip(rest) {
+        *s += a as f64;
     }
     (sum[0] + sum[1]) + (sum[2] + sum[3])
 }
