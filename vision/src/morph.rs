@@ -40,30 +40,32 @@ enum Op {
     Dilate,
 }
 
-/// Scratch rows and a second mask, kept between frames so that no call allocates.
+/// Two scratch masks, kept between frames so that no call allocates.
 #[derive(Debug, Clone, Default)]
 pub struct MorphScratch {
     tmp: BitMask,
     tmp2: BitMask,
-    padded: Vec<u64>,
 }
 
-/// Horizontal pass of radius `k` over every row of `src` into `dst` (same size).
-fn horizontal(src: &BitMask, dst: &mut BitMask, k: u32, op: Op, padded: &mut Vec<u64>) {
+/// Horizontal pass of radius `k` over every row of `src` into `dst` (same size). The words
+/// are read in place, each with its neighbours: a copy into a padded row, read back at once
+/// by wider loads, stalled on the store forwarding of every row.
+fn horizontal(src: &BitMask, dst: &mut BitMask, k: u32, op: Op) {
     let wpr = src.words_per_row();
     let tail = src.tail_mask();
     // Outside the image: ones for erosion (does not erode), zeros for dilation.
     let fill = if op == Op::Erode { u64::MAX } else { 0 };
-    padded.clear();
-    padded.resize(wpr + 2, fill);
     for y in 0..src.height() {
-        padded[1..=wpr].copy_from_slice(src.row(y));
-        if op == Op::Erode {
-            padded[wpr] |= !tail;
-        }
+        let row = src.row(y);
+        // Word `i` of the row, `fill` outside it; for erosion the padding bits count as set.
+        let word = |i: usize| match row.get(i) {
+            Some(&w) if op == Op::Erode && i == wpr - 1 => w | !tail,
+            Some(&w) => w,
+            None => fill,
+        };
         let out = dst.row_mut(y);
-        for (o, win) in out.iter_mut().zip(padded.windows(3)) {
-            let (prev, cur, next) = (win[0], win[1], win[2]);
+        for (i, o) in out.iter_mut().enumerate() {
+            let (prev, cur, next) = (i.checked_sub(1).map_or(fill, word), word(i), word(i + 1));
             *o = if k == 1 {
                 // The common radius, without the loop.
                 let from_left = (cur << 1) | (prev >> 63);
@@ -120,13 +122,13 @@ fn apply(mask: &mut BitMask, shape: Shape, k: u32, op: Op, s: &mut MorphScratch)
     s.tmp.reset(w, h);
     match shape {
         Shape::Square => {
-            horizontal(mask, &mut s.tmp, k, op, &mut s.padded);
+            horizontal(mask, &mut s.tmp, k, op);
             vertical(&s.tmp, mask, k, op);
         }
         Shape::Diamond => {
             s.tmp2.reset(w, h);
             for _ in 0..k {
-                horizontal(mask, &mut s.tmp, 1, op, &mut s.padded);
+                horizontal(mask, &mut s.tmp, 1, op);
                 vertical(mask, &mut s.tmp2, 1, op);
                 let combine = |a: &mut u64, b: &u64| match op {
                     Op::Erode => *a &= b,
