@@ -82,7 +82,8 @@ impl PoolWarmer {
     }
 
     /// Lets the spinning job end (before the work it was kept for). A job not yet started
-    /// ends as soon as it starts, so the caller's own thread never spins on it.
+    /// ends as soon as it starts. (Only a caller that waits in a join of its own before
+    /// cooling, e.g. at the end of a run, may run the job itself: for at most [`WARM_FOR`].)
     pub fn cool(&self) {
         self.generation.fetch_add(1, Relaxed);
     }

@@ -258,12 +258,18 @@ impl StereoStage {
                 *g = grey(rr, rx0 + i as i64, y);
             }
             // Disparity d_lo + k matches left column x0 + i with right column x0 + i - d_lo - k,
-            // index i + n - 1 - k of the right row. A row's sum is below 765 * width < 2^32.
+            // index i + n - 1 - k of the right row. Summed in `u32` lanes while the row's sum
+            // cannot overflow them (terms below 2^10; any frame's row), else in `u64`.
+            let narrow = width < 1 << 22;
             for (k, sad) in self.sad.iter_mut().enumerate() {
                 let right = &self.right_grey[n - 1 - k..][..width];
                 let pixels = self.left_grey.iter().zip(right).zip(&self.weight);
-                let row: u32 = pixels.map(|((&l, &r), &w)| l.abs_diff(r) & w).sum();
-                *sad += u64::from(row);
+                let terms = pixels.map(|((&l, &r), &w)| l.abs_diff(r) & w);
+                *sad += if narrow {
+                    u64::from(terms.sum::<u32>())
+                } else {
+                    terms.map(u64::from).sum()
+                };
             }
         }
         let (kmin, _) = self.sad.iter().enumerate().min_by_key(|(_, s)| **s)?;
