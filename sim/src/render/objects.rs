@@ -8,7 +8,7 @@
 
 use super::conic::{Coverage, SphereImage};
 use super::simd::{in_blocks, Rng, SimdLevel, Twin};
-use super::texture::{pack, saturate_u8, unpack};
+use super::texture::{pack, round_u8, unpack};
 use nalgebra::{Point2, Rotation3, Vector3};
 
 /// Depth of the near clipping plane, metres (boxes only; spheres need none).
@@ -427,7 +427,7 @@ impl SphereView {
                 let (_, c) = self.surface(u, v, pin);
                 let t = 1.0 - al;
                 let bg = unpack(*p);
-                let mix = |k: usize| saturate_u8(al * c[k] + t * bg[k] + 0.5);
+                let mix = |k: usize| round_u8(al * c[k] + t * bg[k]);
                 let blended = pack([mix(0), mix(1), mix(2)]);
                 *p = if al > 0.0 { blended } else { *p };
                 *a = al.max(0.0);
@@ -483,7 +483,7 @@ impl BoxView {
                 let al = sum.min(1.0);
                 let t = 1.0 - al;
                 let bg = unpack(*p);
-                let mix = |k: usize| saturate_u8(al * (colour[k] / sum) + t * bg[k] + 0.5);
+                let mix = |k: usize| round_u8(al * (colour[k] / sum) + t * bg[k]);
                 let blended = pack([mix(0), mix(1), mix(2)]);
                 *p = if sum > 0.0 { blended } else { *p };
                 *a = al.max(0.0);

@@ -12,7 +12,7 @@ use super::noise::GaussianNoise;
 use super::objects::{BlendSpan, CamLight, Hit, Pinhole, RowSpans, ViewGeom, ViewObject};
 use super::room::{Room, RowRays};
 use super::simd::{Rng, SimdLevel, Twin};
-use super::texture::{pack, unpack, Texture, MAX_SIDE};
+use super::texture::{pack, round_u8, unpack, Texture, MAX_SIDE};
 use super::truth::{EyeTruthAcc, GroundTruth};
 use super::RenderError;
 use crate::scenario::scene::{
@@ -674,7 +674,7 @@ impl Average {
         }
         let inv = 1.0 / n as f32;
         for (a, o) in self.of.iter_mut().enumerate().take(n * 255 + 1) {
-            *o = (a as f32 * inv + 0.5) as u8;
+            *o = round_u8(a as f32 * inv);
         }
         self.n = n;
     }
@@ -731,7 +731,7 @@ impl BandContext<'_> {
             } else {
                 let inv = 1.0 / n as f32;
                 for (o, &a) in out {
-                    *o = (a as f32 * inv + 0.5) as u8;
+                    *o = round_u8(a as f32 * inv);
                 }
             }
         }
@@ -942,7 +942,7 @@ impl BandContext<'_> {
                 t *= 1.0 - h.alpha;
             }
             let bg = unpack(*p);
-            let mix = |k: usize| (c[k] + t * bg[k] + 0.5) as u8;
+            let mix = |k: usize| round_u8(c[k] + t * bg[k]);
             *p = pack([mix(0), mix(1), mix(2)]);
         }
     }

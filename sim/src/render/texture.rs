@@ -169,12 +169,19 @@ pub(crate) fn pack(c: [u8; 3]) -> u32 {
 /// `as u8` or `as i32`, become a scalar conversion and two fix-ups per lane in the blend
 /// kernels.)
 #[inline(always)]
-pub(crate) fn saturate_u8(x: f32) -> u8 {
+fn saturate_u8(x: f32) -> u8 {
     // Not `clamp`, which keeps a NaN: `max` makes it 0, so the value is finite and in 0..=255.
     #[allow(clippy::manual_clamp)]
     let clamped = x.max(0.0).min(255.0);
     // SAFETY: a finite value in 0..=255 truncates to an `i32` without overflow.
     unsafe { clamped.to_int_unchecked::<i32>() as u8 }
+}
+
+/// A channel value to 8 bits: `(x + 0.5) as u8`, the rounding of every paint, blend and average
+/// (through [`saturate_u8`], so that it vectorises where a kernel's loop does).
+#[inline(always)]
+pub(crate) fn round_u8(x: f32) -> u8 {
+    saturate_u8(x + 0.5)
 }
 
 /// Unpacks a texel into `f32` channels.
@@ -331,7 +338,7 @@ impl Texture {
                         let row = (j.min(h0 - 1) - j0) * asked.width();
                         for i in i0..i1 {
                             let c = texels[row + i.min(w0 - 1) - i0];
-                            put(j * lv.w + i, pack([to_u8(c[0]), to_u8(c[1]), to_u8(c[2])]));
+                            put(j * lv.w + i, pack(c.map(round_u8)));
                         }
                     }
                     continue;
@@ -469,10 +476,6 @@ impl Texture {
 fn mean2(a: u32, b: u32) -> u32 {
     let ch = |s: u32| (((a >> s) & 0xff) + ((b >> s) & 0xff)).div_ceil(2);
     ch(0) | ch(8) << 8 | ch(16) << 16
-}
-
-fn to_u8(x: f32) -> u8 {
-    (x + 0.5) as u8
 }
 
 /// `x.floor()` without the libm call that baseline x86-64 makes of it (texture painting calls
